@@ -1,0 +1,522 @@
+"""The ``simulate`` configuration: YAML -> validated, frozen dataclasses.
+
+Keys are exactly those of ``../shared/STAGES.md`` (plus a few documented extensions).
+Unknown keys are errors that suggest the nearest known key; values outside their physical
+range are errors that name the key, the value and the allowed range.
+
+Critical speed
+--------------
+The critical speed is the speed at which a ball of diameter ``d`` touching the shell of
+a mill of inner diameter ``D`` is just held against the shell at the top:
+``omega_c^2 (D - d) / 2 = g``, i.e. ``N_c = 60 / (2 pi) sqrt(2 g / (D - d))`` rpm,
+which for g = 9.81 m/s^2 is the familiar ``N_c = 42.3 / sqrt(D - d)`` (D, d in m).
+For the paper's mill (D = 1.524 m, d = 50.6 mm) N_c = 34.85 rpm and 24 rpm is 68.9 %.
+
+Ball count from ``filling``
+---------------------------
+``filling`` is the bulk fraction of the mill volume occupied by the charge at rest
+(balls and voids). In 3D, ``count = filling * V_mill * (1 - porosity) / V_ball`` with
+``porosity`` 0.40 by default (random packing of spheres): the paper's mill then holds
+1475 balls. In 2D the disks' centres lie in one plane and the same rule is applied to
+areas, ``count = filling * A_mill * (1 - porosity) / (pi r^2)`` with the areal porosity of
+a random dense disk packing, 0.18 by default; the paper's mill then holds 223 balls in the
+slice, and the slice stands for ``length_m / slice_thickness_m`` such slices, where the
+slice thickness holds the same solid volume as the 3D bed (see :func:`slice_scale`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import ConfigError
+
+#: default porosity of the charge at rest, by dimension (bulk voids / bulk volume)
+DEFAULT_POROSITY = {2: 0.18, 3: 0.40}
+
+
+def critical_speed_rpm(diameter_m: float, ball_diameter_m: float, gravity_m_s2: float = 9.81) -> float:
+    """Critical speed ``N_c = (60 / 2 pi) sqrt(2 g / (D - d))`` in rpm (42.3/sqrt(D-d) at g=9.81)."""
+    return 60.0 / (2.0 * math.pi) * math.sqrt(2.0 * gravity_m_s2 / (diameter_m - ball_diameter_m))
+
+
+# ------------------------------------------------------------------ key specifications
+@dataclass(frozen=True)
+class Key:
+    """One configuration key: type, default, allowed range and help."""
+
+    type: type | tuple  # float, int, bool, str, list
+    default: Any = dataclasses.MISSING
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False  # lo is excluded
+    choices: tuple | None = None
+    auto: bool = False  # the string "auto" is allowed
+    help: str = ""
+
+
+_REQ = dataclasses.MISSING
+
+SPEC: dict[str, dict[str, Key]] = {
+    "mill": {
+        "diameter_m": Key(float, _REQ, 0.05, 20.0, help="inner shell diameter"),
+        "length_m": Key(float, _REQ, 0.0, 20.0, lo_open=True, help="inner length"),
+        "speed_rpm": Key(float, None, 0.0, 600.0, help="mill speed"),
+        "speed_fraction_critical": Key(float, None, 0.0, 3.0, help="speed / critical speed"),
+        "gravity_m_s2": Key(float, 9.81, 0.0, 1000.0),
+        "lifters": Key(dict, None),
+    },
+    "lifters": {
+        "count": Key(int, 0, 0, 360),
+        "height_m": Key(float, 0.05, 0.0, 10.0, lo_open=True),
+        "thickness_m": Key(float, 0.012, 0.0, 10.0, lo_open=True),
+        "angle_deg": Key(float, 90.0, 10.0, 170.0, help="face angle to the local tangent"),
+        "offset_deg": Key(float, 0.0, -360.0, 360.0, help="mill-frame theta of the first lifter"),
+    },
+    "charge": {
+        "filling": Key(float, None, 0.0, 0.6, lo_open=True, help="bulk volume fraction"),
+        "count": Key(int, None, 1, 1_000_000),
+        "positions_m": Key(list, None),
+        "ball_diameter_m": Key(float, _REQ, 0.0, 1.0, lo_open=True),
+        "ball_diameter_spread": Key(float, 0.0, 0.0, 0.3),
+        "ball_density_kg_m3": Key(float, _REQ, 1.0, 30000.0),
+        "porosity": Key(float, "auto", 0.05, 0.8, auto=True, help="bulk voids fraction"),
+        "velocities_m_s": Key(list, None, help="initial velocities with positions_m"),
+    },
+    "contact": {
+        "normal_stiffness_n_m": Key(float, _REQ, 0.0, 1e12, lo_open=True),
+        "tangential_stiffness_n_m": Key(float, _REQ, 0.0, 1e12),
+        "normal_damping_ratio": Key(float, _REQ, 0.0, 20.0),
+        "tangential_damping_ratio": Key(float, _REQ, 0.0, 20.0),
+        "friction": Key(float, _REQ, 0.0, 10.0),
+        "clamp_normal_force": Key(bool, True),
+    },
+    "simulation": {
+        "dimensions": Key(int, 2, choices=(2, 3)),
+        "duration_s": Key(float, _REQ, 0.0, 1e5, lo_open=True),
+        "settle_s": Key(float, 5.0, 0.0, 1e5),
+        "dt_s": Key(float, "auto", 0.0, 1.0, lo_open=True, auto=True),
+        "dt_fraction": Key(float, 0.02, 0.0, 0.2, lo_open=True,
+                           help="auto dt as a fraction of the shortest contact period"),
+        "seed": Key(int, 0, 0, 2**63 - 1),
+    },
+    "output": {
+        "shell_bins": Key(int, 72, 1, 36000),
+        "load_rate_hz": Key(float, "auto", 0.0, 1e7, lo_open=True, auto=True),
+        "snapshot_rate_hz": Key(float, 20.0, 0.0, 1e6),
+    },
+    "microphones": {
+        "theta_deg": Key(list, [7.5]),
+    },
+    "materials": {
+        "ball_youngs_modulus_pa": Key(float, 12e9, 1e3, 1e13, help="birch wood along the grain"),
+        "ball_poisson_ratio": Key(float, 0.3, -1.0, 0.5),
+        "shell_youngs_modulus_pa": Key(float, 200e9, 1e3, 1e13, help="steel"),
+        "shell_poisson_ratio": Key(float, 0.29, -1.0, 0.5),
+    },
+}
+SECTIONS_REQUIRED = ("mill", "charge", "contact", "simulation")
+SECTIONS = ("mill", "charge", "contact", "simulation", "output", "microphones", "materials")
+
+
+# ------------------------------------------------------------------ the dataclasses
+@dataclass(frozen=True)
+class Lifters:
+    count: int = 0
+    height_m: float = 0.05
+    thickness_m: float = 0.012
+    angle_deg: float = 90.0
+    offset_deg: float = 0.0
+
+
+@dataclass(frozen=True)
+class Mill:
+    diameter_m: float
+    length_m: float
+    speed_rpm: float | None
+    speed_fraction_critical: float | None
+    gravity_m_s2: float
+    lifters: Lifters
+
+    @property
+    def radius_m(self) -> float:
+        return 0.5 * self.diameter_m
+
+
+@dataclass(frozen=True)
+class Charge:
+    filling: float | None
+    count: int | None
+    positions_m: tuple | None
+    ball_diameter_m: float
+    ball_diameter_spread: float
+    ball_density_kg_m3: float
+    porosity: float | str
+    velocities_m_s: tuple | None = None
+
+
+@dataclass(frozen=True)
+class Contact:
+    normal_stiffness_n_m: float
+    tangential_stiffness_n_m: float
+    normal_damping_ratio: float
+    tangential_damping_ratio: float
+    friction: float
+    clamp_normal_force: bool
+
+
+@dataclass(frozen=True)
+class Simulation:
+    dimensions: int
+    duration_s: float
+    settle_s: float
+    dt_s: float | str
+    dt_fraction: float
+    seed: int
+
+
+@dataclass(frozen=True)
+class Output:
+    shell_bins: int = 72
+    load_rate_hz: float | str = "auto"
+    snapshot_rate_hz: float = 20.0
+
+
+@dataclass(frozen=True)
+class Microphones:
+    theta_deg: tuple = (7.5,)
+
+
+@dataclass(frozen=True)
+class Materials:
+    ball_youngs_modulus_pa: float = 12e9
+    ball_poisson_ratio: float = 0.3
+    shell_youngs_modulus_pa: float = 200e9
+    shell_poisson_ratio: float = 0.29
+
+
+@dataclass(frozen=True)
+class Config:
+    """A validated simulate configuration. ``text`` is the YAML it came from (provenance)."""
+
+    mill: Mill
+    charge: Charge
+    contact: Contact
+    simulation: Simulation
+    output: Output = field(default_factory=Output)
+    microphones: Microphones = field(default_factory=Microphones)
+    materials: Materials = field(default_factory=Materials)
+    source: str = "<config>"
+    text: str = ""
+
+    # -- derived quantities -------------------------------------------------------
+    @property
+    def critical_speed_rpm(self) -> float:
+        return critical_speed_rpm(self.mill.diameter_m, self.charge.ball_diameter_m,
+                                  self.mill.gravity_m_s2)
+
+    @property
+    def speed_rpm(self) -> float:
+        """Mill speed in rpm, whichever of the two keys was given."""
+        if self.mill.speed_rpm is not None:
+            return self.mill.speed_rpm
+        return self.mill.speed_fraction_critical * self.critical_speed_rpm
+
+    @property
+    def omega_rad_s(self) -> float:
+        return self.speed_rpm * 2.0 * math.pi / 60.0
+
+    @property
+    def fraction_critical(self) -> float:
+        return self.speed_rpm / self.critical_speed_rpm
+
+    @property
+    def porosity(self) -> float:
+        p = self.charge.porosity
+        return DEFAULT_POROSITY[self.simulation.dimensions] if p == "auto" else float(p)
+
+    @property
+    def ball_count(self) -> int:
+        """Number of balls: ``count``, ``len(positions_m)`` or from ``filling`` (module doc)."""
+        c = self.charge
+        if c.count is not None:
+            return c.count
+        if c.positions_m is not None:
+            return len(c.positions_m)
+        r = 0.5 * c.ball_diameter_m
+        R = self.mill.radius_m
+        if self.simulation.dimensions == 3:
+            solid = c.filling * math.pi * R**2 * self.mill.length_m * (1.0 - self.porosity)
+            return max(1, round(solid / (4.0 / 3.0 * math.pi * r**3)))
+        solid = c.filling * math.pi * R**2 * (1.0 - self.porosity)
+        return max(1, round(solid / (math.pi * r**2)))
+
+    def replace(self, **sections) -> Config:
+        return dataclasses.replace(self, **sections)
+
+
+def slice_scale(cfg: Config, n_balls_2d: int, ball_volume_m3: float) -> float:
+    """How many 2D slices stand for the mill's length: ``length_m / t_slice``.
+
+    ``t_slice`` is the axial length of a 3D bed at porosity 0.40 that holds the slice's
+    solid volume, so that the 2D charge has the mass of the 3D one.
+    """
+    bed_area = (cfg.charge.filling or 0.3) * math.pi * cfg.mill.radius_m**2
+    t_slice = n_balls_2d * ball_volume_m3 / (bed_area * (1.0 - DEFAULT_POROSITY[3]))
+    return cfg.mill.length_m / t_slice
+
+
+# ------------------------------------------------------------------ parsing
+def _nearest(name: str, known: Sequence[str]) -> str:
+    m = difflib.get_close_matches(name, list(known), n=1, cutoff=0.5)
+    return f"; did you mean {m[0]!r}?" if m else f"; known keys: {', '.join(known)}"
+
+
+def _check_value(source: str, where: str, key: Key, value: Any) -> Any:
+    """Coerce and range-check one value; raise ConfigError naming it."""
+    loc = f"{source}: {where}"
+    if value is None and key.default is None:
+        return None
+    if key.auto and isinstance(value, str):
+        if value.strip().lower() == "auto":
+            return "auto"
+        raise ConfigError(f"{loc} = {value!r}; expected a number or 'auto'")
+    t = key.type
+    if t is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{loc} = {value!r}; expected true or false")
+        return value
+    if t is int:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or float(value) != int(value):
+            raise ConfigError(f"{loc} = {value!r}; expected an integer")
+        value = int(value)
+    elif t is float:
+        if isinstance(value, str):  # PyYAML reads 1.0e9 (no exponent sign) as a string
+            try:
+                value = float(value)
+            except ValueError:
+                pass
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{loc} = {value!r}; expected a number")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ConfigError(f"{loc} = {value!r}; expected a finite number")
+    elif t is list:
+        if not isinstance(value, (list, tuple)):
+            value = [value]
+        return value
+    elif t is dict:
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{loc} = {value!r}; expected a mapping of keys")
+        return value
+    if key.choices is not None and value not in key.choices:
+        raise ConfigError(f"{loc} = {value!r}; allowed values: {list(key.choices)}")
+    lo_bad = key.lo is not None and (value <= key.lo if key.lo_open else value < key.lo)
+    hi_bad = key.hi is not None and value > key.hi
+    if lo_bad or hi_bad:
+        lb = "(" if key.lo_open else "["
+        raise ConfigError(f"{loc} = {value!r} is out of range; allowed {lb}{key.lo:g}, {key.hi:g}]")
+    return value
+
+
+def _section(source: str, name: str, raw: Any, spec: Mapping[str, Key]) -> dict[str, Any]:
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, Mapping):
+        raise ConfigError(f"{source}: section '{name}' must be a mapping of keys, got {raw!r}")
+    for k in raw:
+        if k not in spec:
+            raise ConfigError(f"{source}: unknown key '{name}.{k}'{_nearest(str(k), list(spec))}")
+    out = {}
+    for k, key in spec.items():
+        if k in raw:
+            out[k] = _check_value(source, f"{name}.{k}", key, raw[k])
+        elif key.default is _REQ:
+            raise ConfigError(f"{source}: required key '{name}.{k}' is missing")
+        else:
+            out[k] = key.default
+    return out
+
+
+def _points(source: str, where: str, value, dims: int) -> tuple:
+    try:
+        pts = tuple(tuple(float(c) for c in p) for p in value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{source}: {where} must be a list of [x, y{', z' if dims == 3 else ''}] "
+                          "points in m") from None
+    for i, p in enumerate(pts):
+        if len(p) != dims or not all(math.isfinite(c) for c in p):
+            raise ConfigError(f"{source}: {where}[{i}] = {list(p)}; expected {dims} finite "
+                              f"coordinates in m for dimensions = {dims}")
+    return pts
+
+
+def from_dict(data: Mapping[str, Any], *, source: str = "<config>", text: str = "") -> Config:
+    """Validate a parsed configuration mapping; see the module docstring for the rules."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{source}: expected a mapping of sections, got {type(data).__name__}")
+    for s in data:
+        if s not in SECTIONS:
+            raise ConfigError(f"{source}: unknown section '{s}'{_nearest(str(s), SECTIONS)}")
+    for s in SECTIONS_REQUIRED:
+        if s not in data:
+            raise ConfigError(f"{source}: required section '{s}' is missing")
+    mill = _section(source, "mill", data["mill"], SPEC["mill"])
+    lift = _section(source, "mill.lifters", mill.pop("lifters"), SPEC["lifters"])
+    charge = _section(source, "charge", data["charge"], SPEC["charge"])
+    contact = _section(source, "contact", data["contact"], SPEC["contact"])
+    sim = _section(source, "simulation", data["simulation"], SPEC["simulation"])
+    out = _section(source, "output", data.get("output"), SPEC["output"])
+    mics = _section(source, "microphones", data.get("microphones"), SPEC["microphones"])
+    mat = _section(source, "materials", data.get("materials"), SPEC["materials"])
+
+    # exactly one speed key
+    if (mill["speed_rpm"] is None) == (mill["speed_fraction_critical"] is None):
+        raise ConfigError(f"{source}: give exactly one of 'mill.speed_rpm' and "
+                          "'mill.speed_fraction_critical'")
+    # exactly one way of placing the charge
+    given = [k for k in ("filling", "count", "positions_m") if charge[k] is not None]
+    if len(given) != 1:
+        raise ConfigError(f"{source}: give exactly one of 'charge.filling', 'charge.count' and "
+                          f"'charge.positions_m' (got {given or 'none'})")
+    dims = sim["dimensions"]
+    if charge["positions_m"] is not None:
+        charge["positions_m"] = _points(source, "charge.positions_m", charge["positions_m"], dims)
+    if charge["velocities_m_s"] is not None:
+        if charge["positions_m"] is None:
+            raise ConfigError(f"{source}: 'charge.velocities_m_s' needs 'charge.positions_m'")
+        v = _points(source, "charge.velocities_m_s", charge["velocities_m_s"], dims)
+        if len(v) != len(charge["positions_m"]):
+            raise ConfigError(f"{source}: charge.velocities_m_s has {len(v)} rows for "
+                              f"{len(charge['positions_m'])} positions")
+        charge["velocities_m_s"] = v
+    R = 0.5 * mill["diameter_m"]
+    d = charge["ball_diameter_m"]
+    if d * (1 + 3 * charge["ball_diameter_spread"]) >= R:
+        raise ConfigError(f"{source}: charge.ball_diameter_m = {d} does not fit a mill of "
+                          f"diameter {mill['diameter_m']} m; allowed (0, {R / 2:.4g}] m")
+    if lift["count"] > 0:
+        if lift["height_m"] + d >= R:
+            raise ConfigError(f"{source}: mill.lifters.height_m = {lift['height_m']} leaves no "
+                              f"room for a ball; allowed (0, {R - d:.4g}) m for this mill and ball")
+        pitch = 2 * math.pi * R / lift["count"]
+        if lift["thickness_m"] >= pitch:
+            raise ConfigError(f"{source}: mill.lifters.thickness_m = {lift['thickness_m']} is "
+                              f"wider than the lifter pitch {pitch:.4g} m")
+    mic = mics["theta_deg"]
+    try:
+        mic = tuple(float(x) for x in mic)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{source}: microphones.theta_deg = {mic!r}; expected a list of "
+                          "angles in degrees") from None
+    if not mic or not all(math.isfinite(x) for x in mic):
+        raise ConfigError(f"{source}: microphones.theta_deg = {list(mic)}; need finite angles")
+
+    cfg = Config(
+        mill=Mill(lifters=Lifters(**lift), **mill),
+        charge=Charge(**charge),
+        contact=Contact(**contact),
+        simulation=Simulation(**sim),
+        output=Output(**out),
+        microphones=Microphones(theta_deg=tuple(x % 360.0 for x in mic)),
+        materials=Materials(**mat),
+        source=source,
+        text=text,
+    )
+    if cfg.charge.filling is not None and cfg.ball_count < 1:
+        raise ConfigError(f"{source}: charge.filling = {cfg.charge.filling} holds no ball")
+    return cfg
+
+
+def parse_override(item: str) -> tuple[list[str], Any]:
+    """Parse one ``--set section.key=value`` (the value is YAML: ``3``, ``true``, ``[1, 2]``)."""
+    if "=" not in item:
+        raise ConfigError(f"--set {item!r}: expected section.key=value, e.g. mill.speed_rpm=20")
+    lhs, rhs = item.split("=", 1)
+    path = [p.strip() for p in lhs.strip().split(".") if p.strip()]
+    if len(path) < 2:
+        raise ConfigError(f"--set {item!r}: expected section.key=value, e.g. mill.speed_rpm=20")
+    try:
+        value = yaml.safe_load(rhs) if rhs.strip() else None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"--set {item!r}: value is not valid YAML ({exc})") from None
+    return path, value
+
+
+def apply_overrides(data: dict, overrides: Sequence[str]) -> dict:
+    """Apply ``--set`` items to a parsed configuration mapping (in place; returned).
+
+    Setting one of a mutually exclusive pair (``speed_rpm`` / ``speed_fraction_critical``,
+    ``filling`` / ``count`` / ``positions_m``) removes the other.
+    """
+    exclusive = {
+        ("mill", "speed_rpm"): [("mill", "speed_fraction_critical")],
+        ("mill", "speed_fraction_critical"): [("mill", "speed_rpm")],
+        ("charge", "filling"): [("charge", "count"), ("charge", "positions_m")],
+        ("charge", "count"): [("charge", "filling"), ("charge", "positions_m")],
+        ("charge", "positions_m"): [("charge", "filling"), ("charge", "count")],
+    }
+    for item in overrides:
+        path, value = parse_override(item)
+        node = data
+        for p in path[:-1]:
+            if node.get(p) is None:
+                node[p] = {}
+            node = node[p]
+            if not isinstance(node, dict):
+                raise ConfigError(f"--set {item!r}: '{p}' is not a section")
+        node[path[-1]] = value
+        for sec, key in exclusive.get(tuple(path), []):
+            data.get(sec, {}).pop(key, None)
+    return data
+
+
+def load_config(path: str | Path, overrides: Sequence[str] = ()) -> Config:
+    """Read, override and validate a YAML configuration file.
+
+    Parameters
+    ----------
+    path : path-like
+        YAML file laid out as in STAGES.md.
+    overrides : sequence of str
+        ``section.key=value`` items applied before validation.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file, the key, the value and the allowed range.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read the configuration ({exc.strerror})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{p}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if data is None:
+        raise ConfigError(f"{p}: the configuration is empty")
+    if not isinstance(data, dict):
+        raise ConfigError(f"{p}: expected a mapping of sections at the top level")
+    if overrides:
+        data = apply_overrides(data, overrides)
+        text = (f"# {p} with --set overrides:\n" + "".join(f"#   {o}\n" for o in overrides)
+                + yaml.safe_dump(data, sort_keys=False))
+    return from_dict(data, source=str(p), text=text)
+
+
+def load_config_text(text: str, *, source: str = "<config>") -> Config:
+    """Validate a configuration from YAML text (e.g. the ``config`` attribute of sim.h5)."""
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{source}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    return from_dict(data or {}, source=source, text=text)
