@@ -1,0 +1,1 @@
+"""Slow, obviously correct twins of the fast kernels (re-exported from the per-stage files)."""
