@@ -7,8 +7,10 @@ library and prints its one-paragraph summary. Errors derived from
 
 from __future__ import annotations
 
+import json
 import logging
 import sys
+import time
 from pathlib import Path
 
 import click
@@ -25,8 +27,11 @@ class _Group(click.Group):
     """A group that turns library errors into one-line messages and exit codes."""
 
     def invoke(self, ctx: click.Context):
+        t0 = time.perf_counter()
         try:
-            return super().invoke(ctx)
+            result = super().invoke(ctx)
+            _record_timing(ctx, time.perf_counter() - t0)
+            return result
         except MillacError as exc:
             click.echo(f"millac: error: {exc}", err=True)
             sys.exit(exc.exit_code)
@@ -47,6 +52,16 @@ class _Group(click.Group):
             sys.exit(70)
 
 
+def _record_timing(ctx: click.Context, wall_s: float) -> None:
+    """Append ``{"command", "argv", "wall_s"}`` to the --timings file, if one was given."""
+    path = (ctx.obj or {}).get("timings")
+    if not path or ctx.invoked_subcommand is None:
+        return
+    with open(path, "a") as fh:
+        fh.write(json.dumps({"command": ctx.invoked_subcommand, "argv": sys.argv[1:],
+                             "wall_s": round(wall_s, 3)}) + "\n")
+
+
 def _setup_logging(verbose: int, quiet: bool) -> None:
     level = logging.WARNING if quiet else (logging.INFO if verbose <= 1 else logging.DEBUG)
     logging.basicConfig(level=level, format="millac: %(message)s", stream=sys.stderr)
@@ -60,8 +75,10 @@ def _setup_logging(verbose: int, quiet: bool) -> None:
 @click.option("-v", "--verbose", count=True, help="More messages (-vv: debug).")
 @click.option("-q", "--quiet", is_flag=True, help="Only errors and warnings; no progress bars.")
 @click.option("--debug", is_flag=True, hidden=True, help="Show tracebacks of internal errors.")
+@click.option("--timings", type=click.Path(path_type=Path), default=None,
+              help="Append the command's wall time to this JSON-lines file.")
 @click.pass_context
-def main(ctx: click.Context, verbose: int, quiet: bool, debug: bool) -> None:
+def main(ctx: click.Context, verbose: int, quiet: bool, debug: bool, timings: Path | None) -> None:
     """millac: the acoustic signal of a tumbling mill, from DEM to microphone.
 
     \b
@@ -76,6 +93,7 @@ def main(ctx: click.Context, verbose: int, quiet: bool, debug: bool) -> None:
     """
     ctx.ensure_object(dict)
     ctx.obj["debug"] = debug
+    ctx.obj["timings"] = timings
     ctx.obj["progress"] = not quiet and verbose >= 0
     ctx.obj["quiet"] = quiet
     _setup_logging(verbose + 1, quiet)
