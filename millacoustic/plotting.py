@@ -29,6 +29,28 @@ def new_figure(nrows: int = 1, ncols: int = 1, *, size=(7.0, 4.0), **kw):
     return plt.subplots(nrows, ncols, figsize=size, **kw)
 
 
+# ============================================================ benchmarks
+def speed_error_figure(series: dict, path: str | Path) -> Path:
+    """Error against wall time, one marker series per benchmark table (log-log).
+
+    Parameters
+    ----------
+    series : dict of str to list of (wall_s, error)
+    path : path-like
+        PNG to write.
+    """
+    fig, ax = new_figure(size=(7.5, 4.5))
+    markers = "osD^v<>ph*"
+    for i, (name, pts) in enumerate(series.items()):
+        t, e = zip(*sorted(pts))
+        ax.loglog(t, e, marker=markers[i % len(markers)], ls="-", lw=0.8, label=name)
+    ax.set_xlabel("wall time [s]")
+    ax.set_ylabel("error (as in each table)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    return _save(fig, path)
+
+
 # ============================================================ simulate (charge pictures)
 
 

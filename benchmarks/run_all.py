@@ -1,0 +1,130 @@
+"""Run every benchmark and write the speed-against-error report ``docs/benchmarks.md``.
+
+Usage::
+
+    python -m benchmarks.run_all            # everything (several minutes on 2 cores)
+    python -m benchmarks.run_all --quick    # smaller cases
+    python -m benchmarks.run_all --only dem --only synth
+
+Each ``benchmarks/bench_*.py`` module has ``main(quick) -> str`` that prints and returns a
+markdown section. Tables whose header has a wall-time column and an error column are also
+drawn as one speed-against-error figure, ``docs/benchmarks.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import importlib
+import os
+import platform
+import re
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+MODULES = ("dem", "fit_tf", "synth", "compare", "pipeline")
+
+
+def _machine() -> str:
+    import numba
+    import numpy as np
+    import scipy
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return (f"{cpu}, {os.cpu_count()} cores; Python {platform.python_version()}, numpy "
+            f"{np.__version__}, scipy {scipy.__version__}, numba {numba.__version__}")
+
+
+def parse_tables(md: str) -> list[tuple[str, list[str], list[list[str]]]]:
+    """Markdown tables in ``md`` as (title, header, rows); title = the nearest heading."""
+    out = []
+    title = ""
+    lines = md.splitlines()
+    i = 0
+    while i < len(lines):
+        line = lines[i].strip()
+        if line.startswith("#"):
+            title = line.lstrip("#").strip()
+        if line.startswith("|") and i + 1 < len(lines) and re.match(r"^\|[\s:|-]+\|$", lines[i + 1].strip()):
+            header = [c.strip() for c in line.strip("|").split("|")]
+            rows = []
+            i += 2
+            while i < len(lines) and lines[i].strip().startswith("|"):
+                rows.append([c.strip() for c in lines[i].strip().strip("|").split("|")])
+                i += 1
+            out.append((title, header, rows))
+            continue
+        i += 1
+    return out
+
+
+def _number(cell: str) -> float | None:
+    m = re.search(r"[-+]?\d*\.?\d+(?:[eE][-+]?\d+)?", cell.replace(",", ""))
+    return float(m.group()) if m else None
+
+
+def speed_error_points(md: str) -> dict[str, list[tuple[float, float]]]:
+    """(wall time, error) pairs of every table that has both kinds of column."""
+    series: dict[str, list[tuple[float, float]]] = {}
+    for title, header, rows in parse_tables(md):
+        low = [h.lower() for h in header]
+        wt = next((j for j, h in enumerate(low) if "wall" in h or h.startswith("time")), None)
+        er = next((j for j, h in enumerate(low) if "error" in h or "err" in h.split()), None)
+        if wt is None or er is None:
+            continue
+        pts = []
+        for r in rows:
+            if len(r) <= max(wt, er):
+                continue
+            t, e = _number(r[wt]), _number(r[er])
+            if t is not None and e is not None and t > 0 and e > 0:
+                pts.append((t, e))
+        if pts:
+            series[f"{title} ({header[er]})"[:60]] = pts
+    return series
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="smaller cases")
+    ap.add_argument("--only", action="append", choices=MODULES, help="run only these")
+    ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks.md"))
+    args = ap.parse_args(argv)
+    sections = []
+    for name in args.only or MODULES:
+        try:
+            mod = importlib.import_module(f"benchmarks.bench_{name}")
+        except ModuleNotFoundError as exc:
+            print(f"skipping {name}: {exc}", file=sys.stderr)
+            continue
+        t0 = time.perf_counter()
+        md = mod.main(quick=args.quick)
+        sections.append(f"{md.rstrip()}\n\n_(section ran in {time.perf_counter() - t0:.1f} s)_\n")
+    now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    body = "\n\n".join(sections)
+    head = (f"# millac benchmarks: speed against error\n\nMeasured {now} on {_machine()}"
+            f"{' (quick mode)' if args.quick else ''}. Regenerate with `make bench`.\n\n"
+            "![speed against error](benchmarks.png)\n\n")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    series = speed_error_points(body)
+    if series:
+        from millacoustic.plotting import speed_error_figure
+
+        speed_error_figure(series, out.with_suffix(".png"))
+    out.write_text(head + body + "\n")
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
