@@ -42,7 +42,7 @@ def speed_error_figure(series: dict, path: str | Path) -> Path:
     fig, ax = new_figure(size=(7.5, 4.5))
     markers = "osD^v<>ph*"
     for i, (name, pts) in enumerate(series.items()):
-        t, e = zip(*sorted(pts))
+        t, e = zip(*sorted(pts), strict=True)
         ax.loglog(t, e, marker=markers[i % len(markers)], ls="-", lw=0.8, label=name)
     ax.set_xlabel("wall time [s]")
     ax.set_ylabel("error (as in each table)")
