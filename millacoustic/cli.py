@@ -121,6 +121,54 @@ progress_opt = click.option("--progress/--no-progress", default=None,
                             help="Show a progress bar [default: when stderr is a terminal].")
 
 
+# ---------------------------------------------------------------------------- demo helpers
+@main.command("example-data", context_settings=CONTEXT)
+@click.argument("folder", type=click.Path(path_type=Path), default=Path("data"))
+@force_opt
+@progress_opt
+@click.pass_context
+def example_data(ctx, folder: Path, force: bool, progress: bool | None) -> None:
+    """Write the demo's SYNTHETIC example data: hammer.h5 and measured.h5 (data/README.md).
+
+    \b
+    Examples:
+      millac example-data data/
+      millac example-data data/ --force
+    """
+    from .experiment import make_example_data
+
+    _echo_summary(make_example_data(folder, force=force, progress=_progress(ctx, progress)), ctx)
+
+
+@main.command(context_settings=CONTEXT)
+@click.argument("outdir", type=click.Path(path_type=Path))
+@click.option("--sim", type=click.Path(path_type=Path), required=True, help="sim.h5")
+@click.option("--bank", type=click.Path(path_type=Path), required=True, help="bank.h5")
+@click.option("--signal", type=click.Path(path_type=Path), required=True, help="signal.h5")
+@click.option("--measured", type=click.Path(path_type=Path), required=True,
+              help="The recording compared against.")
+@click.option("--compare-dir", type=click.Path(path_type=Path), required=True,
+              help="Output folder of millac compare.")
+@click.option("--timings", "timings_file", type=click.Path(path_type=Path), default=None,
+              help="JSON-lines file of stage wall times (millac --timings).")
+@click.pass_context
+def report(ctx, outdir: Path, sim: Path, bank: Path, signal: Path, measured: Path,
+           compare_dir: Path, timings_file: Path | None) -> None:
+    """Write OUTDIR/report.md: the demo's results with figures.
+
+    \b
+    Examples:
+      millac report out --sim out/sim.h5 --bank out/bank.h5 --signal out/signal.h5 \\
+          --measured data/measured.h5 --compare-dir out/compare --timings out/timings.jsonl
+    """
+    from .report import write_report
+
+    path = write_report(outdir, sim=sim, bank=bank, signal=signal, measured=measured,
+                        compare_dir=compare_dir, timings=timings_file)
+    if not ctx.obj.get("quiet"):
+        click.echo(f"  report: {path}")
+
+
 # ---------------------------------------------------------------------------- simulate
 @main.command(context_settings=CONTEXT)
 @click.argument("config", type=click.Path(path_type=Path))
