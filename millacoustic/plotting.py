@@ -51,6 +51,76 @@ def speed_error_figure(series: dict, path: str | Path) -> Path:
     return _save(fig, path)
 
 
+# ============================================================ report
+def charge_figure(position_m, radius_m, shell_radius_m: float, mill_angle_deg: float,
+                  lifters: dict, toe_deg: float, shoulder_deg: float, lab_deg, lab_load_n,
+                  path: str | Path) -> Path:
+    """The charge in the lab frame (paper's Fig. 5 style) and the shell load against angle.
+
+    Parameters
+    ----------
+    position_m : ndarray (n_balls, 2 or 3)
+        Ball centres, lab frame, m (3D: seen along the axis).
+    radius_m : ndarray (n_balls,)
+        Ball radii, m.
+    shell_radius_m : float
+        Inner shell radius, m.
+    mill_angle_deg : float
+        Rotation of the mill at the snapshot (omega t), degrees.
+    lifters : dict
+        The config's ``mill.lifters`` (count, height_m, thickness_m, offset_deg).
+    toe_deg, shoulder_deg : float
+        Lab angles (from the bottom, counter-clockwise), degrees.
+    lab_deg, lab_load_n : ndarray
+        Mean radial shell load against lab angle.
+    """
+    import numpy as np
+    from matplotlib.collections import PatchCollection
+    from matplotlib.patches import Circle, Polygon
+
+    fig, (ax, ax2) = new_figure(1, 2, size=(10.0, 4.6), gridspec_kw={"width_ratios": [1, 1.2]})
+    R = shell_radius_m
+    ax.add_patch(Circle((0, 0), R, fill=False, lw=1.5, color="k"))
+    pos = np.asarray(position_m)
+    circles = [Circle((p[0], p[1]), r) for p, r in zip(pos, radius_m, strict=True)]
+    ax.add_collection(PatchCollection(circles, facecolor="#d9a86c", edgecolor="#7a5230",
+                                      lw=0.4, alpha=0.85))
+    n = int(lifters.get("count", 0) or 0)
+    h, w = float(lifters.get("height_m", 0.05)), float(lifters.get("thickness_m", 0.012))
+    for k in range(n):
+        a = np.radians(float(lifters.get("offset_deg", 0.0)) + 360.0 * k / max(n, 1)
+                       + mill_angle_deg)
+        u, t = np.array([np.sin(a), -np.cos(a)]), np.array([np.cos(a), np.sin(a)])
+        c = [R * u - w / 2 * t, R * u + w / 2 * t, (R - h) * u + w / 2 * t, (R - h) * u - w / 2 * t]
+        ax.add_patch(Polygon(c, closed=True, color="#555555"))
+    for ang, name, col in ((toe_deg, "toe", "tab:blue"), (shoulder_deg, "shoulder", "tab:red")):
+        if np.isfinite(ang):
+            a = np.radians(ang)
+            ax.plot([0, 1.08 * R * np.sin(a)], [0, -1.08 * R * np.cos(a)], "--", color=col, lw=1)
+            ax.annotate(name, (1.12 * R * np.sin(a), -1.12 * R * np.cos(a)), color=col,
+                        ha="center", va="center", fontsize=9)
+    ax.annotate("", xy=(0.55 * R, -0.25 * R), xytext=(0.25 * R, -0.55 * R),
+                arrowprops={"arrowstyle": "->", "color": "0.4"})
+    ax.set_aspect("equal")
+    ax.set_xlim(-1.25 * R, 1.25 * R)
+    ax.set_ylim(-1.25 * R, 1.25 * R)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title("charge (lab frame, mill turns counter-clockwise)", fontsize=9)
+    lab = (np.asarray(lab_deg) + 180.0) % 360.0 - 180.0
+    order = np.argsort(lab)
+    ax2.plot(lab[order], np.asarray(lab_load_n)[order], color="k", lw=1)
+    for ang, col in ((toe_deg, "tab:blue"), (shoulder_deg, "tab:red")):
+        if np.isfinite(ang):
+            ax2.axvline(ang, color=col, ls="--", lw=1)
+    ax2.set_xlim(-180, 180)
+    ax2.set_xlabel("lab angle from the bottom, counter-clockwise [deg]")
+    ax2.set_ylabel("mean radial shell load [N]")
+    ax2.set_title("where the charge bears on the shell", fontsize=9)
+    ax2.grid(alpha=0.3)
+    return _save(fig, path)
+
+
 # ============================================================ simulate (charge pictures)
 
 
