@@ -25,10 +25,42 @@ $(OUT):
 	mkdir -p $(OUT)
 
 # ------------------------------------------------------------------ the pipeline
-$(OUT)/sim.h5: $(CONFIG) $(STAMP) | $(OUT)
-	$(MILLAC) simulate $(CONFIG) -o $@ --force
+# Each stage reruns only when its inputs changed. Wall times go to $(OUT)/timings.jsonl.
+DATA    := data
+RUN     := $(MILLAC) --timings $(OUT)/timings.jsonl
 
-demo: $(OUT)/sim.h5
+$(DATA)/hammer.h5: | $(STAMP)
+	$(RUN) example-data $(DATA) --only hammer --force
+
+$(DATA)/measured.h5: $(CONFIG) | $(STAMP) $(OUT)
+	$(RUN) example-data $(DATA) --only measured --force
+
+$(OUT)/sim.h5: $(CONFIG) | $(STAMP) $(OUT)
+	$(RUN) simulate $(CONFIG) -o $@ --force
+
+$(OUT)/bank.h5: $(DATA)/hammer.h5 | $(STAMP) $(OUT)
+	$(RUN) fit-tf $< -o $@ --plot $(OUT)/bank.png --force
+
+$(OUT)/signal.h5: $(OUT)/sim.h5 $(OUT)/bank.h5
+	$(RUN) synth $(OUT)/sim.h5 $(OUT)/bank.h5 -o $@ --wav $(OUT)/signal.wav --force
+
+$(OUT)/compare/compare.json: $(OUT)/signal.h5 $(DATA)/measured.h5
+	$(RUN) compare $(OUT)/signal.h5 $(DATA)/measured.h5 -o $(OUT)/compare --force
+
+$(OUT)/report.md: $(OUT)/compare/compare.json
+	$(MILLAC) report $(OUT) --sim $(OUT)/sim.h5 --bank $(OUT)/bank.h5 \
+	    --signal $(OUT)/signal.h5 --measured $(DATA)/measured.h5 \
+	    --compare-dir $(OUT)/compare --timings $(OUT)/timings.jsonl
+	@echo "report: $(OUT)/report.md"
+
+.PHONY: data sim bank signal compare report
+data: $(DATA)/hammer.h5 $(DATA)/measured.h5
+sim: $(OUT)/sim.h5
+bank: $(OUT)/bank.h5
+signal: $(OUT)/signal.h5
+compare: $(OUT)/compare/compare.json
+report: $(OUT)/report.md
+demo: $(OUT)/report.md
 
 # ------------------------------------------------------------------ checks
 test: $(STAMP)
@@ -49,7 +81,7 @@ bench: $(STAMP)
 	$(BIN)/python -m benchmarks.run_all
 
 clean:
-	rm -rf $(OUT)
+	rm -rf $(OUT) $(DATA)/*.h5
 
 distclean: clean
 	rm -rf $(VENV) *.egg-info .pytest_cache .ruff_cache

@@ -124,20 +124,23 @@ progress_opt = click.option("--progress/--no-progress", default=None,
 # ---------------------------------------------------------------------------- demo helpers
 @main.command("example-data", context_settings=CONTEXT)
 @click.argument("folder", type=click.Path(path_type=Path), default=Path("data"))
+@click.option("--only", type=click.Choice(["hammer", "measured"]), default=None,
+              help="Write only one of the two files.")
 @force_opt
 @progress_opt
 @click.pass_context
-def example_data(ctx, folder: Path, force: bool, progress: bool | None) -> None:
+def example_data(ctx, folder: Path, only: str | None, force: bool, progress: bool | None) -> None:
     """Write the demo's SYNTHETIC example data: hammer.h5 and measured.h5 (data/README.md).
 
     \b
     Examples:
       millac example-data data/
-      millac example-data data/ --force
+      millac example-data data/ --only hammer --force
     """
     from .experiment import make_example_data
 
-    _echo_summary(make_example_data(folder, force=force, progress=_progress(ctx, progress)), ctx)
+    _echo_summary(make_example_data(folder, force=force, progress=_progress(ctx, progress),
+                                    only=only), ctx)
 
 
 @main.command(context_settings=CONTEXT)

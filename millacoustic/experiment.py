@@ -196,18 +196,21 @@ def make_measured_recording(
 
 
 def make_example_data(folder: str | Path = ROOT / "data", *, force: bool = False,
-                      progress: bool = False) -> dict:
-    """Write ``hammer.h5`` and ``measured.h5`` into ``folder`` (skipping existing ones)."""
+                      progress: bool = False, only: str | None = None) -> dict:
+    """Write ``hammer.h5`` and ``measured.h5`` (or ``only`` one) into ``folder``.
+
+    Existing files are kept unless ``force``.
+    """
     from .shellmodel import write_example_hammer
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     done = {}
     hammer = folder / "hammer.h5"
-    if force or not hammer.exists():
+    if only in (None, "hammer") and (force or not hammer.exists()):
         write_example_hammer(hammer, force=force)
         done["hammer"] = str(hammer)
     measured = folder / "measured.h5"
-    if force or not measured.exists():
+    if only in (None, "measured") and (force or not measured.exists()):
         done["measured"] = make_measured_recording(measured, force=force, progress=progress)
     return done

@@ -113,14 +113,17 @@ def _sim_summary(sim: Path) -> dict:
 def _timings(path: Path | None) -> list[tuple[str, float]]:
     if path is None or not Path(path).exists():
         return []
-    rows = []
+    last: dict[str, float] = {}  # a stage that reran counts with its last run
     for line in Path(path).read_text().splitlines():
         try:
             d = json.loads(line)
         except json.JSONDecodeError:
             continue
-        rows.append((str(d.get("command")), float(d.get("wall_s", float("nan")))))
-    return rows
+        name = str(d.get("command"))
+        if name == "example-data":
+            name = "example-data " + (" ".join(d.get("argv", [])[-3:]) if "--only" in d.get("argv", []) else "")
+        last[name.strip()] = float(d.get("wall_s", float("nan")))
+    return list(last.items())
 
 
 def _fmt(x, spec=".4g", unit=""):
