@@ -120,9 +120,10 @@ def _timings(path: Path | None) -> list[tuple[str, float]]:
         except json.JSONDecodeError:
             continue
         name = str(d.get("command"))
-        if name == "example-data":
-            name = "example-data " + (" ".join(d.get("argv", [])[-3:]) if "--only" in d.get("argv", []) else "")
-        last[name.strip()] = float(d.get("wall_s", float("nan")))
+        argv = d.get("argv", [])
+        if "--only" in argv[:-1]:  # example-data --only hammer|measured
+            name = f"{name} {argv[argv.index('--only') + 1]}"
+        last[name] = float(d.get("wall_s", float("nan")))
     return list(last.items())
 
 
