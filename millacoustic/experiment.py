@@ -67,6 +67,9 @@ class VirtualExperiment:
         relative to the signal's RMS.
     pulse : str
         Force model of the synthesis (``synth --pulse``).
+    chain_highpass_hz : float
+        Lower band edge of the recording chain (AC-coupled microphone), Hz: the
+        quasi-static load below it is not heard.
     """
 
     nominal_speed_rpm: float = 24.0
@@ -84,6 +87,7 @@ class VirtualExperiment:
     buzzer_level_db: float = 6.0
     buzzer_mark_deg: float = 180.0
     pulse: str = "load"
+    chain_highpass_hz: float = 20.0
 
 
 def buzzer_pass_times(t0_s: float, duration_s: float, mic_theta_deg: float, speed_rpm: float,
@@ -112,7 +116,9 @@ def true_bank(path: Path, vx: VirtualExperiment, *, force: bool = False) -> Path
     n = phi.size
     quality = {"n_hits_used": np.zeros(n, int), "n_hits_rejected": np.zeros(n, int),
                "snr_db": np.full(n, np.inf), "validation_error": np.zeros(n)}
-    schema.write_bank(path, ir, phi, [0.0, vx.sample_rate_hz / 2], vx.sample_rate_hz,
+    # the band of the recording chain: an AC-coupled microphone (20 Hz) to its low-pass
+    band = [vx.chain_highpass_hz, model.lowpass_hz]
+    schema.write_bank(path, ir, phi, band, vx.sample_rate_hz,
                       quality=quality, force=force,
                       attrs={"true_response": True, "source": "millacoustic.shellmodel.ShellModel()"})
     return path

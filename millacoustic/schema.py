@@ -163,6 +163,20 @@ def software_versions() -> dict[str, str]:
     }
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _make_temp(p: Path, suffix: str) -> Path:
+    """A new empty file beside ``p``, with the permissions of a normally created file."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=suffix + ".part", dir=p.parent)
+    os.close(fd)
+    os.chmod(tmp, 0o666 & ~_umask())
+    return Path(tmp)
+
+
 def check_output(path: str | os.PathLike, force: bool) -> Path:
     """Refuse to overwrite ``path`` unless ``force``; check that its folder exists.
 
@@ -188,9 +202,7 @@ def atomic_path(path: str | os.PathLike, *, force: bool = False, suffix: str = "
     On an exception the temporary file is removed and ``path`` is left as it was.
     """
     p = check_output(path, force)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=suffix + ".part", dir=p.parent)
-    os.close(fd)
-    tmp_p = Path(tmp)
+    tmp_p = _make_temp(p, suffix)
     try:
         yield tmp_p
         os.replace(tmp_p, p)
@@ -238,9 +250,7 @@ def stage_writer(
     if stage not in STAGES:
         raise ValueError(f"stage={stage!r} is not one of {STAGES}")
     p = check_output(path, force)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".part", dir=p.parent)
-    os.close(fd)
-    tmp_p = Path(tmp)
+    tmp_p = _make_temp(p, "")
     f = h5py.File(tmp_p, "w")
     committed = False
     try:

@@ -36,6 +36,7 @@ def test_stage_writer_stamps_provenance(tmp_path):
         assert "numpy" in json.loads(f.attrs["versions"])
         assert f.attrs["created"].endswith("+00:00")
     assert list(tmp_path.glob("*.part")) == []
+    assert out.stat().st_mode & 0o044 == 0o044  # readable by others, like any new file
 
 
 def test_a_crash_leaves_no_file_and_keeps_the_old_one(tmp_path):
