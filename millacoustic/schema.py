@@ -596,3 +596,108 @@ def read_sim_meta(path: str | os.PathLike, *, required=SIM_FOR_SYNTH) -> SimMeta
             sample_rate_hz=fs, t0_s=t0, n_samples=int(load.shape[0]), bin_deg=bins,
             mic_theta_deg=mic, complete=bool(f.attrs.get("complete", True)), path=str(path),
         )
+
+
+# ============================================================================ synth I/O
+#: optional ``/events`` extension: the ball (index into ``/balls/*``) of each event
+EVENTS_BALL = DatasetSpec("events/ball", None, 1, "iu", (), "ball index per event")
+SIM_MICROPHONES = DatasetSpec("microphones/theta_deg", "deg", 1, "fiu", (), "default microphones")
+
+
+@contextlib.contextmanager
+def open_sim_load(path: str | os.PathLike) -> Iterator[h5py.Dataset]:
+    """Open ``sim.h5`` and yield its validated ``/shell/load`` dataset, to read in blocks.
+
+    Rows are read with :func:`read_load_rows`; use :func:`read_sim_meta` for the metadata.
+    """
+    with open_stage_file(path, stages=(STAGE_SIMULATE,), required=SIM_FOR_SYNTH,
+                         what="simulation (from millac simulate)") as f:
+        yield f[SHELL_LOAD.path]
+
+
+def read_load_rows(ds: h5py.Dataset, start: int, stop: int, path) -> np.ndarray:
+    """Rows ``[start, stop)`` of ``/shell/load`` as float64 (n, n_bins); NaN is a SchemaError."""
+    rows = np.asarray(ds[start:stop], dtype=np.float64)
+    if rows.size and not np.all(np.isfinite(rows)):
+        bad = int(np.argwhere(~np.isfinite(rows))[0, 0]) + start
+        raise _fail(path, f"dataset /{SHELL_LOAD.path} holds NaN or infinite values (row {bad})")
+    return rows
+
+
+@dataclass(frozen=True)
+class SimEvents:
+    """The ``/events`` table of a ``sim.h5`` (1-D arrays of equal length) and ball data."""
+
+    fields: dict  #: name (:data:`EVENT_FIELDS`) -> ndarray (n_events,)
+    ball: np.ndarray | None  #: (n_events,) int, or None when the file lacks /events/ball
+    radius_m: np.ndarray | None  #: /balls/radius_m (n_balls,), or None
+    mass_kg: np.ndarray | None  #: /balls/mass_kg (n_balls,), or None
+    config_text: str | None  #: root attribute ``config`` (YAML), or None
+    path: str = ""
+
+
+def read_sim_events(path: str | os.PathLike) -> SimEvents:
+    """Read and validate ``/events/*`` (and ``/balls/*``, ``/events/ball`` where present)."""
+    with open_stage_file(path, stages=(STAGE_SIMULATE,), required=EVENTS,
+                         what="simulation (from millac simulate)") as f:
+        fields = {}
+        for name, spec in EVENTS.items():
+            a = np.asarray(f[name])
+            fields[spec.path.split("/")[-1]] = _finite(
+                a.astype(np.float64) if a.dtype.kind == "f" else a, path, name)
+        n = {k: v.shape[0] for k, v in fields.items()}
+        if len(set(n.values())) > 1:
+            raise _fail(path, f"the /events datasets have different lengths {n}; they must be equal")
+        n_ev = fields["t_s"].shape[0]
+        ball = None
+        if EVENTS_BALL.path in f:
+            ball = np.asarray(check_dataset(f, EVENTS_BALL, path)).astype(np.int64)
+            if ball.shape[0] != n_ev:
+                raise _fail(path, f"dataset /{EVENTS_BALL.path} has {ball.shape[0]} entries for "
+                            f"{n_ev} events")
+        balls = {}
+        for spec in (BALLS_RADIUS, BALLS_MASS):
+            if spec.path in f:
+                balls[spec.path] = _finite(np.asarray(check_dataset(f, spec, path),
+                                                      dtype=np.float64), path, spec.path)
+        if ball is not None and ball.size:
+            n_balls = min((v.shape[0] for v in balls.values()), default=0)
+            if ball.min() < 0 or ball.max() >= n_balls:
+                raise _fail(path, f"dataset /{EVENTS_BALL.path} holds index {int(ball.max())} "
+                            f"(or {int(ball.min())}); /balls/* hold {n_balls} balls")
+        cfg = _attr_str(f.attrs.get("config"))
+    return SimEvents(fields, ball, balls.get(BALLS_RADIUS.path), balls.get(BALLS_MASS.path), cfg,
+                     str(path))
+
+
+def read_sim_config_text(path: str | os.PathLike) -> str | None:
+    """The root attribute ``config`` (YAML text of the simulate config) of a sim.h5, or None."""
+    with open_stage_file(path, stages=(STAGE_SIMULATE,), what="simulation") as f:
+        return _attr_str(f.attrs.get("config"))
+
+
+@contextlib.contextmanager
+def signal_writer(
+    path: str | os.PathLike, n_mics: int, n_samples: int, mic_theta_deg, sample_rate_hz: float,
+    *, t0_s: float, mill_speed_rpm: float, lifter_count: int, force: bool = False,
+    inputs: Mapping[str, str | os.PathLike] | None = None, config_text: str | None = None,
+    attrs: Mapping[str, object] | None = None, chunk: int = 1 << 16,
+) -> Iterator[tuple[h5py.File, h5py.Dataset]]:
+    """Write ``signal.h5`` block by block: yields the file and ``/signal/pressure_pa``.
+
+    The dataset is float32 (n_mics, n_samples), chunked along time, filled with zeros
+    until written (``ds[:, k0:k1] = block``). Atomic and stamped as :func:`stage_writer`.
+    """
+    with stage_writer(
+        path, STAGE_SYNTH, force=force, inputs=inputs, config_text=config_text,
+        attrs={"sample_rate_hz": float(sample_rate_hz), "mill_speed_rpm": float(mill_speed_rpm),
+               "lifter_count": int(lifter_count), **(attrs or {})},
+    ) as f:
+        shape = (int(n_mics), int(n_samples))
+        chunks = (1, max(1, min(int(chunk), shape[1]))) if shape[1] > 0 else None
+        ds = f.create_dataset(SIGNAL_PRESSURE.path, shape=shape, dtype=np.float32,
+                              chunks=chunks, fillvalue=0.0)
+        ds.attrs["unit"] = SIGNAL_PRESSURE.unit
+        write_dataset(f, SIGNAL_MIC, np.atleast_1d(np.asarray(mic_theta_deg, dtype=np.float64)))
+        f["signal"].attrs["t0_s"] = float(t0_s)
+        yield f, ds

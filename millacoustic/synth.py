@@ -1,7 +1,251 @@
-"""Placeholder: the synth stage is being built."""
+"""``millac synth``: shell forces x impulse-response bank -> on-shell pressure (signal.h5).
 
-from .errors import MillacError
+Eq. 17 of Hosseini et al. (2011), ``A(t) = sum_i f_i h(phi_i, t - t_i)``, for a microphone
+that turns with the shell, so that each bin's relative angle ``phi`` is fixed. The numerics
+live in :mod:`millacoustic.synthesis`; this module reads the files, chooses the force model
+and the quasi-static treatment, and writes ``signal.h5`` (and a WAV) block by block.
+Method and choices: ``docs/synth.md``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from . import schema
+from .config import SPEC, _section
+from .errors import ConfigError, ParameterError, SchemaError
+from .synthesis.engine import bank_kernels, run_blocks
+from .synthesis.project import bank_weights
+from .synthesis.pulses import (
+    Collisions,
+    PulseSource,
+    default_max_contact_s,
+    effective_modulus_pa,
+    hertz_contact_time_s,
+    nearest_bin,
+)
+from .synthesis.resample import BlockResampler, rational_ratio, resampled_length
+from .synthesis.wav import write_wav
+
+log = logging.getLogger("millac")
+
+PULSES = ("load", "impulse", "hertz")
+QUASI_STATIC = ("remove", "keep")
 
 
-def synth(*args, **kwargs):
-    raise MillacError("synth is not implemented yet")
+def synth(
+    sim: Path,
+    bank: Path,
+    output: Path,
+    *,
+    mic_theta_deg: list[float] | None = None,
+    pulse: str = "load",
+    wav: Path | None = None,
+    force: bool = False,
+    quasi_static: str = "remove",
+    max_contact_s: float | None = None,
+    n_fft: int | None = None,
+) -> dict:
+    """Synthesise the on-shell pressure of ``sim`` through ``bank`` and write ``output``.
+
+    Parameters
+    ----------
+    sim : path
+        ``sim.h5`` (STAGES.md: at least ``/shell/load``, ``/shell/bin_deg`` and the root
+        attributes ``mill_speed_rpm``, ``lifter_count``; ``/events/*`` for the pulse models).
+    bank : path
+        ``bank.h5`` from ``millac fit-tf``.
+    output : path
+        ``signal.h5`` to write (refused if it exists, unless ``force``).
+    mic_theta_deg : list of float, optional
+        Mill-frame microphone angles, degrees. Default: ``/microphones/theta_deg`` of
+        ``sim``, else the ``microphones.theta_deg`` of its config, else 7.5.
+    pulse : {"load", "impulse", "hertz"}
+        Force model: the DEM load field; each collision of ``/events`` as its impulse
+        (Eq. 6); or as a Hertz pulse of the same impulse (``docs/synth.md``).
+    wav : path, optional
+        Also write the first microphone as a normalised 16-bit WAV.
+    force : bool
+        Overwrite existing outputs.
+    quasi_static : {"remove", "keep"}
+        ``"remove"`` (default): zero-phase high-pass at the bank's ``band_hz[0]``, because a
+        hammer-measured (AC-coupled) response cannot carry the weight of the charge turning
+        with the shell. ``"keep"``: exactly the STAGES.md formula.
+    max_contact_s : float, optional
+        Pulse models: longer contacts are the charge riding the shell and are left out.
+        Default: 4 times the median event duration.
+    n_fft : int, optional
+        FFT block length (memory ~ ``n_fft (n_bins + 3 n_mics n_angles)`` float64).
+
+    Returns
+    -------
+    dict
+        Summary for the command line (samples, duration, microphones, peak and RMS
+        pressure, what the quasi-static filter and the pulse model did, wall time).
+    """
+    t_start = time.perf_counter()
+    if pulse not in PULSES:
+        raise ParameterError(f"pulse={pulse!r}; expected one of {list(PULSES)}")
+    if quasi_static not in QUASI_STATIC:
+        raise ParameterError(f"quasi_static={quasi_static!r}; expected one of {list(QUASI_STATIC)}")
+    schema.check_output(output, force)
+    if wav is not None:
+        schema.check_output(wav, force)
+    meta = schema.read_sim_meta(sim)
+    bk = schema.read_bank(bank)
+    if not meta.complete:
+        log.warning("%s: the simulation is marked incomplete (interrupted); using what it holds", sim)
+    config_text = schema.read_sim_config_text(sim)
+    mics = _microphones(mic_theta_deg, meta, config_text, sim)
+    fs = bk.sample_rate_hz
+    weights = bank_weights(meta.bin_deg, bk.phi_deg, mics)
+
+    hp = float(bk.band_hz[0]) if quasi_static == "remove" else None
+    if hp is not None and hp <= 0:
+        log.info("%s: band_hz[0] = %g Hz: no quasi-static component to remove", bank, hp)
+        hp = None
+    if hp is not None and hp >= 0.5 * fs:
+        raise SchemaError(f"{bank}: /bank/band_hz[0] = {hp} Hz is above the Nyquist frequency "
+                          f"{0.5 * fs} Hz of the bank")
+    kernels, delay = bank_kernels(bk.ir, fs, hp)
+
+    up, down = rational_ratio(meta.sample_rate_hz, fs)
+    n_out = resampled_length(meta.n_samples, up, down)
+    summary: dict = {"pulse": pulse}
+    stats = _Stats(len(mics))
+    attrs = {"pulse": pulse, "quasi_static": quasi_static,
+             "quasi_static_highpass_hz": hp if hp is not None else 0.0,
+             "load_rate_hz": meta.sample_rate_hz, "resample_up": up, "resample_down": down}
+    with schema.signal_writer(
+        output, len(mics), n_out, mics, fs, t0_s=meta.t0_s, mill_speed_rpm=meta.mill_speed_rpm,
+        lifter_count=meta.lifter_count, force=force, inputs={"sim": sim, "bank": bank},
+        attrs=attrs,
+    ) as (_f, ds):
+
+        def sink(i0: int, y: np.ndarray) -> None:
+            ds[:, i0 : i0 + len(y)] = y.T.astype(np.float32)
+            stats.add(y)
+
+        if pulse == "load":
+            with schema.open_sim_load(sim) as load_ds:
+                rs = BlockResampler(load_ds, up, down,
+                                    read=lambda a, lo, hi: schema.read_load_rows(a, lo, hi, sim))
+                run_blocks(rs.block, n_out, weights, kernels, delay, sink, n_fft=n_fft)
+        else:
+            col, used, skipped, max_c = _collisions(sim, pulse, meta.bin_deg, max_contact_s)
+            summary.update(events_used=used, events_skipped_long_contacts=skipped,
+                           max_contact_s=max_c)
+            src = PulseSource(col, meta.bin_deg.size, fs, meta.t0_s, n_out)
+            run_blocks(src.block, n_out, weights, kernels, delay, sink, n_fft=n_fft)
+        if wav is not None:
+            scale = write_wav(wav, lambda k0, k1: ds[0, k0:k1], n_out, fs, float(stats.peak[0]),
+                              force=force)
+            summary.update(wav=str(wav), wav_pa_per_count=scale)
+
+    summary = {
+        "output": str(output), "microphones_deg": ", ".join(f"{m:g}" for m in mics),
+        "samples": n_out, "duration_s": n_out / fs, "sample_rate_hz": fs,
+        "load_rate_hz": meta.sample_rate_hz,
+        "resampling": "none" if up == down else f"x {up}/{down} (polyphase)",
+        "quasi_static": f"removed below {hp:g} Hz" if hp is not None else "kept",
+        "peak_pa": float(stats.peak.max()) if n_out else 0.0,
+        "rms_pa_mic0": stats.rms(n_out),
+        **summary,
+        "wall_s": time.perf_counter() - t_start,
+    }
+    return summary
+
+
+class _Stats:
+    """Running peak and sum of squares per microphone."""
+
+    def __init__(self, n_mics: int):
+        self.peak = np.zeros(n_mics)
+        self.sumsq = np.zeros(n_mics)
+
+    def add(self, y: np.ndarray) -> None:
+        if len(y):
+            self.peak = np.maximum(self.peak, np.abs(y).max(axis=0))
+            self.sumsq += np.einsum("km,km->m", y, y)
+
+    def rms(self, n: int) -> float:
+        return float(math.sqrt(self.sumsq[0] / n)) if n else 0.0
+
+
+def _microphones(given, meta: schema.SimMeta, config_text: str | None, sim) -> np.ndarray:
+    """Microphone angles: the argument, else sim.h5's /microphones, else its config, else 7.5."""
+    if given:
+        mics = np.asarray(given, dtype=np.float64)
+        if not np.all(np.isfinite(mics)):
+            raise ParameterError(f"--mic-theta-deg {mics.tolist()}: angles must be finite")
+        return np.mod(mics, 360.0)
+    if meta.mic_theta_deg is not None and meta.mic_theta_deg.size:
+        return np.mod(meta.mic_theta_deg, 360.0)
+    raw = _config_section(config_text, "microphones", sim)
+    theta = raw.get("theta_deg", SPEC["microphones"]["theta_deg"].default)
+    try:
+        mics = np.atleast_1d(np.asarray(theta, dtype=np.float64))
+    except (TypeError, ValueError):
+        raise ConfigError(f"{sim}: config microphones.theta_deg = {theta!r}; expected angles "
+                          "in degrees") from None
+    if mics.size == 0 or not np.all(np.isfinite(mics)):
+        raise ConfigError(f"{sim}: config microphones.theta_deg = {theta!r}; need finite angles")
+    return np.mod(mics, 360.0)
+
+
+def _config_section(config_text: str | None, name: str, sim) -> dict:
+    """One section of the YAML config stored in sim.h5 (empty when there is none)."""
+    if not config_text:
+        return {}
+    try:
+        data = yaml.safe_load(config_text)
+    except yaml.YAMLError as exc:
+        raise SchemaError(f"{sim}: root attribute 'config' is not valid YAML ({exc})") from None
+    section = data.get(name) if isinstance(data, dict) else None
+    return section if isinstance(section, dict) else {}
+
+
+def _collisions(sim: os.PathLike, pulse: str, bin_deg: np.ndarray, max_contact_s: float | None):
+    """The collisions of ``/events`` for a pulse model; (Collisions, used, skipped, cutoff)."""
+    ev = schema.read_sim_events(sim)
+    f = ev.fields
+    dur = f["duration_s"]
+    cut = default_max_contact_s(dur) if max_contact_s is None else float(max_contact_s)
+    if not cut > 0:
+        raise ParameterError(f"max_contact_s={max_contact_s} must be positive")
+    keep = dur <= cut
+    n_skip = int(np.count_nonzero(~keep))
+    if n_skip:
+        log.info("%s: %d of %d events last longer than %.3g s (the charge riding the shell): "
+                 "left out of the %s model", sim, n_skip, dur.size, cut, pulse)
+    contact = None
+    if pulse == "hertz":
+        mass, radius = _ball_properties(ev, keep)
+        mat = _section(f"{sim}: config", "materials",
+                       _config_section(ev.config_text, "materials", sim), SPEC["materials"])
+        e_star = effective_modulus_pa(mat["ball_youngs_modulus_pa"], mat["ball_poisson_ratio"],
+                                      mat["shell_youngs_modulus_pa"], mat["shell_poisson_ratio"])
+        contact = hertz_contact_time_s(mass, radius, f["normal_speed_m_s"][keep], e_star)
+    col = Collisions(t_s=f["t_s"][keep], bin_index=nearest_bin(f["theta_deg"][keep], bin_deg),
+                     impulse_n_s=f["impulse_n_s"][keep], contact_s=contact)
+    return col, int(np.count_nonzero(keep)), n_skip, cut
+
+
+def _ball_properties(ev: schema.SimEvents, keep: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mass (kg) and radius (m) of the ball of each kept event."""
+    if ev.radius_m is None or ev.mass_kg is None or ev.radius_m.size == 0:
+        raise SchemaError(f"{ev.path}: --pulse hertz needs the balls' size and mass: datasets "
+                          "/balls/radius_m and /balls/mass_kg are missing")
+    if ev.ball is not None:
+        return ev.mass_kg[ev.ball[keep]], ev.radius_m[ev.ball[keep]]
+    n = int(np.count_nonzero(keep))
+    log.info("%s: no /events/ball; using the mean ball (r = %.4g m, m = %.4g kg)", ev.path,
+             ev.radius_m.mean(), ev.mass_kg.mean())
+    return np.full(n, ev.mass_kg.mean()), np.full(n, ev.radius_m.mean())

@@ -1,0 +1,167 @@
+"""The block loop of Eq. 17 and :func:`synthesize`, its array-level entry point.
+
+For microphone ``m`` (STAGES.md, default path)::
+
+    p_m[k] = sum_j sum_n load[n, j] (1 / fs) h(phi_mj, k - n),  phi_mj = (bin_deg[j] - theta_m) mod 360
+
+computed as ``sum_a (load @ W_m)[:, a] * (h_a / fs)`` (:mod:`.project`), block by block
+(:class:`.convolve.OverlapAdd`), with the load field resampled to the bank's rate on the fly
+(:class:`.resample.BlockResampler`). The output has the load field's length (at the bank's
+rate) and start time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from ..errors import ParameterError
+from .convolve import OverlapAdd, highpass_kernels
+from .project import bank_weights
+from .resample import BlockResampler, rational_ratio
+
+#: ``source(k0, k1) -> ndarray (k1 - k0, n_bins)``: force per bin at the bank's rate, N
+Source = Callable[[int, int], np.ndarray]
+#: ``sink(i0, y)`` receives output samples ``i0 .. i0 + len(y) - 1``, ``y`` (m, n_mics), Pa
+Sink = Callable[[int, np.ndarray], None]
+
+
+def bank_kernels(ir: np.ndarray, fs_hz: float, highpass_hz: float | None) -> tuple[np.ndarray, int]:
+    """Convolution kernels ``h_a / fs`` (optionally zero-phase high-passed) and their delay.
+
+    Parameters
+    ----------
+    ir : ndarray, shape (n_angles, n_taps)
+        Bank impulse responses, Pa/(N s).
+    fs_hz : float
+        Bank sample rate, Hz.
+    highpass_hz : float or None
+        Cut-off of the quasi-static filter (:func:`.convolve.highpass_kernels`); ``None``
+        or 0 keeps the exact STAGES.md formula.
+
+    Returns
+    -------
+    kernels : ndarray, shape (n_angles, n_k)
+        Pa/N per sample.
+    delay : int
+        Kernel sample ``delay`` is lag 0.
+    """
+    k = np.asarray(ir, dtype=np.float64) / fs_hz
+    if highpass_hz:
+        return highpass_kernels(k, highpass_hz, fs_hz)
+    return k, 0
+
+
+def run_blocks(
+    source: Source, n_out: int, weights: np.ndarray, kernels: np.ndarray, delay: int, sink: Sink,
+    *, n_fft: int | None = None,
+) -> None:
+    """Stream ``n_out`` samples of ``sum_a (source @ W_m)[:, a] * kernels[a]`` into ``sink``.
+
+    Parameters
+    ----------
+    source : Source
+        Force per bin at the bank's rate, read in blocks of ``block_len`` samples.
+    n_out : int
+        Samples of the source and of the output.
+    weights : ndarray, shape (n_mics, n_bins, n_angles)
+        :func:`.project.bank_weights`.
+    kernels : ndarray, shape (n_angles, n_k)
+        :func:`bank_kernels`.
+    delay : int
+        Output sample ``i`` is convolution sample ``i + delay`` (``0 <= delay < n_k``).
+    sink : Sink
+        Receives the output in order, in blocks.
+    n_fft : int, optional
+        FFT length (:func:`.convolve.fft_length` by default).
+    """
+    n_mics, n_bins, n_angles = weights.shape
+    oa = OverlapAdd(kernels, n_mics, n_fft=n_fft)
+    if not 0 <= delay < oa.n_k:
+        raise ParameterError(f"delay={delay} must lie in [0, {oa.n_k})")
+    w_cat = np.ascontiguousarray(weights.transpose(1, 0, 2).reshape(n_bins, n_mics * n_angles))
+    done = 0  # convolution samples produced so far
+
+    def emit(y: np.ndarray) -> None:
+        nonlocal done
+        i0 = done - delay
+        a, b = max(0, -i0), min(len(y), n_out - i0)
+        if b > a:
+            sink(i0 + a, y[a:b])
+        done += len(y)
+
+    for k0 in range(0, n_out, oa.block_len):
+        x = source(k0, min(k0 + oa.block_len, n_out))
+        if x.shape[1] != n_bins:
+            raise ParameterError(f"source block has {x.shape[1]} bins; expected {n_bins}")
+        emit(oa.push((x @ w_cat).reshape(len(x), n_mics, n_angles)))
+        if done - delay >= n_out:
+            return
+    if n_out > 0:
+        emit(oa.flush())
+
+
+def synthesize(
+    load: np.ndarray,
+    bin_deg: np.ndarray,
+    load_rate_hz: float,
+    ir: np.ndarray,
+    phi_deg: np.ndarray,
+    bank_rate_hz: float,
+    mic_theta_deg,
+    *,
+    highpass_hz: float | None = None,
+    n_fft: int | None = None,
+) -> np.ndarray:
+    """On-shell pressure of a load field (Eq. 17); a wrapper around :func:`run_blocks`.
+
+    Parameters
+    ----------
+    load : ndarray, shape (n_samples, n_bins)
+        Radial force on the shell per mill-frame bin, N, at ``load_rate_hz``.
+    bin_deg : ndarray, shape (n_bins,)
+        Bin-centre theta, degrees.
+    load_rate_hz : float
+        Sample rate of ``load``, Hz. If it differs from ``bank_rate_hz`` the load is
+        resampled (polyphase, anti-aliased: :mod:`.resample`).
+    ir : ndarray, shape (n_angles, n_taps)
+        Bank impulse responses, Pa/(N s); tap 0 at the impulse.
+    phi_deg : ndarray, shape (n_angles,)
+        Bank angles, ascending in [0, 360), degrees.
+    bank_rate_hz : float
+        Bank sample rate, Hz.
+    mic_theta_deg : float or sequence of float (n_mics,)
+        Mill-frame microphone positions, degrees.
+    highpass_hz : float, optional
+        Remove the load's content below this frequency with the zero-phase high-pass of
+        :func:`.convolve.highpass_kernels` (``synth`` passes the bank's ``band_hz[0]``).
+        ``None`` (default): exactly the STAGES.md formula.
+    n_fft : int, optional
+        FFT block length; the result does not depend on it (to rounding).
+
+    Returns
+    -------
+    ndarray, shape (n_mics, n_out), float64
+        Pressure, Pa, ``n_out = ceil(n_samples bank_rate_hz / load_rate_hz)``; sample ``k``
+        at the load's ``t0 + k / bank_rate_hz``.
+    """
+    x = np.asarray(load)
+    if x.ndim != 2:
+        raise ParameterError(f"load has shape {x.shape}; expected (n_samples, n_bins)")
+    if not np.all(np.isfinite(x)):
+        raise ParameterError("load holds NaN or infinite values")
+    mics = np.atleast_1d(np.asarray(mic_theta_deg, dtype=np.float64))
+    weights = bank_weights(bin_deg, phi_deg, mics)
+    if weights.shape[1] != x.shape[1]:
+        raise ParameterError(f"bin_deg has {weights.shape[1]} entries for {x.shape[1]} load columns")
+    up, down = rational_ratio(load_rate_hz, bank_rate_hz)
+    rs = BlockResampler(x, up, down)
+    kernels, delay = bank_kernels(ir, bank_rate_hz, highpass_hz)
+    out = np.zeros((mics.size, rs.n_out))
+
+    def sink(i0: int, y: np.ndarray) -> None:
+        out[:, i0 : i0 + len(y)] = y.T
+
+    run_blocks(rs.block, rs.n_out, weights, kernels, delay, sink, n_fft=n_fft)
+    return out
