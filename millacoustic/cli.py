@@ -180,10 +180,18 @@ def fit_tf(ctx, hammer: Path, output: Path, ir_length_s: float | None, regularis
               show_default=True, help="Force model: the DEM load field, impulses, or Hertz pulses.")
 @click.option("--wav", type=click.Path(path_type=Path), default=None,
               help="Also write a normalised 16-bit WAV (first microphone) to listen to.")
+@click.option("--quasi-static", "quasi_static", type=click.Choice(["remove", "keep"]),
+              default="remove", show_default=True,
+              help="remove: zero-phase high-pass at the bank's band_hz[0] (the hammer-measured "
+                   "response cannot carry the charge's turning weight); keep: exactly the "
+                   "STAGES.md formula.")
+@click.option("--max-contact-s", type=float, default=None,
+              help="Pulse models: longer contacts are the charge riding the shell and are "
+                   "left out [default: 4 x the median event duration].")
 @force_opt
 @click.pass_context
 def synth(ctx, sim: Path, bank: Path, output: Path, mic_theta_deg: tuple[float, ...], pulse: str,
-          wav: Path | None, force: bool) -> None:
+          wav: Path | None, quasi_static: str, max_contact_s: float | None, force: bool) -> None:
     """Shell forces x impulse-response bank -> on-shell pressure (signal.h5).
 
     \b
@@ -191,11 +199,12 @@ def synth(ctx, sim: Path, bank: Path, output: Path, mic_theta_deg: tuple[float, 
       millac synth sim.h5 bank.h5 -o signal.h5
       millac synth sim.h5 bank.h5 -o signal.h5 --mic-theta-deg 0 --mic-theta-deg 90 --force
       millac synth sim.h5 bank.h5 -o hertz.h5 --pulse hertz --wav hertz.wav
+      millac synth sim.h5 bank.h5 -o exact.h5 --quasi-static keep
     """
     from .synth import synth as run
 
     summary = run(sim, bank, output, mic_theta_deg=list(mic_theta_deg) or None, pulse=pulse,
-                  wav=wav, force=force)
+                  wav=wav, force=force, quasi_static=quasi_static, max_contact_s=max_contact_s)
     log.info("wrote %s", output)
     _echo_summary(summary, ctx)
 

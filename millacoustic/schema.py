@@ -647,7 +647,8 @@ def read_sim_events(path: str | os.PathLike) -> SimEvents:
                 a.astype(np.float64) if a.dtype.kind == "f" else a, path, name)
         n = {k: v.shape[0] for k, v in fields.items()}
         if len(set(n.values())) > 1:
-            raise _fail(path, f"the /events datasets have different lengths {n}; they must be equal")
+            raise _fail(path, f"the /events datasets have different lengths {n}; "
+                        "they must be equal")
         n_ev = fields["t_s"].shape[0]
         ball = None
         if EVENTS_BALL.path in f:

@@ -101,7 +101,9 @@ def synth(
     meta = schema.read_sim_meta(sim)
     bk = schema.read_bank(bank)
     if not meta.complete:
-        log.warning("%s: the simulation is marked incomplete (interrupted); using what it holds", sim)
+        log.warning(
+            "%s: the simulation is marked incomplete (interrupted); using what it holds", sim
+        )
     config_text = schema.read_sim_config_text(sim)
     mics = _microphones(mic_theta_deg, meta, config_text, sim)
     fs = bk.sample_rate_hz
@@ -112,20 +114,35 @@ def synth(
         log.info("%s: band_hz[0] = %g Hz: no quasi-static component to remove", bank, hp)
         hp = None
     if hp is not None and hp >= 0.5 * fs:
-        raise SchemaError(f"{bank}: /bank/band_hz[0] = {hp} Hz is above the Nyquist frequency "
-                          f"{0.5 * fs} Hz of the bank")
+        raise SchemaError(
+            f"{bank}: /bank/band_hz[0] = {hp} Hz is above the Nyquist frequency "
+            f"{0.5 * fs} Hz of the bank"
+        )
     kernels, delay = bank_kernels(bk.ir, fs, hp)
 
     up, down = rational_ratio(meta.sample_rate_hz, fs)
     n_out = resampled_length(meta.n_samples, up, down)
     summary: dict = {"pulse": pulse}
     stats = _Stats(len(mics))
-    attrs = {"pulse": pulse, "quasi_static": quasi_static,
-             "quasi_static_highpass_hz": hp if hp is not None else 0.0,
-             "load_rate_hz": meta.sample_rate_hz, "resample_up": up, "resample_down": down}
+    attrs = {
+        "pulse": pulse,
+        "quasi_static": quasi_static,
+        "quasi_static_highpass_hz": hp if hp is not None else 0.0,
+        "load_rate_hz": meta.sample_rate_hz,
+        "resample_up": up,
+        "resample_down": down,
+    }
     with schema.signal_writer(
-        output, len(mics), n_out, mics, fs, t0_s=meta.t0_s, mill_speed_rpm=meta.mill_speed_rpm,
-        lifter_count=meta.lifter_count, force=force, inputs={"sim": sim, "bank": bank},
+        output,
+        len(mics),
+        n_out,
+        mics,
+        fs,
+        t0_s=meta.t0_s,
+        mill_speed_rpm=meta.mill_speed_rpm,
+        lifter_count=meta.lifter_count,
+        force=force,
+        inputs={"sim": sim, "bank": bank},
         attrs=attrs,
     ) as (_f, ds):
 
@@ -135,23 +152,40 @@ def synth(
 
         if pulse == "load":
             with schema.open_sim_load(sim) as load_ds:
-                rs = BlockResampler(load_ds, up, down,
-                                    read=lambda a, lo, hi: schema.read_load_rows(a, lo, hi, sim))
+                rs = BlockResampler(
+                    load_ds, up, down, read=lambda a, lo, hi: schema.read_load_rows(a, lo, hi, sim)
+                )
                 run_blocks(rs.block, n_out, weights, kernels, delay, sink, n_fft=n_fft)
         else:
             col, used, skipped, max_c = _collisions(sim, pulse, meta.bin_deg, max_contact_s)
-            summary.update(events_used=used, events_skipped_long_contacts=skipped,
-                           max_contact_s=max_c)
+            outside = np.count_nonzero((col.t_s < meta.t0_s) | (col.t_s >= meta.t0_s + n_out / fs))
+            if outside:
+                log.warning(
+                    "%s: %d of %d events lie outside the load field's time span "
+                    "[%.6g, %.6g) s and are not heard",
+                    sim,
+                    outside,
+                    used,
+                    meta.t0_s,
+                    meta.t0_s + n_out / fs,
+                )
+            summary.update(
+                events_used=used, events_skipped_long_contacts=skipped, max_contact_s=max_c
+            )
             src = PulseSource(col, meta.bin_deg.size, fs, meta.t0_s, n_out)
             run_blocks(src.block, n_out, weights, kernels, delay, sink, n_fft=n_fft)
         if wav is not None:
-            scale = write_wav(wav, lambda k0, k1: ds[0, k0:k1], n_out, fs, float(stats.peak[0]),
-                              force=force)
+            scale = write_wav(
+                wav, lambda k0, k1: ds[0, k0:k1], n_out, fs, float(stats.peak[0]), force=force
+            )
             summary.update(wav=str(wav), wav_pa_per_count=scale)
 
     summary = {
-        "output": str(output), "microphones_deg": ", ".join(f"{m:g}" for m in mics),
-        "samples": n_out, "duration_s": n_out / fs, "sample_rate_hz": fs,
+        "output": str(output),
+        "microphones_deg": ", ".join(f"{m:g}" for m in mics),
+        "samples": n_out,
+        "duration_s": n_out / fs,
+        "sample_rate_hz": fs,
         "load_rate_hz": meta.sample_rate_hz,
         "resampling": "none" if up == down else f"x {up}/{down} (polyphase)",
         "quasi_static": f"removed below {hp:g} Hz" if hp is not None else "kept",
@@ -193,8 +227,9 @@ def _microphones(given, meta: schema.SimMeta, config_text: str | None, sim) -> n
     try:
         mics = np.atleast_1d(np.asarray(theta, dtype=np.float64))
     except (TypeError, ValueError):
-        raise ConfigError(f"{sim}: config microphones.theta_deg = {theta!r}; expected angles "
-                          "in degrees") from None
+        raise ConfigError(
+            f"{sim}: config microphones.theta_deg = {theta!r}; expected angles in degrees"
+        ) from None
     if mics.size == 0 or not np.all(np.isfinite(mics)):
         raise ConfigError(f"{sim}: config microphones.theta_deg = {theta!r}; need finite angles")
     return np.mod(mics, 360.0)
@@ -223,29 +258,54 @@ def _collisions(sim: os.PathLike, pulse: str, bin_deg: np.ndarray, max_contact_s
     keep = dur <= cut
     n_skip = int(np.count_nonzero(~keep))
     if n_skip:
-        log.info("%s: %d of %d events last longer than %.3g s (the charge riding the shell): "
-                 "left out of the %s model", sim, n_skip, dur.size, cut, pulse)
+        log.info(
+            "%s: %d of %d events last longer than %.3g s (the charge riding the shell): "
+            "left out of the %s model",
+            sim,
+            n_skip,
+            dur.size,
+            cut,
+            pulse,
+        )
     contact = None
     if pulse == "hertz":
         mass, radius = _ball_properties(ev, keep)
-        mat = _section(f"{sim}: config", "materials",
-                       _config_section(ev.config_text, "materials", sim), SPEC["materials"])
-        e_star = effective_modulus_pa(mat["ball_youngs_modulus_pa"], mat["ball_poisson_ratio"],
-                                      mat["shell_youngs_modulus_pa"], mat["shell_poisson_ratio"])
+        mat = _section(
+            f"{sim}: config",
+            "materials",
+            _config_section(ev.config_text, "materials", sim),
+            SPEC["materials"],
+        )
+        e_star = effective_modulus_pa(
+            mat["ball_youngs_modulus_pa"],
+            mat["ball_poisson_ratio"],
+            mat["shell_youngs_modulus_pa"],
+            mat["shell_poisson_ratio"],
+        )
         contact = hertz_contact_time_s(mass, radius, f["normal_speed_m_s"][keep], e_star)
-    col = Collisions(t_s=f["t_s"][keep], bin_index=nearest_bin(f["theta_deg"][keep], bin_deg),
-                     impulse_n_s=f["impulse_n_s"][keep], contact_s=contact)
+    col = Collisions(
+        t_s=f["t_s"][keep],
+        bin_index=nearest_bin(f["theta_deg"][keep], bin_deg),
+        impulse_n_s=f["impulse_n_s"][keep],
+        contact_s=contact,
+    )
     return col, int(np.count_nonzero(keep)), n_skip, cut
 
 
 def _ball_properties(ev: schema.SimEvents, keep: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Mass (kg) and radius (m) of the ball of each kept event."""
     if ev.radius_m is None or ev.mass_kg is None or ev.radius_m.size == 0:
-        raise SchemaError(f"{ev.path}: --pulse hertz needs the balls' size and mass: datasets "
-                          "/balls/radius_m and /balls/mass_kg are missing")
+        raise SchemaError(
+            f"{ev.path}: --pulse hertz needs the balls' size and mass: datasets "
+            "/balls/radius_m and /balls/mass_kg are missing"
+        )
     if ev.ball is not None:
         return ev.mass_kg[ev.ball[keep]], ev.radius_m[ev.ball[keep]]
     n = int(np.count_nonzero(keep))
-    log.info("%s: no /events/ball; using the mean ball (r = %.4g m, m = %.4g kg)", ev.path,
-             ev.radius_m.mean(), ev.mass_kg.mean())
+    log.info(
+        "%s: no /events/ball; using the mean ball (r = %.4g m, m = %.4g kg)",
+        ev.path,
+        ev.radius_m.mean(),
+        ev.mass_kg.mean(),
+    )
     return np.full(n, ev.mass_kg.mean()), np.full(n, ev.radius_m.mean())

@@ -26,7 +26,11 @@ def naive_bank_response(ir: np.ndarray, phi_deg: np.ndarray, phi: float) -> np.n
 
 
 def naive_synth(
-    load: np.ndarray, bin_deg: np.ndarray, ir: np.ndarray, phi_deg: np.ndarray, fs: float,
+    load: np.ndarray,
+    bin_deg: np.ndarray,
+    ir: np.ndarray,
+    phi_deg: np.ndarray,
+    fs: float,
     mic_theta_deg,
 ) -> np.ndarray:
     """The direct double sum of STAGES.md, at the bank's rate::
@@ -47,8 +51,15 @@ def naive_synth(
 
 
 def naive_pulse_train(
-    t_s: np.ndarray, bin_index: np.ndarray, impulse: np.ndarray, n: int, n_bins: int, fs: float,
-    t0: float, shape_cdf=None, contact_s=None,
+    t_s: np.ndarray,
+    bin_index: np.ndarray,
+    impulse: np.ndarray,
+    n: int,
+    n_bins: int,
+    fs: float,
+    t0: float,
+    shape_cdf=None,
+    contact_s=None,
 ) -> np.ndarray:
     """Per-bin force of collisions, one event and one sample at a time.
 

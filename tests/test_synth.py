@@ -102,8 +102,9 @@ def test_overlap_add_equals_full_convolution(rng):
     k = rng.standard_normal((3, 40))
     x = rng.standard_normal((333, 2, 3))
     oa = OverlapAdd(k, 2, n_fft=64)
-    y = np.concatenate([oa.push(x[i : i + oa.block_len]) for i in range(0, 333, oa.block_len)]
-                       + [oa.flush()])
+    y = np.concatenate(
+        [oa.push(x[i : i + oa.block_len]) for i in range(0, 333, oa.block_len)] + [oa.flush()]
+    )
     ref = np.stack([sum(np.convolve(x[:, m, a], k[a]) for a in range(3)) for m in range(2)], 1)
     assert_allclose(y, ref, atol=1e-12)
 
@@ -140,9 +141,15 @@ BAD_ARRAYS = [
 
 @pytest.mark.parametrize("name,bad", BAD_ARRAYS, ids=[b[0] for b in BAD_ARRAYS])
 def test_ill_formed_arrays(name, bad):
-    args = dict(load=np.zeros((10, 2)), bin_deg=np.array([0.0, 180.0]), load_rate_hz=1000.0,
-                ir=np.ones((2, 4)), phi_deg=np.array([0.0, 90.0]), bank_rate_hz=1000.0,
-                mic_theta_deg=[0.0])
+    args = dict(
+        load=np.zeros((10, 2)),
+        bin_deg=np.array([0.0, 180.0]),
+        load_rate_hz=1000.0,
+        ir=np.ones((2, 4)),
+        phi_deg=np.array([0.0, 90.0]),
+        bank_rate_hz=1000.0,
+        mic_theta_deg=[0.0],
+    )
     args.update(bad)
     with pytest.raises(ParameterError):
         synthesize(**args)
@@ -180,7 +187,11 @@ def test_resampled_load_matches_load_at_bank_rate(rng):
     bins = np.array([0.0, 90.0, 180.0, 270.0])
     phi = np.array([0.0, 120.0, 240.0])
     taps = np.arange(400)
-    ir = rng.standard_normal((3, 1)) * np.exp(-taps / 80.0) * np.sin(2 * np.pi * 800.0 * taps / fs_hi)
+    ir = (
+        rng.standard_normal((3, 1))
+        * np.exp(-taps / 80.0)
+        * np.sin(2 * np.pi * 800.0 * taps / fs_hi)
+    )
     p_hi = synthesize(load_at(fs_hi), bins, fs_hi, ir, phi, fs_hi, 15.0)
     p_lo = synthesize(load_at(fs_lo), bins, fs_lo, ir, phi, fs_hi, 15.0)
     assert p_lo.shape == p_hi.shape
@@ -199,8 +210,9 @@ def test_highpass_removes_slow_load_and_keeps_band(rng):
     fast = np.sin(2 * np.pi * 3 * fc * t) + 0.5 * np.sin(2 * np.pi * 200.0 * t)
     ir = np.zeros((1, 1))
     ir[0, 0] = fs  # a unit pass-through: p = load
-    p = synthesize((slow + fast)[:, None], np.array([0.0]), fs, ir, np.array([0.0]), fs, 0.0,
-                   highpass_hz=fc)[0]
+    p = synthesize(
+        (slow + fast)[:, None], np.array([0.0]), fs, ir, np.array([0.0]), fs, 0.0, highpass_hz=fc
+    )[0]
     mid = slice(n // 4, 3 * n // 4)  # away from the ends of the finite record
     assert_allclose(p[mid], fast[mid], atol=2e-3 * np.abs(slow).max())
 
@@ -213,8 +225,9 @@ def test_highpass_on_kernels_equals_highpass_on_load(rng):
     d = (lp.size - 1) // 2
     # the centred filter also spreads the load d samples before t = 0: keep that part
     padded = np.concatenate([np.zeros((d, load.shape[1])), load])
-    hp_load = padded - np.stack([np.convolve(padded[:, j], lp)[d : d + len(padded)]
-                                 for j in range(load.shape[1])], 1)
+    hp_load = padded - np.stack(
+        [np.convolve(padded[:, j], lp)[d : d + len(padded)] for j in range(load.shape[1])], 1
+    )
     ref = naive_synth(hp_load, bins, ir, phi, fs, [3.0])[:, d:]
     got = synthesize(load, bins, fs, ir, phi, fs, [3.0], highpass_hz=fc, n_fft=512)
     assert_allclose(got, ref, atol=1e-9 * np.abs(ref).max())

@@ -71,15 +71,19 @@ class OverlapAdd:
         self.block_len = self.n_fft - self.n_k + 1
         if self.block_len < 1:
             raise ParameterError(f"n_fft={self.n_fft} is shorter than the kernels ({self.n_k})")
-        self._K = np.ascontiguousarray(scipy.fft.rfft(k, self.n_fft, axis=1).T)  # (n_freq, n_angles)
+        self._K = np.ascontiguousarray(
+            scipy.fft.rfft(k, self.n_fft, axis=1).T
+        )  # (n_freq, n_angles)
         self._tail = np.zeros((self.n_k - 1, self.n_mics))
 
     def push(self, x: np.ndarray) -> np.ndarray:
         """Convolve one block ``x`` (m, n_mics, n_angles); return its final (m, n_mics) samples."""
         m = x.shape[0]
         if m > self.block_len or x.shape[1:] != (self.n_mics, self.n_angles):
-            raise ParameterError(f"block of shape {x.shape}; expected (<= {self.block_len}, "
-                                 f"{self.n_mics}, {self.n_angles})")
+            raise ParameterError(
+                f"block of shape {x.shape}; expected (<= {self.block_len}, "
+                f"{self.n_mics}, {self.n_angles})"
+            )
         X = scipy.fft.rfft(x, self.n_fft, axis=0)
         Y = np.einsum("fma,fa->fm", X, self._K)
         y = scipy.fft.irfft(Y, self.n_fft, axis=0)[: m + self.n_k - 1]
@@ -101,8 +105,9 @@ def lowpass_fir(cutoff_hz: float, fs_hz: float) -> np.ndarray:
     beyond it.
     """
     if not (0.0 < cutoff_hz < 0.5 * fs_hz):
-        raise ParameterError(f"high-pass cut-off {cutoff_hz} Hz must lie in (0, {0.5 * fs_hz}) Hz "
-                             f"at fs = {fs_hz} Hz")
+        raise ParameterError(
+            f"high-pass cut-off {cutoff_hz} Hz must lie in (0, {0.5 * fs_hz}) Hz at fs = {fs_hz} Hz"
+        )
     n = int(np.ceil(HIGHPASS_PERIODS * fs_hz / cutoff_hz)) | 1
     return scipy.signal.firwin(n, cutoff_hz, fs=fs_hz, window="blackman")
 

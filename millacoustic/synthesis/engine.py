@@ -2,7 +2,8 @@
 
 For microphone ``m`` (STAGES.md, default path)::
 
-    p_m[k] = sum_j sum_n load[n, j] (1 / fs) h(phi_mj, k - n),  phi_mj = (bin_deg[j] - theta_m) mod 360
+    p_m[k] = sum_j sum_n load[n, j] (1 / fs) h(phi_mj, k - n)
+    phi_mj = (bin_deg[j] - theta_m) mod 360
 
 computed as ``sum_a (load @ W_m)[:, a] * (h_a / fs)`` (:mod:`.project`), block by block
 (:class:`.convolve.OverlapAdd`), with the load field resampled to the bank's rate on the fly
@@ -54,8 +55,14 @@ def bank_kernels(ir: np.ndarray, fs_hz: float, highpass_hz: float | None) -> tup
 
 
 def run_blocks(
-    source: Source, n_out: int, weights: np.ndarray, kernels: np.ndarray, delay: int, sink: Sink,
-    *, n_fft: int | None = None,
+    source: Source,
+    n_out: int,
+    weights: np.ndarray,
+    kernels: np.ndarray,
+    delay: int,
+    sink: Sink,
+    *,
+    n_fft: int | None = None,
 ) -> None:
     """Stream ``n_out`` samples of ``sum_a (source @ W_m)[:, a] * kernels[a]`` into ``sink``.
 
@@ -154,7 +161,9 @@ def synthesize(
     mics = np.atleast_1d(np.asarray(mic_theta_deg, dtype=np.float64))
     weights = bank_weights(bin_deg, phi_deg, mics)
     if weights.shape[1] != x.shape[1]:
-        raise ParameterError(f"bin_deg has {weights.shape[1]} entries for {x.shape[1]} load columns")
+        raise ParameterError(
+            f"bin_deg has {weights.shape[1]} entries for {x.shape[1]} load columns"
+        )
     up, down = rational_ratio(load_rate_hz, bank_rate_hz)
     rs = BlockResampler(x, up, down)
     kernels, delay = bank_kernels(ir, bank_rate_hz, highpass_hz)

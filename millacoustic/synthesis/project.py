@@ -52,9 +52,13 @@ def bank_weights(bin_deg: np.ndarray, phi_deg: np.ndarray, mic_theta_deg) -> np.
     if phi_bank.ndim != 1 or phi_bank.size == 0:
         raise ParameterError(f"phi_deg has shape {phi_bank.shape}; expected (n_angles,) >= 1")
     if np.any(np.diff(phi_bank) <= 0) or phi_bank[0] < 0 or phi_bank[-1] >= 360:
-        raise ParameterError(f"phi_deg = {phi_bank.tolist()} must be strictly ascending in [0, 360)")
+        raise ParameterError(
+            f"phi_deg = {phi_bank.tolist()} must be strictly ascending in [0, 360)"
+        )
     if bins.ndim != 1 or not np.all(np.isfinite(bins)):
-        raise ParameterError(f"bin_deg must be a 1-D array of finite angles, got shape {bins.shape}")
+        raise ParameterError(
+            f"bin_deg must be a 1-D array of finite angles, got shape {bins.shape}"
+        )
     if mics.ndim != 1 or mics.size == 0 or not np.all(np.isfinite(mics)):
         raise ParameterError(f"mic_theta_deg = {mics.tolist()}; expected one or more finite angles")
     n_a = phi_bank.size

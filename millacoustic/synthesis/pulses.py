@@ -40,7 +40,9 @@ MIN_SPEED_M_S = 1e-3
 MAX_CONTACT_MEDIANS = 4.0
 
 
-def effective_modulus_pa(e_ball_pa: float, nu_ball: float, e_wall_pa: float, nu_wall: float) -> float:
+def effective_modulus_pa(
+    e_ball_pa: float, nu_ball: float, e_wall_pa: float, nu_wall: float
+) -> float:
     """``E* = 1 / ((1 - nu_b^2) / E_b + (1 - nu_w^2) / E_w)``, Pa."""
     return 1.0 / ((1.0 - nu_ball**2) / e_ball_pa + (1.0 - nu_wall**2) / e_wall_pa)
 
@@ -52,15 +54,24 @@ def _hertz_shape() -> tuple[np.ndarray, np.ndarray, float]:
     Returns the grid ``u = tau / tau_c`` in [0, 1], the normalised force CDF on it and
     ``tau_c``.
     """
+
     def rhs(_t, y):
-        return [y[1], -max(y[0], 0.0) ** 1.5]
+        return [y[1], -(max(y[0], 0.0) ** 1.5)]
 
     def end(_t, y):
         return y[0]
 
     end.terminal, end.direction = True, -1
-    sol = scipy.integrate.solve_ivp(rhs, (0.0, 10.0), [0.0, 1.0], events=end, dense_output=True,
-                                    rtol=1e-12, atol=1e-14, method="DOP853")
+    sol = scipy.integrate.solve_ivp(
+        rhs,
+        (0.0, 10.0),
+        [0.0, 1.0],
+        events=end,
+        dense_output=True,
+        rtol=1e-12,
+        atol=1e-14,
+        method="DOP853",
+    )
     tau_c = float(sol.t_events[0][0])
     u = np.linspace(0.0, 1.0, 4097)
     f = np.maximum(sol.sol(u * tau_c)[0], 0.0) ** 1.5
@@ -126,8 +137,13 @@ class Collisions:
 
 def nearest_bin(theta_deg: np.ndarray, bin_deg: np.ndarray) -> np.ndarray:
     """Index of the bin centre nearest to each ``theta_deg``, periodically over 360 degrees."""
-    d = np.mod(np.asarray(theta_deg, dtype=np.float64)[:, None] - np.asarray(bin_deg)[None, :]
-               + 180.0, 360.0) - 180.0
+    d = (
+        np.mod(
+            np.asarray(theta_deg, dtype=np.float64)[:, None] - np.asarray(bin_deg)[None, :] + 180.0,
+            360.0,
+        )
+        - 180.0
+    )
     return np.argmin(np.abs(d), axis=1)
 
 

@@ -24,8 +24,14 @@ FULL_SCALE = 0.98
 
 
 def write_wav(
-    path: str | os.PathLike, read: Callable[[int, int], np.ndarray], n_samples: int,
-    sample_rate_hz: float, peak: float, *, force: bool = False, block: int = 1 << 16,
+    path: str | os.PathLike,
+    read: Callable[[int, int], np.ndarray],
+    n_samples: int,
+    sample_rate_hz: float,
+    peak: float,
+    *,
+    force: bool = False,
+    block: int = 1 << 16,
 ) -> float:
     """Write ``read(k0, k1)`` (1-D blocks, Pa) as a mono 16-bit WAV, normalised by ``peak``.
 
