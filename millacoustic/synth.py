@@ -22,7 +22,7 @@ from . import schema
 from .config import SPEC, _section
 from .errors import ConfigError, ParameterError, SchemaError
 from .synthesis.engine import bank_kernels, run_blocks
-from .synthesis.project import bank_weights
+from .synthesis.project import bank_weights, projector
 from .synthesis.pulses import (
     Collisions,
     PulseSource,
@@ -107,7 +107,7 @@ def synth(
     config_text = schema.read_sim_config_text(sim)
     mics = _microphones(mic_theta_deg, meta, config_text, sim)
     fs = bk.sample_rate_hz
-    weights = bank_weights(meta.bin_deg, bk.phi_deg, mics)
+    project = projector(bank_weights(meta.bin_deg, bk.phi_deg, mics))
 
     hp = float(bk.band_hz[0]) if quasi_static == "remove" else None
     if hp is not None and hp <= 0:
@@ -153,9 +153,12 @@ def synth(
         if pulse == "load":
             with schema.open_sim_load(sim) as load_ds:
                 rs = BlockResampler(
-                    load_ds, up, down, read=lambda a, lo, hi: schema.read_load_rows(a, lo, hi, sim)
+                    load_ds,
+                    up,
+                    down,
+                    read=lambda a, lo, hi: project(schema.read_load_rows(a, lo, hi, sim)),
                 )
-                run_blocks(rs.block, n_out, weights, kernels, delay, sink, n_fft=n_fft)
+                run_blocks(rs.block, n_out, len(mics), kernels, delay, sink, n_fft=n_fft)
         else:
             col, used, skipped, max_c = _collisions(sim, pulse, meta.bin_deg, max_contact_s)
             outside = np.count_nonzero((col.t_s < meta.t0_s) | (col.t_s >= meta.t0_s + n_out / fs))
@@ -173,7 +176,15 @@ def synth(
                 events_used=used, events_skipped_long_contacts=skipped, max_contact_s=max_c
             )
             src = PulseSource(col, meta.bin_deg.size, fs, meta.t0_s, n_out)
-            run_blocks(src.block, n_out, weights, kernels, delay, sink, n_fft=n_fft)
+            run_blocks(
+                lambda k0, k1: project(src.block(k0, k1)),
+                n_out,
+                len(mics),
+                kernels,
+                delay,
+                sink,
+                n_fft=n_fft,
+            )
         if wav is not None:
             scale = write_wav(
                 wav, lambda k0, k1: ds[0, k0:k1], n_out, fs, float(stats.peak[0]), force=force

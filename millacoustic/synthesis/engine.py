@@ -6,9 +6,10 @@ For microphone ``m`` (STAGES.md, default path)::
     phi_mj = (bin_deg[j] - theta_m) mod 360
 
 computed as ``sum_a (load @ W_m)[:, a] * (h_a / fs)`` (:mod:`.project`), block by block
-(:class:`.convolve.OverlapAdd`), with the load field resampled to the bank's rate on the fly
-(:class:`.resample.BlockResampler`). The output has the load field's length (at the bank's
-rate) and start time.
+(:class:`.convolve.OverlapAdd`). The projection is done at the load field's rate and the
+projected columns are resampled to the bank's rate on the fly
+(:class:`.resample.BlockResampler`): both are linear, so the order does not change the
+result. The output has the load field's length (at the bank's rate) and start time.
 """
 
 from __future__ import annotations
@@ -19,10 +20,10 @@ import numpy as np
 
 from ..errors import ParameterError
 from .convolve import OverlapAdd, highpass_kernels
-from .project import bank_weights
+from .project import bank_weights, projector
 from .resample import BlockResampler, rational_ratio
 
-#: ``source(k0, k1) -> ndarray (k1 - k0, n_bins)``: force per bin at the bank's rate, N
+#: ``source(k0, k1) -> ndarray (k1 - k0, n_mics n_angles)``: projected force, bank's rate, N
 Source = Callable[[int, int], np.ndarray]
 #: ``sink(i0, y)`` receives output samples ``i0 .. i0 + len(y) - 1``, ``y`` (m, n_mics), Pa
 Sink = Callable[[int, np.ndarray], None]
@@ -57,23 +58,24 @@ def bank_kernels(ir: np.ndarray, fs_hz: float, highpass_hz: float | None) -> tup
 def run_blocks(
     source: Source,
     n_out: int,
-    weights: np.ndarray,
+    n_mics: int,
     kernels: np.ndarray,
     delay: int,
     sink: Sink,
     *,
     n_fft: int | None = None,
 ) -> None:
-    """Stream ``n_out`` samples of ``sum_a (source @ W_m)[:, a] * kernels[a]`` into ``sink``.
+    """Stream ``n_out`` samples of ``sum_a x_{m,a} * kernels[a]`` into ``sink``.
 
     Parameters
     ----------
     source : Source
-        Force per bin at the bank's rate, read in blocks of ``block_len`` samples.
+        ``source(k0, k1)``: the force projected on the bank angles at the bank's rate,
+        (k1 - k0, n_mics n_angles) (:func:`.project.projector`), read in order in blocks
+        of ``block_len`` samples.
     n_out : int
         Samples of the source and of the output.
-    weights : ndarray, shape (n_mics, n_bins, n_angles)
-        :func:`.project.bank_weights`.
+    n_mics : int
     kernels : ndarray, shape (n_angles, n_k)
         :func:`bank_kernels`.
     delay : int
@@ -83,11 +85,9 @@ def run_blocks(
     n_fft : int, optional
         FFT length (:func:`.convolve.fft_length` by default).
     """
-    n_mics, n_bins, n_angles = weights.shape
     oa = OverlapAdd(kernels, n_mics, n_fft=n_fft)
     if not 0 <= delay < oa.n_k:
         raise ParameterError(f"delay={delay} must lie in [0, {oa.n_k})")
-    w_cat = np.ascontiguousarray(weights.transpose(1, 0, 2).reshape(n_bins, n_mics * n_angles))
     done = 0  # convolution samples produced so far
 
     def emit(y: np.ndarray) -> None:
@@ -100,9 +100,7 @@ def run_blocks(
 
     for k0 in range(0, n_out, oa.block_len):
         x = source(k0, min(k0 + oa.block_len, n_out))
-        if x.shape[1] != n_bins:
-            raise ParameterError(f"source block has {x.shape[1]} bins; expected {n_bins}")
-        emit(oa.push((x @ w_cat).reshape(len(x), n_mics, n_angles)))
+        emit(oa.push(x.reshape(len(x), n_mics, oa.n_angles)))
         if done - delay >= n_out:
             return
     if n_out > 0:
@@ -165,12 +163,16 @@ def synthesize(
             f"bin_deg has {weights.shape[1]} entries for {x.shape[1]} load columns"
         )
     up, down = rational_ratio(load_rate_hz, bank_rate_hz)
-    rs = BlockResampler(x, up, down)
+    project = projector(weights)
+    # project at the load's rate, then resample the (fewer) projected columns
+    rs = BlockResampler(
+        x, up, down, read=lambda a, lo, hi: project(np.asarray(a[lo:hi], dtype=np.float64))
+    )
     kernels, delay = bank_kernels(ir, bank_rate_hz, highpass_hz)
     out = np.zeros((mics.size, rs.n_out))
 
     def sink(i0: int, y: np.ndarray) -> None:
         out[:, i0 : i0 + len(y)] = y.T
 
-    run_blocks(rs.block, rs.n_out, weights, kernels, delay, sink, n_fft=n_fft)
+    run_blocks(rs.block, rs.n_out, mics.size, kernels, delay, sink, n_fft=n_fft)
     return out

@@ -79,3 +79,25 @@ def bank_weights(bin_deg: np.ndarray, phi_deg: np.ndarray, mic_theta_deg) -> np.
         np.add.at(W[m], (cols, lo), 1.0 - w_hi)
         np.add.at(W[m], (cols, (lo + 1) % n_a), w_hi)
     return W
+
+
+def projector(weights: np.ndarray):
+    """``x (m, n_bins) -> x @ W`` for all microphones at once: (m, n_mics n_angles).
+
+    Projection is a per-sample linear map, so it commutes with resampling and filtering
+    along time: the engine projects first, at the load field's (lower) rate.
+
+    Parameters
+    ----------
+    weights : ndarray, shape (n_mics, n_bins, n_angles)
+        :func:`bank_weights`.
+    """
+    n_mics, n_bins, n_angles = weights.shape
+    w_cat = np.ascontiguousarray(weights.transpose(1, 0, 2).reshape(n_bins, n_mics * n_angles))
+
+    def project(x: np.ndarray) -> np.ndarray:
+        if x.ndim != 2 or x.shape[1] != n_bins:
+            raise ParameterError(f"force block has shape {x.shape}; expected (m, {n_bins} bins)")
+        return x @ w_cat
+
+    return project
