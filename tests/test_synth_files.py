@@ -291,3 +291,22 @@ def test_cli(files):
         main, ["synth", str(tmp / "nope.h5"), str(bank), "-o", str(tmp / "t.h5")]
     )
     assert r.exit_code != 0 and "nope.h5" in r.output
+
+
+def test_empty_record_and_incomplete_file(tmp_path, rng, caplog):
+    sim, _, _ = make_sim(tmp_path / "sim.h5", rng, n=0, n_events=0)
+    with h5py.File(sim, "a") as f:
+        f.attrs["complete"] = False
+    bank, _, _ = make_bank(tmp_path / "bank.h5", rng)
+    with caplog.at_level("WARNING", logger="millac"):
+        s = synth(sim, bank, tmp_path / "s.h5", wav=tmp_path / "s.wav")
+    assert "incomplete" in caplog.text
+    sig = schema.read_signal(tmp_path / "s.h5")
+    assert sig.pressure_pa.shape == (2, 0) and s["samples"] == 0 and s["rms_pa_mic0"] == 0.0
+
+
+def test_unrelated_sample_rates_are_refused(tmp_path, rng):
+    sim, _, _ = make_sim(tmp_path / "sim.h5", rng, fs=FS_BANK / np.sqrt(2))
+    bank, _, _ = make_bank(tmp_path / "bank.h5", rng)
+    with pytest.raises(ParameterError, match="load_rate_hz"):
+        synth(sim, bank, tmp_path / "s.h5")
