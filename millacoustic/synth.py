@@ -109,15 +109,7 @@ def synth(
     fs = bk.sample_rate_hz
     project = projector(bank_weights(meta.bin_deg, bk.phi_deg, mics))
 
-    hp = float(bk.band_hz[0]) if quasi_static == "remove" else None
-    if hp is not None and hp <= 0:
-        log.info("%s: band_hz[0] = %g Hz: no quasi-static component to remove", bank, hp)
-        hp = None
-    if hp is not None and hp >= 0.5 * fs:
-        raise SchemaError(
-            f"{bank}: /bank/band_hz[0] = {hp} Hz is above the Nyquist frequency "
-            f"{0.5 * fs} Hz of the bank"
-        )
+    hp = _highpass_hz(bk, quasi_static, bank)
     kernels, delay = bank_kernels(bk.ir, fs, hp)
 
     up, down = rational_ratio(meta.sample_rate_hz, fs)
@@ -206,6 +198,22 @@ def synth(
         "wall_s": time.perf_counter() - t_start,
     }
     return summary
+
+
+def _highpass_hz(bk: schema.BankData, quasi_static: str, bank) -> float | None:
+    """Cut-off of the quasi-static filter: the bank's ``band_hz[0]``, or None (keep)."""
+    if quasi_static == "keep":
+        return None
+    hp = float(bk.band_hz[0])
+    if hp <= 0:
+        log.info("%s: band_hz[0] = %g Hz: no quasi-static component to remove", bank, hp)
+        return None
+    if hp >= 0.5 * bk.sample_rate_hz:
+        raise SchemaError(
+            f"{bank}: /bank/band_hz[0] = {hp} Hz is above the Nyquist frequency "
+            f"{0.5 * bk.sample_rate_hz} Hz of the bank"
+        )
+    return hp
 
 
 class _Stats:
