@@ -152,7 +152,8 @@ def synth(
                 )
                 run_blocks(rs.block, n_out, len(mics), kernels, delay, sink, n_fft=n_fft)
         else:
-            col, used, skipped, max_c = _collisions(sim, pulse, meta.bin_deg, max_contact_s)
+            col, counts = _collisions(sim, pulse, meta.bin_deg, max_contact_s)
+            summary.update(counts)
             outside = np.count_nonzero((col.t_s < meta.t0_s) | (col.t_s >= meta.t0_s + n_out / fs))
             if outside:
                 log.warning(
@@ -160,13 +161,10 @@ def synth(
                     "[%.6g, %.6g) s and are not heard",
                     sim,
                     outside,
-                    used,
+                    counts["events_used"],
                     meta.t0_s,
                     meta.t0_s + n_out / fs,
                 )
-            summary.update(
-                events_used=used, events_skipped_long_contacts=skipped, max_contact_s=max_c
-            )
             src = PulseSource(col, meta.bin_deg.size, fs, meta.t0_s, n_out)
             run_blocks(
                 lambda k0, k1: project(src.block(k0, k1)),
@@ -267,21 +265,32 @@ def _config_section(config_text: str | None, name: str, sim) -> dict:
 
 
 def _collisions(sim: os.PathLike, pulse: str, bin_deg: np.ndarray, max_contact_s: float | None):
-    """The collisions of ``/events`` for a pulse model; (Collisions, used, skipped, cutoff)."""
+    """The collisions of ``/events`` for a pulse model, and counts for the summary.
+
+    Left out: contacts longer than ``max_contact_s`` (the charge riding the shell) and
+    end-wall contacts (the load field, and the bank, are of the shell and its lifters).
+    """
     ev = schema.read_sim_events(sim)
     f = ev.fields
     dur = f["duration_s"]
     cut = default_max_contact_s(dur) if max_contact_s is None else float(max_contact_s)
     if not cut > 0:
         raise ParameterError(f"max_contact_s={max_contact_s} must be positive")
-    keep = dur <= cut
-    n_skip = int(np.count_nonzero(~keep))
-    if n_skip:
+    end_wall = f["kind"] == schema.EVENT_KIND_END_WALL
+    long = (dur > cut) & ~end_wall
+    keep = ~long & ~end_wall
+    counts = {
+        "events_used": int(np.count_nonzero(keep)),
+        "events_skipped_long_contacts": int(np.count_nonzero(long)),
+        "events_skipped_end_wall": int(np.count_nonzero(end_wall)),
+        "max_contact_s": cut,
+    }
+    if counts["events_skipped_long_contacts"]:
         log.info(
             "%s: %d of %d events last longer than %.3g s (the charge riding the shell): "
             "left out of the %s model",
             sim,
-            n_skip,
+            counts["events_skipped_long_contacts"],
             dur.size,
             cut,
             pulse,
@@ -308,7 +317,7 @@ def _collisions(sim: os.PathLike, pulse: str, bin_deg: np.ndarray, max_contact_s
         impulse_n_s=f["impulse_n_s"][keep],
         contact_s=contact,
     )
-    return col, int(np.count_nonzero(keep)), n_skip, cut
+    return col, counts
 
 
 def _ball_properties(ev: schema.SimEvents, keep: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

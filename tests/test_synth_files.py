@@ -151,14 +151,27 @@ def test_pulse_models_from_events(files):
     assert np.corrcoef(a, b)[0, 1] > 0.9 and not np.allclose(a, b)
 
 
-def test_long_contacts_are_left_out_of_pulse_models(tmp_path, rng):
-    def long_first(d):
+def test_long_and_end_wall_contacts_are_left_out_of_pulse_models(tmp_path, rng):
+    def mutate(d):
         d["events/duration_s"][0] = 2.0  # a ball riding the shell for 2 s
+        d["events/kind"][1:3] = 3  # two end-wall contacts
 
-    sim, _, _ = make_sim(tmp_path / "sim.h5", rng, mutate=long_first)
+    sim, _, _ = make_sim(tmp_path / "sim.h5", rng, mutate=mutate)
     bank, _, _ = make_bank(tmp_path / "bank.h5", rng)
-    s = synth(sim, bank, tmp_path / "s.h5", pulse="impulse")
-    assert s["events_used"] == 29 and s["events_skipped_long_contacts"] == 1
+    s = synth(sim, bank, tmp_path / "s.h5", pulse="impulse", mic_theta_deg=[0.0])
+    assert s["events_used"] == 27 and s["events_skipped_long_contacts"] == 1
+    assert s["events_skipped_end_wall"] == 2
+    # the signal is that of the 27 others alone
+    with h5py.File(sim, "a") as f:
+        f["events/impulse_n_s"][:3] = 0.0
+        f["events/kind"][1:3] = 1
+    s2 = synth(sim, bank, tmp_path / "s2.h5", pulse="impulse", mic_theta_deg=[0.0])
+    assert s2["events_used"] == 29
+    assert_allclose(
+        schema.read_signal(tmp_path / "s2.h5").pressure_pa,
+        schema.read_signal(tmp_path / "s.h5").pressure_pa,
+        atol=1e-9,
+    )
 
 
 def test_hertz_without_ball_index_uses_the_mean_ball(tmp_path, rng):

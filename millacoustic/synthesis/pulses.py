@@ -14,13 +14,14 @@ each collision ``i`` (time of peak force ``t_i``, mill-frame ``theta_i``, impuls
 
     with ``I = int_0^1 du / sqrt(1 - u^(5/2)) = 1.47165`` (so ``t_c = 2.868 (m^2 / (R E*^2
     v))^(1/5)``), ``1 / E* = (1 - nu_b^2) / E_b + (1 - nu_s^2) / E_s`` (ball on a flat steel
-    wall: shell, lifter and end wall alike), ``m`` and ``R`` the ball's mass and radius and
+    wall: shell and lifter alike), ``m`` and ``R`` the ball's mass and radius and
     ``v`` the approach speed at first touch (floored at :data:`MIN_SPEED_M_S`). The shape is
     the exact solution of ``m delta'' = -(4/3) E* sqrt(R) delta^(3/2)``; each sample holds
     the pulse's mean over the sample interval, so the impulse is exact.
 
 Contacts longer than ``max_contact_s`` are not collisions but the charge riding the shell
-(the quasi-static load): they are left out of both models.
+(the quasi-static load), and end-wall contacts are not on the shell: ``synth`` leaves both
+out of the models.
 """
 
 from __future__ import annotations
