@@ -168,7 +168,7 @@ def _exact_and_binned(rng, n_bins_list, dur: float, n_events: int):
         out = np.zeros(n)
 
         def sink(i0, y):
-            out[i0 : i0 + len(y)] = y[:, 0]
+            out[i0 : i0 + y.shape[1]] = y[0]
 
         src, project = PulseSource(col, n_cols, FS, 0.0, n), projector(weights)
         run_blocks(lambda a, b: project(src.block(a, b)), n, 1, kernels, delay, sink)
@@ -224,7 +224,7 @@ def bench_pulses(rng, quick: bool) -> list[str]:
         out = np.zeros(n)
 
         def sink(i0, y):
-            out[i0 : i0 + len(y)] = y[:, 0]
+            out[i0 : i0 + y.shape[1]] = y[0]
 
         src = PulseSource(Collisions(t, b, J, contact), N_BINS, FS, 0.0, n)
         run_blocks(lambda k0, k1: project(src.block(k0, k1)), n, 1, kernels, delay, sink)

@@ -139,7 +139,7 @@ def synth(
     ) as (_f, ds):
 
         def sink(i0: int, y: np.ndarray) -> None:
-            ds[:, i0 : i0 + len(y)] = y.T.astype(np.float32)
+            ds[:, i0 : i0 + y.shape[1]] = y.astype(np.float32)
             stats.add(y)
 
         if pulse == "load":
@@ -149,6 +149,7 @@ def synth(
                     up,
                     down,
                     read=lambda a, lo, hi: project(schema.read_load_rows(a, lo, hi, sim)),
+                    axis=-1,
                 )
                 run_blocks(rs.block, n_out, len(mics), kernels, delay, sink, n_fft=n_fft)
         else:
@@ -222,9 +223,9 @@ class _Stats:
         self.sumsq = np.zeros(n_mics)
 
     def add(self, y: np.ndarray) -> None:
-        if len(y):
-            self.peak = np.maximum(self.peak, np.abs(y).max(axis=0))
-            self.sumsq += np.einsum("km,km->m", y, y)
+        if y.size:
+            self.peak = np.maximum(self.peak, np.abs(y).max(axis=1))
+            self.sumsq += np.einsum("mk,mk->m", y, y)
 
     def rms(self, n: int) -> float:
         return float(math.sqrt(self.sumsq[0] / n)) if n else 0.0

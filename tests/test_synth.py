@@ -100,12 +100,14 @@ def test_block_length_does_not_matter(rng):
 
 def test_overlap_add_equals_full_convolution(rng):
     k = rng.standard_normal((3, 40))
-    x = rng.standard_normal((333, 2, 3))
+    x = rng.standard_normal((2, 3, 333))  # (n_mics, n_angles, n)
     oa = OverlapAdd(k, 2, n_fft=64)
     y = np.concatenate(
-        [oa.push(x[i : i + oa.block_len]) for i in range(0, 333, oa.block_len)] + [oa.flush()]
+        [oa.push(x[:, :, i : i + oa.block_len]) for i in range(0, 333, oa.block_len)]
+        + [oa.flush()],
+        axis=1,
     )
-    ref = np.stack([sum(np.convolve(x[:, m, a], k[a]) for a in range(3)) for m in range(2)], 1)
+    ref = np.stack([sum(np.convolve(x[m, a], k[a]) for a in range(3)) for m in range(2)])
     assert_allclose(y, ref, atol=1e-12)
 
 

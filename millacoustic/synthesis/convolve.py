@@ -55,10 +55,11 @@ class OverlapAdd:
 
     Notes
     -----
-    ``push`` takes the projected input ``x`` of shape (m, n_mics, n_angles), ``m <=
-    block_len``, time-major, and returns the ``m`` samples (m, n_mics) that are final;
-    ``flush`` returns the last ``n_k - 1`` samples. The concatenation of all returned
-    samples is the full linear convolution (length ``n_in + n_k - 1``).
+    ``push`` takes the projected input ``x`` of shape (n_mics, n_angles, m), ``m <=
+    block_len``, time along the last (contiguous) axis, and returns the ``m`` samples
+    (n_mics, m) that are final; ``flush`` returns the last ``n_k - 1`` samples. The
+    concatenation of all returned samples is the full linear convolution (length
+    ``n_in + n_k - 1``).
     """
 
     def __init__(self, kernels: np.ndarray, n_mics: int, *, n_fft: int | None = None):
@@ -71,28 +72,26 @@ class OverlapAdd:
         self.block_len = self.n_fft - self.n_k + 1
         if self.block_len < 1:
             raise ParameterError(f"n_fft={self.n_fft} is shorter than the kernels ({self.n_k})")
-        self._K = np.ascontiguousarray(
-            scipy.fft.rfft(k, self.n_fft, axis=1).T
-        )  # (n_freq, n_angles)
-        self._tail = np.zeros((self.n_k - 1, self.n_mics))
+        self._K = scipy.fft.rfft(k, self.n_fft, axis=1)  # (n_angles, n_freq)
+        self._tail = np.zeros((self.n_mics, self.n_k - 1))
 
     def push(self, x: np.ndarray) -> np.ndarray:
-        """Convolve one block ``x`` (m, n_mics, n_angles); return its final (m, n_mics) samples."""
-        m = x.shape[0]
-        if m > self.block_len or x.shape[1:] != (self.n_mics, self.n_angles):
+        """Convolve one block ``x`` (n_mics, n_angles, m); return its final (n_mics, m) samples."""
+        m = x.shape[-1]
+        if m > self.block_len or x.shape[:2] != (self.n_mics, self.n_angles):
             raise ParameterError(
-                f"block of shape {x.shape}; expected (<= {self.block_len}, "
-                f"{self.n_mics}, {self.n_angles})"
+                f"block of shape {x.shape}; expected ({self.n_mics}, {self.n_angles}, "
+                f"<= {self.block_len})"
             )
-        X = scipy.fft.rfft(x, self.n_fft, axis=0)
-        Y = np.einsum("fma,fa->fm", X, self._K)
-        y = scipy.fft.irfft(Y, self.n_fft, axis=0)[: m + self.n_k - 1]
-        y[: self.n_k - 1] += self._tail
-        self._tail = y[m:].copy()
-        return y[:m]
+        X = scipy.fft.rfft(x, self.n_fft, axis=-1)
+        Y = np.einsum("maf,af->mf", X, self._K)
+        y = scipy.fft.irfft(Y, self.n_fft, axis=-1)[:, : m + self.n_k - 1]
+        y[:, : self.n_k - 1] += self._tail
+        self._tail = y[:, m:].copy()
+        return y[:, :m]
 
     def flush(self) -> np.ndarray:
-        """The remaining ``n_k - 1`` samples (n_k - 1, n_mics); resets the state."""
+        """The remaining ``n_k - 1`` samples (n_mics, n_k - 1); resets the state."""
         t, self._tail = self._tail, np.zeros_like(self._tail)
         return t
 

@@ -23,9 +23,9 @@ from .convolve import OverlapAdd, highpass_kernels
 from .project import bank_weights, projector
 from .resample import BlockResampler, rational_ratio
 
-#: ``source(k0, k1) -> ndarray (k1 - k0, n_mics n_angles)``: projected force, bank's rate, N
+#: ``source(k0, k1) -> ndarray (n_mics n_angles, k1 - k0)``: projected force, bank's rate, N
 Source = Callable[[int, int], np.ndarray]
-#: ``sink(i0, y)`` receives output samples ``i0 .. i0 + len(y) - 1``, ``y`` (m, n_mics), Pa
+#: ``sink(i0, y)`` receives output samples ``i0 .. i0 + m - 1``, ``y`` (n_mics, m), Pa
 Sink = Callable[[int, np.ndarray], None]
 
 
@@ -71,8 +71,8 @@ def run_blocks(
     ----------
     source : Source
         ``source(k0, k1)``: the force projected on the bank angles at the bank's rate,
-        (k1 - k0, n_mics n_angles) (:func:`.project.projector`), read in order in blocks
-        of ``block_len`` samples.
+        (n_mics n_angles, k1 - k0), time-last (:func:`.project.projector`), read in order
+        in blocks of ``block_len`` samples.
     n_out : int
         Samples of the source and of the output.
     n_mics : int
@@ -93,14 +93,15 @@ def run_blocks(
     def emit(y: np.ndarray) -> None:
         nonlocal done
         i0 = done - delay
-        a, b = max(0, -i0), min(len(y), n_out - i0)
+        m = y.shape[1]
+        a, b = max(0, -i0), min(m, n_out - i0)
         if b > a:
-            sink(i0 + a, y[a:b])
-        done += len(y)
+            sink(i0 + a, y[:, a:b])
+        done += m
 
     for k0 in range(0, n_out, oa.block_len):
         x = source(k0, min(k0 + oa.block_len, n_out))
-        emit(oa.push(x.reshape(len(x), n_mics, oa.n_angles)))
+        emit(oa.push(x.reshape(n_mics, oa.n_angles, x.shape[1])))
         if done - delay >= n_out:
             return
     if n_out > 0:
@@ -166,13 +167,17 @@ def synthesize(
     project = projector(weights)
     # project at the load's rate, then resample the (fewer) projected columns
     rs = BlockResampler(
-        x, up, down, read=lambda a, lo, hi: project(np.asarray(a[lo:hi], dtype=np.float64))
+        x,
+        up,
+        down,
+        read=lambda a, lo, hi: project(np.asarray(a[lo:hi], dtype=np.float64)),
+        axis=-1,
     )
     kernels, delay = bank_kernels(ir, bank_rate_hz, highpass_hz)
     out = np.zeros((mics.size, rs.n_out))
 
     def sink(i0: int, y: np.ndarray) -> None:
-        out[:, i0 : i0 + len(y)] = y.T
+        out[:, i0 : i0 + y.shape[1]] = y
 
     run_blocks(rs.block, rs.n_out, mics.size, kernels, delay, sink, n_fft=n_fft)
     return out

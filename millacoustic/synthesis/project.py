@@ -82,10 +82,12 @@ def bank_weights(bin_deg: np.ndarray, phi_deg: np.ndarray, mic_theta_deg) -> np.
 
 
 def projector(weights: np.ndarray):
-    """``x (m, n_bins) -> x @ W`` for all microphones at once: (m, n_mics n_angles).
+    """``x (m, n_bins) -> (x @ W).T`` for all microphones at once: (n_mics n_angles, m).
 
-    Projection is a per-sample linear map, so it commutes with resampling and filtering
-    along time: the engine projects first, at the load field's (lower) rate.
+    The result is time-last and C-contiguous, row ``m n_angles + a`` for microphone ``m``
+    and bank angle ``a``, as the FFTs of :class:`.convolve.OverlapAdd` want it. Projection
+    is a per-sample linear map, so it commutes with resampling and filtering along time:
+    the engine projects first, at the load field's (lower) rate.
 
     Parameters
     ----------
@@ -93,11 +95,11 @@ def projector(weights: np.ndarray):
         :func:`bank_weights`.
     """
     n_mics, n_bins, n_angles = weights.shape
-    w_cat = np.ascontiguousarray(weights.transpose(1, 0, 2).reshape(n_bins, n_mics * n_angles))
+    w_t = np.ascontiguousarray(weights.transpose(0, 2, 1).reshape(n_mics * n_angles, n_bins))
 
     def project(x: np.ndarray) -> np.ndarray:
         if x.ndim != 2 or x.shape[1] != n_bins:
             raise ParameterError(f"force block has shape {x.shape}; expected (m, {n_bins} bins)")
-        return x @ w_cat
+        return w_t @ x.T
 
     return project

@@ -50,28 +50,31 @@ def resampled_length(n_in: int, up: int, down: int) -> int:
 
 
 class BlockResampler:
-    """Random access to blocks of ``resample_poly(x, up, down, axis=0)``.
+    """Random access to blocks of ``resample_poly(x, up, down)`` along time.
 
     Parameters
     ----------
-    x : array-like, shape (n_in, n_cols)
+    x : array-like, shape (n_in, ...)
         The signal, time-major; anything sliceable by rows (ndarray, h5py dataset).
     up, down : int
         Coprime factors (:func:`rational_ratio`); ``up == down == 1`` passes ``x`` through.
     read : callable, optional
-        ``read(x, a, b) -> ndarray (b - a, n_cols) float64``, to validate rows as they
-        are read; default ``np.asarray(x[a:b], float64)``.
+        ``read(x, a, b) -> ndarray`` of rows ``a .. b - 1`` as float64, time along ``axis``
+        (e.g. validated, projected and transposed as they are read); default
+        ``np.asarray(x[a:b], float64)``.
+    axis : int
+        The time axis of what ``read`` returns (0 by default, -1 for time-last blocks).
     """
 
-    def __init__(self, x, up: int, down: int, *, read=None):
-        self.x, self.up, self.down = x, int(up), int(down)
+    def __init__(self, x, up: int, down: int, *, read=None, axis: int = 0):
+        self.x, self.up, self.down, self.axis = x, int(up), int(down), int(axis)
         self.n_in = int(x.shape[0])
         self.n_out = resampled_length(self.n_in, self.up, self.down)
         self.half_len = 10 * max(self.up, self.down)
         self._read = read or (lambda a, lo, hi: np.asarray(a[lo:hi], dtype=np.float64))
 
     def block(self, k0: int, k1: int) -> np.ndarray:
-        """Output samples ``[k0, k1)`` (clipped to ``n_out``), shape (k1 - k0, n_cols)."""
+        """Output samples ``[k0, k1)`` (clipped to ``n_out``), time along ``axis``."""
         k1 = min(k1, self.n_out)
         up, down = self.up, self.down
         if up == down:
@@ -81,6 +84,8 @@ class BlockResampler:
         n0 -= n0 % down
         n1 = min(self.n_in, ((k1 - 1) * down + self.half_len) // up + 2)
         seg = self._read(self.x, n0, n1)
-        y = scipy.signal.resample_poly(seg, up, down, axis=0)
+        y = scipy.signal.resample_poly(seg, up, down, axis=self.axis)
         s = n0 * up // down
-        return y[k0 - s : k1 - s]
+        keep = [slice(None)] * y.ndim
+        keep[self.axis] = slice(k0 - s, k1 - s)
+        return y[tuple(keep)]
