@@ -60,41 +60,61 @@ def shell_bank(rng: np.random.Generator, n_angles: int = N_ANGLES, fs: float = F
     return ir, phi
 
 
-def _best(f, repeat: int = 2) -> float:
-    best = np.inf
+def _best(f, repeat: int = 2) -> tuple[float, float]:
+    """Best wall and CPU (all threads of this process) times of ``repeat`` calls, s."""
+    wall = cpu = np.inf
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         f()
-        best = min(best, time.perf_counter() - t0)
-    return best
+        wall = min(wall, time.perf_counter() - t0)
+        cpu = min(cpu, time.process_time() - c0)
+    return wall, cpu
 
 
 def bench_speed(rng, quick: bool) -> list[str]:
     dur = 30.0
+    rep = 1 if quick else 2
     ir, phi = shell_bank(rng)
     bins = np.arange(N_BINS) * 5.0 + 2.5
     load_hi = rng.standard_normal((int(dur * FS), N_BINS)).astype(np.float32)
     load_dem = rng.standard_normal((int(dur * FS_DEM), N_BINS)).astype(np.float32)
-    rows = ["| case | time (s) |", "|---|---|"]
-    t_fast = _best(lambda: synthesize(load_hi, bins, FS, ir, phi, FS, 7.5), 1 if quick else 2)
-    rows.append(f"| 30 s, load at 25.6 kHz, 72 bins, 24 angles, 1 mic | {t_fast:.2f} |")
-    t = _best(lambda: synthesize(load_dem, bins, FS_DEM, ir, phi, FS, 7.5), 1 if quick else 2)
-    rows.append(f"| same, load at 2560 Hz resampled x10 | {t:.2f} |")
-    t = _best(lambda: synthesize(load_dem, bins, FS_DEM, ir, phi, FS, 7.5, highpass_hz=BAND[0]), 1)
-    rows.append(f"| same, with the quasi-static high-pass at {BAND[0]:g} Hz | {t:.2f} |")
-    t = _best(lambda: synthesize(load_dem, bins, FS_DEM, ir, phi, FS, [0.0, 90.0, 180.0, 270.0]), 1)
-    rows.append(f"| same, 4 microphones | {t:.2f} |")
+    rows = ["| case | wall (s) | CPU (s) |", "|---|---|---|"]
+    cases = [
+        (
+            "30 s, load at 25.6 kHz, 72 bins, 24 angles, 1 mic",
+            lambda: synthesize(load_hi, bins, FS, ir, phi, FS, 7.5),
+        ),
+        (
+            "same, load at 2560 Hz resampled x10",
+            lambda: synthesize(load_dem, bins, FS_DEM, ir, phi, FS, 7.5),
+        ),
+        (
+            f"same, with the quasi-static high-pass at {BAND[0]:g} Hz",
+            lambda: synthesize(load_dem, bins, FS_DEM, ir, phi, FS, 7.5, highpass_hz=BAND[0]),
+        ),
+        (
+            "same, 4 microphones",
+            lambda: synthesize(load_dem, bins, FS_DEM, ir, phi, FS, [0.0, 90.0, 180.0, 270.0]),
+        ),
+    ]
+    times = []
+    for name, f in cases:
+        times.append(_best(f, rep))
+        rows.append(f"| {name} | {times[-1][0]:.2f} | {times[-1][1]:.2f} |")
     short = 0.05 if quick else 0.2
     n_short = int(short * FS)
-    t_naive = _best(
+    w, c = _best(
         lambda: naive_synth(load_hi[:n_short].astype(np.float64), bins, ir, phi, FS, [7.5]), 1
     )
-    t_direct = t_naive * dur / short
+    w, c = w * dur / short, c * dur / short
     rows.append(
         f"| direct double sum (tests/naive_synth.py), {short:g} s timed, scaled to "
-        f"30 s | {t_direct:.0f} |"
+        f"30 s | {w:.0f} | {c:.0f} |"
     )
-    rows.append(f"| **speed-up of the block-wise synthesis** | **{t_direct / t_fast:.0f}x** |")
+    rows.append(
+        f"| **speed-up of the block-wise synthesis (first case)** | "
+        f"**{w / times[0][0]:.0f}x** | **{c / times[0][1]:.0f}x** |"
+    )
     return rows
 
 

@@ -114,7 +114,7 @@ def synth(
 
     up, down = rational_ratio(meta.sample_rate_hz, fs)
     n_out = resampled_length(meta.n_samples, up, down)
-    summary: dict = {"pulse": pulse}
+    extra: dict = {}  # what the pulse model and the WAV add to the summary
     stats = _Stats(len(mics))
     attrs = {
         "pulse": pulse,
@@ -154,7 +154,7 @@ def synth(
                 run_blocks(rs.block, n_out, len(mics), kernels, delay, sink, n_fft=n_fft)
         else:
             col, counts = _collisions(sim, pulse, meta.bin_deg, max_contact_s)
-            summary.update(counts)
+            extra.update(counts)
             outside = np.count_nonzero((col.t_s < meta.t0_s) | (col.t_s >= meta.t0_s + n_out / fs))
             if outside:
                 log.warning(
@@ -180,10 +180,11 @@ def synth(
             scale = write_wav(
                 wav, lambda k0, k1: ds[0, k0:k1], n_out, fs, float(stats.peak[0]), force=force
             )
-            summary.update(wav=str(wav), wav_pa_per_count=scale)
+            extra.update(wav=str(wav), wav_pa_per_count=scale)
 
-    summary = {
+    return {
         "output": str(output),
+        "pulse": pulse,
         "microphones_deg": ", ".join(f"{m:g}" for m in mics),
         "samples": n_out,
         "duration_s": n_out / fs,
@@ -193,10 +194,9 @@ def synth(
         "quasi_static": f"removed below {hp:g} Hz" if hp is not None else "kept",
         "peak_pa": float(stats.peak.max()) if n_out else 0.0,
         "rms_pa_mic0": stats.rms(n_out),
-        **summary,
+        **extra,
         "wall_s": time.perf_counter() - t_start,
     }
-    return summary
 
 
 def _highpass_hz(bk: schema.BankData, quasi_static: str, bank) -> float | None:
