@@ -235,3 +235,16 @@ def test_highpass_on_kernels_equals_highpass_on_load(rng):
     assert_allclose(got, ref, atol=1e-9 * np.abs(ref).max())
     k, delay = highpass_kernels(ir, fc, fs)
     assert delay == d and k.shape == (ir.shape[0], ir.shape[1] + 2 * d)
+
+
+def test_highpass_frequency_response():
+    """Documented: -6 dB at the cut-off, <= -70 dB below half of it, flat above 1.5 times."""
+    fs, fc = 25600.0, 20.0
+    delta = np.zeros((1, 1))
+    delta[0, 0] = 1.0
+    k, delay = highpass_kernels(delta, fc, fs)
+    f = np.array([0.0, 0.25, 0.5, 1.0, 1.5, 3.0, 100.0]) * fc
+    H = np.abs(np.exp(-2j * np.pi * np.outer(f, np.arange(k.shape[1]) - delay) / fs) @ k[0])
+    assert H[0] < 1e-9 and np.all(H[1:3] < 10 ** (-70 / 20))
+    assert_allclose(H[3], 0.5, atol=1e-3)
+    assert_allclose(H[4:], 1.0, atol=2e-3)
