@@ -26,9 +26,15 @@ import scipy.signal
 
 from millacoustic import schema
 from millacoustic.synth import synth
-from millacoustic.synthesis.engine import bank_kernels, run_blocks, synthesize
+from millacoustic.synthesis.engine import bank_kernels, run_to_array, synthesize
 from millacoustic.synthesis.project import bank_weights, projector
-from millacoustic.synthesis.pulses import Collisions, PulseSource, nearest_bin
+from millacoustic.synthesis.pulses import (
+    Collisions,
+    PulseSource,
+    effective_modulus_pa,
+    hertz_contact_time_s,
+    nearest_bin,
+)
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from naive_synth import naive_synth  # noqa: E402
@@ -185,14 +191,8 @@ def _exact_and_binned(rng, n_bins_list, dur: float, n_events: int):
     mic = 7.5
 
     def run(col: Collisions, n_cols: int, weights: np.ndarray) -> np.ndarray:
-        out = np.zeros(n)
-
-        def sink(i0, y):
-            out[i0 : i0 + y.shape[1]] = y[0]
-
         src, project = PulseSource(col, n_cols, FS, 0.0, n), projector(weights)
-        run_blocks(lambda a, b: project(src.block(a, b)), n, 1, kernels, delay, sink)
-        return out
+        return run_to_array(lambda a, b: project(src.block(a, b)), n, 1, kernels, delay)[0]
 
     # exact: each collision's own weights on the bank angles (one column per collision)
     w_exact = bank_weights(theta, phi, mic)
@@ -222,8 +222,6 @@ def bench_angular(rng, quick: bool) -> list[str]:
 
 
 def bench_pulses(rng, quick: bool) -> list[str]:
-    from millacoustic.synthesis.pulses import effective_modulus_pa, hertz_contact_time_s
-
     dur = 2.0 if quick else 10.0
     ir, phi = shell_bank(rng)
     n = int(dur * FS)
@@ -241,13 +239,8 @@ def bench_pulses(rng, quick: bool) -> list[str]:
     sos = scipy.signal.butter(4, BAND, "bandpass", fs=FS, output="sos")
 
     def run(contact):
-        out = np.zeros(n)
-
-        def sink(i0, y):
-            out[i0 : i0 + y.shape[1]] = y[0]
-
         src = PulseSource(Collisions(t, b, J, contact), N_BINS, FS, 0.0, n)
-        run_blocks(lambda k0, k1: project(src.block(k0, k1)), n, 1, kernels, delay, sink)
+        out = run_to_array(lambda k0, k1: project(src.block(k0, k1)), n, 1, kernels, delay)[0]
         return scipy.signal.sosfiltfilt(sos, out)
 
     hertz = run(tc)

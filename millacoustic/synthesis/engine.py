@@ -108,6 +108,25 @@ def run_blocks(
         emit(oa.flush())
 
 
+def run_to_array(
+    source: Source,
+    n_out: int,
+    n_mics: int,
+    kernels: np.ndarray,
+    delay: int,
+    *,
+    n_fft: int | None = None,
+) -> np.ndarray:
+    """:func:`run_blocks` into memory: the output, (n_mics, n_out) float64, Pa."""
+    out = np.zeros((n_mics, n_out))
+
+    def sink(i0: int, y: np.ndarray) -> None:
+        out[:, i0 : i0 + y.shape[1]] = y
+
+    run_blocks(source, n_out, n_mics, kernels, delay, sink, n_fft=n_fft)
+    return out
+
+
 def synthesize(
     load: np.ndarray,
     bin_deg: np.ndarray,
@@ -174,10 +193,4 @@ def synthesize(
         axis=-1,
     )
     kernels, delay = bank_kernels(ir, bank_rate_hz, highpass_hz)
-    out = np.zeros((mics.size, rs.n_out))
-
-    def sink(i0: int, y: np.ndarray) -> None:
-        out[:, i0 : i0 + y.shape[1]] = y
-
-    run_blocks(rs.block, rs.n_out, mics.size, kernels, delay, sink, n_fft=n_fft)
-    return out
+    return run_to_array(rs.block, rs.n_out, mics.size, kernels, delay, n_fft=n_fft)
