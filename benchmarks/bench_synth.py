@@ -259,7 +259,7 @@ def bench_pulses(rng, quick: bool) -> list[str]:
 def main(quick: bool = False) -> str:
     """Run the synth benchmarks; print and return them as markdown."""
     rng = np.random.default_rng(2011)
-    parts = ["## synth", "", "### Speed (one core)", ""]
+    parts = ["## synth", "", "### Speed (CPU: all threads of the process)", ""]
     parts += bench_speed(rng, quick)
     with tempfile.TemporaryDirectory() as tmp:
         parts += ["", "### Bounded memory", ""] + bench_memory(rng, quick, Path(tmp))
