@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import wave
 
 import h5py
@@ -107,7 +108,8 @@ def test_stages_only_file_is_accepted_and_matches_the_twin(tmp_path, rng):
     assert sig.sample_rate_hz == FS_BANK and sig.t0_s == 5.0
     assert sig.mill_speed_rpm == 24.0 and sig.lifter_count == 12
     assert_allclose(sig.mic_theta_deg, [0.0, 45.0])
-    assert set(eval(sig.attrs["input_paths"])) == {"sim", "bank"}  # noqa: S307 (JSON dict)
+    assert set(json.loads(sig.attrs["input_paths"])) == {"sim", "bank"}
+    assert json.loads(sig.attrs["inputs"])["sim.h5"] == schema.sha256_file(sim)
     assert summary["samples"] == N_LOAD and summary["quasi_static"] == "kept"
 
 
