@@ -632,7 +632,6 @@ class SimEvents:
     ball: np.ndarray | None  #: (n_events,) int, or None when the file lacks /events/ball
     radius_m: np.ndarray | None  #: /balls/radius_m (n_balls,), or None
     mass_kg: np.ndarray | None  #: /balls/mass_kg (n_balls,), or None
-    config_text: str | None  #: root attribute ``config`` (YAML), or None
     path: str = ""
 
 
@@ -666,8 +665,7 @@ def read_sim_events(path: str | os.PathLike) -> SimEvents:
             if ball.min() < 0 or ball.max() >= n_balls:
                 raise _fail(path, f"dataset /{EVENTS_BALL.path} holds index {int(ball.max())} "
                             f"(or {int(ball.min())}); /balls/* hold {n_balls} balls")
-        cfg = _attr_str(f.attrs.get("config"))
-    return SimEvents(fields, ball, balls.get(BALLS_RADIUS.path), balls.get(BALLS_MASS.path), cfg,
+    return SimEvents(fields, ball, balls.get(BALLS_RADIUS.path), balls.get(BALLS_MASS.path),
                      str(path))
 
 

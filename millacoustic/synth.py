@@ -153,7 +153,7 @@ def synth(
                 )
                 run_blocks(rs.block, n_out, len(mics), kernels, delay, sink, n_fft=n_fft)
         else:
-            col, counts = _collisions(sim, pulse, meta.bin_deg, max_contact_s)
+            col, counts = _collisions(sim, pulse, meta.bin_deg, max_contact_s, config_text)
             extra.update(counts)
             outside = np.count_nonzero((col.t_s < meta.t0_s) | (col.t_s >= meta.t0_s + n_out / fs))
             if outside:
@@ -265,7 +265,13 @@ def _config_section(config_text: str | None, name: str, sim) -> dict:
     return section if isinstance(section, dict) else {}
 
 
-def _collisions(sim: os.PathLike, pulse: str, bin_deg: np.ndarray, max_contact_s: float | None):
+def _collisions(
+    sim: os.PathLike,
+    pulse: str,
+    bin_deg: np.ndarray,
+    max_contact_s: float | None,
+    config_text: str | None,
+):
     """The collisions of ``/events`` for a pulse model, and counts for the summary.
 
     Left out: contacts longer than ``max_contact_s`` (the charge riding the shell) and
@@ -302,7 +308,7 @@ def _collisions(sim: os.PathLike, pulse: str, bin_deg: np.ndarray, max_contact_s
         mat = _section(
             f"{sim}: config",
             "materials",
-            _config_section(ev.config_text, "materials", sim),
+            _config_section(config_text, "materials", sim),
             SPEC["materials"],
         )
         e_star = effective_modulus_pa(
