@@ -250,10 +250,10 @@ def fit_tf(ctx, hammer: Path, output: Path, ir_length_s: float | None, regularis
 @click.option("--wav", type=click.Path(path_type=Path), default=None,
               help="Also write a normalised 16-bit WAV (first microphone) to listen to.")
 @click.option("--quasi-static", "quasi_static", type=click.Choice(["remove", "keep"]),
-              default="remove", show_default=True,
-              help="remove: zero-phase high-pass at the bank's band_hz[0] (the hammer-measured "
-                   "response cannot carry the charge's turning weight); keep: exactly the "
-                   "STAGES.md formula.")
+              default="keep", show_default=True,
+              help="keep: exactly the STAGES.md formula; remove: zero-phase high-pass at the "
+                   "bank's band_hz[0] (the hammer-measured response cannot carry the "
+                   "charge's turning weight).")
 @click.option("--max-contact-s", type=float, default=None,
               help="Pulse models: longer contacts are the charge riding the shell and are "
                    "left out [default: 4 x the median event duration].")
@@ -268,7 +268,7 @@ def synth(ctx, sim: Path, bank: Path, output: Path, mic_theta_deg: tuple[float, 
       millac synth sim.h5 bank.h5 -o signal.h5
       millac synth sim.h5 bank.h5 -o signal.h5 --mic-theta-deg 0 --mic-theta-deg 90 --force
       millac synth sim.h5 bank.h5 -o hertz.h5 --pulse hertz --wav hertz.wav
-      millac synth sim.h5 bank.h5 -o exact.h5 --quasi-static keep
+      millac synth sim.h5 bank.h5 -o ac.h5 --quasi-static remove
     """
     from .synth import synth as run
 

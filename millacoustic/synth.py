@@ -49,7 +49,7 @@ def synth(
     pulse: str = "load",
     wav: Path | None = None,
     force: bool = False,
-    quasi_static: str = "remove",
+    quasi_static: str = "keep",
     max_contact_s: float | None = None,
     n_fft: int | None = None,
 ) -> dict:
@@ -75,9 +75,10 @@ def synth(
     force : bool
         Overwrite existing outputs.
     quasi_static : {"remove", "keep"}
-        ``"remove"`` (default): zero-phase high-pass at the bank's ``band_hz[0]``, because a
-        hammer-measured (AC-coupled) response cannot carry the weight of the charge turning
-        with the shell. ``"keep"``: exactly the STAGES.md formula.
+        ``"keep"`` (default): exactly the STAGES.md formula. ``"remove"``: zero-phase
+        high-pass at the bank's ``band_hz[0]``, because a hammer-measured (AC-coupled)
+        response cannot carry the weight of the charge turning with the shell (the demo
+        uses it).
     max_contact_s : float, optional
         Pulse models: longer contacts are the charge riding the shell and are left out.
         Default: 4 times the median event duration.

@@ -123,8 +123,9 @@ def test_defaults_resample_and_take_the_file_microphones(files):
     assert np.all(np.isfinite(sig.pressure_pa)) and np.abs(sig.pressure_pa).max() > 0
 
 
-def test_quasi_static_removed_by_default(tmp_path, rng):
-    """A constant load (the charge's weight) gives nothing once removed, and h * load if kept."""
+def test_quasi_static_kept_by_default_and_removed_on_request(tmp_path, rng):
+    """A constant load (the charge's weight) gives nothing once removed, and h * load if kept
+    (the default: exactly the STAGES.md formula)."""
     sim, _, _ = make_sim(
         tmp_path / "sim.h5",
         rng,
@@ -133,8 +134,9 @@ def test_quasi_static_removed_by_default(tmp_path, rng):
         mutate=lambda d: d["shell/load"].__setitem__(slice(None), 50.0),
     )
     bank, ir, phi = make_bank(tmp_path / "bank.h5", rng, band=(100.0, 3000.0))
-    s = synth(sim, bank, tmp_path / "rm.h5")
-    synth(sim, bank, tmp_path / "keep.h5", quasi_static="keep")
+    s = synth(sim, bank, tmp_path / "rm.h5", quasi_static="remove")
+    s_keep = synth(sim, bank, tmp_path / "keep.h5")
+    assert s_keep["quasi_static"] == "kept"
     rm = schema.read_signal(tmp_path / "rm.h5").pressure_pa
     keep = schema.read_signal(tmp_path / "keep.h5").pressure_pa
     mid = slice(1000, 3000)  # away from the record's ends
