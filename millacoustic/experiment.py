@@ -167,7 +167,7 @@ def make_measured_recording(
         sim_summary = simulate(cfg, tmp_p / "sim.h5", progress=progress)
         true_bank(tmp_p / "bank.h5", vx)
         synth(tmp_p / "sim.h5", tmp_p / "bank.h5", tmp_p / "clean.h5", mic_theta_deg=[mic],
-              pulse=vx.pulse)
+              pulse=vx.pulse, quasi_static="remove")
         clean = schema.read_signal(tmp_p / "clean.h5")
     p = clean.pressure_pa[0].astype(np.float64)
     fs = clean.sample_rate_hz
