@@ -53,7 +53,10 @@ $(OUT)/report.md: $(OUT)/compare/compare.json
 	    --compare-dir $(OUT)/compare --timings $(OUT)/timings.jsonl
 	@echo "report: $(OUT)/report.md"
 
-.PHONY: data sim bank signal compare report
+series: | $(STAMP) $(OUT)
+	$(MILLAC) series configs/series.yaml -o $(OUT)/series --force
+
+.PHONY: data sim bank signal compare report series
 data: $(DATA)/hammer.h5 $(DATA)/measured.h5
 sim: $(OUT)/sim.h5
 bank: $(OUT)/bank.h5

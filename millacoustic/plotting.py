@@ -121,6 +121,23 @@ def charge_figure(position_m, radius_m, shell_radius_m: float, mill_angle_deg: f
     return _save(fig, path)
 
 
+def series_figure(rows: list[dict], path: str | Path) -> Path:
+    """Mean power against the varied value, one panel per series (``millac series``)."""
+    names = list(dict.fromkeys(r["series"] for r in rows))
+    fig, axes = new_figure(1, len(names), size=(3.6 * len(names), 3.4), squeeze=False)
+    for ax, name in zip(axes[0], names, strict=True):
+        rs = [r for r in rows if r["series"] == name]
+        x = [float(r["value"]) for r in rs]
+        ax.plot(x, [r["mean_power_w"] for r in rs], "o-", label="contact torque")
+        ax.plot(x, [r["mean_power_arm_w"] for r in rs], "s--", label="torque arm")
+        ax.set_xlabel(rs[0]["key"])
+        ax.set_ylabel("mean power [W]")
+        ax.set_title(name, fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8)
+    return _save(fig, path)
+
+
 # ============================================================ simulate (charge pictures)
 
 

@@ -1,0 +1,106 @@
+"""Parameter series on one mill: power draw against speed, filling, dimension.
+
+A series file (``configs/series.yaml``) names a base configuration, overrides applied to
+every run, and series that each vary one key over a list of values. Every run is a DEM
+simulation in memory (no sim.h5); the table of mean power (both estimates), ball count,
+wall time and throughput is written as ``series.md`` and ``series.json`` and drawn as
+``series.png`` (power against the varied value, one panel per series).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+
+import yaml
+
+from . import schema
+from .config import load_config
+from .errors import ConfigError
+
+log = logging.getLogger("millac")
+
+
+def load_series(path: str | Path) -> tuple[Path, list[str], dict[str, tuple[str, list]]]:
+    """Read a series file: (base config path, overrides, {name: (key, values)})."""
+    p = Path(path)
+    try:
+        doc = yaml.safe_load(p.read_text())
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read the series file ({exc.strerror})") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{p}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(doc, dict) or "base" not in doc or "series" not in doc:
+        raise ConfigError(f"{p}: expected keys 'base', 'series' (and optionally 'overrides')")
+    unknown = set(doc) - {"base", "overrides", "series"}
+    if unknown:
+        raise ConfigError(f"{p}: unknown key '{sorted(unknown)[0]}'; known: base, overrides, series")
+    base = (p.parent / str(doc["base"])).resolve()
+    overrides = [str(o) for o in doc.get("overrides") or []]
+    series = {}
+    for name, s in (doc["series"] or {}).items():
+        if not isinstance(s, dict) or set(s) != {"key", "values"} or not s["values"]:
+            raise ConfigError(f"{p}: series '{name}' needs 'key' and a non-empty list 'values'")
+        series[str(name)] = (str(s["key"]), list(s["values"]))
+    if not series:
+        raise ConfigError(f"{p}: 'series' is empty")
+    return base, overrides, series
+
+
+def run_series(path: str | Path, outdir: str | Path, *, force: bool = False,
+               only: list[str] | None = None) -> dict:
+    """Run every series of ``path``; write series.md, series.json and series.png in ``outdir``.
+
+    Every configuration is validated before the first run, so a bad value fails at once.
+
+    Returns
+    -------
+    dict
+        Summary: runs, total wall time, output folder.
+    """
+    from .plotting import series_figure
+    from .simulate import run_in_memory
+
+    base, overrides, series = load_series(path)
+    if only:
+        missing = [n for n in only if n not in series]
+        if missing:
+            raise ConfigError(f"{path}: no series named '{missing[0]}'; known: {', '.join(series)}")
+        series = {n: series[n] for n in only}
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    out_json = schema.check_output(outdir / "series.json", force)
+    plan = []
+    for name, (key, values) in series.items():
+        for v in values:
+            cfg = load_config(base, [*overrides, f"{key}={json.dumps(v)}"])
+            plan.append((name, key, v, cfg))
+    rows = []
+    for name, key, v, cfg in plan:
+        log.info("series %s: %s = %s (%d balls, %dD)", name, key, v, cfg.ball_count,
+                 cfg.simulation.dimensions)
+        s, _ = run_in_memory(cfg)
+        rows.append({"series": name, "key": key, "value": v, "balls": s["balls"],
+                     "dimensions": s["dimensions"], "fraction_critical": cfg.fraction_critical,
+                     "speed_rpm": cfg.speed_rpm, "mean_power_w": s["mean_power_w"],
+                     "mean_power_arm_w": s["mean_power_arm_w"], "wall_time_s": s["wall_time_s"],
+                     "particle_steps_per_s": s["particle_steps_per_s"]})
+    md = [f"# Series on {base.name}", "", f"Overrides: {', '.join(overrides) or 'none'}.", ""]
+    for name in series:
+        md += [f"## {name} ({series[name][0]})", "",
+               "| value | balls | speed [rpm] | % critical | power (torque) [W] | "
+               "power (torque arm) [W] | wall [s] |", "|---|---|---|---|---|---|---|"]
+        md += [f"| {r['value']} | {r['balls']} | {r['speed_rpm']:.3g} | "
+               f"{100 * r['fraction_critical']:.0f} | {r['mean_power_w']:.1f} | "
+               f"{r['mean_power_arm_w']:.1f} | {r['wall_time_s']:.1f} |"
+               for r in rows if r["series"] == name]
+        md.append("")
+    with schema.atomic_path(outdir / "series.md", force=True, suffix=".md") as tmp:
+        tmp.write_text("\n".join(md) + "\n")
+    series_figure(rows, outdir / "series.png")
+    with schema.atomic_path(out_json, force=force, suffix=".json") as tmp:
+        tmp.write_text(json.dumps({"base": str(base), "overrides": overrides, "runs": rows},
+                                  indent=2) + "\n")
+    return {"runs": len(rows), "wall_time_s": sum(r["wall_time_s"] for r in rows),
+            "output": str(outdir)}
