@@ -492,12 +492,20 @@ def write_hammer(
     path: str | os.PathLike, force_n: np.ndarray, pressure_pa: np.ndarray, phi_deg: np.ndarray,
     sample_rate_hz: float, *, force: bool = False, attrs: Mapping[str, object] | None = None,
     extra: Mapping[str, np.ndarray] | None = None,
+    storage: Mapping[str, Mapping[str, object]] | None = None,
 ) -> None:
-    """Write a hammer recording (``stage = "recording"``)."""
+    """Write a hammer recording (``stage = "recording"``).
+
+    ``storage`` maps ``"force_n"`` / ``"pressure_pa"`` to keyword arguments of
+    :meth:`h5py.Group.create_dataset` (``compression``, ``scaleoffset``, ``chunks``, ...).
+    """
+    st = storage or {}
     with stage_writer(path, STAGE_RECORDING, force=force,
                       attrs={"sample_rate_hz": float(sample_rate_hz), **(attrs or {})}) as f:
-        write_dataset(f, HITS_FORCE, np.asarray(force_n, dtype=np.float64))
-        write_dataset(f, HITS_PRESSURE, np.asarray(pressure_pa, dtype=np.float64))
+        write_dataset(f, HITS_FORCE, np.asarray(force_n, dtype=np.float64),
+                      **dict(st.get("force_n", {})))
+        write_dataset(f, HITS_PRESSURE, np.asarray(pressure_pa, dtype=np.float64),
+                      **dict(st.get("pressure_pa", {})))
         write_dataset(f, HITS_PHI, np.asarray(phi_deg, dtype=np.float64))
         for k, v in (extra or {}).items():
             f.create_dataset(k, data=np.asarray(v))
