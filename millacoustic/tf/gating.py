@@ -7,7 +7,12 @@ A hit is rejected, before any averaging, when its force record shows
   from the first) or a dip inside the pulse below half of the smaller of its two maxima;
 * ``clipped force``: ``clip_samples`` or more consecutive samples within ``clip_tol`` of the
   largest (a flat top: an overloaded amplifier or ADC);
-* ``clipped pressure``: the same flat top on the microphone channel.
+* ``clipped pressure``: ``clip_samples`` consecutive samples at exactly the extreme value
+  of the microphone channel (an ADC at its rail; ``clip_tol_pressure``: the low modes of the
+  shell make broad, smooth pressure peaks that would pass the force's tolerance).
+
+A pulse as short as the hard tip's (a few samples) cannot show a flat top of
+``clip_samples``; such a clipped hit is caught as an outlier.
 
 Outliers against the other hits at the same angle are found later, by the held-out
 prediction error (:mod:`millacoustic.tf.deconv`).
@@ -34,6 +39,7 @@ class GateSettings:
     pulse_snr: float = 20.0
     double_fraction: float = 0.05
     clip_tol: float = 1e-4
+    clip_tol_pressure: float = 1e-9
     clip_samples: int = 3
     min_pretrigger: int = 32
     window_margin_s: float = 1e-3
@@ -137,7 +143,7 @@ def _gate_one(f: np.ndarray, p: np.ndarray, fs: float, g: GateSettings):
     if n_flat >= g.clip_samples:
         return f, p, "clipped force (flat top of %d samples at %.4g N)" % (n_flat, peak), lo, hi, noise
     for sign in (1.0, -1.0):
-        n_flat = _flat_top(sign * p, g.clip_tol, g.clip_samples)
+        n_flat = _flat_top(sign * p, g.clip_tol_pressure, g.clip_samples)
         if n_flat >= g.clip_samples and np.max(sign * p) > 0:
             return f, p, "clipped pressure (flat top of %d samples at %.4g Pa)" % (
                 n_flat, sign * np.max(sign * p)), lo, hi, noise
