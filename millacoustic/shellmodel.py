@@ -66,7 +66,8 @@ class ShellModel:
     max_mode_hz : float
         Modes above this frequency are left out (the ring theory's limit).
     lowpass_hz, lowpass_order : float, int
-        Causal Butterworth band limit of the microphone chain.
+        Causal Butterworth band limit of the microphone chain; order 0: none (the bare
+        modal sum, which aliases; for tests).
     mic_coupling_pa_s_m : float
         Pressure per radial shell velocity at the microphone (Pa s/m).
     oversample : int
@@ -97,8 +98,8 @@ class ShellModel:
         if self.min_decay_rate_1_s < 0:
             raise ParameterError(
                 f"ShellModel: min_decay_rate_1_s={self.min_decay_rate_1_s} must be >= 0")
-        if self.oversample < 1 or self.lowpass_order < 1:
-            raise ParameterError("ShellModel: oversample and lowpass_order must be >= 1")
+        if self.oversample < 1 or self.lowpass_order < 0:
+            raise ParameterError("ShellModel: oversample must be >= 1 and lowpass_order >= 0")
 
     @property
     def mean_radius_m(self) -> float:
@@ -169,7 +170,7 @@ class ShellModel:
         if int(n_taps) < 1:
             raise ParameterError(f"n_taps={n_taps} must be a positive integer")
         n, omega, sigma, mass = self.modes()
-        r = int(self.oversample)
+        r = int(self.oversample) if self.lowpass_order > 0 else 1
         t = np.arange(int(n_taps) * r) / (fs * r)
         wd = np.sqrt(omega**2 - sigma**2)
         # modal unit-impulse velocity responses, (n_modes, n_t)
@@ -177,8 +178,9 @@ class ShellModel:
         vel = env * (np.cos(np.outer(wd, t)) - (sigma / wd)[:, None] * np.sin(np.outer(wd, t)))
         coupling = np.cos(np.deg2rad(np.outer(phi, n))) / mass[None, :]
         h = self.mic_coupling_pa_s_m * (coupling @ vel)
-        sos = scipy.signal.butter(self.lowpass_order, self.lowpass_hz, fs=fs * r, output="sos")
-        h = scipy.signal.sosfilt(sos, h, axis=-1)
+        if self.lowpass_order > 0:
+            sos = scipy.signal.butter(self.lowpass_order, self.lowpass_hz, fs=fs * r, output="sos")
+            h = scipy.signal.sosfilt(sos, h, axis=-1)
         return np.ascontiguousarray(h[:, ::r])
 
 
