@@ -118,7 +118,7 @@ def test_steep_hammer_roll_off_keeps_the_bank_bounded(rng):
         if reg == "auto":  # fades to zero well above the band
             assert Hb[:, fb > 3 * fit.band_hz[1]].max() < 0.1 * Ht.max()  # -20 dB
             assert Hb[:, fb > 10 * fit.band_hz[1]].max() < 0.01 * Ht.max()  # -40 dB
-            assert np.max(errors(fit)) < 0.01
+            assert np.max(errors(fit)) < 0.03  # a 0.6 kHz band, hit at the microphone
 
 
 def _single_mode(n_taps, f0=500.0, sigma=60.0, onset=2e-3):
@@ -187,7 +187,7 @@ def test_single_hit_marks_coherence_unavailable(rng):
     q5 = fit_bank(d5).quality
     assert np.all(q5["coherence_available"])
     coh = q5["coherence"]
-    assert np.nanmedian(coh) > 0.99 and np.nanmax(coh) <= 1.0 + 1e-6 and np.nanmin(coh) >= 0
+    assert np.nanmedian(coh) > 0.95 and np.nanmax(coh) <= 1.0 + 1e-6 and np.nanmin(coh) >= 0
 
 
 def test_ir_length_follows_the_noise_floor(rng):

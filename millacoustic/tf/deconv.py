@@ -182,7 +182,7 @@ def coherence(F: np.ndarray, P: np.ndarray, block: int) -> np.ndarray:
 
 
 def causal_fit(target: np.ndarray, band: np.ndarray, n_taps: int, n_fft: int, *,
-               mu: float = 1e-3, iterations: int = 30) -> tuple[np.ndarray, np.ndarray]:
+               mu: float = 1e-4, iterations: int = 100) -> tuple[np.ndarray, np.ndarray]:
     """The causal response of ``n_taps`` taps whose spectrum best matches ``target`` in band.
 
     A band-limited response is not causal: cutting its negative-time part off would change
@@ -224,7 +224,7 @@ def causal_fit(target: np.ndarray, band: np.ndarray, n_taps: int, n_fft: int, *,
     rr = np.sum(r * r, axis=1)
     rr0 = np.maximum(rr, 1e-300)
     for _ in range(int(iterations)):
-        if np.all(rr <= 1e-16 * rr0):
+        if np.all(rr <= 1e-12 * rr0):
             break
         Ap = normal(p)
         alpha = rr / np.maximum(np.sum(p * Ap, axis=1), 1e-300)

@@ -136,7 +136,7 @@ def _gate_one(f: np.ndarray, p: np.ndarray, fs: float, g: GateSettings):
     # valley depth below the lower of the maxima on its left and right
     rim = np.minimum(np.maximum.accumulate(seg), np.maximum.accumulate(seg[::-1])[::-1])
     j = int(np.argmax(rim - seg))
-    if rim[j] - seg[j] > 0.5 * rim[j] and rim[j] > 0.2 * peak:
+    if rim[j] - seg[j] > 0.3 * rim[j] and rim[j] > 0.2 * peak:
         return f, p, "double hit (force dips to %.0f %% of the peak inside the pulse)" % (
             100 * seg[j] / peak), lo, hi, noise
     n_flat = _flat_top(seg, g.clip_tol, g.clip_samples)
