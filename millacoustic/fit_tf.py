@@ -95,26 +95,35 @@ def _check(data: HammerData) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]
     if not (np.isfinite(fs) and fs > 0):
         raise ParameterError(f"{where}: sample_rate_hz={fs} must be a finite positive number")
     if f.ndim != 2 or f.shape != p.shape:
-        raise ParameterError(f"{where}: force_n has shape {f.shape} and pressure_pa {p.shape}; "
-                             "they must be equal (n_hits, n_samples)")
+        raise ParameterError(
+            f"{where}: force_n has shape {f.shape} and pressure_pa {p.shape}; "
+            "they must be equal (n_hits, n_samples)"
+        )
     if phi.shape != (f.shape[0],):
         raise ParameterError(f"{where}: phi_deg has shape {phi.shape} for {f.shape[0]} hits")
     if f.shape[1] < 256:
-        raise ParameterError(f"{where}: records of {f.shape[1]} samples are too short; "
-                             "need at least 256")
+        raise ParameterError(
+            f"{where}: records of {f.shape[1]} samples are too short; need at least 256"
+        )
     for name, a in (("force_n", f), ("pressure_pa", p), ("phi_deg", phi)):
         if not np.all(np.isfinite(a)):
-            raise ParameterError(f"{where}: {name} holds {int(np.sum(~np.isfinite(a)))} NaN or "
-                                 "infinite values")
+            raise ParameterError(
+                f"{where}: {name} holds {int(np.sum(~np.isfinite(a)))} NaN or infinite values"
+            )
     bad = (phi < 0) | (phi >= 360)
     if bad.any():
         raise ParameterError(f"{where}: phi_deg={phi[bad][0]} is outside [0, 360)")
     return f.astype(np.float64), p.astype(np.float64), phi, fs
 
 
-def fit_bank(data: HammerData, *, ir_length_s: float | None = None,
-             regularisation: str = "auto", symmetric: bool = True,
-             gate: GateSettings | None = None) -> BankFit:
+def fit_bank(
+    data: HammerData,
+    *,
+    ir_length_s: float | None = None,
+    regularisation: str = "auto",
+    symmetric: bool = True,
+    gate: GateSettings | None = None,
+) -> BankFit:
     """Fit an angular impulse-response bank to impact-hammer recordings.
 
     Gates the hits (:mod:`millacoustic.tf.gating`), estimates the noise from the data,
@@ -145,8 +154,9 @@ def fit_bank(data: HammerData, *, ir_length_s: float | None = None,
         with usable hits, or no usable hit at all.
     """
     if regularisation not in deconv.REGULARISATIONS:
-        raise ParameterError(f"regularisation={regularisation!r} must be one of "
-                             f"{list(deconv.REGULARISATIONS)}")
+        raise ParameterError(
+            f"regularisation={regularisation!r} must be one of {list(deconv.REGULARISATIONS)}"
+        )
     where = data.path or "hammer data"
     force, pressure, phi, fs = _check(data)
     n_hits, n = force.shape
@@ -154,8 +164,7 @@ def fit_bank(data: HammerData, *, ir_length_s: float | None = None,
     used = g.used.copy()
     reasons = list(g.reasons)
     if not used.any():
-        raise ParameterError(f"{where}: no usable hit among {n_hits}: "
-                             f"first reason: {reasons[0]}")
+        raise ParameterError(f"{where}: no usable hit among {n_hits}: first reason: {reasons[0]}")
     n_fft = deconv.n_fft_for(n)
     freq = np.fft.rfftfreq(n_fft, 1 / fs)
     F = deconv.spectra(g.force_n, n_fft)
@@ -186,8 +195,9 @@ def fit_bank(data: HammerData, *, ir_length_s: float | None = None,
     band = valid_band(freq, S_ff[have], noise_rec, href2, fs, n)
     bm = band_mask(freq, band)
     if bm.sum() < 2:
-        raise ParameterError(f"{where}: no valid band: the force spectrum is below the noise "
-                             "at every frequency")
+        raise ParameterError(
+            f"{where}: no valid band: the force spectrum is below the noise at every frequency"
+        )
 
     # held-out outliers, per measured angle
     lam_all = deconv.regularisation(regularisation, S_ff, noise_rec, href2, fs)
@@ -201,18 +211,23 @@ def fit_bank(data: HammerData, *, ir_length_s: float | None = None,
         if e[worst] > OUTLIER_RATIO * np.median(rest) and e[worst] > 0.05:
             i = int(idx[worst])
             used[i] = False
-            reasons[i] = (f"outlier (held-out error {e[worst]:.3g}, "
-                          f"{e[worst] / np.median(rest):.1f} x the median of the others)")
+            reasons[i] = (
+                f"outlier (held-out error {e[worst]:.3g}, "
+                f"{e[worst] / np.median(rest):.1f} x the median of the others)"
+            )
     S_fp, S_ff = sums(used)
     have = S_ff.max(axis=1) > 0
     if int(np.sum(have)) < 2:
         ok = measured[have].tolist()
-        raise ParameterError(f"{where}: usable hits at {len(ok)} distinct angle(s) phi_deg={ok}; "
-                             "a bank needs at least two (measure more positions)")
+        raise ParameterError(
+            f"{where}: usable hits at {len(ok)} distinct angle(s) phi_deg={ok}; "
+            "a bank needs at least two (measure more positions)"
+        )
     measured_ok = measured[have]
     if measured_ok.size < measured.size:
-        log.warning("%s: no usable hit at phi_deg=%s; left out of the bank", where,
-                    measured[~have].tolist())
+        log.warning(
+            "%s: no usable hit at phi_deg=%s; left out of the bank", where, measured[~have].tolist()
+        )
     remap = np.flatnonzero(have)
 
     phi_bank, sources, pairs = bank_angles(measured_ok, symmetric)
@@ -245,18 +260,20 @@ def fit_bank(data: HammerData, *, ir_length_s: float | None = None,
             raise ParameterError(f"ir_length_s={ir_length_s} must be a positive number of s")
         n_taps = int(round(ir_length_s * fs))
         if n_taps > n:
-            raise ParameterError(f"ir_length_s={ir_length_s} exceeds the record length "
-                                 f"{n / fs:.4g} s of {where}")
+            raise ParameterError(
+                f"ir_length_s={ir_length_s} exceeds the record length {n / fs:.4g} s of {where}"
+            )
         n_taps = max(n_taps, 1)
     else:
         n_taps = choose_length(h_full[:, :n], noise_tap, fs, n)
     fade = fade_out(n_taps, max(int(FADE_FRACTION * n_taps), int(FADE_MIN_S * fs)))
     if regularisation == "auto":
-        ir, misfit = deconv.causal_fit(H, bm, n_taps, n_fft)
+        ir, misfit = deconv.causal_fit(h_full, band, fs, n_taps)
     else:
         ir = h_full[:, :n_taps]
         misfit = np.linalg.norm(scipy.fft.rfft(ir, n_fft)[:, bm] - H[:, bm], axis=1) / (
-            np.maximum(np.linalg.norm(H[:, bm], axis=1), 1e-300))
+            np.maximum(np.linalg.norm(H[:, bm], axis=1), 1e-300)
+        )
     ir = ir * fade[None, :]
 
     # quality per bank angle
@@ -266,8 +283,9 @@ def fit_bank(data: HammerData, *, ir_length_s: float | None = None,
     val = np.full(nb, np.nan)
     coh = []
     asym = np.full(nb, np.nan)
-    H_meas = deconv.solve(S_fp, S_ff, deconv.regularisation(regularisation, S_ff, noise_rec,
-                                                            href2, fs), fs)
+    H_meas = deconv.solve(
+        S_fp, S_ff, deconv.regularisation(regularisation, S_ff, noise_rec, href2, fs), fs
+    )
     for b, src in enumerate(sources):
         hit_mask = np.isin(inv, remap[src])
         idx = np.flatnonzero(hit_mask & used)
@@ -323,8 +341,15 @@ def load_hammer(path: str | Path) -> HammerData:
     return read_hammer(p)
 
 
-def fit_tf(hammer: Path, output: Path, *, force: bool = False, ir_length_s: float | None = None,
-           regularisation: str = "auto", plot: Path | None = None) -> dict:
+def fit_tf(
+    hammer: Path,
+    output: Path,
+    *,
+    force: bool = False,
+    ir_length_s: float | None = None,
+    regularisation: str = "auto",
+    plot: Path | None = None,
+) -> dict:
     """The ``fit-tf`` stage: hammer test -> ``bank.h5`` (and a quality plot on request).
 
     Parameters
@@ -352,14 +377,29 @@ def fit_tf(hammer: Path, output: Path, *, force: bool = False, ir_length_s: floa
     fit = fit_bank(data, ir_length_s=ir_length_s, regularisation=regularisation)
     q = dict(fit.quality)
     q["hit_reason"] = np.array([r.encode() for r in q["hit_reason"]], dtype="S")
-    write_bank(output, fit.ir, fit.phi_deg, fit.band_hz, fit.sample_rate_hz, quality=q,
-               force=force, inputs={"hammer": hammer},
-               attrs={f"fit_{k}": v for k, v in fit.attrs.items()})
+    write_bank(
+        output,
+        fit.ir,
+        fit.phi_deg,
+        fit.band_hz,
+        fit.sample_rate_hz,
+        quality=q,
+        force=force,
+        inputs={"hammer": hammer},
+        attrs={f"fit_{k}": v for k, v in fit.attrs.items()},
+    )
     if plot is not None:
         from .plotting import plot_bank
 
-        plot_bank(plot, fit.ir, fit.phi_deg, fit.band_hz, fit.sample_rate_hz,
-                  snr_db=fit.quality["snr_db"], validation_error=fit.quality["validation_error"])
+        plot_bank(
+            plot,
+            fit.ir,
+            fit.phi_deg,
+            fit.band_hz,
+            fit.sample_rate_hz,
+            snr_db=fit.quality["snr_db"],
+            validation_error=fit.quality["validation_error"],
+        )
     summary = fit.summary()
     summary["output"] = str(output)
     return summary

@@ -88,16 +88,27 @@ class ShellModel:
     oversample: int = 4
 
     def __post_init__(self) -> None:
-        for name in ("inner_diameter_m", "length_m", "thickness_m", "youngs_modulus_pa",
-                     "density_kg_m3", "max_mode_hz", "lowpass_hz", "mic_coupling_pa_s_m"):
+        for name in (
+            "inner_diameter_m",
+            "length_m",
+            "thickness_m",
+            "youngs_modulus_pa",
+            "density_kg_m3",
+            "max_mode_hz",
+            "lowpass_hz",
+            "mic_coupling_pa_s_m",
+        ):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ParameterError(f"ShellModel: {name}={v} must be a finite positive number")
         if not 0 <= self.damping_ratio < 1:
-            raise ParameterError(f"ShellModel: damping_ratio={self.damping_ratio} must be in [0, 1)")
+            raise ParameterError(
+                f"ShellModel: damping_ratio={self.damping_ratio} must be in [0, 1)"
+            )
         if self.min_decay_rate_1_s < 0:
             raise ParameterError(
-                f"ShellModel: min_decay_rate_1_s={self.min_decay_rate_1_s} must be >= 0")
+                f"ShellModel: min_decay_rate_1_s={self.min_decay_rate_1_s} must be >= 0"
+            )
         if self.oversample < 1 or self.lowpass_order < 0:
             raise ParameterError("ShellModel: oversample must be >= 1 and lowpass_order >= 0")
 
@@ -120,8 +131,13 @@ class ShellModel:
         mass : ndarray, (n_modes,)
             Modal mass (kg).
         """
-        E, rho, t, L, R = (self.youngs_modulus_pa, self.density_kg_m3, self.thickness_m,
-                           self.length_m, self.mean_radius_m)
+        E, rho, t, L, R = (
+            self.youngs_modulus_pa,
+            self.density_kg_m3,
+            self.thickness_m,
+            self.length_m,
+            self.mean_radius_m,
+        )
         w_max = 2 * math.pi * self.max_mode_hz
         coef = math.sqrt(E * t**2 / (12 * rho * R**4))
         ns, om = [], []
@@ -166,7 +182,8 @@ class ShellModel:
         fs = float(sample_rate_hz)
         if not (np.isfinite(fs) and fs > 2.5 * self.lowpass_hz):
             raise ParameterError(
-                f"sample_rate_hz={fs} must exceed 2.5 * lowpass_hz = {2.5 * self.lowpass_hz} Hz")
+                f"sample_rate_hz={fs} must exceed 2.5 * lowpass_hz = {2.5 * self.lowpass_hz} Hz"
+            )
         if int(n_taps) < 1:
             raise ParameterError(f"n_taps={n_taps} must be a positive integer")
         n, omega, sigma, mass = self.modes()
@@ -191,8 +208,9 @@ class ShellModel:
 TIPS = {"soft": (1.0e-3, 400.0), "medium": (0.35e-3, 800.0), "hard": (0.15e-3, 1500.0)}
 
 
-def half_sine_pulse(n_samples: int, sample_rate_hz: float, *, start_s: float, duration_s: float,
-                    peak_n: float) -> np.ndarray:
+def half_sine_pulse(
+    n_samples: int, sample_rate_hz: float, *, start_s: float, duration_s: float, peak_n: float
+) -> np.ndarray:
     """A half-sine force pulse ``peak * sin(pi (t - start) / T)`` for ``start <= t <= start + T``.
 
     Its spectrum is flat at low frequency, 20 dB down at about 1.3 / T and has its first
@@ -292,19 +310,30 @@ def simulate_hammer_test(
     fs = float(sample_rate_hz)
     n = int(round(duration_s * fs))
     if n < 64 or pretrigger_s < 0 or pretrigger_s + 0.01 > duration_s:
-        raise ParameterError(f"duration_s={duration_s} with pretrigger_s={pretrigger_s}: "
-                             "need at least 10 ms of record after the pre-trigger")
+        raise ParameterError(
+            f"duration_s={duration_s} with pretrigger_s={pretrigger_s}: "
+            "need at least 10 ms of record after the pre-trigger"
+        )
     phi = np.repeat(phi_u, k)
     n_hits = phi.size
     t_dur, peak = TIPS[tip]
     durations = t_dur * rng.uniform(0.9, 1.1, n_hits)
     peaks = peak * rng.uniform(0.7, 1.3, n_hits)
     starts = pretrigger_s + rng.uniform(0, 2e-3, n_hits)
-    force = np.stack([half_sine_pulse(n, fs, start_s=s, duration_s=d, peak_n=p)
-                      for s, d, p in zip(starts, durations, peaks, strict=True)])
+    force = np.stack(
+        [
+            half_sine_pulse(n, fs, start_s=s, duration_s=d, peak_n=p)
+            for s, d, p in zip(starts, durations, peaks, strict=True)
+        ]
+    )
     for i in _indices(double_hit, n_hits, "double_hit"):
-        force[i] += half_sine_pulse(n, fs, start_s=starts[i] + rng.uniform(3e-3, 8e-3),
-                                    duration_s=durations[i], peak_n=peaks[i] * rng.uniform(0.3, 0.6))
+        force[i] += half_sine_pulse(
+            n,
+            fs,
+            start_s=starts[i] + rng.uniform(3e-3, 8e-3),
+            duration_s=durations[i],
+            peak_n=peaks[i] * rng.uniform(0.3, 0.6),
+        )
     h_u = model.impulse_response(phi_u, fs, n)
     pressure = convolve_response(force, np.repeat(h_u, k, axis=0), fs)
     sigma_p = math.sqrt(float(np.mean(pressure**2))) * 10 ** (-snr_db / 20)
@@ -317,9 +346,12 @@ def simulate_hammer_test(
         force[i] += peaks[i] * rng.uniform(0.02, 0.05)
         pressure[i] += np.max(np.abs(pressure[i])) * rng.uniform(0.05, 0.1)
     attrs = {
-        "generator": "millacoustic.shellmodel.simulate_hammer_test", "tip": tip,
-        "snr_db": float(snr_db), "force_snr_db": float(force_snr_db),
-        "pressure_noise_pa": sigma_p, "force_noise_n": sigma_f,
+        "generator": "millacoustic.shellmodel.simulate_hammer_test",
+        "tip": tip,
+        "snr_db": float(snr_db),
+        "force_snr_db": float(force_snr_db),
+        "pressure_noise_pa": sigma_p,
+        "force_noise_n": sigma_f,
         "double_hit_rows": _indices(double_hit, n_hits, "double_hit"),
         "clipped_rows": _indices(clipped, n_hits, "clipped"),
         "dc_offset_rows": _indices(dc_offset, n_hits, "dc_offset"),
@@ -342,18 +374,42 @@ def write_example_hammer(path: str | Path, *, seed: int = 0, force: bool = False
     rng = np.random.default_rng(seed)
     phi = np.arange(0.0, 360.0, 15.0)
     k = 5
-    data = simulate_hammer_test(ShellModel(), phi, k, tip="soft", snr_db=40.0,
-                                double_hit=[3 * k + 2], clipped=[8 * k + 1],
-                                dc_offset=[18 * k + 3], rng=rng)
+    data = simulate_hammer_test(
+        ShellModel(),
+        phi,
+        k,
+        tip="soft",
+        snr_db=40.0,
+        double_hit=[3 * k + 2],
+        clipped=[8 * k + 1],
+        dc_offset=[18 * k + 3],
+        rng=rng,
+    )
     nf = data.attrs["force_noise_n"]
     npa = data.attrs["pressure_noise_pa"]
     storage = {
-        "force_n": {"scaleoffset": max(0, math.ceil(-math.log10(nf / 20))),
-                    "compression": "gzip", "shuffle": True, "chunks": (1, 2048)},
-        "pressure_pa": {"scaleoffset": max(0, math.ceil(-math.log10(npa / 20))),
-                        "compression": "gzip", "shuffle": True, "chunks": (1, 2048)},
+        "force_n": {
+            "scaleoffset": max(0, math.ceil(-math.log10(nf / 20))),
+            "compression": "gzip",
+            "shuffle": True,
+            "chunks": (1, 2048),
+        },
+        "pressure_pa": {
+            "scaleoffset": max(0, math.ceil(-math.log10(npa / 20))),
+            "compression": "gzip",
+            "shuffle": True,
+            "chunks": (1, 2048),
+        },
     }
     attrs = {**data.attrs, "seed": int(seed)}
-    write_hammer(path, data.force_n, data.pressure_pa, data.phi_deg, data.sample_rate_hz,
-                 force=force, attrs=attrs, storage=storage)
+    write_hammer(
+        path,
+        data.force_n,
+        data.pressure_pa,
+        data.phi_deg,
+        data.sample_rate_hz,
+        force=force,
+        attrs=attrs,
+        storage=storage,
+    )
     return Path(path)

@@ -7,7 +7,9 @@ import math
 import numpy as np
 
 
-def modal_velocity_response(model, phi_deg: float, sample_rate_hz: float, n_taps: int) -> np.ndarray:
+def modal_velocity_response(
+    model, phi_deg: float, sample_rate_hz: float, n_taps: int
+) -> np.ndarray:
     """The shell model's unfiltered h(phi, t), tap by tap and mode by mode (Pa per N s)."""
     n, omega, sigma, mass = model.modes()
     out = np.zeros(n_taps)
@@ -16,8 +18,12 @@ def modal_velocity_response(model, phi_deg: float, sample_rate_hz: float, n_taps
         acc = 0.0
         for nn, w, s, m in zip(n, omega, sigma, mass, strict=True):
             wd = math.sqrt(w * w - s * s)
-            acc += (math.cos(nn * math.radians(phi_deg)) / m * math.exp(-s * t)
-                    * (math.cos(wd * t) - s / wd * math.sin(wd * t)))
+            acc += (
+                math.cos(nn * math.radians(phi_deg))
+                / m
+                * math.exp(-s * t)
+                * (math.cos(wd * t) - s / wd * math.sin(wd * t))
+            )
         out[k] = model.mic_coupling_pa_s_m * acc
     return out
 

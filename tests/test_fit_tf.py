@@ -67,8 +67,9 @@ def test_half_circle_is_mirrored(rng):
 
 def test_bad_hits_are_rejected_with_reasons(rng):
     phi = np.arange(0.0, 360.0, 30.0)
-    d = simulate_hammer_test(MODEL, phi, 5, snr_db=40.0, double_hit=[2, 31], clipped=[13],
-                             dc_offset=[7, 44], rng=rng)
+    d = simulate_hammer_test(
+        MODEL, phi, 5, snr_db=40.0, double_hit=[2, 31], clipped=[13], dc_offset=[7, 44], rng=rng
+    )
     fit = fit_bank(d)
     reasons = fit.quality["hit_reason"]
     used = fit.quality["hit_used"]
@@ -98,8 +99,14 @@ def test_steep_hammer_roll_off_keeps_the_bank_bounded(rng):
     phi = np.array([0.0, 60.0, 120.0, 180.0])
     h = truth(phi)
     k = 4
-    force = np.stack([half_sine_pulse(N, FS, start_s=0.02 + 1e-4 * i, duration_s=3e-3 * (1 + 0.03 * i),
-                                      peak_n=300.0) for i in range(k * phi.size)])
+    force = np.stack(
+        [
+            half_sine_pulse(
+                N, FS, start_s=0.02 + 1e-4 * i, duration_s=3e-3 * (1 + 0.03 * i), peak_n=300.0
+            )
+            for i in range(k * phi.size)
+        ]
+    )
     F = np.abs(np.fft.rfft(force[0]))
     f = np.fft.rfftfreq(N, 1 / FS)
     assert F[f > 7000].max() < 1e-3 * F[0]
@@ -129,8 +136,14 @@ def _single_mode(n_taps, f0=500.0, sigma=60.0, onset=2e-3):
 def test_known_causal_system_comes_back_causal_and_in_phase(rng):
     h1 = 50.0 * _single_mode(N)
     phi = np.array([0.0, 180.0])
-    force = np.stack([half_sine_pulse(N, FS, start_s=0.01 + 3e-4 * i, duration_s=2e-4 * (1 + 0.05 * i),
-                                      peak_n=500.0) for i in range(6)])
+    force = np.stack(
+        [
+            half_sine_pulse(
+                N, FS, start_s=0.01 + 3e-4 * i, duration_s=2e-4 * (1 + 0.05 * i), peak_n=500.0
+            )
+            for i in range(6)
+        ]
+    )
     p = convolve_response(force, np.tile(h1, (6, 1)), FS)
     p += rng.normal(0, 1e-4 * np.std(p), p.shape)
     fit = fit_bank(HammerData(force, p, np.repeat(phi, 3), FS))
@@ -155,16 +168,22 @@ def test_unit_impulse_force_returns_the_response():
     p = np.zeros((4, N))
     p[:, start:] = h[:, : N - start]
     for reg in ("none", "auto"):
-        fit = fit_bank(HammerData(force, p, phi, FS), regularisation=reg, symmetric=False,
-                       ir_length_s=0.2)
+        fit = fit_bank(
+            HammerData(force, p, phi, FS), regularisation=reg, symmetric=False, ir_length_s=0.2
+        )
         n = fit.ir.shape[1]
         tol = 1e-9 if reg == "none" else 1e-2
         assert_allclose(fit.ir, h[:, :n] * _fade(n), rtol=0, atol=tol * np.abs(h).max())
     # twice the impulse, same response (Pa per N s, not per N)
-    fit2 = fit_bank(HammerData(2 * force, 2 * p, phi, FS), regularisation="none",
-                    symmetric=False, ir_length_s=0.2)
-    fit1 = fit_bank(HammerData(force, p, phi, FS), regularisation="none", symmetric=False,
-                    ir_length_s=0.2)
+    fit2 = fit_bank(
+        HammerData(2 * force, 2 * p, phi, FS),
+        regularisation="none",
+        symmetric=False,
+        ir_length_s=0.2,
+    )
+    fit1 = fit_bank(
+        HammerData(force, p, phi, FS), regularisation="none", symmetric=False, ir_length_s=0.2
+    )
     assert_allclose(fit2.ir, fit1.ir, rtol=1e-9, atol=1e-9 * np.abs(h).max())
 
 
@@ -211,12 +230,16 @@ def test_bad_input_is_a_clear_error(rng):
     d = _ok(rng)
     cases = {
         "they must be equal": HammerData(d.force_n, d.pressure_pa[:, :-5], d.phi_deg, FS),
-        "NaN": HammerData(np.where(np.arange(N) == 7, np.nan, d.force_n), d.pressure_pa,
-                          d.phi_deg, FS),
-        "no usable hit.*missing pulse": HammerData(np.zeros_like(d.force_n), d.pressure_pa,
-                                                   d.phi_deg, FS),
+        "NaN": HammerData(
+            np.where(np.arange(N) == 7, np.nan, d.force_n), d.pressure_pa, d.phi_deg, FS
+        ),
+        "no usable hit.*missing pulse": HammerData(
+            np.zeros_like(d.force_n), d.pressure_pa, d.phi_deg, FS
+        ),
         "at least two": HammerData(d.force_n, d.pressure_pa, np.zeros(4), FS),
-        r"outside \[0, 360\)": HammerData(d.force_n, d.pressure_pa, np.array([0, 0, 360, 360.0]), FS),
+        r"outside \[0, 360\)": HammerData(
+            d.force_n, d.pressure_pa, np.array([0, 0, 360, 360.0]), FS
+        ),
         "sample_rate_hz": HammerData(d.force_n, d.pressure_pa, d.phi_deg, 0.0),
         "phi_deg has shape": HammerData(d.force_n, d.pressure_pa, d.phi_deg[:3], FS),
     }

@@ -16,7 +16,7 @@ from numpy.testing import assert_allclose
 from millacoustic.cli import main
 from millacoustic.errors import ConfigError, SchemaError
 from millacoustic.fit_tf import fit_bank, fit_tf, interpolate_bank
-from millacoustic.schema import HammerData, read_bank, read_hammer, sha256_file, write_hammer
+from millacoustic.schema import read_bank, read_hammer, sha256_file, write_hammer
 from millacoustic.shellmodel import ShellModel, simulate_hammer_test, write_example_hammer
 from millacoustic.tf.deconv import solve
 from millacoustic.tf.gating import gate_hits
@@ -46,9 +46,18 @@ def test_cli_fits_the_example_and_reports_the_gating(example, tmp_path):
         assert f.attrs["stage"] == "fit-tf"
         assert json.loads(f.attrs["inputs"]) == {"hammer.h5": sha256_file(example)}
         q = f["quality"]
-        for k in ("n_hits_used", "n_hits_rejected", "snr_db", "validation_error", "coherence",
-                  "coherence_freq_hz", "acausal_energy_fraction", "mirror_asymmetry",
-                  "hit_reason", "hit_used"):
+        for k in (
+            "n_hits_used",
+            "n_hits_rejected",
+            "snr_db",
+            "validation_error",
+            "coherence",
+            "coherence_freq_hz",
+            "acausal_energy_fraction",
+            "mirror_asymmetry",
+            "hit_reason",
+            "hit_used",
+        ):
             assert k in q, k
         reasons = [x.decode() for x in q["hit_reason"][:] if x]
         assert sorted(r.split(" (")[0] for r in reasons) == ["clipped force", "double hit"]
@@ -58,8 +67,20 @@ def test_cli_fits_the_example_and_reports_the_gating(example, tmp_path):
     # refuses to overwrite; one-line error
     r2 = CliRunner().invoke(main, ["fit-tf", str(example), "-o", str(out)])
     assert r2.exit_code != 0 and "--force" in r2.output and r2.output.count("\n") <= 2
-    r3 = CliRunner().invoke(main, ["fit-tf", str(example), "-o", str(out), "--force",
-                                   "--regularisation", "fixed", "--ir-length-s", "0.1"])
+    r3 = CliRunner().invoke(
+        main,
+        [
+            "fit-tf",
+            str(example),
+            "-o",
+            str(out),
+            "--force",
+            "--regularisation",
+            "fixed",
+            "--ir-length-s",
+            "0.1",
+        ],
+    )
     assert r3.exit_code == 0, r3.output
     assert read_bank(out).ir.shape == (24, 2560)
 
@@ -74,7 +95,9 @@ def test_cli_bad_file_is_a_one_line_error(tmp_path, rng):
     assert r.exit_code == 2 and "NaN" in r.output and "pressure_pa" in r.output
     with pytest.raises(SchemaError, match="NaN"):
         read_hammer(bad)
-    r = CliRunner().invoke(main, ["fit-tf", str(tmp_path / "none.h5"), "-o", str(tmp_path / "b.h5")])
+    r = CliRunner().invoke(
+        main, ["fit-tf", str(tmp_path / "none.h5"), "-o", str(tmp_path / "b.h5")]
+    )
     assert r.exit_code == 2 and "no such file" in r.output
 
 
@@ -89,19 +112,31 @@ def test_manifest_of_wav_and_csv_files(tmp_path, rng):
             scipy.io.wavfile.write(tmp_path / name, int(FS), volts.astype(np.float32))
         elif i % 3 == 1:  # 32-bit PCM WAV, full scale 2 V
             name = f"h{i}.wav"
-            scipy.io.wavfile.write(tmp_path / name, int(FS),
-                                   np.round(volts / 2.0 * 2**31).astype(np.int32))
+            scipy.io.wavfile.write(
+                tmp_path / name, int(FS), np.round(volts / 2.0 * 2**31).astype(np.int32)
+            )
         else:  # CSV with a header and a time column
             name = f"h{i}.csv"
             t = np.arange(volts.shape[0]) / FS
-            np.savetxt(tmp_path / name, np.column_stack([t, volts]), delimiter=",",
-                       header="t_s,pressure_v,force_v", comments="", fmt="%.10g")
+            np.savetxt(
+                tmp_path / name,
+                np.column_stack([t, volts]),
+                delimiter=",",
+                header="t_s,pressure_v,force_v",
+                comments="",
+                fmt="%.10g",
+            )
         recs.append({"file": name, "phi_deg": float(d.phi_deg[i])})
     recs[2]["time_column"] = True
     recs[5]["time_column"] = True
-    man = {"sample_rate_hz": FS, "channels": ["pressure", "force"],
-           "force_sensitivity_mv_per_n": s_f, "pressure_sensitivity_mv_per_pa": s_p,
-           "full_scale_v": 2.0, "recordings": recs}
+    man = {
+        "sample_rate_hz": FS,
+        "channels": ["pressure", "force"],
+        "force_sensitivity_mv_per_n": s_f,
+        "pressure_sensitivity_mv_per_pa": s_p,
+        "full_scale_v": 2.0,
+        "recordings": recs,
+    }
     mp = tmp_path / "hammer.yaml"
     mp.write_text(yaml.safe_dump(man))
     h = read_manifest(mp)
@@ -160,8 +195,18 @@ def test_gate_finds_missing_double_and_clipped_pulses(rng):
     t = np.arange(n) / FS
     pulse = np.where((t > 0.02) & (t < 0.021), 300 * np.sin(np.pi * (t - 0.02) / 1e-3), 0.0)
     noise = rng.normal(0, 0.05, (5, n))
-    f = np.stack([pulse, pulse * 0, pulse + np.roll(pulse, 120) * 0.4,
-                  np.minimum(pulse, 200.0), pulse + np.roll(pulse, 22) * 0.8]) + noise
+    f = (
+        np.stack(
+            [
+                pulse,
+                pulse * 0,
+                pulse + np.roll(pulse, 120) * 0.4,
+                np.minimum(pulse, 200.0),
+                pulse + np.roll(pulse, 22) * 0.8,
+            ]
+        )
+        + noise
+    )
     f[3] = np.minimum(f[3], 200.0)
     f[0] += 7.0  # DC offset
     p = rng.normal(0, 0.01, (5, n)) + 3.0

@@ -79,8 +79,7 @@ def test_convolution_matches_the_direct_sum(rng):
 
 def test_simulated_test_has_the_requested_snr_and_corruptions(rng):
     m = ShellModel()
-    d = simulate_hammer_test(m, [0.0, 90.0], 3, snr_db=30.0, double_hit=[1], clipped=[4],
-                             rng=rng)
+    d = simulate_hammer_test(m, [0.0, 90.0], 3, snr_db=30.0, double_hit=[1], clipped=[4], rng=rng)
     assert d.force_n.shape == d.pressure_pa.shape == (6, 12800)
     assert_allclose(d.phi_deg, [0, 0, 0, 90, 90, 90])
     pre = d.pressure_pa[:, :400]
@@ -106,8 +105,16 @@ def test_example_hammer_file_is_deterministic_and_small(tmp_path):
         write_example_hammer(a)
     # the stored samples are within a small fraction of the noise of the exact ones
     m = ShellModel()
-    ref = simulate_hammer_test(m, np.arange(0.0, 360.0, 15.0), 5, tip="soft", snr_db=40.0,
-                               double_hit=[17], clipped=[41], dc_offset=[93],
-                               rng=np.random.default_rng(0))
+    ref = simulate_hammer_test(
+        m,
+        np.arange(0.0, 360.0, 15.0),
+        5,
+        tip="soft",
+        snr_db=40.0,
+        double_hit=[17],
+        clipped=[41],
+        dc_offset=[93],
+        rng=np.random.default_rng(0),
+    )
     assert np.max(np.abs(da.pressure_pa - ref.pressure_pa)) < 0.1 * ref.attrs["pressure_noise_pa"]
     assert np.max(np.abs(da.force_n - ref.force_n)) < 0.1 * ref.attrs["force_noise_n"]

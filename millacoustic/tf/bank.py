@@ -58,16 +58,28 @@ def bank_angles(measured: np.ndarray, symmetric: bool) -> tuple[np.ndarray, list
     allphi, _ = unique_angles(np.concatenate([measured, mirror_deg(measured)]))
     sources, pairs = [], []
     for p in allphi:
-        mine = [i for i, m in enumerate(measured) if abs(m - p) < ANGLE_TOL_DEG
-                or abs(m - mirror_deg(p)) < ANGLE_TOL_DEG]
+        mine = [
+            i
+            for i, m in enumerate(measured)
+            if abs(m - p) < ANGLE_TOL_DEG or abs(m - mirror_deg(p)) < ANGLE_TOL_DEG
+        ]
         sources.append(mine)
         pairs.append((mine[0], mine[1]) if len(mine) == 2 else None)
     return allphi, sources, pairs
 
 
-def choose_length(h_full: np.ndarray, noise_tap_var: np.ndarray, fs: float, n_max: int, *,
-                  window_s: float = 5e-3, smooth: int = 5, factor: float = 2.0,
-                  margin: float = 1.2, n_min: int = 256) -> int:
+def choose_length(
+    h_full: np.ndarray,
+    noise_tap_var: np.ndarray,
+    fs: float,
+    n_max: int,
+    *,
+    window_s: float = 5e-3,
+    smooth: int = 5,
+    factor: float = 2.0,
+    margin: float = 1.2,
+    n_min: int = 256,
+) -> int:
     """Taps until the responses sink into the noise floor.
 
     The energy of each response in windows of ``window_s``, divided by its noise energy
@@ -106,7 +118,7 @@ def fade_out(n_taps: int, fade_taps: int) -> np.ndarray:
     w = np.ones(n_taps)
     k = int(min(max(fade_taps, 0), n_taps))
     if k:
-        w[n_taps - k:] = 0.5 + 0.5 * np.cos(np.pi * (np.arange(k) + 1) / k)
+        w[n_taps - k :] = 0.5 + 0.5 * np.cos(np.pi * (np.arange(k) + 1) / k)
     return w
 
 
@@ -131,8 +143,9 @@ def interpolate_bank(ir: np.ndarray, phi_deg: np.ndarray, phi_query) -> np.ndarr
     phi = np.asarray(phi_deg, np.float64)
     q = np.mod(np.atleast_1d(np.asarray(phi_query, np.float64)), 360.0)
     if ir.ndim != 2 or phi.shape != (ir.shape[0],) or phi.size == 0:
-        raise ParameterError(f"interpolate_bank: ir shape {ir.shape} does not match "
-                             f"phi_deg shape {phi.shape}")
+        raise ParameterError(
+            f"interpolate_bank: ir shape {ir.shape} does not match phi_deg shape {phi.shape}"
+        )
     if np.any(np.diff(phi) <= 0) or phi[0] < 0 or phi[-1] >= 360:
         raise ParameterError("interpolate_bank: phi_deg must be strictly ascending in [0, 360)")
     if phi.size == 1:

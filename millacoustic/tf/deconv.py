@@ -45,9 +45,16 @@ def spectra(x: np.ndarray, n_fft: int) -> np.ndarray:
     return scipy.fft.rfft(np.asarray(x, np.float64), n_fft, axis=-1, workers=-1)
 
 
-def noise_spectrum(pressure_pa: np.ndarray, pulse_start: np.ndarray, n_fft: int, *,
-                   frame: int = 256, min_frame: int = 32, tail_fraction: float = 0.125,
-                   guard: int = 26) -> tuple[np.ndarray, str]:
+def noise_spectrum(
+    pressure_pa: np.ndarray,
+    pulse_start: np.ndarray,
+    n_fft: int,
+    *,
+    frame: int = 256,
+    min_frame: int = 32,
+    tail_fraction: float = 0.125,
+    guard: int = 26,
+) -> tuple[np.ndarray, str]:
     """Noise spectrum per sample ``s(f)`` of the microphone, from the data.
 
     Estimated (Hann-windowed frames, pooled over hits) in the pre-trigger (the samples
@@ -87,7 +94,7 @@ def noise_spectrum(pressure_pa: np.ndarray, pulse_start: np.ndarray, n_fft: int,
         if b - a < L:
             continue
         n_fr = (b - a) // L
-        seg = pressure_pa[:, a:a + n_fr * L].reshape(n_hits, n_fr, L)
+        seg = pressure_pa[:, a : a + n_fr * L].reshape(n_hits, n_fr, L)
         seg = seg - seg.mean(axis=-1, keepdims=True)
         X = np.fft.rfft(seg * w, axis=-1)
         s = np.mean(np.abs(X) ** 2, axis=(0, 1)) / np.sum(w**2)
@@ -103,8 +110,9 @@ def noise_spectrum(pressure_pa: np.ndarray, pulse_start: np.ndarray, n_fft: int,
     return np.interp(f_fine, f_coarse, s), " and ".join(names)
 
 
-def regularisation(kind: str, S_ff: np.ndarray, noise_rec: np.ndarray, href2: float,
-                   fs: float) -> np.ndarray:
+def regularisation(
+    kind: str, S_ff: np.ndarray, noise_rec: np.ndarray, href2: float, fs: float
+) -> np.ndarray:
     """``lambda(f)`` (N^2 per bin) for each angle; see the module docstring.
 
     Parameters
@@ -130,8 +138,9 @@ def solve(S_fp: np.ndarray, S_ff: np.ndarray, lam: np.ndarray, fs: float) -> np.
     return fs * S_fp / (S_ff + lam)
 
 
-def loo_errors(F: np.ndarray, P: np.ndarray, lam: np.ndarray, band: np.ndarray,
-               fs: float) -> np.ndarray:
+def loo_errors(
+    F: np.ndarray, P: np.ndarray, lam: np.ndarray, band: np.ndarray, fs: float
+) -> np.ndarray:
     """Held-out error of each hit: predicted from the other hits at the same angle.
 
     ``e_i = || P_i - F_i H_{-i} / fs || / || P_i ||`` over the bins in ``band``, where
@@ -155,8 +164,9 @@ def loo_errors(F: np.ndarray, P: np.ndarray, lam: np.ndarray, band: np.ndarray,
     auto = np.abs(Fb) ** 2
     H_loo = fs * (cross.sum(0) - cross) / (auto.sum(0) - auto + lb)
     res = Pb - Fb * H_loo / fs
-    return np.sqrt(np.sum(np.abs(res) ** 2, axis=1) / np.maximum(np.sum(np.abs(Pb) ** 2, axis=1),
-                                                                 1e-300))
+    return np.sqrt(
+        np.sum(np.abs(res) ** 2, axis=1) / np.maximum(np.sum(np.abs(Pb) ** 2, axis=1), 1e-300)
+    )
 
 
 def coherence(F: np.ndarray, P: np.ndarray, block: int) -> np.ndarray:
@@ -181,50 +191,70 @@ def coherence(F: np.ndarray, P: np.ndarray, block: int) -> np.ndarray:
     return np.nanmean(g, axis=1)
 
 
-def causal_fit(target: np.ndarray, band: np.ndarray, n_taps: int, n_fft: int, *,
-               mu: float = 1e-4, iterations: int = 100) -> tuple[np.ndarray, np.ndarray]:
-    """The causal response of ``n_taps`` taps whose spectrum best matches ``target`` in band.
+def causal_fit(
+    h_full: np.ndarray,
+    band_hz,
+    fs: float,
+    n_taps: int,
+    *,
+    mu: float = 1e-4,
+    iterations: int = 60,
+    tol: float = 1e-10,
+    guard: int = 256,
+    acausal_taps: int | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The causal response of ``n_taps`` taps whose spectrum best matches ``h_full`` in band.
 
     A band-limited response is not causal: cutting its negative-time part off would change
     it inside the band too. Instead, solve by conjugate gradients (on the normal equations,
-    with FFT products, from the truncated ``irfft(target)``)::
+    with FFT products, from the truncated response)::
 
-        min_x  sum_f W(f) |X(f) - target(f)|^2,  x[k] = 0 for k < 0 and k >= n_taps
+        min_x  sum_f W(f) |X(f) - T(f)|^2,   x[k] = 0 for k < 0 and k >= n_taps
 
-    with ``W = 1`` in band and ``W = mu (f / f_hi)^4`` outside, so the response keeps inside
-    the band what was measured and outside it only what causality needs, fading with
-    frequency.
+    with ``W = 1`` in band (and below it) and ``W = mu (f / f_hi)^4`` above it, so the
+    response keeps inside the band what was measured and outside it only what causality
+    needs, fading with frequency. ``T`` is the spectrum of ``h_full`` cut to its first
+    ``n_taps + guard`` and last ``acausal_taps`` (default ``n_taps``) taps, on a grid of about
+    ``n_taps + guard + acausal_taps`` (so each iteration costs two short FFTs).
 
     Parameters
     ----------
-    target : ndarray, (n_angles, n_fft // 2 + 1) complex
-    band : ndarray of bool, (n_fft // 2 + 1,)
-    n_taps, n_fft : int
+    h_full : ndarray, (n_angles, n_fft)
+        Band-limited estimates, circular: negative times at the end.
+    band_hz : (2,)
+    fs : float
+    n_taps : int
 
     Returns
     -------
     x : ndarray, (n_angles, n_taps)
     misfit : ndarray, (n_angles,)
-        Relative in-band misfit ``||X - target|| / ||target||`` of the result.
+        Relative in-band misfit ``||X - T|| / ||T||`` of the result.
     """
-    nf = target.shape[-1]
-    f = np.arange(nf, dtype=np.float64)
-    i_hi = int(np.flatnonzero(band)[-1]) if band.any() else nf - 1
-    W = np.where(band, 1.0, mu * np.maximum(f / max(i_hi, 1), 1.0) ** 4)
-    W[: int(np.flatnonzero(band)[0]) if band.any() else 0] = 1.0  # below the band: as measured
+    n_rows, n_fft = h_full.shape
+    n_ac = int(acausal_taps if acausal_taps is not None else max(1024, n_taps))
+    n_ac = min(n_ac, n_fft // 2)
+    head = min(n_taps + guard, n_fft - n_ac)
+    m = scipy.fft.next_fast_len(head + n_ac, real=True)
+    t = np.zeros((n_rows, m))
+    t[:, :head] = h_full[:, :head]
+    t[:, m - n_ac :] = h_full[:, n_fft - n_ac :]
+    target = scipy.fft.rfft(t, axis=-1, workers=-1)
+    f = np.fft.rfftfreq(m, 1 / fs)
+    band = (f >= band_hz[0]) & (f <= band_hz[1])
+    W = np.where(f <= band_hz[1], 1.0, mu * (f / max(band_hz[1], f[1])) ** 4)
 
     def normal(x):
-        return scipy.fft.irfft(W * scipy.fft.rfft(x, n_fft, workers=-1), n_fft,
-                               workers=-1)[:, :n_taps]
+        return scipy.fft.irfft(W * scipy.fft.rfft(x, m, workers=-1), m, workers=-1)[:, :n_taps]
 
-    b = scipy.fft.irfft(W * target, n_fft, workers=-1)[:, :n_taps]
-    x = scipy.fft.irfft(target, n_fft, workers=-1)[:, :n_taps].copy()
+    b = scipy.fft.irfft(W * target, m, workers=-1)[:, :n_taps]
+    x = t[:, :n_taps].copy()
     r = b - normal(x)
     p = r.copy()
     rr = np.sum(r * r, axis=1)
-    rr0 = np.maximum(rr, 1e-300)
+    rr0 = np.maximum(np.sum(b * b, axis=1), 1e-300)
     for _ in range(int(iterations)):
-        if np.all(rr <= 1e-12 * rr0):
+        if np.all(rr <= tol * rr0):
             break
         Ap = normal(p)
         alpha = rr / np.maximum(np.sum(p * Ap, axis=1), 1e-300)
@@ -233,7 +263,8 @@ def causal_fit(target: np.ndarray, band: np.ndarray, n_taps: int, n_fft: int, *,
         rn = np.sum(r * r, axis=1)
         p = r + (rn / np.maximum(rr, 1e-300))[:, None] * p
         rr = rn
-    X = scipy.fft.rfft(x, n_fft, axis=-1, workers=-1)
+    X = scipy.fft.rfft(x, m, axis=-1, workers=-1)
     misfit = np.linalg.norm(X[:, band] - target[:, band], axis=1) / np.maximum(
-        np.linalg.norm(target[:, band], axis=1), 1e-300)
+        np.linalg.norm(target[:, band], axis=1), 1e-300
+    )
     return x, misfit

@@ -97,15 +97,21 @@ def _gate_one(f: np.ndarray, p: np.ndarray, fs: float, g: GateSettings):
     peak = float(np.max(f))
     scale = max(float(np.max(np.abs(f))), 1e-300)
     if peak <= g.pulse_snr * max(noise, 1e-12 * scale) or peak <= 0:
-        return f, p - float(np.mean(p)), "missing pulse (peak force %.3g N, noise %.3g N)" % (
-            peak, noise), -1, -1, noise
+        return (
+            f,
+            p - float(np.mean(p)),
+            f"missing pulse (peak force {peak:.3g} N, noise {noise:.3g} N)",
+            -1,
+            -1,
+            noise,
+        )
     i_pk = int(np.argmax(f))
     thr = max(g.double_fraction * peak, 5 * noise)
     regions = _runs(f > thr)
     main = next(r for r in regions if r[0] <= i_pk <= r[1])
     # refine the noise outside the pulse, and the DC of the force from there
     outside = np.ones(f.size, bool)
-    outside[max(0, main[0] - 5):main[1] + 6] = False
+    outside[max(0, main[0] - 5) : main[1] + 6] = False
     if outside.sum() > 16:
         dc = float(np.median(f[outside]))
         f = f - dc
@@ -124,29 +130,51 @@ def _gate_one(f: np.ndarray, p: np.ndarray, fs: float, g: GateSettings):
         p = p - float(np.median(p[:pre]))
     else:
         p = p - float(np.mean(p))
-    others = [r for r in regions if r != main and np.max(f[r[0]:r[1] + 1]) > thr]
+    others = [r for r in regions if r != main and np.max(f[r[0] : r[1] + 1]) > thr]
     if others:
-        r = max(others, key=lambda r: np.max(f[r[0]:r[1] + 1]))
-        pk2 = float(np.max(f[r[0]:r[1] + 1]))
-        reason = "double hit (second pulse at %.2f ms, %.0f %% of the first)" % (
-            1e3 * (r[0] - start) / fs, 100 * pk2 / peak)
+        r = max(others, key=lambda r: np.max(f[r[0] : r[1] + 1]))
+        pk2 = float(np.max(f[r[0] : r[1] + 1]))
+        dt_ms = 1e3 * (r[0] - start) / fs
+        reason = (
+            f"double hit (second pulse at {dt_ms:.2f} ms, {100 * pk2 / peak:.0f} % of the first)"
+        )
         return f, p, reason, lo, hi, noise
-    seg = f[start:end + 1]
+    seg = f[start : end + 1]
     # a dip between two maxima inside the main pulse (a rebound during contact): the
     # valley depth below the lower of the maxima on its left and right
     rim = np.minimum(np.maximum.accumulate(seg), np.maximum.accumulate(seg[::-1])[::-1])
     j = int(np.argmax(rim - seg))
     if rim[j] - seg[j] > 0.3 * rim[j] and rim[j] > 0.2 * peak:
-        return f, p, "double hit (force dips to %.0f %% of the peak inside the pulse)" % (
-            100 * seg[j] / peak), lo, hi, noise
+        return (
+            f,
+            p,
+            f"double hit (force dips to {100 * seg[j] / peak:.0f} % of the peak inside the pulse)",
+            lo,
+            hi,
+            noise,
+        )
     n_flat = _flat_top(seg, g.clip_tol, g.clip_samples)
     if n_flat >= g.clip_samples:
-        return f, p, "clipped force (flat top of %d samples at %.4g N)" % (n_flat, peak), lo, hi, noise
+        return (
+            f,
+            p,
+            f"clipped force (flat top of {n_flat} samples at {peak:.4g} N)",
+            lo,
+            hi,
+            noise,
+        )
     for sign in (1.0, -1.0):
         n_flat = _flat_top(sign * p, g.clip_tol_pressure, g.clip_samples)
         if n_flat >= g.clip_samples and np.max(sign * p) > 0:
-            return f, p, "clipped pressure (flat top of %d samples at %.4g Pa)" % (
-                n_flat, sign * np.max(sign * p)), lo, hi, noise
+            return (
+                f,
+                p,
+                f"clipped pressure (flat top of {n_flat} samples at "
+                f"{sign * np.max(sign * p):.4g} Pa)",
+                lo,
+                hi,
+                noise,
+            )
     return f, p, "", lo, hi, noise
 
 
@@ -158,7 +186,7 @@ def force_window(n: int, start: int, end: int, margin: int) -> np.ndarray:
     w = np.zeros(n)
     a = max(0, start - margin)
     b = min(n, end + margin + 1)
-    w[max(0, start):min(n, end + 1)] = 1.0
+    w[max(0, start) : min(n, end + 1)] = 1.0
     if margin > 0:
         ramp = 0.5 - 0.5 * np.cos(np.pi * (np.arange(margin) + 0.5) / margin)
         left = np.arange(a, max(0, start))
@@ -168,8 +196,12 @@ def force_window(n: int, start: int, end: int, margin: int) -> np.ndarray:
     return w
 
 
-def gate_hits(force_n: np.ndarray, pressure_pa: np.ndarray, sample_rate_hz: float,
-              settings: GateSettings | None = None) -> GatedHits:
+def gate_hits(
+    force_n: np.ndarray,
+    pressure_pa: np.ndarray,
+    sample_rate_hz: float,
+    settings: GateSettings | None = None,
+) -> GatedHits:
     """Remove DC, detect the pulse of each hit and reject unusable hits with a reason.
 
     Parameters
@@ -195,8 +227,9 @@ def gate_hits(force_n: np.ndarray, pressure_pa: np.ndarray, sample_rate_hz: floa
     noise = np.zeros(n_hits)
     margin = max(1, int(round(g.window_margin_s * fs)))
     for i in range(n_hits):
-        f, p, why, lo, hi, nz = _gate_one(np.asarray(force_n[i], np.float64),
-                                          np.asarray(pressure_pa[i], np.float64), fs, g)
+        f, p, why, lo, hi, nz = _gate_one(
+            np.asarray(force_n[i], np.float64), np.asarray(pressure_pa[i], np.float64), fs, g
+        )
         if lo >= 0:
             f = f * force_window(n, lo, hi, margin)
         F[i], P[i] = f, p

@@ -34,10 +34,23 @@ from ..schema import HammerData
 
 log = logging.getLogger("millac")
 
-KEYS = {"sample_rate_hz", "channels", "force_sensitivity_mv_per_n",
-        "pressure_sensitivity_mv_per_pa", "full_scale_v", "time_column", "recordings"}
-REC_KEYS = {"file", "phi_deg", "channels", "time_column", "force_sensitivity_mv_per_n",
-            "pressure_sensitivity_mv_per_pa"}
+KEYS = {
+    "sample_rate_hz",
+    "channels",
+    "force_sensitivity_mv_per_n",
+    "pressure_sensitivity_mv_per_pa",
+    "full_scale_v",
+    "time_column",
+    "recordings",
+}
+REC_KEYS = {
+    "file",
+    "phi_deg",
+    "channels",
+    "time_column",
+    "force_sensitivity_mv_per_n",
+    "pressure_sensitivity_mv_per_pa",
+}
 
 
 def _positive(where: str, key: str, v) -> float:
@@ -117,15 +130,22 @@ def read_manifest(path: str | Path) -> HammerData:
             raise ConfigError(f"{where} must be a mapping with 'file' and 'phi_deg'")
         unknown = set(rec) - REC_KEYS
         if unknown:
-            raise ConfigError(f"{where}: unknown key(s) {sorted(unknown)}; known: {sorted(REC_KEYS)}")
+            raise ConfigError(
+                f"{where}: unknown key(s) {sorted(unknown)}; known: {sorted(REC_KEYS)}"
+            )
         chans = rec.get("channels", doc.get("channels", ["force", "pressure"]))
         if sorted(chans) != ["force", "pressure"]:
             raise ConfigError(f"{where}: channels={chans}; expected an order of force, pressure")
-        s_f = _positive(where, "force_sensitivity_mv_per_n",
-                        rec.get("force_sensitivity_mv_per_n", doc.get("force_sensitivity_mv_per_n")))
-        s_p = _positive(where, "pressure_sensitivity_mv_per_pa",
-                        rec.get("pressure_sensitivity_mv_per_pa",
-                                doc.get("pressure_sensitivity_mv_per_pa")))
+        s_f = _positive(
+            where,
+            "force_sensitivity_mv_per_n",
+            rec.get("force_sensitivity_mv_per_n", doc.get("force_sensitivity_mv_per_n")),
+        )
+        s_p = _positive(
+            where,
+            "pressure_sensitivity_mv_per_pa",
+            rec.get("pressure_sensitivity_mv_per_pa", doc.get("pressure_sensitivity_mv_per_pa")),
+        )
         fp = (mp.parent / str(rec["file"])).resolve()
         if not fp.exists():
             raise ConfigError(f"{where}: file {fp} does not exist")
@@ -136,16 +156,21 @@ def read_manifest(path: str | Path) -> HammerData:
         else:
             raise ConfigError(f"{where}: {fp.name} is neither .wav nor .csv")
         if x.ndim != 2 or x.shape[1] != 2:
-            raise ConfigError(f"{fp}: holds {1 if x.ndim == 1 else x.shape[1]} channel(s); "
-                              "expected 2 (force and pressure)")
+            raise ConfigError(
+                f"{fp}: holds {1 if x.ndim == 1 else x.shape[1]} channel(s); "
+                "expected 2 (force and pressure)"
+            )
         if fs is None:
             if fs_cfg is None:
-                raise ConfigError(f"{where}: {fp.name} has no sample rate; "
-                                  "give sample_rate_hz in the manifest")
+                raise ConfigError(
+                    f"{where}: {fp.name} has no sample rate; give sample_rate_hz in the manifest"
+                )
             fs = fs_cfg
         elif fs_cfg is not None and abs(fs - fs_cfg) > 1e-6 * fs_cfg:
-            raise ConfigError(f"{fp}: sample rate {fs:.6g} Hz differs from the manifest's "
-                              f"sample_rate_hz={fs_cfg:.6g}")
+            raise ConfigError(
+                f"{fp}: sample rate {fs:.6g} Hz differs from the manifest's "
+                f"sample_rate_hz={fs_cfg:.6g}"
+            )
         if not np.all(np.isfinite(x)):
             raise ConfigError(f"{fp}: holds NaN or infinite samples")
         volts_f = x[:, chans.index("force")]
@@ -155,15 +180,28 @@ def read_manifest(path: str | Path) -> HammerData:
         phis.append(float(rec["phi_deg"]))
         rates.append(float(fs))
     if max(rates) - min(rates) > 1e-6 * max(rates):
-        raise ConfigError(f"{mp}: the recordings have different sample rates "
-                          f"({min(rates):.6g} to {max(rates):.6g} Hz); resample them first")
+        raise ConfigError(
+            f"{mp}: the recordings have different sample rates "
+            f"({min(rates):.6g} to {max(rates):.6g} Hz); resample them first"
+        )
     n = min(len(f) for f in forces)
     if any(len(f) != n for f in forces):
-        log.warning("%s: recordings of %d to %d samples cut to the shortest, %d", mp, n,
-                    max(len(f) for f in forces), n)
+        log.warning(
+            "%s: recordings of %d to %d samples cut to the shortest, %d",
+            mp,
+            n,
+            max(len(f) for f in forces),
+            n,
+        )
     phi = np.asarray(phis)
     bad = ~np.isfinite(phi) | (phi < 0) | (phi >= 360)
     if bad.any():
         raise ConfigError(f"{mp}: phi_deg={phi[bad][0]} is outside [0, 360)")
-    return HammerData(np.stack([f[:n] for f in forces]), np.stack([p[:n] for p in pressures]),
-                      phi, rates[0], str(mp), {"manifest": str(mp)})
+    return HammerData(
+        np.stack([f[:n] for f in forces]),
+        np.stack([p[:n] for p in pressures]),
+        phi,
+        rates[0],
+        str(mp),
+        {"manifest": str(mp)},
+    )

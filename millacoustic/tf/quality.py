@@ -27,9 +27,17 @@ FORCE_RANGE_DB = 40.0
 MAX_BAND_FRACTION = 0.45
 
 
-def valid_band(freq_hz: np.ndarray, S_ff: np.ndarray, noise_rec: np.ndarray, href2: float,
-               fs: float, n_samples: int, *, min_snr_db: float = MIN_SNR_DB,
-               force_range_db: float = FORCE_RANGE_DB) -> np.ndarray:
+def valid_band(
+    freq_hz: np.ndarray,
+    S_ff: np.ndarray,
+    noise_rec: np.ndarray,
+    href2: float,
+    fs: float,
+    n_samples: int,
+    *,
+    min_snr_db: float = MIN_SNR_DB,
+    force_range_db: float = FORCE_RANGE_DB,
+) -> np.ndarray:
     """The band ``[lo, hi]`` (Hz) in which every angle's estimate is trustworthy.
 
     Parameters
@@ -49,7 +57,8 @@ def valid_band(freq_hz: np.ndarray, S_ff: np.ndarray, noise_rec: np.ndarray, hre
     lo = 2.0 * fs / n_samples
     r = S_ff * href2 / (fs**2 * np.maximum(noise_rec, 1e-300))[None, :]
     ok = (r >= 10 ** (min_snr_db / 10)) & (
-        S_ff >= 10 ** (-force_range_db / 10) * np.max(S_ff, axis=1, keepdims=True))
+        S_ff >= 10 ** (-force_range_db / 10) * np.max(S_ff, axis=1, keepdims=True)
+    )
     ok = np.all(ok, axis=0) & (freq_hz <= MAX_BAND_FRACTION * fs)
     i0 = int(np.searchsorted(freq_hz, lo))
     bad = np.flatnonzero(~ok[i0:])
@@ -64,8 +73,13 @@ def band_mask(freq_hz: np.ndarray, band_hz) -> np.ndarray:
     return (freq_hz >= band_hz[0]) & (freq_hz <= band_hz[1])
 
 
-def band_error(ir_est: np.ndarray, ir_true: np.ndarray, sample_rate_hz: float, band_hz,
-               n_fft: int | None = None) -> np.ndarray:
+def band_error(
+    ir_est: np.ndarray,
+    ir_true: np.ndarray,
+    sample_rate_hz: float,
+    band_hz,
+    n_fft: int | None = None,
+) -> np.ndarray:
     """Relative L2 error of the frequency response inside the band, per angle.
 
     Parameters
@@ -86,8 +100,10 @@ def band_error(ir_est: np.ndarray, ir_true: np.ndarray, sample_rate_hz: float, b
     n = int(n_fft or max(a.shape[1], b.shape[1]))
     A, B = scipy.fft.rfft(a, n, axis=-1), scipy.fft.rfft(b, n, axis=-1)
     m = band_mask(np.fft.rfftfreq(n, 1 / sample_rate_hz), band_hz)
-    return np.sqrt(np.sum(np.abs(A[:, m] - B[:, m]) ** 2, axis=1)
-                   / np.maximum(np.sum(np.abs(B[:, m]) ** 2, axis=1), 1e-300))
+    return np.sqrt(
+        np.sum(np.abs(A[:, m] - B[:, m]) ** 2, axis=1)
+        / np.maximum(np.sum(np.abs(B[:, m]) ** 2, axis=1), 1e-300)
+    )
 
 
 def snr_db(P: np.ndarray, noise_rec: np.ndarray) -> float:
