@@ -56,7 +56,10 @@ class BankFit:
         measured), ``coherence_available``; per hit: ``hit_phi_deg``, ``hit_used``,
         ``hit_reason``; and ``coherence`` (n_angles, n_coh) at ``coherence_freq_hz``.
     attrs : dict
-        ``regularisation``, ``noise_source``, ``ir_length_s``, ``href`` ...
+        ``regularisation``, ``noise_source`` (pre-trigger, record tail, or scatter across
+        hits), ``noise_scatter_ratio`` (in-band noise from the scatter of the hits about
+        their fit over the noise model: about 1 when the model holds), ``ir_length_s``,
+        ``href_pa_per_n_s`` ...
     """
 
     ir: np.ndarray
@@ -83,6 +86,8 @@ class BankFit:
             "snr_db (min)": float(np.min(q["snr_db"])),
             "mean validation error": float(np.nanmean(ve)) if np.any(np.isfinite(ve)) else "n/a",
             "max acausal energy fraction": float(np.max(q["acausal_energy_fraction"])),
+            "noise": f"{self.attrs['noise_source']} (scatter across hits / that = "
+            f"{self.attrs['noise_scatter_ratio']:.3g})",
         }
 
 
@@ -183,6 +188,13 @@ def fit_bank(
             S_fp[a] = np.sum(np.conj(F[m]) * P[m], axis=0)
             S_ff[a] = np.sum(np.abs(F[m]) ** 2, axis=0)
         return S_fp, S_ff
+
+    # the scatter of the hits about their fit: a check of the noise model, and the noise
+    # itself when the records have no quiet segment
+    groups = [np.flatnonzero(used & (inv == a)) for a in range(measured.size)]
+    scatter = deconv.scatter_noise(F, P, groups)
+    if scatter is not None and noise_source == "quietest samples":
+        noise_rec, noise_source = np.maximum(scatter, noise_rec * 1e-6), "scatter across hits"
 
     S_fp, S_ff = sums(used)
     have = S_ff.max(axis=1) > 0
@@ -318,8 +330,14 @@ def fit_bank(
     }
     if not np.all(np.isfinite(ir)):  # never write NaN; this is a bug if it happens
         raise ParameterError(f"{where}: the fitted bank is not finite (please report this)")
+    scatter_ratio = (
+        float(np.mean(scatter[bm]) / np.mean(noise_rec[bm]))
+        if scatter is not None
+        else float("nan")
+    )
     attrs = {
         "regularisation": regularisation,
+        "noise_scatter_ratio": scatter_ratio,
         "symmetric": bool(symmetric),
         "noise_source": noise_source,
         "href_pa_per_n_s": float(np.sqrt(href2)),

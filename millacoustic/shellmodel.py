@@ -413,3 +413,12 @@ def write_example_hammer(path: str | Path, *, seed: int = 0, force: bool = False
         storage=storage,
     )
     return Path(path)
+
+
+if __name__ == "__main__":  # python -m millacoustic.shellmodel data/hammer.h5 [--force]
+    import sys
+
+    args = [a for a in sys.argv[1:] if a != "--force"]
+    if len(args) != 1:
+        raise SystemExit("usage: python -m millacoustic.shellmodel OUTPUT.h5 [--force]")
+    sys.stdout.write(f"{write_example_hammer(args[0], force='--force' in sys.argv[1:])}\n")

@@ -48,6 +48,8 @@ def test_recovers_the_true_bank(snr_db, tol, rng):
     assert np.all(fit.quality["n_hits_rejected"] == 0)
     assert_allclose(fit.quality["snr_db"], snr_db, atol=2.5)
     assert np.all(np.isfinite(fit.ir))
+    # the noise model (pre-trigger, tail) agrees with the scatter of the hits
+    assert 0.8 < fit.attrs["noise_scatter_ratio"] < 1.5  # force noise adds to the scatter
     # both halves measured: mirrored pairs agree to the noise
     asym = fit.quality["mirror_asymmetry"]
     assert np.all(np.isnan(asym[[0, 12]]))  # 0 and 180 are their own mirrors

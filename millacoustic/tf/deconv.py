@@ -268,3 +268,38 @@ def causal_fit(
         np.linalg.norm(target[:, band], axis=1), 1e-300
     )
     return x, misfit
+
+
+def scatter_noise(
+    F: np.ndarray, P: np.ndarray, groups: list, *, smooth: int = 64
+) -> np.ndarray | None:
+    """Noise of a record's DFT bin, ``N s(f)``, from the scatter of the hits about their fit.
+
+    At each angle with ``K >= 2`` hits the unregularised fit leaves residuals
+    ``R_i = P_i - F_i H / fs`` with ``E sum_i |R_i|^2 = (K - 1) N s(f)``; these are pooled
+    over the angles and smoothed over ``smooth`` bins.
+
+    Parameters
+    ----------
+    F, P : ndarray, (n_hits, n_freq) complex
+    groups : list of ndarray of int
+        Hit indices of each angle.
+
+    Returns
+    -------
+    ndarray, (n_freq,), or None when no angle has two hits.
+    """
+    acc = np.zeros(F.shape[1])
+    dof = 0
+    for idx in groups:
+        if len(idx) < 2:
+            continue
+        Fi, Pi = F[idx], P[idx]
+        S_ff = np.sum(np.abs(Fi) ** 2, axis=0)
+        H_over_fs = np.sum(np.conj(Fi) * Pi, axis=0) / (S_ff + NONE_LAMBDA * S_ff.max() + 1e-300)
+        acc += np.sum(np.abs(Pi - Fi * H_over_fs) ** 2, axis=0)
+        dof += len(idx) - 1
+    if dof == 0:
+        return None
+    k = max(1, int(smooth))
+    return np.convolve(acc / dof, np.ones(k) / k, mode="same")
