@@ -19,8 +19,8 @@ radiation impedance, ``p = Z v`` with ``Z = rho_0 c_0 = 415 Pa s/m`` by default.
 
 The sampled response is band-limited by a causal Butterworth low-pass (``lowpass_hz``,
 ``lowpass_order``) applied at ``oversample`` times the sample rate before taking every
-``oversample``-th sample, so that at 25.6 kHz it is 40 dB down at the Nyquist frequency
-and nothing aliases; tap 0 is the instant of the impulse and the response is causal.
+``oversample``-th sample, so that sampled at 25.6 kHz it is 68 dB below its peak above
+12 kHz and nothing aliases; tap 0 is the instant of the impulse and the response is causal.
 The true discrete response ``h[phi, k]`` (Pa per N s) is what the recordings are made with:
 ``p[k] = sum_n f[n] (1 / fs) h[phi, k - n]``, the synth convention of STAGES.md.
 

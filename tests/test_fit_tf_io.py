@@ -10,6 +10,8 @@ import pytest
 import scipy.io.wavfile
 import yaml
 from click.testing import CliRunner
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from naive_tf import interpolate, time_domain_ls
 from numpy.testing import assert_allclose
 
@@ -225,3 +227,20 @@ def test_fit_bank_on_hammer_file_data(example):
     fit = fit_bank(read_hammer(example))
     assert fit.ir.shape[0] == 24 and fit.attrs["measured_angles"] == 24
     assert np.nanmax(fit.quality["mirror_asymmetry"]) < 0.05
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    phi=st.lists(st.floats(0, 359.9), min_size=2, max_size=8, unique=True),
+    q=st.floats(-720, 720),
+)
+def test_interpolation_postconditions(phi, q):
+    """Between its two bracketing rows, periodic, exact at the nodes."""
+    phi = np.sort(np.asarray(phi))
+    if np.any(np.diff(phi) < 1e-3):
+        return
+    ir = np.arange(phi.size, dtype=float)[:, None] * np.ones((1, 3)) + 1.0
+    got = interpolate_bank(ir, phi, [q, q + 360.0])
+    assert_allclose(got[0], got[1], rtol=1e-9, atol=1e-9)
+    assert np.all(got >= 1.0 - 1e-12) and np.all(got <= phi.size + 1e-12)
+    assert_allclose(got[0], interpolate(ir, phi, q), rtol=1e-9, atol=1e-9)

@@ -141,7 +141,11 @@ def interpolate_bank(ir: np.ndarray, phi_deg: np.ndarray, phi_query) -> np.ndarr
     """
     ir = np.asarray(ir, np.float64)
     phi = np.asarray(phi_deg, np.float64)
-    q = np.mod(np.atleast_1d(np.asarray(phi_query, np.float64)), 360.0)
+    q = np.atleast_1d(np.asarray(phi_query, np.float64))
+    if not np.all(np.isfinite(q)):
+        raise ParameterError(f"interpolate_bank: phi_query holds NaN or infinite angles: {q}")
+    q = np.mod(q, 360.0)
+    q = np.where(q >= 360.0, q - 360.0, q)  # mod of a tiny negative number rounds to 360
     if ir.ndim != 2 or phi.shape != (ir.shape[0],) or phi.size == 0:
         raise ParameterError(
             f"interpolate_bank: ir shape {ir.shape} does not match phi_deg shape {phi.shape}"
