@@ -169,7 +169,8 @@ class ShellModel:
         phi_deg : array_like, (n_phi,)
             Relative angles impact - microphone (deg); any real values (periodic).
         sample_rate_hz : float
-            Sample rate fs (Hz); must exceed 2.5 * ``lowpass_hz``.
+            Sample rate fs (Hz). Below 2.5 * ``lowpass_hz`` the band limit is lowered to
+            0.3 fs so that nothing aliases.
         n_taps : int
             Number of taps; tap k is at time k / fs after the impulse.
 
@@ -180,10 +181,9 @@ class ShellModel:
         """
         phi = np.atleast_1d(np.asarray(phi_deg, dtype=np.float64))
         fs = float(sample_rate_hz)
-        if not (np.isfinite(fs) and fs > 2.5 * self.lowpass_hz):
-            raise ParameterError(
-                f"sample_rate_hz={fs} must exceed 2.5 * lowpass_hz = {2.5 * self.lowpass_hz} Hz"
-            )
+        if not (np.isfinite(fs) and fs > 0):
+            raise ParameterError(f"sample_rate_hz={fs} must be a finite positive number")
+        cutoff = min(self.lowpass_hz, 0.3 * fs)
         if int(n_taps) < 1:
             raise ParameterError(f"n_taps={n_taps} must be a positive integer")
         n, omega, sigma, mass = self.modes()
@@ -196,7 +196,7 @@ class ShellModel:
         coupling = np.cos(np.deg2rad(np.outer(phi, n))) / mass[None, :]
         h = self.mic_coupling_pa_s_m * (coupling @ vel)
         if self.lowpass_order > 0:
-            sos = scipy.signal.butter(self.lowpass_order, self.lowpass_hz, fs=fs * r, output="sos")
+            sos = scipy.signal.butter(self.lowpass_order, cutoff, fs=fs * r, output="sos")
             h = scipy.signal.sosfilt(sos, h, axis=-1)
         return np.ascontiguousarray(h[:, ::r])
 

@@ -57,6 +57,10 @@ def test_response_is_symmetric_causal_and_band_limited():
     f = np.fft.rfftfreq(12800, 1 / FS)
     assert np.all(H[:, f > 0.45 * FS].max(axis=1) < 1e-2 * H.max(axis=1))  # -40 dB
     assert np.all(np.isfinite(h))
+    # at a lower rate the band limit follows (0.3 fs), so nothing aliases there either
+    h10 = m.impulse_response([0.0], 10000.0, 5000)[0]
+    H10 = np.abs(np.fft.rfft(h10))
+    assert H10[-250:].max() < 1e-2 * H10.max()
 
 
 def test_half_sine_pulse_has_the_right_impulse_and_spectrum():
