@@ -33,6 +33,8 @@ FADE_MIN_S = 2e-3
 TAPER_RATIO = 1.5
 #: coherence is stored averaged over blocks of this many bins
 COHERENCE_BLOCK = 16
+#: the regularisation gain is stored averaged over blocks of this many bins
+GAIN_BLOCK = 32
 #: a hit is an outlier when its held-out error exceeds this many times the median
 OUTLIER_RATIO = 3.0
 
@@ -89,6 +91,14 @@ class BankFit:
             "noise": f"{self.attrs['noise_source']} (scatter across hits / that = "
             f"{self.attrs['noise_scatter_ratio']:.3g})",
         }
+
+
+def _blocks(a: np.ndarray, block: int) -> np.ndarray:
+    """Mean over consecutive blocks of ``block`` columns (the last one may be shorter)."""
+    n = a.shape[1]
+    n_out = -(-n // block)
+    pad = np.full((a.shape[0], n_out * block - n), np.nan)
+    return np.nanmean(np.concatenate([a, pad], axis=1).reshape(a.shape[0], n_out, block), axis=2)
 
 
 def _check(data: HammerData) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
@@ -324,6 +334,10 @@ def fit_bank(
         "coherence": np.stack(coh).astype(np.float32),
         "coherence_freq_hz": coh_f,
         "coherence_available": n_used >= 2,
+        # the regularisation used: the gain S_ff / (S_ff + lambda) (1 = unregularised),
+        # averaged over blocks of GAIN_BLOCK bins
+        "regularisation_gain": _blocks(S_ff_b / (S_ff_b + lam), GAIN_BLOCK).astype(np.float32),
+        "regularisation_gain_freq_hz": freq[::GAIN_BLOCK],
         "hit_phi_deg": phi,
         "hit_used": used,
         "hit_reason": np.array(reasons, dtype=object),
