@@ -42,7 +42,8 @@ $(OUT)/bank.h5: $(DATA)/hammer.h5 | $(STAMP) $(OUT)
 	$(RUN) fit-tf $< -o $@ --plot $(OUT)/bank.png --force
 
 $(OUT)/signal.h5: $(OUT)/sim.h5 $(OUT)/bank.h5
-	$(RUN) synth $(OUT)/sim.h5 $(OUT)/bank.h5 -o $@ --wav $(OUT)/signal.wav --force
+	$(RUN) synth $(OUT)/sim.h5 $(OUT)/bank.h5 -o $@ --pulse hertz --quasi-static remove \
+	    --wav $(OUT)/signal.wav --force
 
 $(OUT)/compare/compare.json: $(OUT)/signal.h5 $(DATA)/measured.h5
 	$(RUN) compare $(OUT)/signal.h5 $(DATA)/measured.h5 -o $(OUT)/compare --force

@@ -86,7 +86,7 @@ class VirtualExperiment:
     buzzer_duration_s: float = 0.05
     buzzer_level_db: float = 6.0
     buzzer_mark_deg: float = 180.0
-    pulse: str = "load"
+    pulse: str = "hertz"
     chain_highpass_hz: float = 20.0
 
 

@@ -59,7 +59,10 @@ class ShellModel:
     youngs_modulus_pa, density_kg_m3 : float
         Steel: 200 GPa, 7850 kg/m^3.
     damping_ratio : float
-        Modal damping ratio zeta of every mode (a lined, bolted shell: 2 %).
+        Modal damping ratio zeta of every mode: 10 %, a shell loaded by its charge and
+        liners. It makes the response local: above 300 Hz the energy at phi = 180 deg is
+        about 14 dB below that at phi = 0, so a microphone on the shell hears the impacts
+        near it loudest (which is what makes the mill's sound periodic per revolution).
     min_decay_rate_1_s : float
         Floor of the modal decay rate sigma_n (1/s): the supports and the charge damp the
         lowest modes more than zeta alone says; 40 1/s = 60 dB in 0.17 s.
@@ -79,7 +82,7 @@ class ShellModel:
     thickness_m: float = 0.0127
     youngs_modulus_pa: float = 200e9
     density_kg_m3: float = 7850.0
-    damping_ratio: float = 0.02
+    damping_ratio: float = 0.10
     min_decay_rate_1_s: float = 40.0
     max_mode_hz: float = 10000.0
     lowpass_hz: float = 7000.0

@@ -46,7 +46,12 @@ def test_recovers_the_true_bank(snr_db, tol, rng):
     expect = np.where(np.isin(phi, [0.0, 180.0]), 5, 10)  # pooled with the mirror angle
     assert_allclose(fit.quality["n_hits_used"], expect)
     assert np.all(fit.quality["n_hits_rejected"] == 0)
-    assert_allclose(fit.quality["snr_db"], snr_db, atol=2.5)
+    # the noise is the same at every angle, the response is not (loudest where the hit is
+    # at the microphone): the SNR estimate is right on average and follows the level
+    snr = fit.quality["snr_db"]
+    assert abs(np.median(snr) - snr_db) < 2.5
+    assert np.all(np.abs(snr - snr_db) < 6.0)
+    assert snr[0] == snr.max()
     assert np.all(np.isfinite(fit.ir))
     # the noise model (pre-trigger, tail) agrees with the scatter of the hits
     assert 0.8 < fit.attrs["noise_scatter_ratio"] < 1.5  # force noise adds to the scatter

@@ -122,3 +122,21 @@ def test_example_hammer_file_is_deterministic_and_small(tmp_path):
     )
     assert np.max(np.abs(da.pressure_pa - ref.pressure_pa)) < 0.1 * ref.attrs["pressure_noise_pa"]
     assert np.max(np.abs(da.force_n - ref.force_n)) < 0.1 * ref.attrs["force_noise_n"]
+
+
+def test_response_is_local_around_the_hit():
+    """The loaded shell is damped enough that the microphone hears nearby impacts loudest:
+    above 300 Hz the energy falls by more than 10 dB from phi = 0 to phi = 180 degrees,
+    monotonically over the first 150 degrees (the periodicity of the mill's sound needs it)."""
+    import scipy.signal
+
+    from millacoustic.shellmodel import ShellModel
+
+    fs = 25600.0
+    phi = np.arange(0.0, 181.0, 30.0)
+    h = ShellModel().impulse_response(phi, fs, 6400)
+    sos = scipy.signal.butter(4, 300.0, "highpass", fs=fs, output="sos")
+    e = np.sum(scipy.signal.sosfilt(sos, h, axis=1) ** 2, axis=1)
+    level = 10 * np.log10(e / e[0])
+    assert level[-1] < -10.0
+    assert np.all(np.diff(level[:-1]) < 0)
