@@ -1,0 +1,273 @@
+"""The whole analysis of one pressure record: :func:`analyse`."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ParameterError
+from . import acoustics, orders
+from .buzzer import BuzzerPasses, detect_buzzer, notch_buzzer
+from .power import PowerEnvelope, power_envelope
+
+log = logging.getLogger("millac")
+
+#: relative half-width of the search window around the nominal mill frequency
+SEARCH_WINDOW = 0.15
+#: the autocorrelation period must agree with the comb's within this (relative)
+ACF_TOLERANCE = 0.01
+#: fewest nominal revolutions that can be analysed
+MIN_REVOLUTIONS = 2.0
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """Everything :func:`analyse` finds in one record (numbers and arrays).
+
+    Frequencies in Hz, times in s, angles in degrees, power in Pa^2. NaN where a number
+    does not exist (no periodicity, no lifters, no buzzer).
+    """
+
+    sample_rate_hz: float
+    duration_s: float
+    nominal_mill_frequency_hz: float
+    lifter_count: int
+    # periodicity of the power
+    mill_frequency_hz: float
+    mill_frequency_uncertainty_hz: float
+    period_s: float
+    period_uncertainty_s: float
+    confidence: float
+    false_alarm_probability: float
+    periodic: bool
+    comb: orders.CombFit
+    acf: orders.AcfPeriod
+    acf_agrees: bool
+    lifter: orders.LifterPeak
+    harmonics: orders.HarmonicTable
+    order_axis: np.ndarray  #: (m,) mill orders (of the nominal if not periodic)
+    order_amplitude: np.ndarray  #: (m,) relative amplitude of the power's spectrum
+    power: PowerEnvelope
+    # acoustics
+    psd_freq_hz: np.ndarray
+    psd_pa2_hz: np.ndarray
+    third_octave_hz: np.ndarray
+    third_octave_db: np.ndarray
+    octave_hz: np.ndarray
+    octave_db: np.ndarray
+    overall_level_db: float
+    sync: acoustics.SyncAverage
+    angle_reference: str  #: "buzzer" or "nominal" (mill speed, t0_s and mic_theta_deg)
+    buzzer: BuzzerPasses | None = None
+    notes: list[str] = field(default_factory=list)
+
+    def summary(self) -> dict:
+        """The numbers of compare.json for this record (NaN as None)."""
+        def num(x):
+            x = float(x)
+            return x if np.isfinite(x) else None
+
+        b = self.buzzer
+        return {
+            "mill_frequency_hz": num(self.mill_frequency_hz),
+            "mill_frequency_uncertainty_hz": num(self.mill_frequency_uncertainty_hz),
+            "period_s": num(self.period_s),
+            "period_uncertainty_s": num(self.period_uncertainty_s),
+            "nominal_period_s": num(1.0 / self.nominal_mill_frequency_hz),
+            "confidence": num(self.confidence),
+            "false_alarm_probability": num(self.false_alarm_probability),
+            "periodic": bool(self.periodic),
+            "comb_statistic": num(self.comb.statistic),
+            "comb_orders_used": [int(k) for k in self.comb.used_orders],
+            "acf_period_s": num(self.acf.period_s),
+            "acf_peak": num(self.acf.peak),
+            "acf_agrees": bool(self.acf_agrees),
+            "lifter_count": int(self.lifter_count),
+            "lifter_order": num(self.lifter.order),
+            "lifter_order_uncertainty": num(self.lifter.uncertainty),
+            "lifter_snr_db": num(self.lifter.snr_db),
+            "lifter_detected": bool(self.lifter.detected),
+            "harmonics": [num(a) for a in self.harmonics.amplitude],
+            "harmonics_snr_db": [num(a) for a in self.harmonics.snr_db],
+            "harmonic_orders": [int(k) for k in self.harmonics.orders],
+            "duration_s": num(self.duration_s),
+            "sample_rate_hz": num(self.sample_rate_hz),
+            "overall_level_db": num(self.overall_level_db),
+            "loudest_lab_angle_deg": num(self.sync.loudest_deg),
+            "angle_reference": self.angle_reference,
+            "buzzer": None if b is None else {
+                "freq_hz": num(b.freq_hz), "duration_s": num(b.duration_s),
+                "n_passes": b.n_passes, "period_s": num(b.period_s),
+                "period_uncertainty_s": num(b.period_uncertainty_s),
+                "phase_s": num(b.phase_s), "contrast": num(b.contrast),
+            },
+            "notes": list(self.notes),
+        }
+
+
+def default_n_orders(lifter_count: int) -> int:
+    """Harmonics in the comb and the table: ``max(16, 2 * lifter_count)``."""
+    return max(16, 2 * int(lifter_count))
+
+
+def check_pressure(pressure, sample_rate_hz: float, mill_speed_rpm: float) -> np.ndarray:
+    """Validate a pressure record; return it as a float64 1-D array.
+
+    Raises
+    ------
+    ParameterError
+        Not 1-D, NaN or infinite values, a constant record, a non-positive rate or speed,
+        or fewer than ``MIN_REVOLUTIONS`` nominal revolutions.
+    """
+    p = np.asarray(pressure)
+    if p.ndim != 1:
+        raise ParameterError(f"pressure has shape {p.shape}; expected one record (n_samples,)")
+    if not (np.isfinite(sample_rate_hz) and sample_rate_hz > 0):
+        raise ParameterError(f"sample_rate_hz={sample_rate_hz} must be a positive number")
+    if not (np.isfinite(mill_speed_rpm) and mill_speed_rpm > 0):
+        raise ParameterError(f"mill_speed_rpm={mill_speed_rpm} must be a positive number "
+                             "(e.g. --mill-speed-rpm 24)")
+    p = p.astype(np.float64)
+    bad = ~np.isfinite(p)
+    if bad.any():
+        raise ParameterError(f"pressure holds {int(bad.sum())} NaN or infinite samples "
+                             f"(first at sample {int(np.argmax(bad))}); clean the record first")
+    if p.size < 2 or np.ptp(p) == 0:
+        v = p[0] if p.size else float("nan")
+        raise ParameterError(f"pressure is constant (all {p.size} samples = {v}); "
+                             "nothing to analyse")
+    dur = p.size / sample_rate_hz
+    rev = dur * mill_speed_rpm / 60.0
+    if rev < MIN_REVOLUTIONS:
+        need = MIN_REVOLUTIONS * 60.0 / mill_speed_rpm
+        raise ParameterError(f"record lasts {dur:.4g} s = {rev:.3g} revolutions at "
+                             f"{mill_speed_rpm:g} rpm; at least {MIN_REVOLUTIONS:g} revolutions "
+                             f"({need:.4g} s) are needed")
+    return p
+
+
+def analyse(
+    pressure: np.ndarray, sample_rate_hz: float, *, mill_speed_rpm: float, lifter_count: int,
+    buzzer_hz: float | None = None, buzzer_duration_s: float | None = None,
+    t0_s: float = 0.0, mic_theta_deg: float = 0.0, buzzer_mark_deg: float = 0.0,
+    n_orders: int | None = None, search_window: float = SEARCH_WINDOW,
+) -> Analysis:
+    """Analyse one on-shell pressure record: power periodicity, orders, acoustics.
+
+    Parameters
+    ----------
+    pressure : ndarray (n,)
+        Pressure, Pa (float32 or float64); sample ``k`` at ``t0_s + k / sample_rate_hz``.
+    sample_rate_hz : float
+        Sampling rate, Hz (e.g. 25600).
+    mill_speed_rpm : float
+        Nominal mill speed, rpm; the mill frequency is searched within
+        ``mill_speed_rpm / 60 * (1 +- search_window)``.
+    lifter_count : int
+        Lifters on the shell (0: smooth shell, no lifter peak).
+    buzzer_hz : float, optional
+        Frequency of the tracking buzzer, Hz: its passes are detected, give the rotation
+        period and phase, and the tone is notched out before the analysis.
+    buzzer_duration_s : float, optional
+        Burst length, s (improves the onsets; see :mod:`.buzzer`).
+    t0_s : float
+        Time of the first sample, s (the signal files' ``/signal`` attribute ``t0_s``).
+    mic_theta_deg : float
+        Mill-frame angle of the microphone, degrees: its lab angle is
+        ``mic_theta_deg + 360 * f_rot * t`` without a buzzer.
+    buzzer_mark_deg : float
+        Lab angle of the buzzer's mark, degrees (0 = bottom): with a buzzer the microphone's
+        lab angle is ``buzzer_mark_deg + 360 (t - t_pass) / T_buzzer``.
+    n_orders : int, optional
+        Harmonics in the comb and table [default ``max(16, 2 * lifter_count)``].
+    search_window : float
+        Relative half-width of the frequency search (0.15 = +-15 %).
+
+    Returns
+    -------
+    Analysis
+
+    Raises
+    ------
+    ParameterError
+        Bad input (see :func:`check_pressure`), or ``n_orders`` too high for the rate.
+    """
+    fs = float(sample_rate_hz)
+    p = check_pressure(pressure, fs, mill_speed_rpm)
+    if lifter_count < 0:
+        raise ParameterError(f"lifter_count={lifter_count} must be >= 0")
+    notes: list[str] = []
+    f_nom = mill_speed_rpm / 60.0
+    k_max = int(n_orders) if n_orders is not None else default_n_orders(lifter_count)
+    if k_max < 1:
+        raise ParameterError(f"n_orders={n_orders} must be >= 1")
+    f_top = k_max * f_nom * (1 + search_window)
+    if f_top > 0.4 * fs:
+        raise ParameterError(f"n_orders={k_max} reaches {f_top:.4g} Hz, above 0.4 x "
+                             f"sample_rate_hz={fs:g}; lower n_orders")
+
+    buzz = None
+    if buzzer_hz is not None:
+        buzz = detect_buzzer(p, fs, freq_hz=buzzer_hz, duration_s=buzzer_duration_s)
+        if buzz.n_passes == 0:
+            notes.append(f"no buzzer tone found at {buzzer_hz:g} Hz")
+            log.warning("no buzzer tone found at %g Hz", buzzer_hz)
+        p = notch_buzzer(p, fs, freq_hz=buzzer_hz, duration_s=buzzer_duration_s)
+
+    pe = power_envelope(p, fs, min_envelope_rate_hz=max(100.0, 4.0 * f_top), t0_s=t0_s)
+    spec = orders.envelope_spectrum(pe.envelope, pe.envelope_rate_hz, floor_width_hz=3 * f_nom)
+    comb = orders.comb_fit(spec, nominal_hz=f_nom, n_orders=k_max, window=search_window)
+    f_mill, f_unc = comb.frequency_hz, comb.uncertainty_hz
+    acf = orders.acf_period(pe.envelope, pe.envelope_rate_hz, nominal_hz=f_nom,
+                            window=search_window,
+                            period_hint_s=1.0 / comb.peak_hz if comb.periodic else None)
+    acf_agrees = bool(np.isfinite(acf.period_s) and
+                      abs(acf.period_s * comb.peak_hz - 1.0) <= ACF_TOLERANCE)
+    confidence = comb.confidence
+    if comb.periodic and not acf_agrees:
+        confidence *= 0.5
+        notes.append(f"autocorrelation period {acf.period_s:.5g} s disagrees with the comb's "
+                     f"{1 / comb.peak_hz:.5g} s")
+    periodic = bool(comb.periodic and confidence >= orders.CONFIDENCE_PERIODIC)
+    if not periodic:
+        f_mill = f_unc = float("nan")
+        notes.append(f"no periodicity found within +-{100 * search_window:g} % of "
+                     f"{mill_speed_rpm:g} rpm (confidence {confidence:.3g})")
+    period = 1.0 / f_mill
+    period_unc = f_unc / f_mill**2
+
+    lifter = orders.lifter_peak(spec, mill_hz=f_mill, mill_unc_hz=f_unc,
+                                lifter_count=lifter_count)
+    table = orders.harmonic_table(spec, f_mill, k_max)
+    f_axis = f_mill if periodic else f_nom
+    max_order = min(k_max + 0.5, 0.5 * pe.envelope_rate_hz / f_axis)
+    order_axis, order_amp = orders.order_spectrum(spec, f_axis, max_order)
+
+    f_psd, psd = acoustics.welch_psd(p, fs)
+    c3, l3 = acoustics.band_levels(f_psd, psd, fraction=3)
+    c1, l1 = acoustics.band_levels(f_psd, psd, fraction=1)
+
+    t_frames = pe.frame_time()
+    if buzz is not None and np.isfinite(buzz.period_s):
+        ang = acoustics.lab_angle_deg(t_frames, theta0_deg=buzzer_mark_deg,
+                                      t_ref_s=t0_s + buzz.phase_s, period_s=buzz.period_s)
+        ref = "buzzer"
+    else:
+        ang = acoustics.lab_angle_deg(t_frames, theta0_deg=mic_theta_deg, t_ref_s=0.0,
+                                      period_s=1.0 / f_nom)
+        ref = "nominal"
+    sync = acoustics.sync_average(pe.frame_power, ang)
+
+    return Analysis(
+        sample_rate_hz=fs, duration_s=p.size / fs, nominal_mill_frequency_hz=f_nom,
+        lifter_count=int(lifter_count), mill_frequency_hz=f_mill,
+        mill_frequency_uncertainty_hz=f_unc, period_s=period, period_uncertainty_s=period_unc,
+        confidence=float(confidence), false_alarm_probability=comb.false_alarm_probability,
+        periodic=periodic, comb=comb, acf=acf, acf_agrees=acf_agrees, lifter=lifter,
+        harmonics=table, order_axis=order_axis, order_amplitude=order_amp, power=pe,
+        psd_freq_hz=f_psd, psd_pa2_hz=psd, third_octave_hz=c3, third_octave_db=l3,
+        octave_hz=c1, octave_db=l1, overall_level_db=acoustics.overall_level_db(p),
+        sync=sync, angle_reference=ref, buzzer=buzz, notes=notes,
+    )

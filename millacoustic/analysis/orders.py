@@ -1,0 +1,539 @@
+"""Mill orders: the periodicity of the power envelope.
+
+The *mill frequency* is the fundamental ``f`` of the periodic part of the power envelope
+``e[n]`` (the microphone turns with the shell, so its power repeats once per turn). It is
+found by a harmonic comb: with the Hann-windowed, detrended envelope ``x[n] w[n]`` and its
+discrete-time Fourier transform ``X(nu)``, ::
+
+    S(f) = sum_{k=1..K} |X(k f)|^2 / N(k f)
+
+is maximised over ``f`` in a window around the nominal speed, where ``N(nu)`` is the
+noise floor of the periodogram (a running median over three orders, divided by ln 2, the
+median of an exponential variable). ``S`` is the log-likelihood of a periodic signal in
+locally white Gaussian noise, so its maximiser resolves ``f`` to a small fraction of the
+FFT bin ``1 / T``: harmonic ``k`` pins ``k f``, i.e. ``f`` to ``1 / k`` of its own error.
+The maximum is searched on a grid on the zero-padded periodogram, then refined with the
+exact DTFT (bounded Brent).
+
+Under noise alone each term of ``S`` is exponential with mean 1, so ``S ~ Gamma(K, 1)``;
+the false-alarm probability of the peak over the ``M = 2 w K n_rev`` independent
+frequencies of the search window is bounded by ``M * P(Gamma(K) > S)`` (Bonferroni), and
+``confidence = 1 - FAP``.
+
+The uncertainty is the linearised variance of the windowed estimator, from the harmonics
+that stand out (``|X(kf)|^2 / N(kf) > 10``): for a sinusoid of amplitude ``A`` in white
+noise of variance ``sigma^2`` and window ``w`` (centred sample index ``m``)
+``var(omega) = (sigma^2 / A^2) * 2 sum(w^2 m^2) / (sum(w m^2))^2`` (rad/sample)^2, which
+for the rectangular window is the Cramer-Rao bound ``24 sigma^2 / (A^2 N^3)``; harmonic
+``k`` gives ``f`` with ``1 / k^2`` of that variance and the harmonics combine by inverse
+variance. ``A^2 / sigma^2 = 4 R sum(w^2) / sum(w)^2`` with ``R`` the peak-to-floor ratio.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import fft as spfft
+from scipy import ndimage, optimize, stats
+from scipy import signal as sps
+
+from ..errors import ParameterError
+
+#: a harmonic "stands out" when its periodogram exceeds the floor by this factor
+SNR_USE = 10.0
+#: half-width (in orders) of the search for each harmonic's own peak
+LOCAL_ORDERS = 0.3
+#: confidence at or above which the signal is called periodic
+CONFIDENCE_PERIODIC = 0.99
+
+
+@dataclass(frozen=True)
+class Spectrum:
+    """Hann-windowed periodogram of a detrended envelope, with its noise floor.
+
+    Attributes
+    ----------
+    xw : ndarray (n,)
+        Windowed, detrended envelope (the DTFT is taken of this).
+    x, w : ndarray (n,)
+        Detrended envelope and the Hann window.
+    rate_hz : float
+        Sampling rate of the envelope, Hz.
+    freq_hz : ndarray (m,)
+        Frequencies of the zero-padded periodogram, Hz.
+    power : ndarray (m,)
+        ``|X(freq)|^2``, (Pa^2)^2 (zero padding does not change ``|X|`` at a frequency).
+    floor_freq_hz, floor : ndarray (m0,)
+        Noise floor of ``power`` on the unpadded bins.
+    mean_level : float
+        Mean of the envelope (Pa^2), for relative harmonic amplitudes.
+    window_sum, window_sq_sum : float
+        ``sum(w)``, ``sum(w^2)``.
+    """
+
+    xw: np.ndarray
+    x: np.ndarray
+    w: np.ndarray
+    rate_hz: float
+    freq_hz: np.ndarray
+    power: np.ndarray
+    floor_freq_hz: np.ndarray
+    floor: np.ndarray
+    mean_level: float
+    window_sum: float
+    window_sq_sum: float
+    gain: float  #: 2 sum(w^2 m^2) / (sum(w m^2))^2, see the module docstring
+
+    @property
+    def duration_s(self) -> float:
+        return self.xw.size / self.rate_hz
+
+    def floor_at(self, f_hz) -> np.ndarray:
+        """Noise floor at ``f_hz`` (linear interpolation)."""
+        return np.interp(f_hz, self.floor_freq_hz, self.floor)
+
+    def power_interp(self, f_hz) -> np.ndarray:
+        """``|X(f)|^2`` interpolated on the zero-padded periodogram."""
+        return np.interp(f_hz, self.freq_hz, self.power)
+
+    def power_exact(self, f_hz) -> np.ndarray:
+        """``|X(f)|^2`` by direct DTFT, shape of ``f_hz``."""
+        return np.abs(dtft(self.xw, np.atleast_1d(f_hz), self.rate_hz)) ** 2
+
+    def relative_amplitude(self, p) -> np.ndarray:
+        """Sinusoid amplitude for periodogram value(s) ``p``, relative to the mean level."""
+        a = 2.0 * np.sqrt(np.asarray(p)) / self.window_sum
+        return a / self.mean_level if self.mean_level > 0 else a * np.nan
+
+
+def dtft(x: np.ndarray, freq_hz: np.ndarray, rate_hz: float, *, chunk: int = 64) -> np.ndarray:
+    """Discrete-time Fourier transform ``X(f) = sum_n x[n] exp(-2 pi i f n / rate)``.
+
+    Parameters
+    ----------
+    x : ndarray (n,)
+        Samples.
+    freq_hz : ndarray (m,)
+        Frequencies, Hz (any, not only FFT bins).
+    rate_hz : float
+        Sampling rate, Hz.
+
+    Returns
+    -------
+    ndarray (m,) complex
+    """
+    f = np.asarray(freq_hz, dtype=np.float64).ravel()
+    n = np.arange(x.size)
+    out = np.empty(f.size, dtype=np.complex128)
+    for i in range(0, f.size, chunk):
+        ph = np.outer(f[i : i + chunk] * (-2.0 * np.pi / rate_hz), n)
+        out[i : i + chunk] = np.exp(1j * ph) @ x
+    return out
+
+
+def envelope_spectrum(
+    envelope: np.ndarray, rate_hz: float, *, floor_width_hz: float, pad: int = 8
+) -> Spectrum:
+    """Periodogram of the linearly detrended, Hann-windowed envelope and its noise floor.
+
+    Parameters
+    ----------
+    envelope : ndarray (n,)
+        Power envelope, Pa^2.
+    rate_hz : float
+        Its rate, Hz.
+    floor_width_hz : float
+        Width of the running median that gives the noise floor, Hz (three mill orders).
+    pad : int
+        Zero-padding factor of the periodogram used for the coarse search.
+    """
+    e = np.asarray(envelope, dtype=np.float64)
+    n = e.size
+    w = sps.windows.hann(n, sym=False)
+    x = sps.detrend(e, type="linear")
+    xw = x * w
+    nfft = spfft.next_fast_len(pad * n)
+    power = np.abs(spfft.rfft(xw, nfft)) ** 2
+    freq = spfft.rfftfreq(nfft, 1.0 / rate_hz)
+    p0 = np.abs(spfft.rfft(xw)) ** 2
+    f0 = spfft.rfftfreq(n, 1.0 / rate_hz)
+    width = max(9, int(round(floor_width_hz * n / rate_hz)) | 1)
+    floor = ndimage.median_filter(p0, size=width, mode="nearest") / np.log(2.0)
+    floor = np.maximum(floor, np.finfo(float).tiny + 1e-300)
+    m = np.arange(n) - (n - 1) / 2.0
+    gain = 2.0 * np.sum(w**2 * m**2) / np.sum(w * m**2) ** 2
+    return Spectrum(xw, x, w, float(rate_hz), freq, power, f0, floor, float(e.mean()),
+                    float(w.sum()), float(np.sum(w**2)), float(gain))
+
+
+@dataclass(frozen=True)
+class CombFit:
+    """Result of the harmonic-comb fit.
+
+    Attributes
+    ----------
+    frequency_hz, uncertainty_hz : float
+        Mill frequency and its standard uncertainty, Hz (NaN when not periodic).
+    confidence : float
+        ``1 - false_alarm_probability``, in [0, 1].
+    periodic : bool
+        ``confidence >= CONFIDENCE_PERIODIC``.
+    statistic : float
+        ``S(f)`` at the peak (mean ``n_orders`` under noise alone).
+    n_orders : int
+        Harmonics in the comb, 1..n_orders.
+    used_orders : ndarray of int
+        Harmonics that stood out and refined the estimate.
+    peak_hz : float
+        The maximiser of ``S`` whether or not it is significant, Hz.
+    grid_hz, grid_statistic : ndarray
+        The coarse search, for plots.
+    """
+
+    frequency_hz: float
+    uncertainty_hz: float
+    confidence: float
+    false_alarm_probability: float
+    periodic: bool
+    statistic: float
+    n_orders: int
+    used_orders: np.ndarray
+    peak_hz: float
+    grid_hz: np.ndarray
+    grid_statistic: np.ndarray
+
+
+def _comb(spec: Spectrum, f: np.ndarray, orders: np.ndarray, exact: bool,
+          weights: np.ndarray | None = None) -> np.ndarray:
+    """``S(f)``; with ``weights`` (one per order) instead of ``1 / N(k f)``."""
+    kf = np.outer(np.atleast_1d(f), orders)
+    p = spec.power_exact(kf.ravel()).reshape(kf.shape) if exact else spec.power_interp(kf)
+    if weights is None:
+        return np.sum(p / spec.floor_at(kf), axis=1)
+    return p @ weights
+
+
+def comb_fit(
+    spec: Spectrum, *, nominal_hz: float, n_orders: int, window: float = 0.15
+) -> CombFit:
+    """Harmonic-comb estimate of the mill frequency (see the module docstring).
+
+    Parameters
+    ----------
+    spec : Spectrum
+        From :func:`envelope_spectrum`.
+    nominal_hz : float
+        Nominal mill frequency (mill speed / 60), Hz; the search covers
+        ``nominal_hz * (1 +- window)``.
+    n_orders : int
+        Harmonics 1..n_orders in the comb; ``n_orders * nominal_hz * (1 + window)`` must be
+        below the envelope's Nyquist frequency.
+    window : float
+        Relative half-width of the search window (0.15 = +-15 %).
+
+    Notes
+    -----
+    The refinement holds the weights ``1 / N(k f)`` at their values at the grid maximum:
+    the floor is a noisy running median, and letting it vary with ``f`` would pull the
+    maximiser along its slope.
+    """
+    if not 0 < window < 0.5:
+        raise ParameterError(f"search window={window} must be in (0, 0.5)")
+    orders = np.arange(1, n_orders + 1, dtype=np.float64)
+    T = spec.duration_s
+    lo, hi = nominal_hz * (1 - window), nominal_hz * (1 + window)
+    step = 1.0 / (6.0 * n_orders * T)
+    grid = np.arange(lo, hi + step, step)
+    s_grid = _comb(spec, grid, orders, exact=False)
+
+    def refine(sel: np.ndarray, s_of_grid: np.ndarray) -> tuple[float, float, np.ndarray]:
+        """Grid maximum, then bounded Brent within +-3 steps = +-1/(2 K T) (inside the
+        main lobe of the highest harmonic, so unimodal), weights held at the grid point."""
+        i = int(np.argmax(s_of_grid))
+        a, b = max(grid[i] - 3 * step, lo), min(grid[i] + 3 * step, hi)
+        wts = 1.0 / spec.floor_at(orders * grid[i])
+        res = optimize.minimize_scalar(
+            lambda f: -_comb(spec, np.array([f]), orders[sel], True, wts[sel])[0],
+            bounds=(a, b), method="bounded", options={"xatol": 1e-9 * nominal_hz},
+        )
+        return float(res.x), float(-res.fun), wts
+
+    everything = np.ones(orders.size, dtype=bool)
+    f_hat, stat, wts = refine(everything, s_grid)
+    # Significance of the peak: S ~ Gamma(K) under noise; M independent trials in the window.
+    m_trials = max(1.0, 2.0 * window * nominal_hz * n_orders * T)
+    fap = float(min(1.0, m_trials * stats.gamma.sf(stat, n_orders)))
+    confidence = 1.0 - fap
+    # The harmonics that stand out give the estimate and its uncertainty. Each one's own
+    # peak (within +-LOCAL_ORDERS of k f) is unambiguous, and the fundamental must put k f
+    # inside the main lobe of every one of them: the intersection of those brackets keeps
+    # the noise of a strong low harmonic from tipping the comb onto a neighbouring lobe of
+    # a high one.
+    nu = np.full(orders.size, np.nan)
+    r_loc = np.zeros(orders.size)
+    for j, k in enumerate(orders):
+        lo_k, hi_k = (k - LOCAL_ORDERS) * f_hat, (k + LOCAL_ORDERS) * f_hat
+        if hi_k < 0.5 * spec.rate_hz:
+            nu[j], pk = refine_peak(spec, lo_k, hi_k)
+            r_loc[j] = pk / float(spec.floor_at(nu[j]))
+    sel = r_loc > SNR_USE
+    used = orders[sel]
+    a, b = f_hat - 3 * step, f_hat + 3 * step
+    if used.size:
+        half = 0.5 / spec.duration_s
+        lo_b = np.max((nu[sel] - half) / used)
+        hi_b = np.min((nu[sel] + half) / used)
+        if lo_b < hi_b:
+            a, b = max(lo_b, lo), min(hi_b, hi)
+        wts = 1.0 / spec.floor_at(orders * 0.5 * (a + b))
+        res = optimize.minimize_scalar(
+            lambda f: -_comb(spec, np.array([f]), used, True, wts[sel])[0],
+            bounds=(a, b), method="bounded", options={"xatol": 1e-9 * nominal_hz},
+        )
+        f_hat = float(res.x)
+    if used.size:
+        var_n = residual_variance(spec, f_hat, n_orders)
+        unc = comb_uncertainty(spec, f_hat, used, wts[sel], var_n)
+    else:
+        unc = float("nan")
+    periodic = confidence >= CONFIDENCE_PERIODIC
+    return CombFit(
+        frequency_hz=f_hat if periodic else float("nan"),
+        uncertainty_hz=unc if periodic else float("nan"),
+        confidence=confidence, false_alarm_probability=fap, periodic=bool(periodic),
+        statistic=stat, n_orders=int(n_orders), used_orders=used.astype(int), peak_hz=f_hat,
+        grid_hz=grid, grid_statistic=s_grid,
+    )
+
+
+def frequency_uncertainty(spec: Spectrum, orders: np.ndarray, ratio: np.ndarray) -> float:
+    """Standard uncertainty of the fundamental from harmonics ``orders`` (Hz).
+
+    ``ratio`` is each harmonic's periodogram over the floor; its signal part ``ratio - 1``
+    gives ``A^2 / sigma^2`` (module docstring). NaN if no harmonic stands out.
+    """
+    r = np.asarray(ratio, dtype=np.float64) - 1.0
+    k = np.asarray(orders, dtype=np.float64)
+    ok = r > 0
+    if not np.any(ok):
+        return float("nan")
+    a2_s2 = 4.0 * r[ok] * spec.window_sq_sum / spec.window_sum**2
+    var_omega_k = spec.gain / a2_s2  # (rad / sample)^2, of k * omega
+    inv = np.sum(k[ok] ** 2 / var_omega_k)
+    return float(np.sqrt(1.0 / inv) * spec.rate_hz / (2.0 * np.pi))
+
+
+def residual_variance(spec: Spectrum, f_hz: float, n_orders: int, *, n_phase_bins: int = 48
+                      ) -> np.ndarray:
+    """Variance of the envelope's noise at each sample, as it varies over the revolution.
+
+    The envelope's noise is cyclostationary (its level follows the power), so it is the
+    residual of a least-squares fit of harmonics ``0..n_orders`` of ``f_hz``, squared and
+    averaged in ``n_phase_bins`` bins of the revolution phase.
+
+    Returns
+    -------
+    ndarray (n,)
+        (Pa^2)^2 per sample.
+    """
+    n = spec.x.size
+    t = np.arange(n) / spec.rate_hz
+    k = np.arange(1, n_orders + 1)
+    k = k[k * f_hz < 0.5 * spec.rate_hz]
+    ph = 2 * np.pi * f_hz * np.outer(t, k)
+    A = np.column_stack([np.ones(n), np.cos(ph), np.sin(ph)])
+    coef, *_ = np.linalg.lstsq(A, spec.x, rcond=None)
+    r2 = (spec.x - A @ coef) ** 2
+    b = np.minimum((np.mod(f_hz * t, 1.0) * n_phase_bins).astype(np.int64), n_phase_bins - 1)
+    cnt = np.bincount(b, minlength=n_phase_bins)
+    var_b = np.bincount(b, weights=r2, minlength=n_phase_bins) / np.maximum(cnt, 1)
+    dof = n / max(n - A.shape[1], 1)  # the fit absorbed A.shape[1] degrees of freedom
+    return var_b[b] * dof
+
+
+def comb_uncertainty(spec: Spectrum, f_hz: float, orders: np.ndarray, weights: np.ndarray,
+                     noise_var: np.ndarray) -> float:
+    """Standard uncertainty (Hz) of the maximiser of the comb over ``orders`` (sandwich).
+
+    To first order the estimate moves by ``-g / F''``, with ``F(f) = sum_k W_k |X(kf)|^2``
+    and ``g = dF/df`` linear in the noise: ``g = sum_n c_n r_n``. With independent noise of
+    variance ``noise_var[n]`` (cyclostationary: its level follows the revolution),
+    ``var(f) = sum_n c_n^2 noise_var[n] / F''^2``. Unlike the white-noise bound
+    (:func:`frequency_uncertainty`) this counts that the noise at the harmonics is correlated
+    when the noise level itself turns with the mill.
+    """
+    k = np.asarray(orders, dtype=np.float64)
+    n = np.arange(spec.x.size)
+    fs = spec.rate_hz
+    c = np.zeros(n.size)
+    tn = -2j * np.pi * n / fs
+    for kk, wk in zip(k, weights, strict=True):
+        e = spec.w * np.exp(-2j * np.pi * kk * f_hz * n / fs)  # E_k[n]
+        X = np.dot(spec.x, e)
+        D = np.dot(spec.x, tn * e)
+        c += (2.0 * kk * wk) * np.real(np.conj(e) * D + np.conj(X) * tn * e)
+    var_g = float(np.sum(c**2 * noise_var))
+
+    def F(f):
+        return _comb(spec, np.array([f]), k, True, weights)[0]
+
+    h = 1e-3 / (k.max() * spec.duration_s)
+    f2 = (F(f_hz + h) - 2.0 * F(f_hz) + F(f_hz - h)) / h**2
+    if not f2 < 0:
+        return float("nan")
+    return float(np.sqrt(var_g) / abs(f2))
+
+
+def refine_peak(spec: Spectrum, lo_hz: float, hi_hz: float) -> tuple[float, float]:
+    """Frequency (Hz) and ``|X|^2`` of the highest periodogram peak in ``[lo_hz, hi_hz]``.
+
+    Coarse maximum on the zero-padded periodogram, refined with the exact DTFT.
+    """
+    sel = (spec.freq_hz >= lo_hz) & (spec.freq_hz <= hi_hz)
+    if not np.any(sel):
+        return float("nan"), float("nan")
+    idx = np.flatnonzero(sel)
+    i = idx[int(np.argmax(spec.power[idx]))]
+    df = spec.freq_hz[1] - spec.freq_hz[0]
+    a, b = max(spec.freq_hz[i] - df, lo_hz), min(spec.freq_hz[i] + df, hi_hz)
+    res = optimize.minimize_scalar(lambda f: -spec.power_exact(f)[0], bounds=(a, b),
+                                   method="bounded", options={"xatol": 1e-10 * hi_hz})
+    return float(res.x), float(-res.fun)
+
+
+@dataclass(frozen=True)
+class LifterPeak:
+    """The lifter peak: the highest line within half an order of ``lifter_count``."""
+
+    order: float  #: mill order of the peak (NaN without lifters or mill frequency)
+    uncertainty: float  #: standard uncertainty of ``order``
+    frequency_hz: float
+    snr_db: float  #: peak over the noise floor
+    detected: bool  #: snr_db > 10 log10(SNR_USE)
+
+
+def lifter_peak(spec: Spectrum, *, mill_hz: float, mill_unc_hz: float, lifter_count: int
+                ) -> LifterPeak:
+    """Order of the lifter peak (near ``lifter_count`` times the mill frequency)."""
+    nan = float("nan")
+    if lifter_count <= 0 or not np.isfinite(mill_hz):
+        return LifterPeak(nan, nan, nan, nan, False)
+    lo, hi = (lifter_count - 0.5) * mill_hz, (lifter_count + 0.5) * mill_hz
+    if hi >= spec.rate_hz / 2:
+        return LifterPeak(nan, nan, nan, nan, False)
+    f, p = refine_peak(spec, lo, hi)
+    ratio = p / float(spec.floor_at(f))
+    unc_f = frequency_uncertainty(spec, np.array([1.0]), np.array([ratio]))
+    order = f / mill_hz
+    unc = order * np.hypot(unc_f / f, mill_unc_hz / mill_hz) if np.isfinite(unc_f) else nan
+    snr_db = 10 * np.log10(ratio)
+    return LifterPeak(float(order), float(unc), f, float(snr_db),
+                      bool(snr_db > 10 * np.log10(SNR_USE)))
+
+
+@dataclass(frozen=True)
+class HarmonicTable:
+    """Orders 1..N of the mill frequency: relative amplitude and SNR."""
+
+    orders: np.ndarray  #: (N,) int
+    amplitude: np.ndarray  #: (N,) sinusoid amplitude / mean power (modulation depth)
+    snr_db: np.ndarray  #: (N,) periodogram over the noise floor, dB
+
+
+def harmonic_table(spec: Spectrum, mill_hz: float, n_orders: int) -> HarmonicTable:
+    """Amplitudes of orders ``1..n_orders`` at the exact harmonics of ``mill_hz``."""
+    k = np.arange(1, n_orders + 1)
+    if not np.isfinite(mill_hz):
+        nan = np.full(n_orders, np.nan)
+        return HarmonicTable(k, nan, nan.copy())
+    f = k * mill_hz
+    ok = f < spec.rate_hz / 2
+    p = np.full(n_orders, np.nan)
+    p[ok] = spec.power_exact(f[ok])
+    amp = spec.relative_amplitude(p)
+    snr = 10 * np.log10(p / spec.floor_at(f))
+    return HarmonicTable(k, amp, snr)
+
+
+def order_spectrum(spec: Spectrum, mill_hz: float, max_order: float) -> tuple[np.ndarray, np.ndarray]:
+    """Relative amplitude spectrum against mill order ``nu / mill_hz`` up to ``max_order``.
+
+    Returns
+    -------
+    order : ndarray (m,)
+        Mill orders of the zero-padded periodogram bins.
+    amplitude : ndarray (m,)
+        Sinusoid amplitude / mean power at each bin (the paper's Fig. 11 normalises this
+        to its maximum).
+    """
+    sel = spec.freq_hz <= max_order * mill_hz
+    return spec.freq_hz[sel] / mill_hz, spec.relative_amplitude(spec.power[sel])
+
+
+@dataclass(frozen=True)
+class AcfPeriod:
+    """Autocorrelation cross-check of the period."""
+
+    period_s: float  #: NaN if no peak in the window
+    peak: float  #: normalised autocorrelation at the period (1 = perfectly periodic)
+    n_multiples: int  #: multiples of the period used in the fit
+
+
+def acf_period(envelope: np.ndarray, rate_hz: float, *, nominal_hz: float, window: float = 0.15,
+               period_hint_s: float | None = None) -> AcfPeriod:
+    """Period from the autocorrelation of the envelope: peak in the search window,
+    parabolic interpolation, then a least-squares line through the peaks at multiples.
+
+    Parameters
+    ----------
+    envelope : ndarray (n,)
+        Power envelope, Pa^2.
+    rate_hz : float
+        Its rate, Hz.
+    nominal_hz, window : float
+        Search ``1 / (nominal_hz (1 +- window))``.
+    period_hint_s : float, optional
+        Centre the search for the first peak on this period (the comb's), +-5 %.
+    """
+    x = np.asarray(envelope, dtype=np.float64) - np.mean(envelope)
+    n = x.size
+    spec = spfft.rfft(x, spfft.next_fast_len(2 * n))
+    r = spfft.irfft(np.abs(spec) ** 2)[:n]
+    r = r / (n - np.arange(n))  # unbiased
+    if r[0] <= 0:
+        return AcfPeriod(float("nan"), float("nan"), 0)
+    r = r / r[0]
+    if period_hint_s is not None and np.isfinite(period_hint_s):
+        lag_lo, lag_hi = 0.95 * period_hint_s * rate_hz, 1.05 * period_hint_s * rate_hz
+    else:
+        lag_lo = rate_hz / (nominal_hz * (1 + window))
+        lag_hi = rate_hz / (nominal_hz * (1 - window))
+
+    def peak(lo: float, hi: float) -> tuple[float, float]:
+        i0, i1 = max(1, int(np.floor(lo))), min(n - 2, int(np.ceil(hi)))
+        if i1 <= i0:
+            return float("nan"), float("nan")
+        i = i0 + int(np.argmax(r[i0 : i1 + 1]))
+        if i in (i0, i1) and i0 > 1:  # not a local maximum inside the window
+            return float("nan"), float("nan")
+        y0, y1, y2 = r[i - 1], r[i], r[i + 1]
+        den = y0 - 2 * y1 + y2
+        d = 0.5 * (y0 - y2) / den if den < 0 else 0.0
+        return i + float(np.clip(d, -0.5, 0.5)), float(y1)
+
+    lag1, r1 = peak(lag_lo, lag_hi)
+    if not np.isfinite(lag1):
+        return AcfPeriod(float("nan"), float("nan"), 0)
+    lags, ms = [lag1], [1]
+    m = 2
+    while m * lag1 * 1.03 < n / 2:
+        lm, _ = peak(m * lag1 - 0.03 * lag1, m * lag1 + 0.03 * lag1)
+        if not np.isfinite(lm):
+            break
+        lags.append(lm)
+        ms.append(m)
+        m += 1
+    ms_a, lags_a = np.asarray(ms, float), np.asarray(lags)
+    period = float(np.sum(ms_a * lags_a) / np.sum(ms_a**2)) / rate_hz
+    return AcfPeriod(period, r1, len(ms))
