@@ -153,6 +153,7 @@ def analyse(
     buzzer_hz: float | None = None, buzzer_duration_s: float | None = None,
     t0_s: float = 0.0, mic_theta_deg: float = 0.0, buzzer_mark_deg: float = 0.0,
     n_orders: int | None = None, search_window: float = SEARCH_WINDOW,
+    rng: np.random.Generator | None = None,
 ) -> Analysis:
     """Analyse one on-shell pressure record: power periodicity, orders, acoustics.
 
@@ -184,6 +185,9 @@ def analyse(
         Harmonics in the comb and table [default ``max(16, 2 * lifter_count)``].
     search_window : float
         Relative half-width of the frequency search (0.15 = +-15 %).
+    rng : numpy.random.Generator, optional
+        Source of the Monte Carlo null behind ``confidence`` (see :mod:`.orders`); by
+        default a fixed seed, so that the same record always gets the same confidence.
 
     Returns
     -------
@@ -218,7 +222,8 @@ def analyse(
 
     pe = power_envelope(p, fs, min_envelope_rate_hz=max(100.0, 4.0 * f_top), t0_s=t0_s)
     spec = orders.envelope_spectrum(pe.envelope, pe.envelope_rate_hz, floor_width_hz=3 * f_nom)
-    comb = orders.comb_fit(spec, nominal_hz=f_nom, n_orders=k_max, window=search_window)
+    comb = orders.comb_fit(spec, nominal_hz=f_nom, n_orders=k_max, window=search_window,
+                           rng=rng)
     f_mill, f_unc = comb.frequency_hz, comb.uncertainty_hz
     acf = orders.acf_period(pe.envelope, pe.envelope_rate_hz, nominal_hz=f_nom,
                             window=search_window,

@@ -15,10 +15,14 @@ FFT bin ``1 / T``: harmonic ``k`` pins ``k f``, i.e. ``f`` to ``1 / k`` of its o
 The maximum is searched on a grid on the zero-padded periodogram, then refined with the
 exact DTFT (bounded Brent).
 
-Under noise alone each term of ``S`` is exponential with mean 1, so ``S ~ Gamma(K, 1)``;
-the false-alarm probability of the peak over the ``M = 2 w K n_rev`` independent
-frequencies of the search window is bounded by ``M * P(Gamma(K) > S)`` (Bonferroni), and
-``confidence = 1 - FAP``.
+Under noise alone each term of ``S`` would be exponential with mean 1 (``S ~ Gamma(K)``),
+but the floor is itself estimated from a few tens of bins, which fattens the tail of the
+maximum over the window well beyond a Bonferroni bound. The null distribution of the
+grid maximum is therefore drawn by Monte Carlo for the record's own length, rate, orders
+and window (white-noise envelopes through the same spectrum, floor and grid; 64 by default,
+from a seeded generator), a Gumbel law is fitted to those maxima (moments), and
+``confidence = 1 - FAP`` with ``FAP = 1 - exp(-exp(-(S - mu) / beta))`` at the record's
+grid maximum ``S``.
 
 The uncertainty is the linearised variance of the windowed estimator, from the harmonics
 that stand out (``|X(kf)|^2 / N(kf) > 10``): for a sinusoid of amplitude ``A`` in white
@@ -35,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import fft as spfft
-from scipy import ndimage, optimize, stats
+from scipy import ndimage, optimize
 from scipy import signal as sps
 
 from ..errors import ParameterError
@@ -44,8 +48,10 @@ from ..errors import ParameterError
 SNR_USE = 10.0
 #: half-width (in orders) of the search for each harmonic's own peak
 LOCAL_ORDERS = 0.3
-#: confidence at or above which the signal is called periodic
-CONFIDENCE_PERIODIC = 0.99
+#: confidence at or above which the signal is called periodic (FAP <= 1e-3)
+CONFIDENCE_PERIODIC = 0.999
+#: seed of the Monte Carlo null when no generator is given
+NULL_SEED = 20110811
 
 
 @dataclass(frozen=True)
@@ -84,6 +90,7 @@ class Spectrum:
     window_sum: float
     window_sq_sum: float
     gain: float  #: 2 sum(w^2 m^2) / (sum(w m^2))^2, see the module docstring
+    floor_width_hz: float = 0.0  #: width of the running median
 
     @property
     def duration_s(self) -> float:
@@ -164,7 +171,7 @@ def envelope_spectrum(
     m = np.arange(n) - (n - 1) / 2.0
     gain = 2.0 * np.sum(w**2 * m**2) / np.sum(w * m**2) ** 2
     return Spectrum(xw, x, w, float(rate_hz), freq, power, f0, floor, float(e.mean()),
-                    float(w.sum()), float(np.sum(w**2)), float(gain))
+                    float(w.sum()), float(np.sum(w**2)), float(gain), float(floor_width_hz))
 
 
 @dataclass(frozen=True)
@@ -215,7 +222,8 @@ def _comb(spec: Spectrum, f: np.ndarray, orders: np.ndarray, exact: bool,
 
 
 def comb_fit(
-    spec: Spectrum, *, nominal_hz: float, n_orders: int, window: float = 0.15
+    spec: Spectrum, *, nominal_hz: float, n_orders: int, window: float = 0.15,
+    rng: np.random.Generator | None = None, n_surrogates: int = 64,
 ) -> CombFit:
     """Harmonic-comb estimate of the mill frequency (see the module docstring).
 
@@ -231,6 +239,11 @@ def comb_fit(
         below the envelope's Nyquist frequency.
     window : float
         Relative half-width of the search window (0.15 = +-15 %).
+    rng : numpy.random.Generator, optional
+        Source of the Monte Carlo null [default: seeded with :data:`NULL_SEED`, so the
+        confidence of a record is reproducible].
+    n_surrogates : int
+        Noise records in the null (64: about 0.1 s for 30 s at 100 Hz).
 
     Notes
     -----
@@ -261,9 +274,13 @@ def comb_fit(
 
     everything = np.ones(orders.size, dtype=bool)
     f_hat, stat, wts = refine(everything, s_grid)
-    # Significance of the peak: S ~ Gamma(K) under noise; M independent trials in the window.
-    m_trials = max(1.0, 2.0 * window * nominal_hz * n_orders * T)
-    fap = float(min(1.0, m_trials * stats.gamma.sf(stat, n_orders)))
+    # Significance of the peak against the Monte Carlo null of the grid maximum.
+    if rng is None:
+        rng = np.random.default_rng(NULL_SEED)
+    null = null_grid_maxima(spec.xw.size, spec.rate_hz, nominal_hz=nominal_hz,
+                            n_orders=n_orders, window=window, floor_width_hz=spec.floor_width_hz,
+                            rng=rng, n_surrogates=n_surrogates)
+    fap = gumbel_sf(float(s_grid.max()), null)
     confidence = 1.0 - fap
     # The harmonics that stand out give the estimate and its uncertainty. Each one's own
     # peak (within +-LOCAL_ORDERS of k f) is unambiguous, and the fundamental must put k f
@@ -275,6 +292,9 @@ def comb_fit(
     for j, k in enumerate(orders):
         lo_k, hi_k = (k - LOCAL_ORDERS) * f_hat, (k + LOCAL_ORDERS) * f_hat
         if hi_k < 0.5 * spec.rate_hz:
+            sel_k = (spec.freq_hz >= lo_k) & (spec.freq_hz <= hi_k)
+            if not np.any(spec.power[sel_k] / spec.floor_at(spec.freq_hz[sel_k]) > SNR_USE / 2):
+                continue  # nothing near the threshold on the padded periodogram
             nu[j], pk = refine_peak(spec, lo_k, hi_k)
             r_loc[j] = pk / float(spec.floor_at(nu[j]))
     sel = r_loc > SNR_USE
@@ -284,8 +304,9 @@ def comb_fit(
         half = 0.5 / spec.duration_s
         lo_b = np.max((nu[sel] - half) / used)
         hi_b = np.min((nu[sel] + half) / used)
-        if lo_b < hi_b:
-            a, b = max(lo_b, lo), min(hi_b, hi)
+        lo_b, hi_b = max(lo_b, lo), min(hi_b, hi)
+        if lo_b < hi_b:  # else the lines disagree (not harmonics of one f): keep the comb's
+            a, b = lo_b, hi_b
         wts = 1.0 / spec.floor_at(orders * 0.5 * (a + b))
         res = optimize.minimize_scalar(
             lambda f: -_comb(spec, np.array([f]), used, True, wts[sel])[0],
@@ -305,6 +326,40 @@ def comb_fit(
         statistic=stat, n_orders=int(n_orders), used_orders=used.astype(int), peak_hz=f_hat,
         grid_hz=grid, grid_statistic=s_grid,
     )
+
+
+def null_grid_maxima(
+    n: int, rate_hz: float, *, nominal_hz: float, n_orders: int, window: float,
+    floor_width_hz: float, rng: np.random.Generator, n_surrogates: int = 64,
+) -> np.ndarray:
+    """Grid maxima of the comb ``S`` for white-noise envelopes of ``n`` samples.
+
+    Each surrogate goes through :func:`envelope_spectrum` and the coarse grid of
+    :func:`comb_fit` exactly as a record does.
+
+    Returns
+    -------
+    ndarray (n_surrogates,)
+    """
+    out = np.empty(n_surrogates)
+    T = n / rate_hz
+    step = 1.0 / (6.0 * n_orders * T)
+    grid = np.arange(nominal_hz * (1 - window), nominal_hz * (1 + window) + step, step)
+    orders = np.arange(1, n_orders + 1, dtype=np.float64)
+    for i in range(n_surrogates):
+        sp = envelope_spectrum(1.0 + rng.standard_normal(n), rate_hz,
+                               floor_width_hz=floor_width_hz)
+        out[i] = _comb(sp, grid, orders, exact=False).max()
+    return out
+
+
+def gumbel_sf(x: float, maxima: np.ndarray) -> float:
+    """``P(max > x)`` for a Gumbel law fitted to ``maxima`` by moments."""
+    beta = float(np.std(maxima)) * np.sqrt(6.0) / np.pi
+    mu = float(np.mean(maxima)) - np.euler_gamma * beta
+    if not beta > 0:
+        return float(x <= mu)
+    return float(-np.expm1(-np.exp(-(x - mu) / beta)))
 
 
 def frequency_uncertainty(spec: Spectrum, orders: np.ndarray, ratio: np.ndarray) -> float:
@@ -343,7 +398,7 @@ def residual_variance(spec: Spectrum, f_hz: float, n_orders: int, *, n_phase_bin
     k = k[k * f_hz < 0.5 * spec.rate_hz]
     ph = 2 * np.pi * f_hz * np.outer(t, k)
     A = np.column_stack([np.ones(n), np.cos(ph), np.sin(ph)])
-    coef, *_ = np.linalg.lstsq(A, spec.x, rcond=None)
+    coef = np.linalg.solve(A.T @ A, A.T @ spec.x)  # near-orthogonal columns: well posed
     r2 = (spec.x - A @ coef) ** 2
     b = np.minimum((np.mod(f_hz * t, 1.0) * n_phase_bins).astype(np.int64), n_phase_bins - 1)
     cnt = np.bincount(b, minlength=n_phase_bins)
