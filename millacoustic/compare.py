@@ -75,8 +75,12 @@ def _attr_opt(attrs: dict, key: str, path: Path) -> float | None:
 
 
 def load_record(
-    path: str | os.PathLike, *, mic: int = 0, mill_speed_rpm: float | None = None,
-    lifter_count: int | None = None, buzzer_hz: float | None = None,
+    path: str | os.PathLike,
+    *,
+    mic: int = 0,
+    mill_speed_rpm: float | None = None,
+    lifter_count: int | None = None,
+    buzzer_hz: float | None = None,
 ) -> Record:
     """Read one input of ``compare``: a signal file or a WAV file.
 
@@ -98,22 +102,45 @@ def load_record(
     """
     p = Path(path)
     if p.suffix.lower() == ".wav":
-        missing = [o for o, v in (("--mill-speed-rpm", mill_speed_rpm), ("--lifters", lifter_count))
-                   if v is None]
+        missing = [
+            o
+            for o, v in (("--mill-speed-rpm", mill_speed_rpm), ("--lifters", lifter_count))
+            if v is None
+        ]
         if missing:
-            raise ParameterError(f"{p}: a WAV file carries no mill speed or lifter count; pass "
-                                 f"{' and '.join(missing)} (e.g. --mill-speed-rpm 24 --lifters 12)")
+            raise ParameterError(
+                f"{p}: a WAV file carries no mill speed or lifter count; pass "
+                f"{' and '.join(missing)} (e.g. --mill-speed-rpm 24 --lifters 12)"
+            )
         x, fs = read_wav(p, channel=mic)
-        return Record(p, p.stem, "wav", "wav", x, fs, float(mill_speed_rpm), int(lifter_count),
-                      0.0, mic, 0.0, buzzer_hz, None, 0.0)
+        return Record(
+            p,
+            p.stem,
+            "wav",
+            "wav",
+            x,
+            fs,
+            float(mill_speed_rpm),
+            int(lifter_count),
+            0.0,
+            mic,
+            0.0,
+            buzzer_hz,
+            None,
+            0.0,
+        )
     sig = schema.read_signal(p)
     n_mics = sig.pressure_pa.shape[0]
     if not 0 <= mic < n_mics:
-        raise ParameterError(f"{p}: --mic {mic} is out of range; /signal/pressure_pa has "
-                             f"{n_mics} microphone(s), 0..{n_mics - 1}")
+        raise ParameterError(
+            f"{p}: --mic {mic} is out of range; /signal/pressure_pa has "
+            f"{n_mics} microphone(s), 0..{n_mics - 1}"
+        )
     rpm, lifters = sig.mill_speed_rpm, sig.lifter_count
     if mill_speed_rpm is not None and mill_speed_rpm != rpm:
-        log.warning("%s: using --mill-speed-rpm %g instead of the file's %g", p, mill_speed_rpm, rpm)
+        log.warning(
+            "%s: using --mill-speed-rpm %g instead of the file's %g", p, mill_speed_rpm, rpm
+        )
         rpm = float(mill_speed_rpm)
     if lifter_count is not None and lifter_count != lifters:
         log.warning("%s: using --lifters %d instead of the file's %d", p, lifter_count, lifters)
@@ -125,18 +152,39 @@ def load_record(
     mark = _attr_opt(sig.attrs, "buzzer_mark_deg", p) or 0.0
     st = sig.attrs.get("stage", "?")
     stage = st.decode() if isinstance(st, bytes) else str(st)
-    return Record(p, p.stem, "signal", stage, sig.pressure_pa[mic], sig.sample_rate_hz, rpm,
-                  lifters, sig.t0_s, mic, float(sig.mic_theta_deg[mic]), bz, dur, mark)
+    return Record(
+        p,
+        p.stem,
+        "signal",
+        stage,
+        sig.pressure_pa[mic],
+        sig.sample_rate_hz,
+        rpm,
+        lifters,
+        sig.t0_s,
+        mic,
+        float(sig.mic_theta_deg[mic]),
+        bz,
+        dur,
+        mark,
+    )
 
 
 def analyse_record(rec: Record, **kwargs) -> Analysis:
     """:func:`analyse` on a :class:`Record`; errors name the file."""
     try:
-        return analyse(rec.pressure_pa, rec.sample_rate_hz, mill_speed_rpm=rec.mill_speed_rpm,
-                       lifter_count=rec.lifter_count, buzzer_hz=rec.buzzer_hz,
-                       buzzer_duration_s=rec.buzzer_duration_s, t0_s=rec.t0_s,
-                       mic_theta_deg=rec.mic_theta_deg, buzzer_mark_deg=rec.buzzer_mark_deg,
-                       **kwargs)
+        return analyse(
+            rec.pressure_pa,
+            rec.sample_rate_hz,
+            mill_speed_rpm=rec.mill_speed_rpm,
+            lifter_count=rec.lifter_count,
+            buzzer_hz=rec.buzzer_hz,
+            buzzer_duration_s=rec.buzzer_duration_s,
+            t0_s=rec.t0_s,
+            mic_theta_deg=rec.mic_theta_deg,
+            buzzer_mark_deg=rec.buzzer_mark_deg,
+            **kwargs,
+        )
     except ParameterError as exc:
         raise ParameterError(f"{rec.path}: {exc}") from None
 
@@ -151,30 +199,48 @@ def build_json(recs: dict[str, Record], res: dict[str, Analysis], pair: PairComp
     out: dict = {"schema": schema.SCHEMA_VERSION, "millac_version": __version__}
     for key in schema.COMPARE_JSON_NAMES:
         r = recs[key]
-        out[key] = {"name": r.name, "path": str(r.path), "kind": r.kind, "stage": r.stage,
-                    "mic": r.mic, "mic_theta_deg": r.mic_theta_deg,
-                    "mill_speed_rpm": r.mill_speed_rpm, **res[key].summary()}
-    out.update({
-        "period_discrepancy": _num(pair.period_discrepancy),
-        "period_discrepancy_uncertainty": _num(pair.period_discrepancy_uncertainty),
-        "period_discrepancy_sigma": _num(pair.period_discrepancy_sigma),
-        "spectral_correlation": _num(pair.spectral_correlation),
-        "spectral_correlation_db": _num(pair.spectral_correlation_db),
-        "harmonic_correlation": _num(pair.harmonic_correlation),
-        "log_spectral_distance_db": _num(pair.log_spectral_distance_db),
-        "order_grid": {"min": float(pair.order[0]), "max": float(pair.order[-1]),
-                       "step": float(pair.order[1] - pair.order[0])},
-        "figures": dict(FIGURES),
-    })
+        out[key] = {
+            "name": r.name,
+            "path": str(r.path),
+            "kind": r.kind,
+            "stage": r.stage,
+            "mic": r.mic,
+            "mic_theta_deg": r.mic_theta_deg,
+            "mill_speed_rpm": r.mill_speed_rpm,
+            **res[key].summary(),
+        }
+    out.update(
+        {
+            "period_discrepancy": _num(pair.period_discrepancy),
+            "period_discrepancy_uncertainty": _num(pair.period_discrepancy_uncertainty),
+            "period_discrepancy_sigma": _num(pair.period_discrepancy_sigma),
+            "spectral_correlation": _num(pair.spectral_correlation),
+            "spectral_correlation_db": _num(pair.spectral_correlation_db),
+            "harmonic_correlation": _num(pair.harmonic_correlation),
+            "log_spectral_distance_db": _num(pair.log_spectral_distance_db),
+            "order_grid": {
+                "min": float(pair.order[0]),
+                "max": float(pair.order[-1]),
+                "step": float(pair.order[1] - pair.order[0]),
+            },
+            "figures": dict(FIGURES),
+        }
+    )
     return out
 
 
 def _write_h5(path: Path, recs, res, pair: PairComparison, *, force: bool) -> None:
     spec = schema.COMPARE_SIGNAL
-    with schema.stage_writer(path, schema.STAGE_COMPARE, force=force,
-                             inputs={k: recs[k].path for k in schema.COMPARE_JSON_NAMES},
-                             attrs={"period_discrepancy": pair.period_discrepancy,
-                                    "spectral_correlation": pair.spectral_correlation}) as f:
+    with schema.stage_writer(
+        path,
+        schema.STAGE_COMPARE,
+        force=force,
+        inputs={k: recs[k].path for k in schema.COMPARE_JSON_NAMES},
+        attrs={
+            "period_discrepancy": pair.period_discrepancy,
+            "spectral_correlation": pair.spectral_correlation,
+        },
+    ) as f:
         for key in schema.COMPARE_JSON_NAMES:
             a, r = res[key], recs[key]
             g = f.create_group(key)
@@ -184,8 +250,10 @@ def _write_h5(path: Path, recs, res, pair: PairComparison, *, force: bool) -> No
                 "power/envelope": (pe.envelope, env_at),
                 "power/envelope_max_norm": (normalise_max(pe.envelope), env_at),
                 "power/envelope_robust_norm": (normalise_robust(pe.envelope), env_at),
-                "power/frame_power": (pe.frame_power, {"sample_rate_hz": pe.frame_rate_hz,
-                                                       "t0_s": pe.frame_t0_s}),
+                "power/frame_power": (
+                    pe.frame_power,
+                    {"sample_rate_hz": pe.frame_rate_hz, "t0_s": pe.frame_t0_s},
+                ),
                 "orders/order": (a.order_axis, None),
                 "orders/amplitude": (a.order_amplitude, None),
                 "harmonics/order": (a.harmonics.orders, None),
@@ -214,7 +282,11 @@ def _write_h5(path: Path, recs, res, pair: PairComparison, *, force: bool) -> No
                     g.attrs[k] = np.nan
             g.attrs["name"] = r.name
             g.attrs["path"] = str(r.path)
-        for k, v in (("pair/order", pair.order), ("pair/a_db", pair.a_db), ("pair/b_db", pair.b_db)):
+        for k, v in (
+            ("pair/order", pair.order),
+            ("pair/a_db", pair.a_db),
+            ("pair/b_db", pair.b_db),
+        ):
             schema.write_dataset(f, schema.COMPARE_PAIR[k], v)
 
 
@@ -226,17 +298,42 @@ def _write_figures(outdir: Path, recs, res, *, force: bool) -> dict[str, Path]:
     written = {}
     jobs = {
         "power_time": lambda p: plotting.plot_compare_power_time(
-            p, [(lab[k], res[k].power.envelope_time() - res[k].power.envelope_t0_s,
-                 normalise_max(res[k].power.envelope), res[k].period_s) for k in keys]),
+            p,
+            [
+                (
+                    lab[k],
+                    res[k].power.envelope_time() - res[k].power.envelope_t0_s,
+                    normalise_max(res[k].power.envelope),
+                    res[k].period_s,
+                )
+                for k in keys
+            ],
+        ),
         "order_spectrum": lambda p: plotting.plot_compare_order_spectrum(
-            p, [(lab[k], res[k].order_axis, res[k].order_amplitude, res[k].lifter.order)
-                for k in keys], lifter_count=max(res[k].lifter_count for k in keys),
-            n_orders=max(res[k].harmonics.orders.size for k in keys)),
+            p,
+            [
+                (lab[k], res[k].order_axis, res[k].order_amplitude, res[k].lifter.order)
+                for k in keys
+            ],
+            lifter_count=max(res[k].lifter_count for k in keys),
+            n_orders=max(res[k].harmonics.orders.size for k in keys),
+        ),
         "psd_bands": lambda p: plotting.plot_compare_psd_bands(
-            p, [(lab[k], res[k].psd_freq_hz, res[k].psd_pa2_hz, res[k].third_octave_hz,
-                 res[k].third_octave_db) for k in keys]),
+            p,
+            [
+                (
+                    lab[k],
+                    res[k].psd_freq_hz,
+                    res[k].psd_pa2_hz,
+                    res[k].third_octave_hz,
+                    res[k].third_octave_db,
+                )
+                for k in keys
+            ],
+        ),
         "power_angle": lambda p: plotting.plot_compare_power_angle(
-            p, [(lab[k], res[k].sync.angle_deg, res[k].sync.power) for k in keys]),
+            p, [(lab[k], res[k].sync.angle_deg, res[k].sync.power) for k in keys]
+        ),
     }
     for name, job in jobs.items():
         target = outdir / FIGURES[name]
@@ -247,9 +344,18 @@ def _write_figures(outdir: Path, recs, res, *, force: bool) -> dict[str, Path]:
 
 
 def compare(
-    a: Path, b: Path, outdir: Path, *, force: bool = False, mill_speed_rpm: float | None = None,
-    lifter_count: int | None = None, mic: int = 0, buzzer_hz: float | None = None,
-    n_orders: int | None = None, search_window: float = 0.15, figures: bool = True,
+    a: Path,
+    b: Path,
+    outdir: Path,
+    *,
+    force: bool = False,
+    mill_speed_rpm: float | None = None,
+    lifter_count: int | None = None,
+    mic: int = 0,
+    buzzer_hz: float | None = None,
+    n_orders: int | None = None,
+    search_window: float = 0.15,
+    figures: bool = True,
 ) -> dict:
     """Compare two records: periods, order spectra, acoustics; write OUTDIR.
 
@@ -288,12 +394,19 @@ def compare(
     if json_path.exists() and not force:
         raise OutputExistsError(f"{json_path}: output exists; pass --force to overwrite it")
     recs = {
-        k: load_record(p, mic=mic, mill_speed_rpm=mill_speed_rpm, lifter_count=lifter_count,
-                       buzzer_hz=buzzer_hz)
+        k: load_record(
+            p,
+            mic=mic,
+            mill_speed_rpm=mill_speed_rpm,
+            lifter_count=lifter_count,
+            buzzer_hz=buzzer_hz,
+        )
         for k, p in zip(schema.COMPARE_JSON_NAMES, (a, b), strict=True)
     }
-    res = {k: analyse_record(r, n_orders=n_orders, search_window=search_window)
-           for k, r in recs.items()}
+    res = {
+        k: analyse_record(r, n_orders=n_orders, search_window=search_window)
+        for k, r in recs.items()
+    }
     pair = compare_pair(res["a"], res["b"])
     doc = build_json(recs, res, pair)
     schema.validate_compare_json(doc, json_path)

@@ -16,8 +16,9 @@ def naive_dtft(x, f_hz: float, rate_hz: float) -> complex:
     return s
 
 
-def naive_comb_argmax(xw, rate_hz: float, orders, weights, lo_hz: float, hi_hz: float,
-                      n_grid: int = 2001) -> float:
+def naive_comb_argmax(
+    xw, rate_hz: float, orders, weights, lo_hz: float, hi_hz: float, n_grid: int = 2001
+) -> float:
     """Maximiser of ``sum_k w_k |X(k f)|^2`` on a dense grid, DTFT by explicit sums."""
     n = np.arange(len(xw))
     best, f_best = -1.0, lo_hz
@@ -67,8 +68,15 @@ def naive_sync_average(power, angle_deg, n_bins: int) -> np.ndarray:
     return np.array([s / c / mean if c else np.nan for s, c in zip(sums, counts, strict=True)])
 
 
-def naive_buzzer(n: int, fs: float, pass_times_s, freq_hz: float, duration_s: float,
-                 amplitude_pa: float, ramp_s: float) -> np.ndarray:
+def naive_buzzer(
+    n: int,
+    fs: float,
+    pass_times_s,
+    freq_hz: float,
+    duration_s: float,
+    amplitude_pa: float,
+    ramp_s: float,
+) -> np.ndarray:
     """The buzzer bursts alone, sample by sample."""
     out = np.zeros(n)
     for k in range(n):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from naive_compare import naive_comb_argmax, naive_dtft, naive_frame_power
 from numpy.testing import assert_allclose
 from scipy import signal as sps
 
@@ -12,8 +13,6 @@ from millacoustic.analysis.power import frame_power, normalise_max, normalise_ro
 from millacoustic.analysis.synthetic import mill_like_pressure
 from millacoustic.errors import ParameterError
 
-from naive_compare import naive_comb_argmax, naive_dtft, naive_frame_power
-
 FS = 4000.0  # the envelope is what matters; a low rate keeps the tests fast
 
 
@@ -21,8 +20,7 @@ FS = 4000.0  # the envelope is what matters; a low rate keeps the tests fast
 def test_period_and_lifter_order_from_30_s(rng, period_s):
     # The FFT bin of 30 s is wider than the difference between the two periods.
     assert 1 / 30 > abs(1 / 2.44 - 1 / 2.50)
-    p = mill_like_pressure(rng, duration_s=30, sample_rate_hz=FS, period_s=period_s,
-                           phase_rad=1.0)
+    p = mill_like_pressure(rng, duration_s=30, sample_rate_hz=FS, period_s=period_s, phase_rad=1.0)
     a = analyse(p, FS, mill_speed_rpm=24, lifter_count=12)
     assert a.periodic
     assert a.confidence > 0.99
@@ -49,8 +47,15 @@ def test_uncertainty_is_calibrated():
     z = []
     for seed in range(16):
         g = np.random.default_rng(1000 + seed)
-        p = mill_like_pressure(g, duration_s=30, sample_rate_hz=2000.0, period_s=2.44,
-                               kappa=1.0, lift=0.2, phase_rad=g.uniform(0, 2 * np.pi))
+        p = mill_like_pressure(
+            g,
+            duration_s=30,
+            sample_rate_hz=2000.0,
+            period_s=2.44,
+            kappa=1.0,
+            lift=0.2,
+            phase_rad=g.uniform(0, 2 * np.pi),
+        )
         a = analyse(p, 2000.0, mill_speed_rpm=24, lifter_count=12)
         z.append((a.period_s - 2.44) / a.period_uncertainty_s)
     rms = float(np.sqrt(np.mean(np.square(z))))
@@ -78,8 +83,7 @@ def test_confidence_of_noise_is_spread_not_high():
     conf = []
     for seed in range(12):
         g = np.random.default_rng(500 + seed)
-        a = analyse(g.standard_normal(int(30 * 1000.0)), 1000.0, mill_speed_rpm=24,
-                    lifter_count=12)
+        a = analyse(g.standard_normal(int(30 * 1000.0)), 1000.0, mill_speed_rpm=24, lifter_count=12)
         assert not a.periodic
         conf.append(a.confidence)
     assert np.median(conf) < 0.8
@@ -103,10 +107,15 @@ def test_shorter_than_two_revolutions_is_an_error(rng):
         analyse(p, FS, mill_speed_rpm=24, lifter_count=12)
 
 
-@pytest.mark.parametrize("bad, match", [
-    ("nan", "NaN or infinite"), ("inf", "NaN or infinite"), ("const", "constant"),
-    ("2d", "shape"),
-])
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        ("nan", "NaN or infinite"),
+        ("inf", "NaN or infinite"),
+        ("const", "constant"),
+        ("2d", "shape"),
+    ],
+)
 def test_ill_formed_records(rng, bad, match):
     p = rng.standard_normal(int(10 * FS))
     if bad == "nan":
@@ -121,10 +130,14 @@ def test_ill_formed_records(rng, bad, match):
         analyse(p, FS, mill_speed_rpm=24, lifter_count=12)
 
 
-@pytest.mark.parametrize("kw, match", [
-    ({"mill_speed_rpm": 0.0}, "mill_speed_rpm"), ({"lifter_count": -1}, "lifter_count"),
-    ({"n_orders": 5000}, "n_orders"),
-])
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"mill_speed_rpm": 0.0}, "mill_speed_rpm"),
+        ({"lifter_count": -1}, "lifter_count"),
+        ({"n_orders": 5000}, "n_orders"),
+    ],
+)
 def test_bad_parameters(rng, kw, match):
     args = {"mill_speed_rpm": 24, "lifter_count": 12, **kw}
     with pytest.raises(ParameterError, match=match):
@@ -162,15 +175,20 @@ def test_comb_maximiser_matches_a_brute_force_search(rng):
     rate = 50.0
     t = np.arange(int(24 * rate)) / rate
     f0 = 0.4123
-    e = 3 + np.cos(2 * np.pi * f0 * t) + 0.5 * np.cos(2 * np.pi * 2 * f0 * t + 1) \
+    e = (
+        3
+        + np.cos(2 * np.pi * f0 * t)
+        + 0.5 * np.cos(2 * np.pi * 2 * f0 * t + 1)
         + 0.1 * rng.standard_normal(t.size)
+    )
     spec = orders.envelope_spectrum(e, rate, floor_width_hz=1.2)
     fit = orders.comb_fit(spec, nominal_hz=0.4, n_orders=4)
     k = fit.used_orders.astype(float)
     wts = 1.0 / spec.floor_at(k * fit.frequency_hz)
     half = 1.0 / (2 * k.max() * spec.duration_s)
-    f_naive = naive_comb_argmax(spec.xw, rate, k, wts, fit.frequency_hz - half,
-                                fit.frequency_hz + half, n_grid=801)
+    f_naive = naive_comb_argmax(
+        spec.xw, rate, k, wts, fit.frequency_hz - half, fit.frequency_hz + half, n_grid=801
+    )
     assert_allclose(fit.frequency_hz, f_naive, atol=2 * half / 800)
     assert_allclose(fit.frequency_hz, f0, rtol=2e-3)
 

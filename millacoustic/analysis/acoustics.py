@@ -19,8 +19,9 @@ from ..errors import ParameterError
 P_REF_PA = 20e-6
 
 
-def welch_psd(pressure: np.ndarray, sample_rate_hz: float, *, resolution_hz: float | None = None
-              ) -> tuple[np.ndarray, np.ndarray]:
+def welch_psd(
+    pressure: np.ndarray, sample_rate_hz: float, *, resolution_hz: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """One-sided power spectral density of the pressure (Welch, Hann, 50 % overlap).
 
     Parameters
@@ -43,8 +44,15 @@ def welch_psd(pressure: np.ndarray, sample_rate_hz: float, *, resolution_hz: flo
     res = resolution_hz or 4.0
     nper = int(2 ** np.ceil(np.log2(max(fs / res, 16))))
     nper = min(nper, pressure.size)
-    f, p = sps.welch(np.asarray(pressure, dtype=np.float64), fs, window="hann", nperseg=nper,
-                     noverlap=nper // 2, detrend="constant", scaling="density")
+    f, p = sps.welch(
+        np.asarray(pressure, dtype=np.float64),
+        fs,
+        window="hann",
+        nperseg=nper,
+        noverlap=nper // 2,
+        detrend="constant",
+        scaling="density",
+    )
     return f, p
 
 
@@ -67,8 +75,9 @@ def band_centres(fraction: int, f_lo_hz: float, f_hi_hz: float) -> np.ndarray:
     return fm[ok]
 
 
-def band_levels(freq_hz: np.ndarray, psd: np.ndarray, *, fraction: int = 3,
-                min_bins: float = 3.0) -> tuple[np.ndarray, np.ndarray]:
+def band_levels(
+    freq_hz: np.ndarray, psd: np.ndarray, *, fraction: int = 3, min_bins: float = 3.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Band levels (dB re 20 uPa) from a one-sided PSD, exact fractional-bin overlap.
 
     Each PSD bin ``i`` is taken as constant over ``[f_i - df/2, f_i + df/2]``; a band's
@@ -118,8 +127,9 @@ class SyncAverage:
     loudest_deg: float  #: bin centre of the maximum
 
 
-def lab_angle_deg(t_s: np.ndarray, *, theta0_deg: float, t_ref_s: float, period_s: float
-                  ) -> np.ndarray:
+def lab_angle_deg(
+    t_s: np.ndarray, *, theta0_deg: float, t_ref_s: float, period_s: float
+) -> np.ndarray:
     """Lab angle of a mill-frame point that is at ``theta0_deg`` at ``t_ref_s``, for a mill
     turning counter-clockwise once per ``period_s``: in [0, 360)."""
     return np.mod(theta0_deg + 360.0 * (np.asarray(t_s) - t_ref_s) / period_s, 360.0)

@@ -65,6 +65,7 @@ class Analysis:
 
     def summary(self) -> dict:
         """The numbers of compare.json for this record (NaN as None)."""
+
         def num(x):
             x = float(x)
             return x if np.isfinite(x) else None
@@ -97,11 +98,16 @@ class Analysis:
             "overall_level_db": num(self.overall_level_db),
             "loudest_lab_angle_deg": num(self.sync.loudest_deg),
             "angle_reference": self.angle_reference,
-            "buzzer": None if b is None else {
-                "freq_hz": num(b.freq_hz), "duration_s": num(b.duration_s),
-                "n_passes": b.n_passes, "period_s": num(b.period_s),
+            "buzzer": None
+            if b is None
+            else {
+                "freq_hz": num(b.freq_hz),
+                "duration_s": num(b.duration_s),
+                "n_passes": b.n_passes,
+                "period_s": num(b.period_s),
                 "period_uncertainty_s": num(b.period_uncertainty_s),
-                "phase_s": num(b.phase_s), "contrast": num(b.contrast),
+                "phase_s": num(b.phase_s),
+                "contrast": num(b.contrast),
             },
             "notes": list(self.notes),
         }
@@ -127,32 +133,46 @@ def check_pressure(pressure, sample_rate_hz: float, mill_speed_rpm: float) -> np
     if not (np.isfinite(sample_rate_hz) and sample_rate_hz > 0):
         raise ParameterError(f"sample_rate_hz={sample_rate_hz} must be a positive number")
     if not (np.isfinite(mill_speed_rpm) and mill_speed_rpm > 0):
-        raise ParameterError(f"mill_speed_rpm={mill_speed_rpm} must be a positive number "
-                             "(e.g. --mill-speed-rpm 24)")
+        raise ParameterError(
+            f"mill_speed_rpm={mill_speed_rpm} must be a positive number (e.g. --mill-speed-rpm 24)"
+        )
     p = p.astype(np.float64)
     bad = ~np.isfinite(p)
     if bad.any():
-        raise ParameterError(f"pressure holds {int(bad.sum())} NaN or infinite samples "
-                             f"(first at sample {int(np.argmax(bad))}); clean the record first")
+        raise ParameterError(
+            f"pressure holds {int(bad.sum())} NaN or infinite samples "
+            f"(first at sample {int(np.argmax(bad))}); clean the record first"
+        )
     if p.size < 2 or np.ptp(p) == 0:
         v = p[0] if p.size else float("nan")
-        raise ParameterError(f"pressure is constant (all {p.size} samples = {v}); "
-                             "nothing to analyse")
+        raise ParameterError(
+            f"pressure is constant (all {p.size} samples = {v}); nothing to analyse"
+        )
     dur = p.size / sample_rate_hz
     rev = dur * mill_speed_rpm / 60.0
     if rev < MIN_REVOLUTIONS:
         need = MIN_REVOLUTIONS * 60.0 / mill_speed_rpm
-        raise ParameterError(f"record lasts {dur:.4g} s = {rev:.3g} revolutions at "
-                             f"{mill_speed_rpm:g} rpm; at least {MIN_REVOLUTIONS:g} revolutions "
-                             f"({need:.4g} s) are needed")
+        raise ParameterError(
+            f"record lasts {dur:.4g} s = {rev:.3g} revolutions at "
+            f"{mill_speed_rpm:g} rpm; at least {MIN_REVOLUTIONS:g} revolutions "
+            f"({need:.4g} s) are needed"
+        )
     return p
 
 
 def analyse(
-    pressure: np.ndarray, sample_rate_hz: float, *, mill_speed_rpm: float, lifter_count: int,
-    buzzer_hz: float | None = None, buzzer_duration_s: float | None = None,
-    t0_s: float = 0.0, mic_theta_deg: float = 0.0, buzzer_mark_deg: float = 0.0,
-    n_orders: int | None = None, search_window: float = SEARCH_WINDOW,
+    pressure: np.ndarray,
+    sample_rate_hz: float,
+    *,
+    mill_speed_rpm: float,
+    lifter_count: int,
+    buzzer_hz: float | None = None,
+    buzzer_duration_s: float | None = None,
+    t0_s: float = 0.0,
+    mic_theta_deg: float = 0.0,
+    buzzer_mark_deg: float = 0.0,
+    n_orders: int | None = None,
+    search_window: float = SEARCH_WINDOW,
     rng: np.random.Generator | None = None,
 ) -> Analysis:
     """Analyse one on-shell pressure record: power periodicity, orders, acoustics.
@@ -209,8 +229,10 @@ def analyse(
         raise ParameterError(f"n_orders={n_orders} must be >= 1")
     f_top = k_max * f_nom * (1 + search_window)
     if f_top > 0.4 * fs:
-        raise ParameterError(f"n_orders={k_max} reaches {f_top:.4g} Hz, above 0.4 x "
-                             f"sample_rate_hz={fs:g}; lower n_orders")
+        raise ParameterError(
+            f"n_orders={k_max} reaches {f_top:.4g} Hz, above 0.4 x "
+            f"sample_rate_hz={fs:g}; lower n_orders"
+        )
 
     buzz = None
     if buzzer_hz is not None:
@@ -222,29 +244,36 @@ def analyse(
 
     pe = power_envelope(p, fs, min_envelope_rate_hz=max(100.0, 4.0 * f_top), t0_s=t0_s)
     spec = orders.envelope_spectrum(pe.envelope, pe.envelope_rate_hz, floor_width_hz=3 * f_nom)
-    comb = orders.comb_fit(spec, nominal_hz=f_nom, n_orders=k_max, window=search_window,
-                           rng=rng)
+    comb = orders.comb_fit(spec, nominal_hz=f_nom, n_orders=k_max, window=search_window, rng=rng)
     f_mill, f_unc = comb.frequency_hz, comb.uncertainty_hz
-    acf = orders.acf_period(pe.envelope, pe.envelope_rate_hz, nominal_hz=f_nom,
-                            window=search_window,
-                            period_hint_s=1.0 / comb.peak_hz if comb.periodic else None)
-    acf_agrees = bool(np.isfinite(acf.period_s) and
-                      abs(acf.period_s * comb.peak_hz - 1.0) <= ACF_TOLERANCE)
+    acf = orders.acf_period(
+        pe.envelope,
+        pe.envelope_rate_hz,
+        nominal_hz=f_nom,
+        window=search_window,
+        period_hint_s=1.0 / comb.peak_hz if comb.periodic else None,
+    )
+    acf_agrees = bool(
+        np.isfinite(acf.period_s) and abs(acf.period_s * comb.peak_hz - 1.0) <= ACF_TOLERANCE
+    )
     confidence = comb.confidence
     if comb.periodic and not acf_agrees:
         confidence *= 0.5
-        notes.append(f"autocorrelation period {acf.period_s:.5g} s disagrees with the comb's "
-                     f"{1 / comb.peak_hz:.5g} s")
+        notes.append(
+            f"autocorrelation period {acf.period_s:.5g} s disagrees with the comb's "
+            f"{1 / comb.peak_hz:.5g} s"
+        )
     periodic = bool(comb.periodic and confidence >= orders.CONFIDENCE_PERIODIC)
     if not periodic:
         f_mill = f_unc = float("nan")
-        notes.append(f"no periodicity found within +-{100 * search_window:g} % of "
-                     f"{mill_speed_rpm:g} rpm (confidence {confidence:.3g})")
+        notes.append(
+            f"no periodicity found within +-{100 * search_window:g} % of "
+            f"{mill_speed_rpm:g} rpm (confidence {confidence:.3g})"
+        )
     period = 1.0 / f_mill
     period_unc = f_unc / f_mill**2
 
-    lifter = orders.lifter_peak(spec, mill_hz=f_mill, mill_unc_hz=f_unc,
-                                lifter_count=lifter_count)
+    lifter = orders.lifter_peak(spec, mill_hz=f_mill, mill_unc_hz=f_unc, lifter_count=lifter_count)
     table = orders.harmonic_table(spec, f_mill, k_max)
     f_axis = f_mill if periodic else f_nom
     max_order = min(k_max + 0.5, 0.5 * pe.envelope_rate_hz / f_axis)
@@ -256,23 +285,49 @@ def analyse(
 
     t_frames = pe.frame_time()
     if buzz is not None and np.isfinite(buzz.period_s):
-        ang = acoustics.lab_angle_deg(t_frames, theta0_deg=buzzer_mark_deg,
-                                      t_ref_s=t0_s + buzz.phase_s, period_s=buzz.period_s)
+        ang = acoustics.lab_angle_deg(
+            t_frames,
+            theta0_deg=buzzer_mark_deg,
+            t_ref_s=t0_s + buzz.phase_s,
+            period_s=buzz.period_s,
+        )
         ref = "buzzer"
     else:
-        ang = acoustics.lab_angle_deg(t_frames, theta0_deg=mic_theta_deg, t_ref_s=0.0,
-                                      period_s=1.0 / f_nom)
+        ang = acoustics.lab_angle_deg(
+            t_frames, theta0_deg=mic_theta_deg, t_ref_s=0.0, period_s=1.0 / f_nom
+        )
         ref = "nominal"
     sync = acoustics.sync_average(pe.frame_power, ang)
 
     return Analysis(
-        sample_rate_hz=fs, duration_s=p.size / fs, nominal_mill_frequency_hz=f_nom,
-        lifter_count=int(lifter_count), mill_frequency_hz=f_mill,
-        mill_frequency_uncertainty_hz=f_unc, period_s=period, period_uncertainty_s=period_unc,
-        confidence=float(confidence), false_alarm_probability=comb.false_alarm_probability,
-        periodic=periodic, comb=comb, acf=acf, acf_agrees=acf_agrees, lifter=lifter,
-        harmonics=table, order_axis=order_axis, order_amplitude=order_amp, power=pe,
-        psd_freq_hz=f_psd, psd_pa2_hz=psd, third_octave_hz=c3, third_octave_db=l3,
-        octave_hz=c1, octave_db=l1, overall_level_db=acoustics.overall_level_db(p),
-        sync=sync, angle_reference=ref, buzzer=buzz, notes=notes,
+        sample_rate_hz=fs,
+        duration_s=p.size / fs,
+        nominal_mill_frequency_hz=f_nom,
+        lifter_count=int(lifter_count),
+        mill_frequency_hz=f_mill,
+        mill_frequency_uncertainty_hz=f_unc,
+        period_s=period,
+        period_uncertainty_s=period_unc,
+        confidence=float(confidence),
+        false_alarm_probability=comb.false_alarm_probability,
+        periodic=periodic,
+        comb=comb,
+        acf=acf,
+        acf_agrees=acf_agrees,
+        lifter=lifter,
+        harmonics=table,
+        order_axis=order_axis,
+        order_amplitude=order_amp,
+        power=pe,
+        psd_freq_hz=f_psd,
+        psd_pa2_hz=psd,
+        third_octave_hz=c3,
+        third_octave_db=l3,
+        octave_hz=c1,
+        octave_db=l1,
+        overall_level_db=acoustics.overall_level_db(p),
+        sync=sync,
+        angle_reference=ref,
+        buzzer=buzz,
+        notes=notes,
     )

@@ -25,15 +25,24 @@ from ..errors import ParameterError
 
 log = logging.getLogger("millac")
 
+#: half-width of the notch's flat stop band (Hz)
+NOTCH_HALF_WIDTH_HZ = 100.0
 #: default ramp of a generated burst (s)
 RAMP_S = 0.005
-#: the tone must stand this many times (amplitude) above the in-band background
-MIN_CONTRAST = 4.0
+#: the tone must stand this many times (amplitude) above the median in-band envelope
+#: (noise alone reaches about 3.5 times its median once in a minute at 50 Hz bandwidth)
+MIN_CONTRAST = 6.0
 
 
 def add_buzzer(
-    pressure: np.ndarray, sample_rate_hz: float, *, pass_times_s, freq_hz: float,
-    duration_s: float, amplitude_pa: float, ramp_s: float = RAMP_S,
+    pressure: np.ndarray,
+    sample_rate_hz: float,
+    *,
+    pass_times_s,
+    freq_hz: float,
+    duration_s: float,
+    amplitude_pa: float,
+    ramp_s: float = RAMP_S,
 ) -> np.ndarray:
     """Add a buzzer burst at each pass of the microphone (a copy; the input is unchanged).
 
@@ -132,8 +141,9 @@ class BuzzerPasses:
         return int(self.pass_times_s.size)
 
 
-def tone_envelope(pressure: np.ndarray, sample_rate_hz: float, *, freq_hz: float,
-                  half_width_hz: float) -> np.ndarray:
+def tone_envelope(
+    pressure: np.ndarray, sample_rate_hz: float, *, freq_hz: float, half_width_hz: float
+) -> np.ndarray:
     """Zero-phase amplitude envelope of ``pressure`` in the band ``freq_hz +- half_width_hz``
     (the magnitude of the band's analytic signal), Pa, shape (n,)."""
     n = pressure.size
@@ -146,7 +156,10 @@ def tone_envelope(pressure: np.ndarray, sample_rate_hz: float, *, freq_hz: float
 
 
 def detect_buzzer(
-    pressure: np.ndarray, sample_rate_hz: float, *, freq_hz: float,
+    pressure: np.ndarray,
+    sample_rate_hz: float,
+    *,
+    freq_hz: float,
     duration_s: float | None = None,
 ) -> BuzzerPasses:
     """Find the buzzer passes: tone envelope, threshold, half-level crossings.
@@ -171,8 +184,9 @@ def detect_buzzer(
     """
     fs = float(sample_rate_hz)
     if not 0 < freq_hz < fs / 2:
-        raise ParameterError(f"buzzer_hz={freq_hz} must be in (0, {fs / 2}) (Nyquist at "
-                             f"sample_rate_hz={fs})")
+        raise ParameterError(
+            f"buzzer_hz={freq_hz} must be in (0, {fs / 2}) (Nyquist at sample_rate_hz={fs})"
+        )
     env = tone_envelope(pressure, fs, freq_hz=freq_hz, half_width_hz=_half_width(duration_s))
     nan = float("nan")
     background = float(np.median(env))
@@ -184,6 +198,10 @@ def detect_buzzer(
     # level of the bursts: the median of their peaks, robust to one loud pass
     peaks = np.array([env[a:b].max() for a, b in zip(starts, stops, strict=True)])
     level = float(np.median(peaks))
+    if not level > MIN_CONTRAST * background:
+        return BuzzerPasses(
+            np.empty(0), nan, nan, nan, freq_hz, dur, level / max(background, 1e-300)
+        )
     thr = background + 0.5 * (level - background)
     starts, stops = _runs(env, thr)
     t_up = _crossing(env, starts, thr) / fs
@@ -197,8 +215,7 @@ def detect_buzzer(
     centre = 0.5 * (t_up + t_dn)
     passes = centre - dur / 2
     period, unc, phase = _line_fit(passes)
-    return BuzzerPasses(passes, period, unc, phase, freq_hz, dur,
-                        level / max(background, 1e-300))
+    return BuzzerPasses(passes, period, unc, phase, freq_hz, dur, level / max(background, 1e-300))
 
 
 def _runs(env: np.ndarray, thr: float) -> tuple[np.ndarray, np.ndarray]:
@@ -238,13 +255,20 @@ def _line_fit(passes: np.ndarray) -> tuple[float, float, float]:
     return period, unc, phase
 
 
-def notch_buzzer(pressure: np.ndarray, sample_rate_hz: float, *, freq_hz: float,
-                 duration_s: float | None = None) -> np.ndarray:
+def notch_buzzer(
+    pressure: np.ndarray,
+    sample_rate_hz: float,
+    *,
+    freq_hz: float,
+    duration_s: float | None = None,
+    half_width_hz: float | None = None,
+) -> np.ndarray:
     """Remove the buzzer tone: a zero-phase band stop around ``freq_hz``.
 
-    The stop band covers the burst's main lobe (``+-max(3 / duration_s, 5)`` Hz, tapered to
-    twice that; ``+-25`` Hz without a duration), so a few tens of Hz of the mill's sound go
-    with it.
+    The stop band is flat over ``freq_hz +- half_width_hz`` and tapers (raised cosine) to
+    pass at twice that. The default, ``max(NOTCH_HALF_WIDTH_HZ, 3 / duration_s)``, covers
+    the spread of 5 ms ramps: it leaves under 1e-3 of a burst's energy. The mill's sound in
+    that band goes too, at all times alike, so the periodicity of the power is untouched.
 
     Returns
     -------
@@ -253,7 +277,9 @@ def notch_buzzer(pressure: np.ndarray, sample_rate_hz: float, *, freq_hz: float,
     fs = float(sample_rate_hz)
     if not 0 < freq_hz < fs / 2:
         raise ParameterError(f"buzzer_hz={freq_hz} must be in (0, {fs / 2}) (Nyquist)")
+    if half_width_hz is None:
+        half_width_hz = max(NOTCH_HALF_WIDTH_HZ, _half_width(duration_s))
     n = pressure.size
     X = spfft.rfft(np.asarray(pressure, dtype=np.float64))
-    X *= 1.0 - _band_mask(n, fs, freq_hz, _half_width(duration_s))
+    X *= 1.0 - _band_mask(n, fs, freq_hz, half_width_hz)
     return spfft.irfft(X, n)

@@ -170,8 +170,21 @@ def envelope_spectrum(
     floor = np.maximum(floor, np.finfo(float).tiny + 1e-300)
     m = np.arange(n) - (n - 1) / 2.0
     gain = 2.0 * np.sum(w**2 * m**2) / np.sum(w * m**2) ** 2
-    return Spectrum(xw, x, w, float(rate_hz), freq, power, f0, floor, float(e.mean()),
-                    float(w.sum()), float(np.sum(w**2)), float(gain), float(floor_width_hz))
+    return Spectrum(
+        xw,
+        x,
+        w,
+        float(rate_hz),
+        freq,
+        power,
+        f0,
+        floor,
+        float(e.mean()),
+        float(w.sum()),
+        float(np.sum(w**2)),
+        float(gain),
+        float(floor_width_hz),
+    )
 
 
 @dataclass(frozen=True)
@@ -211,8 +224,13 @@ class CombFit:
     grid_statistic: np.ndarray
 
 
-def _comb(spec: Spectrum, f: np.ndarray, orders: np.ndarray, exact: bool,
-          weights: np.ndarray | None = None) -> np.ndarray:
+def _comb(
+    spec: Spectrum,
+    f: np.ndarray,
+    orders: np.ndarray,
+    exact: bool,
+    weights: np.ndarray | None = None,
+) -> np.ndarray:
     """``S(f)``; with ``weights`` (one per order) instead of ``1 / N(k f)``."""
     kf = np.outer(np.atleast_1d(f), orders)
     p = spec.power_exact(kf.ravel()).reshape(kf.shape) if exact else spec.power_interp(kf)
@@ -222,8 +240,13 @@ def _comb(spec: Spectrum, f: np.ndarray, orders: np.ndarray, exact: bool,
 
 
 def comb_fit(
-    spec: Spectrum, *, nominal_hz: float, n_orders: int, window: float = 0.15,
-    rng: np.random.Generator | None = None, n_surrogates: int = 64,
+    spec: Spectrum,
+    *,
+    nominal_hz: float,
+    n_orders: int,
+    window: float = 0.15,
+    rng: np.random.Generator | None = None,
+    n_surrogates: int = 64,
 ) -> CombFit:
     """Harmonic-comb estimate of the mill frequency (see the module docstring).
 
@@ -268,7 +291,9 @@ def comb_fit(
         wts = 1.0 / spec.floor_at(orders * grid[i])
         res = optimize.minimize_scalar(
             lambda f: -_comb(spec, np.array([f]), orders[sel], True, wts[sel])[0],
-            bounds=(a, b), method="bounded", options={"xatol": 1e-9 * nominal_hz},
+            bounds=(a, b),
+            method="bounded",
+            options={"xatol": 1e-9 * nominal_hz},
         )
         return float(res.x), float(-res.fun), wts
 
@@ -277,9 +302,16 @@ def comb_fit(
     # Significance of the peak against the Monte Carlo null of the grid maximum.
     if rng is None:
         rng = np.random.default_rng(NULL_SEED)
-    null = null_grid_maxima(spec.xw.size, spec.rate_hz, nominal_hz=nominal_hz,
-                            n_orders=n_orders, window=window, floor_width_hz=spec.floor_width_hz,
-                            rng=rng, n_surrogates=n_surrogates)
+    null = null_grid_maxima(
+        spec.xw.size,
+        spec.rate_hz,
+        nominal_hz=nominal_hz,
+        n_orders=n_orders,
+        window=window,
+        floor_width_hz=spec.floor_width_hz,
+        rng=rng,
+        n_surrogates=n_surrogates,
+    )
     fap = gumbel_sf(float(s_grid.max()), null)
     confidence = 1.0 - fap
     # The harmonics that stand out give the estimate and its uncertainty. Each one's own
@@ -310,7 +342,9 @@ def comb_fit(
         wts = 1.0 / spec.floor_at(orders * 0.5 * (a + b))
         res = optimize.minimize_scalar(
             lambda f: -_comb(spec, np.array([f]), used, True, wts[sel])[0],
-            bounds=(a, b), method="bounded", options={"xatol": 1e-9 * nominal_hz},
+            bounds=(a, b),
+            method="bounded",
+            options={"xatol": 1e-9 * nominal_hz},
         )
         f_hat = float(res.x)
     if used.size:
@@ -322,15 +356,28 @@ def comb_fit(
     return CombFit(
         frequency_hz=f_hat if periodic else float("nan"),
         uncertainty_hz=unc if periodic else float("nan"),
-        confidence=confidence, false_alarm_probability=fap, periodic=bool(periodic),
-        statistic=stat, n_orders=int(n_orders), used_orders=used.astype(int), peak_hz=f_hat,
-        grid_hz=grid, grid_statistic=s_grid,
+        confidence=confidence,
+        false_alarm_probability=fap,
+        periodic=bool(periodic),
+        statistic=stat,
+        n_orders=int(n_orders),
+        used_orders=used.astype(int),
+        peak_hz=f_hat,
+        grid_hz=grid,
+        grid_statistic=s_grid,
     )
 
 
 def null_grid_maxima(
-    n: int, rate_hz: float, *, nominal_hz: float, n_orders: int, window: float,
-    floor_width_hz: float, rng: np.random.Generator, n_surrogates: int = 64,
+    n: int,
+    rate_hz: float,
+    *,
+    nominal_hz: float,
+    n_orders: int,
+    window: float,
+    floor_width_hz: float,
+    rng: np.random.Generator,
+    n_surrogates: int = 64,
 ) -> np.ndarray:
     """Grid maxima of the comb ``S`` for white-noise envelopes of ``n`` samples.
 
@@ -347,8 +394,7 @@ def null_grid_maxima(
     grid = np.arange(nominal_hz * (1 - window), nominal_hz * (1 + window) + step, step)
     orders = np.arange(1, n_orders + 1, dtype=np.float64)
     for i in range(n_surrogates):
-        sp = envelope_spectrum(1.0 + rng.standard_normal(n), rate_hz,
-                               floor_width_hz=floor_width_hz)
+        sp = envelope_spectrum(1.0 + rng.standard_normal(n), rate_hz, floor_width_hz=floor_width_hz)
         out[i] = _comb(sp, grid, orders, exact=False).max()
     return out
 
@@ -379,8 +425,9 @@ def frequency_uncertainty(spec: Spectrum, orders: np.ndarray, ratio: np.ndarray)
     return float(np.sqrt(1.0 / inv) * spec.rate_hz / (2.0 * np.pi))
 
 
-def residual_variance(spec: Spectrum, f_hz: float, n_orders: int, *, n_phase_bins: int = 48
-                      ) -> np.ndarray:
+def residual_variance(
+    spec: Spectrum, f_hz: float, n_orders: int, *, n_phase_bins: int = 48
+) -> np.ndarray:
     """Variance of the envelope's noise at each sample, as it varies over the revolution.
 
     The envelope's noise is cyclostationary (its level follows the power), so it is the
@@ -407,8 +454,9 @@ def residual_variance(spec: Spectrum, f_hz: float, n_orders: int, *, n_phase_bin
     return var_b[b] * dof
 
 
-def comb_uncertainty(spec: Spectrum, f_hz: float, orders: np.ndarray, weights: np.ndarray,
-                     noise_var: np.ndarray) -> float:
+def comb_uncertainty(
+    spec: Spectrum, f_hz: float, orders: np.ndarray, weights: np.ndarray, noise_var: np.ndarray
+) -> float:
     """Standard uncertainty (Hz) of the maximiser of the comb over ``orders`` (sandwich).
 
     To first order the estimate moves by ``-g / F''``, with ``F(f) = sum_k W_k |X(kf)|^2``
@@ -452,8 +500,12 @@ def refine_peak(spec: Spectrum, lo_hz: float, hi_hz: float) -> tuple[float, floa
     i = idx[int(np.argmax(spec.power[idx]))]
     df = spec.freq_hz[1] - spec.freq_hz[0]
     a, b = max(spec.freq_hz[i] - df, lo_hz), min(spec.freq_hz[i] + df, hi_hz)
-    res = optimize.minimize_scalar(lambda f: -spec.power_exact(f)[0], bounds=(a, b),
-                                   method="bounded", options={"xatol": 1e-10 * hi_hz})
+    res = optimize.minimize_scalar(
+        lambda f: -spec.power_exact(f)[0],
+        bounds=(a, b),
+        method="bounded",
+        options={"xatol": 1e-10 * hi_hz},
+    )
     return float(res.x), float(-res.fun)
 
 
@@ -468,8 +520,9 @@ class LifterPeak:
     detected: bool  #: snr_db > 10 log10(SNR_USE)
 
 
-def lifter_peak(spec: Spectrum, *, mill_hz: float, mill_unc_hz: float, lifter_count: int
-                ) -> LifterPeak:
+def lifter_peak(
+    spec: Spectrum, *, mill_hz: float, mill_unc_hz: float, lifter_count: int
+) -> LifterPeak:
     """Order of the lifter peak (near ``lifter_count`` times the mill frequency)."""
     nan = float("nan")
     if lifter_count <= 0 or not np.isfinite(mill_hz):
@@ -483,8 +536,9 @@ def lifter_peak(spec: Spectrum, *, mill_hz: float, mill_unc_hz: float, lifter_co
     order = f / mill_hz
     unc = order * np.hypot(unc_f / f, mill_unc_hz / mill_hz) if np.isfinite(unc_f) else nan
     snr_db = 10 * np.log10(ratio)
-    return LifterPeak(float(order), float(unc), f, float(snr_db),
-                      bool(snr_db > 10 * np.log10(SNR_USE)))
+    return LifterPeak(
+        float(order), float(unc), f, float(snr_db), bool(snr_db > 10 * np.log10(SNR_USE))
+    )
 
 
 @dataclass(frozen=True)
@@ -511,7 +565,9 @@ def harmonic_table(spec: Spectrum, mill_hz: float, n_orders: int) -> HarmonicTab
     return HarmonicTable(k, amp, snr)
 
 
-def order_spectrum(spec: Spectrum, mill_hz: float, max_order: float) -> tuple[np.ndarray, np.ndarray]:
+def order_spectrum(
+    spec: Spectrum, mill_hz: float, max_order: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Relative amplitude spectrum against mill order ``nu / mill_hz`` up to ``max_order``.
 
     Returns
@@ -535,8 +591,14 @@ class AcfPeriod:
     n_multiples: int  #: multiples of the period used in the fit
 
 
-def acf_period(envelope: np.ndarray, rate_hz: float, *, nominal_hz: float, window: float = 0.15,
-               period_hint_s: float | None = None) -> AcfPeriod:
+def acf_period(
+    envelope: np.ndarray,
+    rate_hz: float,
+    *,
+    nominal_hz: float,
+    window: float = 0.15,
+    period_hint_s: float | None = None,
+) -> AcfPeriod:
     """Period from the autocorrelation of the envelope: peak in the search window,
     parabolic interpolation, then a least-squares line through the peaks at multiples.
 

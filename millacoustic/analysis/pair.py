@@ -87,5 +87,6 @@ def compare_pair(a: Analysis, b: Analysis, *, order_min: float = 0.5) -> PairCom
     lsd = float(np.sqrt(np.mean((adb[ok] - bdb[ok]) ** 2))) if ok.any() else float("nan")
     hc = _pearson(a.harmonics.amplitude[:n], b.harmonics.amplitude[:n])
     lin = _pearson(10 ** (adb / 20), 10 ** (bdb / 20))
-    return PairComparison(float(disc), float(disc_u), float(sigma), lin, _pearson(adb, bdb), hc,
-                          lsd, grid, adb, bdb)
+    return PairComparison(
+        float(disc), float(disc_u), float(sigma), lin, _pearson(adb, bdb), hc, lsd, grid, adb, bdb
+    )

@@ -80,7 +80,10 @@ def frame_power(pressure: np.ndarray, frame_len: int) -> np.ndarray:
 
 
 def power_envelope(
-    pressure: np.ndarray, sample_rate_hz: float, *, min_envelope_rate_hz: float = ENVELOPE_RATE_HZ,
+    pressure: np.ndarray,
+    sample_rate_hz: float,
+    *,
+    min_envelope_rate_hz: float = ENVELOPE_RATE_HZ,
     t0_s: float = 0.0,
 ) -> PowerEnvelope:
     """Frame power (about 1 kHz) and envelope (at least ``min_envelope_rate_hz``) of ``p^2``.

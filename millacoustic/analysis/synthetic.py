@@ -16,9 +16,17 @@ import numpy as np
 
 
 def mill_like_pressure(
-    rng: np.random.Generator, *, duration_s: float, sample_rate_hz: float, period_s: float,
-    lifter_count: int = 12, kappa: float = 2.0, base: float = 0.2, lift: float = 0.4,
-    phase_rad: float = 0.0, rms_pa: float = 1.0,
+    rng: np.random.Generator,
+    *,
+    duration_s: float,
+    sample_rate_hz: float,
+    period_s: float,
+    lifter_count: int = 12,
+    kappa: float = 2.0,
+    base: float = 0.2,
+    lift: float = 0.4,
+    phase_rad: float = 0.0,
+    rms_pa: float = 1.0,
 ) -> np.ndarray:
     """A mill-like record (module docstring) of ``duration_s`` s at ``sample_rate_hz``.
 

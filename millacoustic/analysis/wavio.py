@@ -51,8 +51,10 @@ def read_wav(path: str | os.PathLike, *, channel: int = 0) -> tuple[np.ndarray, 
     if data.ndim == 1:
         data = data[:, None]
     if not 0 <= channel < data.shape[1]:
-        raise SchemaError(f"{p}: has {data.shape[1]} channel(s); --mic {channel} must be in "
-                          f"[0, {data.shape[1] - 1}]")
+        raise SchemaError(
+            f"{p}: has {data.shape[1]} channel(s); --mic {channel} must be in "
+            f"[0, {data.shape[1] - 1}]"
+        )
     x = data[:, channel]
     if x.dtype.kind == "u":  # 8-bit WAV is unsigned, centred on 128
         bits = 8 * x.dtype.itemsize
