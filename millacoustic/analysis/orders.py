@@ -35,13 +35,16 @@ variance. ``A^2 / sigma^2 = 4 R sum(w^2) / sum(w)^2`` with ``R`` the peak-to-flo
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy import fft as spfft
 from scipy import ndimage, optimize
 from scipy import signal as sps
 
+from .._numba import njit_opts
 from ..errors import ParameterError
 
 #: a harmonic "stands out" when its periodogram exceeds the floor by this factor
@@ -114,14 +117,32 @@ class Spectrum:
         return a / self.mean_level if self.mean_level > 0 else a * np.nan
 
 
-def dtft(x: np.ndarray, freq_hz: np.ndarray, rate_hz: float, *, chunk: int = 64) -> np.ndarray:
+@numba.njit(**njit_opts)
+def _dtft_kernel(x: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """``X[j] = sum_n x[n] exp(-i omega[j] n)``; ``omega`` in rad/sample, ``x`` float64."""
+    out = np.empty(omega.size, dtype=np.complex128)
+    for j in range(omega.size):
+        re = 0.0
+        im = 0.0
+        w = omega[j]
+        for n in range(x.size):
+            re += x[n] * np.cos(w * n)
+            im -= x[n] * np.sin(w * n)
+        out[j] = re + 1j * im
+    return out
+
+
+def dtft(x: np.ndarray, freq_hz: np.ndarray, rate_hz: float) -> np.ndarray:
     """Discrete-time Fourier transform ``X(f) = sum_n x[n] exp(-2 pi i f n / rate)``.
+
+    A wrapper around the compiled kernel ``_dtft_kernel`` (its twin is
+    ``tests/naive_compare.naive_dtft``).
 
     Parameters
     ----------
     x : ndarray (n,)
         Samples.
-    freq_hz : ndarray (m,)
+    freq_hz : array_like (m,)
         Frequencies, Hz (any, not only FFT bins).
     rate_hz : float
         Sampling rate, Hz.
@@ -131,12 +152,8 @@ def dtft(x: np.ndarray, freq_hz: np.ndarray, rate_hz: float, *, chunk: int = 64)
     ndarray (m,) complex
     """
     f = np.asarray(freq_hz, dtype=np.float64).ravel()
-    n = np.arange(x.size)
-    out = np.empty(f.size, dtype=np.complex128)
-    for i in range(0, f.size, chunk):
-        ph = np.outer(f[i : i + chunk] * (-2.0 * np.pi / rate_hz), n)
-        out[i : i + chunk] = np.exp(1j * ph) @ x
-    return out
+    xf = np.ascontiguousarray(x, dtype=np.float64)
+    return _dtft_kernel(xf, f * (2.0 * np.pi / rate_hz))
 
 
 def envelope_spectrum(
@@ -300,18 +317,19 @@ def comb_fit(
     everything = np.ones(orders.size, dtype=bool)
     f_hat, stat, wts = refine(everything, s_grid)
     # Significance of the peak against the Monte Carlo null of the grid maximum.
-    if rng is None:
-        rng = np.random.default_rng(NULL_SEED)
-    null = null_grid_maxima(
+    null_args = (
         spec.xw.size,
         spec.rate_hz,
-        nominal_hz=nominal_hz,
-        n_orders=n_orders,
-        window=window,
-        floor_width_hz=spec.floor_width_hz,
-        rng=rng,
-        n_surrogates=n_surrogates,
+        nominal_hz,
+        n_orders,
+        window,
+        spec.floor_width_hz,
+        n_surrogates,
     )
+    if rng is None:
+        null = _default_null(*null_args)
+    else:
+        null = null_grid_maxima(*null_args, rng=rng)
     fap = gumbel_sf(float(s_grid.max()), null)
     confidence = 1.0 - fap
     # The harmonics that stand out give the estimate and its uncertainty. Each one's own
@@ -371,13 +389,13 @@ def comb_fit(
 def null_grid_maxima(
     n: int,
     rate_hz: float,
-    *,
     nominal_hz: float,
     n_orders: int,
     window: float,
     floor_width_hz: float,
-    rng: np.random.Generator,
     n_surrogates: int = 64,
+    *,
+    rng: np.random.Generator,
 ) -> np.ndarray:
     """Grid maxima of the comb ``S`` for white-noise envelopes of ``n`` samples.
 
@@ -396,6 +414,15 @@ def null_grid_maxima(
     for i in range(n_surrogates):
         sp = envelope_spectrum(1.0 + rng.standard_normal(n), rate_hz, floor_width_hz=floor_width_hz)
         out[i] = _comb(sp, grid, orders, exact=False).max()
+    return out
+
+
+@functools.lru_cache(maxsize=16)
+def _default_null(*args) -> np.ndarray:
+    """:func:`null_grid_maxima` from the fixed seed :data:`NULL_SEED`, kept per parameters
+    (two records of one comparison usually share them)."""
+    out = null_grid_maxima(*args, rng=np.random.default_rng(NULL_SEED))
+    out.flags.writeable = False
     return out
 
 
