@@ -16,8 +16,11 @@ log = logging.getLogger("millac")
 
 #: relative half-width of the search window around the nominal mill frequency
 SEARCH_WINDOW = 0.15
-#: the autocorrelation period must agree with the comb's within this (relative)
+#: the autocorrelation period must agree with the comb's within this (relative), or within
+#: five of the comb's standard uncertainties where that is wider
 ACF_TOLERANCE = 0.01
+#: normalised autocorrelation peak below which the cross-check is inconclusive
+ACF_MIN_PEAK = 0.2
 #: fewest nominal revolutions that can be analysed
 MIN_REVOLUTIONS = 2.0
 
@@ -253,16 +256,21 @@ def analyse(
         window=search_window,
         period_hint_s=1.0 / comb.peak_hz if comb.periodic else None,
     )
-    acf_agrees = bool(
-        np.isfinite(acf.period_s) and abs(acf.period_s * comb.peak_hz - 1.0) <= ACF_TOLERANCE
-    )
+    # The autocorrelation vetoes the comb only where it is itself clear (a peak of at least
+    # ACF_MIN_PEAK) and disagrees beyond 1 % or 5 of the comb's standard uncertainties.
+    rel_u = comb.uncertainty_hz / comb.peak_hz if np.isfinite(comb.uncertainty_hz) else 0.0
+    tol = max(ACF_TOLERANCE, 5.0 * rel_u)
+    acf_clear = bool(np.isfinite(acf.period_s) and acf.peak >= ACF_MIN_PEAK)
+    acf_agrees = bool(acf_clear and abs(acf.period_s * comb.peak_hz - 1.0) <= tol)
     confidence = comb.confidence
-    if comb.periodic and not acf_agrees:
+    if comb.periodic and acf_clear and not acf_agrees:
         confidence *= 0.5
         notes.append(
             f"autocorrelation period {acf.period_s:.5g} s disagrees with the comb's "
             f"{1 / comb.peak_hz:.5g} s"
         )
+    elif comb.periodic and not acf_clear:
+        notes.append("autocorrelation inconclusive (weak or no peak); the comb alone decides")
     periodic = bool(comb.periodic and confidence >= orders.CONFIDENCE_PERIODIC)
     if not periodic:
         f_mill = f_unc = float("nan")

@@ -256,6 +256,32 @@ def _comb(
     return p @ weights
 
 
+def comb_sets(n_orders: int) -> tuple[int, ...]:
+    """Sizes ``K`` of the combs ``1..K`` that are tried: 1, 2, 4, 8, ... and ``n_orders``.
+
+    A mill whose power has one or two strong harmonics is found by the short combs; one
+    with many (sharp impacts, lifters) by the long one.
+    """
+    ks = [k for k in (1, 2, 4, 8) if k < n_orders]
+    return (*ks, n_orders)
+
+
+def _grid(duration_s: float, nominal_hz: float, n_orders: int, window: float):
+    """Search grid over ``nominal * (1 +- window)`` with step ``1 / (6 K T)``."""
+    step = 1.0 / (6.0 * n_orders * duration_s)
+    grid = np.arange(nominal_hz * (1 - window), nominal_hz * (1 + window) + step, step)
+    return grid, step
+
+
+def _comb_sets_on_grid(spec: Spectrum, grid: np.ndarray, n_orders: int, ksets) -> np.ndarray:
+    """``S_K(f)`` on the grid for each ``K`` of ``ksets`` (interpolated periodogram),
+    shape (n_grid, n_sets)."""
+    kf = np.outer(grid, np.arange(1, n_orders + 1))
+    terms = spec.power_interp(kf) / spec.floor_at(kf)
+    cum = np.cumsum(terms, axis=1)
+    return cum[:, [k - 1 for k in ksets]]
+
+
 def comb_fit(
     spec: Spectrum,
     *,
@@ -296,27 +322,10 @@ def comb_fit(
     orders = np.arange(1, n_orders + 1, dtype=np.float64)
     T = spec.duration_s
     lo, hi = nominal_hz * (1 - window), nominal_hz * (1 + window)
-    step = 1.0 / (6.0 * n_orders * T)
-    grid = np.arange(lo, hi + step, step)
-    s_grid = _comb(spec, grid, orders, exact=False)
-
-    def refine(sel: np.ndarray, s_of_grid: np.ndarray) -> tuple[float, float, np.ndarray]:
-        """Grid maximum, then bounded Brent within +-3 steps = +-1/(2 K T) (inside the
-        main lobe of the highest harmonic, so unimodal), weights held at the grid point."""
-        i = int(np.argmax(s_of_grid))
-        a, b = max(grid[i] - 3 * step, lo), min(grid[i] + 3 * step, hi)
-        wts = 1.0 / spec.floor_at(orders * grid[i])
-        res = optimize.minimize_scalar(
-            lambda f: -_comb(spec, np.array([f]), orders[sel], True, wts[sel])[0],
-            bounds=(a, b),
-            method="bounded",
-            options={"xatol": 1e-9 * nominal_hz},
-        )
-        return float(res.x), float(-res.fun), wts
-
-    everything = np.ones(orders.size, dtype=bool)
-    f_hat, stat, wts = refine(everything, s_grid)
-    # Significance of the peak against the Monte Carlo null of the grid maximum.
+    grid, step = _grid(T, nominal_hz, n_orders, window)
+    ksets = comb_sets(n_orders)
+    s_sets = _comb_sets_on_grid(spec, grid, n_orders, ksets)  # (n_grid, n_sets)
+    # Significance: each comb 1..K_j against its Monte Carlo null, Bonferroni over the sets.
     null_args = (
         spec.xw.size,
         spec.rate_hz,
@@ -330,37 +339,61 @@ def comb_fit(
         null = _default_null(*null_args)
     else:
         null = null_grid_maxima(*null_args, rng=rng)
-    fap = gumbel_sf(float(s_grid.max()), null)
+    stat_sets = s_sets.max(axis=0)
+    fap_sets = np.array([gumbel_sf(float(stat_sets[j]), null[:, j]) for j in range(len(ksets))])
+    best = int(np.argmin(fap_sets))
+    fap = float(min(1.0, len(ksets) * fap_sets[best]))
     confidence = 1.0 - fap
-    # The harmonics that stand out give the estimate and its uncertainty. Each one's own
-    # peak (within +-LOCAL_ORDERS of k f) is unambiguous, and the fundamental must put k f
-    # inside the main lobe of every one of them: the intersection of those brackets keeps
-    # the noise of a strong low harmonic from tipping the comb onto a neighbouring lobe of
-    # a high one.
-    nu = np.full(orders.size, np.nan)
-    r_loc = np.zeros(orders.size)
+    k_best = ksets[best]
+    s_grid = s_sets[:, best]
+    stat = float(stat_sets[best])
+    # Coarse estimate: the most significant comb's maximum, refined (exact DTFT, bounded
+    # Brent within +-3 steps = +-1/(2 K T), inside the main lobe of its highest harmonic),
+    # weights held at the grid point.
+    i = int(np.argmax(s_grid))
+    a, b = max(grid[i] - 3 * step, lo), min(grid[i] + 3 * step, hi)
+    first = orders[:k_best]
+    wts = 1.0 / spec.floor_at(orders * grid[i])
+    res = optimize.minimize_scalar(
+        lambda f: -_comb(spec, np.array([f]), first, True, wts[:k_best])[0],
+        bounds=(a, b),
+        method="bounded",
+        options={"xatol": 1e-9 * nominal_hz},
+    )
+    f_hat = float(res.x)
+    # The harmonics that stand out give the estimate and its uncertainty, found as a
+    # ladder: harmonic k is looked for near k f (within what the harmonics below allow,
+    # at most +-LOCAL_ORDERS), its own peak nu_k must put f inside its main lobe,
+    # (nu_k +- 1 / (2 T)) / k, and the intersection of those brackets narrows as k grows.
+    # This keeps the noise of a strong low harmonic from tipping the comb onto a
+    # neighbouring lobe of a high one. A line that falls outside the bracket of the lines
+    # below it is not a harmonic of the same f and is left out.
+    half = 0.5 / T
+    lo_b, hi_b, f_cur = lo, hi, f_hat
+    sel = np.zeros(orders.size, dtype=bool)
     for j, k in enumerate(orders):
-        lo_k, hi_k = (k - LOCAL_ORDERS) * f_hat, (k + LOCAL_ORDERS) * f_hat
-        if hi_k < 0.5 * spec.rate_hz:
-            sel_k = (spec.freq_hz >= lo_k) & (spec.freq_hz <= hi_k)
-            if not np.any(spec.power[sel_k] / spec.floor_at(spec.freq_hz[sel_k]) > SNR_USE / 2):
-                continue  # nothing near the threshold on the padded periodogram
-            nu[j], pk = refine_peak(spec, lo_k, hi_k)
-            r_loc[j] = pk / float(spec.floor_at(nu[j]))
-    sel = r_loc > SNR_USE
+        reach = min(LOCAL_ORDERS * f_cur, k * 0.5 * (hi_b - lo_b) + half)
+        lo_k, hi_k = k * f_cur - reach, k * f_cur + reach
+        if hi_k >= 0.5 * spec.rate_hz:
+            break
+        near = (spec.freq_hz >= lo_k) & (spec.freq_hz <= hi_k)
+        if not np.any(spec.power[near] / spec.floor_at(spec.freq_hz[near]) > SNR_USE / 2):
+            continue  # nothing near the threshold on the padded periodogram
+        nu, pk = refine_peak(spec, lo_k, hi_k)
+        if not pk / float(spec.floor_at(nu)) > SNR_USE:
+            continue
+        new_lo, new_hi = max(lo_b, (nu - half) / k), min(hi_b, (nu + half) / k)
+        if new_lo >= new_hi:
+            continue
+        lo_b, hi_b = new_lo, new_hi
+        f_cur = 0.5 * (lo_b + hi_b)
+        sel[j] = True
     used = orders[sel]
-    a, b = f_hat - 3 * step, f_hat + 3 * step
     if used.size:
-        half = 0.5 / spec.duration_s
-        lo_b = np.max((nu[sel] - half) / used)
-        hi_b = np.min((nu[sel] + half) / used)
-        lo_b, hi_b = max(lo_b, lo), min(hi_b, hi)
-        if lo_b < hi_b:  # else the lines disagree (not harmonics of one f): keep the comb's
-            a, b = lo_b, hi_b
-        wts = 1.0 / spec.floor_at(orders * 0.5 * (a + b))
+        wts = 1.0 / spec.floor_at(orders * f_cur)
         res = optimize.minimize_scalar(
             lambda f: -_comb(spec, np.array([f]), used, True, wts[sel])[0],
-            bounds=(a, b),
+            bounds=(lo_b, hi_b),
             method="bounded",
             options={"xatol": 1e-9 * nominal_hz},
         )
@@ -404,16 +437,16 @@ def null_grid_maxima(
 
     Returns
     -------
-    ndarray (n_surrogates,)
+    ndarray (n_surrogates, n_sets)
+        One column per comb of :func:`comb_sets`.
     """
-    out = np.empty(n_surrogates)
     T = n / rate_hz
-    step = 1.0 / (6.0 * n_orders * T)
-    grid = np.arange(nominal_hz * (1 - window), nominal_hz * (1 + window) + step, step)
-    orders = np.arange(1, n_orders + 1, dtype=np.float64)
+    grid, _ = _grid(T, nominal_hz, n_orders, window)
+    ksets = comb_sets(n_orders)
+    out = np.empty((n_surrogates, len(ksets)))
     for i in range(n_surrogates):
         sp = envelope_spectrum(1.0 + rng.standard_normal(n), rate_hz, floor_width_hz=floor_width_hz)
-        out[i] = _comb(sp, grid, orders, exact=False).max()
+        out[i] = _comb_sets_on_grid(sp, grid, n_orders, ksets).max(axis=0)
     return out
 
 
@@ -518,13 +551,20 @@ def comb_uncertainty(
 def refine_peak(spec: Spectrum, lo_hz: float, hi_hz: float) -> tuple[float, float]:
     """Frequency (Hz) and ``|X|^2`` of the highest periodogram peak in ``[lo_hz, hi_hz]``.
 
-    Coarse maximum on the zero-padded periodogram, refined with the exact DTFT.
+    The highest local maximum of the zero-padded periodogram strictly inside the interval
+    (the skirt of a line outside it is no peak), refined with the exact DTFT. NaN, NaN if
+    there is none.
     """
-    sel = (spec.freq_hz >= lo_hz) & (spec.freq_hz <= hi_hz)
-    if not np.any(sel):
-        return float("nan"), float("nan")
-    idx = np.flatnonzero(sel)
-    i = idx[int(np.argmax(spec.power[idx]))]
+    nan = (float("nan"), float("nan"))
+    idx = np.flatnonzero((spec.freq_hz >= lo_hz) & (spec.freq_hz <= hi_hz))
+    if idx.size < 3:
+        return nan
+    pw = spec.power
+    inner = idx[1:-1]
+    peaks = inner[(pw[inner] > pw[inner - 1]) & (pw[inner] >= pw[inner + 1])]
+    if peaks.size == 0:
+        return nan
+    i = peaks[int(np.argmax(pw[peaks]))]
     df = spec.freq_hz[1] - spec.freq_hz[0]
     a, b = max(spec.freq_hz[i] - df, lo_hz), min(spec.freq_hz[i] + df, hi_hz)
     res = optimize.minimize_scalar(
