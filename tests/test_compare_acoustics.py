@@ -78,3 +78,45 @@ def test_lab_angle_turns_counter_clockwise():
         np.array([0.0, 0.625, 2.5]), theta0_deg=10.0, t_ref_s=0.0, period_s=2.5
     )
     assert_allclose(a, [10.0, 100.0, 10.0])
+
+
+def _lab_loud_at(rng, theta_loud_deg, *, t0_s, mic_deg, fs=2000.0, dur=30.0, period=2.5):
+    """Noise whose power follows the microphone's lab angle: 1 + 0.8 cos(theta - loud)."""
+    t = t0_s + np.arange(int(dur * fs)) / fs
+    lab = acoustics.lab_angle_deg(t, theta0_deg=mic_deg, t_ref_s=0.0, period_s=period)
+    m = 1 + 0.8 * np.cos(np.deg2rad(lab - theta_loud_deg))
+    return rng.standard_normal(t.size) * np.sqrt(m), t, lab
+
+
+def test_analyse_puts_the_loud_zone_at_its_lab_angle(rng):
+    from millacoustic.analysis import analyse
+
+    p, _, _ = _lab_loud_at(rng, 45.0, t0_s=5.0, mic_deg=7.5)
+    a = analyse(p, 2000.0, mill_speed_rpm=24, lifter_count=0, t0_s=5.0, mic_theta_deg=7.5)
+    assert a.angle_reference == "nominal"
+    assert abs(a.sync.loudest_deg - 45.0) <= 7.5
+    cos_fit = np.sum(a.sync.power * np.exp(1j * np.deg2rad(a.sync.angle_deg)))
+    assert_allclose(np.rad2deg(np.angle(cos_fit)), 45.0, atol=3.0)
+
+
+def test_analyse_with_a_buzzer_takes_the_angle_from_the_passes(rng):
+    from millacoustic.analysis import add_buzzer, analyse
+
+    p, t, lab = _lab_loud_at(rng, 300.0, t0_s=0.0, mic_deg=0.0)
+    # the mark is at lab angle 90: the microphone passes it at t = (90 / 360 + n) * 2.5 s
+    passes = (0.25 + np.arange(12)) * 2.5
+    pb = add_buzzer(p, 2000.0, pass_times_s=passes, freq_hz=700.0, duration_s=0.1, amplitude_pa=3.0)
+    # wrong mic angle on purpose: with the buzzer it must not matter
+    a = analyse(
+        pb,
+        2000.0,
+        mill_speed_rpm=24,
+        lifter_count=0,
+        buzzer_hz=700.0,
+        buzzer_duration_s=0.1,
+        buzzer_mark_deg=90.0,
+        mic_theta_deg=123.0,
+    )
+    assert a.angle_reference == "buzzer"
+    cos_fit = np.sum(a.sync.power * np.exp(1j * np.deg2rad(a.sync.angle_deg)))
+    assert_allclose(np.mod(np.rad2deg(np.angle(cos_fit)), 360), 300.0, atol=3.0)

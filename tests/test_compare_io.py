@@ -191,3 +191,18 @@ def test_cli_one_line_error_for_a_missing_file(tmp_path):
     )
     assert r.exit_code == 2
     assert "nope.h5" in r.output and "Traceback" not in r.output
+
+
+def test_mic_option_picks_the_row(tmp_path):
+    g = np.random.default_rng(3)
+    rows = [
+        mill_like_pressure(g, duration_s=20, sample_rate_hz=FS, period_s=per)
+        for per in (2.44, 2.60)
+    ]
+    two = _write(tmp_path / "two.h5", np.vstack(rows), mics=(7.5, 97.5))
+    s0 = compare(two, two, tmp_path / "m0", figures=False)
+    s1 = compare(two, two, tmp_path / "m1", mic=1, figures=False)
+    assert_allclose(s0["period_a_s"], 2.44, rtol=2e-3)
+    assert_allclose(s1["period_a_s"], 2.60, rtol=2e-3)
+    doc = json.loads((tmp_path / "m1" / "compare.json").read_text())
+    assert doc["a"]["mic"] == 1 and doc["a"]["mic_theta_deg"] == 97.5

@@ -17,6 +17,8 @@ from scipy import signal as sps
 from ..errors import ParameterError
 
 P_REF_PA = 20e-6
+#: width of the circular smoothing behind the loudest lab angle (degrees)
+LOUDEST_SMOOTH_DEG = 30.0
 
 
 def welch_psd(
@@ -124,7 +126,7 @@ class SyncAverage:
     angle_deg: np.ndarray  #: (n_bins,) bin centres, 0 = bottom, counter-clockwise
     power: np.ndarray  #: (n_bins,) mean power in the bin / mean power (NaN in empty bins)
     count: np.ndarray  #: (n_bins,) samples per bin
-    loudest_deg: float  #: bin centre of the maximum
+    loudest_deg: float  #: bin centre of the maximum of the profile smoothed over 30 degrees
 
 
 def lab_angle_deg(
@@ -156,5 +158,16 @@ def sync_average(power: np.ndarray, angle_deg: np.ndarray, *, n_bins: int = 72) 
     with np.errstate(invalid="ignore", divide="ignore"):
         avg = s / c / (mean if mean > 0 else np.nan)
     centres = (np.arange(n_bins) + 0.5) * 360.0 / n_bins
-    loud = float(centres[np.nanargmax(avg)]) if np.any(np.isfinite(avg)) else float("nan")
+    # the loudest direction from the profile smoothed over LOUDEST_SMOOTH_DEG (circularly),
+    # so that one noisy bin does not decide
+    width = max(1, int(round(LOUDEST_SMOOTH_DEG * n_bins / 360.0))) | 1
+    filled = np.where(np.isfinite(avg), avg, np.nanmean(avg) if np.any(c) else 0.0)
+    smooth = np.convolve(
+        np.concatenate(
+            [filled[-(width // 2) :] if width > 1 else filled[:0], filled, filled[: width // 2]]
+        ),
+        np.ones(width) / width,
+        mode="valid",
+    )
+    loud = float(centres[int(np.argmax(smooth))]) if np.any(c) else float("nan")
     return SyncAverage(centres, avg, c, loud)

@@ -655,7 +655,7 @@ class AcfPeriod:
 
     period_s: float  #: NaN if no peak in the window
     peak: float  #: normalised autocorrelation at the period (1 = perfectly periodic)
-    n_multiples: int  #: multiples of the period used in the fit
+    n_multiples: int  #: multiples of the period summed
 
 
 def acf_period(
@@ -666,8 +666,12 @@ def acf_period(
     window: float = 0.15,
     period_hint_s: float | None = None,
 ) -> AcfPeriod:
-    """Period from the autocorrelation of the envelope: peak in the search window,
-    parabolic interpolation, then a least-squares line through the peaks at multiples.
+    """Period from the autocorrelation of the envelope, all multiples at once.
+
+    With ``r`` the unbiased, normalised autocorrelation, the period maximises
+    ``A(tau) = sum_{m=1..M} r(m tau)`` (``M tau`` up to half the record, ``r`` interpolated
+    linearly) on a fine grid, refined by a parabola through the grid maximum. Summing the
+    multiples keeps a broad, noisy first peak from deciding alone.
 
     Parameters
     ----------
@@ -678,46 +682,34 @@ def acf_period(
     nominal_hz, window : float
         Search ``1 / (nominal_hz (1 +- window))``.
     period_hint_s : float, optional
-        Centre the search for the first peak on this period (the comb's), +-5 %.
+        Search within +-5 % of this period instead (the comb's).
     """
+    nan = AcfPeriod(float("nan"), float("nan"), 0)
     x = np.asarray(envelope, dtype=np.float64) - np.mean(envelope)
     n = x.size
     spec = spfft.rfft(x, spfft.next_fast_len(2 * n))
     r = spfft.irfft(np.abs(spec) ** 2)[:n]
     r = r / (n - np.arange(n))  # unbiased
     if r[0] <= 0:
-        return AcfPeriod(float("nan"), float("nan"), 0)
+        return nan
     r = r / r[0]
     if period_hint_s is not None and np.isfinite(period_hint_s):
         lag_lo, lag_hi = 0.95 * period_hint_s * rate_hz, 1.05 * period_hint_s * rate_hz
     else:
         lag_lo = rate_hz / (nominal_hz * (1 + window))
         lag_hi = rate_hz / (nominal_hz * (1 - window))
-
-    def peak(lo: float, hi: float) -> tuple[float, float]:
-        i0, i1 = max(1, int(np.floor(lo))), min(n - 2, int(np.ceil(hi)))
-        if i1 <= i0:
-            return float("nan"), float("nan")
-        i = i0 + int(np.argmax(r[i0 : i1 + 1]))
-        if i in (i0, i1) and i0 > 1:  # not a local maximum inside the window
-            return float("nan"), float("nan")
-        y0, y1, y2 = r[i - 1], r[i], r[i + 1]
-        den = y0 - 2 * y1 + y2
-        d = 0.5 * (y0 - y2) / den if den < 0 else 0.0
-        return i + float(np.clip(d, -0.5, 0.5)), float(y1)
-
-    lag1, r1 = peak(lag_lo, lag_hi)
-    if not np.isfinite(lag1):
-        return AcfPeriod(float("nan"), float("nan"), 0)
-    lags, ms = [lag1], [1]
-    m = 2
-    while m * lag1 * 1.03 < n / 2:
-        lm, _ = peak(m * lag1 - 0.03 * lag1, m * lag1 + 0.03 * lag1)
-        if not np.isfinite(lm):
-            break
-        lags.append(lm)
-        ms.append(m)
-        m += 1
-    ms_a, lags_a = np.asarray(ms, float), np.asarray(lags)
-    period = float(np.sum(ms_a * lags_a) / np.sum(ms_a**2)) / rate_hz
-    return AcfPeriod(period, r1, len(ms))
+    n_mult = int((n / 2) // lag_hi)
+    if n_mult < 1 or lag_lo < 2:
+        return nan
+    taus = np.linspace(lag_lo, lag_hi, 1201)
+    lags = np.arange(n, dtype=np.float64)
+    m = np.arange(1, n_mult + 1)
+    score = np.interp(np.outer(taus, m), lags, r).sum(axis=1)
+    j = int(np.argmax(score))
+    if j in (0, taus.size - 1):
+        return nan  # no maximum inside the window
+    y0, y1, y2 = score[j - 1], score[j], score[j + 1]
+    den = y0 - 2 * y1 + y2
+    d = 0.5 * (y0 - y2) / den if den < 0 else 0.0
+    tau = taus[j] + float(np.clip(d, -0.5, 0.5)) * (taus[1] - taus[0])
+    return AcfPeriod(float(tau / rate_hz), float(np.interp(tau, lags, r)), n_mult)
