@@ -122,15 +122,19 @@ def plot_compare_psd_bands(path, series) -> Path:
 
     fig, (ax1, ax2) = new_figure(1, 2, size=(10.0, 4.0))
     width = 0.8 / max(len(series), 1)
+    top, low = -np.inf, np.inf
     for j, ((label, f, psd, bc, bl), c) in enumerate(zip(series, _COLOURS, strict=False)):
         sel = f > 0
-        ax1.semilogx(f[sel], 10 * np.log10(np.maximum(psd[sel], 1e-30) / (20e-6) ** 2),
-                     color=c, lw=0.8, label=label)
+        db = 10 * np.log10(np.maximum(psd, 1e-30) / (20e-6) ** 2)
+        ax1.semilogx(f[sel], db[sel], color=c, lw=0.8, label=label)
         x = np.arange(bc.size) + (j - (len(series) - 1) / 2) * width
         ax2.bar(x, bl, width=width, color=c, label=label)
         ax2.set_xticks(np.arange(bc.size)[::3])
-        ax2.set_xticklabels([f"{v:.0f}" if v < 1000 else f"{v / 1000:.3g}k" for v in bc[::3]],
-                            fontsize=7, rotation=45)
+        ax2.set_xticklabels([_nominal_band_label(v) for v in bc[::3]], fontsize=7, rotation=45)
+        top = max(top, float(np.max(db[sel]))) if sel.any() else top
+        low = min(low, float(np.percentile(db[sel], 25)) - 30) if sel.any() else low
+    if np.isfinite(top) and np.isfinite(low):
+        ax1.set_ylim(low, top + 5)  # a notch dips far below: keep the spectrum legible
     ax1.set_xlabel("frequency (Hz)")
     ax1.set_ylabel("PSD (dB re 20 µPa²/Hz)")
     ax1.legend(fontsize=8)
@@ -138,6 +142,19 @@ def plot_compare_psd_bands(path, series) -> Path:
     ax2.set_ylabel("band level (dB re 20 µPa)")
     ax2.legend(fontsize=8)
     return _save_png(fig, path)
+
+
+def _nominal_band_label(fm: float) -> str:
+    """Nominal name of an exact base-10 mid-band frequency (1000 x 10^(k/10) -> 1.25k)."""
+    import math
+
+    r10 = (1.0, 1.25, 1.6, 2.0, 2.5, 3.15, 4.0, 5.0, 6.3, 8.0)
+    e = math.floor(math.log10(fm) + 1e-9)
+    m = fm / 10**e
+    v = min(r10, key=lambda x: abs(x - m)) * 10**e
+    if v >= 1000:
+        return f"{v / 1000:g}k"
+    return f"{v:g}"
 
 
 def plot_compare_power_angle(path, series) -> Path:
