@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from naive_compare import naive_comb_argmax, naive_dtft, naive_frame_power
 from numpy.testing import assert_allclose
 from scipy import signal as sps
@@ -199,3 +201,18 @@ def test_frame_power_and_normalisations(rng):
     e = np.array([1.0, 4.0, 2.0, 8.0])
     assert_allclose(normalise_max(e), e / 8)
     assert_allclose(normalise_robust(e), e / 3)
+
+
+@settings(max_examples=12, deadline=None)
+@given(period_s=st.floats(2.2, 2.85), phase=st.floats(0, 2 * np.pi), seed=st.integers(0, 2**31 - 1))
+def test_any_period_in_the_window_is_found(period_s, phase, seed):
+    # postcondition: a mill-like power of any period within +-12 % of the nominal and any
+    # phase is found within 0.1 %, and the reported uncertainty covers the error
+    g = np.random.default_rng(seed)
+    p = mill_like_pressure(
+        g, duration_s=30, sample_rate_hz=2000.0, period_s=period_s, phase_rad=phase
+    )
+    a = analyse(p, 2000.0, mill_speed_rpm=24, lifter_count=12)
+    assert a.periodic
+    assert_allclose(a.period_s, period_s, rtol=1e-3)
+    assert abs(a.period_s - period_s) < 5 * a.period_uncertainty_s

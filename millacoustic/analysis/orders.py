@@ -2,35 +2,37 @@
 
 The *mill frequency* is the fundamental ``f`` of the periodic part of the power envelope
 ``e[n]`` (the microphone turns with the shell, so its power repeats once per turn). It is
-found by a harmonic comb: with the Hann-windowed, detrended envelope ``x[n] w[n]`` and its
+found by harmonic combs: with the Hann-windowed, detrended envelope ``x[n] w[n]`` and its
 discrete-time Fourier transform ``X(nu)``, ::
 
-    S(f) = sum_{k=1..K} |X(k f)|^2 / N(k f)
+    S_K(f) = sum_{k=1..K} |X(k f)|^2 / N(k f)
 
-is maximised over ``f`` in a window around the nominal speed, where ``N(nu)`` is the
-noise floor of the periodogram (a running median over three orders, divided by ln 2, the
-median of an exponential variable). ``S`` is the log-likelihood of a periodic signal in
-locally white Gaussian noise, so its maximiser resolves ``f`` to a small fraction of the
-FFT bin ``1 / T``: harmonic ``k`` pins ``k f``, i.e. ``f`` to ``1 / k`` of its own error.
-The maximum is searched on a grid on the zero-padded periodogram, then refined with the
-exact DTFT (bounded Brent).
+where ``N(nu)`` is the noise floor of the periodogram (a running median over three
+orders, divided by ln 2, the median of an exponential variable). ``S_K`` is the
+log-likelihood of a periodic signal with ``K`` harmonics in locally white Gaussian noise;
+harmonic ``k`` pins ``k f``, i.e. ``f`` to ``1 / k`` of its own error, so the maximiser
+resolves ``f`` to a small fraction of the FFT bin ``1 / T``.
 
-Under noise alone each term of ``S`` would be exponential with mean 1 (``S ~ Gamma(K)``),
-but the floor is itself estimated from a few tens of bins, which fattens the tail of the
-maximum over the window well beyond a Bonferroni bound. The null distribution of the
-grid maximum is therefore drawn by Monte Carlo for the record's own length, rate, orders
-and window (white-noise envelopes through the same spectrum, floor and grid; 64 by default,
-from a seeded generator), a Gumbel law is fitted to those maxima (moments), and
-``confidence = 1 - FAP`` with ``FAP = 1 - exp(-exp(-(S - mu) / beta))`` at the record's
-grid maximum ``S``.
+1. Search: ``S_K`` on a grid (step ``1 / (6 N T)``, zero-padded periodogram) over
+   ``nominal * (1 +- window)`` for ``K`` in :func:`comb_sets` (1, 2, 4, 8, N).
+2. Significance: each comb's grid maximum against a Monte Carlo null for the record's own
+   length, rate, orders and window (white-noise envelopes through the same spectrum,
+   floor and grid; the floor, estimated from a few tens of bins, fattens the tail far
+   beyond a Gamma law), a Gumbel law fitted by moments, Bonferroni over the combs:
+   ``confidence = 1 - FAP``.
+3. Coarse estimate: the most significant comb's maximum, refined with the exact DTFT.
+4. Harmonic ladder: each harmonic standing ``SNR_USE`` times above the floor confines
+   ``f`` to its main lobe ``(nu_k +- 1 / (2 T)) / k``; the bracket narrows with ``k`` and
+   the comb over those harmonics is maximised inside it (bounded Brent, weights fixed).
+5. Uncertainty: :func:`comb_uncertainty`, a sandwich variance with the envelope's
+   cyclostationary noise (:func:`residual_variance`).
 
-The uncertainty is the linearised variance of the windowed estimator, from the harmonics
-that stand out (``|X(kf)|^2 / N(kf) > 10``): for a sinusoid of amplitude ``A`` in white
-noise of variance ``sigma^2`` and window ``w`` (centred sample index ``m``)
+:func:`frequency_uncertainty` is the white-noise bound used for a single line (the lifter
+peak): for a sinusoid of amplitude ``A`` in white noise of variance ``sigma^2`` and window
+``w`` (centred sample index ``m``)
 ``var(omega) = (sigma^2 / A^2) * 2 sum(w^2 m^2) / (sum(w m^2))^2`` (rad/sample)^2, which
-for the rectangular window is the Cramer-Rao bound ``24 sigma^2 / (A^2 N^3)``; harmonic
-``k`` gives ``f`` with ``1 / k^2`` of that variance and the harmonics combine by inverse
-variance. ``A^2 / sigma^2 = 4 R sum(w^2) / sum(w)^2`` with ``R`` the peak-to-floor ratio.
+for the rectangular window is the Cramer-Rao bound ``24 sigma^2 / (A^2 N^3)``, with
+``A^2 / sigma^2 = 4 R sum(w^2) / sum(w)^2`` and ``R`` the peak-to-floor ratio.
 """
 
 from __future__ import annotations
@@ -217,15 +219,17 @@ class CombFit:
     periodic : bool
         ``confidence >= CONFIDENCE_PERIODIC``.
     statistic : float
-        ``S(f)`` at the peak (mean ``n_orders`` under noise alone).
+        Grid maximum of the most significant comb ``S_K`` (about ``K`` under noise alone).
     n_orders : int
-        Harmonics in the comb, 1..n_orders.
+        Harmonics in the longest comb, 1..n_orders.
+    comb_orders : int
+        ``K`` of the most significant comb (one of :func:`comb_sets`).
     used_orders : ndarray of int
         Harmonics that stood out and refined the estimate.
     peak_hz : float
         The maximiser of ``S`` whether or not it is significant, Hz.
     grid_hz, grid_statistic : ndarray
-        The coarse search, for plots.
+        The coarse search of the most significant comb, for plots.
     """
 
     frequency_hz: float
@@ -235,6 +239,7 @@ class CombFit:
     periodic: bool
     statistic: float
     n_orders: int
+    comb_orders: int
     used_orders: np.ndarray
     peak_hz: float
     grid_hz: np.ndarray
@@ -412,6 +417,7 @@ def comb_fit(
         periodic=bool(periodic),
         statistic=stat,
         n_orders=int(n_orders),
+        comb_orders=int(k_best),
         used_orders=used.astype(int),
         peak_hz=f_hat,
         grid_hz=grid,
