@@ -64,8 +64,9 @@ def plot_compare_power_time(path, series, *, n_revolutions: float = 4.0) -> Path
     n_revolutions : float
         Revolutions shown (of the longest period).
     """
-    fig, axes = new_figure(len(series), 1, size=(8.0, 2.2 * len(series) + 0.6), sharex=True,
-                           squeeze=False)
+    fig, axes = new_figure(
+        len(series), 1, size=(8.0, 2.2 * len(series) + 0.6), sharex=True, squeeze=False
+    )
     periods = [s[3] for s in series if s[3] == s[3]]
     span = n_revolutions * (max(periods) if periods else 2.5)
     for ax, (label, t, pw, period), c in zip(axes[:, 0], series, _COLOURS, strict=False):
@@ -97,8 +98,14 @@ def plot_compare_order_spectrum(path, series, *, lifter_count: int, n_orders: in
     for k in range(1, n_orders + 1):
         ax.axvline(k, color="0.85", lw=0.6, zorder=0)
     if lifter_count > 0:
-        ax.axvline(lifter_count, color="0.3", lw=1.2, ls="--", zorder=0,
-                   label=f"lifter order {lifter_count}")
+        ax.axvline(
+            lifter_count,
+            color="0.3",
+            lw=1.2,
+            ls="--",
+            zorder=0,
+            label=f"lifter order {lifter_count}",
+        )
     for (label, order, amp, lo), c in zip(series, _COLOURS, strict=False):
         m = amp[order >= 0.5].max() if (order >= 0.5).any() else 1.0
         extra = f", lifter peak at {lo:.3f}" if lo == lo else ""
