@@ -84,6 +84,7 @@ class Analysis:
             "false_alarm_probability": num(self.false_alarm_probability),
             "periodic": bool(self.periodic),
             "comb_statistic": num(self.comb.statistic),
+            "comb_orders": int(self.comb.comb_orders),
             "comb_orders_used": [int(k) for k in self.comb.used_orders],
             "acf_period_s": num(self.acf.period_s),
             "acf_peak": num(self.acf.peak),
