@@ -138,6 +138,7 @@ def test_ill_formed_records(rng, bad, match):
         ({"mill_speed_rpm": 0.0}, "mill_speed_rpm"),
         ({"lifter_count": -1}, "lifter_count"),
         ({"n_orders": 5000}, "n_orders"),
+        ({"search_window": 0.7}, "search_window"),
     ],
 )
 def test_bad_parameters(rng, kw, match):

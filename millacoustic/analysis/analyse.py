@@ -224,6 +224,10 @@ def analyse(
     """
     fs = float(sample_rate_hz)
     p = check_pressure(pressure, fs, mill_speed_rpm)
+    if not 0 < search_window < 0.5:
+        raise ParameterError(
+            f"search_window={search_window} must be in (0, 0.5) (0.15 = +-15 % of the nominal)"
+        )
     if lifter_count < 0:
         raise ParameterError(f"lifter_count={lifter_count} must be >= 0")
     notes: list[str] = []
