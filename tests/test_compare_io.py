@@ -206,3 +206,18 @@ def test_mic_option_picks_the_row(tmp_path):
     assert_allclose(s1["period_a_s"], 2.60, rtol=2e-3)
     doc = json.loads((tmp_path / "m1" / "compare.json").read_text())
     assert doc["a"]["mic"] == 1 and doc["a"]["mic_theta_deg"] == 97.5
+
+
+def test_a_non_periodic_input_gives_nulls_not_numbers(pair, tmp_path):
+    d, sim, _, _ = pair
+    noise = _write(tmp_path / "noise.h5", np.random.default_rng(9).standard_normal(int(30 * FS)))
+    s = compare(noise, sim, tmp_path / "o")
+    assert np.isnan(s["period_a_s"]) and np.isnan(s["period_discrepancy"])
+    assert_allclose(s["period_b_s"], 2.44, rtol=1e-3)
+    doc = json.loads((tmp_path / "o" / "compare.json").read_text())
+    schema.validate_compare_json(doc)
+    assert doc["a"]["period_s"] is None and doc["a"]["periodic"] is False
+    assert doc["period_discrepancy"] is None
+    assert doc["a"]["notes"]
+    for name in FIGURES.values():
+        assert (tmp_path / "o" / name).read_bytes()[:8] == PNG_MAGIC
