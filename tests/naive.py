@@ -2,3 +2,4 @@
 
 from naive_synth import *  # noqa: F403
 from naive_tf import *  # noqa: F403
+from naive_compare import *  # noqa: F403
