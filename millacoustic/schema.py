@@ -106,6 +106,14 @@ BALLS_RADIUS = DatasetSpec("balls/radius_m", "m", 1, "f")
 BALLS_MASS = DatasetSpec("balls/mass_kg", "kg", 1, "f")
 SNAP_T = DatasetSpec("snapshots/t_s", "s", 1, "f")
 SNAP_POS = DatasetSpec("snapshots/position_m", "m", 3, "f")
+#: extensions of sim.h5 written by millac simulate (beyond STAGES.md)
+MILL_POWER_ARM = DatasetSpec("mill/power_arm_w", "W", 1, "f", ("sample_rate_hz",),
+                             "torque-arm estimate M g omega x_cm of the power")
+EVENT_BALL = DatasetSpec("events/ball", None, 1, "iu", (), "ball index of each event")
+MIC_THETA = DatasetSpec("microphones/theta_deg", "deg", 1, "f", (), "mill-frame mic theta")
+SNAP_VEL = DatasetSpec("snapshots/velocity_m_s", "m/s", 3, "f", (), "with --trajectories")
+SNAP_ANGVEL = DatasetSpec("snapshots/angular_velocity_rad_s", "rad/s", 3, "f", (),
+                          "with --trajectories")
 SIM_ROOT_ATTRS = (
     "mill_speed_rpm", "lifter_count", "dimensions", "dt_s", "n_steps", "wall_time_s", "complete",
 )

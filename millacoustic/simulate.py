@@ -1,7 +1,259 @@
-"""Placeholder: the simulate stage is being built."""
+"""The ``simulate`` stage: DEM of the charge in the rotating mill -> ``sim.h5``.
 
-from .errors import MillacError
+:func:`simulate` is a wrapper around :func:`run`, which drives the DEM
+(:mod:`millacoustic.dem`) through settling and recording and hands every chunk of output
+to a recorder (:mod:`millacoustic.dem.recorder`): appended to the HDF5 file as the run
+goes, or kept in memory for tests and benchmarks (:func:`run_in_memory`).
+
+Outputs (see docs/dem.md and STAGES.md): the shell load field (box average of the
+radial force over each sample interval, per mill-frame bin, summed over the length); the
+torque of the charge about the axis two ways (contact torque, and the torque arm
+``M g x_cm``) and the power ``torque x omega`` of each; one event per ball-wall collision;
+snapshots. In 2D every force is multiplied by ``slice_scale`` so that load, torque, power
+and event forces are those of the whole mill length.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import schema as S
+from .config import Config
+from .dem import step as K
+from .dem.engine import Engine
+from .dem.recorder import H5Recorder, MemoryRecorder
+from .dem.scene import Setup, build
+
+log = logging.getLogger("millac")
+
+#: load samples per kernel call when no snapshot cadence sets it
+CHUNK_SAMPLES = 256
+#: settling steps per kernel call
+SETTLE_CHUNK_S = 0.05
 
 
-def simulate(*args, **kwargs):
-    raise MillacError("simulate is not implemented yet")
+def _sample_of_step(g: np.ndarray, dt: float, t0: float, fs: float) -> np.ndarray:
+    """Load-sample index of the steps ``g`` (step g ends at ``g dt``); negative before t0."""
+    return np.floor((g * dt - t0) * fs + 1e-7).astype(np.int64)
+
+
+def _steps_before(k: int, dt: float, t0: float, fs: float, g_from: int) -> int:
+    """Largest step count g such that every step <= g belongs to a sample < k."""
+    g_est = int(math.ceil((t0 + k / fs) / dt)) + 2
+    g = np.arange(max(g_from, g_est - 8), g_est + 3)
+    ks = _sample_of_step(g, dt, t0, fs)
+    below = g[ks < k]
+    return int(below.max()) if below.size else g_from
+
+
+def run(cfg: Config, recorder, *, progress: bool = False, trajectories: bool = False,
+        setup: Setup | None = None) -> dict:
+    """Simulate ``cfg``, passing outputs to ``recorder``; return the summary dict.
+
+    Parameters
+    ----------
+    cfg : Config
+        Validated configuration.
+    recorder : H5Recorder or MemoryRecorder
+        Receives the load field, torque and power, events and snapshots chunk by chunk.
+    progress : bool
+        Show a tqdm bar of simulated time.
+    trajectories : bool
+        Snapshots also hold velocities and angular velocities.
+    setup : Setup, optional
+        A prepared scene (default: :func:`millacoustic.dem.scene.build` with the config's
+        seed).
+
+    Returns
+    -------
+    dict
+        ``balls, dimensions, dt_s, n_steps, wall_time_s, particle_steps_per_s,
+        mean_power_w, mean_power_arm_w, ...``; also the attributes the file needs.
+    """
+    if setup is None:
+        setup = build(cfg, np.random.default_rng(cfg.simulation.seed))
+    sc = setup.scene
+    eng = Engine(sc, setup.pos, setup.vel)
+    dt, fs = sc.dt, setup.load_rate_hz
+    t0 = float(cfg.simulation.settle_s)
+    n_samples = max(1, int(round(cfg.simulation.duration_s * fs)))
+    scale = setup.force_scale
+    omega = sc.omega
+    snap_hz = cfg.output.snapshot_rate_hz
+    chunk = CHUNK_SAMPLES
+    if snap_hz > 0:
+        chunk = max(1, int(round(fs / snap_hz)))
+    info = {"summary": {}, "steps": 0}
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(t0 + n_samples / fs, 3), unit="s sim", desc="simulate",
+                   bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]")
+    t_wall = time.perf_counter()
+    n_events = 0
+    sums = np.zeros(2)
+    n_rec = 0
+    try:
+        # ---- settling: not recorded
+        g_settle = _steps_before(0, dt, t0, fs, 0)
+        per = max(1, int(round(SETTLE_CHUNK_S / dt)))
+        while eng.g < g_settle:
+            n = min(per, g_settle - eng.g)
+            eng.step(n)
+            eng.take_events()
+            if bar is not None:
+                bar.update(n * dt)
+        # ---- recording
+        k = 0
+        while k < n_samples:
+            if snap_hz > 0:
+                recorder.append_snapshot(eng.t, eng.pos[:, : sc.dims].copy(),
+                                         eng.vel[:, : sc.dims] if trajectories else None,
+                                         eng.angvel if trajectories else None)
+            k1 = min(n_samples, k + chunk)
+            g_end = _steps_before(k1, dt, t0, fs, eng.g)
+            g = np.arange(eng.g + 1, g_end + 1)
+            rows = _sample_of_step(g, dt, t0, fs) - k
+            load, tq, arm, cnt = eng.record(rows, k1 - k)
+            if np.any(cnt == 0):
+                raise RuntimeError("a load sample without steps")  # guarded in scene.build
+            c = cnt.astype(np.float64)
+            load_m = load / c[:, None] * scale
+            tq_m = tq / c * scale
+            arm_m = arm / c * scale
+            recorder.append_load(load_m, tq_m, tq_m * omega, arm_m * omega)
+            sums += (np.sum(tq_m * omega), np.sum(arm_m * omega))
+            n_rec += k1 - k
+            ev = _events(eng, t0, scale)
+            n_events += ev["t_s"].shape[0]
+            recorder.append_events(ev)
+            if bar is not None:
+                bar.update((g_end - g[0] + 1) * dt if g.size else 0.0)
+            k = k1
+    finally:
+        wall = time.perf_counter() - t_wall
+        if bar is not None:
+            bar.close()
+        info["steps"] = eng.g
+        ps = eng.g * sc.n / wall if wall > 0 else float("nan")
+        info["summary"] = {
+            "balls": sc.n,
+            "dimensions": sc.dims,
+            "mill_speed_rpm": cfg.speed_rpm,
+            "fraction_critical": cfg.fraction_critical,
+            "dt_s": dt,
+            "n_steps": eng.g,
+            "simulated_s": eng.t,
+            "wall_time_s": wall,
+            "particle_steps_per_s": ps,
+            "load_rate_hz": fs,
+            "load_samples": n_rec,
+            "events": n_events,
+            "mean_power_w": sums[0] / n_rec if n_rec else float("nan"),
+            "mean_power_arm_w": sums[1] / n_rec if n_rec else float("nan"),
+            "slice_scale": scale,
+            "neighbour_rebuilds": int(eng.C[K.C_REBUILDS]),
+            "history_overflows": int(eng.C[K.C_OVERFLOW]),
+        }
+        run.last_engine = eng  # for tests that look at the final state
+    return info["summary"]
+
+
+def _events(eng: Engine, t0: float, scale: float) -> dict:
+    f, i = eng.take_events()
+    keep = f[:, K.EV_T_PEAK] >= t0 - 1e-12
+    f, i = f[keep], i[keep]
+    return {
+        "t_s": f[:, K.EV_T_PEAK],
+        "theta_deg": np.degrees(f[:, K.EV_THETA]) % 360.0,
+        "impulse_n_s": f[:, K.EV_IMPULSE] * scale,
+        "peak_force_n": f[:, K.EV_PEAK] * scale,
+        "duration_s": f[:, K.EV_T_LAST],
+        "normal_speed_m_s": f[:, K.EV_VN0],
+        "kind": i[:, 1].astype(np.uint8),
+        "ball": i[:, 0].astype(np.int32),
+    }
+
+
+def run_in_memory(cfg: Config, *, trajectories: bool = False,
+                  setup: Setup | None = None) -> tuple[dict, dict]:
+    """Run :func:`run` without a file; return ``(summary, arrays)`` (see
+    :meth:`~millacoustic.dem.recorder.MemoryRecorder.arrays`)."""
+    rec = MemoryRecorder()
+    summary = run(cfg, rec, trajectories=trajectories, setup=setup)
+    return summary, rec.arrays()
+
+
+def simulate(cfg: Config, output: Path, *, force: bool = False, progress: bool = True,
+             trajectories: bool = False) -> dict:
+    """Run the DEM for ``cfg`` and write ``output`` (sim.h5, layout in STAGES.md).
+
+    A wrapper around :func:`run` with an :class:`~millacoustic.dem.recorder.H5Recorder`:
+    the file is written under a temporary name, appended chunk by chunk, and renamed when
+    the run ends. On Ctrl-C or a blow-up the partial file is kept, readable, with
+    ``complete = False``.
+
+    Parameters
+    ----------
+    cfg : Config
+        Validated configuration (:func:`millacoustic.config.load_config`).
+    output : path
+        sim.h5 to write.
+    force : bool
+        Overwrite an existing ``output``.
+    progress : bool
+        Show a progress bar of simulated time and ETA.
+    trajectories : bool
+        Snapshots also hold velocities and angular velocities.
+
+    Returns
+    -------
+    dict
+        Summary (balls, dt_s, n_steps, wall_time_s, particle_steps_per_s, mean power both
+        ways, ...).
+    """
+    setup = build(cfg, np.random.default_rng(cfg.simulation.seed))
+    sc = setup.scene
+    nb = cfg.output.shell_bins
+    bin_deg = (np.arange(nb) + 0.5) * 360.0 / nb
+    attrs = {
+        "mill_speed_rpm": float(cfg.speed_rpm),
+        "lifter_count": int(cfg.mill.lifters.count),
+        "dimensions": int(sc.dims),
+        "dt_s": float(sc.dt),
+        "critical_speed_rpm": float(cfg.critical_speed_rpm),
+        "fraction_critical": float(cfg.fraction_critical),
+        "mill_diameter_m": float(cfg.mill.diameter_m),
+        "mill_length_m": float(cfg.mill.length_m),
+        "n_steps": 0,
+        "wall_time_s": 0.0,
+    }
+    if sc.dims == 2:
+        attrs["slice_scale"] = float(setup.force_scale)
+    with S.stage_writer(output, S.STAGE_SIMULATE, force=force, config_text=cfg.text,
+                        attrs=attrs, keep_partial=True) as f:
+        S.write_dataset(f, S.BALLS_RADIUS, sc.radius)
+        S.write_dataset(f, S.BALLS_MASS, sc.mass)
+        S.write_dataset(f, S.MIC_THETA, np.asarray(cfg.microphones.theta_deg, np.float64))
+        rec = H5Recorder(f, n_bins=nb, bin_deg=bin_deg, load_rate_hz=setup.load_rate_hz,
+                         t0_s=cfg.simulation.settle_s, n_balls=sc.n, dims=sc.dims,
+                         trajectories=trajectories)
+        summary = {}
+        try:
+            summary = run(cfg, rec, progress=progress, trajectories=trajectories, setup=setup)
+        finally:
+            eng = getattr(run, "last_engine", None)
+            if eng is not None:
+                f.attrs["n_steps"] = int(eng.g)
+            if summary:
+                f.attrs["wall_time_s"] = float(summary["wall_time_s"])
+                for k in ("mean_power_w", "mean_power_arm_w", "particle_steps_per_s"):
+                    f.attrs[k] = float(summary[k])
+    summary["output"] = str(output)
+    return summary

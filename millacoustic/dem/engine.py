@@ -1,0 +1,273 @@
+"""The Python driver of the DEM: a :class:`Scene` (what is simulated) and an :class:`Engine`
+(the state and the calls into :func:`~.step.advance`).
+
+No per-ball Python work happens per step: each call into the kernel advances many steps.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ParameterError, SimulationError
+from . import step as K
+from .cells import build_neighbours
+from .geometry import lab_angle, lifter_gap
+
+#: contact-history slots per ball (pairs stored on the lower index, plus walls)
+SLOTS = 24
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Everything the kernel needs besides the state. SI units throughout.
+
+    Attributes
+    ----------
+    radius, mass : (n,) float64 arrays
+        Ball radii (m) and masses (kg); moments of inertia are those of solid spheres.
+    R, length : float
+        Shell radius and inner length, m.
+    dims : int
+        2 (centres in the plane z = 0) or 3 (between the end walls z = 0 and z = length).
+    omega : float
+        Mill angular speed, rad/s, counter-clockwise.
+    gravity : (3,) tuple
+        m/s^2; the mill's is ``(0, -g, 0)``.
+    k_n, k_t, zeta_n, zeta_t, mu : float
+        Contact law (:mod:`.contact`).
+    clamp : bool
+        No attractive normal force.
+    dt : float
+        Time step, s.
+    lifters : tuple
+        ``(count, height_m, thickness_m, angle_deg, offset_deg)``.
+    n_bins : int
+        Mill-frame bins of the load field.
+    """
+
+    radius: np.ndarray
+    mass: np.ndarray
+    R: float
+    length: float
+    dims: int
+    omega: float
+    gravity: tuple
+    k_n: float
+    k_t: float
+    zeta_n: float
+    zeta_t: float
+    mu: float
+    clamp: bool
+    dt: float
+    lifters: tuple = (0, 0.05, 0.012, 90.0, 0.0)
+    n_bins: int = 72
+    skin: float = field(default=-1.0)
+
+    @property
+    def n(self) -> int:
+        return int(self.radius.shape[0])
+
+    @property
+    def inertia(self) -> np.ndarray:
+        return 0.4 * self.mass * self.radius**2
+
+    @property
+    def history(self) -> bool:
+        return self.mu > 0 and self.k_t > 0
+
+    def params(self) -> tuple[np.ndarray, np.ndarray]:
+        """The kernel's float and integer parameter vectors."""
+        P = np.zeros(K.N_P)
+        count, h, w, ang, off = self.lifters
+        P[K.K_N], P[K.K_T], P[K.ZETA_N], P[K.ZETA_T] = self.k_n, self.k_t, self.zeta_n, self.zeta_t
+        P[K.MU], P[K.CLAMP] = self.mu, 1.0 if self.clamp else 0.0
+        P[K.RADIUS], P[K.LENGTH], P[K.OMEGA] = self.R, self.length, self.omega
+        P[K.GX], P[K.GY], P[K.GZ] = self.gravity
+        P[K.DT] = self.dt
+        P[K.LIFT_H], P[K.LIFT_W] = h, w
+        P[K.LIFT_COS], P[K.LIFT_SIN] = math.cos(math.radians(ang)), math.sin(math.radians(ang))
+        P[K.LIFT_OFFSET] = math.radians(off)
+        P[K.SKIN] = self.skin_m
+        P[K.CELL] = 2.0 * float(self.radius.max()) + self.skin_m
+        IP = np.zeros(K.N_IP, np.int64)
+        IP[K.DIMS], IP[K.N_LIFT], IP[K.N_BINS] = self.dims, count, self.n_bins
+        IP[K.HISTORY] = 1 if self.history else 0
+        return P, IP
+
+    @property
+    def skin_m(self) -> float:
+        """Verlet skin, m: a fifth of the mean radius unless given."""
+        return self.skin if self.skin > 0 else 0.2 * float(self.radius.mean())
+
+    def lifter_gap_at(self, p: np.ndarray, r: float, t: float = 0.0) -> float:
+        """Smallest gap (m) between a ball at lab position ``p`` and any lifter at time t."""
+        count, h, w, ang, off = self.lifters
+        if count == 0:
+            return math.inf
+        phi = self.omega * t
+        xm = p[0] * math.cos(phi) + p[1] * math.sin(phi)
+        ym = -p[0] * math.sin(phi) + p[1] * math.cos(phi)
+        ca, sa = math.cos(math.radians(ang)), math.sin(math.radians(ang))
+        return min(
+            lifter_gap(xm, ym, r, self.R, math.radians(off) + k * 2 * math.pi / count, ca, sa,
+                       h, w)[0]
+            for k in range(count)
+        )
+
+
+class Engine:
+    """State of the charge and the loop over kernel calls.
+
+    Parameters
+    ----------
+    scene : Scene
+    pos : (n, 3) or (n, dims) array
+        Initial lab-frame positions, m.
+    vel, angvel : array, optional
+        Initial velocities (m/s) and angular velocities (rad/s); zero by default.
+    """
+
+    def __init__(self, scene: Scene, pos, vel=None, angvel=None):
+        n = scene.n
+        self.scene = scene
+        self.pos = _as3(pos, n, "pos")
+        self.vel = _as3(vel, n, "vel") if vel is not None else np.zeros((n, 3))
+        self.angvel = _as3(angvel, n, "angvel") if angvel is not None else np.zeros((n, 3))
+        if scene.dims == 2 and (np.any(self.pos[:, 2] != 0) or np.any(self.vel[:, 2] != 0)):
+            raise ParameterError("2D positions and velocities must have z = 0")
+        self.frc = np.zeros((n, 3))
+        self.trq = np.zeros((n, 3))
+        self.inertia = scene.inertia
+        self.P, self.IP = scene.params()
+        self.C = np.zeros(K.N_C, np.int64)
+        self.hid = np.full((2, n, SLOTS), np.iinfo(np.int64).min, np.int64)
+        self.hxi = np.zeros((2, n, SLOTS, 3))
+        self.hev = np.zeros((2, n, SLOTS, K.N_EV))
+        self.nsl = np.zeros((2, n), np.int64)
+        self.nbr_start = np.zeros(n + 1, np.int64)
+        self.nbr_list = np.zeros(max(64, 48 * n), np.int64)
+        self.pos_ref = self.pos.copy()
+        self._build()
+        cap = 8 * n + 4096
+        self._ev_f = np.zeros((cap, K.N_EV))
+        self._ev_i = np.zeros((cap, 2), np.int64)
+        self.events_f: list[np.ndarray] = []
+        self.events_i: list[np.ndarray] = []
+        self.g = 0  #: steps done; the state is at time g * dt
+        self._none = np.zeros(0, np.int64)
+        self._dummy1 = np.zeros(1)
+        self._dummy2 = np.zeros((1, scene.n_bins))
+        self._dummyc = np.zeros(1, np.int64)
+
+    @property
+    def t(self) -> float:
+        return self.g * self.scene.dt
+
+    def _build(self) -> None:
+        s = self.scene
+        P = self.P
+        m = build_neighbours(self.pos, s.radius, s.R, s.length, s.dims, P[K.CELL], P[K.SKIN],
+                             self.nbr_start, self.nbr_list)
+        if m < 0:
+            self.nbr_list = np.zeros(2 * -m, np.int64)
+            build_neighbours(self.pos, s.radius, s.R, s.length, s.dims, P[K.CELL], P[K.SKIN],
+                             self.nbr_start, self.nbr_list)
+        self.pos_ref[:] = self.pos
+
+    def _call(self, n_steps, rows, load, tq, arm, cnt) -> int:
+        done = K.advance(
+            self.pos, self.vel, self.angvel, self.frc, self.trq, self.scene.radius,
+            self.scene.mass, self.inertia, self.pos_ref, self.nbr_start, self.nbr_list,
+            self.hid, self.hxi, self.hev, self.nsl, self.P, self.IP, self.C, self.g, n_steps,
+            rows, load, tq, arm, cnt, self._ev_f, self._ev_i,
+        )
+        self.g += done
+        ne = int(self.C[K.C_EVENTS])
+        if ne:
+            self.events_f.append(self._ev_f[:ne].copy())
+            self.events_i.append(self._ev_i[:ne].copy())
+            self.C[K.C_EVENTS] = 0
+        err = int(self.C[K.C_ERROR])
+        if err != K.ERR_NONE:
+            self._raise(err)
+        return done
+
+    def _raise(self, err: int) -> None:
+        g, i = int(self.C[K.C_ERR_STEP]), int(self.C[K.C_ERR_BALL])
+        t = g * self.scene.dt
+        if err == K.ERR_NEIGHBOURS:
+            raise SimulationError(f"neighbour list overflow at step {g} (t = {t:.6g} s): "
+                                  f"{i} pairs; the charge is far too dense (blown up?)")
+        p = self.pos[i, : self.scene.dims].tolist()
+        what = "NaN or infinite state" if err == K.ERR_NAN else "left the drum"
+        raise SimulationError(
+            f"blow-up at step {g} (t = {t:.6g} s): ball {i} {what} (position {p} m, "
+            f"|v| = {float(np.linalg.norm(self.vel[i])):.4g} m/s); lower simulation.dt_s or "
+            "use 'auto', or check the contact stiffness"
+        )
+
+    def step(self, n_steps: int) -> None:
+        """Advance ``n_steps`` steps without recording the load field."""
+        left = int(n_steps)
+        while left > 0:
+            left -= self._call(left, self._none, self._dummy2, self._dummy1, self._dummy1,
+                               self._dummyc)
+
+    def record(self, rows: np.ndarray, n_rows: int) -> tuple[np.ndarray, ...]:
+        """Advance ``len(rows)`` steps; step ``s`` is accumulated into sample ``rows[s]``.
+
+        Returns
+        -------
+        load : (n_rows, n_bins) float64
+            Sum over the steps of each sample of the radial wall force per bin, N.
+        torque, arm : (n_rows,) float64
+            Sums of the contact torque and of the torque-arm estimate ``sum m_i g x_i``, N m.
+        count : (n_rows,) int64
+            Steps per sample.
+        """
+        rows = np.ascontiguousarray(rows, dtype=np.int64)
+        load = np.zeros((n_rows, self.scene.n_bins))
+        tq = np.zeros(n_rows)
+        arm = np.zeros(n_rows)
+        cnt = np.zeros(n_rows, np.int64)
+        s = 0
+        while s < rows.shape[0]:
+            s += self._call(rows.shape[0] - s, rows[s:], load, tq, arm, cnt)
+        return load, tq, arm, cnt
+
+    def take_events(self) -> tuple[np.ndarray, np.ndarray]:
+        """Finished wall events since the last call: ``(f (m, N_EV), i (m, 2))``."""
+        if not self.events_f:
+            return np.zeros((0, K.N_EV)), np.zeros((0, 2), np.int64)
+        f = np.concatenate(self.events_f)
+        i = np.concatenate(self.events_i)
+        self.events_f, self.events_i = [], []
+        return f, i
+
+    # ---- diagnostics used by tests and summaries
+    def kinetic_energy(self) -> float:
+        """Translational plus rotational kinetic energy, J (velocities at full steps)."""
+        s = self.scene
+        return float(0.5 * np.sum(s.mass[:, None] * self.vel**2)
+                     + 0.5 * np.sum(self.inertia[:, None] * self.angvel**2))
+
+    def potential_energy(self) -> float:
+        """Gravitational potential energy ``-sum m g . x``, J."""
+        return float(-np.sum(self.scene.mass[:, None] * self.pos * np.asarray(self.scene.gravity)))
+
+    def mill_frame_theta_deg(self) -> np.ndarray:
+        """Mill-frame angle of each ball centre, deg in [0, 360)."""
+        a = np.array([lab_angle(x, y) for x, y in self.pos[:, :2]])
+        return np.degrees(a - self.scene.omega * self.t) % 360.0
+
+
+def _as3(a, n: int, name: str) -> np.ndarray:
+    a = np.asarray(a, dtype=np.float64)
+    if a.ndim != 2 or a.shape[0] != n or a.shape[1] not in (2, 3):
+        raise ParameterError(f"{name} has shape {a.shape}; expected ({n}, 2) or ({n}, 3)")
+    out = np.zeros((n, 3))
+    out[:, : a.shape[1]] = a
+    return out

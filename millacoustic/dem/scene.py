@@ -1,0 +1,106 @@
+"""From a validated :class:`~millacoustic.config.Config` to a :class:`~.engine.Scene` and
+the initial positions.
+
+The load-field rate for ``output.load_rate_hz: auto`` is 2560 Hz (a tenth of the usual
+25.6 kHz acquisition rate, so that the synthesis resamples by an integer ratio) unless
+the shortest normal contact lasts less than 10 samples; then it is the first of 5120,
+12800, 25600, 51200, 128000, 256000 Hz ... (ratios to 25.6 kHz that are integers or
+their inverses) that gives 10 samples per contact.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import Config, slice_scale
+from ..errors import ConfigError
+from .engine import Scene
+from .placement import ball_radii, check_positions, random_positions
+from .timestep import ContactScales, choose_dt, contact_scales
+
+#: candidate load-field rates for ``auto``, Hz
+LOAD_RATES_HZ = (2560.0, 5120.0, 12800.0, 25600.0, 51200.0, 128000.0, 256000.0, 512000.0)
+#: samples per shortest contact that ``auto`` asks for
+SAMPLES_PER_CONTACT = 10
+
+
+@dataclass(frozen=True)
+class Setup:
+    """A scene with its initial state and the derived numbers the outputs report."""
+
+    scene: Scene
+    pos: np.ndarray  #: (n, 3) m
+    vel: np.ndarray  #: (n, 3) m/s
+    scales: ContactScales
+    load_rate_hz: float
+    force_scale: float  #: slice_scale in 2D, 1 in 3D
+
+
+def auto_load_rate(contact_time_s: float) -> float:
+    """The ``auto`` load-field rate in Hz for a shortest contact of ``contact_time_s``."""
+    need = SAMPLES_PER_CONTACT / contact_time_s
+    for fs in LOAD_RATES_HZ:
+        if fs >= need:
+            return fs
+    return LOAD_RATES_HZ[-1]
+
+
+def build(cfg: Config, rng: np.random.Generator) -> Setup:
+    """Sizes, positions, contact parameters, time step and rates for ``cfg``.
+
+    Raises
+    ------
+    ConfigError
+        Positions outside the drum, in a lifter or overlapping; a filling that does not fit.
+    ParameterError
+        An unstable explicit ``dt_s``; a load rate above ``1 / dt``.
+    """
+    src = cfg.source
+    m, ch, co, sim = cfg.mill, cfg.charge, cfg.contact, cfg.simulation
+    dims = sim.dimensions
+    n = cfg.ball_count
+    R = m.radius_m
+    radius = ball_radii(n, ch.ball_diameter_m, ch.ball_diameter_spread, rng)
+    mass = ch.ball_density_kg_m3 * 4.0 / 3.0 * math.pi * radius**3  # spheres, also in 2D
+    scales = contact_scales(co.normal_stiffness_n_m, co.tangential_stiffness_n_m,
+                            co.normal_damping_ratio, co.tangential_damping_ratio,
+                            float(mass.min()), co.friction)
+    dt = choose_dt(scales, sim.dt_s, sim.dt_fraction)
+    lf = m.lifters
+    scene = Scene(
+        radius=radius, mass=mass, R=R, length=m.length_m, dims=dims, omega=cfg.omega_rad_s,
+        gravity=(0.0, -m.gravity_m_s2, 0.0), k_n=co.normal_stiffness_n_m,
+        k_t=co.tangential_stiffness_n_m, zeta_n=co.normal_damping_ratio,
+        zeta_t=co.tangential_damping_ratio, mu=co.friction, clamp=co.clamp_normal_force, dt=dt,
+        lifters=(lf.count, lf.height_m, lf.thickness_m, lf.angle_deg, lf.offset_deg),
+        n_bins=cfg.output.shell_bins,
+    )
+    if ch.positions_m is not None:
+        pos = np.zeros((n, 3))
+        pos[:, :dims] = np.asarray(ch.positions_m, dtype=np.float64)
+        check_positions(pos, radius, R, m.length_m, dims,
+                        lambda i: scene.lifter_gap_at(pos[i], radius[i]), source=src)
+        vel = np.zeros((n, 3))
+        if ch.velocities_m_s is not None:
+            vel[:, :dims] = np.asarray(ch.velocities_m_s, dtype=np.float64)
+    else:
+        rmax = float(radius.max())
+        h = lf.height_m if lf.count > 0 else 0.0
+        free = R - h - rmax - 0.1 * rmax
+        if free <= rmax:
+            raise ConfigError(f"{src}: no room for balls inside the lifters "
+                              f"(mill.lifters.height_m = {lf.height_m})")
+        pos = random_positions(radius, R, m.length_m, dims, free, rng, source=src)
+        vel = np.zeros((n, 3))
+    fs = cfg.output.load_rate_hz
+    fs = auto_load_rate(scales.contact_time_s) if fs == "auto" else float(fs)
+    if fs * dt > 1.0:
+        raise ConfigError(f"{src}: output.load_rate_hz = {fs:g} exceeds 1 / dt = "
+                          f"{1 / dt:.6g} Hz; allowed (0, {1 / dt:.6g}]")
+    scale = 1.0
+    if dims == 2:
+        scale = slice_scale(cfg, n, float(np.mean(4.0 / 3.0 * math.pi * radius**3)))
+    return Setup(scene, pos, vel, scales, fs, scale)

@@ -1,0 +1,381 @@
+"""The time-step kernel: many velocity-Verlet steps of the whole charge in one call.
+
+Integrator (per step of ``dt``): half kick ``v += dt/2 F/m``, ``w += dt/2 T/I``; drift
+``x += dt v``; forces at the new positions with the half-step velocities (dashpots and
+tangential springs use them); half kick. Walls rotate at ``omega``: the shell and lifters
+are evaluated at the rotation angle ``omega t`` of the new time, and the wall velocity at a
+contact point ``c`` is ``omega x c``.
+
+Contact history lives in per-ball slot arrays, double-buffered (``cur`` and ``1 - cur``):
+slot ``s`` of ball ``i`` holds the partner id (``j > i`` for a ball pair, stored on the
+lower index; negative for walls: :data:`WALL_SHELL`, :data:`WALL_END0`, :data:`WALL_END1`,
+``WALL_LIFTER0 - k`` for lifter ``k``), the tangential spring and, for walls, the running
+event record (first touch, last touch, impulse, peak force, its time and mill-frame
+angle, approach speed). Pair history is kept only when friction is on (``mu > 0`` and
+``k_t > 0``); wall slots are always kept because they carry the events.
+
+Outputs are accumulated per load sample into the accumulator row that the caller gives
+for each step: the radial force per mill-frame bin, the contact
+torque, the torque-arm estimate and the number of steps, so that the caller can form box
+averages over each sample interval.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+
+from .._numba import njit_opts
+from .cells import build_neighbours, needs_rebuild
+from .contact import contact_force
+from .geometry import end_wall_gap, lab_angle, lifter_gap, shell_gap
+
+# ---- indices into the float parameter vector P
+K_N, K_T, ZETA_N, ZETA_T, MU, CLAMP = 0, 1, 2, 3, 4, 5
+RADIUS, LENGTH, OMEGA, GX, GY, GZ, DT = 6, 7, 8, 9, 10, 11, 12
+LIFT_H, LIFT_W, LIFT_COS, LIFT_SIN, LIFT_OFFSET = 13, 14, 15, 16, 17
+SKIN, CELL = 18, 19
+N_P = 20
+# ---- indices into the integer parameter vector IP
+DIMS, N_LIFT, N_BINS, HISTORY = 0, 1, 2, 3
+N_IP = 4
+# ---- indices into the counter vector C (in/out)
+C_EVENTS, C_REBUILDS, C_CUR, C_ERROR, C_ERR_STEP, C_ERR_BALL, C_NBR, C_OVERFLOW = range(8)
+N_C = 8
+# error codes
+ERR_NONE, ERR_NAN, ERR_ESCAPED, ERR_NEIGHBOURS = 0, 1, 2, 3
+# wall ids
+WALL_SHELL, WALL_END0, WALL_END1, WALL_LIFTER0 = -1, -2, -3, -10
+# event record fields (hist_ev last axis) and output event fields (ev_f columns)
+EV_T_START, EV_T_LAST, EV_IMPULSE, EV_PEAK, EV_T_PEAK, EV_THETA, EV_VN0 = range(7)
+N_EV = 7
+TWO_PI = 2.0 * math.pi
+
+
+@numba.njit(**njit_opts)
+def wall_kind(wid):
+    """Event kind (1 shell, 2 lifter, 3 end wall) of a wall id."""
+    if wid == WALL_SHELL:
+        return 1
+    if wid <= WALL_LIFTER0:
+        return 2
+    return 3
+
+
+@numba.njit(**njit_opts)
+def _find(ids, nslot, key):
+    for s in range(nslot):
+        if ids[s] == key:
+            return s
+    return -1
+
+
+@numba.njit(**njit_opts)
+def _wall_contact(i, wid, gap, n0, n1, n2, c0, c1, c2, pos, vel, angvel, radius, mass, frc,
+                  trq, P, t, phi, hid, hxi, hev, nsl, old, new, ev_open, acc_row, load_acc,
+                  tq_acc, n_bins, with_load):
+    """Force of one wall on ball ``i``; bookkeeping of history, events, load and torque."""
+    r = radius[i]
+    om = P[OMEGA]
+    # contact-point velocity of the ball relative to the wall (omega x c)
+    w0, w1, w2 = angvel[i, 0], angvel[i, 1], angvel[i, 2]
+    v0 = vel[i, 0] - r * (w1 * n2 - w2 * n1) + om * c1
+    v1 = vel[i, 1] - r * (w2 * n0 - w0 * n2) - om * c0
+    v2 = vel[i, 2] - r * (w0 * n1 - w1 * n0)
+    so = _find(hid[old, i], nsl[old, i], wid)
+    if so >= 0:
+        xi0, xi1, xi2 = hxi[old, i, so, 0], hxi[old, i, so, 1], hxi[old, i, so, 2]
+    else:
+        xi0 = xi1 = xi2 = 0.0
+    delta = -gap
+    fn, f0, f1, f2, x0, x1, x2 = contact_force(
+        delta, n0, n1, n2, v0, v1, v2, xi0, xi1, xi2, P[K_N], P[K_T], P[ZETA_N], P[ZETA_T],
+        P[MU], mass[i], P[CLAMP] > 0.5, P[DT])
+    F0 = fn * n0 + f0
+    F1 = fn * n1 + f1
+    F2 = fn * n2 + f2
+    frc[i, 0] += F0
+    frc[i, 1] += F1
+    frc[i, 2] += F2
+    # torque (-r n) x f_t
+    trq[i, 0] += -r * (n1 * f2 - n2 * f1)
+    trq[i, 1] += -r * (n2 * f0 - n0 * f2)
+    trq[i, 2] += -r * (n0 * f1 - n1 * f0)
+    theta = (lab_angle(c0, c1) - phi) % TWO_PI
+    # history slot (with the event record)
+    sn = nsl[new, i]
+    if sn < hid.shape[2]:
+        hid[new, i, sn] = wid
+        hxi[new, i, sn, 0] = x0
+        hxi[new, i, sn, 1] = x1
+        hxi[new, i, sn, 2] = x2
+        if so >= 0:
+            for q in range(N_EV):
+                hev[new, i, sn, q] = hev[old, i, so, q]
+        else:
+            vn = v0 * n0 + v1 * n1 + v2 * n2
+            hev[new, i, sn, EV_T_START] = t
+            hev[new, i, sn, EV_IMPULSE] = 0.0
+            hev[new, i, sn, EV_PEAK] = -1.0
+            hev[new, i, sn, EV_VN0] = -vn
+        hev[new, i, sn, EV_T_LAST] = t
+        hev[new, i, sn, EV_IMPULSE] += fn * P[DT]
+        if fn > hev[new, i, sn, EV_PEAK]:
+            hev[new, i, sn, EV_PEAK] = fn
+            hev[new, i, sn, EV_T_PEAK] = t
+            hev[new, i, sn, EV_THETA] = theta
+        nsl[new, i] = sn + 1
+    else:
+        ev_open[0] += 1  # slot overflow: this contact has no history this step
+    if acc_row >= 0:
+        # resisting torque of the charge: (c x F_ball)_z
+        tq_acc[acc_row] += c0 * F1 - c1 * F0
+        if with_load:
+            rc = math.sqrt(c0 * c0 + c1 * c1)
+            fr = -(F0 * c0 + F1 * c1) / rc
+            b = int(theta / TWO_PI * n_bins)
+            if b >= n_bins:
+                b = n_bins - 1
+            load_acc[acc_row, b] += fr
+
+
+@numba.njit(**njit_opts)
+def advance(pos, vel, angvel, frc, trq, radius, mass, inertia, pos_ref, nbr_start, nbr_list,
+            hid, hxi, hev, nsl, P, IP, C, g0, n_steps, rows, load_acc, tq_acc, arm_acc,
+            cnt, ev_f, ev_i):
+    """Advance the charge by up to ``n_steps`` steps (a wrapper-free kernel; see the module).
+
+    Parameters
+    ----------
+    pos, vel, angvel, frc, trq : (n, 3) float64 arrays
+        State, updated in place: position (m), velocity (m/s), angular velocity (rad/s),
+        and the force (N) and torque (N m) of the last step.
+    radius, mass, inertia : (n,) float64 arrays
+        m, kg, kg m^2.
+    pos_ref : (n, 3) float64 array
+        Positions at the last neighbour-list build.
+    nbr_start, nbr_list : int64 arrays
+        Half neighbour list (:func:`~.cells.build_neighbours`).
+    hid, hxi, hev, nsl : arrays
+        Contact-history slots ``(2, n, S)``, ``(2, n, S, 3)``, ``(2, n, S, N_EV)``, ``(2, n)``.
+    P, IP : float64 and int64 arrays
+        Parameters (indices at the top of this module).
+    C : int64 array
+        Counters (in/out).
+    g0 : int
+        Steps done before this call; step ``g`` ends at time ``g dt``.
+    n_steps : int
+        Steps to do.
+    rows : (n_steps,) int64 array, or empty
+        Accumulator row of each step (-1: not recorded); empty: nothing recorded.
+    load_acc : (n_rows, n_bins) float64; tq_acc, arm_acc : (n_rows,) float64; cnt : (n_rows,) int64
+        Accumulators (sums over the steps of each sample).
+    ev_f : (cap, N_EV) float64; ev_i : (cap, 2) int64
+        Finished events (t_start, duration, impulse, peak, t_peak, theta, vn0) and
+        (ball, kind), appended from ``C[C_EVENTS]``.
+
+    Returns
+    -------
+    int
+        Steps done: ``n_steps``, fewer when the event buffer is nearly full or on an error
+        (``C[C_ERROR]``, ``C[C_ERR_STEP]``, ``C[C_ERR_BALL]``).
+    """
+    n = pos.shape[0]
+    dt = P[DT]
+    R = P[RADIUS]
+    L = P[LENGTH]
+    om = P[OMEGA]
+    dims = IP[DIMS]
+    n_lift = IP[N_LIFT]
+    n_bins = IP[N_BINS]
+    history = IP[HISTORY] > 0
+    pitch = TWO_PI / n_lift if n_lift > 0 else 0.0
+    reach = R - P[LIFT_H] - 2.0 * P[LIFT_W]  # balls beyond rho > reach - r may touch a lifter
+    S = hid.shape[2]
+    cap = ev_f.shape[0]
+    gx, gy, gz = P[GX], P[GY], P[GZ]
+    ev_open = C[C_OVERFLOW:C_OVERFLOW + 1]
+    for step in range(n_steps):
+        g = g0 + step + 1
+        t = g * dt
+        phi = om * t
+        cphi = math.cos(phi)
+        sphi = math.sin(phi)
+        row = rows[step] if rows.shape[0] > 0 else -1
+        # ---- half kick and drift
+        for i in range(n):
+            im = 1.0 / mass[i]
+            iI = 1.0 / inertia[i]
+            for d in range(3):
+                vel[i, d] += 0.5 * dt * frc[i, d] * im
+                angvel[i, d] += 0.5 * dt * trq[i, d] * iI
+                pos[i, d] += dt * vel[i, d]
+        if needs_rebuild(pos, pos_ref, P[SKIN]):
+            m = build_neighbours(pos, radius, R, L, dims, P[CELL], P[SKIN], nbr_start, nbr_list)
+            C[C_REBUILDS] += 1
+            C[C_NBR] = m
+            if m < 0:
+                C[C_ERROR] = ERR_NEIGHBOURS
+                C[C_ERR_STEP] = g
+                C[C_ERR_BALL] = -m
+                return step
+            pos_ref[:, :] = pos
+        old = C[C_CUR]
+        new = 1 - old
+        # ---- forces
+        for i in range(n):
+            frc[i, 0] = mass[i] * gx
+            frc[i, 1] = mass[i] * gy
+            frc[i, 2] = mass[i] * gz
+            trq[i, 0] = 0.0
+            trq[i, 1] = 0.0
+            trq[i, 2] = 0.0
+        for i in range(n):
+            nsl[new, i] = 0
+        for i in range(n):
+            xi_ = pos[i, 0]
+            yi_ = pos[i, 1]
+            zi_ = pos[i, 2]
+            ri = radius[i]
+            mi = mass[i]
+            # -- ball pairs (j > i)
+            for q in range(nbr_start[i], nbr_start[i + 1]):
+                j = nbr_list[q]
+                d0 = xi_ - pos[j, 0]
+                d1 = yi_ - pos[j, 1]
+                d2 = zi_ - pos[j, 2]
+                dist2 = d0 * d0 + d1 * d1 + d2 * d2
+                rs = ri + radius[j]
+                if dist2 >= rs * rs:
+                    continue
+                dist = math.sqrt(dist2)
+                n0 = d0 / dist
+                n1 = d1 / dist
+                n2 = d2 / dist
+                rj = radius[j]
+                # contact-point velocities: v + w x (-r_i n) for i, v + w x (r_j n) for j
+                wi0, wi1, wi2 = angvel[i, 0], angvel[i, 1], angvel[i, 2]
+                wj0, wj1, wj2 = angvel[j, 0], angvel[j, 1], angvel[j, 2]
+                a0 = ri * wi0 + rj * wj0
+                a1 = ri * wi1 + rj * wj1
+                a2 = ri * wi2 + rj * wj2
+                v0 = vel[i, 0] - vel[j, 0] - (a1 * n2 - a2 * n1)
+                v1 = vel[i, 1] - vel[j, 1] - (a2 * n0 - a0 * n2)
+                v2 = vel[i, 2] - vel[j, 2] - (a0 * n1 - a1 * n0)
+                so = -1
+                if history:
+                    so = _find(hid[old, i], nsl[old, i], j)
+                if so >= 0:
+                    xs0, xs1, xs2 = hxi[old, i, so, 0], hxi[old, i, so, 1], hxi[old, i, so, 2]
+                else:
+                    xs0 = xs1 = xs2 = 0.0
+                mj = mass[j]
+                fn, f0, f1, f2, x0, x1, x2 = contact_force(
+                    rs - dist, n0, n1, n2, v0, v1, v2, xs0, xs1, xs2, P[K_N], P[K_T],
+                    P[ZETA_N], P[ZETA_T], P[MU], mi * mj / (mi + mj), P[CLAMP] > 0.5, dt)
+                F0 = fn * n0 + f0
+                F1 = fn * n1 + f1
+                F2 = fn * n2 + f2
+                frc[i, 0] += F0
+                frc[i, 1] += F1
+                frc[i, 2] += F2
+                frc[j, 0] -= F0
+                frc[j, 1] -= F1
+                frc[j, 2] -= F2
+                c0 = n1 * f2 - n2 * f1
+                c1 = n2 * f0 - n0 * f2
+                c2 = n0 * f1 - n1 * f0
+                trq[i, 0] -= ri * c0
+                trq[i, 1] -= ri * c1
+                trq[i, 2] -= ri * c2
+                trq[j, 0] -= rj * c0
+                trq[j, 1] -= rj * c1
+                trq[j, 2] -= rj * c2
+                if history:
+                    sn = nsl[new, i]
+                    if sn < S:
+                        hid[new, i, sn] = j
+                        hxi[new, i, sn, 0] = x0
+                        hxi[new, i, sn, 1] = x1
+                        hxi[new, i, sn, 2] = x2
+                        nsl[new, i] = sn + 1
+                    else:
+                        ev_open[0] += 1
+            # -- shell
+            gap, n0, n1, c0, c1 = shell_gap(xi_, yi_, ri, R)
+            if gap < 0.0:
+                _wall_contact(i, WALL_SHELL, gap, n0, n1, 0.0, c0, c1, zi_, pos, vel, angvel,
+                              radius, mass, frc, trq, P, t, phi, hid, hxi, hev, nsl, old, new,
+                              ev_open, row, load_acc, tq_acc, n_bins, True)
+            # -- lifters near the ball's mill-frame angle
+            if n_lift > 0 and xi_ * xi_ + yi_ * yi_ > (reach - ri) * (reach - ri):
+                xm = xi_ * cphi + yi_ * sphi
+                ym = -xi_ * sphi + yi_ * cphi
+                th = lab_angle(xm, ym)
+                k0 = int(math.floor((th - P[LIFT_OFFSET]) / pitch + 0.5))
+                lo, hi = (k0 - 1, k0 + 2) if n_lift > 3 else (0, n_lift)
+                for kk in range(lo, hi):
+                    k = kk % n_lift
+                    gap, m0, m1, e0, e1 = lifter_gap(xm, ym, ri, R, P[LIFT_OFFSET] + k * pitch,
+                                                     P[LIFT_COS], P[LIFT_SIN], P[LIFT_H],
+                                                     P[LIFT_W])
+                    if gap < 0.0:
+                        n0 = m0 * cphi - m1 * sphi
+                        n1 = m0 * sphi + m1 * cphi
+                        c0 = e0 * cphi - e1 * sphi
+                        c1 = e0 * sphi + e1 * cphi
+                        _wall_contact(i, WALL_LIFTER0 - k, gap, n0, n1, 0.0, c0, c1, zi_, pos,
+                                      vel, angvel, radius, mass, frc, trq, P, t, phi, hid, hxi,
+                                      hev, nsl, old, new, ev_open, row, load_acc, tq_acc,
+                                      n_bins, True)
+            # -- end walls (3D)
+            if dims == 3:
+                for which in range(2):
+                    gap, n2, c2 = end_wall_gap(zi_, ri, L, which)
+                    if gap < 0.0:
+                        _wall_contact(i, WALL_END0 - which, gap, 0.0, 0.0, n2, xi_, yi_, c2, pos,
+                                      vel, angvel, radius, mass, frc, trq, P, t, phi, hid, hxi,
+                                      hev, nsl, old, new, ev_open, row, load_acc, tq_acc,
+                                      n_bins, False)
+            # -- wall contacts of ball i that ended this step become events
+            for so in range(nsl[old, i]):
+                wid = hid[old, i, so]
+                if wid >= 0 or _find(hid[new, i], nsl[new, i], wid) >= 0:
+                    continue
+                e = C[C_EVENTS]
+                if e < cap:
+                    for q in range(N_EV):
+                        ev_f[e, q] = hev[old, i, so, q]
+                    ev_f[e, EV_T_LAST] = hev[old, i, so, EV_T_LAST] - hev[old, i, so,
+                                                                        EV_T_START] + dt
+                    ev_i[e, 0] = i
+                    ev_i[e, 1] = wall_kind(wid)
+                    C[C_EVENTS] = e + 1
+        C[C_CUR] = new
+        # ---- half kick, checks, torque arm
+        arm = 0.0
+        for i in range(n):
+            im = 1.0 / mass[i]
+            iI = 1.0 / inertia[i]
+            for d in range(3):
+                vel[i, d] += 0.5 * dt * frc[i, d] * im
+                angvel[i, d] += 0.5 * dt * trq[i, d] * iI
+            arm -= mass[i] * (pos[i, 0] * gy - pos[i, 1] * gx)
+            rho2 = pos[i, 0] * pos[i, 0] + pos[i, 1] * pos[i, 1]
+            bad = ERR_NONE
+            if not (math.isfinite(rho2) and math.isfinite(vel[i, 0] + vel[i, 1] + vel[i, 2])):
+                bad = ERR_NAN
+            elif rho2 > R * R or (dims == 3 and (pos[i, 2] < 0.0 or pos[i, 2] > L)):
+                bad = ERR_ESCAPED
+            if bad != ERR_NONE:
+                C[C_ERROR] = bad
+                C[C_ERR_STEP] = g
+                C[C_ERR_BALL] = i
+                return step + 1
+        if row >= 0:
+            arm_acc[row] += arm
+            cnt[row] += 1
+        if C[C_EVENTS] > cap - 4 * n - 16:
+            return step + 1
+    return n_steps
