@@ -103,7 +103,7 @@ SPEC: dict[str, dict[str, Key]] = {
         "duration_s": Key(float, _REQ, 0.0, 1e5, lo_open=True),
         "settle_s": Key(float, 5.0, 0.0, 1e5),
         "dt_s": Key(float, "auto", 0.0, 1.0, lo_open=True, auto=True),
-        "dt_fraction": Key(float, 0.02, 0.0, 0.2, lo_open=True,
+        "dt_fraction": Key(float, 0.01, 0.0, 0.2, lo_open=True,
                            help="auto dt as a fraction of the shortest contact period"),
         "seed": Key(int, 0, 0, 2**63 - 1),
     },

@@ -4,6 +4,9 @@ Linear spring-dashpot normal force (Hosseini et al. 2011, Eq. 4) and a Cundall-S
 tangential spring with history and a Coulomb limit. A wall is a partner of infinite mass,
 so ``m_eff = m`` for walls and ``m1 m2 / (m1 + m2)`` for pairs.
 
+The normal dashpot is weighted at the first and last step of a contact by the fraction
+of the step spent in contact (see :func:`contact_force`).
+
 Conventions: ``n`` is the unit normal pointing from the partner (or wall) towards the
 ball, ``delta > 0`` the overlap in m, ``v`` the velocity of the ball's contact point
 relative to the partner's (m/s). The returned force acts on the ball; the partner gets
@@ -60,7 +63,15 @@ def contact_force(delta, n0, n1, n2, v0, v1, v2, xi0, xi1, xi2, k_n, k_t, zeta_n
     """
     vn = v0 * n0 + v1 * n1 + v2 * n2
     c_n = 2.0 * zeta_n * math.sqrt(k_n * m_eff)
-    fn = k_n * delta - c_n * vn
+    # The dashpot acts over the part of the kick interval [t - dt/2, t + dt/2] spent in
+    # contact, ~ delta / (|vn| dt) + 1/2 (onset and release fall between steps); 1 for
+    # sustained contacts. This removes the O(dt) restitution error of a dashpot switched
+    # on for a whole step (docs/dem.md).
+    avn = abs(vn) * dt
+    w = 1.0
+    if avn > 0.0:
+        w = min(1.0, delta / avn + 0.5)
+    fn = k_n * delta - w * c_n * vn
     if clamp and fn < 0.0:
         fn = 0.0
     if k_t <= 0.0 or mu <= 0.0:

@@ -10,7 +10,8 @@ considered, for the lightest ball of the charge (mass ``m``):
   ``m_t = (2/7) m_eff`` for solid spheres (``I = 2/5 m r^2``), so
   ``w_t = sqrt(3.5 k_t / m_eff)``.
 
-``dt_s: auto`` is ``dt_fraction`` (default 0.02; see docs/dem.md) of the shortest period.
+``dt_s: auto`` is ``dt_fraction`` (default 0.01; see docs/dem.md) of the shortest period
+(:attr:`ContactScales.shortest_period_s`, which also accounts for strong normal damping).
 
 An explicit ``dt`` is refused when it exceeds the stability limit of the velocity-Verlet
 step of a damped oscillator with explicit (lagged-velocity) damping,
@@ -36,7 +37,14 @@ class ContactScales:
 
     @property
     def shortest_period_s(self) -> float:
-        return 2.0 * math.pi / max(self.omega.values())
+        """``2 pi / w`` of the fastest mode; for a normal mode with ``zeta_n > 1/2`` the
+        dashpot time ``m_eff / c = 1 / (2 zeta w)`` is shorter than ``1 / w`` and
+        replaces it (``w -> 2 zeta_n w``), so that overdamped contacts stay accurate."""
+        w = max(
+            v * (max(1.0, 2.0 * self.zeta[k]) if k.startswith("normal") else 1.0)
+            for k, v in self.omega.items()
+        )
+        return 2.0 * math.pi / w
 
     @property
     def stable_dt_s(self) -> float:
