@@ -138,7 +138,8 @@ class Engine:
         self.angvel = _as3(angvel, n, "angvel") if angvel is not None else np.zeros((n, 3))
         if scene.dims == 2 and (np.any(self.pos[:, 2] != 0) or np.any(self.vel[:, 2] != 0)):
             raise ParameterError("2D positions and velocities must have z = 0")
-        self.frc = np.zeros((n, 3))
+        # forces at t = 0: gravity (the start is free of overlaps; contacts act from step 1)
+        self.frc = scene.mass[:, None] * np.asarray(scene.gravity, dtype=np.float64)[None, :]
         self.trq = np.zeros((n, 3))
         self.inertia = scene.inertia
         self.P, self.IP = scene.params()
