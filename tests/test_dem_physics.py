@@ -46,9 +46,7 @@ def test_elastic_runs_conserve_energy(rng, dims):
     pos = np.zeros((n, 3))
     pos[:, :2] = p
     if dims == 3:
-        pos[:, 2] = rng.uniform(R_BALL, sc.length - R_BALL, n)
-        # keep 3D balls apart in z too
-        pos[:, 2] = sc.length / 2
+        pos[:, 2] = rng.uniform(R_BALL, sc.length - R_BALL, n)  # apart in (x, y) already
     vel = np.zeros((n, 3))
     vel[:, :2] = rng.normal(0, 0.5, (n, 2))
     if dims == 3:

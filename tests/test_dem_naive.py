@@ -1,0 +1,51 @@
+"""The numba step agrees with the plain-numpy twin (tests/naive_dem.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from dem_helpers import scene
+from naive_dem import step as naive_step
+from numpy.testing import assert_allclose
+
+from millacoustic.dem.engine import Engine
+from millacoustic.dem.placement import random_positions
+from millacoustic.dem.step import WALL_LIFTER0
+
+
+def _history(eng):
+    cur = int(eng.C[2])
+    h = {}
+    for i in range(eng.scene.n):
+        for s in range(eng.nsl[cur, i]):
+            h[(i, int(eng.hid[cur, i, s]))] = eng.hxi[cur, i, s].copy()
+    return h
+
+
+@pytest.mark.parametrize("dims", [2, 3])
+@pytest.mark.parametrize("clamp", [True, False])
+def test_numba_step_matches_numpy_twin(rng, dims, clamp):
+    n = 40
+    sc = scene(n, dt=5e-5, mu=0.5, dims=dims, clamp=clamp, omega=2.5,
+               gravity=(0.0, -9.81, 0.0), R=0.3, length=0.15,
+               lifters=(8, 0.04, 0.012, 75.0, 10.0))
+    # a loose bed in the bottom of the drum, shaken, and left to collide for a while
+    pos = random_positions(sc.radius, sc.R, sc.length, dims, sc.R - 0.04 - 0.03, rng)
+    vel = rng.normal(0, 0.3, (n, 3))
+    if dims == 2:
+        vel[:, 2] = 0
+    eng = Engine(sc, pos, vel=vel)
+    eng.step(8000)
+    hist = _history(eng)
+    # pair, shell and lifter contacts with history are all exercised
+    assert any(k[1] >= 0 for k in hist) and any(k[1] == -1 for k in hist)
+    assert any(k[1] <= WALL_LIFTER0 for k in hist) or dims == 3
+    state = [a.copy() for a in (eng.pos, eng.vel, eng.angvel, eng.frc, eng.trq)]
+    g = eng.g
+    for _ in range(3):
+        state = list(naive_step(sc, *state, hist, g))
+        hist = state.pop()
+        g += 1
+    eng.step(3)
+    for got, want in zip((eng.pos, eng.vel, eng.angvel, eng.frc, eng.trq), state):
+        assert_allclose(got, want, rtol=1e-9, atol=1e-12)
