@@ -287,7 +287,10 @@ def _check_value(source: str, where: str, key: Key, value: Any) -> Any:
     if key.auto and isinstance(value, str):
         if value.strip().lower() == "auto":
             return "auto"
-        raise ConfigError(f"{loc} = {value!r}; expected a number or 'auto'")
+        try:  # PyYAML reads 1e-4 (no dot) as a string
+            value = float(value)
+        except ValueError:
+            raise ConfigError(f"{loc} = {value!r}; expected a number or 'auto'") from None
     t = key.type
     if t is bool:
         if not isinstance(value, bool):

@@ -90,6 +90,11 @@ class Scene:
         P[K.LIFT_H], P[K.LIFT_W] = h, w
         P[K.LIFT_COS], P[K.LIFT_SIN] = math.cos(math.radians(ang)), math.sin(math.radians(ang))
         P[K.LIFT_OFFSET] = math.radians(off)
+        # angular half-width (rad) of a bar seen from the axis, with a 25 % margin; the
+        # kernel adds the ball's own angular radius and skips lifters further away
+        inner = self.R - h - 2.0 * w
+        lean = h * abs(math.cos(math.radians(ang))) / math.sin(math.radians(ang))
+        P[K.LIFT_REACH] = 1.25 * (w + lean) / max(inner, 1e-9)
         P[K.SKIN] = self.skin_m
         P[K.CELL] = 2.0 * float(self.radius.max()) + self.skin_m
         IP = np.zeros(K.N_IP, np.int64)
@@ -99,8 +104,14 @@ class Scene:
 
     @property
     def skin_m(self) -> float:
-        """Verlet skin, m: a fifth of the mean radius unless given."""
-        return self.skin if self.skin > 0 else 0.2 * float(self.radius.mean())
+        """Verlet skin, m: 0.4 of the mean radius unless given."""
+        return self.skin if self.skin > 0 else 0.4 * float(self.radius.mean())
+
+    def lifter_sincos(self) -> np.ndarray:
+        """(count, 2): sine and cosine of each lifter's mill-frame angle."""
+        count, _, _, _, off = self.lifters
+        th = np.radians(off) + 2 * np.pi * np.arange(count) / max(count, 1)
+        return np.ascontiguousarray(np.stack([np.sin(th), np.cos(th)], axis=1).reshape(-1, 2))
 
     def lifter_gap_at(self, p: np.ndarray, r: float, t: float = 0.0) -> float:
         """Smallest gap (m) between a ball at lab position ``p`` and any lifter at time t."""
@@ -111,11 +122,8 @@ class Scene:
         xm = p[0] * math.cos(phi) + p[1] * math.sin(phi)
         ym = -p[0] * math.sin(phi) + p[1] * math.cos(phi)
         ca, sa = math.cos(math.radians(ang)), math.sin(math.radians(ang))
-        return min(
-            lifter_gap(xm, ym, r, self.R, math.radians(off) + k * 2 * math.pi / count, ca, sa,
-                       h, w)[0]
-            for k in range(count)
-        )
+        return min(lifter_gap(xm, ym, r, self.R, s, c, ca, sa, h, w)[0]
+                   for s, c in self.lifter_sincos())
 
 
 class Engine:
@@ -142,6 +150,9 @@ class Engine:
         self.frc = scene.mass[:, None] * np.asarray(scene.gravity, dtype=np.float64)[None, :]
         self.trq = np.zeros((n, 3))
         self.inertia = scene.inertia
+        self.inv_mass = 1.0 / scene.mass
+        self.inv_inertia = 1.0 / self.inertia
+        self.lift_sc = scene.lifter_sincos()
         self.P, self.IP = scene.params()
         self.C = np.zeros(K.N_C, np.int64)
         self.hid = np.full((2, n, SLOTS), np.iinfo(np.int64).min, np.int64)
@@ -181,7 +192,7 @@ class Engine:
     def _call(self, n_steps, rows, load, tq, arm, cnt) -> int:
         done = K.advance(
             self.pos, self.vel, self.angvel, self.frc, self.trq, self.scene.radius,
-            self.scene.mass, self.inertia, self.pos_ref, self.nbr_start, self.nbr_list,
+            self.scene.mass, self.inv_mass, self.inv_inertia, self.lift_sc, self.pos_ref, self.nbr_start, self.nbr_list,
             self.hid, self.hxi, self.hev, self.nsl, self.P, self.IP, self.C, self.g, n_steps,
             rows, load, tq, arm, cnt, self._ev_f, self._ev_i,
         )

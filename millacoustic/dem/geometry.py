@@ -51,7 +51,7 @@ def shell_gap(x, y, r, R):
 
 
 @numba.njit(**njit_opts)
-def lifter_gap(x, y, r, R, theta_k, cos_a, sin_a, height, thickness):
+def lifter_gap(x, y, r, R, st, ct, cos_a, sin_a, height, thickness):
     """Gap between a ball and lifter bar ``k`` in the frame where the bar is at ``theta_k``.
 
     Parameters
@@ -62,8 +62,8 @@ def lifter_gap(x, y, r, R, theta_k, cos_a, sin_a, height, thickness):
         Ball radius (m).
     R : float
         Shell radius (m).
-    theta_k : float
-        Mill-frame angle of the lifter foot (rad).
+    st, ct : float
+        Sine and cosine of the mill-frame angle of the lifter foot.
     cos_a, sin_a : float
         Cosine and sine of the face angle to the tangent.
     height, thickness : float
@@ -74,8 +74,6 @@ def lifter_gap(x, y, r, R, theta_k, cos_a, sin_a, height, thickness):
     gap, n0, n1, c0, c1 : float
         Gap (m), normal (towards the ball), contact point (m), in the same frame as x, y.
     """
-    st = math.sin(theta_k)
-    ct = math.cos(theta_k)
     # foot centre, inward radial unit, tangent (towards +theta)
     b0 = R * st
     b1 = -R * ct

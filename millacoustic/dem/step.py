@@ -35,8 +35,8 @@ from .geometry import end_wall_gap, lab_angle, lifter_gap, shell_gap
 K_N, K_T, ZETA_N, ZETA_T, MU, CLAMP = 0, 1, 2, 3, 4, 5
 RADIUS, LENGTH, OMEGA, GX, GY, GZ, DT = 6, 7, 8, 9, 10, 11, 12
 LIFT_H, LIFT_W, LIFT_COS, LIFT_SIN, LIFT_OFFSET = 13, 14, 15, 16, 17
-SKIN, CELL = 18, 19
-N_P = 20
+SKIN, CELL, LIFT_REACH = 18, 19, 20
+N_P = 21
 # ---- indices into the integer parameter vector IP
 DIMS, N_LIFT, N_BINS, HISTORY = 0, 1, 2, 3
 N_IP = 4
@@ -64,9 +64,10 @@ def wall_kind(wid):
 
 
 @numba.njit(**njit_opts)
-def _find(ids, nslot, key):
+def _find(hid, buf, i, nslot, key):
+    """Slot of partner ``key`` among the first ``nslot`` slots of ball ``i``; -1 if none."""
     for s in range(nslot):
-        if ids[s] == key:
+        if hid[buf, i, s] == key:
             return s
     return -1
 
@@ -83,7 +84,7 @@ def _wall_contact(i, wid, gap, n0, n1, n2, c0, c1, c2, pos, vel, angvel, radius,
     v0 = vel[i, 0] - r * (w1 * n2 - w2 * n1) + om * c1
     v1 = vel[i, 1] - r * (w2 * n0 - w0 * n2) - om * c0
     v2 = vel[i, 2] - r * (w0 * n1 - w1 * n0)
-    so = _find(hid[old, i], nsl[old, i], wid)
+    so = _find(hid, old, i, nsl[old, i], wid)
     if so >= 0:
         xi0, xi1, xi2 = hxi[old, i, so, 0], hxi[old, i, so, 1], hxi[old, i, so, 2]
     else:
@@ -102,7 +103,7 @@ def _wall_contact(i, wid, gap, n0, n1, n2, c0, c1, c2, pos, vel, angvel, radius,
     trq[i, 0] += -r * (n1 * f2 - n2 * f1)
     trq[i, 1] += -r * (n2 * f0 - n0 * f2)
     trq[i, 2] += -r * (n0 * f1 - n1 * f0)
-    theta = (lab_angle(c0, c1) - phi) % TWO_PI
+    theta = -1.0  # mill-frame angle of the contact point, computed when needed
     # history slot (with the event record)
     sn = nsl[new, i]
     if sn < hid.shape[2]:
@@ -122,6 +123,7 @@ def _wall_contact(i, wid, gap, n0, n1, n2, c0, c1, c2, pos, vel, angvel, radius,
         hev[new, i, sn, EV_T_LAST] = t
         hev[new, i, sn, EV_IMPULSE] += fn * P[DT]
         if fn > hev[new, i, sn, EV_PEAK]:
+            theta = (lab_angle(c0, c1) - phi) % TWO_PI
             hev[new, i, sn, EV_PEAK] = fn
             hev[new, i, sn, EV_T_PEAK] = t
             hev[new, i, sn, EV_THETA] = theta
@@ -132,6 +134,8 @@ def _wall_contact(i, wid, gap, n0, n1, n2, c0, c1, c2, pos, vel, angvel, radius,
         # resisting torque of the charge: (c x F_ball)_z
         tq_acc[acc_row] += c0 * F1 - c1 * F0
         if with_load:
+            if theta < 0.0:
+                theta = (lab_angle(c0, c1) - phi) % TWO_PI
             rc = math.sqrt(c0 * c0 + c1 * c1)
             fr = -(F0 * c0 + F1 * c1) / rc
             b = int(theta / TWO_PI * n_bins)
@@ -141,8 +145,8 @@ def _wall_contact(i, wid, gap, n0, n1, n2, c0, c1, c2, pos, vel, angvel, radius,
 
 
 @numba.njit(**njit_opts)
-def advance(pos, vel, angvel, frc, trq, radius, mass, inertia, pos_ref, nbr_start, nbr_list,
-            hid, hxi, hev, nsl, P, IP, C, g0, n_steps, rows, load_acc, tq_acc, arm_acc,
+def advance(pos, vel, angvel, frc, trq, radius, mass, inv_mass, inv_inertia, lift_sc, pos_ref,
+            nbr_start, nbr_list, hid, hxi, hev, nsl, P, IP, C, g0, n_steps, rows, load_acc, tq_acc, arm_acc,
             cnt, ev_f, ev_i):
     """Advance the charge by up to ``n_steps`` steps (a wrapper-free kernel; see the module).
 
@@ -151,8 +155,10 @@ def advance(pos, vel, angvel, frc, trq, radius, mass, inertia, pos_ref, nbr_star
     pos, vel, angvel, frc, trq : (n, 3) float64 arrays
         State, updated in place: position (m), velocity (m/s), angular velocity (rad/s),
         and the force (N) and torque (N m) of the last step.
-    radius, mass, inertia : (n,) float64 arrays
-        m, kg, kg m^2.
+    radius, mass, inv_mass, inv_inertia : (n,) float64 arrays
+        Radius (m), mass (kg), 1 / mass, 1 / moment of inertia.
+    lift_sc : (n_lifters, 2) float64 array
+        Sine and cosine of each lifter's mill-frame angle.
     pos_ref : (n, 3) float64 array
         Positions at the last neighbour-list build.
     nbr_start, nbr_list : int64 arrays
@@ -205,11 +211,11 @@ def advance(pos, vel, angvel, frc, trq, radius, mass, inertia, pos_ref, nbr_star
         row = rows[step] if rows.shape[0] > 0 else -1
         # ---- half kick and drift
         for i in range(n):
-            im = 1.0 / mass[i]
-            iI = 1.0 / inertia[i]
+            im = 0.5 * dt * inv_mass[i]
+            iI = 0.5 * dt * inv_inertia[i]
             for d in range(3):
-                vel[i, d] += 0.5 * dt * frc[i, d] * im
-                angvel[i, d] += 0.5 * dt * trq[i, d] * iI
+                vel[i, d] += frc[i, d] * im
+                angvel[i, d] += trq[i, d] * iI
                 pos[i, d] += dt * vel[i, d]
         if needs_rebuild(pos, pos_ref, P[SKIN]):
             m = build_neighbours(pos, radius, R, L, dims, P[CELL], P[SKIN], nbr_start, nbr_list)
@@ -265,7 +271,7 @@ def advance(pos, vel, angvel, frc, trq, radius, mass, inertia, pos_ref, nbr_star
                 v2 = vel[i, 2] - vel[j, 2] - (a0 * n1 - a1 * n0)
                 so = -1
                 if history:
-                    so = _find(hid[old, i], nsl[old, i], j)
+                    so = _find(hid, old, i, nsl[old, i], j)
                 if so >= 0:
                     xs0, xs1, xs2 = hxi[old, i, so, 0], hxi[old, i, so, 1], hxi[old, i, so, 2]
                 else:
@@ -313,11 +319,17 @@ def advance(pos, vel, angvel, frc, trq, radius, mass, inertia, pos_ref, nbr_star
                 xm = xi_ * cphi + yi_ * sphi
                 ym = -xi_ * sphi + yi_ * cphi
                 th = lab_angle(xm, ym)
-                k0 = int(math.floor((th - P[LIFT_OFFSET]) / pitch + 0.5))
+                u = (th - P[LIFT_OFFSET]) / pitch
+                k0 = int(math.floor(u + 0.5))
                 lo, hi = (k0 - 1, k0 + 2) if n_lift > 3 else (0, n_lift)
                 for kk in range(lo, hi):
+                    # skip lifters further (in angle) than any part of the bar can reach
+                    du = abs(u - kk)
+                    du = min(du % n_lift, n_lift - du % n_lift)
+                    if du * pitch > P[LIFT_REACH] + 1.25 * ri / max(reach - ri, 1e-9):
+                        continue
                     k = kk % n_lift
-                    gap, m0, m1, e0, e1 = lifter_gap(xm, ym, ri, R, P[LIFT_OFFSET] + k * pitch,
+                    gap, m0, m1, e0, e1 = lifter_gap(xm, ym, ri, R, lift_sc[k, 0], lift_sc[k, 1],
                                                      P[LIFT_COS], P[LIFT_SIN], P[LIFT_H],
                                                      P[LIFT_W])
                     if gap < 0.0:
@@ -341,7 +353,7 @@ def advance(pos, vel, angvel, frc, trq, radius, mass, inertia, pos_ref, nbr_star
             # -- wall contacts of ball i that ended this step become events
             for so in range(nsl[old, i]):
                 wid = hid[old, i, so]
-                if wid >= 0 or _find(hid[new, i], nsl[new, i], wid) >= 0:
+                if wid >= 0 or _find(hid, new, i, nsl[new, i], wid) >= 0:
                     continue
                 e = C[C_EVENTS]
                 if e < cap:
@@ -356,11 +368,11 @@ def advance(pos, vel, angvel, frc, trq, radius, mass, inertia, pos_ref, nbr_star
         # ---- half kick, checks, torque arm
         arm = 0.0
         for i in range(n):
-            im = 1.0 / mass[i]
-            iI = 1.0 / inertia[i]
+            im = 0.5 * dt * inv_mass[i]
+            iI = 0.5 * dt * inv_inertia[i]
             for d in range(3):
-                vel[i, d] += 0.5 * dt * frc[i, d] * im
-                angvel[i, d] += 0.5 * dt * trq[i, d] * iI
+                vel[i, d] += frc[i, d] * im
+                angvel[i, d] += trq[i, d] * iI
             arm -= mass[i] * (pos[i, 0] * gy - pos[i, 1] * gx)
             rho2 = pos[i, 0] * pos[i, 0] + pos[i, 1] * pos[i, 1]
             bad = ERR_NONE
