@@ -290,7 +290,8 @@ def _check_value(source: str, where: str, key: Key, value: Any) -> Any:
         try:  # PyYAML reads 1e-4 (no dot) as a string
             value = float(value)
         except ValueError:
-            raise ConfigError(f"{loc} = {value!r}; expected a number or 'auto'") from None
+            raise ConfigError(f"{loc} = {value!r}; expected a number or 'auto'") \
+                from None
     t = key.type
     if t is bool:
         if not isinstance(value, bool):

@@ -51,8 +51,14 @@ def _steps_before(k: int, dt: float, t0: float, fs: float, g_from: int) -> int:
     return int(below.max()) if below.size else g_from
 
 
-def run(cfg: Config, recorder, *, progress: bool = False, trajectories: bool = False,
-        setup: Setup | None = None) -> dict:
+def run(
+    cfg: Config,
+    recorder,
+    *,
+    progress: bool = False,
+    trajectories: bool = False,
+    setup: Setup | None = None,
+) -> dict:
     """Simulate ``cfg``, passing outputs to ``recorder``; return the summary dict.
 
     Parameters
@@ -93,8 +99,12 @@ def run(cfg: Config, recorder, *, progress: bool = False, trajectories: bool = F
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=round(t0 + n_samples / fs, 3), unit="s sim", desc="simulate",
-                   bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]")
+        bar = tqdm(
+            total=round(t0 + n_samples / fs, 3),
+            unit="s sim",
+            desc="simulate",
+            bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]",
+        )
     t_wall = time.perf_counter()
     n_events = 0
     sums = np.zeros(2)
@@ -113,9 +123,12 @@ def run(cfg: Config, recorder, *, progress: bool = False, trajectories: bool = F
         k = 0
         while k < n_samples:
             if snap_hz > 0:
-                recorder.append_snapshot(eng.t, eng.pos[:, : sc.dims].copy(),
-                                         eng.vel[:, : sc.dims] if trajectories else None,
-                                         eng.angvel if trajectories else None)
+                recorder.append_snapshot(
+                    eng.t,
+                    eng.pos[:, : sc.dims].copy(),
+                    eng.vel[:, : sc.dims] if trajectories else None,
+                    eng.angvel if trajectories else None,
+                )
             k1 = min(n_samples, k + chunk)
             g_end = _steps_before(k1, dt, t0, fs, eng.g)
             g = np.arange(eng.g + 1, g_end + 1)
@@ -181,8 +194,9 @@ def _events(eng: Engine, t0: float, scale: float) -> dict:
     }
 
 
-def run_in_memory(cfg: Config, *, trajectories: bool = False,
-                  setup: Setup | None = None) -> tuple[dict, dict]:
+def run_in_memory(
+    cfg: Config, *, trajectories: bool = False, setup: Setup | None = None
+) -> tuple[dict, dict]:
     """Run :func:`run` without a file; return ``(summary, arrays)`` (see
     :meth:`~millacoustic.dem.recorder.MemoryRecorder.arrays`)."""
     rec = MemoryRecorder()
@@ -190,8 +204,14 @@ def run_in_memory(cfg: Config, *, trajectories: bool = False,
     return summary, rec.arrays()
 
 
-def simulate(cfg: Config, output: Path, *, force: bool = False, progress: bool = True,
-             trajectories: bool = False) -> dict:
+def simulate(
+    cfg: Config,
+    output: Path,
+    *,
+    force: bool = False,
+    progress: bool = True,
+    trajectories: bool = False,
+) -> dict:
     """Run the DEM for ``cfg`` and write ``output`` (sim.h5, layout in STAGES.md).
 
     A wrapper around :func:`run` with an :class:`~millacoustic.dem.recorder.H5Recorder`:
@@ -236,14 +256,22 @@ def simulate(cfg: Config, output: Path, *, force: bool = False, progress: bool =
     }
     if sc.dims == 2:
         attrs["slice_scale"] = float(setup.force_scale)
-    with S.stage_writer(output, S.STAGE_SIMULATE, force=force, config_text=cfg.text,
-                        attrs=attrs, keep_partial=True) as f:
+    with S.stage_writer(
+        output, S.STAGE_SIMULATE, force=force, config_text=cfg.text, attrs=attrs, keep_partial=True
+    ) as f:
         S.write_dataset(f, S.BALLS_RADIUS, sc.radius)
         S.write_dataset(f, S.BALLS_MASS, sc.mass)
         S.write_dataset(f, S.MIC_THETA, np.asarray(cfg.microphones.theta_deg, np.float64))
-        rec = H5Recorder(f, n_bins=nb, bin_deg=bin_deg, load_rate_hz=setup.load_rate_hz,
-                         t0_s=cfg.simulation.settle_s, n_balls=sc.n, dims=sc.dims,
-                         trajectories=trajectories)
+        rec = H5Recorder(
+            f,
+            n_bins=nb,
+            bin_deg=bin_deg,
+            load_rate_hz=setup.load_rate_hz,
+            t0_s=cfg.simulation.settle_s,
+            n_balls=sc.n,
+            dims=sc.dims,
+            trajectories=trajectories,
+        )
         summary = {}
         try:
             summary = run(cfg, rec, progress=progress, trajectories=trajectories, setup=setup)

@@ -47,8 +47,14 @@ def walls(scene, p, t):
         out.append((-10 - k, dist, n, cl))
     if scene.dims == 3:
         out.append((-2, p[2], np.array([0.0, 0.0, 1.0]), np.array([p[0], p[1], 0.0])))
-        out.append((-3, scene.length - p[2], np.array([0.0, 0.0, -1.0]),
-                    np.array([p[0], p[1], scene.length])))
+        out.append(
+            (
+                -3,
+                scene.length - p[2],
+                np.array([0.0, 0.0, -1.0]),
+                np.array([p[0], p[1], scene.length]),
+            )
+        )
     del r
     return out
 
@@ -99,8 +105,9 @@ def step(scene, pos, vel, w, frc, trq, hist, g):
             n = d / dist
             v = vel[i] + np.cross(w[i], -r[i] * n) - vel[j] - np.cross(w[j], r[j] * n)
             m_eff = scene.mass[i] * scene.mass[j] / (scene.mass[i] + scene.mass[j])
-            fn, ft, x = contact(scene, r[i] + r[j] - dist, n, v, hist.get((i, j), np.zeros(3)),
-                                m_eff, dt)
+            fn, ft, x = contact(
+                scene, r[i] + r[j] - dist, n, v, hist.get((i, j), np.zeros(3)), m_eff, dt
+            )
             if scene.mu > 0 and scene.k_t > 0:
                 new[(i, j)] = x
             F = fn * n + ft
@@ -113,8 +120,9 @@ def step(scene, pos, vel, w, frc, trq, hist, g):
                 continue
             vw = scene.omega * np.array([-c[1], c[0], 0.0])
             v = vel[i] + np.cross(w[i], -r[i] * n) - vw
-            fn, ft, x = contact(scene, r[i] - gap, n, v, hist.get((i, wid), np.zeros(3)),
-                                scene.mass[i], dt)
+            fn, ft, x = contact(
+                scene, r[i] - gap, n, v, hist.get((i, wid), np.zeros(3)), scene.mass[i], dt
+            )
             new[(i, wid)] = x
             frc[i] += fn * n + ft
             trq[i] += np.cross(-r[i] * n, ft)

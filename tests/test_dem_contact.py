@@ -51,9 +51,13 @@ def test_closed_forms_known_values():
 def test_restitution_converges_as_dt_shrinks(clamp):
     e0 = restitution(0.3, clamp)
     dt = _auto_dt(0.3)
-    err = {f: max(abs(collide("pair", dt=f * dt, zeta=0.3, clamp=clamp, phase=p)[0] / e0 - 1)
-                  for p in (0.1, 0.3, 0.5, 0.7, 0.9))
-           for f in (4.0, 0.25)}
+    err = {
+        f: max(
+            abs(collide("pair", dt=f * dt, zeta=0.3, clamp=clamp, phase=p)[0] / e0 - 1)
+            for p in (0.1, 0.3, 0.5, 0.7, 0.9)
+        )
+        for f in (4.0, 0.25)
+    }
     assert err[0.25] < 0.5 * err[4.0]
     assert err[0.25] < 0.003
 
@@ -74,8 +78,20 @@ def test_overdamped_unclamped_ball_sticks():
     assert abs(e) < 1e-6 and math.isnan(tc)  # never separates: the overlap never returns to 0
 
 
-def _cf(delta, n, v, xi=(0.0, 0.0, 0.0), k_n=1e4, k_t=2e4, zn=0.3, zt=0.4, mu=0.5, m=0.03,
-        clamp=True, dt=1e-5):
+def _cf(
+    delta,
+    n,
+    v,
+    xi=(0.0, 0.0, 0.0),
+    k_n=1e4,
+    k_t=2e4,
+    zn=0.3,
+    zt=0.4,
+    mu=0.5,
+    m=0.03,
+    clamp=True,
+    dt=1e-5,
+):
     return np.array(contact_force(delta, *n, *v, *xi, k_n, k_t, zn, zt, mu, m, clamp, dt))
 
 

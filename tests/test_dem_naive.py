@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 from dem_helpers import scene
 from naive_dem import step as naive_step
@@ -26,9 +25,18 @@ def _history(eng):
 @pytest.mark.parametrize("clamp", [True, False])
 def test_numba_step_matches_numpy_twin(rng, dims, clamp):
     n = 40
-    sc = scene(n, dt=5e-5, mu=0.5, dims=dims, clamp=clamp, omega=2.5,
-               gravity=(0.0, -9.81, 0.0), R=0.3, length=0.15,
-               lifters=(8, 0.04, 0.012, 75.0, 10.0))
+    sc = scene(
+        n,
+        dt=5e-5,
+        mu=0.5,
+        dims=dims,
+        clamp=clamp,
+        omega=2.5,
+        gravity=(0.0, -9.81, 0.0),
+        R=0.3,
+        length=0.15,
+        lifters=(8, 0.04, 0.012, 75.0, 10.0),
+    )
     # a loose bed in the bottom of the drum, shaken, and left to collide for a while
     pos = random_positions(sc.radius, sc.R, sc.length, dims, sc.R - 0.04 - 0.03, rng)
     vel = rng.normal(0, 0.3, (n, 3))
@@ -47,5 +55,5 @@ def test_numba_step_matches_numpy_twin(rng, dims, clamp):
         hist = state.pop()
         g += 1
     eng.step(3)
-    for got, want in zip((eng.pos, eng.vel, eng.angvel, eng.frc, eng.trq), state):
+    for got, want in zip((eng.pos, eng.vel, eng.angvel, eng.frc, eng.trq), state, strict=True):
         assert_allclose(got, want, rtol=1e-9, atol=1e-12)

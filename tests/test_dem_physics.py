@@ -40,8 +40,7 @@ def test_elastic_runs_conserve_energy(rng, dims):
     # zeta = 0, mu = 0: the total energy (kinetic + gravity + springs) must neither grow
     # nor shrink; springs are counted through their overlap
     n = 30
-    sc = scene(n, dt=DT, zeta=0.0, mu=0.0, dims=dims, gravity=(0.0, -9.81, 0.0), R=0.3,
-               length=0.12)
+    sc = scene(n, dt=DT, zeta=0.0, mu=0.0, dims=dims, gravity=(0.0, -9.81, 0.0), R=0.3, length=0.12)
     p = _random_pack(rng, n, sc.R, R_BALL)
     pos = np.zeros((n, 3))
     pos[:, :2] = p
@@ -77,8 +76,12 @@ def test_elastic_runs_conserve_energy(rng, dims):
 def test_oblique_impacts_never_gain_energy(rng):
     # friction and damping on, random oblique impacts of a spinning ball on the shell
     for _ in range(20):
-        sc = scene(dt=DT, mu=rng.uniform(0.1, 1.0), zeta=rng.uniform(0.0, 0.5),
-                   zeta_t=rng.uniform(0.0, 0.5))
+        sc = scene(
+            dt=DT,
+            mu=rng.uniform(0.1, 1.0),
+            zeta=rng.uniform(0.0, 0.5),
+            zeta_t=rng.uniform(0.0, 0.5),
+        )
         a = rng.uniform(0.2, 1.4)  # angle of incidence from the normal
         v = rng.uniform(0.5, 3.0)
         vel = [[v * math.sin(a), -v * math.cos(a), 0.0]]
@@ -109,8 +112,14 @@ def _one_ball_in_mill(fraction, turns):
     R = 0.762
     n_c = critical_speed_rpm(2 * R, 2 * R_BALL)
     omega = fraction * n_c * 2 * math.pi / 60
-    sc = scene(dt=DT, mu=0.5, omega=omega, gravity=(0.0, -9.81, 0.0),
-               lifters=(12, 0.05, 0.012, 90.0, 0.0), R=R)
+    sc = scene(
+        dt=DT,
+        mu=0.5,
+        omega=omega,
+        gravity=(0.0, -9.81, 0.0),
+        lifters=(12, 0.05, 0.012, 90.0, 0.0),
+        R=R,
+    )
     eng = Engine(sc, [[0.1, -(R - R_BALL) + 0.001]])
     steps = int(turns * 2 * math.pi / omega / DT)
     ys, rho, th = [], [], []

@@ -19,8 +19,12 @@ from millacoustic.errors import ConfigError, OutputExistsError, SimulationError
 from millacoustic.simulate import run, run_in_memory, simulate
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
-TINY = ["charge.count=40", "simulation.settle_s=0.2", "simulation.duration_s=0.3",
-        "output.snapshot_rate_hz=10"]
+TINY = [
+    "charge.count=40",
+    "simulation.settle_s=0.2",
+    "simulation.duration_s=0.3",
+    "output.snapshot_rate_hz=10",
+]
 
 
 def cfg_with(*overrides):
@@ -46,8 +50,15 @@ def test_sim_h5_has_the_contract_and_validates(tmp_path):
         assert_allclose(a["fraction_critical"], 24 / a["critical_speed_rpm"])
         assert a["slice_scale"] > 1 and "config" in a
         n_ev = f["events/t_s"].shape[0]
-        for k in ("theta_deg", "impulse_n_s", "peak_force_n", "duration_s",
-                  "normal_speed_m_s", "kind", "ball"):
+        for k in (
+            "theta_deg",
+            "impulse_n_s",
+            "peak_force_n",
+            "duration_s",
+            "normal_speed_m_s",
+            "kind",
+            "ball",
+        ):
             assert f[f"events/{k}"].shape == (n_ev,)
         assert n_ev > 0 and set(np.unique(f["events/kind"][:])) <= {1, 2}
         assert f["events/ball"].dtype == np.int32
@@ -119,9 +130,12 @@ def test_unstable_dt_is_refused():
 
 
 def test_blow_up_names_the_step_and_the_ball():
-    cfg = cfg_with("charge.positions_m=[[0.3, -0.3], [-0.3, 0.0]]",
-                   "charge.velocities_m_s=[[0, 0], [-300, 0]]", "simulation.settle_s=0",
-                   "simulation.duration_s=0.1")
+    cfg = cfg_with(
+        "charge.positions_m=[[0.3, -0.3], [-0.3, 0.0]]",
+        "charge.velocities_m_s=[[0, 0], [-300, 0]]",
+        "simulation.settle_s=0",
+        "simulation.duration_s=0.1",
+    )
     with pytest.raises(SimulationError, match=r"step \d+ .*ball 1"):
         run_in_memory(cfg)
 
@@ -130,9 +144,14 @@ def test_load_field_follows_the_mill_frame_convention():
     # one frictionless ball resting at the bottom (lab angle 0) of a smooth shell: its
     # load sits at mill-frame theta = (0 - omega t) mod 360 and sums to m g slice_scale
     r = 0.0253
-    cfg = cfg_with(f"charge.positions_m=[[0.0, {-(0.762 - r) + 1e-6}]]", "contact.friction=0",
-                   "mill.lifters.count=0", "simulation.settle_s=0.5",
-                   "simulation.duration_s=2.0", "output.snapshot_rate_hz=0")
+    cfg = cfg_with(
+        f"charge.positions_m=[[0.0, {-(0.762 - r) + 1e-6}]]",
+        "contact.friction=0",
+        "mill.lifters.count=0",
+        "simulation.settle_s=0.5",
+        "simulation.duration_s=2.0",
+        "output.snapshot_rate_hz=0",
+    )
     s, a = run_in_memory(cfg)
     load = a["load"]
     fs, t0, omega = s["load_rate_hz"], 0.5, 24 * 2 * math.pi / 60
@@ -148,8 +167,9 @@ def test_load_field_follows_the_mill_frame_convention():
 def test_torque_balance_identity():
     # d L / dt = contact torque - torque arm: the mean difference of the two power
     # estimates is the change of the charge's angular momentum over the window
-    cfg = cfg_with("simulation.settle_s=0.5", "simulation.duration_s=0.5",
-                   "output.snapshot_rate_hz=2")
+    cfg = cfg_with(
+        "simulation.settle_s=0.5", "simulation.duration_s=0.5", "output.snapshot_rate_hz=2"
+    )
     s, a = run_in_memory(cfg, trajectories=True)
     eng = run.last_engine
     m, inertia = eng.scene.mass, eng.inertia
@@ -157,12 +177,14 @@ def test_torque_balance_identity():
     def ang_mom(x, v, w):
         return np.sum(m * (x[:, 0] * v[:, 1] - x[:, 1] * v[:, 0])) + np.sum(inertia * w[:, 2])
 
-    dL = ang_mom(eng.pos, eng.vel, eng.angvel) - ang_mom(a["snap_pos"][0], a["snap_vel"][0],
-                                                         a["snap_angvel"][0])
+    dL = ang_mom(eng.pos, eng.vel, eng.angvel) - ang_mom(
+        a["snap_pos"][0], a["snap_vel"][0], a["snap_angvel"][0]
+    )
     omega = eng.scene.omega
     diff = np.mean(a["power"] - a["power_arm"]) / omega
-    assert_allclose(diff, s["slice_scale"] * dL / 0.5, rtol=0.01,
-                    atol=1e-3 * np.mean(a["power"]) / omega)
+    assert_allclose(
+        diff, s["slice_scale"] * dL / 0.5, rtol=0.01, atol=1e-3 * np.mean(a["power"]) / omega
+    )
 
 
 def test_paper_mill_2d_short():
@@ -177,8 +199,12 @@ def test_paper_mill_2d_short():
 
 @pytest.mark.slow
 def test_paper_mill_3d_power_in_the_empirical_band():
-    cfg = cfg_with("simulation.dimensions=3", "simulation.settle_s=4",
-                   "simulation.duration_s=4", "output.snapshot_rate_hz=1")
+    cfg = cfg_with(
+        "simulation.dimensions=3",
+        "simulation.settle_s=4",
+        "simulation.duration_s=4",
+        "output.snapshot_rate_hz=1",
+    )
     s, _ = run_in_memory(cfg)
     assert s["balls"] == 1475
     pos = run.last_engine.pos
@@ -196,6 +222,7 @@ def test_cli_simulate(tmp_path):
     assert "particle_steps_per_s" in res.output
     res = CliRunner().invoke(main, ["simulate", str(CONFIG), "-o", str(out), *sets])
     assert res.exit_code != 0 and "--force" in res.output
-    res = CliRunner().invoke(main, ["simulate", str(CONFIG), "-o", str(out), "--force",
-                                    "--set", "charge.count=5000"])
+    res = CliRunner().invoke(
+        main, ["simulate", str(CONFIG), "-o", str(out), "--force", "--set", "charge.count=5000"]
+    )
     assert res.exit_code != 0 and len(res.output.strip().splitlines()) == 1

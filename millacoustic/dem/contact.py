@@ -23,8 +23,9 @@ from .._numba import njit_opts
 
 
 @numba.njit(**njit_opts)
-def contact_force(delta, n0, n1, n2, v0, v1, v2, xi0, xi1, xi2, k_n, k_t, zeta_n, zeta_t,
-                  mu, m_eff, clamp, dt):
+def contact_force(
+    delta, n0, n1, n2, v0, v1, v2, xi0, xi1, xi2, k_n, k_t, zeta_n, zeta_t, mu, m_eff, clamp, dt
+):
     """Normal and tangential contact force on the ball, and the new tangential spring.
 
     Parameters

@@ -122,8 +122,9 @@ class Scene:
         xm = p[0] * math.cos(phi) + p[1] * math.sin(phi)
         ym = -p[0] * math.sin(phi) + p[1] * math.cos(phi)
         ca, sa = math.cos(math.radians(ang)), math.sin(math.radians(ang))
-        return min(lifter_gap(xm, ym, r, self.R, s, c, ca, sa, h, w)[0]
-                   for s, c in self.lifter_sincos())
+        return min(
+            lifter_gap(xm, ym, r, self.R, s, c, ca, sa, h, w)[0] for s, c in self.lifter_sincos()
+        )
 
 
 class Engine:
@@ -181,20 +182,63 @@ class Engine:
     def _build(self) -> None:
         s = self.scene
         P = self.P
-        m = build_neighbours(self.pos, s.radius, s.R, s.length, s.dims, P[K.CELL], P[K.SKIN],
-                             self.nbr_start, self.nbr_list)
+        m = build_neighbours(
+            self.pos,
+            s.radius,
+            s.R,
+            s.length,
+            s.dims,
+            P[K.CELL],
+            P[K.SKIN],
+            self.nbr_start,
+            self.nbr_list,
+        )
         if m < 0:
             self.nbr_list = np.zeros(2 * -m, np.int64)
-            build_neighbours(self.pos, s.radius, s.R, s.length, s.dims, P[K.CELL], P[K.SKIN],
-                             self.nbr_start, self.nbr_list)
+            build_neighbours(
+                self.pos,
+                s.radius,
+                s.R,
+                s.length,
+                s.dims,
+                P[K.CELL],
+                P[K.SKIN],
+                self.nbr_start,
+                self.nbr_list,
+            )
         self.pos_ref[:] = self.pos
 
     def _call(self, n_steps, rows, load, tq, arm, cnt) -> int:
         done = K.advance(
-            self.pos, self.vel, self.angvel, self.frc, self.trq, self.scene.radius,
-            self.scene.mass, self.inv_mass, self.inv_inertia, self.lift_sc, self.pos_ref, self.nbr_start, self.nbr_list,
-            self.hid, self.hxi, self.hev, self.nsl, self.P, self.IP, self.C, self.g, n_steps,
-            rows, load, tq, arm, cnt, self._ev_f, self._ev_i,
+            self.pos,
+            self.vel,
+            self.angvel,
+            self.frc,
+            self.trq,
+            self.scene.radius,
+            self.scene.mass,
+            self.inv_mass,
+            self.inv_inertia,
+            self.lift_sc,
+            self.pos_ref,
+            self.nbr_start,
+            self.nbr_list,
+            self.hid,
+            self.hxi,
+            self.hev,
+            self.nsl,
+            self.P,
+            self.IP,
+            self.C,
+            self.g,
+            n_steps,
+            rows,
+            load,
+            tq,
+            arm,
+            cnt,
+            self._ev_f,
+            self._ev_i,
         )
         self.g += done
         ne = int(self.C[K.C_EVENTS])
@@ -211,8 +255,10 @@ class Engine:
         g, i = int(self.C[K.C_ERR_STEP]), int(self.C[K.C_ERR_BALL])
         t = g * self.scene.dt
         if err == K.ERR_NEIGHBOURS:
-            raise SimulationError(f"neighbour list overflow at step {g} (t = {t:.6g} s): "
-                                  f"{i} pairs; the charge is far too dense (blown up?)")
+            raise SimulationError(
+                f"neighbour list overflow at step {g} (t = {t:.6g} s): "
+                f"{i} pairs; the charge is far too dense (blown up?)"
+            )
         p = self.pos[i, : self.scene.dims].tolist()
         what = "NaN or infinite state" if err == K.ERR_NAN else "left the drum"
         raise SimulationError(
@@ -225,8 +271,9 @@ class Engine:
         """Advance ``n_steps`` steps without recording the load field."""
         left = int(n_steps)
         while left > 0:
-            left -= self._call(left, self._none, self._dummy2, self._dummy1, self._dummy1,
-                               self._dummyc)
+            left -= self._call(
+                left, self._none, self._dummy2, self._dummy1, self._dummy1, self._dummyc
+            )
 
     def record(self, rows: np.ndarray, n_rows: int) -> tuple[np.ndarray, ...]:
         """Advance ``len(rows)`` steps; step ``s`` is accumulated into sample ``rows[s]``.
@@ -263,8 +310,10 @@ class Engine:
     def kinetic_energy(self) -> float:
         """Translational plus rotational kinetic energy, J (velocities at full steps)."""
         s = self.scene
-        return float(0.5 * np.sum(s.mass[:, None] * self.vel**2)
-                     + 0.5 * np.sum(self.inertia[:, None] * self.angvel**2))
+        return float(
+            0.5 * np.sum(s.mass[:, None] * self.vel**2)
+            + 0.5 * np.sum(self.inertia[:, None] * self.angvel**2)
+        )
 
     def potential_energy(self) -> float:
         """Gravitational potential energy ``-sum m g . x``, J."""

@@ -24,8 +24,16 @@ def ball_radii(n: int, diameter_m: float, spread: float, rng: np.random.Generato
     return 0.5 * diameter_m * (1.0 + spread * z)
 
 
-def random_positions(radius: np.ndarray, R: float, length: float, dims: int, free_r: float,
-                     rng: np.random.Generator, *, source: str = "<config>") -> np.ndarray:
+def random_positions(
+    radius: np.ndarray,
+    R: float,
+    length: float,
+    dims: int,
+    free_r: float,
+    rng: np.random.Generator,
+    *,
+    source: str = "<config>",
+) -> np.ndarray:
     """Non-overlapping positions (n, 3) in m, z = 0 in 2D; see the module docstring.
 
     ``free_r`` is the radius (m) of the lifter-free core in which ball centres may lie
@@ -45,8 +53,10 @@ def random_positions(radius: np.ndarray, R: float, length: float, dims: int, fre
     if dims == 3:
         zs = np.arange(0.5 * d + jit, length - 0.5 * d - jit + 1e-12, pitch)
         if zs.size == 0:
-            raise ConfigError(f"{source}: mill.length_m = {length} is shorter than a ball "
-                              f"({d:.4g} m); allowed length_m > {d + 2 * jit:.4g} m")
+            raise ConfigError(
+                f"{source}: mill.length_m = {length} is shorter than a ball "
+                f"({d:.4g} m); allowed length_m > {d + 2 * jit:.4g} m"
+            )
         x = np.repeat(x, zs.size)
         y = np.repeat(y, zs.size)
         z = np.tile(zs, keep.sum())
@@ -64,8 +74,16 @@ def random_positions(radius: np.ndarray, R: float, length: float, dims: int, fre
     return pos
 
 
-def check_positions(pos: np.ndarray, radius: np.ndarray, R: float, length: float, dims: int,
-                    lifter_gap_fn=None, *, source: str = "<config>") -> None:
+def check_positions(
+    pos: np.ndarray,
+    radius: np.ndarray,
+    R: float,
+    length: float,
+    dims: int,
+    lifter_gap_fn=None,
+    *,
+    source: str = "<config>",
+) -> None:
     """Refuse overlapping balls and balls outside the drum (or inside a lifter).
 
     ``lifter_gap_fn(i) -> gap`` (m) gives the smallest lifter gap of ball ``i`` at t = 0.
@@ -83,19 +101,24 @@ def check_positions(pos: np.ndarray, radius: np.ndarray, R: float, length: float
     if out.any():
         i = int(np.flatnonzero(out)[0])
         lim = f"|(x, y)| <= {R - radius[i]:.4g} m" + (
-            f" and {radius[i]:.4g} <= z <= {length - radius[i]:.4g} m" if dims == 3 else "")
-        raise ConfigError(f"{where}[{i}] = {pos[i, :dims].tolist()} is outside the drum; "
-                          f"allowed {lim}")
+            f" and {radius[i]:.4g} <= z <= {length - radius[i]:.4g} m" if dims == 3 else ""
+        )
+        raise ConfigError(
+            f"{where}[{i}] = {pos[i, :dims].tolist()} is outside the drum; allowed {lim}"
+        )
     if lifter_gap_fn is not None:
         for i in range(pos.shape[0]):
             gap = lifter_gap_fn(i)
             if gap < 0:
-                raise ConfigError(f"{where}[{i}] = {pos[i, :dims].tolist()} overlaps a lifter "
-                                  f"by {-gap:.3g} m")
+                raise ConfigError(
+                    f"{where}[{i}] = {pos[i, :dims].tolist()} overlaps a lifter by {-gap:.3g} m"
+                )
     n = pos.shape[0]
     for i in range(n - 1):  # O(n^2) but only for hand-given positions
-        dd = np.linalg.norm(pos[i + 1:] - pos[i], axis=1) - radius[i + 1:] - radius[i]
+        dd = np.linalg.norm(pos[i + 1 :] - pos[i], axis=1) - radius[i + 1 :] - radius[i]
         if dd.size and dd.min() < 0:
             j = i + 1 + int(np.argmin(dd))
-            raise ConfigError(f"{where}[{i}] and [{j}] overlap by {-dd.min():.3g} m "
-                              f"({pos[i, :dims].tolist()} and {pos[j, :dims].tolist()})")
+            raise ConfigError(
+                f"{where}[{i}] and [{j}] overlap by {-dd.min():.3g} m "
+                f"({pos[i, :dims].tolist()} and {pos[j, :dims].tolist()})"
+            )

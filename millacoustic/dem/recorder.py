@@ -12,8 +12,16 @@ import numpy as np
 
 from .. import schema as S
 
-EVENT_KEYS = ("t_s", "theta_deg", "impulse_n_s", "peak_force_n", "duration_s",
-              "normal_speed_m_s", "kind", "ball")
+EVENT_KEYS = (
+    "t_s",
+    "theta_deg",
+    "impulse_n_s",
+    "peak_force_n",
+    "duration_s",
+    "normal_speed_m_s",
+    "kind",
+    "ball",
+)
 _EVENT_DTYPES = {"kind": np.uint8, "ball": np.int32}
 
 
@@ -45,15 +53,19 @@ class MemoryRecorder:
     def arrays(self) -> dict:
         """Everything recorded, joined: keys ``load``, ``torque``, ``power``, ``power_arm``,
         ``events`` (dict), ``snap_t``, ``snap_pos`` (and ``snap_vel``, ``snap_angvel``)."""
+
         def cat(x, shape):
             return np.concatenate(x) if x else np.zeros(shape)
+
         out = {
             "load": cat(self._load, (0, 0)),
             "torque": cat(self._tq, (0,)),
             "power": cat(self._pw, (0,)),
             "power_arm": cat(self._arm, (0,)),
-            "events": {k: cat(v, (0,)).astype(_EVENT_DTYPES.get(k, np.float64))
-                       for k, v in self._ev.items()},
+            "events": {
+                k: cat(v, (0,)).astype(_EVENT_DTYPES.get(k, np.float64))
+                for k, v in self._ev.items()
+            },
             "snap_t": np.asarray(self._snap_t),
             "snap_pos": np.asarray(self._snap_x),
         }
@@ -82,14 +94,30 @@ class H5Recorder:
         Also store velocities and angular velocities in the snapshots.
     """
 
-    def __init__(self, f: h5py.File, *, n_bins: int, bin_deg, load_rate_hz: float, t0_s: float,
-                 n_balls: int, dims: int, trajectories: bool):
+    def __init__(
+        self,
+        f: h5py.File,
+        *,
+        n_bins: int,
+        bin_deg,
+        load_rate_hz: float,
+        t0_s: float,
+        n_balls: int,
+        dims: int,
+        trajectories: bool,
+    ):
         self.f = f
         self.dims = dims
         rate = {"sample_rate_hz": float(load_rate_hz), "t0_s": float(t0_s)}
         rows = max(1, min(4096, (1 << 20) // max(1, 4 * n_bins)))
-        self.load = S.write_dataset(f, S.SHELL_LOAD, np.zeros((0, n_bins), np.float32),
-                                    maxshape=(None, n_bins), chunks=(rows, n_bins), attrs=rate)
+        self.load = S.write_dataset(
+            f,
+            S.SHELL_LOAD,
+            np.zeros((0, n_bins), np.float32),
+            maxshape=(None, n_bins),
+            chunks=(rows, n_bins),
+            attrs=rate,
+        )
         S.write_dataset(f, S.SHELL_BIN_DEG, np.asarray(bin_deg, np.float64))
         series = {"maxshape": (None,), "chunks": (8192,)}
         self.torque = S.write_dataset(f, S.MILL_TORQUE, np.zeros(0), attrs=rate, **series)
@@ -99,8 +127,9 @@ class H5Recorder:
         for k in EVENT_KEYS:
             spec = S.EVENT_BALL if k == "ball" else S.EVENTS[f"events/{k}"]
             dt = _EVENT_DTYPES.get(k, np.float64)
-            self.events[k] = S.write_dataset(f, spec, np.zeros(0, dt), maxshape=(None,),
-                                             chunks=(4096,))
+            self.events[k] = S.write_dataset(
+                f, spec, np.zeros(0, dt), maxshape=(None,), chunks=(4096,)
+            )
         f["events"].attrs["kinds"] = "1 shell, 2 lifter, 3 end wall"
         snap = {"maxshape": (None, n_balls, dims), "chunks": (1, n_balls, dims)}
         self.snap_t = S.write_dataset(f, S.SNAP_T, np.zeros(0), maxshape=(None,), chunks=(1024,))
@@ -108,8 +137,13 @@ class H5Recorder:
         self.snap_v = self.snap_w = None
         if trajectories:
             self.snap_v = S.write_dataset(f, S.SNAP_VEL, np.zeros((0, n_balls, dims)), **snap)
-            self.snap_w = S.write_dataset(f, S.SNAP_ANGVEL, np.zeros((0, n_balls, 3)),
-                                          maxshape=(None, n_balls, 3), chunks=(1, n_balls, 3))
+            self.snap_w = S.write_dataset(
+                f,
+                S.SNAP_ANGVEL,
+                np.zeros((0, n_balls, 3)),
+                maxshape=(None, n_balls, 3),
+                chunks=(1, n_balls, 3),
+            )
 
     @staticmethod
     def _append(ds: h5py.Dataset, data) -> None:

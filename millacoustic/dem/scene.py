@@ -65,24 +65,46 @@ def build(cfg: Config, rng: np.random.Generator) -> Setup:
     R = m.radius_m
     radius = ball_radii(n, ch.ball_diameter_m, ch.ball_diameter_spread, rng)
     mass = ch.ball_density_kg_m3 * 4.0 / 3.0 * math.pi * radius**3  # spheres, also in 2D
-    scales = contact_scales(co.normal_stiffness_n_m, co.tangential_stiffness_n_m,
-                            co.normal_damping_ratio, co.tangential_damping_ratio,
-                            float(mass.min()), co.friction)
+    scales = contact_scales(
+        co.normal_stiffness_n_m,
+        co.tangential_stiffness_n_m,
+        co.normal_damping_ratio,
+        co.tangential_damping_ratio,
+        float(mass.min()),
+        co.friction,
+    )
     dt = choose_dt(scales, sim.dt_s, sim.dt_fraction)
     lf = m.lifters
     scene = Scene(
-        radius=radius, mass=mass, R=R, length=m.length_m, dims=dims, omega=cfg.omega_rad_s,
-        gravity=(0.0, -m.gravity_m_s2, 0.0), k_n=co.normal_stiffness_n_m,
-        k_t=co.tangential_stiffness_n_m, zeta_n=co.normal_damping_ratio,
-        zeta_t=co.tangential_damping_ratio, mu=co.friction, clamp=co.clamp_normal_force, dt=dt,
+        radius=radius,
+        mass=mass,
+        R=R,
+        length=m.length_m,
+        dims=dims,
+        omega=cfg.omega_rad_s,
+        gravity=(0.0, -m.gravity_m_s2, 0.0),
+        k_n=co.normal_stiffness_n_m,
+        k_t=co.tangential_stiffness_n_m,
+        zeta_n=co.normal_damping_ratio,
+        zeta_t=co.tangential_damping_ratio,
+        mu=co.friction,
+        clamp=co.clamp_normal_force,
+        dt=dt,
         lifters=(lf.count, lf.height_m, lf.thickness_m, lf.angle_deg, lf.offset_deg),
         n_bins=cfg.output.shell_bins,
     )
     if ch.positions_m is not None:
         pos = np.zeros((n, 3))
         pos[:, :dims] = np.asarray(ch.positions_m, dtype=np.float64)
-        check_positions(pos, radius, R, m.length_m, dims,
-                        lambda i: scene.lifter_gap_at(pos[i], radius[i]), source=src)
+        check_positions(
+            pos,
+            radius,
+            R,
+            m.length_m,
+            dims,
+            lambda i: scene.lifter_gap_at(pos[i], radius[i]),
+            source=src,
+        )
         vel = np.zeros((n, 3))
         if ch.velocities_m_s is not None:
             vel[:, :dims] = np.asarray(ch.velocities_m_s, dtype=np.float64)
@@ -91,15 +113,19 @@ def build(cfg: Config, rng: np.random.Generator) -> Setup:
         h = lf.height_m if lf.count > 0 else 0.0
         free = R - h - rmax - 0.1 * rmax
         if free <= rmax:
-            raise ConfigError(f"{src}: no room for balls inside the lifters "
-                              f"(mill.lifters.height_m = {lf.height_m})")
+            raise ConfigError(
+                f"{src}: no room for balls inside the lifters "
+                f"(mill.lifters.height_m = {lf.height_m})"
+            )
         pos = random_positions(radius, R, m.length_m, dims, free, rng, source=src)
         vel = np.zeros((n, 3))
     fs = cfg.output.load_rate_hz
     fs = auto_load_rate(scales.contact_time_s) if fs == "auto" else float(fs)
     if fs * dt > 1.0:
-        raise ConfigError(f"{src}: output.load_rate_hz = {fs:g} exceeds 1 / dt = "
-                          f"{1 / dt:.6g} Hz; allowed (0, {1 / dt:.6g}]")
+        raise ConfigError(
+            f"{src}: output.load_rate_hz = {fs:g} exceeds 1 / dt = "
+            f"{1 / dt:.6g} Hz; allowed (0, {1 / dt:.6g}]"
+        )
     scale = 1.0
     if dims == 2:
         scale = slice_scale(cfg, n, float(np.mean(4.0 / 3.0 * math.pi * radius**3)))

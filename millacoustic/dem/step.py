@@ -73,9 +73,39 @@ def _find(hid, buf, i, nslot, key):
 
 
 @numba.njit(**njit_opts)
-def _wall_contact(i, wid, gap, n0, n1, n2, c0, c1, c2, pos, vel, angvel, radius, mass, frc,
-                  trq, P, t, phi, hid, hxi, hev, nsl, old, new, ev_open, acc_row, load_acc,
-                  tq_acc, n_bins, with_load):
+def _wall_contact(
+    i,
+    wid,
+    gap,
+    n0,
+    n1,
+    n2,
+    c0,
+    c1,
+    c2,
+    pos,
+    vel,
+    angvel,
+    radius,
+    mass,
+    frc,
+    trq,
+    P,
+    t,
+    phi,
+    hid,
+    hxi,
+    hev,
+    nsl,
+    old,
+    new,
+    ev_open,
+    acc_row,
+    load_acc,
+    tq_acc,
+    n_bins,
+    with_load,
+):
     """Force of one wall on ball ``i``; bookkeeping of history, events, load and torque."""
     r = radius[i]
     om = P[OMEGA]
@@ -91,8 +121,25 @@ def _wall_contact(i, wid, gap, n0, n1, n2, c0, c1, c2, pos, vel, angvel, radius,
         xi0 = xi1 = xi2 = 0.0
     delta = -gap
     fn, f0, f1, f2, x0, x1, x2 = contact_force(
-        delta, n0, n1, n2, v0, v1, v2, xi0, xi1, xi2, P[K_N], P[K_T], P[ZETA_N], P[ZETA_T],
-        P[MU], mass[i], P[CLAMP] > 0.5, P[DT])
+        delta,
+        n0,
+        n1,
+        n2,
+        v0,
+        v1,
+        v2,
+        xi0,
+        xi1,
+        xi2,
+        P[K_N],
+        P[K_T],
+        P[ZETA_N],
+        P[ZETA_T],
+        P[MU],
+        mass[i],
+        P[CLAMP] > 0.5,
+        P[DT],
+    )
     F0 = fn * n0 + f0
     F1 = fn * n1 + f1
     F2 = fn * n2 + f2
@@ -145,9 +192,37 @@ def _wall_contact(i, wid, gap, n0, n1, n2, c0, c1, c2, pos, vel, angvel, radius,
 
 
 @numba.njit(**njit_opts)
-def advance(pos, vel, angvel, frc, trq, radius, mass, inv_mass, inv_inertia, lift_sc, pos_ref,
-            nbr_start, nbr_list, hid, hxi, hev, nsl, P, IP, C, g0, n_steps, rows, load_acc, tq_acc, arm_acc,
-            cnt, ev_f, ev_i):
+def advance(
+    pos,
+    vel,
+    angvel,
+    frc,
+    trq,
+    radius,
+    mass,
+    inv_mass,
+    inv_inertia,
+    lift_sc,
+    pos_ref,
+    nbr_start,
+    nbr_list,
+    hid,
+    hxi,
+    hev,
+    nsl,
+    P,
+    IP,
+    C,
+    g0,
+    n_steps,
+    rows,
+    load_acc,
+    tq_acc,
+    arm_acc,
+    cnt,
+    ev_f,
+    ev_i,
+):
     """Advance the charge by up to ``n_steps`` steps (a wrapper-free kernel; see the module).
 
     Parameters
@@ -201,7 +276,7 @@ def advance(pos, vel, angvel, frc, trq, radius, mass, inv_mass, inv_inertia, lif
     S = hid.shape[2]
     cap = ev_f.shape[0]
     gx, gy, gz = P[GX], P[GY], P[GZ]
-    ev_open = C[C_OVERFLOW:C_OVERFLOW + 1]
+    ev_open = C[C_OVERFLOW : C_OVERFLOW + 1]
     for step in range(n_steps):
         g = g0 + step + 1
         t = g * dt
@@ -278,8 +353,25 @@ def advance(pos, vel, angvel, frc, trq, radius, mass, inv_mass, inv_inertia, lif
                     xs0 = xs1 = xs2 = 0.0
                 mj = mass[j]
                 fn, f0, f1, f2, x0, x1, x2 = contact_force(
-                    rs - dist, n0, n1, n2, v0, v1, v2, xs0, xs1, xs2, P[K_N], P[K_T],
-                    P[ZETA_N], P[ZETA_T], P[MU], mi * mj / (mi + mj), P[CLAMP] > 0.5, dt)
+                    rs - dist,
+                    n0,
+                    n1,
+                    n2,
+                    v0,
+                    v1,
+                    v2,
+                    xs0,
+                    xs1,
+                    xs2,
+                    P[K_N],
+                    P[K_T],
+                    P[ZETA_N],
+                    P[ZETA_T],
+                    P[MU],
+                    mi * mj / (mi + mj),
+                    P[CLAMP] > 0.5,
+                    dt,
+                )
                 F0 = fn * n0 + f0
                 F1 = fn * n1 + f1
                 F2 = fn * n2 + f2
@@ -311,9 +403,39 @@ def advance(pos, vel, angvel, frc, trq, radius, mass, inv_mass, inv_inertia, lif
             # -- shell
             gap, n0, n1, c0, c1 = shell_gap(xi_, yi_, ri, R)
             if gap < 0.0:
-                _wall_contact(i, WALL_SHELL, gap, n0, n1, 0.0, c0, c1, zi_, pos, vel, angvel,
-                              radius, mass, frc, trq, P, t, phi, hid, hxi, hev, nsl, old, new,
-                              ev_open, row, load_acc, tq_acc, n_bins, True)
+                _wall_contact(
+                    i,
+                    WALL_SHELL,
+                    gap,
+                    n0,
+                    n1,
+                    0.0,
+                    c0,
+                    c1,
+                    zi_,
+                    pos,
+                    vel,
+                    angvel,
+                    radius,
+                    mass,
+                    frc,
+                    trq,
+                    P,
+                    t,
+                    phi,
+                    hid,
+                    hxi,
+                    hev,
+                    nsl,
+                    old,
+                    new,
+                    ev_open,
+                    row,
+                    load_acc,
+                    tq_acc,
+                    n_bins,
+                    True,
+                )
             # -- lifters near the ball's mill-frame angle
             if n_lift > 0 and xi_ * xi_ + yi_ * yi_ > (reach - ri) * (reach - ri):
                 xm = xi_ * cphi + yi_ * sphi
@@ -329,27 +451,94 @@ def advance(pos, vel, angvel, frc, trq, radius, mass, inv_mass, inv_inertia, lif
                     if du * pitch > P[LIFT_REACH] + 1.25 * ri / max(reach - ri, 1e-9):
                         continue
                     k = kk % n_lift
-                    gap, m0, m1, e0, e1 = lifter_gap(xm, ym, ri, R, lift_sc[k, 0], lift_sc[k, 1],
-                                                     P[LIFT_COS], P[LIFT_SIN], P[LIFT_H],
-                                                     P[LIFT_W])
+                    gap, m0, m1, e0, e1 = lifter_gap(
+                        xm,
+                        ym,
+                        ri,
+                        R,
+                        lift_sc[k, 0],
+                        lift_sc[k, 1],
+                        P[LIFT_COS],
+                        P[LIFT_SIN],
+                        P[LIFT_H],
+                        P[LIFT_W],
+                    )
                     if gap < 0.0:
                         n0 = m0 * cphi - m1 * sphi
                         n1 = m0 * sphi + m1 * cphi
                         c0 = e0 * cphi - e1 * sphi
                         c1 = e0 * sphi + e1 * cphi
-                        _wall_contact(i, WALL_LIFTER0 - k, gap, n0, n1, 0.0, c0, c1, zi_, pos,
-                                      vel, angvel, radius, mass, frc, trq, P, t, phi, hid, hxi,
-                                      hev, nsl, old, new, ev_open, row, load_acc, tq_acc,
-                                      n_bins, True)
+                        _wall_contact(
+                            i,
+                            WALL_LIFTER0 - k,
+                            gap,
+                            n0,
+                            n1,
+                            0.0,
+                            c0,
+                            c1,
+                            zi_,
+                            pos,
+                            vel,
+                            angvel,
+                            radius,
+                            mass,
+                            frc,
+                            trq,
+                            P,
+                            t,
+                            phi,
+                            hid,
+                            hxi,
+                            hev,
+                            nsl,
+                            old,
+                            new,
+                            ev_open,
+                            row,
+                            load_acc,
+                            tq_acc,
+                            n_bins,
+                            True,
+                        )
             # -- end walls (3D)
             if dims == 3:
                 for which in range(2):
                     gap, n2, c2 = end_wall_gap(zi_, ri, L, which)
                     if gap < 0.0:
-                        _wall_contact(i, WALL_END0 - which, gap, 0.0, 0.0, n2, xi_, yi_, c2, pos,
-                                      vel, angvel, radius, mass, frc, trq, P, t, phi, hid, hxi,
-                                      hev, nsl, old, new, ev_open, row, load_acc, tq_acc,
-                                      n_bins, False)
+                        _wall_contact(
+                            i,
+                            WALL_END0 - which,
+                            gap,
+                            0.0,
+                            0.0,
+                            n2,
+                            xi_,
+                            yi_,
+                            c2,
+                            pos,
+                            vel,
+                            angvel,
+                            radius,
+                            mass,
+                            frc,
+                            trq,
+                            P,
+                            t,
+                            phi,
+                            hid,
+                            hxi,
+                            hev,
+                            nsl,
+                            old,
+                            new,
+                            ev_open,
+                            row,
+                            load_acc,
+                            tq_acc,
+                            n_bins,
+                            False,
+                        )
             # -- wall contacts of ball i that ended this step become events
             for so in range(nsl[old, i]):
                 wid = hid[old, i, so]
@@ -359,8 +548,9 @@ def advance(pos, vel, angvel, frc, trq, radius, mass, inv_mass, inv_inertia, lif
                 if e < cap:
                     for q in range(N_EV):
                         ev_f[e, q] = hev[old, i, so, q]
-                    ev_f[e, EV_T_LAST] = hev[old, i, so, EV_T_LAST] - hev[old, i, so,
-                                                                        EV_T_START] + dt
+                    ev_f[e, EV_T_LAST] = (
+                        hev[old, i, so, EV_T_LAST] - hev[old, i, so, EV_T_START] + dt
+                    )
                     ev_i[e, 0] = i
                     ev_i[e, 1] = wall_kind(wid)
                     C[C_EVENTS] = e + 1

@@ -56,8 +56,9 @@ class ContactScales:
         )
 
 
-def contact_scales(k_n: float, k_t: float, zeta_n: float, zeta_t: float, m_min: float,
-                   friction: float = 1.0) -> ContactScales:
+def contact_scales(
+    k_n: float, k_t: float, zeta_n: float, zeta_t: float, m_min: float, friction: float = 1.0
+) -> ContactScales:
     """Contact frequencies for the lightest ball (mass ``m_min`` kg); see the module doc."""
     if k_n <= 0 or m_min <= 0:
         raise ParameterError(f"k_n={k_n} N/m and m_min={m_min} kg must be positive")
@@ -76,8 +77,9 @@ def contact_scales(k_n: float, k_t: float, zeta_n: float, zeta_t: float, m_min: 
     return ContactScales(omega, zeta, t_c)
 
 
-def choose_dt(scales: ContactScales, dt_s: float | str, dt_fraction: float,
-              where: str = "simulation.dt_s") -> float:
+def choose_dt(
+    scales: ContactScales, dt_s: float | str, dt_fraction: float, where: str = "simulation.dt_s"
+) -> float:
     """The time step: ``dt_fraction`` of the shortest period for ``auto``, else ``dt_s``
     after the stability check.
 
