@@ -226,3 +226,30 @@ def test_cli_simulate(tmp_path):
         main, ["simulate", str(CONFIG), "-o", str(out), "--force", "--set", "charge.count=5000"]
     )
     assert res.exit_code != 0 and len(res.output.strip().splitlines()) == 1
+
+
+def test_a_dropped_ball_makes_one_shell_event_with_the_right_impulse():
+    from millacoustic.dem.analytic import contact_time, restitution
+
+    r, R, g = 0.0253, 0.762, 9.81
+    y0 = -0.5
+    h = (R - r) + y0  # fall height to first touch
+    cfg = cfg_with(f"charge.positions_m=[[0.0, {y0}]]", "mill.lifters.count=0",
+                   "simulation.settle_s=0", "simulation.duration_s=0.3",
+                   "output.snapshot_rate_hz=0")
+    s, a = run_in_memory(cfg)
+    ev = a["events"]
+    assert ev["kind"][0] == 1 and ev["ball"][0] == 0
+    v = math.sqrt(2 * g * h)
+    assert_allclose(ev["normal_speed_m_s"][0], v, rtol=2e-3)
+    m = 490 * 4 / 3 * math.pi * r**3
+    w0 = math.sqrt(1e4 / m)
+    t_c = contact_time(0.3, w0, True)
+    impulse = m * v * (1 + restitution(0.3, True)) + m * g * t_c
+    assert_allclose(ev["impulse_n_s"][0], impulse * s["slice_scale"], rtol=0.01)
+    omega = 24 * 2 * math.pi / 60
+    theta = math.degrees(-omega * ev["t_s"][0]) % 360
+    assert abs((ev["theta_deg"][0] - theta + 180) % 360 - 180) < 0.5
+    t_touch = math.sqrt(2 * h / g)
+    assert t_touch < ev["t_s"][0] < t_touch + t_c
+    assert t_c <= ev["duration_s"][0] <= 1.05 * math.pi / (w0 * math.sqrt(1 - 0.09))
