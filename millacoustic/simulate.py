@@ -58,6 +58,7 @@ def run(
     progress: bool = False,
     trajectories: bool = False,
     setup: Setup | None = None,
+    status: dict | None = None,
 ) -> dict:
     """Simulate ``cfg``, passing outputs to ``recorder``; return the summary dict.
 
@@ -74,6 +75,8 @@ def run(
     setup : Setup, optional
         A prepared scene (default: :func:`millacoustic.dem.scene.build` with the config's
         seed).
+    status : dict, optional
+        Filled with the summary and the ``engine`` even when the run is interrupted.
 
     Returns
     -------
@@ -175,6 +178,8 @@ def run(
             "history_overflows": int(eng.C[K.C_OVERFLOW]),
         }
         run.last_engine = eng  # for tests that look at the final state
+        if status is not None:
+            status.update(info["summary"], engine=eng)
     return info["summary"]
 
 
@@ -272,16 +277,19 @@ def simulate(
             dims=sc.dims,
             trajectories=trajectories,
         )
-        summary = {}
+        status: dict = {}
         try:
-            summary = run(cfg, rec, progress=progress, trajectories=trajectories, setup=setup)
+            run(cfg, rec, progress=progress, trajectories=trajectories, setup=setup, status=status)
         finally:
-            eng = getattr(run, "last_engine", None)
-            if eng is not None:
-                f.attrs["n_steps"] = int(eng.g)
-            if summary:
-                f.attrs["wall_time_s"] = float(summary["wall_time_s"])
-                for k in ("mean_power_w", "mean_power_arm_w", "particle_steps_per_s"):
-                    f.attrs[k] = float(summary[k])
+            if status:
+                f.attrs["n_steps"] = int(status["n_steps"])
+                for k in (
+                    "wall_time_s",
+                    "mean_power_w",
+                    "mean_power_arm_w",
+                    "particle_steps_per_s",
+                ):
+                    f.attrs[k] = float(status[k])
+    summary = {k: v for k, v in status.items() if k != "engine"}
     summary["output"] = str(output)
     return summary

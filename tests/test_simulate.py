@@ -97,7 +97,7 @@ def test_interrupted_run_leaves_a_readable_incomplete_file(tmp_path, monkeypatch
     assert not meta.complete
     assert meta.n_samples == 2 * 256  # two chunks of 2560 / 10 Hz samples made it
     with h5py.File(out) as f:
-        assert f.attrs["n_steps"] > 0
+        assert f.attrs["n_steps"] > 0 and f.attrs["wall_time_s"] > 0
         assert f["mill/power_w"].shape[0] == meta.n_samples
     assert not list(tmp_path.glob(".*part"))
 
