@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 
 import numba
+import numpy as np
 
 from .._numba import njit_opts
 from .cells import build_neighbours, needs_rebuild
@@ -61,134 +62,6 @@ def wall_kind(wid):
     if wid <= WALL_LIFTER0:
         return 2
     return 3
-
-
-@numba.njit(**njit_opts)
-def _find(hid, buf, i, nslot, key):
-    """Slot of partner ``key`` among the first ``nslot`` slots of ball ``i``; -1 if none."""
-    for s in range(nslot):
-        if hid[buf, i, s] == key:
-            return s
-    return -1
-
-
-@numba.njit(**njit_opts)
-def _wall_contact(
-    i,
-    wid,
-    gap,
-    n0,
-    n1,
-    n2,
-    c0,
-    c1,
-    c2,
-    pos,
-    vel,
-    angvel,
-    radius,
-    mass,
-    frc,
-    trq,
-    P,
-    t,
-    phi,
-    hid,
-    hxi,
-    hev,
-    nsl,
-    old,
-    new,
-    ev_open,
-    acc_row,
-    load_acc,
-    tq_acc,
-    n_bins,
-    with_load,
-):
-    """Force of one wall on ball ``i``; bookkeeping of history, events, load and torque."""
-    r = radius[i]
-    om = P[OMEGA]
-    # contact-point velocity of the ball relative to the wall (omega x c)
-    w0, w1, w2 = angvel[i, 0], angvel[i, 1], angvel[i, 2]
-    v0 = vel[i, 0] - r * (w1 * n2 - w2 * n1) + om * c1
-    v1 = vel[i, 1] - r * (w2 * n0 - w0 * n2) - om * c0
-    v2 = vel[i, 2] - r * (w0 * n1 - w1 * n0)
-    so = _find(hid, old, i, nsl[old, i], wid)
-    if so >= 0:
-        xi0, xi1, xi2 = hxi[old, i, so, 0], hxi[old, i, so, 1], hxi[old, i, so, 2]
-    else:
-        xi0 = xi1 = xi2 = 0.0
-    delta = -gap
-    fn, f0, f1, f2, x0, x1, x2 = contact_force(
-        delta,
-        n0,
-        n1,
-        n2,
-        v0,
-        v1,
-        v2,
-        xi0,
-        xi1,
-        xi2,
-        P[K_N],
-        P[K_T],
-        P[ZETA_N],
-        P[ZETA_T],
-        P[MU],
-        mass[i],
-        P[CLAMP] > 0.5,
-        P[DT],
-    )
-    F0 = fn * n0 + f0
-    F1 = fn * n1 + f1
-    F2 = fn * n2 + f2
-    frc[i, 0] += F0
-    frc[i, 1] += F1
-    frc[i, 2] += F2
-    # torque (-r n) x f_t
-    trq[i, 0] += -r * (n1 * f2 - n2 * f1)
-    trq[i, 1] += -r * (n2 * f0 - n0 * f2)
-    trq[i, 2] += -r * (n0 * f1 - n1 * f0)
-    theta = -1.0  # mill-frame angle of the contact point, computed when needed
-    # history slot (with the event record)
-    sn = nsl[new, i]
-    if sn < hid.shape[2]:
-        hid[new, i, sn] = wid
-        hxi[new, i, sn, 0] = x0
-        hxi[new, i, sn, 1] = x1
-        hxi[new, i, sn, 2] = x2
-        if so >= 0:
-            for q in range(N_EV):
-                hev[new, i, sn, q] = hev[old, i, so, q]
-        else:
-            vn = v0 * n0 + v1 * n1 + v2 * n2
-            hev[new, i, sn, EV_T_START] = t
-            hev[new, i, sn, EV_IMPULSE] = 0.0
-            hev[new, i, sn, EV_PEAK] = -1.0
-            hev[new, i, sn, EV_VN0] = -vn
-        hev[new, i, sn, EV_T_LAST] = t
-        hev[new, i, sn, EV_IMPULSE] += fn * P[DT]
-        if fn > hev[new, i, sn, EV_PEAK]:
-            theta = (lab_angle(c0, c1) - phi) % TWO_PI
-            hev[new, i, sn, EV_PEAK] = fn
-            hev[new, i, sn, EV_T_PEAK] = t
-            hev[new, i, sn, EV_THETA] = theta
-        nsl[new, i] = sn + 1
-    else:
-        ev_open[0] += 1  # slot overflow: this contact has no history this step
-    if acc_row >= 0:
-        # resisting torque of the charge: (c x F_ball)_z
-        tq_acc[acc_row] += c0 * F1 - c1 * F0
-        if with_load:
-            if theta < 0.0:
-                theta = (lab_angle(c0, c1) - phi) % TWO_PI
-            rc = math.sqrt(c0 * c0 + c1 * c1)
-            fr = -(F0 * c0 + F1 * c1) / rc
-            b = int(theta / TWO_PI * n_bins)
-            if b >= n_bins:
-                b = n_bins - 1
-            load_acc[acc_row, b] += fr
 
 
 @numba.njit(**njit_opts)
@@ -276,7 +149,14 @@ def advance(
     S = hid.shape[2]
     cap = ev_f.shape[0]
     gx, gy, gz = P[GX], P[GY], P[GZ]
-    ev_open = C[C_OVERFLOW : C_OVERFLOW + 1]
+    k_n, k_t, zeta_n, zeta_t, mu = P[K_N], P[K_T], P[ZETA_N], P[ZETA_T], P[MU]
+    clamp = P[CLAMP] > 0.5
+    bin_scale = n_bins / TWO_PI
+    lift_reach = P[LIFT_REACH]
+    lift_off = P[LIFT_OFFSET]
+    WB = 16
+    wb = np.empty((WB, 7))  # wall contacts of the current ball: gap, normal, point
+    wid_b = np.empty(WB, np.int64)
     for step in range(n_steps):
         g = g0 + step + 1
         t = g * dt
@@ -320,6 +200,7 @@ def advance(
             zi_ = pos[i, 2]
             ri = radius[i]
             mi = mass[i]
+            nw = 0  # wall contacts of ball i found so far
             # -- ball pairs (j > i)
             for q in range(nbr_start[i], nbr_start[i + 1]):
                 j = nbr_list[q]
@@ -346,7 +227,10 @@ def advance(
                 v2 = vel[i, 2] - vel[j, 2] - (a0 * n1 - a1 * n0)
                 so = -1
                 if history:
-                    so = _find(hid, old, i, nsl[old, i], j)
+                    for s_ in range(nsl[old, i]):
+                        if hid[old, i, s_] == j:
+                            so = s_
+                            break
                 if so >= 0:
                     xs0, xs1, xs2 = hxi[old, i, so, 0], hxi[old, i, so, 1], hxi[old, i, so, 2]
                 else:
@@ -363,13 +247,13 @@ def advance(
                     xs0,
                     xs1,
                     xs2,
-                    P[K_N],
-                    P[K_T],
-                    P[ZETA_N],
-                    P[ZETA_T],
-                    P[MU],
+                    k_n,
+                    k_t,
+                    zeta_n,
+                    zeta_t,
+                    mu,
                     mi * mj / (mi + mj),
-                    P[CLAMP] > 0.5,
+                    clamp,
                     dt,
                 )
                 F0 = fn * n0 + f0
@@ -399,56 +283,32 @@ def advance(
                         hxi[new, i, sn, 2] = x2
                         nsl[new, i] = sn + 1
                     else:
-                        ev_open[0] += 1
+                        C[C_OVERFLOW] += 1
             # -- shell
             gap, n0, n1, c0, c1 = shell_gap(xi_, yi_, ri, R)
             if gap < 0.0:
-                _wall_contact(
-                    i,
-                    WALL_SHELL,
-                    gap,
-                    n0,
-                    n1,
-                    0.0,
-                    c0,
-                    c1,
-                    zi_,
-                    pos,
-                    vel,
-                    angvel,
-                    radius,
-                    mass,
-                    frc,
-                    trq,
-                    P,
-                    t,
-                    phi,
-                    hid,
-                    hxi,
-                    hev,
-                    nsl,
-                    old,
-                    new,
-                    ev_open,
-                    row,
-                    load_acc,
-                    tq_acc,
-                    n_bins,
-                    True,
-                )
+                wb[nw, 0] = gap
+                wb[nw, 1] = n0
+                wb[nw, 2] = n1
+                wb[nw, 3] = 0.0
+                wb[nw, 4] = c0
+                wb[nw, 5] = c1
+                wb[nw, 6] = zi_
+                wid_b[nw] = WALL_SHELL
+                nw += 1
             # -- lifters near the ball's mill-frame angle
             if n_lift > 0 and xi_ * xi_ + yi_ * yi_ > (reach - ri) * (reach - ri):
                 xm = xi_ * cphi + yi_ * sphi
                 ym = -xi_ * sphi + yi_ * cphi
                 th = lab_angle(xm, ym)
-                u = (th - P[LIFT_OFFSET]) / pitch
+                u = (th - lift_off) / pitch
                 k0 = int(math.floor(u + 0.5))
                 lo, hi = (k0 - 1, k0 + 2) if n_lift > 3 else (0, n_lift)
                 for kk in range(lo, hi):
                     # skip lifters further (in angle) than any part of the bar can reach
                     du = abs(u - kk)
                     du = min(du % n_lift, n_lift - du % n_lift)
-                    if du * pitch > P[LIFT_REACH] + 1.25 * ri / max(reach - ri, 1e-9):
+                    if du * pitch > lift_reach + 1.25 * ri / max(reach - ri, 1e-9):
                         continue
                     k = kk % n_lift
                     gap, m0, m1, e0, e1 = lifter_gap(
@@ -468,81 +328,126 @@ def advance(
                         n1 = m0 * sphi + m1 * cphi
                         c0 = e0 * cphi - e1 * sphi
                         c1 = e0 * sphi + e1 * cphi
-                        _wall_contact(
-                            i,
-                            WALL_LIFTER0 - k,
-                            gap,
-                            n0,
-                            n1,
-                            0.0,
-                            c0,
-                            c1,
-                            zi_,
-                            pos,
-                            vel,
-                            angvel,
-                            radius,
-                            mass,
-                            frc,
-                            trq,
-                            P,
-                            t,
-                            phi,
-                            hid,
-                            hxi,
-                            hev,
-                            nsl,
-                            old,
-                            new,
-                            ev_open,
-                            row,
-                            load_acc,
-                            tq_acc,
-                            n_bins,
-                            True,
-                        )
+                        if nw < WB:
+                            wb[nw, 0] = gap
+                            wb[nw, 1] = n0
+                            wb[nw, 2] = n1
+                            wb[nw, 3] = 0.0
+                            wb[nw, 4] = c0
+                            wb[nw, 5] = c1
+                            wb[nw, 6] = zi_
+                            wid_b[nw] = WALL_LIFTER0 - k
+                            nw += 1
             # -- end walls (3D)
             if dims == 3:
                 for which in range(2):
                     gap, n2, c2 = end_wall_gap(zi_, ri, L, which)
                     if gap < 0.0:
-                        _wall_contact(
-                            i,
-                            WALL_END0 - which,
-                            gap,
-                            0.0,
-                            0.0,
-                            n2,
-                            xi_,
-                            yi_,
-                            c2,
-                            pos,
-                            vel,
-                            angvel,
-                            radius,
-                            mass,
-                            frc,
-                            trq,
-                            P,
-                            t,
-                            phi,
-                            hid,
-                            hxi,
-                            hev,
-                            nsl,
-                            old,
-                            new,
-                            ev_open,
-                            row,
-                            load_acc,
-                            tq_acc,
-                            n_bins,
-                            False,
-                        )
+                        wb[nw, 0] = gap
+                        wb[nw, 1] = 0.0
+                        wb[nw, 2] = 0.0
+                        wb[nw, 3] = n2
+                        wb[nw, 4] = xi_
+                        wb[nw, 5] = yi_
+                        wb[nw, 6] = c2
+                        wid_b[nw] = WALL_END0 - which
+                        nw += 1
+            # -- forces of the walls found above; history, events, load and torque
+            for q in range(nw):
+                wid = wid_b[q]
+                gap, n0, n1, n2 = wb[q, 0], wb[q, 1], wb[q, 2], wb[q, 3]
+                c0, c1 = wb[q, 4], wb[q, 5]
+                # contact-point velocity of the ball relative to the wall (omega x c)
+                w0, w1, w2 = angvel[i, 0], angvel[i, 1], angvel[i, 2]
+                v0 = vel[i, 0] - ri * (w1 * n2 - w2 * n1) + om * c1
+                v1 = vel[i, 1] - ri * (w2 * n0 - w0 * n2) - om * c0
+                v2 = vel[i, 2] - ri * (w0 * n1 - w1 * n0)
+                so = -1
+                for s_ in range(nsl[old, i]):
+                    if hid[old, i, s_] == wid:
+                        so = s_
+                        break
+                if so >= 0:
+                    xs0, xs1, xs2 = hxi[old, i, so, 0], hxi[old, i, so, 1], hxi[old, i, so, 2]
+                else:
+                    xs0 = xs1 = xs2 = 0.0
+                fn, f0, f1, f2, x0, x1, x2 = contact_force(
+                    -gap,
+                    n0,
+                    n1,
+                    n2,
+                    v0,
+                    v1,
+                    v2,
+                    xs0,
+                    xs1,
+                    xs2,
+                    k_n,
+                    k_t,
+                    zeta_n,
+                    zeta_t,
+                    mu,
+                    mi,
+                    clamp,
+                    dt,
+                )
+                F0 = fn * n0 + f0
+                F1 = fn * n1 + f1
+                F2 = fn * n2 + f2
+                frc[i, 0] += F0
+                frc[i, 1] += F1
+                frc[i, 2] += F2
+                # torque (-r n) x f_t
+                trq[i, 0] -= ri * (n1 * f2 - n2 * f1)
+                trq[i, 1] -= ri * (n2 * f0 - n0 * f2)
+                trq[i, 2] -= ri * (n0 * f1 - n1 * f0)
+                theta = -1.0  # mill-frame angle of the contact point, when needed
+                sn = nsl[new, i]
+                if sn < S:
+                    hid[new, i, sn] = wid
+                    hxi[new, i, sn, 0] = x0
+                    hxi[new, i, sn, 1] = x1
+                    hxi[new, i, sn, 2] = x2
+                    if so >= 0:
+                        for f in range(N_EV):
+                            hev[new, i, sn, f] = hev[old, i, so, f]
+                    else:
+                        hev[new, i, sn, EV_T_START] = t
+                        hev[new, i, sn, EV_IMPULSE] = 0.0
+                        hev[new, i, sn, EV_PEAK] = -1.0
+                        hev[new, i, sn, EV_VN0] = -(v0 * n0 + v1 * n1 + v2 * n2)
+                    hev[new, i, sn, EV_T_LAST] = t
+                    hev[new, i, sn, EV_IMPULSE] += fn * dt
+                    if fn > hev[new, i, sn, EV_PEAK]:
+                        theta = (lab_angle(c0, c1) - phi) % TWO_PI
+                        hev[new, i, sn, EV_PEAK] = fn
+                        hev[new, i, sn, EV_T_PEAK] = t
+                        hev[new, i, sn, EV_THETA] = theta
+                    nsl[new, i] = sn + 1
+                else:
+                    C[C_OVERFLOW] += 1  # slot overflow: no history for this contact
+                if row >= 0:
+                    # resisting torque of the charge: (c x F_ball)_z
+                    tq_acc[row] += c0 * F1 - c1 * F0
+                    if wid == WALL_SHELL or wid <= WALL_LIFTER0:  # load: shell and lifters
+                        if theta < 0.0:
+                            theta = (lab_angle(c0, c1) - phi) % TWO_PI
+                        fr = -(F0 * c0 + F1 * c1) / math.sqrt(c0 * c0 + c1 * c1)
+                        b = int(theta * bin_scale)
+                        if b >= n_bins:
+                            b = n_bins - 1
+                        load_acc[row, b] += fr
             # -- wall contacts of ball i that ended this step become events
             for so in range(nsl[old, i]):
                 wid = hid[old, i, so]
-                if wid >= 0 or _find(hid, new, i, nsl[new, i], wid) >= 0:
+                if wid >= 0:
+                    continue
+                found = False
+                for s_ in range(nsl[new, i]):
+                    if hid[new, i, s_] == wid:
+                        found = True
+                        break
+                if found:
                     continue
                 e = C[C_EVENTS]
                 if e < cap:
