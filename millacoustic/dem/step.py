@@ -65,6 +65,12 @@ def wall_kind(wid):
 
 
 @numba.njit(**njit_opts)
+def _wrap(a):
+    """``a`` modulo 2 pi, in [0, 2 pi) (floor instead of fmod)."""
+    return a - TWO_PI * math.floor(a / TWO_PI)
+
+
+@numba.njit(**njit_opts)
 def advance(
     pos,
     vel,
@@ -306,9 +312,8 @@ def advance(
                 lo, hi = (k0 - 1, k0 + 2) if n_lift > 3 else (0, n_lift)
                 for kk in range(lo, hi):
                     # skip lifters further (in angle) than any part of the bar can reach
-                    du = abs(u - kk)
-                    du = min(du % n_lift, n_lift - du % n_lift)
-                    if du * pitch > lift_reach + 1.25 * ri / max(reach - ri, 1e-9):
+                    du = abs(u - kk)  # kk is within 1.5 of u: no wrap needed
+                    if n_lift > 3 and du * pitch > lift_reach + 1.25 * ri / max(reach - ri, 1e-9):
                         continue
                     k = kk % n_lift
                     gap, m0, m1, e0, e1 = lifter_gap(
@@ -419,7 +424,7 @@ def advance(
                     hev[new, i, sn, EV_T_LAST] = t
                     hev[new, i, sn, EV_IMPULSE] += fn * dt
                     if fn > hev[new, i, sn, EV_PEAK]:
-                        theta = (lab_angle(c0, c1) - phi) % TWO_PI
+                        theta = _wrap(lab_angle(c0, c1) - phi)
                         hev[new, i, sn, EV_PEAK] = fn
                         hev[new, i, sn, EV_T_PEAK] = t
                         hev[new, i, sn, EV_THETA] = theta
@@ -431,7 +436,7 @@ def advance(
                     tq_acc[row] += c0 * F1 - c1 * F0
                     if wid == WALL_SHELL or wid <= WALL_LIFTER0:  # load: shell and lifters
                         if theta < 0.0:
-                            theta = (lab_angle(c0, c1) - phi) % TWO_PI
+                            theta = _wrap(lab_angle(c0, c1) - phi)
                         fr = -(F0 * c0 + F1 * c1) / math.sqrt(c0 * c0 + c1 * c1)
                         b = int(theta * bin_scale)
                         if b >= n_bins:
