@@ -21,9 +21,17 @@ def _history(eng):
     return h
 
 
-@pytest.mark.parametrize("dims", [2, 3])
-@pytest.mark.parametrize("clamp", [True, False])
-def test_numba_step_matches_numpy_twin(rng, dims, clamp):
+@pytest.mark.parametrize(
+    "dims, clamp, lifters",
+    [
+        (2, True, (8, 0.04, 0.012, 75.0, 10.0)),
+        (2, False, (8, 0.04, 0.012, 75.0, 10.0)),
+        (3, True, (8, 0.04, 0.012, 75.0, 10.0)),
+        (3, False, (8, 0.04, 0.012, 75.0, 10.0)),
+        (2, True, (3, 0.06, 0.02, 120.0, 0.0)),  # few lifters: every bar is tested
+    ],
+)
+def test_numba_step_matches_numpy_twin(rng, dims, clamp, lifters):
     n = 40
     sc = scene(
         n,
@@ -35,7 +43,7 @@ def test_numba_step_matches_numpy_twin(rng, dims, clamp):
         gravity=(0.0, -9.81, 0.0),
         R=0.3,
         length=0.15,
-        lifters=(8, 0.04, 0.012, 75.0, 10.0),
+        lifters=lifters,
     )
     # a loose bed in the bottom of the drum, shaken, and left to collide for a while
     pos = random_positions(sc.radius, sc.R, sc.length, dims, sc.R - 0.04 - 0.03, rng)
