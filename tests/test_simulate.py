@@ -117,11 +117,13 @@ def test_trajectories_add_velocities(tmp_path):
         (["charge.positions_m=[[0, -0.75]]"], r"positions_m\[0\] .* outside the drum"),
         (["charge.positions_m=[[0.0, -0.70]]"], r"positions_m\[0\] .* overlaps a lifter"),
         (["charge.count=5000"], "do not fit"),
+        (["mill.lifters.height_m=0.8"], "leaves no room for a ball"),
+        (["contact.normal_stiffness_n_m=-5"], "normal_stiffness_n_m = -5.0 is out of range"),
     ],
 )
 def test_bad_input_is_refused_with_a_clear_message(overrides, match):
     with pytest.raises(ConfigError, match=match):
-        run_in_memory(cfg_with(*overrides, *TINY[1:]))
+        run_in_memory(cfg_with(*TINY[1:], *overrides))
 
 
 def test_unstable_dt_is_refused():
@@ -234,9 +236,13 @@ def test_a_dropped_ball_makes_one_shell_event_with_the_right_impulse():
     r, R, g = 0.0253, 0.762, 9.81
     y0 = -0.5
     h = (R - r) + y0  # fall height to first touch
-    cfg = cfg_with(f"charge.positions_m=[[0.0, {y0}]]", "mill.lifters.count=0",
-                   "simulation.settle_s=0", "simulation.duration_s=0.3",
-                   "output.snapshot_rate_hz=0")
+    cfg = cfg_with(
+        f"charge.positions_m=[[0.0, {y0}]]",
+        "mill.lifters.count=0",
+        "simulation.settle_s=0",
+        "simulation.duration_s=0.3",
+        "output.snapshot_rate_hz=0",
+    )
     s, a = run_in_memory(cfg)
     ev = a["events"]
     assert ev["kind"][0] == 1 and ev["ball"][0] == 0
