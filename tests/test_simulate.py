@@ -199,6 +199,23 @@ def test_paper_mill_2d_short():
     assert 150 < s["mean_power_w"] < 600
 
 
+def test_paper_mill_3d_short_at_the_benchmark_dt():
+    # dt = 1e-4 s (stable, 0.7 % restitution error) keeps this in CI: 3 s settling + 2 s
+    cfg = cfg_with(
+        "simulation.dimensions=3",
+        "simulation.dt_s=0.0001",
+        "simulation.settle_s=3",
+        "simulation.duration_s=2",
+        "output.snapshot_rate_hz=1",
+    )
+    s, _ = run_in_memory(cfg)
+    pos = run.last_engine.pos
+    assert np.all(np.hypot(pos[:, 0], pos[:, 1]) < 0.762)
+    assert np.all((pos[:, 2] > 0) & (pos[:, 2] < 0.3048))
+    assert_allclose(s["mean_power_w"], s["mean_power_arm_w"], rtol=0.01)
+    assert 340 < s["mean_power_w"] < 540
+
+
 @pytest.mark.slow
 def test_paper_mill_3d_power_in_the_empirical_band():
     cfg = cfg_with(
