@@ -15,9 +15,14 @@ angle, approach speed). Pair history is kept only when friction is on (``mu > 0`
 ``k_t > 0``); wall slots are always kept because they carry the events.
 
 Outputs are accumulated per load sample into the accumulator row that the caller gives
-for each step: the radial force per mill-frame bin, the contact
-torque, the torque-arm estimate and the number of steps, so that the caller can form box
-averages over each sample interval.
+for each step: the radial force per mill-frame bin, the contact torque, the torque-arm
+estimate and the number of steps, so that the caller can form box averages over each
+sample interval.
+
+Speed: the whole step is in this one kernel, and no array is passed to a helper inside
+the ball loop (each such call costs reference-count updates); the wall contacts of a ball
+are first collected in a small scratch buffer and then handled inline. Helpers that take
+only scalars (:func:`~.contact.contact_force`, the geometry kernels) are free.
 """
 
 from __future__ import annotations
