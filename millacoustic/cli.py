@@ -110,7 +110,8 @@ progress_opt = click.option("--progress/--no-progress", default=None,
 @click.option("--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE",
               help="Override a config value (repeatable), e.g. --set mill.speed_rpm=20.")
 @click.option("--trajectories", is_flag=True,
-              help="Also record every ball's position at snapshot_rate_hz (large).")
+              help="Snapshots (at output.snapshot_rate_hz) also hold every ball's velocity "
+                   "and angular velocity (larger file).")
 @force_opt
 @progress_opt
 @click.pass_context
