@@ -103,7 +103,7 @@ SPEC: dict[str, dict[str, Key]] = {
         "duration_s": Key(float, _REQ, 0.0, 1e5, lo_open=True),
         "settle_s": Key(float, 5.0, 0.0, 1e5),
         "dt_s": Key(float, "auto", 0.0, 1.0, lo_open=True, auto=True),
-        "dt_fraction": Key(float, 0.02, 0.0, 0.2, lo_open=True,
+        "dt_fraction": Key(float, 0.01, 0.0, 0.2, lo_open=True,
                            help="auto dt as a fraction of the shortest contact period"),
         "seed": Key(int, 0, 0, 2**63 - 1),
     },
@@ -287,7 +287,11 @@ def _check_value(source: str, where: str, key: Key, value: Any) -> Any:
     if key.auto and isinstance(value, str):
         if value.strip().lower() == "auto":
             return "auto"
-        raise ConfigError(f"{loc} = {value!r}; expected a number or 'auto'")
+        try:  # PyYAML reads 1e-4 (no dot) as a string
+            value = float(value)
+        except ValueError:
+            raise ConfigError(f"{loc} = {value!r}; expected a number or 'auto'") \
+                from None
     t = key.type
     if t is bool:
         if not isinstance(value, bool):
