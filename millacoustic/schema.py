@@ -110,7 +110,7 @@ SNAP_POS = DatasetSpec("snapshots/position_m", "m", 3, "f")
 MILL_POWER_ARM = DatasetSpec("mill/power_arm_w", "W", 1, "f", ("sample_rate_hz",),
                              "torque-arm estimate M g omega x_cm of the power")
 EVENT_BALL = DatasetSpec("events/ball", None, 1, "iu", (), "ball index of each event")
-MIC_THETA = DatasetSpec("microphones/theta_deg", "deg", 1, "f", (), "mill-frame mic theta")
+MIC_THETA = DatasetSpec("microphones/theta_deg", "deg", 1, "fiu", (), "mill-frame mic theta")
 SNAP_VEL = DatasetSpec("snapshots/velocity_m_s", "m/s", 3, "f", (), "with --trajectories")
 SNAP_ANGVEL = DatasetSpec("snapshots/angular_velocity_rad_s", "rad/s", 3, "f", (),
                           "with --trajectories")
@@ -625,11 +625,6 @@ def read_sim_meta(path: str | os.PathLike, *, required=SIM_FOR_SYNTH) -> SimMeta
 
 
 # ============================================================================ synth I/O
-#: optional ``/events`` extension: the ball (index into ``/balls/*``) of each event
-EVENTS_BALL = DatasetSpec("events/ball", None, 1, "iu", (), "ball index per event")
-SIM_MICROPHONES = DatasetSpec("microphones/theta_deg", "deg", 1, "fiu", (), "default microphones")
-
-
 @contextlib.contextmanager
 def open_sim_load(path: str | os.PathLike) -> Iterator[h5py.Dataset]:
     """Open ``sim.h5`` and yield its validated ``/shell/load`` dataset, to read in blocks.
@@ -676,10 +671,10 @@ def read_sim_events(path: str | os.PathLike) -> SimEvents:
                         "they must be equal")
         n_ev = fields["t_s"].shape[0]
         ball = None
-        if EVENTS_BALL.path in f:
-            ball = np.asarray(check_dataset(f, EVENTS_BALL, path)).astype(np.int64)
+        if EVENT_BALL.path in f:
+            ball = np.asarray(check_dataset(f, EVENT_BALL, path)).astype(np.int64)
             if ball.shape[0] != n_ev:
-                raise _fail(path, f"dataset /{EVENTS_BALL.path} has {ball.shape[0]} entries for "
+                raise _fail(path, f"dataset /{EVENT_BALL.path} has {ball.shape[0]} entries for "
                             f"{n_ev} events")
         balls = {}
         for spec in (BALLS_RADIUS, BALLS_MASS):
@@ -689,7 +684,7 @@ def read_sim_events(path: str | os.PathLike) -> SimEvents:
         if ball is not None and ball.size:
             n_balls = min((v.shape[0] for v in balls.values()), default=0)
             if ball.min() < 0 or ball.max() >= n_balls:
-                raise _fail(path, f"dataset /{EVENTS_BALL.path} holds index {int(ball.max())} "
+                raise _fail(path, f"dataset /{EVENT_BALL.path} holds index {int(ball.max())} "
                             f"(or {int(ball.min())}); /balls/* hold {n_balls} balls")
     return SimEvents(fields, ball, balls.get(BALLS_RADIUS.path), balls.get(BALLS_MASS.path),
                      str(path))

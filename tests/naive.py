@@ -3,3 +3,4 @@
 from naive_synth import *  # noqa: F403
 from naive_tf import *  # noqa: F403
 from naive_compare import *  # noqa: F403
+from naive_dem import *  # noqa: F403
