@@ -53,6 +53,9 @@ class VirtualExperiment:
         A 3D simulation, with another seed than the demo's (0).
     duration_s, settle_s : float
         Recorded and settling time, s.
+    dt_s : float
+        DEM time step, s: 1e-4 s, the usual step for this mill (a third of the demo's auto
+        step's cost; the restitution error is then about 1 %, docs/dem.md).
     sample_rate_hz : float
         The acquisition rate, Hz.
     bank_step_deg : float
@@ -88,6 +91,7 @@ class VirtualExperiment:
     buzzer_mark_deg: float = 180.0
     pulse: str = "hertz"
     chain_highpass_hz: float = 20.0
+    dt_s: float = 1e-4
 
 
 def buzzer_pass_times(t0_s: float, duration_s: float, mic_theta_deg: float, speed_rpm: float,
@@ -157,7 +161,8 @@ def make_measured_recording(
     cfg = load_config(config, [
         f"simulation.dimensions={vx.dimensions}", f"simulation.seed={vx.seed}",
         f"mill.speed_rpm={vx.true_speed_rpm}", f"simulation.duration_s={vx.duration_s}",
-        f"simulation.settle_s={vx.settle_s}", "output.snapshot_rate_hz=0",
+        f"simulation.settle_s={vx.settle_s}", f"simulation.dt_s={vx.dt_s}",
+        "output.snapshot_rate_hz=0",
     ])
     mic = float(cfg.microphones.theta_deg[0])
     with tempfile.TemporaryDirectory(dir=out.parent, prefix=".virtual-") as tmp:

@@ -276,3 +276,29 @@ def test_a_dropped_ball_makes_one_shell_event_with_the_right_impulse():
     t_touch = math.sqrt(2 * h / g)
     assert t_touch < ev["t_s"][0] < t_touch + t_c
     assert t_c <= ev["duration_s"][0] <= 1.05 * math.pi / (w0 * math.sqrt(1 - 0.09))
+
+
+def test_near_critical_charge_stays_stable():
+    # 95 % of critical: the charge cataracts onto the far shell; nothing leaves the drum,
+    # nothing blows up, and the two power estimates still agree
+    cfg = cfg_with("mill.speed_fraction_critical=0.95", "simulation.settle_s=3",
+                   "simulation.duration_s=2", "output.snapshot_rate_hz=1")
+    s, _ = run_in_memory(cfg)
+    pos = run.last_engine.pos
+    assert np.all(np.isfinite(pos))
+    assert np.all(np.hypot(pos[:, 0], pos[:, 1]) < 0.762)
+    assert_allclose(s["mean_power_w"], s["mean_power_arm_w"], rtol=0.02)
+    assert 150 < s["mean_power_w"] < 600
+
+
+def test_super_critical_charge_centrifuges_and_draws_no_power():
+    # twice the critical speed: the whole charge is held against the shell as an annulus
+    # turning with it; its centre of mass is on the axis, so it draws (almost) no power
+    cfg = cfg_with("mill.speed_fraction_critical=2.0", "simulation.settle_s=5",
+                   "simulation.duration_s=2", "output.snapshot_rate_hz=1")
+    s, _ = run_in_memory(cfg)
+    pos = run.last_engine.pos
+    r = np.hypot(pos[:, 0], pos[:, 1])
+    assert r.max() < 0.762
+    assert r.min() > 0.5  # an annulus: no ball tumbling in the middle
+    assert abs(s["mean_power_w"]) < 0.1 * 300.0  # the tumbling charge draws ~300 W
