@@ -182,30 +182,10 @@ class Engine:
     def _build(self) -> None:
         s = self.scene
         P = self.P
-        m = build_neighbours(
-            self.pos,
-            s.radius,
-            s.R,
-            s.length,
-            s.dims,
-            P[K.CELL],
-            P[K.SKIN],
-            self.nbr_start,
-            self.nbr_list,
-        )
-        if m < 0:
+        # a negative return is minus the list length needed: grow the list and build again
+        while (m := build_neighbours(self.pos, s.radius, s.R, s.length, s.dims, P[K.CELL],
+                                     P[K.SKIN], self.nbr_start, self.nbr_list)) < 0:
             self.nbr_list = np.zeros(2 * -m, np.int64)
-            build_neighbours(
-                self.pos,
-                s.radius,
-                s.R,
-                s.length,
-                s.dims,
-                P[K.CELL],
-                P[K.SKIN],
-                self.nbr_start,
-                self.nbr_list,
-            )
         self.pos_ref[:] = self.pos
 
     def _call(self, n_steps, rows, load, tq, arm, cnt) -> int:
