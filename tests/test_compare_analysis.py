@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from naive_compare import naive_comb_argmax, naive_dtft, naive_frame_power
 from numpy.testing import assert_allclose
@@ -206,6 +206,9 @@ def test_frame_power_and_normalisations(rng):
 
 @settings(max_examples=12, deadline=None)
 @given(period_s=st.floats(2.2, 2.85), phase=st.floats(0, 2 * np.pi), seed=st.integers(0, 2**31 - 1))
+# a weak 4th harmonic whose noise peak stood 0.77 bins off once narrowed the ladder's
+# bracket before the strong lifter line was looked for (estimate 0.5 % off)
+@example(period_s=2.25, phase=5.625, seed=219)
 def test_any_period_in_the_window_is_found(period_s, phase, seed):
     # postcondition: a mill-like power of any period within +-12 % of the nominal and any
     # phase is found within 0.1 %, and the reported uncertainty covers the error

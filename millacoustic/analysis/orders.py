@@ -21,9 +21,10 @@ resolves ``f`` to a small fraction of the FFT bin ``1 / T``.
    beyond a Gamma law), a Gumbel law fitted by moments, Bonferroni over the combs:
    ``confidence = 1 - FAP``.
 3. Coarse estimate: the most significant comb's maximum, refined with the exact DTFT.
-4. Harmonic ladder: each harmonic standing ``SNR_USE`` times above the floor confines
-   ``f`` to its main lobe ``(nu_k +- 1 / (2 T)) / k``; the bracket narrows with ``k`` and
-   the comb over those harmonics is maximised inside it (bounded Brent, weights fixed).
+4. Harmonic ladder (:func:`harmonic_ladder`): each harmonic standing ``SNR_USE`` times
+   above the floor confines ``f`` to its main lobe ``(nu_k +- h_k) / k``; the bracket
+   narrows with ``k`` (strong lines first, then the weak ones) and the comb over those
+   harmonics is maximised inside it (bounded Brent, weights fixed).
 5. Uncertainty: :func:`comb_uncertainty`, a sandwich variance with the envelope's
    cyclostationary noise (:func:`residual_variance`).
 
@@ -53,6 +54,12 @@ from ..errors import ParameterError
 SNR_USE = 10.0
 #: half-width (in orders) of the search for each harmonic's own peak
 LOCAL_ORDERS = 0.3
+#: a line confines ``f`` to its main lobe, or to this many of its own standard
+#: uncertainties where that is wider (a weak line's peak wanders with the noise)
+LOBE_SIGMAS = 5.0
+#: a line this far above the floor sits well inside half a bin of its harmonic: such lines
+#: set the ladder's bracket before the weaker ones are looked for
+SNR_LADDER = 10.0 * SNR_USE
 #: confidence at or above which the signal is called periodic (FAP <= 1e-3)
 CONFIDENCE_PERIODIC = 0.999
 #: seed of the Monte Carlo null when no generator is given
@@ -366,33 +373,9 @@ def comb_fit(
         options={"xatol": 1e-9 * nominal_hz},
     )
     f_hat = float(res.x)
-    # The harmonics that stand out give the estimate and its uncertainty, found as a
-    # ladder: harmonic k is looked for near k f (within what the harmonics below allow,
-    # at most +-LOCAL_ORDERS), its own peak nu_k must put f inside its main lobe,
-    # (nu_k +- 1 / (2 T)) / k, and the intersection of those brackets narrows as k grows.
-    # This keeps the noise of a strong low harmonic from tipping the comb onto a
-    # neighbouring lobe of a high one. A line that falls outside the bracket of the lines
-    # below it is not a harmonic of the same f and is left out.
-    half = 0.5 / T
-    lo_b, hi_b, f_cur = lo, hi, f_hat
-    sel = np.zeros(orders.size, dtype=bool)
-    for j, k in enumerate(orders):
-        reach = min(LOCAL_ORDERS * f_cur, k * 0.5 * (hi_b - lo_b) + half)
-        lo_k, hi_k = k * f_cur - reach, k * f_cur + reach
-        if hi_k >= 0.5 * spec.rate_hz:
-            break
-        near = (spec.freq_hz >= lo_k) & (spec.freq_hz <= hi_k)
-        if not np.any(spec.power[near] / spec.floor_at(spec.freq_hz[near]) > SNR_USE / 2):
-            continue  # nothing near the threshold on the padded periodogram
-        nu, pk = refine_peak(spec, lo_k, hi_k)
-        if not pk / float(spec.floor_at(nu)) > SNR_USE:
-            continue
-        new_lo, new_hi = max(lo_b, (nu - half) / k), min(hi_b, (nu + half) / k)
-        if new_lo >= new_hi:
-            continue
-        lo_b, hi_b = new_lo, new_hi
-        f_cur = 0.5 * (lo_b + hi_b)
-        sel[j] = True
+    # The harmonics that stand out give the estimate and its uncertainty, found by the
+    # harmonic ladder (:func:`harmonic_ladder`): the strongest identifiable lines first.
+    sel, lo_b, hi_b, f_cur = harmonic_ladder(spec, orders, f_hat, lo, hi)
     used = orders[sel]
     if used.size:
         wts = 1.0 / spec.floor_at(orders * f_cur)
@@ -423,6 +406,91 @@ def comb_fit(
         grid_hz=grid,
         grid_statistic=s_grid,
     )
+
+
+def _window_peak(spec: Spectrum, lo_hz: float, hi_hz: float) -> int:
+    """Index (zero-padded periodogram) of the highest local maximum strictly inside
+    ``[lo_hz, hi_hz]`` (the skirt of a line outside it is no peak); -1 if none."""
+    i0 = int(np.searchsorted(spec.freq_hz, lo_hz, side="left"))
+    i1 = int(np.searchsorted(spec.freq_hz, hi_hz, side="right"))
+    if i1 - i0 < 3:
+        return -1
+    pw = spec.power
+    inner = np.arange(i0 + 1, i1 - 1)
+    peaks = inner[(pw[inner] > pw[inner - 1]) & (pw[inner] >= pw[inner + 1])]
+    if peaks.size == 0:
+        return -1
+    return int(peaks[int(np.argmax(pw[peaks]))])
+
+
+def harmonic_ladder(
+    spec: Spectrum, orders: np.ndarray, f_start: float, lo_hz: float, hi_hz: float
+) -> tuple[np.ndarray, float, float, float]:
+    """The harmonics that stand out, and the bracket of ``f`` that they allow.
+
+    Harmonic ``k`` is looked for within ``k f +- reach_k``, ``reach_k = k * (half the
+    bracket) + 1 / (2 T)`` (at most ``LOCAL_ORDERS`` orders), ``f`` the bracket's
+    midpoint. Its peak ``nu_k``, standing ``SNR_USE`` times above the floor, confines
+    ``f`` to its main lobe ``(nu_k +- h_k) / k``, ``h_k = max(1 / (2 T), LOBE_SIGMAS
+    u_k)`` (``u_k`` the line's own white-noise uncertainty, see
+    :func:`frequency_uncertainty`), and the bracket is the intersection; it narrows as
+    ``k`` grows. A line whose lobe falls outside the bracket of the lines before it is not
+    a harmonic of the same ``f`` and is left out.
+
+    The ladder is climbed twice: first with the strong lines alone (``SNR_LADDER``), whose
+    peaks sit well inside half a bin of ``k f``, then again over the orders left, with
+    every line that stands out. A weak harmonic's peak wanders with the noise (and a noise
+    peak may pass ``SNR_USE``); climbed in one go, such a line would narrow the bracket
+    onto a wrong lobe and then shut out a strong line further up.
+
+    Parameters
+    ----------
+    spec : Spectrum
+    orders : ndarray of float
+        Harmonics 1..K that may be used.
+    f_start : float
+        The coarse estimate, Hz.
+    lo_hz, hi_hz : float
+        The search window, Hz (the initial bracket).
+
+    Returns
+    -------
+    sel : ndarray of bool (K,)
+        Harmonics taken.
+    lo_b, hi_b : float
+        The bracket, Hz.
+    f_cur : float
+        Its midpoint (``f_start`` if no harmonic stood out), Hz.
+    """
+    T = spec.duration_s
+    half = 0.5 / T
+    nyq = 0.5 * spec.rate_hz
+    lo_b, hi_b, f_cur = lo_hz, hi_hz, f_start
+    sel = np.zeros(orders.size, dtype=bool)
+    for threshold in (SNR_LADDER, SNR_USE):
+        for j, k in enumerate(orders):
+            if sel[j]:
+                continue
+            reach = min(LOCAL_ORDERS * f_cur, k * 0.5 * (hi_b - lo_b) + half)
+            lo_k, hi_k = k * f_cur - reach, k * f_cur + reach
+            if hi_k >= nyq:
+                break
+            i = _window_peak(spec, lo_k, hi_k)
+            if i < 0 or not spec.power[i] / float(spec.floor_at(spec.freq_hz[i])) > threshold / 2:
+                continue  # nothing near the threshold on the padded periodogram
+            nu, pk = refine_peak(spec, lo_k, hi_k)
+            r = pk / float(spec.floor_at(nu))
+            if not r > threshold:
+                continue
+            u = frequency_uncertainty(spec, np.array([1.0]), np.array([r]))
+            h = max(half, LOBE_SIGMAS * u) if np.isfinite(u) else half
+            new_lo, new_hi = max(lo_b, (nu - h) / k), min(hi_b, (nu + h) / k)
+            if new_lo >= new_hi:
+                continue
+            lo_b, hi_b = new_lo, new_hi
+            f_cur = 0.5 * (lo_b + hi_b)
+            sel[j] = True
+    return sel, lo_b, hi_b, f_cur
 
 
 def null_grid_maxima(
@@ -561,16 +629,9 @@ def refine_peak(spec: Spectrum, lo_hz: float, hi_hz: float) -> tuple[float, floa
     (the skirt of a line outside it is no peak), refined with the exact DTFT. NaN, NaN if
     there is none.
     """
-    nan = (float("nan"), float("nan"))
-    idx = np.flatnonzero((spec.freq_hz >= lo_hz) & (spec.freq_hz <= hi_hz))
-    if idx.size < 3:
-        return nan
-    pw = spec.power
-    inner = idx[1:-1]
-    peaks = inner[(pw[inner] > pw[inner - 1]) & (pw[inner] >= pw[inner + 1])]
-    if peaks.size == 0:
-        return nan
-    i = peaks[int(np.argmax(pw[peaks]))]
+    i = _window_peak(spec, lo_hz, hi_hz)
+    if i < 0:
+        return float("nan"), float("nan")
     df = spec.freq_hz[1] - spec.freq_hz[0]
     a, b = max(spec.freq_hz[i] - df, lo_hz), min(spec.freq_hz[i] + df, hi_hz)
     res = optimize.minimize_scalar(
