@@ -77,6 +77,10 @@ def test_white_noise_is_not_periodic(rng):
     assert np.isnan(a.period_s) and np.isnan(a.period_uncertainty_s)
     assert np.isnan(a.lifter.order)
     assert any("no periodicity" in n for n in a.notes)
+    # the note names the threshold that was missed, so a confidence of, say, 0.855 does
+    # not read as a contradiction
+    note = next(n for n in a.notes if "no periodicity" in n)
+    assert "below the 0.999 needed" in note and "false-alarm probability" in note
 
 
 def test_confidence_of_noise_is_spread_not_high():

@@ -117,6 +117,15 @@ class Analysis:
         }
 
 
+def _fmt_confidence(c: float) -> str:
+    """A confidence below the threshold, with digits enough not to read as reaching it."""
+    for d in range(3, 9):
+        txt = f"{c:.{d}f}".rstrip("0").rstrip(".")
+        if float(txt) < orders.CONFIDENCE_PERIODIC:
+            return txt
+    return f"{c:.9f}"
+
+
 def default_n_orders(lifter_count: int) -> int:
     """Harmonics in the comb and the table: ``max(16, 2 * lifter_count)``."""
     return max(16, 2 * int(lifter_count))
@@ -279,9 +288,12 @@ def analyse(
     periodic = bool(comb.periodic and confidence >= orders.CONFIDENCE_PERIODIC)
     if not periodic:
         f_mill = f_unc = float("nan")
+        halved = " after the autocorrelation's veto halved it" if comb.periodic else ""
         notes.append(
             f"no periodicity found within +-{100 * search_window:g} % of "
-            f"{mill_speed_rpm:g} rpm (confidence {confidence:.3g})"
+            f"{mill_speed_rpm:g} rpm: confidence {_fmt_confidence(confidence)}{halved} is "
+            f"below the {orders.CONFIDENCE_PERIODIC:g} needed (false-alarm probability "
+            f"{comb.false_alarm_probability:.2g}, comb of {comb.comb_orders} orders)"
         )
     period = 1.0 / f_mill
     period_unc = f_unc / f_mill**2
