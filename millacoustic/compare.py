@@ -312,7 +312,12 @@ def _write_figures(outdir: Path, recs, res, *, force: bool) -> dict[str, Path]:
         "order_spectrum": lambda p: plotting.plot_compare_order_spectrum(
             p,
             [
-                (lab[k], res[k].order_axis, res[k].order_amplitude, res[k].lifter.order)
+                (
+                    lab[k] + ("" if res[k].periodic else " (nominal orders: no period found)"),
+                    res[k].order_axis,
+                    res[k].order_amplitude,
+                    res[k].lifter.order,
+                )
                 for k in keys
             ],
             lifter_count=max(res[k].lifter_count for k in keys),
@@ -332,7 +337,16 @@ def _write_figures(outdir: Path, recs, res, *, force: bool) -> dict[str, Path]:
             ],
         ),
         "power_angle": lambda p: plotting.plot_compare_power_angle(
-            p, [(lab[k], res[k].sync.angle_deg, res[k].sync.power) for k in keys]
+            p,
+            [
+                (
+                    f"{lab[k]} (angle from the "
+                    + ("buzzer)" if res[k].angle_reference == "buzzer" else "nominal speed)"),
+                    res[k].sync.angle_deg,
+                    res[k].sync.power,
+                )
+                for k in keys
+            ],
         ),
     }
     for name, job in jobs.items():

@@ -52,9 +52,18 @@ def speed_error_figure(series: dict, path: str | Path) -> Path:
 
 
 # ============================================================ report
-def charge_figure(position_m, radius_m, shell_radius_m: float, mill_angle_deg: float,
-                  lifters: dict, toe_deg: float, shoulder_deg: float, lab_deg, lab_load_n,
-                  path: str | Path) -> Path:
+def charge_figure(
+    position_m,
+    radius_m,
+    shell_radius_m: float,
+    mill_angle_deg: float,
+    lifters: dict,
+    toe_deg: float,
+    shoulder_deg: float,
+    lab_deg,
+    lab_load_n,
+    path: str | Path,
+) -> Path:
     """The charge in the lab frame (paper's Fig. 5 style) and the shell load against angle.
 
     Parameters
@@ -83,13 +92,15 @@ def charge_figure(position_m, radius_m, shell_radius_m: float, mill_angle_deg: f
     ax.add_patch(Circle((0, 0), R, fill=False, lw=1.5, color="k"))
     pos = np.asarray(position_m)
     circles = [Circle((p[0], p[1]), r) for p, r in zip(pos, radius_m, strict=True)]
-    ax.add_collection(PatchCollection(circles, facecolor="#d9a86c", edgecolor="#7a5230",
-                                      lw=0.4, alpha=0.85))
+    ax.add_collection(
+        PatchCollection(circles, facecolor="#d9a86c", edgecolor="#7a5230", lw=0.4, alpha=0.85)
+    )
     n = int(lifters.get("count", 0) or 0)
     h, w = float(lifters.get("height_m", 0.05)), float(lifters.get("thickness_m", 0.012))
     for k in range(n):
-        a = np.radians(float(lifters.get("offset_deg", 0.0)) + 360.0 * k / max(n, 1)
-                       + mill_angle_deg)
+        a = np.radians(
+            float(lifters.get("offset_deg", 0.0)) + 360.0 * k / max(n, 1) + mill_angle_deg
+        )
         u, t = np.array([np.sin(a), -np.cos(a)]), np.array([np.cos(a), np.sin(a)])
         c = [R * u - w / 2 * t, R * u + w / 2 * t, (R - h) * u + w / 2 * t, (R - h) * u - w / 2 * t]
         ax.add_patch(Polygon(c, closed=True, color="#555555"))
@@ -97,10 +108,20 @@ def charge_figure(position_m, radius_m, shell_radius_m: float, mill_angle_deg: f
         if np.isfinite(ang):
             a = np.radians(ang)
             ax.plot([0, 1.08 * R * np.sin(a)], [0, -1.08 * R * np.cos(a)], "--", color=col, lw=1)
-            ax.annotate(name, (1.12 * R * np.sin(a), -1.12 * R * np.cos(a)), color=col,
-                        ha="center", va="center", fontsize=9)
-    ax.annotate("", xy=(0.55 * R, -0.25 * R), xytext=(0.25 * R, -0.55 * R),
-                arrowprops={"arrowstyle": "->", "color": "0.4"})
+            ax.annotate(
+                name,
+                (1.12 * R * np.sin(a), -1.12 * R * np.cos(a)),
+                color=col,
+                ha="center",
+                va="center",
+                fontsize=9,
+            )
+    ax.annotate(
+        "",
+        xy=(0.55 * R, -0.25 * R),
+        xytext=(0.25 * R, -0.55 * R),
+        arrowprops={"arrowstyle": "->", "color": "0.4"},
+    )
     ax.set_aspect("equal")
     ax.set_xlim(-1.25 * R, 1.25 * R)
     ax.set_ylim(-1.25 * R, 1.25 * R)
@@ -142,8 +163,17 @@ def series_figure(rows: list[dict], path: str | Path) -> Path:
 
 
 # ============================================================ fit-tf (bank quality)
-def plot_bank(path: str | Path, ir, phi_deg, band_hz, sample_rate_hz: float, *, snr_db,
-              validation_error, max_time_s: float = 0.05) -> Path:
+def plot_bank(
+    path: str | Path,
+    ir,
+    phi_deg,
+    band_hz,
+    sample_rate_hz: float,
+    *,
+    snr_db,
+    validation_error,
+    max_time_s: float = 0.05,
+) -> Path:
     """Quality plot of a bank: h(phi, t), |H(phi, f)| with the valid band, SNR and the
     held-out validation error per angle.
 
@@ -165,9 +195,15 @@ def plot_bank(path: str | Path, ir, phi_deg, band_hz, sample_rate_hz: float, *, 
     fig, ax = new_figure(2, 2, size=(10.0, 7.0))
     n_t = min(ir.shape[1], max(2, int(max_time_s * fs)))
     lim = float(np.max(np.abs(ir[:, :n_t]))) or 1.0
-    im = ax[0, 0].imshow(ir[:, :n_t], aspect="auto", origin="lower", cmap="RdBu_r",
-                         vmin=-lim, vmax=lim,
-                         extent=(0, 1e3 * n_t / fs, phi[0], phi[-1] if phi.size > 1 else 360))
+    im = ax[0, 0].imshow(
+        ir[:, :n_t],
+        aspect="auto",
+        origin="lower",
+        cmap="RdBu_r",
+        vmin=-lim,
+        vmax=lim,
+        extent=(0, 1e3 * n_t / fs, phi[0], phi[-1] if phi.size > 1 else 360),
+    )
     fig.colorbar(im, ax=ax[0, 0], label="h (Pa per N s)")
     ax[0, 0].set(xlabel="time after impulse (ms)", ylabel="phi (deg)", title="bank h(phi, t)")
     n_fft = max(ir.shape[1], 2)
@@ -175,22 +211,30 @@ def plot_bank(path: str | Path, ir, phi_deg, band_hz, sample_rate_hz: float, *, 
     f = np.fft.rfftfreq(n_fft, 1 / fs)
     db = 20 * np.log10(np.maximum(H, 1e-12 * max(float(H.max()), 1e-300)))
     top = float(db.max())
-    im = ax[0, 1].imshow(db, aspect="auto", origin="lower", cmap="viridis", vmin=top - 80,
-                         vmax=top, extent=(f[0] / 1e3, f[-1] / 1e3, phi[0],
-                                           phi[-1] if phi.size > 1 else 360))
+    im = ax[0, 1].imshow(
+        db,
+        aspect="auto",
+        origin="lower",
+        cmap="viridis",
+        vmin=top - 80,
+        vmax=top,
+        extent=(f[0] / 1e3, f[-1] / 1e3, phi[0], phi[-1] if phi.size > 1 else 360),
+    )
     fig.colorbar(im, ax=ax[0, 1], label="|H| (dB re 1 Pa/N)")
     for b in band_hz:
         ax[0, 1].axvline(b / 1e3, color="w", ls="--", lw=1)
-    ax[0, 1].set(xlabel="frequency (kHz)", ylabel="phi (deg)",
-                 title=f"|H|, valid band {band_hz[0]:.3g}-{band_hz[1]:.4g} Hz")
+    ax[0, 1].set(
+        xlabel="frequency (kHz)",
+        ylabel="phi (deg)",
+        title=f"|H|, valid band {band_hz[0]:.3g}-{band_hz[1]:.4g} Hz",
+    )
     ax[1, 0].plot(phi, snr_db, "o-")
     ax[1, 0].set(xlabel="phi (deg)", ylabel="SNR (dB)", title="pressure SNR per angle")
     ax[1, 1].plot(phi, 100 * np.asarray(validation_error, float), "o-")
-    ax[1, 1].set(xlabel="phi (deg)", ylabel="error (%)",
-                 title="held-out validation error (in band)")
+    ax[1, 1].set(
+        xlabel="phi (deg)", ylabel="error (%)", title="held-out validation error (in band)"
+    )
     return _save(fig, path)
-
-
 
 
 # ============================================================ synth
@@ -262,7 +306,7 @@ def plot_compare_order_spectrum(path, series, *, lifter_count: int, n_orders: in
             lw=1.2,
             ls="--",
             zorder=0,
-            label=f"lifter order {lifter_count}",
+            label=f"{lifter_count} lifters (order {lifter_count})",
         )
     for (label, order, amp, lo), c in zip(series, _COLOURS, strict=False):
         m = amp[order >= 0.5].max() if (order >= 0.5).any() else 1.0
@@ -270,10 +314,16 @@ def plot_compare_order_spectrum(path, series, *, lifter_count: int, n_orders: in
         ax.plot(order, amp / m, color=c, lw=0.9, label=f"{label}{extra}")
     ax.set_xlim(0, n_orders + 0.5)
     ax.set_ylim(0, 1.05)
-    ax.set_xlabel("mill order (frequency / mill frequency)")
+    ax.set_xlabel(
+        "mill order (frequency / mill frequency; the nominal one where no period was found)"
+    )
     ax.set_ylabel("amplitude of A$^2$ / max")
     ax.legend(fontsize=8)
     return _save_png(fig, path)
+
+
+#: dynamic range of the band-level bars, dB below the loudest band
+BAND_RANGE_DB = 80.0
 
 
 def plot_compare_psd_bands(path, series) -> Path:
@@ -288,18 +338,28 @@ def plot_compare_psd_bands(path, series) -> Path:
     fig, (ax1, ax2) = new_figure(1, 2, size=(10.0, 4.0))
     width = 0.8 / max(len(series), 1)
     top, low = -np.inf, np.inf
+    bars = []
     for j, ((label, f, psd, bc, bl), c) in enumerate(zip(series, _COLOURS, strict=False)):
         sel = f > 0
         db = 10 * np.log10(np.maximum(psd, 1e-30) / (20e-6) ** 2)
         ax1.semilogx(f[sel], db[sel], color=c, lw=0.8, label=label)
         x = np.arange(bc.size) + (j - (len(series) - 1) / 2) * width
-        ax2.bar(x, bl, width=width, color=c, label=label)
+        bars.append((x, bl, width, c, label))
         ax2.set_xticks(np.arange(bc.size)[::3])
         ax2.set_xticklabels([_nominal_band_label(v) for v in bc[::3]], fontsize=7, rotation=45)
         top = max(top, float(np.max(db[sel]))) if sel.any() else top
         low = min(low, float(np.percentile(db[sel], 25)) - 30) if sel.any() else low
     if np.isfinite(top) and np.isfinite(low):
         ax1.set_ylim(low, top + 5)  # a notch dips far below: keep the spectrum legible
+    # Band levels as bars standing on a common floor, BAND_RANGE_DB below the loudest band
+    # (bars hanging from 0 dB would draw the quietest bands as the biggest).
+    levels = np.concatenate([b[1][np.isfinite(b[1])] for b in bars]) if bars else np.array([])
+    if levels.size:
+        b_top = float(levels.max())
+        floor = 10.0 * np.floor(max(float(levels.min()), b_top - BAND_RANGE_DB) / 10.0)
+        for x, bl, w, c, label in bars:
+            ax2.bar(x, np.maximum(bl, floor) - floor, bottom=floor, width=w, color=c, label=label)
+        ax2.set_ylim(floor, b_top + 5)
     ax1.set_xlabel("frequency (Hz)")
     ax1.set_ylabel("PSD (dB re 20 µPa²/Hz)")
     ax1.legend(fontsize=8)
@@ -342,6 +402,8 @@ def plot_compare_power_angle(path, series) -> Path:
     for (label, ang, pw), c in zip(series, _COLOURS, strict=False):
         th = np.deg2rad(np.append(ang, ang[0]))
         ax.plot(th, np.append(pw, pw[0]), color=c, lw=1.2, label=label)
-    ax.set_title("power / mean against lab angle (0 = bottom)", fontsize=9)
+    ax.set_rlabel_position(202.5)  # between the 180 and 225 degree spokes, out of the way
+    ax.tick_params(axis="y", labelsize=7, labelcolor="0.4")
+    ax.set_title("power / mean against lab angle (0 = bottom, counter-clockwise)", fontsize=9)
     ax.legend(fontsize=8, loc="lower left", bbox_to_anchor=(-0.1, -0.12))
     return _save_png(fig, path)
