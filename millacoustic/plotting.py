@@ -405,5 +405,5 @@ def plot_compare_power_angle(path, series) -> Path:
     ax.set_rlabel_position(202.5)  # between the 180 and 225 degree spokes, out of the way
     ax.tick_params(axis="y", labelsize=7, labelcolor="0.4")
     ax.set_title("power / mean against lab angle (0 = bottom, counter-clockwise)", fontsize=9)
-    ax.legend(fontsize=8, loc="lower left", bbox_to_anchor=(-0.1, -0.12))
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.06))  # clear of 0 deg
     return _save_png(fig, path)

@@ -293,7 +293,8 @@ def analyse(
             f"no periodicity found within +-{100 * search_window:g} % of "
             f"{mill_speed_rpm:g} rpm: confidence {_fmt_confidence(confidence)}{halved} is "
             f"below the {orders.CONFIDENCE_PERIODIC:g} needed (false-alarm probability "
-            f"{comb.false_alarm_probability:.2g}, comb of {comb.comb_orders} orders)"
+            f"{comb.false_alarm_probability:.2g}, best comb: "
+            + ("order 1)" if comb.comb_orders == 1 else f"orders 1..{comb.comb_orders})")
         )
     period = 1.0 / f_mill
     period_unc = f_unc / f_mill**2
