@@ -213,7 +213,7 @@ def write_report(outdir: str | Path, *, sim: Path, bank: Path, signal: Path, mea
         f"measured, {100 * paper_disc:+.1f} %. Period discrepancy simulated/recording: "
         f"{_fmt(100 * (cmp_doc.get('period_discrepancy') or math.nan), '+.3f', ' %')}"
         + (f" (the virtual mill turns at {true_rpm:g} rpm against the nominal "
-           f"{rec.mill_speed_rpm:g}: {100 * (rot_b - rot_a) / rot_a:+.3f} % expected)"
+           f"{rec.mill_speed_rpm:g}: {100 * (rot_a - rot_b) / rot_b:+.3f} % expected)"
            if synthetic else "") + ".",
         "",
         f"Lifter peak: order {_fmt(a.get('lifter_order'), '.3f')} simulated, "
