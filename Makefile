@@ -35,8 +35,12 @@ $(DATA)/hammer.h5: | $(STAMP)
 $(DATA)/measured.h5: $(CONFIG) | $(STAMP) $(OUT)
 	$(RUN) example-data $(DATA) --only measured --force
 
+# The demo simulates the full 3D mill at the usual dt of 1e-4 s: the 2D slice's fewer,
+# larger impacts give a period 10x less precise (docs/benchmarks.md).
+DEMO_SET ?= --set simulation.dimensions=3 --set simulation.dt_s=1e-4
+
 $(OUT)/sim.h5: $(CONFIG) | $(STAMP) $(OUT)
-	$(RUN) simulate $(CONFIG) -o $@ --force
+	$(RUN) simulate $(CONFIG) -o $@ $(DEMO_SET) --force
 
 $(OUT)/bank.h5: $(DATA)/hammer.h5 | $(STAMP) $(OUT)
 	$(RUN) fit-tf $< -o $@ --plot $(OUT)/bank.png --force

@@ -275,13 +275,18 @@ def fit_tf(ctx, hammer: Path, output: Path, ir_length_s: float | None, regularis
               help="keep: exactly the STAGES.md formula; remove: zero-phase high-pass at the "
                    "bank's band_hz[0] (the hammer-measured response cannot carry the "
                    "charge's turning weight).")
+@click.option("--interp", type=click.Choice(["linear", "nearest"]), default="linear",
+              show_default=True,
+              help="Bank between its angles: linear in phi (the contract's formula) or the "
+                   "nearest angle (keeps the energy of sparse banks; docs/synth.md).")
 @click.option("--max-contact-s", type=float, default=None,
               help="Pulse models: longer contacts are the charge riding the shell and are "
                    "left out [default: 4 x the median event duration].")
 @force_opt
 @click.pass_context
 def synth(ctx, sim: Path, bank: Path, output: Path, mic_theta_deg: tuple[float, ...], pulse: str,
-          wav: Path | None, quasi_static: str, max_contact_s: float | None, force: bool) -> None:
+          wav: Path | None, quasi_static: str, interp: str, max_contact_s: float | None,
+          force: bool) -> None:
     """Shell forces x impulse-response bank -> on-shell pressure (signal.h5).
 
     \b
@@ -294,7 +299,8 @@ def synth(ctx, sim: Path, bank: Path, output: Path, mic_theta_deg: tuple[float, 
     from .synth import synth as run
 
     summary = run(sim, bank, output, mic_theta_deg=list(mic_theta_deg) or None, pulse=pulse,
-                  wav=wav, force=force, quasi_static=quasi_static, max_contact_s=max_contact_s)
+                  wav=wav, force=force, quasi_static=quasi_static, max_contact_s=max_contact_s,
+                  interp=interp)
     log.info("wrote %s", output)
     _echo_summary(summary, ctx)
 

@@ -52,6 +52,7 @@ def synth(
     quasi_static: str = "keep",
     max_contact_s: float | None = None,
     n_fft: int | None = None,
+    interp: str = "linear",
 ) -> dict:
     """Synthesise the on-shell pressure of ``sim`` through ``bank`` and write ``output``.
 
@@ -82,6 +83,9 @@ def synth(
     max_contact_s : float, optional
         Pulse models: longer contacts are the charge riding the shell and are left out.
         Default: 4 times the median event duration.
+    interp : {"linear", "nearest"}
+        Interpolation of the bank between its angles: linear in phi (STAGES.md, default)
+        or the nearest bank angle (:mod:`.synthesis.project`).
     n_fft : int, optional
         FFT block length (memory ~ ``n_fft (n_bins + 3 n_mics n_angles)`` float64).
 
@@ -108,7 +112,7 @@ def synth(
     config_text = schema.read_sim_config_text(sim)
     mics = _microphones(mic_theta_deg, meta, config_text, sim)
     fs = bk.sample_rate_hz
-    project = projector(bank_weights(meta.bin_deg, bk.phi_deg, mics))
+    project = projector(bank_weights(meta.bin_deg, bk.phi_deg, mics, interp=interp))
 
     hp = _highpass_hz(bk, quasi_static, bank)
     kernels, delay = bank_kernels(bk.ir, fs, hp)
@@ -119,6 +123,7 @@ def synth(
     stats = _Stats(len(mics))
     attrs = {
         "pulse": pulse,
+        "interp": interp,
         "quasi_static": quasi_static,
         "quasi_static_highpass_hz": hp if hp is not None else 0.0,
         "load_rate_hz": meta.sample_rate_hz,
@@ -186,6 +191,7 @@ def synth(
     return {
         "output": str(output),
         "pulse": pulse,
+        "interp": interp,
         "microphones_deg": ", ".join(f"{m:g}" for m in mics),
         "samples": n_out,
         "duration_s": n_out / fs,

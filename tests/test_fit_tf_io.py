@@ -42,7 +42,7 @@ def test_cli_fits_the_example_and_reports_the_gating(example, tmp_path):
     assert "band_hz" in r.output and "mean validation error" in r.output
     assert png.stat().st_size > 10_000
     bank = read_bank(out)
-    assert_allclose(bank.phi_deg, np.arange(0, 360, 15.0))
+    assert_allclose(bank.phi_deg, np.arange(0, 360, 10.0))  # the half circle, mirrored
     assert bank.sample_rate_hz == FS and np.all(np.isfinite(bank.ir))
     with h5py.File(out) as f:
         assert f.attrs["stage"] == "fit-tf"
@@ -64,7 +64,7 @@ def test_cli_fits_the_example_and_reports_the_gating(example, tmp_path):
         reasons = [x.decode() for x in q["hit_reason"][:] if x]
         assert sorted(r.split(" (")[0] for r in reasons) == ["clipped force", "double hit"]
         assert f.attrs["fit_regularisation"] == "auto"
-        assert q["coherence"].shape == (24, q["coherence_freq_hz"].shape[0])
+        assert q["coherence"].shape == (36, q["coherence_freq_hz"].shape[0])
         assert np.all(q["validation_error"][:] < 0.02)
     # refuses to overwrite; one-line error
     r2 = CliRunner().invoke(main, ["fit-tf", str(example), "-o", str(out)])
@@ -84,7 +84,7 @@ def test_cli_fits_the_example_and_reports_the_gating(example, tmp_path):
         ],
     )
     assert r3.exit_code == 0, r3.output
-    assert read_bank(out).ir.shape == (24, 2560)
+    assert read_bank(out).ir.shape == (36, 2560)
 
 
 def test_cli_bad_file_is_a_one_line_error(tmp_path, rng):
@@ -225,8 +225,10 @@ def test_gate_finds_missing_double_and_clipped_pulses(rng):
 
 def test_fit_bank_on_hammer_file_data(example):
     fit = fit_bank(read_hammer(example))
-    assert fit.ir.shape[0] == 24 and fit.attrs["measured_angles"] == 24
-    assert np.nanmax(fit.quality["mirror_asymmetry"]) < 0.05
+    # the half circle measured: 19 angles, mirrored to 36; no pair measured twice
+    assert fit.ir.shape[0] == 36 and fit.attrs["measured_angles"] == 19
+    assert np.all(np.isnan(fit.quality["mirror_asymmetry"]))
+    assert_allclose(fit.ir[1], fit.ir[35])  # G(10) = G(350)
 
 
 @settings(max_examples=40, deadline=None)

@@ -102,8 +102,8 @@ def test_example_hammer_file_is_deterministic_and_small(tmp_path):
     da, db = read_hammer(a), read_hammer(b)
     assert_allclose(da.force_n, db.force_n, rtol=0, atol=0)
     assert_allclose(da.pressure_pa, db.pressure_pa, rtol=0, atol=0)
-    assert da.force_n.shape == (120, 12800) and da.sample_rate_hz == 25600
-    assert_allclose(np.unique(da.phi_deg), np.arange(0, 360, 15.0))
+    assert da.force_n.shape == (95, 12800) and da.sample_rate_hz == 25600
+    assert_allclose(np.unique(da.phi_deg), np.arange(0, 181, 10.0))
     assert a.stat().st_size < 5e6
     with pytest.raises(Exception, match="exists"):
         write_example_hammer(a)
@@ -111,7 +111,7 @@ def test_example_hammer_file_is_deterministic_and_small(tmp_path):
     m = ShellModel()
     ref = simulate_hammer_test(
         m,
-        np.arange(0.0, 360.0, 15.0),
+        np.arange(0.0, 181.0, 10.0),
         5,
         tip="soft",
         snr_db=40.0,

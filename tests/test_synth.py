@@ -8,7 +8,7 @@ import scipy.signal
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from naive_synth import naive_bank_response, naive_synth
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 
 from millacoustic.errors import ParameterError
 from millacoustic.synthesis.convolve import OverlapAdd, highpass_kernels, lowpass_fir
@@ -128,6 +128,27 @@ def test_weights_postconditions(phi, bins, mic):
     ir = np.eye(phi.size)  # h_a = e_a: h(phi) is the weight vector itself
     for j, b in enumerate(bins):
         assert_allclose(W[j], naive_bank_response(ir, phi, (b - mic) % 360.0), atol=1e-9)
+
+
+def test_nearest_interpolation_takes_the_nearest_angle(rng):
+    """interp="nearest": one-hot weights on the nearest bank angle (wrapping through 360),
+    and a pressure equal to the direct sum with each bin given that angle's response."""
+    phi = np.array([0.0, 15.0, 30.0, 200.0, 340.0])
+    bins = np.array([7.0, 8.0, 16.0, 100.0, 349.0, 351.0, 355.0])
+    W = bank_weights(bins, phi, 0.0, interp="nearest")[0]
+    assert_allclose(W.sum(axis=1), 1.0)
+    assert np.all(np.isin(W, [0.0, 1.0]))
+    assert_array_equal(np.argmax(W, axis=1), [0, 1, 1, 2, 4, 0, 0])
+    ir = rng.standard_normal((phi.size, 16))
+    load = rng.standard_normal((64, bins.size))
+    fast = synthesize(load, bins, 1000.0, ir, phi, 1000.0, 0.0, interp="nearest")
+    # the twin with an explicit bank holding, for every bin, its nearest angle's response
+    per_bin = ir[np.argmax(W, axis=1)]
+    slow = naive_synth(load, np.arange(bins.size) * 1.0, per_bin, np.arange(bins.size) * 1.0,
+                       1000.0, 0.0)
+    assert_allclose(fast, slow, rtol=1e-9, atol=1e-12)
+    with pytest.raises(ParameterError, match="interp='cubic'"):
+        bank_weights(bins, phi, 0.0, interp="cubic")
 
 
 BAD_ARRAYS = [

@@ -138,6 +138,7 @@ def synthesize(
     *,
     highpass_hz: float | None = None,
     n_fft: int | None = None,
+    interp: str = "linear",
 ) -> np.ndarray:
     """On-shell pressure of a load field (Eq. 17); a wrapper around :func:`run_blocks`.
 
@@ -164,6 +165,9 @@ def synthesize(
         ``None`` (default): exactly the STAGES.md formula.
     n_fft : int, optional
         FFT block length; the result does not depend on it (to rounding).
+    interp : {"linear", "nearest"}
+        Interpolation of the bank between its angles (:func:`.project.bank_weights`);
+        ``"linear"`` is the STAGES.md formula.
 
     Returns
     -------
@@ -177,7 +181,7 @@ def synthesize(
     if not np.all(np.isfinite(x)):
         raise ParameterError("load holds NaN or infinite values")
     mics = np.atleast_1d(np.asarray(mic_theta_deg, dtype=np.float64))
-    weights = bank_weights(bin_deg, phi_deg, mics)
+    weights = bank_weights(bin_deg, phi_deg, mics, interp=interp)
     if weights.shape[1] != x.shape[1]:
         raise ParameterError(
             f"bin_deg has {weights.shape[1]} entries for {x.shape[1]} load columns"

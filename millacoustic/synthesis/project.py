@@ -9,6 +9,13 @@ periodically over 360 degrees (STAGES.md), so
 
 and by linearity ``sum_j f_j * h(phi_j) = sum_a (sum_j W[j, a] f_j) * h_a``: the bins are
 projected onto the bank angles first and there is one convolution per bank angle.
+
+On request (``interp="nearest"``) each bin takes the response of the nearest bank angle
+instead. Responses at neighbouring angles differ in phase (the shell's waves travel), so a
+linear blend of two of them partly cancels: between bank angles 15 degrees apart the
+blended response of the damped shell model loses energy, which modulates what the turning
+microphone hears at the bank's angular step. Nearest-angle responses keep their energy
+(docs/synth.md, docs/benchmarks.md).
 """
 
 from __future__ import annotations
@@ -26,8 +33,13 @@ def relative_angle_deg(theta_deg: np.ndarray, mic_theta_deg: float) -> np.ndarra
     return phi
 
 
-def bank_weights(bin_deg: np.ndarray, phi_deg: np.ndarray, mic_theta_deg) -> np.ndarray:
-    """Linear, periodic interpolation weights of each bin on the bank angles, per microphone.
+#: interpolation of the bank between its angles: the contract's default, and the alternative
+INTERPOLATIONS = ("linear", "nearest")
+
+
+def bank_weights(bin_deg: np.ndarray, phi_deg: np.ndarray, mic_theta_deg, *,
+                 interp: str = "linear") -> np.ndarray:
+    """Periodic interpolation weights of each bin on the bank angles, per microphone.
 
     Parameters
     ----------
@@ -37,15 +49,20 @@ def bank_weights(bin_deg: np.ndarray, phi_deg: np.ndarray, mic_theta_deg) -> np.
         Bank angles, strictly ascending in [0, 360) degrees.
     mic_theta_deg : float or sequence of float, length n_mics
         Mill-frame microphone positions, degrees.
+    interp : {"linear", "nearest"}
+        Linear in phi (STAGES.md, default), or the nearest bank angle (a tie goes to the
+        lower one).
 
     Returns
     -------
     ndarray, shape (n_mics, n_bins, n_angles)
         ``W[m, j, a]``: weight of bank angle ``a`` in ``h(phi_j)`` for microphone ``m``.
-        Each row has at most two non-zero entries and sums to 1. A bank of one angle gets
+        Each row has at most two non-zero entries (one for ``"nearest"``) and sums to 1. A bank of one angle gets
         weight 1 everywhere; between the last angle and the first one + 360 the weights
         wrap.
     """
+    if interp not in INTERPOLATIONS:
+        raise ParameterError(f"interp={interp!r}; expected one of {list(INTERPOLATIONS)}")
     phi_bank = np.asarray(phi_deg, dtype=np.float64)
     bins = np.asarray(bin_deg, dtype=np.float64)
     mics = np.atleast_1d(np.asarray(mic_theta_deg, dtype=np.float64))
@@ -76,6 +93,8 @@ def bank_weights(bin_deg: np.ndarray, phi_deg: np.ndarray, mic_theta_deg) -> np.
         lo = np.searchsorted(ext, phi, side="right") - 1
         lo = np.clip(lo, 0, n_a - 1)
         w_hi = (phi - ext[lo]) / (ext[lo + 1] - ext[lo])
+        if interp == "nearest":
+            w_hi = (w_hi > 0.5).astype(np.float64)
         np.add.at(W[m], (cols, lo), 1.0 - w_hi)
         np.add.at(W[m], (cols, (lo + 1) % n_a), w_hi)
     return W
