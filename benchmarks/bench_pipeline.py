@@ -32,15 +32,18 @@ FS = 25600.0
 
 
 def _band(x: np.ndarray, band_hz, fs: float) -> np.ndarray:
-    sos = scipy.signal.butter(6, [max(band_hz[0], 1.0), min(band_hz[1], 0.45 * fs)], "bandpass",
-                              fs=fs, output="sos")
+    sos = scipy.signal.butter(
+        6, [max(band_hz[0], 1.0), min(band_hz[1], 0.45 * fs)], "bandpass", fs=fs, output="sos"
+    )
     return scipy.signal.sosfiltfilt(sos, x, axis=-1)
 
 
 def bank_resolution(quick: bool) -> str:
     dur = 4.0 if quick else 10.0
-    cfg = load_config(PAPER, [f"simulation.duration_s={dur}", "simulation.settle_s=2",
-                              "output.snapshot_rate_hz=0"])
+    cfg = load_config(
+        PAPER,
+        [f"simulation.duration_s={dur}", "simulation.settle_s=2", "output.snapshot_rate_hz=0"],
+    )
     summary, arr = run_in_memory(cfg)
     load, fs_load = arr["load"], summary["load_rate_hz"]
     bins = (np.arange(load.shape[1]) + 0.5) * 360.0 / load.shape[1]
@@ -48,13 +51,23 @@ def bank_resolution(quick: bool) -> str:
     model = ShellModel()
     n_taps = int(0.25 * FS)
     phi_ref = np.arange(0.0, 360.0, 2.5)
-    ref = synthesize(load, bins, fs_load, model.impulse_response(phi_ref, FS, n_taps), phi_ref, FS,
-                     mic, highpass_hz=20.0)[0]
+    ref = synthesize(
+        load,
+        bins,
+        fs_load,
+        model.impulse_response(phi_ref, FS, n_taps),
+        phi_ref,
+        FS,
+        mic,
+        highpass_hz=20.0,
+    )[0]
     rows = []
-    cases = [("24 measured (15 deg)", np.arange(0, 360, 15.0)),
-             ("12 on 0-165 deg + symmetry", np.arange(0, 180, 15.0)),
-             ("8 measured (45 deg)", np.arange(0, 360, 45.0)),
-             ("6 on 0-150 deg + symmetry", np.arange(0, 180, 30.0))]
+    cases = [
+        ("24 measured (15 deg)", np.arange(0, 360, 15.0)),
+        ("12 on 0-165 deg + symmetry", np.arange(0, 180, 15.0)),
+        ("8 measured (45 deg)", np.arange(0, 360, 45.0)),
+        ("6 on 0-150 deg + symmetry", np.arange(0, 180, 30.0)),
+    ]
     rng = np.random.default_rng(7)
     for name, phis in cases:
         data = simulate_hammer_test(model, phis, 5, sample_rate_hz=FS, rng=rng)
@@ -67,14 +80,23 @@ def bank_resolution(quick: bool) -> str:
         band = fit.band_hz
         a, b = _band(p, band, FS), _band(ref, band, FS)
         err = np.linalg.norm(a - b) / np.linalg.norm(b)
-        rows.append(f"| {name} | {fit.phi_deg.size} | {band[0]:.0f}-{band[1]:.0f} | "
-                    f"{100 * err:.2f} | {t_fit:.2f} | {t_syn:.2f} |")
-    return "\n".join([
-        "### Bank angular resolution (signal error against the true response)", "",
-        f"{dur:g} s of the 2D paper mill's load field, microphone at {mic} deg, 5 hits per "
-        "position at 40 dB SNR; error = relative L2 of the pressure inside the bank's band.", "",
-        "| hammer positions | bank angles | band [Hz] | signal error % | fit wall [s] | synth wall [s] |",
-        "|---|---|---|---|---|---|", *rows, ""])
+        rows.append(
+            f"| {name} | {fit.phi_deg.size} | {band[0]:.0f}-{band[1]:.0f} | "
+            f"{100 * err:.2f} | {t_fit:.2f} | {t_syn:.2f} |"
+        )
+    return "\n".join(
+        [
+            "### Bank angular resolution (signal error against the true response)",
+            "",
+            f"{dur:g} s of the 2D paper mill's load field, microphone at {mic} deg, 5 hits per "
+            "position at 40 dB SNR; error = relative L2 of the pressure inside the bank's band.",
+            "",
+            "| hammer positions | bank angles | band [Hz] | signal error % | fit wall [s] | synth wall [s] |",
+            "|---|---|---|---|---|---|",
+            *rows,
+            "",
+        ]
+    )
 
 
 def dem_dimension(quick: bool) -> str:
@@ -82,8 +104,15 @@ def dem_dimension(quick: bool) -> str:
     rows = []
     res = {}
     for dims in (3, 2):
-        cfg = load_config(PAPER, [f"simulation.dimensions={dims}", f"simulation.duration_s={dur}",
-                                  f"simulation.settle_s={settle}", "output.snapshot_rate_hz=0"])
+        cfg = load_config(
+            PAPER,
+            [
+                f"simulation.dimensions={dims}",
+                f"simulation.duration_s={dur}",
+                f"simulation.settle_s={settle}",
+                "output.snapshot_rate_hz=0",
+            ],
+        )
         t0 = time.perf_counter()
         s, _ = run_in_memory(cfg)
         wall = time.perf_counter() - t0
@@ -92,15 +121,24 @@ def dem_dimension(quick: bool) -> str:
     for dims in (3, 2):
         s, wall = res[dims]
         err = abs(s["mean_power_w"] - p3) / p3
-        rows.append(f"| {dims}D | {s['balls']} | {s['dt_s']:.3g} | {s['mean_power_w']:.1f} | "
-                    f"{s['mean_power_arm_w']:.1f} | {100 * err:.2f} | "
-                    f"{s['particle_steps_per_s']:.3g} | {wall:.1f} |")
-    return "\n".join([
-        "### DEM dimension: 2D slice against 3D", "",
-        f"The paper's mill, {settle:g} s settling + {dur:g} s averaged. Power error relative to 3D.", "",
-        "| model | balls | dt [s] | power (torque) [W] | power (torque arm) [W] | power error % | "
-        "particle-steps/s | wall [s] |",
-        "|---|---|---|---|---|---|---|---|", *rows, ""])
+        rows.append(
+            f"| {dims}D | {s['balls']} | {s['dt_s']:.3g} | {s['mean_power_w']:.1f} | "
+            f"{s['mean_power_arm_w']:.1f} | {100 * err:.2f} | "
+            f"{s['particle_steps_per_s']:.3g} | {wall:.1f} |"
+        )
+    return "\n".join(
+        [
+            "### DEM dimension: 2D slice against 3D",
+            "",
+            f"The paper's mill, {settle:g} s settling + {dur:g} s averaged. Power error relative to 3D.",
+            "",
+            "| model | balls | dt [s] | power (torque) [W] | power (torque arm) [W] | power error % | "
+            "particle-steps/s | wall [s] |",
+            "|---|---|---|---|---|---|---|---|",
+            *rows,
+            "",
+        ]
+    )
 
 
 def main(quick: bool = False) -> str:

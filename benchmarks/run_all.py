@@ -40,8 +40,10 @@ def _machine() -> str:
                 break
     except OSError:
         pass
-    return (f"{cpu}, {os.cpu_count()} cores; Python {platform.python_version()}, numpy "
-            f"{np.__version__}, scipy {scipy.__version__}, numba {numba.__version__}")
+    return (
+        f"{cpu}, {os.cpu_count()} cores; Python {platform.python_version()}, numpy "
+        f"{np.__version__}, scipy {scipy.__version__}, numba {numba.__version__}"
+    )
 
 
 def parse_tables(md: str) -> list[tuple[str, list[str], list[list[str]]]]:
@@ -54,7 +56,11 @@ def parse_tables(md: str) -> list[tuple[str, list[str], list[list[str]]]]:
         line = lines[i].strip()
         if line.startswith("#"):
             title = line.lstrip("#").strip()
-        if line.startswith("|") and i + 1 < len(lines) and re.match(r"^\|[\s:|-]+\|$", lines[i + 1].strip()):
+        if (
+            line.startswith("|")
+            and i + 1 < len(lines)
+            and re.match(r"^\|[\s:|-]+\|$", lines[i + 1].strip())
+        ):
             header = [c.strip() for c in line.strip("|").split("|")]
             rows = []
             i += 2
@@ -111,9 +117,11 @@ def main(argv: list[str] | None = None) -> int:
         sections.append(f"{md.rstrip()}\n\n_(section ran in {time.perf_counter() - t0:.1f} s)_\n")
     now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     body = "\n\n".join(sections)
-    head = (f"# millac benchmarks: speed against error\n\nMeasured {now} on {_machine()}"
-            f"{' (quick mode)' if args.quick else ''}. Regenerate with `make bench`.\n\n"
-            "![speed against error](benchmarks.png)\n\n")
+    head = (
+        f"# millac benchmarks: speed against error\n\nMeasured {now} on {_machine()}"
+        f"{' (quick mode)' if args.quick else ''}. Regenerate with `make bench`.\n\n"
+        "![speed against error](benchmarks.png)\n\n"
+    )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     series = speed_error_points(body)

@@ -47,8 +47,11 @@ class _Group(click.Group):
         except Exception as exc:  # a bug: say so on one line; --debug shows the traceback
             if ctx.obj and ctx.obj.get("debug"):
                 raise
-            click.echo(f"millac: internal error: {type(exc).__name__}: {exc} "
-                       "(rerun with --debug for the traceback and please report it)", err=True)
+            click.echo(
+                f"millac: internal error: {type(exc).__name__}: {exc} "
+                "(rerun with --debug for the traceback and please report it)",
+                err=True,
+            )
             sys.exit(70)
 
 
@@ -58,8 +61,16 @@ def _record_timing(ctx: click.Context, wall_s: float) -> None:
     if not path or ctx.invoked_subcommand is None:
         return
     with open(path, "a") as fh:
-        fh.write(json.dumps({"command": ctx.invoked_subcommand, "argv": sys.argv[1:],
-                             "wall_s": round(wall_s, 3)}) + "\n")
+        fh.write(
+            json.dumps(
+                {
+                    "command": ctx.invoked_subcommand,
+                    "argv": sys.argv[1:],
+                    "wall_s": round(wall_s, 3),
+                }
+            )
+            + "\n"
+        )
 
 
 def _setup_logging(verbose: int, quiet: bool) -> None:
@@ -75,8 +86,12 @@ def _setup_logging(verbose: int, quiet: bool) -> None:
 @click.option("-v", "--verbose", count=True, help="More messages (-vv: debug).")
 @click.option("-q", "--quiet", is_flag=True, help="Only errors and warnings; no progress bars.")
 @click.option("--debug", is_flag=True, hidden=True, help="Show tracebacks of internal errors.")
-@click.option("--timings", type=click.Path(path_type=Path), default=None,
-              help="Append the command's wall time to this JSON-lines file.")
+@click.option(
+    "--timings",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Append the command's wall time to this JSON-lines file.",
+)
 @click.pass_context
 def main(ctx: click.Context, verbose: int, quiet: bool, debug: bool, timings: Path | None) -> None:
     """millac: the acoustic signal of a tumbling mill, from DEM to microphone.
@@ -114,18 +129,26 @@ def _echo_summary(summary: dict | None, ctx: click.Context) -> None:
         click.echo(f"  {k}: {v}")
 
 
-output_opt = click.option("-o", "--output", required=True, type=click.Path(path_type=Path),
-                          help="Output file.")
+output_opt = click.option(
+    "-o", "--output", required=True, type=click.Path(path_type=Path), help="Output file."
+)
 force_opt = click.option("--force", is_flag=True, help="Overwrite an existing output.")
-progress_opt = click.option("--progress/--no-progress", default=None,
-                            help="Show a progress bar [default: when stderr is a terminal].")
+progress_opt = click.option(
+    "--progress/--no-progress",
+    default=None,
+    help="Show a progress bar [default: when stderr is a terminal].",
+)
 
 
 # ---------------------------------------------------------------------------- demo helpers
 @main.command("example-data", context_settings=CONTEXT)
 @click.argument("folder", type=click.Path(path_type=Path), default=Path("data"))
-@click.option("--only", type=click.Choice(["hammer", "measured"]), default=None,
-              help="Write only one of the two files.")
+@click.option(
+    "--only",
+    type=click.Choice(["hammer", "measured"]),
+    default=None,
+    help="Write only one of the two files.",
+)
 @force_opt
 @progress_opt
 @click.pass_context
@@ -139,8 +162,9 @@ def example_data(ctx, folder: Path, only: str | None, force: bool, progress: boo
     """
     from .experiment import make_example_data
 
-    _echo_summary(make_example_data(folder, force=force, progress=_progress(ctx, progress),
-                                    only=only), ctx)
+    _echo_summary(
+        make_example_data(folder, force=force, progress=_progress(ctx, progress), only=only), ctx
+    )
 
 
 @main.command(context_settings=CONTEXT)
@@ -148,15 +172,36 @@ def example_data(ctx, folder: Path, only: str | None, force: bool, progress: boo
 @click.option("--sim", type=click.Path(path_type=Path), required=True, help="sim.h5")
 @click.option("--bank", type=click.Path(path_type=Path), required=True, help="bank.h5")
 @click.option("--signal", type=click.Path(path_type=Path), required=True, help="signal.h5")
-@click.option("--measured", type=click.Path(path_type=Path), required=True,
-              help="The recording compared against.")
-@click.option("--compare-dir", type=click.Path(path_type=Path), required=True,
-              help="Output folder of millac compare.")
-@click.option("--timings", "timings_file", type=click.Path(path_type=Path), default=None,
-              help="JSON-lines file of stage wall times (millac --timings).")
+@click.option(
+    "--measured",
+    type=click.Path(path_type=Path),
+    required=True,
+    help="The recording compared against.",
+)
+@click.option(
+    "--compare-dir",
+    type=click.Path(path_type=Path),
+    required=True,
+    help="Output folder of millac compare.",
+)
+@click.option(
+    "--timings",
+    "timings_file",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="JSON-lines file of stage wall times (millac --timings).",
+)
 @click.pass_context
-def report(ctx, outdir: Path, sim: Path, bank: Path, signal: Path, measured: Path,
-           compare_dir: Path, timings_file: Path | None) -> None:
+def report(
+    ctx,
+    outdir: Path,
+    sim: Path,
+    bank: Path,
+    signal: Path,
+    measured: Path,
+    compare_dir: Path,
+    timings_file: Path | None,
+) -> None:
     """Write OUTDIR/report.md: the demo's results with figures.
 
     \b
@@ -166,16 +211,28 @@ def report(ctx, outdir: Path, sim: Path, bank: Path, signal: Path, measured: Pat
     """
     from .report import write_report
 
-    path = write_report(outdir, sim=sim, bank=bank, signal=signal, measured=measured,
-                        compare_dir=compare_dir, timings=timings_file)
+    path = write_report(
+        outdir,
+        sim=sim,
+        bank=bank,
+        signal=signal,
+        measured=measured,
+        compare_dir=compare_dir,
+        timings=timings_file,
+    )
     if not ctx.obj.get("quiet"):
         click.echo(f"  report: {path}")
 
 
 @main.command(context_settings=CONTEXT)
 @click.argument("series_file", type=click.Path(path_type=Path))
-@click.option("-o", "--output", required=True, type=click.Path(path_type=Path),
-              help="Output folder (series.md, series.json, series.png).")
+@click.option(
+    "-o",
+    "--output",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Output folder (series.md, series.json, series.png).",
+)
 @click.option("--only", multiple=True, help="Run only this series (repeatable).")
 @force_opt
 @click.pass_context
@@ -196,16 +253,31 @@ def series(ctx, series_file: Path, output: Path, only: tuple[str, ...], force: b
 @main.command(context_settings=CONTEXT)
 @click.argument("config", type=click.Path(path_type=Path))
 @output_opt
-@click.option("--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE",
-              help="Override a config value (repeatable), e.g. --set mill.speed_rpm=20.")
-@click.option("--trajectories", is_flag=True,
-              help="Snapshots (at output.snapshot_rate_hz) also hold every ball's velocity "
-                   "and angular velocity (larger file).")
+@click.option(
+    "--set",
+    "overrides",
+    multiple=True,
+    metavar="SECTION.KEY=VALUE",
+    help="Override a config value (repeatable), e.g. --set mill.speed_rpm=20.",
+)
+@click.option(
+    "--trajectories",
+    is_flag=True,
+    help="Snapshots (at output.snapshot_rate_hz) also hold every ball's velocity "
+    "and angular velocity (larger file).",
+)
 @force_opt
 @progress_opt
 @click.pass_context
-def simulate(ctx, config: Path, output: Path, overrides: tuple[str, ...], trajectories: bool,
-             force: bool, progress: bool | None) -> None:
+def simulate(
+    ctx,
+    config: Path,
+    output: Path,
+    overrides: tuple[str, ...],
+    trajectories: bool,
+    force: bool,
+    progress: bool | None,
+) -> None:
     """DEM of the charge in the rotating mill -> shell load field (sim.h5).
 
     \b
@@ -219,11 +291,18 @@ def simulate(ctx, config: Path, output: Path, overrides: tuple[str, ...], trajec
     from .simulate import simulate as run
 
     cfg = load_config(config, overrides)
-    log.info("%s: %d balls, %dD, %.4g rpm = %.1f %% of critical (N_c = 42.3/sqrt(D-d) = %.4g rpm)",
-             config, cfg.ball_count, cfg.simulation.dimensions, cfg.speed_rpm,
-             100 * cfg.fraction_critical, cfg.critical_speed_rpm)
-    summary = run(cfg, output, force=force, progress=_progress(ctx, progress),
-                  trajectories=trajectories)
+    log.info(
+        "%s: %d balls, %dD, %.4g rpm = %.1f %% of critical (N_c = 42.3/sqrt(D-d) = %.4g rpm)",
+        config,
+        cfg.ball_count,
+        cfg.simulation.dimensions,
+        cfg.speed_rpm,
+        100 * cfg.fraction_critical,
+        cfg.critical_speed_rpm,
+    )
+    summary = run(
+        cfg, output, force=force, progress=_progress(ctx, progress), trajectories=trajectories
+    )
     log.info("wrote %s", output)
     _echo_summary(summary, ctx)
 
@@ -232,16 +311,33 @@ def simulate(ctx, config: Path, output: Path, overrides: tuple[str, ...], trajec
 @main.command("fit-tf", context_settings=CONTEXT)
 @click.argument("hammer", type=click.Path(path_type=Path))
 @output_opt
-@click.option("--ir-length-s", type=float, default=None,
-              help="Impulse-response length in s [default: where it sinks into the noise].")
-@click.option("--regularisation", type=click.Choice(["auto", "fixed", "none"]), default="auto",
-              show_default=True, help="Deconvolution regularisation.")
-@click.option("--plot", type=click.Path(path_type=Path), default=None,
-              help="Also write a quality plot (PNG).")
+@click.option(
+    "--ir-length-s",
+    type=float,
+    default=None,
+    help="Impulse-response length in s [default: where it sinks into the noise].",
+)
+@click.option(
+    "--regularisation",
+    type=click.Choice(["auto", "fixed", "none"]),
+    default="auto",
+    show_default=True,
+    help="Deconvolution regularisation.",
+)
+@click.option(
+    "--plot", type=click.Path(path_type=Path), default=None, help="Also write a quality plot (PNG)."
+)
 @force_opt
 @click.pass_context
-def fit_tf(ctx, hammer: Path, output: Path, ir_length_s: float | None, regularisation: str,
-           plot: Path | None, force: bool) -> None:
+def fit_tf(
+    ctx,
+    hammer: Path,
+    output: Path,
+    ir_length_s: float | None,
+    regularisation: str,
+    plot: Path | None,
+    force: bool,
+) -> None:
     """Impact-hammer tests -> angular impulse-response bank (bank.h5).
 
     HAMMER is a hammer.h5 recording (docs/schema.md) or a YAML manifest of WAV/CSV files.
@@ -253,8 +349,14 @@ def fit_tf(ctx, hammer: Path, output: Path, ir_length_s: float | None, regularis
     """
     from .fit_tf import fit_tf as run
 
-    summary = run(hammer, output, force=force, ir_length_s=ir_length_s,
-                  regularisation=regularisation, plot=plot)
+    summary = run(
+        hammer,
+        output,
+        force=force,
+        ir_length_s=ir_length_s,
+        regularisation=regularisation,
+        plot=plot,
+    )
     log.info("wrote %s", output)
     _echo_summary(summary, ctx)
 
@@ -264,29 +366,66 @@ def fit_tf(ctx, hammer: Path, output: Path, ir_length_s: float | None, regularis
 @click.argument("sim", type=click.Path(path_type=Path))
 @click.argument("bank", type=click.Path(path_type=Path))
 @output_opt
-@click.option("--mic-theta-deg", "mic_theta_deg", type=float, multiple=True,
-              help="Mill-frame microphone angle (repeatable) [default: from sim.h5].")
-@click.option("--pulse", type=click.Choice(["load", "impulse", "hertz"]), default="load",
-              show_default=True, help="Force model: the DEM load field, impulses, or Hertz pulses.")
-@click.option("--wav", type=click.Path(path_type=Path), default=None,
-              help="Also write a normalised 16-bit WAV (first microphone) to listen to.")
-@click.option("--quasi-static", "quasi_static", type=click.Choice(["remove", "keep"]),
-              default="keep", show_default=True,
-              help="keep: exactly the STAGES.md formula; remove: zero-phase high-pass at the "
-                   "bank's band_hz[0] (the hammer-measured response cannot carry the "
-                   "charge's turning weight).")
-@click.option("--interp", type=click.Choice(["linear", "nearest"]), default="linear",
-              show_default=True,
-              help="Bank between its angles: linear in phi (the contract's formula) or the "
-                   "nearest angle (keeps the energy of sparse banks; docs/synth.md).")
-@click.option("--max-contact-s", type=float, default=None,
-              help="Pulse models: longer contacts are the charge riding the shell and are "
-                   "left out [default: 4 x the median event duration].")
+@click.option(
+    "--mic-theta-deg",
+    "mic_theta_deg",
+    type=float,
+    multiple=True,
+    help="Mill-frame microphone angle (repeatable) [default: from sim.h5].",
+)
+@click.option(
+    "--pulse",
+    type=click.Choice(["load", "impulse", "hertz"]),
+    default="load",
+    show_default=True,
+    help="Force model: the DEM load field, impulses, or Hertz pulses.",
+)
+@click.option(
+    "--wav",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Also write a normalised 16-bit WAV (first microphone) to listen to.",
+)
+@click.option(
+    "--quasi-static",
+    "quasi_static",
+    type=click.Choice(["remove", "keep"]),
+    default="keep",
+    show_default=True,
+    help="keep: exactly the STAGES.md formula; remove: zero-phase high-pass at the "
+    "bank's band_hz[0] (the hammer-measured response cannot carry the "
+    "charge's turning weight).",
+)
+@click.option(
+    "--interp",
+    type=click.Choice(["linear", "nearest"]),
+    default="linear",
+    show_default=True,
+    help="Bank between its angles: linear in phi (the contract's formula) or the "
+    "nearest angle (keeps the energy of sparse banks; docs/synth.md).",
+)
+@click.option(
+    "--max-contact-s",
+    type=float,
+    default=None,
+    help="Pulse models: longer contacts are the charge riding the shell and are "
+    "left out [default: 4 x the median event duration].",
+)
 @force_opt
 @click.pass_context
-def synth(ctx, sim: Path, bank: Path, output: Path, mic_theta_deg: tuple[float, ...], pulse: str,
-          wav: Path | None, quasi_static: str, interp: str, max_contact_s: float | None,
-          force: bool) -> None:
+def synth(
+    ctx,
+    sim: Path,
+    bank: Path,
+    output: Path,
+    mic_theta_deg: tuple[float, ...],
+    pulse: str,
+    wav: Path | None,
+    quasi_static: str,
+    interp: str,
+    max_contact_s: float | None,
+    force: bool,
+) -> None:
     """Shell forces x impulse-response bank -> on-shell pressure (signal.h5).
 
     \b
@@ -298,9 +437,18 @@ def synth(ctx, sim: Path, bank: Path, output: Path, mic_theta_deg: tuple[float, 
     """
     from .synth import synth as run
 
-    summary = run(sim, bank, output, mic_theta_deg=list(mic_theta_deg) or None, pulse=pulse,
-                  wav=wav, force=force, quasi_static=quasi_static, max_contact_s=max_contact_s,
-                  interp=interp)
+    summary = run(
+        sim,
+        bank,
+        output,
+        mic_theta_deg=list(mic_theta_deg) or None,
+        pulse=pulse,
+        wav=wav,
+        force=force,
+        quasi_static=quasi_static,
+        max_contact_s=max_contact_s,
+        interp=interp,
+    )
     log.info("wrote %s", output)
     _echo_summary(summary, ctx)
 
@@ -309,27 +457,72 @@ def synth(ctx, sim: Path, bank: Path, output: Path, mic_theta_deg: tuple[float, 
 @main.command(context_settings=CONTEXT)
 @click.argument("a", type=click.Path(path_type=Path))
 @click.argument("b", type=click.Path(path_type=Path))
-@click.option("-o", "--output", required=True, type=click.Path(path_type=Path),
-              help="Output folder (compare.json, compare.h5, figures); created if missing.")
-@click.option("--mill-speed-rpm", type=float, default=None,
-              help="Mill speed, for WAV inputs (signal files carry it; given, it overrides).")
-@click.option("--lifters", "lifter_count", type=int, default=None,
-              help="Lifter count, for WAV inputs (signal files carry it; given, it overrides).")
-@click.option("--mic", type=int, default=0, show_default=True,
-              help="Microphone of both inputs: row of /signal/pressure_pa or WAV channel.")
-@click.option("--buzzer-hz", type=float, default=None,
-              help="Tracking-buzzer tone (Hz) for inputs without the buzzer_hz attribute.")
-@click.option("--orders", "n_orders", type=int, default=None,
-              help="Harmonics in the comb, table and plots [default: max(16, 2 x lifters)].")
-@click.option("--search-window", type=float, default=0.15, show_default=True,
-              help="Search the mill frequency within nominal x (1 +- this).")
-@click.option("--figures/--no-figures", default=True, show_default=True,
-              help="Write the PNG figures.")
+@click.option(
+    "-o",
+    "--output",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Output folder (compare.json, compare.h5, figures); created if missing.",
+)
+@click.option(
+    "--mill-speed-rpm",
+    type=float,
+    default=None,
+    help="Mill speed, for WAV inputs (signal files carry it; given, it overrides).",
+)
+@click.option(
+    "--lifters",
+    "lifter_count",
+    type=int,
+    default=None,
+    help="Lifter count, for WAV inputs (signal files carry it; given, it overrides).",
+)
+@click.option(
+    "--mic",
+    type=int,
+    default=0,
+    show_default=True,
+    help="Microphone of both inputs: row of /signal/pressure_pa or WAV channel.",
+)
+@click.option(
+    "--buzzer-hz",
+    type=float,
+    default=None,
+    help="Tracking-buzzer tone (Hz) for inputs without the buzzer_hz attribute.",
+)
+@click.option(
+    "--orders",
+    "n_orders",
+    type=int,
+    default=None,
+    help="Harmonics in the comb, table and plots [default: max(16, 2 x lifters)].",
+)
+@click.option(
+    "--search-window",
+    type=float,
+    default=0.15,
+    show_default=True,
+    help="Search the mill frequency within nominal x (1 +- this).",
+)
+@click.option(
+    "--figures/--no-figures", default=True, show_default=True, help="Write the PNG figures."
+)
 @force_opt
 @click.pass_context
-def compare(ctx, a: Path, b: Path, output: Path, mill_speed_rpm: float | None,
-            lifter_count: int | None, mic: int, buzzer_hz: float | None, n_orders: int | None,
-            search_window: float, figures: bool, force: bool) -> None:
+def compare(
+    ctx,
+    a: Path,
+    b: Path,
+    output: Path,
+    mill_speed_rpm: float | None,
+    lifter_count: int | None,
+    mic: int,
+    buzzer_hz: float | None,
+    n_orders: int | None,
+    search_window: float,
+    figures: bool,
+    force: bool,
+) -> None:
     """Periodicity, order spectra and figures of two signals (simulated, measured).
 
     A and B are signal files (docs/schema.md) or WAV files. The mill frequency is the
@@ -344,9 +537,19 @@ def compare(ctx, a: Path, b: Path, output: Path, mill_speed_rpm: float | None,
     """
     from .compare import compare as run
 
-    summary = run(a, b, output, force=force, mill_speed_rpm=mill_speed_rpm,
-                  lifter_count=lifter_count, mic=mic, buzzer_hz=buzzer_hz, n_orders=n_orders,
-                  search_window=search_window, figures=figures)
+    summary = run(
+        a,
+        b,
+        output,
+        force=force,
+        mill_speed_rpm=mill_speed_rpm,
+        lifter_count=lifter_count,
+        mic=mic,
+        buzzer_hz=buzzer_hz,
+        n_orders=n_orders,
+        search_window=search_window,
+        figures=figures,
+    )
     log.info("wrote %s", output)
     _echo_summary(summary, ctx)
 

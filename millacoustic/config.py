@@ -42,7 +42,9 @@ from .errors import ConfigError
 DEFAULT_POROSITY = {2: 0.18, 3: 0.40}
 
 
-def critical_speed_rpm(diameter_m: float, ball_diameter_m: float, gravity_m_s2: float = 9.81) -> float:
+def critical_speed_rpm(
+    diameter_m: float, ball_diameter_m: float, gravity_m_s2: float = 9.81
+) -> float:
     """Critical speed ``N_c = (60 / 2 pi) sqrt(2 g / (D - d))`` in rpm (42.3/sqrt(D-d) at g=9.81)."""
     return 60.0 / (2.0 * math.pi) * math.sqrt(2.0 * gravity_m_s2 / (diameter_m - ball_diameter_m))
 
@@ -103,8 +105,14 @@ SPEC: dict[str, dict[str, Key]] = {
         "duration_s": Key(float, _REQ, 0.0, 1e5, lo_open=True),
         "settle_s": Key(float, 5.0, 0.0, 1e5),
         "dt_s": Key(float, "auto", 0.0, 1.0, lo_open=True, auto=True),
-        "dt_fraction": Key(float, 0.01, 0.0, 0.2, lo_open=True,
-                           help="auto dt as a fraction of the shortest contact period"),
+        "dt_fraction": Key(
+            float,
+            0.01,
+            0.0,
+            0.2,
+            lo_open=True,
+            help="auto dt as a fraction of the shortest contact period",
+        ),
         "seed": Key(int, 0, 0, 2**63 - 1),
     },
     "output": {
@@ -219,8 +227,9 @@ class Config:
     # -- derived quantities -------------------------------------------------------
     @property
     def critical_speed_rpm(self) -> float:
-        return critical_speed_rpm(self.mill.diameter_m, self.charge.ball_diameter_m,
-                                  self.mill.gravity_m_s2)
+        return critical_speed_rpm(
+            self.mill.diameter_m, self.charge.ball_diameter_m, self.mill.gravity_m_s2
+        )
 
     @property
     def speed_rpm(self) -> float:
@@ -290,15 +299,18 @@ def _check_value(source: str, where: str, key: Key, value: Any) -> Any:
         try:  # PyYAML reads 1e-4 (no dot) as a string
             value = float(value)
         except ValueError:
-            raise ConfigError(f"{loc} = {value!r}; expected a number or 'auto'") \
-                from None
+            raise ConfigError(f"{loc} = {value!r}; expected a number or 'auto'") from None
     t = key.type
     if t is bool:
         if not isinstance(value, bool):
             raise ConfigError(f"{loc} = {value!r}; expected true or false")
         return value
     if t is int:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or float(value) != int(value):
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or float(value) != int(value)
+        ):
             raise ConfigError(f"{loc} = {value!r}; expected an integer")
         value = int(value)
     elif t is float:
@@ -353,12 +365,15 @@ def _points(source: str, where: str, value, dims: int) -> tuple:
     try:
         pts = tuple(tuple(float(c) for c in p) for p in value)
     except (TypeError, ValueError):
-        raise ConfigError(f"{source}: {where} must be a list of [x, y{', z' if dims == 3 else ''}] "
-                          "points in m") from None
+        raise ConfigError(
+            f"{source}: {where} must be a list of [x, y{', z' if dims == 3 else ''}] points in m"
+        ) from None
     for i, p in enumerate(pts):
         if len(p) != dims or not all(math.isfinite(c) for c in p):
-            raise ConfigError(f"{source}: {where}[{i}] = {list(p)}; expected {dims} finite "
-                              f"coordinates in m for dimensions = {dims}")
+            raise ConfigError(
+                f"{source}: {where}[{i}] = {list(p)}; expected {dims} finite "
+                f"coordinates in m for dimensions = {dims}"
+            )
     return pts
 
 
@@ -383,13 +398,16 @@ def from_dict(data: Mapping[str, Any], *, source: str = "<config>", text: str = 
 
     # exactly one speed key
     if (mill["speed_rpm"] is None) == (mill["speed_fraction_critical"] is None):
-        raise ConfigError(f"{source}: give exactly one of 'mill.speed_rpm' and "
-                          "'mill.speed_fraction_critical'")
+        raise ConfigError(
+            f"{source}: give exactly one of 'mill.speed_rpm' and 'mill.speed_fraction_critical'"
+        )
     # exactly one way of placing the charge
     given = [k for k in ("filling", "count", "positions_m") if charge[k] is not None]
     if len(given) != 1:
-        raise ConfigError(f"{source}: give exactly one of 'charge.filling', 'charge.count' and "
-                          f"'charge.positions_m' (got {given or 'none'})")
+        raise ConfigError(
+            f"{source}: give exactly one of 'charge.filling', 'charge.count' and "
+            f"'charge.positions_m' (got {given or 'none'})"
+        )
     dims = sim["dimensions"]
     if charge["positions_m"] is not None:
         charge["positions_m"] = _points(source, "charge.positions_m", charge["positions_m"], dims)
@@ -398,28 +416,37 @@ def from_dict(data: Mapping[str, Any], *, source: str = "<config>", text: str = 
             raise ConfigError(f"{source}: 'charge.velocities_m_s' needs 'charge.positions_m'")
         v = _points(source, "charge.velocities_m_s", charge["velocities_m_s"], dims)
         if len(v) != len(charge["positions_m"]):
-            raise ConfigError(f"{source}: charge.velocities_m_s has {len(v)} rows for "
-                              f"{len(charge['positions_m'])} positions")
+            raise ConfigError(
+                f"{source}: charge.velocities_m_s has {len(v)} rows for "
+                f"{len(charge['positions_m'])} positions"
+            )
         charge["velocities_m_s"] = v
     R = 0.5 * mill["diameter_m"]
     d = charge["ball_diameter_m"]
     if d * (1 + 3 * charge["ball_diameter_spread"]) >= R:
-        raise ConfigError(f"{source}: charge.ball_diameter_m = {d} does not fit a mill of "
-                          f"diameter {mill['diameter_m']} m; allowed (0, {R / 2:.4g}] m")
+        raise ConfigError(
+            f"{source}: charge.ball_diameter_m = {d} does not fit a mill of "
+            f"diameter {mill['diameter_m']} m; allowed (0, {R / 2:.4g}] m"
+        )
     if lift["count"] > 0:
         if lift["height_m"] + d >= R:
-            raise ConfigError(f"{source}: mill.lifters.height_m = {lift['height_m']} leaves no "
-                              f"room for a ball; allowed (0, {R - d:.4g}) m for this mill and ball")
+            raise ConfigError(
+                f"{source}: mill.lifters.height_m = {lift['height_m']} leaves no "
+                f"room for a ball; allowed (0, {R - d:.4g}) m for this mill and ball"
+            )
         pitch = 2 * math.pi * R / lift["count"]
         if lift["thickness_m"] >= pitch:
-            raise ConfigError(f"{source}: mill.lifters.thickness_m = {lift['thickness_m']} is "
-                              f"wider than the lifter pitch {pitch:.4g} m")
+            raise ConfigError(
+                f"{source}: mill.lifters.thickness_m = {lift['thickness_m']} is "
+                f"wider than the lifter pitch {pitch:.4g} m"
+            )
     mic = mics["theta_deg"]
     try:
         mic = tuple(float(x) for x in mic)
     except (TypeError, ValueError):
-        raise ConfigError(f"{source}: microphones.theta_deg = {mic!r}; expected a list of "
-                          "angles in degrees") from None
+        raise ConfigError(
+            f"{source}: microphones.theta_deg = {mic!r}; expected a list of angles in degrees"
+        ) from None
     if not mic or not all(math.isfinite(x) for x in mic):
         raise ConfigError(f"{source}: microphones.theta_deg = {list(mic)}; need finite angles")
 
@@ -512,8 +539,11 @@ def load_config(path: str | Path, overrides: Sequence[str] = ()) -> Config:
         raise ConfigError(f"{p}: expected a mapping of sections at the top level")
     if overrides:
         data = apply_overrides(data, overrides)
-        text = (f"# {p} with --set overrides:\n" + "".join(f"#   {o}\n" for o in overrides)
-                + yaml.safe_dump(data, sort_keys=False))
+        text = (
+            f"# {p} with --set overrides:\n"
+            + "".join(f"#   {o}\n" for o in overrides)
+            + yaml.safe_dump(data, sort_keys=False)
+        )
     return from_dict(data, source=str(p), text=text)
 
 

@@ -94,8 +94,9 @@ class VirtualExperiment:
     dt_s: float = 1e-4
 
 
-def buzzer_pass_times(t0_s: float, duration_s: float, mic_theta_deg: float, speed_rpm: float,
-                      mark_deg: float) -> np.ndarray:
+def buzzer_pass_times(
+    t0_s: float, duration_s: float, mic_theta_deg: float, speed_rpm: float, mark_deg: float
+) -> np.ndarray:
     """Times (s) at which a mill-frame microphone passes the lab angle ``mark_deg``.
 
     The microphone is at lab angle ``mic_theta_deg + omega t``; it passes the mark when that
@@ -118,19 +119,34 @@ def true_bank(path: Path, vx: VirtualExperiment, *, force: bool = False) -> Path
     n_taps = int(round(vx.ir_length_s * vx.sample_rate_hz))
     ir = model.impulse_response(phi, vx.sample_rate_hz, n_taps)
     n = phi.size
-    quality = {"n_hits_used": np.zeros(n, int), "n_hits_rejected": np.zeros(n, int),
-               "snr_db": np.full(n, np.inf), "validation_error": np.zeros(n)}
+    quality = {
+        "n_hits_used": np.zeros(n, int),
+        "n_hits_rejected": np.zeros(n, int),
+        "snr_db": np.full(n, np.inf),
+        "validation_error": np.zeros(n),
+    }
     # the band of the recording chain: an AC-coupled microphone (20 Hz) to its low-pass
     band = [vx.chain_highpass_hz, model.lowpass_hz]
-    schema.write_bank(path, ir, phi, band, vx.sample_rate_hz,
-                      quality=quality, force=force,
-                      attrs={"true_response": True, "source": "millacoustic.shellmodel.ShellModel()"})
+    schema.write_bank(
+        path,
+        ir,
+        phi,
+        band,
+        vx.sample_rate_hz,
+        quality=quality,
+        force=force,
+        attrs={"true_response": True, "source": "millacoustic.shellmodel.ShellModel()"},
+    )
     return path
 
 
 def make_measured_recording(
-    path: str | Path, *, config: str | Path = PAPER_CONFIG, vx: VirtualExperiment | None = None,
-    force: bool = False, progress: bool = False,
+    path: str | Path,
+    *,
+    config: str | Path = PAPER_CONFIG,
+    vx: VirtualExperiment | None = None,
+    force: bool = False,
+    progress: bool = False,
 ) -> dict:
     """Run the virtual experiment and write the synthetic recording ``path``.
 
@@ -158,21 +174,38 @@ def make_measured_recording(
 
     vx = vx or VirtualExperiment()
     out = schema.check_output(path, force)
-    cfg = load_config(config, [
-        f"simulation.dimensions={vx.dimensions}", f"simulation.seed={vx.seed}",
-        f"mill.speed_rpm={vx.true_speed_rpm}", f"simulation.duration_s={vx.duration_s}",
-        f"simulation.settle_s={vx.settle_s}", f"simulation.dt_s={vx.dt_s}",
-        "output.snapshot_rate_hz=0",
-    ])
+    cfg = load_config(
+        config,
+        [
+            f"simulation.dimensions={vx.dimensions}",
+            f"simulation.seed={vx.seed}",
+            f"mill.speed_rpm={vx.true_speed_rpm}",
+            f"simulation.duration_s={vx.duration_s}",
+            f"simulation.settle_s={vx.settle_s}",
+            f"simulation.dt_s={vx.dt_s}",
+            "output.snapshot_rate_hz=0",
+        ],
+    )
     mic = float(cfg.microphones.theta_deg[0])
     with tempfile.TemporaryDirectory(dir=out.parent, prefix=".virtual-") as tmp:
         tmp_p = Path(tmp)
-        log.info("virtual experiment: %dD, %d balls, %.4g rpm, seed %d", vx.dimensions,
-                 cfg.ball_count, vx.true_speed_rpm, vx.seed)
+        log.info(
+            "virtual experiment: %dD, %d balls, %.4g rpm, seed %d",
+            vx.dimensions,
+            cfg.ball_count,
+            vx.true_speed_rpm,
+            vx.seed,
+        )
         sim_summary = simulate(cfg, tmp_p / "sim.h5", progress=progress)
         true_bank(tmp_p / "bank.h5", vx)
-        synth(tmp_p / "sim.h5", tmp_p / "bank.h5", tmp_p / "clean.h5", mic_theta_deg=[mic],
-              pulse=vx.pulse, quasi_static="remove")
+        synth(
+            tmp_p / "sim.h5",
+            tmp_p / "bank.h5",
+            tmp_p / "clean.h5",
+            mic_theta_deg=[mic],
+            pulse=vx.pulse,
+            quasi_static="remove",
+        )
         clean = schema.read_signal(tmp_p / "clean.h5")
     p = clean.pressure_pa[0].astype(np.float64)
     fs = clean.sample_rate_hz
@@ -181,33 +214,64 @@ def make_measured_recording(
     p = p + rng.standard_normal(p.size) * rms * 10 ** (vx.noise_db / 20)
     passes = buzzer_pass_times(clean.t0_s, p.size / fs, mic, vx.true_speed_rpm, vx.buzzer_mark_deg)
     amp = rms * 10 ** (vx.buzzer_level_db / 20) * math.sqrt(2)
-    p = add_buzzer(p, fs, pass_times_s=passes - clean.t0_s, freq_hz=vx.buzzer_hz,
-                   duration_s=vx.buzzer_duration_s, amplitude_pa=amp)
-    desc = ("SYNTHETIC recording from a virtual experiment, not a measurement: "
-            f"{vx.dimensions}D DEM (seed {vx.seed}) of {Path(config).name} at "
-            f"{vx.true_speed_rpm} rpm (nominal {vx.nominal_speed_rpm}), synthesised with the "
-            "shell model's true response, plus background noise "
-            f"({vx.noise_db:g} dB re signal RMS) and a {vx.buzzer_hz:g} Hz tracking buzzer")
+    p = add_buzzer(
+        p,
+        fs,
+        pass_times_s=passes - clean.t0_s,
+        freq_hz=vx.buzzer_hz,
+        duration_s=vx.buzzer_duration_s,
+        amplitude_pa=amp,
+    )
+    desc = (
+        "SYNTHETIC recording from a virtual experiment, not a measurement: "
+        f"{vx.dimensions}D DEM (seed {vx.seed}) of {Path(config).name} at "
+        f"{vx.true_speed_rpm} rpm (nominal {vx.nominal_speed_rpm}), synthesised with the "
+        "shell model's true response, plus background noise "
+        f"({vx.noise_db:g} dB re signal RMS) and a {vx.buzzer_hz:g} Hz tracking buzzer"
+    )
     schema.write_signal(
-        out, p[None, :], [mic], fs, t0_s=clean.t0_s, mill_speed_rpm=vx.nominal_speed_rpm,
-        lifter_count=clean.lifter_count, stage=schema.STAGE_RECORDING, force=force,
+        out,
+        p[None, :],
+        [mic],
+        fs,
+        t0_s=clean.t0_s,
+        mill_speed_rpm=vx.nominal_speed_rpm,
+        lifter_count=clean.lifter_count,
+        stage=schema.STAGE_RECORDING,
+        force=force,
         config_text=cfg.text,
         attrs={
-            "synthetic": True, "description": desc, "true_speed_rpm": vx.true_speed_rpm,
-            "buzzer_hz": vx.buzzer_hz, "buzzer_duration_s": vx.buzzer_duration_s,
-            "buzzer_mark_deg": vx.buzzer_mark_deg, "virtual_dimensions": vx.dimensions,
-            "virtual_seed": vx.seed, "virtual_pulse": vx.pulse, "noise_db": vx.noise_db,
+            "synthetic": True,
+            "description": desc,
+            "true_speed_rpm": vx.true_speed_rpm,
+            "buzzer_hz": vx.buzzer_hz,
+            "buzzer_duration_s": vx.buzzer_duration_s,
+            "buzzer_mark_deg": vx.buzzer_mark_deg,
+            "virtual_dimensions": vx.dimensions,
+            "virtual_seed": vx.seed,
+            "virtual_pulse": vx.pulse,
+            "noise_db": vx.noise_db,
             "mean_power_w": float(sim_summary.get("mean_power_w", float("nan"))),
         },
     )
-    return {"output": str(out), "true_speed_rpm": vx.true_speed_rpm,
-            "nominal_speed_rpm": vx.nominal_speed_rpm, "balls": cfg.ball_count,
-            "simulation_wall_s": float(sim_summary.get("wall_time_s", float("nan"))),
-            "signal_rms_pa": rms, "buzzer_passes": int(passes.size)}
+    return {
+        "output": str(out),
+        "true_speed_rpm": vx.true_speed_rpm,
+        "nominal_speed_rpm": vx.nominal_speed_rpm,
+        "balls": cfg.ball_count,
+        "simulation_wall_s": float(sim_summary.get("wall_time_s", float("nan"))),
+        "signal_rms_pa": rms,
+        "buzzer_passes": int(passes.size),
+    }
 
 
-def make_example_data(folder: str | Path = ROOT / "data", *, force: bool = False,
-                      progress: bool = False, only: str | None = None) -> dict:
+def make_example_data(
+    folder: str | Path = ROOT / "data",
+    *,
+    force: bool = False,
+    progress: bool = False,
+    only: str | None = None,
+) -> dict:
     """Write ``hammer.h5`` and ``measured.h5`` (or ``only`` one) into ``folder``.
 
     Existing files are kept unless ``force``.

@@ -94,16 +94,34 @@ def toe_and_shoulder(lab_deg: np.ndarray, load_n: np.ndarray, level: float = 0.1
 def _sim_summary(sim: Path) -> dict:
     with h5py.File(sim, "r") as f:
         a = dict(f.attrs)
-        out = {k: (a[k].item() if hasattr(a[k], "item") else a[k]) for k in (
-            "mill_speed_rpm", "lifter_count", "dimensions", "dt_s", "n_steps", "wall_time_s",
-            "critical_speed_rpm", "fraction_critical", "mean_power_w", "mean_power_arm_w",
-            "particle_steps_per_s") if k in a}
-        out["n_balls"] = int(f[schema.BALLS_RADIUS.path].shape[0]) if schema.BALLS_RADIUS.path in f else None
+        out = {
+            k: (a[k].item() if hasattr(a[k], "item") else a[k])
+            for k in (
+                "mill_speed_rpm",
+                "lifter_count",
+                "dimensions",
+                "dt_s",
+                "n_steps",
+                "wall_time_s",
+                "critical_speed_rpm",
+                "fraction_critical",
+                "mean_power_w",
+                "mean_power_arm_w",
+                "particle_steps_per_s",
+            )
+            if k in a
+        }
+        out["n_balls"] = (
+            int(f[schema.BALLS_RADIUS.path].shape[0]) if schema.BALLS_RADIUS.path in f else None
+        )
         out["config"] = a.get("config", "")
         snap = None
         if schema.SNAP_POS.path in f and f[schema.SNAP_POS.path].shape[0] > 0:
-            snap = (float(f[schema.SNAP_T.path][-1]), np.asarray(f[schema.SNAP_POS.path][-1]),
-                    np.asarray(f[schema.BALLS_RADIUS.path]))
+            snap = (
+                float(f[schema.SNAP_T.path][-1]),
+                np.asarray(f[schema.SNAP_POS.path][-1]),
+                np.asarray(f[schema.BALLS_RADIUS.path]),
+            )
         out["snapshot"] = snap
         if schema.MILL_POWER.path in f:
             out["power_series"] = np.asarray(f[schema.MILL_POWER.path])
@@ -133,8 +151,16 @@ def _fmt(x, spec=".4g", unit=""):
     return f"{x:{spec}}{unit}"
 
 
-def write_report(outdir: str | Path, *, sim: Path, bank: Path, signal: Path, measured: Path,
-                 compare_dir: Path, timings: Path | None = None) -> Path:
+def write_report(
+    outdir: str | Path,
+    *,
+    sim: Path,
+    bank: Path,
+    signal: Path,
+    measured: Path,
+    compare_dir: Path,
+    timings: Path | None = None,
+) -> Path:
     """Write ``outdir/report.md`` (and ``outdir/charge.png``); return the report's path.
 
     Raises
@@ -165,8 +191,17 @@ def write_report(outdir: str | Path, *, sim: Path, bank: Path, signal: Path, mea
     if s["snapshot"] is not None:
         t_snap, pos, radii = s["snapshot"]
         charge_png = charge_figure(
-            pos, radii, D / 2, t_snap * s["mill_speed_rpm"] * 6.0, lifters, toe, shoulder,
-            lab_deg, lab_load, outdir / "charge.png")
+            pos,
+            radii,
+            D / 2,
+            t_snap * s["mill_speed_rpm"] * 6.0,
+            lifters,
+            toe,
+            shoulder,
+            lab_deg,
+            lab_load,
+            outdir / "charge.png",
+        )
 
     def rel(p: Path) -> str:
         p = Path(p).resolve()
@@ -188,8 +223,10 @@ def write_report(outdir: str | Path, *, sim: Path, bank: Path, signal: Path, mea
 
     L = ["# millac demo: the lab mill of Hosseini et al. (2011)", ""]
     if synthetic:
-        L += ["> **The \"measured\" recording is synthetic**: "
-              f"{rec.attrs.get('description', '')}.", ""]
+        L += [
+            f'> **The "measured" recording is synthetic**: {rec.attrs.get("description", "")}.',
+            "",
+        ]
     L += [
         f"Mill: {D} m x {cfg.get('mill', {}).get('length_m', '?')} m, "
         f"{s.get('lifter_count')} lifters, {s.get('n_balls')} balls in "
@@ -212,9 +249,13 @@ def write_report(outdir: str | Path, *, sim: Path, bank: Path, signal: Path, mea
         f"The paper: {PAPER_SIM_PERIOD_S} s simulated against {PAPER_MEASURED_PERIOD_S} s "
         f"measured, {100 * paper_disc:+.1f} %. Period discrepancy simulated/recording: "
         f"{_fmt(100 * (cmp_doc.get('period_discrepancy') or math.nan), '+.3f', ' %')}"
-        + (f" (the virtual mill turns at {true_rpm:g} rpm against the nominal "
-           f"{rec.mill_speed_rpm:g}: {100 * (rot_a - rot_b) / rot_b:+.3f} % expected)"
-           if synthetic else "") + ".",
+        + (
+            f" (the virtual mill turns at {true_rpm:g} rpm against the nominal "
+            f"{rec.mill_speed_rpm:g}: {100 * (rot_a - rot_b) / rot_b:+.3f} % expected)"
+            if synthetic
+            else ""
+        )
+        + ".",
         "",
         f"Lifter peak: order {_fmt(a.get('lifter_order'), '.3f')} simulated, "
         f"{_fmt(m.get('lifter_order'), '.3f')} recording ({s.get('lifter_count')} lifters). "
@@ -223,29 +264,44 @@ def write_report(outdir: str | Path, *, sim: Path, bank: Path, signal: Path, mea
         "",
     ]
     figs = cmp_doc.get("figures", {})
-    for key, title in (("power_time", "Power in time (Fig. 10 style)"),
-                       ("order_spectrum", "Power spectrum in mill orders (Fig. 11 style)"),
-                       ("power_angle", "Power against the microphone's lab angle"),
-                       ("psd_bands", "Pressure PSD and band levels")):
+    for key, title in (
+        ("power_time", "Power in time (Fig. 10 style)"),
+        ("order_spectrum", "Power spectrum in mill orders (Fig. 11 style)"),
+        ("power_angle", "Power against the microphone's lab angle"),
+        ("psd_bands", "Pressure PSD and band levels"),
+    ):
         if key in figs and (compare_dir / figs[key]).exists():
             L += [f"### {title}", "", f"![{title}]({rel(compare_dir / figs[key])})", ""]
     L += ["## The charge", ""]
-    L += [f"Toe at lab angle {_fmt(toe, '.0f', '°')}, shoulder at {_fmt(shoulder, '.0f', '°')} "
-          "(from the bottom, counter-clockwise; from the mean radial shell load).", ""]
+    L += [
+        f"Toe at lab angle {_fmt(toe, '.0f', '°')}, shoulder at {_fmt(shoulder, '.0f', '°')} "
+        "(from the bottom, counter-clockwise; from the mean radial shell load).",
+        "",
+    ]
     if charge_png is not None:
         L += [f"![charge]({rel(charge_png)})", ""]
     pw, pwa = s.get("mean_power_w"), s.get("mean_power_arm_w")
-    L += ["## Power draw", "",
-          f"Simulated ({s.get('dimensions')}D, scaled to the mill's length): "
-          f"{_fmt(pw, '.4g', ' W')} from the contact torque, {_fmt(pwa, '.4g', ' W')} from the "
-          "torque arm M g omega x_cm."]
+    L += [
+        "## Power draw",
+        "",
+        f"Simulated ({s.get('dimensions')}D, scaled to the mill's length): "
+        f"{_fmt(pw, '.4g', ' W')} from the contact torque, {_fmt(pwa, '.4g', ' W')} from the "
+        "torque arm M g omega x_cm.",
+    ]
     if "mean_power_w" in rec.attrs:
-        L += [f"Virtual experiment ({rec.attrs.get('virtual_dimensions', '?')}D): "
-              f"{float(rec.attrs['mean_power_w']):.4g} W."]
-    L += ["", "## The bank", "",
-          f"{b.phi_deg.size} angles, {b.ir.shape[1]} taps at {b.sample_rate_hz:g} Hz "
-          f"({b.ir.shape[1] / b.sample_rate_hz:.3f} s), trustworthy band "
-          f"{b.band_hz[0]:.0f}-{b.band_hz[1]:.0f} Hz.", ""]
+        L += [
+            f"Virtual experiment ({rec.attrs.get('virtual_dimensions', '?')}D): "
+            f"{float(rec.attrs['mean_power_w']):.4g} W."
+        ]
+    L += [
+        "",
+        "## The bank",
+        "",
+        f"{b.phi_deg.size} angles, {b.ir.shape[1]} taps at {b.sample_rate_hz:g} Hz "
+        f"({b.ir.shape[1] / b.sample_rate_hz:.3f} s), trustworthy band "
+        f"{b.band_hz[0]:.0f}-{b.band_hz[1]:.0f} Hz.",
+        "",
+    ]
     bank_png = Path(bank).with_suffix(".png")
     if bank_png.exists():
         L += [f"![bank]({rel(bank_png)})", ""]
@@ -255,8 +311,11 @@ def write_report(outdir: str | Path, *, sim: Path, bank: Path, signal: Path, mea
         L += [f"| {c} | {t:.1f} |" for c, t in rows]
         L += [f"| **total** | {sum(t for _, t in rows):.1f} |", ""]
     if s.get("particle_steps_per_s"):
-        L += [f"DEM throughput: {s['particle_steps_per_s']:.3g} particle-steps/s over "
-              f"{s.get('n_steps')} steps.", ""]
+        L += [
+            f"DEM throughput: {s['particle_steps_per_s']:.3g} particle-steps/s over "
+            f"{s.get('n_steps')} steps.",
+            "",
+        ]
     out = outdir / "report.md"
     with schema.atomic_path(out, force=True, suffix=".md") as tmp:
         tmp.write_text("\n".join(L) + "\n")

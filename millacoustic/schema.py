@@ -86,7 +86,11 @@ def _specs(*items: DatasetSpec) -> dict[str, DatasetSpec]:
 
 # ---------------------------------------------------------------- simulate -> sim.h5
 SHELL_LOAD = DatasetSpec(
-    "shell/load", "N", 2, "f", ("sample_rate_hz", "t0_s"),
+    "shell/load",
+    "N",
+    2,
+    "f",
+    ("sample_rate_hz", "t0_s"),
     "radial outward force of the balls on shell and lifters, per mill-frame theta bin",
 )
 SHELL_BIN_DEG = DatasetSpec("shell/bin_deg", "deg", 1, "f", (), "bin-centre theta")
@@ -107,21 +111,41 @@ BALLS_MASS = DatasetSpec("balls/mass_kg", "kg", 1, "f")
 SNAP_T = DatasetSpec("snapshots/t_s", "s", 1, "f")
 SNAP_POS = DatasetSpec("snapshots/position_m", "m", 3, "f")
 #: extensions of sim.h5 written by millac simulate (beyond STAGES.md)
-MILL_POWER_ARM = DatasetSpec("mill/power_arm_w", "W", 1, "f", ("sample_rate_hz",),
-                             "torque-arm estimate M g omega x_cm of the power")
+MILL_POWER_ARM = DatasetSpec(
+    "mill/power_arm_w",
+    "W",
+    1,
+    "f",
+    ("sample_rate_hz",),
+    "torque-arm estimate M g omega x_cm of the power",
+)
 EVENT_BALL = DatasetSpec("events/ball", None, 1, "iu", (), "ball index of each event")
 MIC_THETA = DatasetSpec("microphones/theta_deg", "deg", 1, "fiu", (), "mill-frame mic theta")
 SNAP_VEL = DatasetSpec("snapshots/velocity_m_s", "m/s", 3, "f", (), "with --trajectories")
-SNAP_ANGVEL = DatasetSpec("snapshots/angular_velocity_rad_s", "rad/s", 3, "f", (),
-                          "with --trajectories")
+SNAP_ANGVEL = DatasetSpec(
+    "snapshots/angular_velocity_rad_s", "rad/s", 3, "f", (), "with --trajectories"
+)
 SIM_ROOT_ATTRS = (
-    "mill_speed_rpm", "lifter_count", "dimensions", "dt_s", "n_steps", "wall_time_s", "complete",
+    "mill_speed_rpm",
+    "lifter_count",
+    "dimensions",
+    "dt_s",
+    "n_steps",
+    "wall_time_s",
+    "complete",
 )
 #: what synth needs of a sim.h5 (a file from another DEM code may carry only this)
 SIM_FOR_SYNTH = _specs(SHELL_LOAD, SHELL_BIN_DEG)
 SIM_ALL = _specs(
-    SHELL_LOAD, SHELL_BIN_DEG, *EVENTS.values(), MILL_TORQUE, MILL_POWER, BALLS_RADIUS,
-    BALLS_MASS, SNAP_T, SNAP_POS,
+    SHELL_LOAD,
+    SHELL_BIN_DEG,
+    *EVENTS.values(),
+    MILL_TORQUE,
+    MILL_POWER,
+    BALLS_RADIUS,
+    BALLS_MASS,
+    SNAP_T,
+    SNAP_POS,
 )
 
 # ----------------------------------------------------------------- hammer.h5 (recording)
@@ -204,7 +228,9 @@ def check_output(path: str | os.PathLike, force: bool) -> Path:
 
 
 @contextlib.contextmanager
-def atomic_path(path: str | os.PathLike, *, force: bool = False, suffix: str = "") -> Iterator[Path]:
+def atomic_path(
+    path: str | os.PathLike, *, force: bool = False, suffix: str = ""
+) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it to ``path`` when the block succeeds.
 
     On an exception the temporary file is removed and ``path`` is left as it was.
@@ -296,7 +322,11 @@ def stage_writer(
 
 
 def write_dataset(
-    group: h5py.Group, spec: DatasetSpec, data, *, attrs: Mapping[str, object] | None = None,
+    group: h5py.Group,
+    spec: DatasetSpec,
+    data,
+    *,
+    attrs: Mapping[str, object] | None = None,
     **kwargs,
 ) -> h5py.Dataset:
     """Write ``data`` at ``spec.path`` with its ``unit`` attribute (and ``attrs``).
@@ -348,15 +378,18 @@ def open_stage_file(
     with f:
         schema = f.attrs.get("schema")
         if schema is None:
-            raise _fail(p, f"root attribute 'schema' is missing; expected schema = {SCHEMA_VERSION}")
+            raise _fail(
+                p, f"root attribute 'schema' is missing; expected schema = {SCHEMA_VERSION}"
+            )
         try:
             schema_i = int(np.asarray(schema).item())
         except (TypeError, ValueError):
             raise _fail(p, f"root attribute schema={schema!r} is not an integer") from None
         if schema_i not in KNOWN_SCHEMAS:
             raise _fail(
-                p, f"schema={schema_i} is not known to millac {__version__}; "
-                f"expected one of {list(KNOWN_SCHEMAS)}"
+                p,
+                f"schema={schema_i} is not known to millac {__version__}; "
+                f"expected one of {list(KNOWN_SCHEMAS)}",
             )
         stage = _attr_str(f.attrs.get("stage"))
         if stages is not None and stage not in stages:
@@ -378,7 +411,9 @@ def check_dataset(f: h5py.File, spec: DatasetSpec, path) -> h5py.Dataset:
     if not isinstance(ds, h5py.Dataset):
         raise _fail(path, f"/{spec.path} is a group, expected a dataset")
     if ds.ndim != spec.ndim:
-        raise _fail(path, f"dataset /{spec.path} has shape {ds.shape}; expected {spec.ndim} dimensions")
+        raise _fail(
+            path, f"dataset /{spec.path} has shape {ds.shape}; expected {spec.ndim} dimensions"
+        )
     if ds.dtype.kind not in spec.kind and not (ds.dtype.kind == "b" and "u" in spec.kind):
         raise _fail(path, f"dataset /{spec.path} has dtype {ds.dtype}; expected a numeric type")
     for a in spec.attrs:
@@ -405,7 +440,9 @@ def attr_float(f: h5py.File | h5py.Dataset, name: str, path, *, positive: bool =
     except (TypeError, ValueError):
         raise _fail(path, f"attribute {name}={f.attrs[name]!r} is not a number") from None
     if not np.isfinite(v) or (positive and v <= 0):
-        raise _fail(path, f"attribute {name}={v} must be a finite{' positive' if positive else ''} number")
+        raise _fail(
+            path, f"attribute {name}={v} must be a finite{' positive' if positive else ''} number"
+        )
     return v
 
 
@@ -436,20 +473,28 @@ def read_hammer(path: str | os.PathLike) -> HammerData:
     SchemaError
         Missing datasets, mismatched shapes, NaN values, or a missing sample rate.
     """
-    with open_stage_file(path, stages=(STAGE_RECORDING,), required=HAMMER,
-                         what="hammer recording") as f:
+    with open_stage_file(
+        path, stages=(STAGE_RECORDING,), required=HAMMER, what="hammer recording"
+    ) as f:
         fs = attr_float(f, "sample_rate_hz", path, positive=True)
         force = _finite(np.asarray(f[HITS_FORCE.path], dtype=np.float64), path, HITS_FORCE.path)
-        pres = _finite(np.asarray(f[HITS_PRESSURE.path], dtype=np.float64), path, HITS_PRESSURE.path)
+        pres = _finite(
+            np.asarray(f[HITS_PRESSURE.path], dtype=np.float64), path, HITS_PRESSURE.path
+        )
         phi = _finite(np.asarray(f[HITS_PHI.path], dtype=np.float64), path, HITS_PHI.path)
         attrs = {k: f.attrs[k] for k in f.attrs}
     if force.shape != pres.shape:
-        raise _fail(path, f"/hits/force_n has shape {force.shape} but /hits/pressure_pa has "
-                    f"{pres.shape}; they must be equal (n_hits, n_samples)")
+        raise _fail(
+            path,
+            f"/hits/force_n has shape {force.shape} but /hits/pressure_pa has "
+            f"{pres.shape}; they must be equal (n_hits, n_samples)",
+        )
     if phi.shape[0] != force.shape[0]:
         raise _fail(path, f"/hits/phi_deg has {phi.shape[0]} entries for {force.shape[0]} hits")
     if force.shape[0] == 0 or force.shape[1] < 2:
-        raise _fail(path, f"/hits/force_n has shape {force.shape}; need at least one hit of 2 samples")
+        raise _fail(
+            path, f"/hits/force_n has shape {force.shape}; need at least one hit of 2 samples"
+        )
     bad = (phi < 0) | (phi >= 360)
     if bad.any():
         raise _fail(path, f"/hits/phi_deg holds {phi[bad][0]}; angles must be in [0, 360)")
@@ -469,14 +514,21 @@ class BankData:
 
 def read_bank(path: str | os.PathLike) -> BankData:
     """Read and validate ``bank.h5``."""
-    with open_stage_file(path, stages=(STAGE_FIT_TF,), required=BANK,
-                         root_attrs=("sample_rate_hz",), what="bank (from millac fit-tf)") as f:
+    with open_stage_file(
+        path,
+        stages=(STAGE_FIT_TF,),
+        required=BANK,
+        root_attrs=("sample_rate_hz",),
+        what="bank (from millac fit-tf)",
+    ) as f:
         fs = attr_float(f, "sample_rate_hz", path, positive=True)
         ir = _finite(np.asarray(f[BANK_IR.path], dtype=np.float64), path, BANK_IR.path)
         phi = _finite(np.asarray(f[BANK_PHI.path], dtype=np.float64), path, BANK_PHI.path)
         band = _finite(np.asarray(f[BANK_BAND.path], dtype=np.float64), path, BANK_BAND.path)
     if ir.shape[0] != phi.shape[0] or ir.shape[0] == 0 or ir.shape[1] == 0:
-        raise _fail(path, f"/bank/ir has shape {ir.shape} for {phi.shape[0]} angles in /bank/phi_deg")
+        raise _fail(
+            path, f"/bank/ir has shape {ir.shape} for {phi.shape[0]} angles in /bank/phi_deg"
+        )
     if np.any(np.diff(phi) <= 0) or phi[0] < 0 or phi[-1] >= 360:
         raise _fail(path, f"/bank/phi_deg = {phi.tolist()} must be strictly ascending in [0, 360)")
     if band.shape != (2,):
@@ -485,9 +537,16 @@ def read_bank(path: str | os.PathLike) -> BankData:
 
 
 def write_bank(
-    path: str | os.PathLike, ir: np.ndarray, phi_deg: np.ndarray, band_hz, sample_rate_hz: float,
-    *, quality: Mapping[str, np.ndarray], force: bool = False,
-    inputs: Mapping[str, str | os.PathLike] | None = None, attrs: Mapping[str, object] | None = None,
+    path: str | os.PathLike,
+    ir: np.ndarray,
+    phi_deg: np.ndarray,
+    band_hz,
+    sample_rate_hz: float,
+    *,
+    quality: Mapping[str, np.ndarray],
+    force: bool = False,
+    inputs: Mapping[str, str | os.PathLike] | None = None,
+    attrs: Mapping[str, object] | None = None,
     extra: Mapping[str, np.ndarray] | None = None,
 ) -> None:
     """Write ``bank.h5``. ``quality`` must hold at least :data:`QUALITY_FIELDS`;
@@ -495,8 +554,13 @@ def write_bank(
     missing = [q for q in QUALITY_FIELDS if q not in quality]
     if missing:
         raise ValueError(f"quality lacks {missing}")
-    with stage_writer(path, STAGE_FIT_TF, force=force, inputs=inputs,
-                      attrs={"sample_rate_hz": float(sample_rate_hz), **(attrs or {})}) as f:
+    with stage_writer(
+        path,
+        STAGE_FIT_TF,
+        force=force,
+        inputs=inputs,
+        attrs={"sample_rate_hz": float(sample_rate_hz), **(attrs or {})},
+    ) as f:
         write_dataset(f, BANK_IR, np.asarray(ir, dtype=np.float64))
         write_dataset(f, BANK_PHI, np.asarray(phi_deg, dtype=np.float64))
         write_dataset(f, BANK_BAND, np.asarray(band_hz, dtype=np.float64))
@@ -507,8 +571,14 @@ def write_bank(
 
 
 def write_hammer(
-    path: str | os.PathLike, force_n: np.ndarray, pressure_pa: np.ndarray, phi_deg: np.ndarray,
-    sample_rate_hz: float, *, force: bool = False, attrs: Mapping[str, object] | None = None,
+    path: str | os.PathLike,
+    force_n: np.ndarray,
+    pressure_pa: np.ndarray,
+    phi_deg: np.ndarray,
+    sample_rate_hz: float,
+    *,
+    force: bool = False,
+    attrs: Mapping[str, object] | None = None,
     extra: Mapping[str, np.ndarray] | None = None,
     storage: Mapping[str, Mapping[str, object]] | None = None,
 ) -> None:
@@ -518,12 +588,21 @@ def write_hammer(
     :meth:`h5py.Group.create_dataset` (``compression``, ``scaleoffset``, ``chunks``, ...).
     """
     st = storage or {}
-    with stage_writer(path, STAGE_RECORDING, force=force,
-                      attrs={"sample_rate_hz": float(sample_rate_hz), **(attrs or {})}) as f:
-        write_dataset(f, HITS_FORCE, np.asarray(force_n, dtype=np.float64),
-                      **dict(st.get("force_n", {})))
-        write_dataset(f, HITS_PRESSURE, np.asarray(pressure_pa, dtype=np.float64),
-                      **dict(st.get("pressure_pa", {})))
+    with stage_writer(
+        path,
+        STAGE_RECORDING,
+        force=force,
+        attrs={"sample_rate_hz": float(sample_rate_hz), **(attrs or {})},
+    ) as f:
+        write_dataset(
+            f, HITS_FORCE, np.asarray(force_n, dtype=np.float64), **dict(st.get("force_n", {}))
+        )
+        write_dataset(
+            f,
+            HITS_PRESSURE,
+            np.asarray(pressure_pa, dtype=np.float64),
+            **dict(st.get("pressure_pa", {})),
+        )
         write_dataset(f, HITS_PHI, np.asarray(phi_deg, dtype=np.float64))
         for k, v in (extra or {}).items():
             f.create_dataset(k, data=np.asarray(v))
@@ -545,8 +624,13 @@ class SignalData:
 
 def read_signal(path: str | os.PathLike) -> SignalData:
     """Read and validate a signal file (``stage`` = ``synth`` or ``recording``)."""
-    with open_stage_file(path, stages=(STAGE_SYNTH, STAGE_RECORDING), required=SIGNAL,
-                         root_attrs=SIGNAL_ROOT_ATTRS, what="signal file") as f:
+    with open_stage_file(
+        path,
+        stages=(STAGE_SYNTH, STAGE_RECORDING),
+        required=SIGNAL,
+        root_attrs=SIGNAL_ROOT_ATTRS,
+        what="signal file",
+    ) as f:
         fs = attr_float(f, "sample_rate_hz", path, positive=True)
         rpm = attr_float(f, "mill_speed_rpm", path, positive=True)
         lifters = int(attr_float(f, "lifter_count", path))
@@ -556,18 +640,30 @@ def read_signal(path: str | os.PathLike) -> SignalData:
         t0 = float(f["signal"].attrs.get("t0_s", 0.0))
         attrs = {k: f.attrs[k] for k in f.attrs}
     if mic.shape[0] != p.shape[0]:
-        raise _fail(path, f"/signal/pressure_pa has {p.shape[0]} rows for {mic.shape[0]} "
-                    "microphones in /signal/mic_theta_deg")
+        raise _fail(
+            path,
+            f"/signal/pressure_pa has {p.shape[0]} rows for {mic.shape[0]} "
+            "microphones in /signal/mic_theta_deg",
+        )
     if lifters < 0:
         raise _fail(path, f"root attribute lifter_count={lifters} must be >= 0")
     return SignalData(p, mic, fs, t0, rpm, lifters, str(path), attrs)
 
 
 def write_signal(
-    path: str | os.PathLike, pressure_pa: np.ndarray, mic_theta_deg, sample_rate_hz: float,
-    *, t0_s: float, mill_speed_rpm: float, lifter_count: int, stage: str = STAGE_SYNTH,
-    force: bool = False, inputs: Mapping[str, str | os.PathLike] | None = None,
-    config_text: str | None = None, attrs: Mapping[str, object] | None = None,
+    path: str | os.PathLike,
+    pressure_pa: np.ndarray,
+    mic_theta_deg,
+    sample_rate_hz: float,
+    *,
+    t0_s: float,
+    mill_speed_rpm: float,
+    lifter_count: int,
+    stage: str = STAGE_SYNTH,
+    force: bool = False,
+    inputs: Mapping[str, str | os.PathLike] | None = None,
+    config_text: str | None = None,
+    attrs: Mapping[str, object] | None = None,
     extra: Mapping[str, np.ndarray] | None = None,
 ) -> None:
     """Write a signal file (``signal.h5``; ``stage="recording"`` for measured data)."""
@@ -575,9 +671,17 @@ def write_signal(
     if p.ndim == 1:
         p = p[None, :]
     with stage_writer(
-        path, stage, force=force, inputs=inputs, config_text=config_text,
-        attrs={"sample_rate_hz": float(sample_rate_hz), "mill_speed_rpm": float(mill_speed_rpm),
-               "lifter_count": int(lifter_count), **(attrs or {})},
+        path,
+        stage,
+        force=force,
+        inputs=inputs,
+        config_text=config_text,
+        attrs={
+            "sample_rate_hz": float(sample_rate_hz),
+            "mill_speed_rpm": float(mill_speed_rpm),
+            "lifter_count": int(lifter_count),
+            **(attrs or {}),
+        },
     ) as f:
         write_dataset(f, SIGNAL_PRESSURE, p)
         write_dataset(f, SIGNAL_MIC, np.atleast_1d(np.asarray(mic_theta_deg, dtype=np.float64)))
@@ -603,24 +707,38 @@ class SimMeta:
 
 def read_sim_meta(path: str | os.PathLike, *, required=SIM_FOR_SYNTH) -> SimMeta:
     """Validate a ``sim.h5`` for its load field and read its metadata (not the load itself)."""
-    with open_stage_file(path, stages=(STAGE_SIMULATE,), required=required,
-                         root_attrs=("mill_speed_rpm", "lifter_count"),
-                         what="simulation (from millac simulate)") as f:
+    with open_stage_file(
+        path,
+        stages=(STAGE_SIMULATE,),
+        required=required,
+        root_attrs=("mill_speed_rpm", "lifter_count"),
+        what="simulation (from millac simulate)",
+    ) as f:
         load = f[SHELL_LOAD.path]
         fs = attr_float(load, "sample_rate_hz", path, positive=True)
         t0 = attr_float(load, "t0_s", path)
-        bins = _finite(np.asarray(f[SHELL_BIN_DEG.path], dtype=np.float64), path, SHELL_BIN_DEG.path)
+        bins = _finite(
+            np.asarray(f[SHELL_BIN_DEG.path], dtype=np.float64), path, SHELL_BIN_DEG.path
+        )
         if bins.shape[0] != load.shape[1]:
-            raise _fail(path, f"/shell/bin_deg has {bins.shape[0]} entries for {load.shape[1]} "
-                        "columns of /shell/load")
+            raise _fail(
+                path,
+                f"/shell/bin_deg has {bins.shape[0]} entries for {load.shape[1]} "
+                "columns of /shell/load",
+            )
         mic = None
         if "microphones/theta_deg" in f:
             mic = np.atleast_1d(np.asarray(f["microphones/theta_deg"], dtype=np.float64))
         return SimMeta(
             mill_speed_rpm=attr_float(f, "mill_speed_rpm", path, positive=True),
             lifter_count=int(attr_float(f, "lifter_count", path)),
-            sample_rate_hz=fs, t0_s=t0, n_samples=int(load.shape[0]), bin_deg=bins,
-            mic_theta_deg=mic, complete=bool(f.attrs.get("complete", True)), path=str(path),
+            sample_rate_hz=fs,
+            t0_s=t0,
+            n_samples=int(load.shape[0]),
+            bin_deg=bins,
+            mic_theta_deg=mic,
+            complete=bool(f.attrs.get("complete", True)),
+            path=str(path),
         )
 
 
@@ -631,8 +749,12 @@ def open_sim_load(path: str | os.PathLike) -> Iterator[h5py.Dataset]:
 
     Rows are read with :func:`read_load_rows`; use :func:`read_sim_meta` for the metadata.
     """
-    with open_stage_file(path, stages=(STAGE_SIMULATE,), required=SIM_FOR_SYNTH,
-                         what="simulation (from millac simulate)") as f:
+    with open_stage_file(
+        path,
+        stages=(STAGE_SIMULATE,),
+        required=SIM_FOR_SYNTH,
+        what="simulation (from millac simulate)",
+    ) as f:
         yield f[SHELL_LOAD.path]
 
 
@@ -658,36 +780,46 @@ class SimEvents:
 
 def read_sim_events(path: str | os.PathLike) -> SimEvents:
     """Read and validate ``/events/*`` (and ``/balls/*``, ``/events/ball`` where present)."""
-    with open_stage_file(path, stages=(STAGE_SIMULATE,), required=EVENTS,
-                         what="simulation (from millac simulate)") as f:
+    with open_stage_file(
+        path, stages=(STAGE_SIMULATE,), required=EVENTS, what="simulation (from millac simulate)"
+    ) as f:
         fields = {}
         for name, spec in EVENTS.items():
             a = np.asarray(f[name])
             fields[spec.path.split("/")[-1]] = _finite(
-                a.astype(np.float64) if a.dtype.kind == "f" else a, path, name)
+                a.astype(np.float64) if a.dtype.kind == "f" else a, path, name
+            )
         n = {k: v.shape[0] for k, v in fields.items()}
         if len(set(n.values())) > 1:
-            raise _fail(path, f"the /events datasets have different lengths {n}; "
-                        "they must be equal")
+            raise _fail(
+                path, f"the /events datasets have different lengths {n}; they must be equal"
+            )
         n_ev = fields["t_s"].shape[0]
         ball = None
         if EVENT_BALL.path in f:
             ball = np.asarray(check_dataset(f, EVENT_BALL, path)).astype(np.int64)
             if ball.shape[0] != n_ev:
-                raise _fail(path, f"dataset /{EVENT_BALL.path} has {ball.shape[0]} entries for "
-                            f"{n_ev} events")
+                raise _fail(
+                    path,
+                    f"dataset /{EVENT_BALL.path} has {ball.shape[0]} entries for {n_ev} events",
+                )
         balls = {}
         for spec in (BALLS_RADIUS, BALLS_MASS):
             if spec.path in f:
-                balls[spec.path] = _finite(np.asarray(check_dataset(f, spec, path),
-                                                      dtype=np.float64), path, spec.path)
+                balls[spec.path] = _finite(
+                    np.asarray(check_dataset(f, spec, path), dtype=np.float64), path, spec.path
+                )
         if ball is not None and ball.size:
             n_balls = min((v.shape[0] for v in balls.values()), default=0)
             if ball.min() < 0 or ball.max() >= n_balls:
-                raise _fail(path, f"dataset /{EVENT_BALL.path} holds index {int(ball.max())} "
-                            f"(or {int(ball.min())}); /balls/* hold {n_balls} balls")
-    return SimEvents(fields, ball, balls.get(BALLS_RADIUS.path), balls.get(BALLS_MASS.path),
-                     str(path))
+                raise _fail(
+                    path,
+                    f"dataset /{EVENT_BALL.path} holds index {int(ball.max())} "
+                    f"(or {int(ball.min())}); /balls/* hold {n_balls} balls",
+                )
+    return SimEvents(
+        fields, ball, balls.get(BALLS_RADIUS.path), balls.get(BALLS_MASS.path), str(path)
+    )
 
 
 def read_sim_config_text(path: str | os.PathLike) -> str | None:
@@ -698,10 +830,20 @@ def read_sim_config_text(path: str | os.PathLike) -> str | None:
 
 @contextlib.contextmanager
 def signal_writer(
-    path: str | os.PathLike, n_mics: int, n_samples: int, mic_theta_deg, sample_rate_hz: float,
-    *, t0_s: float, mill_speed_rpm: float, lifter_count: int, force: bool = False,
-    inputs: Mapping[str, str | os.PathLike] | None = None, config_text: str | None = None,
-    attrs: Mapping[str, object] | None = None, chunk: int = 1 << 16,
+    path: str | os.PathLike,
+    n_mics: int,
+    n_samples: int,
+    mic_theta_deg,
+    sample_rate_hz: float,
+    *,
+    t0_s: float,
+    mill_speed_rpm: float,
+    lifter_count: int,
+    force: bool = False,
+    inputs: Mapping[str, str | os.PathLike] | None = None,
+    config_text: str | None = None,
+    attrs: Mapping[str, object] | None = None,
+    chunk: int = 1 << 16,
 ) -> Iterator[tuple[h5py.File, h5py.Dataset]]:
     """Write ``signal.h5`` block by block: yields the file and ``/signal/pressure_pa``.
 
@@ -709,18 +851,28 @@ def signal_writer(
     until written (``ds[:, k0:k1] = block``). Atomic and stamped as :func:`stage_writer`.
     """
     with stage_writer(
-        path, STAGE_SYNTH, force=force, inputs=inputs, config_text=config_text,
-        attrs={"sample_rate_hz": float(sample_rate_hz), "mill_speed_rpm": float(mill_speed_rpm),
-               "lifter_count": int(lifter_count), **(attrs or {})},
+        path,
+        STAGE_SYNTH,
+        force=force,
+        inputs=inputs,
+        config_text=config_text,
+        attrs={
+            "sample_rate_hz": float(sample_rate_hz),
+            "mill_speed_rpm": float(mill_speed_rpm),
+            "lifter_count": int(lifter_count),
+            **(attrs or {}),
+        },
     ) as f:
         shape = (int(n_mics), int(n_samples))
         chunks = (1, max(1, min(int(chunk), shape[1]))) if shape[1] > 0 else None
-        ds = f.create_dataset(SIGNAL_PRESSURE.path, shape=shape, dtype=np.float32,
-                              chunks=chunks, fillvalue=0.0)
+        ds = f.create_dataset(
+            SIGNAL_PRESSURE.path, shape=shape, dtype=np.float32, chunks=chunks, fillvalue=0.0
+        )
         ds.attrs["unit"] = SIGNAL_PRESSURE.unit
         write_dataset(f, SIGNAL_MIC, np.atleast_1d(np.asarray(mic_theta_deg, dtype=np.float64)))
         f["signal"].attrs["t0_s"] = float(t0_s)
         yield f, ds
+
 
 # ============================================================================ compare
 #: keys every signal's entry of compare.json holds (STAGES.md), and those of the pair
@@ -730,14 +882,33 @@ COMPARE_JSON_NAMES = ("a", "b")
 
 #: datasets of compare.h5, relative to each signal's group (/a, /b)
 COMPARE_SIGNAL = _specs(
-    DatasetSpec("power/envelope", "Pa^2", 1, "f", ("sample_rate_hz", "t0_s"),
-                "power A^2 = p^2, low-pass filtered and decimated"),
-    DatasetSpec("power/envelope_max_norm", None, 1, "f", ("sample_rate_hz", "t0_s"),
-                "envelope / max (Fig. 10)"),
-    DatasetSpec("power/envelope_robust_norm", None, 1, "f", ("sample_rate_hz", "t0_s"),
-                "envelope / median"),
-    DatasetSpec("power/frame_power", "Pa^2", 1, "f", ("sample_rate_hz", "t0_s"),
-                "mean of p^2 over ~1 ms frames"),
+    DatasetSpec(
+        "power/envelope",
+        "Pa^2",
+        1,
+        "f",
+        ("sample_rate_hz", "t0_s"),
+        "power A^2 = p^2, low-pass filtered and decimated",
+    ),
+    DatasetSpec(
+        "power/envelope_max_norm",
+        None,
+        1,
+        "f",
+        ("sample_rate_hz", "t0_s"),
+        "envelope / max (Fig. 10)",
+    ),
+    DatasetSpec(
+        "power/envelope_robust_norm", None, 1, "f", ("sample_rate_hz", "t0_s"), "envelope / median"
+    ),
+    DatasetSpec(
+        "power/frame_power",
+        "Pa^2",
+        1,
+        "f",
+        ("sample_rate_hz", "t0_s"),
+        "mean of p^2 over ~1 ms frames",
+    ),
     DatasetSpec("orders/order", None, 1, "f", (), "mill order nu / f_mill"),
     DatasetSpec("orders/amplitude", None, 1, "f", (), "power's sinusoid amplitude / mean power"),
     DatasetSpec("harmonics/order", None, 1, "iu", (), "orders 1..N"),
@@ -755,8 +926,9 @@ COMPARE_SIGNAL = _specs(
     DatasetSpec("sync/power", None, 1, "f", (), "revolution-synchronous power / mean"),
     DatasetSpec("sync/count", None, 1, "iu", (), "frames per angle bin"),
 )
-COMPARE_BUZZER_PASSES = DatasetSpec("buzzer/pass_times_s", "s", 1, "f", (),
-                                    "buzzer onsets, from the first sample")
+COMPARE_BUZZER_PASSES = DatasetSpec(
+    "buzzer/pass_times_s", "s", 1, "f", (), "buzzer onsets, from the first sample"
+)
 COMPARE_PAIR = _specs(
     DatasetSpec("pair/order", None, 1, "f", (), "common order grid"),
     DatasetSpec("pair/a_db", "dB", 1, "f", (), "order spectrum of a on the grid"),

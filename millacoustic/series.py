@@ -35,7 +35,9 @@ def load_series(path: str | Path) -> tuple[Path, list[str], dict[str, tuple[str,
         raise ConfigError(f"{p}: expected keys 'base', 'series' (and optionally 'overrides')")
     unknown = set(doc) - {"base", "overrides", "series"}
     if unknown:
-        raise ConfigError(f"{p}: unknown key '{sorted(unknown)[0]}'; known: base, overrides, series")
+        raise ConfigError(
+            f"{p}: unknown key '{sorted(unknown)[0]}'; known: base, overrides, series"
+        )
     base = (p.parent / str(doc["base"])).resolve()
     overrides = [str(o) for o in doc.get("overrides") or []]
     series = {}
@@ -48,8 +50,9 @@ def load_series(path: str | Path) -> tuple[Path, list[str], dict[str, tuple[str,
     return base, overrides, series
 
 
-def run_series(path: str | Path, outdir: str | Path, *, force: bool = False,
-               only: list[str] | None = None) -> dict:
+def run_series(
+    path: str | Path, outdir: str | Path, *, force: bool = False, only: list[str] | None = None
+) -> dict:
     """Run every series of ``path``; write series.md, series.json and series.png in ``outdir``.
 
     Every configuration is validated before the first run, so a bad value fails at once.
@@ -78,29 +81,56 @@ def run_series(path: str | Path, outdir: str | Path, *, force: bool = False,
             plan.append((name, key, v, cfg))
     rows = []
     for name, key, v, cfg in plan:
-        log.info("series %s: %s = %s (%d balls, %dD)", name, key, v, cfg.ball_count,
-                 cfg.simulation.dimensions)
+        log.info(
+            "series %s: %s = %s (%d balls, %dD)",
+            name,
+            key,
+            v,
+            cfg.ball_count,
+            cfg.simulation.dimensions,
+        )
         s, _ = run_in_memory(cfg)
-        rows.append({"series": name, "key": key, "value": v, "balls": s["balls"],
-                     "dimensions": s["dimensions"], "fraction_critical": cfg.fraction_critical,
-                     "speed_rpm": cfg.speed_rpm, "mean_power_w": s["mean_power_w"],
-                     "mean_power_arm_w": s["mean_power_arm_w"], "wall_time_s": s["wall_time_s"],
-                     "particle_steps_per_s": s["particle_steps_per_s"]})
+        rows.append(
+            {
+                "series": name,
+                "key": key,
+                "value": v,
+                "balls": s["balls"],
+                "dimensions": s["dimensions"],
+                "fraction_critical": cfg.fraction_critical,
+                "speed_rpm": cfg.speed_rpm,
+                "mean_power_w": s["mean_power_w"],
+                "mean_power_arm_w": s["mean_power_arm_w"],
+                "wall_time_s": s["wall_time_s"],
+                "particle_steps_per_s": s["particle_steps_per_s"],
+            }
+        )
     md = [f"# Series on {base.name}", "", f"Overrides: {', '.join(overrides) or 'none'}.", ""]
     for name in series:
-        md += [f"## {name} ({series[name][0]})", "",
-               "| value | balls | speed [rpm] | % critical | power (torque) [W] | "
-               "power (torque arm) [W] | wall [s] |", "|---|---|---|---|---|---|---|"]
-        md += [f"| {r['value']} | {r['balls']} | {r['speed_rpm']:.3g} | "
-               f"{100 * r['fraction_critical']:.0f} | {r['mean_power_w']:.1f} | "
-               f"{r['mean_power_arm_w']:.1f} | {r['wall_time_s']:.1f} |"
-               for r in rows if r["series"] == name]
+        md += [
+            f"## {name} ({series[name][0]})",
+            "",
+            "| value | balls | speed [rpm] | % critical | power (torque) [W] | "
+            "power (torque arm) [W] | wall [s] |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        md += [
+            f"| {r['value']} | {r['balls']} | {r['speed_rpm']:.3g} | "
+            f"{100 * r['fraction_critical']:.0f} | {r['mean_power_w']:.1f} | "
+            f"{r['mean_power_arm_w']:.1f} | {r['wall_time_s']:.1f} |"
+            for r in rows
+            if r["series"] == name
+        ]
         md.append("")
     with schema.atomic_path(outdir / "series.md", force=True, suffix=".md") as tmp:
         tmp.write_text("\n".join(md) + "\n")
     series_figure(rows, outdir / "series.png")
     with schema.atomic_path(out_json, force=force, suffix=".json") as tmp:
-        tmp.write_text(json.dumps({"base": str(base), "overrides": overrides, "runs": rows},
-                                  indent=2) + "\n")
-    return {"runs": len(rows), "wall_time_s": sum(r["wall_time_s"] for r in rows),
-            "output": str(outdir)}
+        tmp.write_text(
+            json.dumps({"base": str(base), "overrides": overrides, "runs": rows}, indent=2) + "\n"
+        )
+    return {
+        "runs": len(rows),
+        "wall_time_s": sum(r["wall_time_s"] for r in rows),
+        "output": str(outdir),
+    }

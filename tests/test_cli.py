@@ -33,8 +33,17 @@ def test_every_command_has_help_with_examples(runner, cmd):
 
 
 def test_bad_config_value_is_one_line_without_traceback(runner, tmp_path):
-    r = runner.invoke(main, ["simulate", str(PAPER), "-o", str(tmp_path / "s.h5"),
-                             "--set", "contact.normal_stiffness_n_m=-5"])
+    r = runner.invoke(
+        main,
+        [
+            "simulate",
+            str(PAPER),
+            "-o",
+            str(tmp_path / "s.h5"),
+            "--set",
+            "contact.normal_stiffness_n_m=-5",
+        ],
+    )
     assert r.exit_code == 2
     lines = r.stderr.strip().splitlines() if r.stderr else r.output.strip().splitlines()
     assert len(lines) == 1
@@ -44,8 +53,9 @@ def test_bad_config_value_is_one_line_without_traceback(runner, tmp_path):
 
 
 def test_unknown_override_key_suggests(runner, tmp_path):
-    r = runner.invoke(main, ["simulate", str(PAPER), "-o", str(tmp_path / "s.h5"),
-                             "--set", "mill.sped_rpm=20"])
+    r = runner.invoke(
+        main, ["simulate", str(PAPER), "-o", str(tmp_path / "s.h5"), "--set", "mill.sped_rpm=20"]
+    )
     assert r.exit_code == 2
     assert "did you mean 'speed_rpm'" in r.output
 

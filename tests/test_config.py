@@ -139,8 +139,10 @@ def test_positions_must_match_dimensions(paper):
 
 
 def test_overrides_replace_values_and_exclusive_partners(paper):
-    data = apply_overrides(copy.deepcopy(paper), ["mill.speed_fraction_critical=0.8",
-                                                   "charge.count=50", "output.shell_bins=36"])
+    data = apply_overrides(
+        copy.deepcopy(paper),
+        ["mill.speed_fraction_critical=0.8", "charge.count=50", "output.shell_bins=36"],
+    )
     cfg = from_dict(data)
     assert cfg.mill.speed_rpm is None
     assert cfg.fraction_critical == pytest.approx(0.8)

@@ -31,7 +31,9 @@ def test_stage_writer_stamps_provenance(tmp_path):
         assert f.attrs["complete"]
         assert f.attrs["config"] == "a: 1"
         inputs = json.loads(f.attrs["inputs"])
-        assert inputs == {"in.txt": "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"}
+        assert inputs == {
+            "in.txt": "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        }
         assert json.loads(f.attrs["input_paths"]) == {"sim": str(src)}
         assert "numpy" in json.loads(f.attrs["versions"])
         assert f.attrs["created"].endswith("+00:00")
@@ -99,7 +101,9 @@ def test_unknown_schema_and_wrong_stage_are_refused(tmp_path):
         schema.read_bank(p)
     with h5py.File(p, "a") as f:
         f.attrs["schema"] = 1
-    with pytest.raises(SchemaError, match="stage='fit-tf'; expected one of \\['synth', 'recording'\\]"):
+    with pytest.raises(
+        SchemaError, match="stage='fit-tf'; expected one of \\['synth', 'recording'\\]"
+    ):
         schema.read_signal(p)
 
 
@@ -140,8 +144,9 @@ def test_signal_round_trip_keeps_float32(tmp_path):
 def test_sim_meta_of_a_hand_made_file(tmp_path):
     p = tmp_path / "sim.h5"
     with h5py.File(p, "w") as f:
-        f.attrs.update({"stage": "simulate", "schema": 1, "mill_speed_rpm": 24.0,
-                        "lifter_count": 12})
+        f.attrs.update(
+            {"stage": "simulate", "schema": 1, "mill_speed_rpm": 24.0, "lifter_count": 12}
+        )
         d = f.create_dataset("shell/load", data=np.zeros((50, 4), np.float32))
         d.attrs.update({"sample_rate_hz": 2560.0, "t0_s": 5.0})
         f["shell/bin_deg"] = [45.0, 135.0, 225.0, 315.0]

@@ -281,8 +281,12 @@ def test_a_dropped_ball_makes_one_shell_event_with_the_right_impulse():
 def test_near_critical_charge_stays_stable():
     # 95 % of critical: the charge cataracts onto the far shell; nothing leaves the drum,
     # nothing blows up, and the two power estimates still agree
-    cfg = cfg_with("mill.speed_fraction_critical=0.95", "simulation.settle_s=3",
-                   "simulation.duration_s=2", "output.snapshot_rate_hz=1")
+    cfg = cfg_with(
+        "mill.speed_fraction_critical=0.95",
+        "simulation.settle_s=3",
+        "simulation.duration_s=2",
+        "output.snapshot_rate_hz=1",
+    )
     s, _ = run_in_memory(cfg)
     pos = run.last_engine.pos
     assert np.all(np.isfinite(pos))
@@ -294,8 +298,12 @@ def test_near_critical_charge_stays_stable():
 def test_super_critical_charge_centrifuges_and_draws_no_power():
     # twice the critical speed: the whole charge is held against the shell as an annulus
     # turning with it; its centre of mass is on the axis, so it draws (almost) no power
-    cfg = cfg_with("mill.speed_fraction_critical=2.0", "simulation.settle_s=5",
-                   "simulation.duration_s=2", "output.snapshot_rate_hz=1")
+    cfg = cfg_with(
+        "mill.speed_fraction_critical=2.0",
+        "simulation.settle_s=5",
+        "simulation.duration_s=2",
+        "output.snapshot_rate_hz=1",
+    )
     s, _ = run_in_memory(cfg)
     pos = run.last_engine.pos
     r = np.hypot(pos[:, 0], pos[:, 1])

@@ -144,8 +144,9 @@ def test_nearest_interpolation_takes_the_nearest_angle(rng):
     fast = synthesize(load, bins, 1000.0, ir, phi, 1000.0, 0.0, interp="nearest")
     # the twin with an explicit bank holding, for every bin, its nearest angle's response
     per_bin = ir[np.argmax(W, axis=1)]
-    slow = naive_synth(load, np.arange(bins.size) * 1.0, per_bin, np.arange(bins.size) * 1.0,
-                       1000.0, 0.0)
+    slow = naive_synth(
+        load, np.arange(bins.size) * 1.0, per_bin, np.arange(bins.size) * 1.0, 1000.0, 0.0
+    )
     assert_allclose(fast, slow, rtol=1e-9, atol=1e-12)
     with pytest.raises(ParameterError, match="interp='cubic'"):
         bank_weights(bins, phi, 0.0, interp="cubic")

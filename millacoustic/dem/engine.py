@@ -183,8 +183,19 @@ class Engine:
         s = self.scene
         P = self.P
         # a negative return is minus the list length needed: grow the list and build again
-        while (m := build_neighbours(self.pos, s.radius, s.R, s.length, s.dims, P[K.CELL],
-                                     P[K.SKIN], self.nbr_start, self.nbr_list)) < 0:
+        while (
+            m := build_neighbours(
+                self.pos,
+                s.radius,
+                s.R,
+                s.length,
+                s.dims,
+                P[K.CELL],
+                P[K.SKIN],
+                self.nbr_start,
+                self.nbr_list,
+            )
+        ) < 0:
             self.nbr_list = np.zeros(2 * -m, np.int64)
         self.pos_ref[:] = self.pos
 

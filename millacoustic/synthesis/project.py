@@ -37,8 +37,9 @@ def relative_angle_deg(theta_deg: np.ndarray, mic_theta_deg: float) -> np.ndarra
 INTERPOLATIONS = ("linear", "nearest")
 
 
-def bank_weights(bin_deg: np.ndarray, phi_deg: np.ndarray, mic_theta_deg, *,
-                 interp: str = "linear") -> np.ndarray:
+def bank_weights(
+    bin_deg: np.ndarray, phi_deg: np.ndarray, mic_theta_deg, *, interp: str = "linear"
+) -> np.ndarray:
     """Periodic interpolation weights of each bin on the bank angles, per microphone.
 
     Parameters
