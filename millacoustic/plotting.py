@@ -136,7 +136,7 @@ def charge_figure(
             ax2.axvline(ang, color=col, ls="--", lw=1)
     ax2.set_xlim(-180, 180)
     ax2.set_xlabel("lab angle from the bottom, counter-clockwise [deg]")
-    ax2.set_ylabel("mean radial shell load [N]")
+    ax2.set_ylabel(f"mean radial shell load per {360 / len(lab):g}° bin [N]")
     ax2.set_title("where the charge bears on the shell", fontsize=9)
     ax2.grid(alpha=0.3)
     return _save(fig, path)
