@@ -284,7 +284,8 @@ def write_report(
     L += [
         "## Power draw",
         "",
-        f"Simulated ({s.get('dimensions')}D, scaled to the mill's length): "
+        f"Simulated ({s.get('dimensions')}D"
+        f"{', the slice scaled to the mill length' if s.get('dimensions') == 2 else ''}): "
         f"{_fmt(pw, '.4g', ' W')} from the contact torque, {_fmt(pwa, '.4g', ' W')} from the "
         "torque arm M g omega x_cm.",
     ]
