@@ -36,7 +36,7 @@ $(DATA)/measured.h5: $(CONFIG) | $(STAMP) $(OUT)
 	$(RUN) example-data $(DATA) --only measured --force
 
 # The demo simulates the full 3D mill at the usual dt of 1e-4 s: the 2D slice's fewer,
-# larger impacts give a period 10x less precise (docs/benchmarks.md).
+# larger impacts give a period about 8x less precise (docs/benchmarks.md).
 DEMO_SET ?= --set simulation.dimensions=3 --set simulation.dt_s=1e-4
 
 $(OUT)/sim.h5: $(CONFIG) | $(STAMP) $(OUT)

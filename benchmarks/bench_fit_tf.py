@@ -58,7 +58,7 @@ def main(quick: bool = False) -> str:
         "Error inside the valid band against wall time:",
         "",
         "| SNR (dB) | regularisation | band (Hz) | IR length (s) | max error | mean error "
-        "| max |H| above 2 x band / max |H_true| | wall time (s) |",
+        "| max abs H above 2 x band / max abs H_true | wall time (s) |",
         "|---|---|---|---|---|---|---|---|",
     ]
     snrs = (50.0, 20.0) if quick else (50.0, 30.0, 20.0)

@@ -44,6 +44,13 @@ def _band(x: np.ndarray, band_hz, fs: float) -> np.ndarray:
     return scipy.signal.sosfiltfilt(sos, x, axis=-1)
 
 
+def _envelope(p: np.ndarray, frame_s: float = 0.05) -> np.ndarray:
+    """Mean power A^2 in frames of ``frame_s`` (what the comparison analyses)."""
+    n = int(frame_s * FS)
+    m = p.size // n
+    return np.mean(p[: m * n].reshape(m, n) ** 2, axis=1)
+
+
 def _sim(tmp: Path, name: str, *overrides: str) -> tuple[Path, dict]:
     cfg = load_config(PAPER, ["output.snapshot_rate_hz=0", *overrides])
     path = tmp / f"{name}.h5"
@@ -61,8 +68,14 @@ def _pressure(sim: Path, bank: Path, tmp: Path, **kw) -> tuple[np.ndarray, float
 
 def bank_resolution(quick: bool, tmp: Path) -> str:
     dur = 4.0 if quick else 10.0
-    sim, _ = _sim(tmp, "sim3d", "simulation.dimensions=3", "simulation.dt_s=1e-4",
-                  "simulation.settle_s=2", f"simulation.duration_s={dur}")
+    sim, _ = _sim(
+        tmp,
+        "sim3d",
+        "simulation.dimensions=3",
+        "simulation.dt_s=1e-4",
+        "simulation.settle_s=2",
+        f"simulation.duration_s={dur}",
+    )
     ref_bank = true_bank(tmp / "true.h5", VirtualExperiment(bank_step_deg=2.5))
     ref, _ = _pressure(sim, ref_bank, tmp)
     model = ShellModel()
@@ -87,9 +100,12 @@ def bank_resolution(quick: bool, tmp: Path) -> str:
             p, t_syn = _pressure(sim, bank, tmp, interp=interp)
             a, b = _band(p, fit.band_hz, FS), _band(ref, fit.band_hz, FS)
             err = np.linalg.norm(a - b) / np.linalg.norm(b)
+            ea, eb = _envelope(a), _envelope(b)
+            env_err = np.linalg.norm(ea - eb) / np.linalg.norm(eb - eb.mean())
             rows.append(
                 f"| {name} | {interp} | {fit.phi_deg.size} | {fit.band_hz[0]:.0f}-"
-                f"{fit.band_hz[1]:.0f} | {100 * err:.1f} | {t_fit:.2f} | {t_syn:.2f} |"
+                f"{fit.band_hz[1]:.0f} | {100 * err:.1f} | {100 * env_err:.1f} | {t_fit:.2f} | "
+                f"{t_syn:.2f} |"
             )
     return "\n".join(
         [
@@ -97,11 +113,13 @@ def bank_resolution(quick: bool, tmp: Path) -> str:
             "",
             f"{dur:g} s of the 3D paper mill (Hertz pulses), microphone at 7.5 deg, 5 hits per "
             "position at 40 dB SNR; reference: the true response every 2.5 deg; error = "
-            "relative L2 of the pressure inside the bank's band.",
+            "relative L2 of the pressure inside the bank's band (the waveform); envelope "
+            "error = relative L2 of the 50 ms power envelope A^2 about its mean (what compare "
+            "analyses).",
             "",
             "| hammer positions | interp | bank angles | band [Hz] | signal error % | "
-            "fit wall [s] | synth wall [s] |",
-            "|---|---|---|---|---|---|---|",
+            "envelope error % | fit wall [s] | synth wall [s] |",
+            "|---|---|---|---|---|---|---|---|",
             *rows,
             "",
         ]
@@ -115,15 +133,20 @@ def dem_dimension(quick: bool, tmp: Path) -> str:
     res = {}
     for dims, dt in ((3, "1e-4"), (2, "1e-4"), (2, "auto")):
         t0 = time.perf_counter()
-        sim, s = _sim(tmp, f"sim{dims}{dt}", f"simulation.dimensions={dims}",
-                      f"simulation.dt_s={dt}", f"simulation.settle_s={settle}",
-                      f"simulation.duration_s={dur}")
+        sim, s = _sim(
+            tmp,
+            f"sim{dims}{dt}",
+            f"simulation.dimensions={dims}",
+            f"simulation.dt_s={dt}",
+            f"simulation.settle_s={settle}",
+            f"simulation.duration_s={dur}",
+        )
         wall = time.perf_counter() - t0
         p, _ = _pressure(sim, bank, tmp)
         a = analyse(p, FS, mill_speed_rpm=24.0, lifter_count=12).summary()
         res[(dims, dt)] = (s, wall, a)
     p3 = res[(3, "1e-4")][0]["mean_power_w"]
-    for (dims, dt), (s, wall, a) in res.items():
+    for (dims, _dt), (s, wall, a) in res.items():
         per, unc = a.get("period_s"), a.get("period_uncertainty_s")
         per_err = abs(per - 2.5) / 2.5 if per else float("nan")
         rows.append(

@@ -105,7 +105,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", action="append", choices=MODULES, help="run only these")
     ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks.md"))
     args = ap.parse_args(argv)
-    sections = []
+    out = Path(args.out)
+    parts = out.parent / "benchmarks"  # one file per section: --only reruns just those
+    parts.mkdir(parents=True, exist_ok=True)
+    now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     for name in args.only or MODULES:
         try:
             mod = importlib.import_module(f"benchmarks.bench_{name}")
@@ -114,16 +117,18 @@ def main(argv: list[str] | None = None) -> int:
             continue
         t0 = time.perf_counter()
         md = mod.main(quick=args.quick)
-        sections.append(f"{md.rstrip()}\n\n_(section ran in {time.perf_counter() - t0:.1f} s)_\n")
-    now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+        took = time.perf_counter() - t0
+        mode = ", quick mode" if args.quick else ""
+        (parts / f"{name}.md").write_text(
+            f"{md.rstrip()}\n\n_(section ran in {took:.1f} s, {now}{mode})_\n"
+        )
+    sections = [(parts / f"{n}.md").read_text() for n in MODULES if (parts / f"{n}.md").exists()]
     body = "\n\n".join(sections)
     head = (
-        f"# millac benchmarks: speed against error\n\nMeasured {now} on {_machine()}"
-        f"{' (quick mode)' if args.quick else ''}. Regenerate with `make bench`.\n\n"
+        f"# millac benchmarks: speed against error\n\nMeasured on {_machine()}. Regenerate "
+        "with `make bench`; one section with `python -m benchmarks.run_all --only NAME`.\n\n"
         "![speed against error](benchmarks.png)\n\n"
     )
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     series = speed_error_points(body)
     if series:
         from millacoustic.plotting import speed_error_figure
