@@ -43,7 +43,7 @@ def speed_error_figure(series: dict, path: str | Path) -> Path:
     markers = "osD^v<>ph*"
     for i, (name, pts) in enumerate(series.items()):
         t, e = zip(*sorted(pts), strict=True)
-        ax.loglog(t, e, marker=markers[i % len(markers)], ls="-", lw=0.8, label=name)
+        ax.loglog(t, e, marker=markers[i % len(markers)], ls="none", label=name)
     ax.set_xlabel("wall time [s]")
     ax.set_ylabel("error (as in each table)")
     ax.grid(True, which="both", alpha=0.3)
