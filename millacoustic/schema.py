@@ -666,26 +666,31 @@ def write_signal(
     attrs: Mapping[str, object] | None = None,
     extra: Mapping[str, np.ndarray] | None = None,
 ) -> None:
-    """Write a signal file (``signal.h5``; ``stage="recording"`` for measured data)."""
+    """Write a whole signal file at once (``stage="recording"`` for measured data).
+
+    A wrapper around :func:`signal_writer`; ``pressure_pa`` is (n_mics, n_samples) or
+    (n_samples,) Pa, stored as float32; ``extra`` maps further dataset paths to arrays.
+    """
     p = np.asarray(pressure_pa, dtype=np.float32)
     if p.ndim == 1:
         p = p[None, :]
-    with stage_writer(
+    with signal_writer(
         path,
-        stage,
+        p.shape[0],
+        p.shape[1],
+        mic_theta_deg,
+        sample_rate_hz,
+        t0_s=t0_s,
+        mill_speed_rpm=mill_speed_rpm,
+        lifter_count=lifter_count,
+        stage=stage,
         force=force,
         inputs=inputs,
         config_text=config_text,
-        attrs={
-            "sample_rate_hz": float(sample_rate_hz),
-            "mill_speed_rpm": float(mill_speed_rpm),
-            "lifter_count": int(lifter_count),
-            **(attrs or {}),
-        },
-    ) as f:
-        write_dataset(f, SIGNAL_PRESSURE, p)
-        write_dataset(f, SIGNAL_MIC, np.atleast_1d(np.asarray(mic_theta_deg, dtype=np.float64)))
-        f["signal"].attrs["t0_s"] = float(t0_s)
+        attrs=attrs,
+    ) as (f, ds):
+        if p.size:
+            ds[...] = p
         for k, v in (extra or {}).items():
             f.create_dataset(k, data=np.asarray(v))
 
@@ -839,20 +844,22 @@ def signal_writer(
     t0_s: float,
     mill_speed_rpm: float,
     lifter_count: int,
+    stage: str = STAGE_SYNTH,
     force: bool = False,
     inputs: Mapping[str, str | os.PathLike] | None = None,
     config_text: str | None = None,
     attrs: Mapping[str, object] | None = None,
     chunk: int = 1 << 16,
 ) -> Iterator[tuple[h5py.File, h5py.Dataset]]:
-    """Write ``signal.h5`` block by block: yields the file and ``/signal/pressure_pa``.
+    """Write a signal file block by block: yields the file and ``/signal/pressure_pa``.
 
     The dataset is float32 (n_mics, n_samples), chunked along time, filled with zeros
-    until written (``ds[:, k0:k1] = block``). Atomic and stamped as :func:`stage_writer`.
+    until written (``ds[:, k0:k1] = block``). Atomic and stamped as :func:`stage_writer`;
+    ``stage="recording"`` for measured data.
     """
     with stage_writer(
         path,
-        STAGE_SYNTH,
+        stage,
         force=force,
         inputs=inputs,
         config_text=config_text,
