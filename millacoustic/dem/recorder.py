@@ -12,16 +12,8 @@ import numpy as np
 
 from .. import schema as S
 
-EVENT_KEYS = (
-    "t_s",
-    "theta_deg",
-    "impulse_n_s",
-    "peak_force_n",
-    "duration_s",
-    "normal_speed_m_s",
-    "kind",
-    "ball",
-)
+#: the /events columns of STAGES.md (from the schema) and the ball index extension
+EVENT_KEYS = (*S.EVENT_FIELDS, S.EVENT_BALL.path.split("/")[-1])
 _EVENT_DTYPES = {"kind": np.uint8, "ball": np.int32}
 
 
