@@ -267,8 +267,6 @@ class Config:
         solid = c.filling * math.pi * R**2 * (1.0 - self.porosity)
         return max(1, round(solid / (math.pi * r**2)))
 
-    def replace(self, **sections) -> Config:
-        return dataclasses.replace(self, **sections)
 
 
 def slice_scale(cfg: Config, n_balls_2d: int, ball_volume_m3: float) -> float:
