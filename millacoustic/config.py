@@ -268,7 +268,6 @@ class Config:
         return max(1, round(solid / (math.pi * r**2)))
 
 
-
 def slice_scale(cfg: Config, n_balls_2d: int, ball_volume_m3: float) -> float:
     """How many 2D slices stand for the mill's length: ``length_m / t_slice``.
 
