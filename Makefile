@@ -55,7 +55,7 @@ $(OUT)/compare/compare.json: $(OUT)/signal.h5 $(DATA)/measured.h5
 $(OUT)/report.md: $(OUT)/compare/compare.json
 	$(MILLAC) report $(OUT) --sim $(OUT)/sim.h5 --bank $(OUT)/bank.h5 \
 	    --signal $(OUT)/signal.h5 --measured $(DATA)/measured.h5 \
-	    --compare-dir $(OUT)/compare --timings $(OUT)/timings.jsonl
+	    --compare-dir $(OUT)/compare --timings $(OUT)/timings.jsonl --force
 	@echo "report: $(OUT)/report.md"
 
 series: | $(STAMP) $(OUT)

@@ -191,6 +191,7 @@ def example_data(ctx, folder: Path, only: str | None, force: bool, progress: boo
     default=None,
     help="JSON-lines file of stage wall times (millac --timings).",
 )
+@force_opt
 @click.pass_context
 def report(
     ctx,
@@ -201,6 +202,7 @@ def report(
     measured: Path,
     compare_dir: Path,
     timings_file: Path | None,
+    force: bool,
 ) -> None:
     """Write OUTDIR/report.md: the demo's results with figures.
 
@@ -219,6 +221,7 @@ def report(
         measured=measured,
         compare_dir=compare_dir,
         timings=timings_file,
+        force=force,
     )
     if not ctx.obj.get("quiet"):
         click.echo(f"  report: {path}")

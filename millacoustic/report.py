@@ -160,8 +160,11 @@ def write_report(
     measured: Path,
     compare_dir: Path,
     timings: Path | None = None,
+    force: bool = False,
 ) -> Path:
     """Write ``outdir/report.md`` (and ``outdir/charge.png``); return the report's path.
+
+    An existing report is overwritten only with ``force``.
 
     Raises
     ------
@@ -172,6 +175,7 @@ def write_report(
 
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
+    schema.check_output(outdir / "report.md", force)  # before any work
     compare_dir = Path(compare_dir)
     cj = compare_dir / "compare.json"
     if not cj.exists():
@@ -318,6 +322,6 @@ def write_report(
             "",
         ]
     out = outdir / "report.md"
-    with schema.atomic_path(out, force=True, suffix=".md") as tmp:
+    with schema.atomic_path(out, force=force, suffix=".md") as tmp:
         tmp.write_text("\n".join(L) + "\n")
     return out

@@ -241,6 +241,9 @@ def test_the_whole_pipeline_end_to_end_through_the_command_line(tmp_path, tiny_c
     for argv in steps:
         r = run.invoke(main, ["--timings", t, *argv])
         assert r.exit_code == 0, (argv[0], r.output)
+    r = run.invoke(main, steps[-1])  # a second report needs --force
+    assert r.exit_code == 2 and "report.md: output exists; pass --force" in r.output
+    assert run.invoke(main, [*steps[-1], "--force"]).exit_code == 0
     report = (tmp_path / "report.md").read_text()
     assert 'The "measured" recording is synthetic' in report
     assert "## Periodicity" in report and "## Power draw" in report
