@@ -68,6 +68,14 @@ def build_neighbours(pos, radius, R, length, dims, cell, skin, nbr_start, nbr_li
         c = cid[i]
         items[fill[c]] = i
         fill[c] += 1
+    # centres and radii in cell order, so that the scans below read consecutive memory
+    sp = np.empty((n, 4))
+    for q in range(n):
+        j = items[q]
+        sp[q, 0] = pos[j, 0]
+        sp[q, 1] = pos[j, 1]
+        sp[q, 2] = pos[j, 2]
+        sp[q, 3] = radius[j]
     cap = nbr_list.shape[0]
     m = 0
     zr = 1 if dims == 3 else 0
@@ -89,23 +97,20 @@ def build_neighbours(pos, radius, R, length, dims, cell, skin, nbr_start, nbr_li
                 jy = iy + dy
                 if jy < 0 or jy >= ny:
                     continue
-                for dx in range(-1, 2):
-                    jx = ix + dx
-                    if jx < 0 or jx >= nx:
-                        continue
-                    cj = (jz * ny + jy) * nx + jx
-                    for q in range(count[cj], count[cj + 1]):
-                        j = items[q]
-                        if j <= i:
-                            continue
-                        d0 = pos[j, 0] - xi
-                        d1 = pos[j, 1] - yi
-                        d2 = pos[j, 2] - zi
-                        cut = ri + radius[j] + skin
-                        if d0 * d0 + d1 * d1 + d2 * d2 < cut * cut:
-                            if m < cap:
-                                nbr_list[m] = j
-                            m += 1
+                # cells ix - 1 .. ix + 1 of a row are consecutive: one run of items
+                row = (jz * ny + jy) * nx
+                q0 = count[row + max(ix - 1, 0)]
+                q1 = count[row + min(ix + 1, nx - 1) + 1]
+                # branch-free: whether j > i is a coin toss, which a branch mispredicts
+                for q in range(q0, q1):
+                    j = items[q]
+                    d0 = sp[q, 0] - xi
+                    d1 = sp[q, 1] - yi
+                    d2 = sp[q, 2] - zi
+                    cut = ri + sp[q, 3] + skin
+                    if m < cap:
+                        nbr_list[m] = j  # kept only if m advances
+                    m += (j > i) & (d0 * d0 + d1 * d1 + d2 * d2 < cut * cut)
     nbr_start[n] = m
     if m > cap:
         return -m

@@ -33,7 +33,7 @@ import numba
 import numpy as np
 
 from .._numba import njit_opts
-from .cells import build_neighbours, needs_rebuild
+from .cells import build_neighbours
 from .contact import contact_force
 from .geometry import end_wall_gap, lab_angle, lifter_gap, shell_gap
 
@@ -165,6 +165,7 @@ def advance(
     bin_scale = n_bins / TWO_PI
     lift_reach = P[LIFT_REACH]
     lift_off = P[LIFT_OFFSET]
+    rebuild_lim = 0.25 * P[SKIN] * P[SKIN]  # as in needs_rebuild
     WB = 16
     wb = np.empty((WB, 7))  # wall contacts of the current ball: gap, normal, point
     wid_b = np.empty(WB, np.int64)
@@ -175,7 +176,8 @@ def advance(
         cphi = math.cos(phi)
         sphi = math.sin(phi)
         row = rows[step] if rows.shape[0] > 0 else -1
-        # ---- half kick and drift
+        # ---- half kick and drift; has some ball moved more than skin / 2 since the build?
+        moved = False
         for i in range(n):
             im = 0.5 * dt * inv_mass[i]
             iI = 0.5 * dt * inv_inertia[i]
@@ -183,7 +185,11 @@ def advance(
                 vel[i, d] += frc[i, d] * im
                 angvel[i, d] += trq[i, d] * iI
                 pos[i, d] += dt * vel[i, d]
-        if needs_rebuild(pos, pos_ref, P[SKIN]):
+            e0 = pos[i, 0] - pos_ref[i, 0]
+            e1 = pos[i, 1] - pos_ref[i, 1]
+            e2 = pos[i, 2] - pos_ref[i, 2]
+            moved |= e0 * e0 + e1 * e1 + e2 * e2 > rebuild_lim
+        if moved:
             m = build_neighbours(pos, radius, R, L, dims, P[CELL], P[SKIN], nbr_start, nbr_list)
             C[C_REBUILDS] += 1
             C[C_NBR] = m
