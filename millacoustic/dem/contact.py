@@ -68,10 +68,11 @@ def contact_force(
     # contact, ~ delta / (|vn| dt) + 1/2 (onset and release fall between steps); 1 for
     # sustained contacts. This removes the O(dt) restitution error of a dashpot switched
     # on for a whole step (docs/dem.md).
+    # (delta >= avn / 2, the usual case, is w = 1 without a division)
     avn = abs(vn) * dt
     w = 1.0
-    if avn > 0.0:
-        w = min(1.0, delta / avn + 0.5)
+    if delta < 0.5 * avn:
+        w = delta / avn + 0.5
     fn = k_n * delta - w * c_n * vn
     if clamp and fn < 0.0:
         fn = 0.0
@@ -100,14 +101,13 @@ def contact_force(
     f0 = -k_t * x0 - c_t * t0
     f1 = -k_t * x1 - c_t * t1
     f2 = -k_t * x2 - c_t * t2
-    fmag = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+    fmag2 = f0 * f0 + f1 * f1 + f2 * f2
     flim = mu * abs(fn)
-    if fmag > flim:
-        if fmag > 0.0:
-            s = flim / fmag
-            f0 *= s
-            f1 *= s
-            f2 *= s
+    if fmag2 > flim * flim:  # |f| > flim without a square root for sticking contacts
+        s = flim / math.sqrt(fmag2)  # fmag2 > 0 here
+        f0 *= s
+        f1 *= s
+        f2 *= s
         # sliding: the spring holds what the Coulomb limit allows
         x0 = -(f0 + c_t * t0) / k_t
         x1 = -(f1 + c_t * t1) / k_t

@@ -302,8 +302,9 @@ def advance(
                     else:
                         C[C_OVERFLOW] += 1
             # -- shell
-            gap, n0, n1, c0, c1 = shell_gap(xi_, yi_, ri, R)
-            if gap < 0.0:
+            # (the gap first, as in shell_gap: the normal only for the few balls in contact)
+            if R - math.sqrt(xi_ * xi_ + yi_ * yi_) - ri < 0.0:
+                gap, n0, n1, c0, c1 = shell_gap(xi_, yi_, ri, R)
                 wb[nw, 0] = gap
                 wb[nw, 1] = n0
                 wb[nw, 2] = n1
