@@ -185,6 +185,10 @@ def advance(
                 vel[i, d] += frc[i, d] * im
                 angvel[i, d] += trq[i, d] * iI
                 pos[i, d] += dt * vel[i, d]
+                trq[i, d] = 0.0  # forces of the new positions start from gravity
+            frc[i, 0] = mass[i] * gx
+            frc[i, 1] = mass[i] * gy
+            frc[i, 2] = mass[i] * gz
             e0 = pos[i, 0] - pos_ref[i, 0]
             e1 = pos[i, 1] - pos_ref[i, 1]
             e2 = pos[i, 2] - pos_ref[i, 2]
@@ -201,17 +205,9 @@ def advance(
             pos_ref[:, :] = pos
         old = C[C_CUR]
         new = 1 - old
-        # ---- forces
-        for i in range(n):
-            frc[i, 0] = mass[i] * gx
-            frc[i, 1] = mass[i] * gy
-            frc[i, 2] = mass[i] * gz
-            trq[i, 0] = 0.0
-            trq[i, 1] = 0.0
-            trq[i, 2] = 0.0
+        # ---- forces (gravity set in the drift loop above)
         for i in range(n):
             nsl[new, i] = 0
-        for i in range(n):
             xi_ = pos[i, 0]
             yi_ = pos[i, 1]
             zi_ = pos[i, 2]
