@@ -12,6 +12,7 @@ frequency, Hz) and optionally ``buzzer_duration_s`` (burst length, s) and
 
 from __future__ import annotations
 
+import datetime as _dt
 import json
 import logging
 import os
@@ -196,12 +197,18 @@ def _num(x) -> float | None:
 
 def build_json(recs: dict[str, Record], res: dict[str, Analysis], pair: PairComparison) -> dict:
     """The content of compare.json (NaN written as null)."""
-    out: dict = {"schema": schema.SCHEMA_VERSION, "millac_version": __version__}
+    out: dict = {
+        "schema": schema.SCHEMA_VERSION,
+        "millac_version": __version__,
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "versions": schema.software_versions(),
+    }
     for key in schema.COMPARE_JSON_NAMES:
         r = recs[key]
         out[key] = {
             "name": r.name,
             "path": str(r.path),
+            "sha256": schema.sha256_file(r.path),
             "kind": r.kind,
             "stage": r.stage,
             "mic": r.mic,

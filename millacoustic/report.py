@@ -261,8 +261,10 @@ def write_report(
         )
         + ".",
         "",
-        f"Lifter peak: order {_fmt(a.get('lifter_order'), '.3f')} simulated, "
-        f"{_fmt(m.get('lifter_order'), '.3f')} recording ({s.get('lifter_count')} lifters). "
+        f"Lifter peak: order {_fmt(a.get('lifter_order'), '.3f')} simulated "
+        f"({_fmt(a.get('lifter_snr_db'), '.1f', ' dB')} above the floor), "
+        f"{_fmt(m.get('lifter_order'), '.3f')} recording "
+        f"({_fmt(m.get('lifter_snr_db'), '.1f', ' dB')}); {s.get('lifter_count')} lifters. "
         f"Spectral correlation of the order spectra: "
         f"{_fmt(cmp_doc.get('spectral_correlation'), '.3f')}.",
         "",

@@ -83,6 +83,10 @@ def test_compare_json_has_the_contract_keys(pair):
     assert_allclose(doc["b"]["buzzer"]["period_s"], 2.5, rtol=1e-4)
     assert doc["b"]["angle_reference"] == "buzzer"
     assert doc["a"]["angle_reference"] == "nominal"
+    # provenance: the inputs by hash, the software by version
+    assert doc["a"]["sha256"] == schema.sha256_file(d / "sim.h5")
+    assert doc["b"]["sha256"] == schema.sha256_file(doc["b"]["path"])
+    assert "numpy" in doc["versions"] and doc["created"].endswith("+00:00")
 
 
 def test_validate_compare_json_names_a_missing_key(pair):
