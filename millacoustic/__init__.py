@@ -1,6 +1,6 @@
 """millac: the acoustic signal of a tumbling mill from its charge dynamics.
 
-Stages (see ``docs/schema.md`` and ``../shared/STAGES.md``):
+Stages (see ``docs/schema.md``):
 
 ``simulate``  DEM of the charge -> shell load field (``sim.h5``)
 ``fit-tf``    impact-hammer tests -> angular impulse-response bank (``bank.h5``)

@@ -1,6 +1,6 @@
 """``millac compare``: periodicity, order spectra and figures of two signals.
 
-Reads two records (signal files in the STAGES.md layout, stage ``synth`` or ``recording``,
+Reads two records (signal files in the docs/schema.md layout, stage ``synth`` or ``recording``,
 or WAV files), analyses each with :func:`millacoustic.analysis.analyse` and writes, in the
 output folder, ``compare.json`` (the numbers), ``compare.h5`` (spectra, envelopes, tables;
 stage ``compare``) and PNG figures. See ``docs/compare.md``.
@@ -89,7 +89,7 @@ def load_record(
     ----------
     path : path-like
         ``.wav`` (then ``mill_speed_rpm`` and ``lifter_count`` are required) or a signal
-        file in the STAGES.md layout.
+        file in the docs/schema.md layout.
     mic : int
         Microphone (row of ``/signal/pressure_pa``, or WAV channel), from 0.
     mill_speed_rpm, lifter_count : optional
@@ -383,7 +383,7 @@ def compare(
     Parameters
     ----------
     a, b : Path
-        Signal files (STAGES.md layout, stage ``synth`` or ``recording``) or ``.wav`` files.
+        Signal files (docs/schema.md layout, stage ``synth`` or ``recording``) or ``.wav`` files.
     outdir : Path
         Output folder, created if missing; refused if it holds a compare.json, unless
         ``force``.

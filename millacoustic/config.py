@@ -1,6 +1,6 @@
 """The ``simulate`` configuration: YAML -> validated, frozen dataclasses.
 
-Keys are exactly those of ``../shared/STAGES.md`` (plus a few documented extensions).
+Keys are exactly those of ``docs/schema.md`` (plus a few documented extensions).
 Unknown keys are errors that suggest the nearest known key; values outside their physical
 range are errors that name the key, the value and the allowed range.
 
@@ -512,7 +512,7 @@ def load_config(path: str | Path, overrides: Sequence[str] = ()) -> Config:
     Parameters
     ----------
     path : path-like
-        YAML file laid out as in STAGES.md.
+        YAML file laid out as in docs/schema.md.
     overrides : sequence of str
         ``section.key=value`` items applied before validation.
 

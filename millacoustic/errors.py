@@ -21,7 +21,7 @@ class ParameterError(MillacError, ValueError):
 
 
 class SchemaError(MillacError):
-    """A stage file does not follow the STAGES.md layout."""
+    """A stage file does not follow the docs/schema.md layout."""
 
 
 class SimulationError(MillacError):

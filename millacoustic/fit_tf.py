@@ -387,7 +387,7 @@ def fit_tf(
     Parameters
     ----------
     hammer : path
-        ``hammer.h5`` (STAGES.md) or a YAML manifest (:mod:`millacoustic.tf.manifest`).
+        ``hammer.h5`` (docs/schema.md) or a YAML manifest (:mod:`millacoustic.tf.manifest`).
     output : path
         ``bank.h5``; refused if it exists, unless ``force``.
     ir_length_s, regularisation

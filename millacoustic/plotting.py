@@ -386,7 +386,7 @@ def plot_compare_power_angle(path, series) -> Path:
     """Revolution-synchronous power against the microphone's lab angle (polar).
 
     0 degrees is the bottom of the mill (6 o'clock), angles counter-clockwise as seen from
-    the open end, as in STAGES.md.
+    the open end, as in docs/schema.md.
 
     Parameters
     ----------

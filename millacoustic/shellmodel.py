@@ -22,7 +22,7 @@ The sampled response is band-limited by a causal Butterworth low-pass (``lowpass
 ``oversample``-th sample, so that sampled at 25.6 kHz it is 68 dB below its peak above
 12 kHz and nothing aliases; tap 0 is the instant of the impulse and the response is causal.
 The true discrete response ``h[phi, k]`` (Pa per N s) is what the recordings are made with:
-``p[k] = sum_n f[n] (1 / fs) h[phi, k - n]``, the synth convention of STAGES.md.
+``p[k] = sum_n f[n] (1 / fs) h[phi, k - n]``, the synth convention of docs/schema.md.
 
 For the paper's mill (D = 1.524 m, L = 0.3048 m) and a 12.7 mm steel wall the flexural
 modes lie at 13, 38, 73, 118, ... Hz (n = 2, 3, 4, 5), 490 Hz at n = 10, 2.0 kHz at

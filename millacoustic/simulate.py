@@ -5,7 +5,7 @@
 to a recorder (:mod:`millacoustic.dem.recorder`): appended to the HDF5 file as the run
 goes, or kept in memory for tests and benchmarks (:func:`run_in_memory`).
 
-Outputs (see docs/dem.md and STAGES.md): the shell load field (box average of the
+Outputs (see docs/dem.md and docs/schema.md): the shell load field (box average of the
 radial force over each sample interval, per mill-frame bin, summed over the length); the
 torque of the charge about the axis two ways (contact torque, and the torque arm
 ``M g x_cm``) and the power ``torque x omega`` of each; one event per ball-wall collision;
@@ -217,7 +217,7 @@ def simulate(
     progress: bool = True,
     trajectories: bool = False,
 ) -> dict:
-    """Run the DEM for ``cfg`` and write ``output`` (sim.h5, layout in STAGES.md).
+    """Run the DEM for ``cfg`` and write ``output`` (sim.h5, layout in docs/schema.md).
 
     A wrapper around :func:`run` with an :class:`~millacoustic.dem.recorder.H5Recorder`:
     the file is written under a temporary name, appended chunk by chunk, and renamed when

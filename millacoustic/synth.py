@@ -59,7 +59,7 @@ def synth(
     Parameters
     ----------
     sim : path
-        ``sim.h5`` (STAGES.md: at least ``/shell/load``, ``/shell/bin_deg`` and the root
+        ``sim.h5`` (docs/schema.md: at least ``/shell/load``, ``/shell/bin_deg`` and the root
         attributes ``mill_speed_rpm``, ``lifter_count``; ``/events/*`` for the pulse models).
     bank : path
         ``bank.h5`` from ``millac fit-tf``.
@@ -76,7 +76,7 @@ def synth(
     force : bool
         Overwrite existing outputs.
     quasi_static : {"remove", "keep"}
-        ``"keep"`` (default): exactly the STAGES.md formula. ``"remove"``: zero-phase
+        ``"keep"`` (default): exactly the docs/schema.md formula. ``"remove"``: zero-phase
         high-pass at the bank's ``band_hz[0]``, because a hammer-measured (AC-coupled)
         response cannot carry the weight of the charge turning with the shell (the demo
         uses it).
@@ -84,7 +84,7 @@ def synth(
         Pulse models: longer contacts are the charge riding the shell and are left out.
         Default: 4 times the median event duration.
     interp : {"linear", "nearest"}
-        Interpolation of the bank between its angles: linear in phi (STAGES.md, default)
+        Interpolation of the bank between its angles: linear in phi (docs/schema.md, default)
         or the nearest bank angle (:mod:`.synthesis.project`).
     n_fft : int, optional
         FFT block length (memory ~ ``n_fft (n_bins + 3 n_mics n_angles)`` float64).

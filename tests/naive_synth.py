@@ -1,4 +1,4 @@
-"""Slow, obviously correct twins of ``millac synth`` (STAGES.md, Eq. 17 of the paper)."""
+"""Slow, obviously correct twins of ``millac synth`` (docs/schema.md, Eq. 17 of the paper)."""
 
 from __future__ import annotations
 
@@ -33,7 +33,7 @@ def naive_synth(
     fs: float,
     mic_theta_deg,
 ) -> np.ndarray:
-    """The direct double sum of STAGES.md, at the bank's rate::
+    """The direct double sum of docs/schema.md, at the bank's rate::
 
         p_m[k] = sum_j sum_n load[n, j] (1 / fs) h(phi_j, k - n),  phi_j = (bin_j - mic_m) mod 360
 

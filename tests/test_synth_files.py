@@ -1,4 +1,4 @@
-"""``millac synth`` on files: hand-made STAGES.md inputs, malformed ones, the CLI, the WAV."""
+"""``millac synth`` on files: hand-made docs/schema.md inputs, malformed ones, the CLI, the WAV."""
 
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ N_LOAD = 400  # 0.5 s
 
 
 def make_sim(path, rng, *, n=N_LOAD, fs=FS_LOAD, n_events=30, extras=True, drop=(), mutate=None):
-    """A sim.h5 written by hand with h5py, holding what STAGES.md lists (``extras``: also
+    """A sim.h5 written by hand with h5py, holding what docs/schema.md lists (``extras``: also
     the /microphones, /events/ball and config extensions)."""
     bins = np.arange(N_BINS) * 30.0 + 15.0
     load = rng.standard_normal((n, N_BINS)).astype(np.float32)
@@ -125,7 +125,7 @@ def test_defaults_resample_and_take_the_file_microphones(files):
 
 def test_quasi_static_kept_by_default_and_removed_on_request(tmp_path, rng):
     """A constant load (the charge's weight) gives nothing once removed, and h * load if kept
-    (the default: exactly the STAGES.md formula)."""
+    (the default: exactly the docs/schema.md formula)."""
     sim, _, _ = make_sim(
         tmp_path / "sim.h5",
         rng,

@@ -12,7 +12,7 @@ import numpy as np
 
 from .. import schema as S
 
-#: the /events columns of STAGES.md (from the schema) and the ball index extension
+#: the /events columns of docs/schema.md (from the schema) and the ball index extension
 EVENT_KEYS = (*S.EVENT_FIELDS, S.EVENT_BALL.path.split("/")[-1])
 _EVENT_DTYPES = {"kind": np.uint8, "ball": np.int32}
 

@@ -1,6 +1,6 @@
 """The block loop of Eq. 17 and :func:`synthesize`, its array-level entry point.
 
-For microphone ``m`` (STAGES.md, default path)::
+For microphone ``m`` (docs/schema.md, default path)::
 
     p_m[k] = sum_j sum_n load[n, j] (1 / fs) h(phi_mj, k - n)
     phi_mj = (bin_deg[j] - theta_m) mod 360
@@ -40,7 +40,7 @@ def bank_kernels(ir: np.ndarray, fs_hz: float, highpass_hz: float | None) -> tup
         Bank sample rate, Hz.
     highpass_hz : float or None
         Cut-off of the quasi-static filter (:func:`.convolve.highpass_kernels`); ``None``
-        or 0 keeps the exact STAGES.md formula.
+        or 0 keeps the exact docs/schema.md formula.
 
     Returns
     -------
@@ -162,12 +162,12 @@ def synthesize(
     highpass_hz : float, optional
         Remove the load's content below this frequency with the zero-phase high-pass of
         :func:`.convolve.highpass_kernels` (``synth`` passes the bank's ``band_hz[0]``).
-        ``None`` (default): exactly the STAGES.md formula.
+        ``None`` (default): exactly the docs/schema.md formula.
     n_fft : int, optional
         FFT block length; the result does not depend on it (to rounding).
     interp : {"linear", "nearest"}
         Interpolation of the bank between its angles (:func:`.project.bank_weights`);
-        ``"linear"`` is the STAGES.md formula.
+        ``"linear"`` is the docs/schema.md formula.
 
     Returns
     -------

@@ -3,7 +3,7 @@
 The microphone rotates with the shell, so bin ``j`` at mill-frame ``bin_deg[j]`` excites the
 microphone at ``mic_theta`` at the fixed relative angle
 ``phi_j = (bin_deg[j] - mic_theta) mod 360``. The bank is interpolated linearly in phi,
-periodically over 360 degrees (STAGES.md), so
+periodically over 360 degrees (docs/schema.md), so
 
     h(phi_j, t) = (1 - w_j) h_a(t) + w_j h_{a+1}(t),
 
@@ -26,7 +26,7 @@ from ..errors import ParameterError
 
 
 def relative_angle_deg(theta_deg: np.ndarray, mic_theta_deg: float) -> np.ndarray:
-    """``phi = (theta - theta_mic) mod 360`` in [0, 360) degrees (STAGES.md convention)."""
+    """``phi = (theta - theta_mic) mod 360`` in [0, 360) degrees (docs/schema.md convention)."""
     phi = np.mod(np.asarray(theta_deg, dtype=np.float64) - float(mic_theta_deg), 360.0)
     # np.mod can return 360.0 for tiny negative differences
     phi[phi >= 360.0] = 0.0
@@ -51,7 +51,7 @@ def bank_weights(
     mic_theta_deg : float or sequence of float, length n_mics
         Mill-frame microphone positions, degrees.
     interp : {"linear", "nearest"}
-        Linear in phi (STAGES.md, default), or the nearest bank angle (a tie goes to the
+        Linear in phi (docs/schema.md, default), or the nearest bank angle (a tie goes to the
         lower one).
 
     Returns

@@ -1,6 +1,6 @@
 """Multi-hit least-squares (H1-type) deconvolution with frequency-dependent regularisation.
 
-With the synth convention ``p = (f * h) / fs`` (STAGES.md), the records of ``K`` hits at
+With the synth convention ``p = (f * h) / fs`` (docs/schema.md), the records of ``K`` hits at
 one angle, zero-padded to ``n_fft >= 2 N`` so that nothing wraps around, satisfy
 ``P_i(f) = F_i(f) H(f) / fs + E_i(f)`` with noise ``E_i`` of variance ``N s(f)`` per bin
 (``s`` is the noise spectrum per sample, ``N`` the record length). The regularised

@@ -1,0 +1,158 @@
+"""The ``millac`` command line: thin click commands that delegate to library functions.
+
+One module per command (``cli/simulate.py`` holds ``millac simulate``, and so on); this
+module holds the group, its error handling and the options they share.
+
+No numerics and no h5py here: each command parses its options, calls one function of the
+library and prints its one-paragraph summary. Errors derived from
+:class:`~millacoustic.errors.MillacError` are printed on one line and exit non-zero.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+import time
+from pathlib import Path
+
+import click
+
+from .._version import __version__
+from ..errors import MillacError
+
+log = logging.getLogger("millac")
+
+CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
+
+
+class _Group(click.Group):
+    """A group that turns library errors into one-line messages and exit codes."""
+
+    def invoke(self, ctx: click.Context):
+        t0 = time.perf_counter()
+        try:
+            result = super().invoke(ctx)
+            _record_timing(ctx, time.perf_counter() - t0)
+            return result
+        except MillacError as exc:
+            click.echo(f"millac: error: {exc}", err=True)
+            sys.exit(exc.exit_code)
+        except KeyboardInterrupt:
+            click.echo("millac: interrupted", err=True)
+            sys.exit(130)
+        except OSError as exc:
+            where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+            click.echo(f"millac: error: {where}{exc.strerror or exc}", err=True)
+            sys.exit(2)
+        except (click.exceptions.Exit, click.ClickException, SystemExit):
+            raise
+        except Exception as exc:  # a bug: say so on one line; --debug shows the traceback
+            if ctx.obj and ctx.obj.get("debug"):
+                raise
+            click.echo(
+                f"millac: internal error: {type(exc).__name__}: {exc} "
+                "(rerun with --debug for the traceback and please report it)",
+                err=True,
+            )
+            sys.exit(70)
+
+
+def _record_timing(ctx: click.Context, wall_s: float) -> None:
+    """Append ``{"command", "argv", "wall_s"}`` to the --timings file, if one was given."""
+    path = (ctx.obj or {}).get("timings")
+    if not path or ctx.invoked_subcommand is None:
+        return
+    with open(path, "a") as fh:
+        fh.write(
+            json.dumps(
+                {
+                    "command": ctx.invoked_subcommand,
+                    "argv": sys.argv[1:],
+                    "wall_s": round(wall_s, 3),
+                }
+            )
+            + "\n"
+        )
+
+
+def _setup_logging(verbose: int, quiet: bool) -> None:
+    level = logging.WARNING if quiet else (logging.INFO if verbose <= 1 else logging.DEBUG)
+    logging.basicConfig(level=level, format="millac: %(message)s", stream=sys.stderr)
+    logging.getLogger("millac").setLevel(level)
+    # the numba compiler logs at DEBUG through the root logger: keep it quiet
+    logging.getLogger("numba").setLevel(logging.WARNING)
+
+
+@click.group(cls=_Group, context_settings=CONTEXT)
+@click.version_option(__version__, "-V", "--version", prog_name="millac")
+@click.option("-v", "--verbose", count=True, help="More messages (-vv: debug).")
+@click.option("-q", "--quiet", is_flag=True, help="Only errors and warnings; no progress bars.")
+@click.option("--debug", is_flag=True, hidden=True, help="Show tracebacks of internal errors.")
+@click.option(
+    "--timings",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Append the command's wall time to this JSON-lines file.",
+)
+@click.pass_context
+def main(ctx: click.Context, verbose: int, quiet: bool, debug: bool, timings: Path | None) -> None:
+    """millac: the acoustic signal of a tumbling mill, from DEM to microphone.
+
+    \b
+    The pipeline (after Hosseini et al., Minerals Engineering 24 (2011) 1440-1447):
+      millac simulate configs/hosseini2011.yaml -o sim.h5     DEM of the charge
+      millac fit-tf data/hammer.h5 -o bank.h5                 impact-hammer -> IR bank
+      millac synth sim.h5 bank.h5 -o signal.h5                shell forces * bank
+      millac compare signal.h5 data/measured.h5 -o out/       periods, order spectra, plots
+
+    File layouts: docs/schema.md. Every output is written atomically and never
+    overwritten without --force.
+    """
+    ctx.ensure_object(dict)
+    ctx.obj["debug"] = debug
+    ctx.obj["timings"] = timings
+    ctx.obj["progress"] = not quiet and verbose >= 0
+    ctx.obj["quiet"] = quiet
+    _setup_logging(verbose + 1, quiet)
+
+
+def _progress(ctx: click.Context, flag: bool | None) -> bool:
+    if flag is not None:
+        return flag
+    return bool(ctx.obj.get("progress", True)) and sys.stderr.isatty()
+
+
+def _echo_summary(summary: dict | None, ctx: click.Context) -> None:
+    if not summary or ctx.obj.get("quiet"):
+        return
+    for k, v in summary.items():
+        if isinstance(v, float):
+            v = f"{v:.6g}"
+        click.echo(f"  {k}: {v}")
+
+
+output_opt = click.option(
+    "-o", "--output", required=True, type=click.Path(path_type=Path), help="Output file."
+)
+force_opt = click.option("--force", is_flag=True, help="Overwrite an existing output.")
+progress_opt = click.option(
+    "--progress/--no-progress",
+    default=None,
+    help="Show a progress bar [default: when stderr is a terminal].",
+)
+
+
+# The commands register themselves on ``main`` when their modules are imported.
+from . import (  # noqa: E402, F401
+    compare,
+    example_data,
+    fit_tf,
+    report,
+    series,
+    simulate,
+    synth,
+)
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,62 @@
+"""``millac fit-tf``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from . import CONTEXT, _echo_summary, force_opt, log, main, output_opt
+
+
+@main.command("fit-tf", context_settings=CONTEXT)
+@click.argument("hammer", type=click.Path(path_type=Path))
+@output_opt
+@click.option(
+    "--ir-length-s",
+    type=float,
+    default=None,
+    help="Impulse-response length in s [default: where it sinks into the noise].",
+)
+@click.option(
+    "--regularisation",
+    type=click.Choice(["auto", "fixed", "none"]),
+    default="auto",
+    show_default=True,
+    help="Deconvolution regularisation.",
+)
+@click.option(
+    "--plot", type=click.Path(path_type=Path), default=None, help="Also write a quality plot (PNG)."
+)
+@force_opt
+@click.pass_context
+def fit_tf(
+    ctx,
+    hammer: Path,
+    output: Path,
+    ir_length_s: float | None,
+    regularisation: str,
+    plot: Path | None,
+    force: bool,
+) -> None:
+    """Impact-hammer tests -> angular impulse-response bank (bank.h5).
+
+    HAMMER is a hammer.h5 recording (docs/schema.md) or a YAML manifest of WAV/CSV files.
+
+    \b
+    Examples:
+      millac fit-tf data/hammer.h5 -o bank.h5
+      millac fit-tf tests.yaml -o bank.h5 --plot bank.png --force
+    """
+    from ..fit_tf import fit_tf as run
+
+    summary = run(
+        hammer,
+        output,
+        force=force,
+        ir_length_s=ir_length_s,
+        regularisation=regularisation,
+        plot=plot,
+    )
+    log.info("wrote %s", output)
+    _echo_summary(summary, ctx)

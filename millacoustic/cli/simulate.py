@@ -1,0 +1,66 @@
+"""``millac simulate``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from . import CONTEXT, _echo_summary, _progress, force_opt, log, main, output_opt, progress_opt
+
+
+@main.command(context_settings=CONTEXT)
+@click.argument("config", type=click.Path(path_type=Path))
+@output_opt
+@click.option(
+    "--set",
+    "overrides",
+    multiple=True,
+    metavar="SECTION.KEY=VALUE",
+    help="Override a config value (repeatable), e.g. --set mill.speed_rpm=20.",
+)
+@click.option(
+    "--trajectories",
+    is_flag=True,
+    help="Snapshots (at output.snapshot_rate_hz) also hold every ball's velocity "
+    "and angular velocity (larger file).",
+)
+@force_opt
+@progress_opt
+@click.pass_context
+def simulate(
+    ctx,
+    config: Path,
+    output: Path,
+    overrides: tuple[str, ...],
+    trajectories: bool,
+    force: bool,
+    progress: bool | None,
+) -> None:
+    """DEM of the charge in the rotating mill -> shell load field (sim.h5).
+
+    \b
+    Examples:
+      millac simulate configs/hosseini2011.yaml -o sim.h5
+      millac simulate configs/hosseini2011.yaml -o sim3d.h5 --set simulation.dimensions=3
+      millac simulate configs/hosseini2011.yaml -o fast.h5 \\
+          --set simulation.duration_s=5 --set mill.speed_fraction_critical=0.8 --force
+    """
+    from ..config import load_config
+    from ..simulate import simulate as run
+
+    cfg = load_config(config, overrides)
+    log.info(
+        "%s: %d balls, %dD, %.4g rpm = %.1f %% of critical (N_c = 42.3/sqrt(D-d) = %.4g rpm)",
+        config,
+        cfg.ball_count,
+        cfg.simulation.dimensions,
+        cfg.speed_rpm,
+        100 * cfg.fraction_critical,
+        cfg.critical_speed_rpm,
+    )
+    summary = run(
+        cfg, output, force=force, progress=_progress(ctx, progress), trajectories=trajectories
+    )
+    log.info("wrote %s", output)
+    _echo_summary(summary, ctx)

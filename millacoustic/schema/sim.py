@@ -1,0 +1,225 @@
+"""sim.h5, written by ``millac simulate`` (or by another DEM code)."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import h5py
+import numpy as np
+
+from ._core import (
+    STAGE_SIMULATE,
+    DatasetSpec,
+    _attr_str,
+    _fail,
+    _finite,
+    _specs,
+    attr_float,
+    check_dataset,
+    open_stage_file,
+)
+
+# ---------------------------------------------------------------- simulate -> sim.h5
+SHELL_LOAD = DatasetSpec(
+    "shell/load",
+    "N",
+    2,
+    "f",
+    ("sample_rate_hz", "t0_s"),
+    "radial outward force of the balls on shell and lifters, per mill-frame theta bin",
+)
+SHELL_BIN_DEG = DatasetSpec("shell/bin_deg", "deg", 1, "f", (), "bin-centre theta")
+EVENT_FIELDS = {
+    "t_s": ("s", "f"),
+    "theta_deg": ("deg", "f"),
+    "impulse_n_s": ("N s", "f"),
+    "peak_force_n": ("N", "f"),
+    "duration_s": ("s", "f"),
+    "normal_speed_m_s": ("m/s", "f"),
+    "kind": (None, "iu"),
+}
+EVENTS = _specs(*(DatasetSpec(f"events/{k}", u, 1, kd) for k, (u, kd) in EVENT_FIELDS.items()))
+MILL_TORQUE = DatasetSpec("mill/torque_n_m", "N m", 1, "f")
+MILL_POWER = DatasetSpec("mill/power_w", "W", 1, "f", ("sample_rate_hz",))
+BALLS_RADIUS = DatasetSpec("balls/radius_m", "m", 1, "f")
+BALLS_MASS = DatasetSpec("balls/mass_kg", "kg", 1, "f")
+SNAP_T = DatasetSpec("snapshots/t_s", "s", 1, "f")
+SNAP_POS = DatasetSpec("snapshots/position_m", "m", 3, "f")
+#: extensions of sim.h5 written by millac simulate (beyond docs/schema.md)
+MILL_POWER_ARM = DatasetSpec(
+    "mill/power_arm_w",
+    "W",
+    1,
+    "f",
+    ("sample_rate_hz",),
+    "torque-arm estimate M g omega x_cm of the power",
+)
+EVENT_BALL = DatasetSpec("events/ball", None, 1, "iu", (), "ball index of each event")
+MIC_THETA = DatasetSpec("microphones/theta_deg", "deg", 1, "fiu", (), "mill-frame mic theta")
+SNAP_VEL = DatasetSpec("snapshots/velocity_m_s", "m/s", 3, "f", (), "with --trajectories")
+SNAP_ANGVEL = DatasetSpec(
+    "snapshots/angular_velocity_rad_s", "rad/s", 3, "f", (), "with --trajectories"
+)
+SIM_ROOT_ATTRS = (
+    "mill_speed_rpm",
+    "lifter_count",
+    "dimensions",
+    "dt_s",
+    "n_steps",
+    "wall_time_s",
+    "complete",
+)
+#: what synth needs of a sim.h5 (a file from another DEM code may carry only this)
+SIM_FOR_SYNTH = _specs(SHELL_LOAD, SHELL_BIN_DEG)
+SIM_ALL = _specs(
+    SHELL_LOAD,
+    SHELL_BIN_DEG,
+    *EVENTS.values(),
+    MILL_TORQUE,
+    MILL_POWER,
+    BALLS_RADIUS,
+    BALLS_MASS,
+    SNAP_T,
+    SNAP_POS,
+)
+
+
+@dataclass(frozen=True)
+class SimMeta:
+    """Root attributes of a ``sim.h5`` that later stages use."""
+
+    mill_speed_rpm: float
+    lifter_count: int
+    sample_rate_hz: float  #: of /shell/load
+    t0_s: float
+    n_samples: int
+    bin_deg: np.ndarray
+    mic_theta_deg: np.ndarray | None  #: from the config, if the file carries it
+    complete: bool
+    path: str = ""
+
+
+def read_sim_meta(path: str | os.PathLike, *, required=SIM_FOR_SYNTH) -> SimMeta:
+    """Validate a ``sim.h5`` for its load field and read its metadata (not the load itself)."""
+    with open_stage_file(
+        path,
+        stages=(STAGE_SIMULATE,),
+        required=required,
+        root_attrs=("mill_speed_rpm", "lifter_count"),
+        what="simulation (from millac simulate)",
+    ) as f:
+        load = f[SHELL_LOAD.path]
+        fs = attr_float(load, "sample_rate_hz", path, positive=True)
+        t0 = attr_float(load, "t0_s", path)
+        bins = _finite(
+            np.asarray(f[SHELL_BIN_DEG.path], dtype=np.float64), path, SHELL_BIN_DEG.path
+        )
+        if bins.shape[0] != load.shape[1]:
+            raise _fail(
+                path,
+                f"/shell/bin_deg has {bins.shape[0]} entries for {load.shape[1]} "
+                "columns of /shell/load",
+            )
+        mic = None
+        if "microphones/theta_deg" in f:
+            mic = np.atleast_1d(np.asarray(f["microphones/theta_deg"], dtype=np.float64))
+        return SimMeta(
+            mill_speed_rpm=attr_float(f, "mill_speed_rpm", path, positive=True),
+            lifter_count=int(attr_float(f, "lifter_count", path)),
+            sample_rate_hz=fs,
+            t0_s=t0,
+            n_samples=int(load.shape[0]),
+            bin_deg=bins,
+            mic_theta_deg=mic,
+            complete=bool(f.attrs.get("complete", True)),
+            path=str(path),
+        )
+
+
+# ============================================================================ synth I/O
+@contextlib.contextmanager
+def open_sim_load(path: str | os.PathLike) -> Iterator[h5py.Dataset]:
+    """Open ``sim.h5`` and yield its validated ``/shell/load`` dataset, to read in blocks.
+
+    Rows are read with :func:`read_load_rows`; use :func:`read_sim_meta` for the metadata.
+    """
+    with open_stage_file(
+        path,
+        stages=(STAGE_SIMULATE,),
+        required=SIM_FOR_SYNTH,
+        what="simulation (from millac simulate)",
+    ) as f:
+        yield f[SHELL_LOAD.path]
+
+
+def read_load_rows(ds: h5py.Dataset, start: int, stop: int, path) -> np.ndarray:
+    """Rows ``[start, stop)`` of ``/shell/load`` as float64 (n, n_bins); NaN is a SchemaError."""
+    rows = np.asarray(ds[start:stop], dtype=np.float64)
+    if rows.size and not np.all(np.isfinite(rows)):
+        bad = int(np.argwhere(~np.isfinite(rows))[0, 0]) + start
+        raise _fail(path, f"dataset /{SHELL_LOAD.path} holds NaN or infinite values (row {bad})")
+    return rows
+
+
+@dataclass(frozen=True)
+class SimEvents:
+    """The ``/events`` table of a ``sim.h5`` (1-D arrays of equal length) and ball data."""
+
+    fields: dict  #: name (:data:`EVENT_FIELDS`) -> ndarray (n_events,)
+    ball: np.ndarray | None  #: (n_events,) int, or None when the file lacks /events/ball
+    radius_m: np.ndarray | None  #: /balls/radius_m (n_balls,), or None
+    mass_kg: np.ndarray | None  #: /balls/mass_kg (n_balls,), or None
+    path: str = ""
+
+
+def read_sim_events(path: str | os.PathLike) -> SimEvents:
+    """Read and validate ``/events/*`` (and ``/balls/*``, ``/events/ball`` where present)."""
+    with open_stage_file(
+        path, stages=(STAGE_SIMULATE,), required=EVENTS, what="simulation (from millac simulate)"
+    ) as f:
+        fields = {}
+        for name, spec in EVENTS.items():
+            a = np.asarray(f[name])
+            fields[spec.path.split("/")[-1]] = _finite(
+                a.astype(np.float64) if a.dtype.kind == "f" else a, path, name
+            )
+        n = {k: v.shape[0] for k, v in fields.items()}
+        if len(set(n.values())) > 1:
+            raise _fail(
+                path, f"the /events datasets have different lengths {n}; they must be equal"
+            )
+        n_ev = fields["t_s"].shape[0]
+        ball = None
+        if EVENT_BALL.path in f:
+            ball = np.asarray(check_dataset(f, EVENT_BALL, path)).astype(np.int64)
+            if ball.shape[0] != n_ev:
+                raise _fail(
+                    path,
+                    f"dataset /{EVENT_BALL.path} has {ball.shape[0]} entries for {n_ev} events",
+                )
+        balls = {}
+        for spec in (BALLS_RADIUS, BALLS_MASS):
+            if spec.path in f:
+                balls[spec.path] = _finite(
+                    np.asarray(check_dataset(f, spec, path), dtype=np.float64), path, spec.path
+                )
+        if ball is not None and ball.size:
+            n_balls = min((v.shape[0] for v in balls.values()), default=0)
+            if ball.min() < 0 or ball.max() >= n_balls:
+                raise _fail(
+                    path,
+                    f"dataset /{EVENT_BALL.path} holds index {int(ball.max())} "
+                    f"(or {int(ball.min())}); /balls/* hold {n_balls} balls",
+                )
+    return SimEvents(
+        fields, ball, balls.get(BALLS_RADIUS.path), balls.get(BALLS_MASS.path), str(path)
+    )
+
+
+def read_sim_config_text(path: str | os.PathLike) -> str | None:
+    """The root attribute ``config`` (YAML text of the simulate config) of a sim.h5, or None."""
+    with open_stage_file(path, stages=(STAGE_SIMULATE,), what="simulation") as f:
+        return _attr_str(f.attrs.get("config"))
