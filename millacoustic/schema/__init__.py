@@ -24,5 +24,11 @@ from . import _core, bank, compare, hammer, signal, sim
 
 # one face: ``schema.X`` for every name of the submodules, private helpers included
 for _m in (_core, sim, hammer, bank, signal, compare):
-    globals().update({k: v for k, v in vars(_m).items() if not k.startswith("__") and not isinstance(v, _types.ModuleType)})
+    globals().update(
+        {
+            k: v
+            for k, v in vars(_m).items()
+            if not k.startswith("__") and not isinstance(v, _types.ModuleType)
+        }
+    )
 del _m
