@@ -1,0 +1,45 @@
+"""Bank models: the shell's impulse response at any relative angle phi.
+
+One interface, one module per model (``linear``, ``nearest``, and the models fit-tf adds):
+a model is built from a :class:`~millacoustic.schema.BankData` and answers
+``model.response(phi_deg) -> ndarray (n_phi, n_taps)`` in Pa per N s at the bank's sample
+rate, tap 0 being the instant of the impulse (docs/schema.md). Synthesis asks a model for
+the responses it needs (at bank angles, at bin centres, or on a fine grid for the
+circumferential orders of the load) and never looks inside it.
+
+Usage::
+
+    from millacoustic import bankmodels
+    model = bankmodels.get(bank, "linear")
+    h = model.response([0.0, 7.5, 352.5])      # (3, n_taps)
+"""
+
+from __future__ import annotations
+
+from ..errors import ParameterError
+from .base import BankModel
+from .linear import LinearModel
+from .nearest import NearestModel
+
+#: name -> model class; fit-tf's own models register here too
+MODELS: dict[str, type[BankModel]] = {"linear": LinearModel, "nearest": NearestModel}
+
+
+def get(bank, method: str = "linear") -> BankModel:
+    """The bank model ``method`` of ``bank`` (a :class:`~millacoustic.schema.BankData`).
+
+    Raises
+    ------
+    ParameterError
+        ``method`` is not one of :data:`MODELS`.
+    """
+    try:
+        cls = MODELS[method]
+    except KeyError:
+        raise ParameterError(
+            f"interpolation method {method!r} is not known; expected one of {sorted(MODELS)}"
+        ) from None
+    return cls.from_bank(bank)
+
+
+__all__ = ["BankModel", "LinearModel", "NearestModel", "MODELS", "get"]
