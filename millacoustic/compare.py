@@ -130,6 +130,8 @@ def load_record(
             None,
             0.0,
         )
+    if p.suffix.lower() in (".tdms", ".mat"):
+        return _load_other(p, mic, mill_speed_rpm, lifter_count, buzzer_hz)
     sig = schema.read_signal(p)
     n_mics = sig.pressure_pa.shape[0]
     if not 0 <= mic < n_mics:
@@ -169,6 +171,29 @@ def load_record(
         dur,
         mark,
     )
+
+
+def _load_other(p: Path, mic, mill_speed_rpm, lifter_count, buzzer_hz) -> Record:
+    """A ``.tdms`` or ``.mat`` recording (:mod:`millacoustic.formats`): channel ``mic`` of
+    the file's channels, in order; mill speed and lifters as for WAV."""
+    from .formats import load_recording_channels
+
+    if mill_speed_rpm is None or lifter_count is None:
+        raise ParameterError(
+            f"{p}: a {p.suffix} recording carries no mill speed or lifter count; pass "
+            "--mill-speed-rpm and --lifters (or convert it with millac import)"
+        )
+    chans = load_recording_channels(p)
+    if not 0 <= mic < len(chans):
+        raise ParameterError(
+            f"{p}: --mic {mic} is out of range; channels {[c.name for c in chans]}"
+        )
+    c = chans[mic]
+    kind = p.suffix.lower().lstrip(".")
+    return Record(
+        p, p.stem, kind, kind, c.data, c.sample_rate_hz, float(mill_speed_rpm),
+        int(lifter_count), 0.0, mic, 0.0, buzzer_hz, None, 0.0,
+    )  # fmt: skip
 
 
 def analyse_record(rec: Record, **kwargs) -> Analysis:

@@ -364,12 +364,19 @@ def fit_bank(
 
 
 def load_hammer(path: str | Path) -> HammerData:
-    """A hammer test from ``hammer.h5`` or a ``.yaml``/``.yml`` manifest of WAV/CSV files."""
+    """A hammer test from ``hammer.h5``, a ``.yaml``/``.yml`` manifest of WAV/CSV files, or
+    (by the suffix) a ``.uff``/``.unv``, ``.tdms`` or ``.mat`` file (:mod:`millacoustic.formats`)."""
     p = Path(path)
     if p.suffix.lower() in (".yaml", ".yml"):
         from .tf.manifest import read_manifest
 
         return read_manifest(p)
+    from .formats import HAMMER_SUFFIXES
+
+    if p.suffix.lower() in HAMMER_SUFFIXES:
+        from .formats import load_hammer as load_other
+
+        return load_other(p)
     return read_hammer(p)
 
 
