@@ -35,6 +35,8 @@ __all__ = ["Analysis", "Record", "analyse", "compare", "load_record"]
 
 JSON_NAME = "compare.json"
 H5_NAME = "compare.h5"
+#: the numbers of compare.json as a table (one row per input and one for the pair)
+CSV_NAME = "compare.csv"
 FIGURES = {
     "power_time": "power_time.png",
     "order_spectrum": "order_spectrum.png",
@@ -322,7 +324,7 @@ def _write_h5(path: Path, recs, res, pair: PairComparison, *, force: bool) -> No
             schema.write_dataset(f, schema.COMPARE_PAIR[k], v)
 
 
-def _write_figures(outdir: Path, recs, res, *, force: bool) -> dict[str, Path]:
+def _write_figures(outdir: Path, recs, res, *, force: bool, fmt: str = "png") -> dict[str, Path]:
     from . import plotting
 
     keys = schema.COMPARE_JSON_NAMES
@@ -340,6 +342,7 @@ def _write_figures(outdir: Path, recs, res, *, force: bool) -> dict[str, Path]:
                 )
                 for k in keys
             ],
+            fmt=fmt,
         ),
         "order_spectrum": lambda p: plotting.plot_compare_order_spectrum(
             p,
@@ -354,6 +357,7 @@ def _write_figures(outdir: Path, recs, res, *, force: bool) -> dict[str, Path]:
             ],
             lifter_count=max(res[k].lifter_count for k in keys),
             n_orders=max(res[k].harmonics.orders.size for k in keys),
+            fmt=fmt,
         ),
         "psd_bands": lambda p: plotting.plot_compare_psd_bands(
             p,
@@ -367,6 +371,7 @@ def _write_figures(outdir: Path, recs, res, *, force: bool) -> dict[str, Path]:
                 )
                 for k in keys
             ],
+            fmt=fmt,
         ),
         "power_angle": lambda p: plotting.plot_compare_power_angle(
             p,
@@ -379,11 +384,12 @@ def _write_figures(outdir: Path, recs, res, *, force: bool) -> dict[str, Path]:
                 )
                 for k in keys
             ],
+            fmt=fmt,
         ),
     }
     for name, job in jobs.items():
-        target = outdir / FIGURES[name]
-        with schema.atomic_path(target, force=force, suffix=".png") as tmp:
+        target = outdir / Path(FIGURES[name]).with_suffix(f".{fmt}")
+        with schema.atomic_path(target, force=force, suffix=f".{fmt}") as tmp:
             job(tmp)
         written[name] = target
     return written
@@ -402,6 +408,7 @@ def compare(
     n_orders: int | None = None,
     search_window: float = 0.15,
     figures: bool = True,
+    figure_format: str = "png",
 ) -> dict:
     """Compare two records: periods, order spectra, acoustics; write OUTDIR.
 
@@ -425,7 +432,9 @@ def compare(
     search_window : float
         Relative half-width of the mill-frequency search (0.15 = +-15 % of nominal).
     figures : bool
-        Write the PNG figures.
+        Write the figures.
+    figure_format : {"png", "svg", "pdf"}
+        Their file format.
 
     Returns
     -------
@@ -455,13 +464,20 @@ def compare(
     }
     pair = compare_pair(res["a"], res["b"])
     doc = build_json(recs, res, pair)
+    if figure_format != "png":
+        doc["figures"] = {
+            k: str(Path(v).with_suffix(f".{figure_format}")) for k, v in FIGURES.items()
+        }
     schema.validate_compare_json(doc, json_path)
     outdir.mkdir(parents=True, exist_ok=True)
     # compare.json is written last: its presence marks a complete output folder, so the
     # other files of an interrupted run are overwritten without --force.
     _write_h5(outdir / H5_NAME, recs, res, pair, force=True)
     if figures:
-        _write_figures(outdir, recs, res, force=True)
+        _write_figures(outdir, recs, res, force=True, fmt=figure_format)
+    from .formats.table import compare_records, write_csv
+
+    write_csv(outdir / CSV_NAME, compare_records(doc), force=True)
     with schema.atomic_path(json_path, force=force, suffix=".json") as tmp:
         tmp.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
     for k in schema.COMPARE_JSON_NAMES:

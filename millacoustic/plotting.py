@@ -1,36 +1,49 @@
-"""All figures of millac. The only module that imports matplotlib (backend Agg).
+"""All figures of millac. The only module that imports matplotlib.
 
 Each stage has its section below; functions take plain arrays and an output path, write
-a PNG and return the path. Nothing here computes what a stage reports.
+the figure and return the path, or, given ``path=None``, return the
+:class:`matplotlib.figure.Figure` unsaved (for notebooks: it displays inline). Figures are
+made with :class:`matplotlib.figure.Figure` directly, never through ``pyplot``: nothing
+here selects a backend or touches pyplot's state, so importing or calling millac leaves a
+notebook's inline plots as they were. The file format is the path's suffix (``.png``,
+``.svg``, ``.pdf``) or ``fmt``. Nothing here computes what a stage reports.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.figure import Figure
 
 DPI = 110
+#: file formats a figure can be written in (``--figure-format``)
+FIGURE_FORMATS = ("png", "svg", "pdf")
 
 
-def _save(fig, path: str | Path) -> Path:
-    p = Path(path)
+def _save(fig: Figure, path: str | Path | None, fmt: str | None = None):
+    """Lay out ``fig``; write it to ``path`` (format: ``fmt``, else the suffix, else PNG)
+    and return the path, or return ``fig`` itself when ``path`` is None."""
     fig.tight_layout()
-    fig.savefig(p, dpi=DPI)
-    plt.close(fig)
+    if path is None:
+        return fig
+    p = Path(path)
+    if fmt is None:
+        suffix = p.suffix.lower().lstrip(".")
+        fmt = suffix if suffix in FIGURE_FORMATS else "png"
+    if fmt not in FIGURE_FORMATS:
+        raise ValueError(f"figure format {fmt!r} is not one of {FIGURE_FORMATS}")
+    fig.savefig(p, dpi=DPI, format=fmt)
     return p
 
 
 def new_figure(nrows: int = 1, ncols: int = 1, *, size=(7.0, 4.0), **kw):
-    """A figure and its axes (``plt.subplots``), for the plotting functions below."""
-    return plt.subplots(nrows, ncols, figsize=size, **kw)
+    """A figure and its axes (as ``plt.subplots``, without pyplot)."""
+    fig = Figure(figsize=size)
+    return fig, fig.subplots(nrows, ncols, **kw)
 
 
 # ============================================================ benchmarks
-def speed_error_figure(series: dict, path: str | Path) -> Path:
+def speed_error_figure(series: dict, path: str | Path):
     """Error against wall time, one marker series per benchmark table (log-log).
 
     Parameters
@@ -63,7 +76,7 @@ def charge_figure(
     lab_deg,
     lab_load_n,
     path: str | Path,
-) -> Path:
+):
     """The charge in the lab frame (paper's Fig. 5 style) and the shell load against angle.
 
     Parameters
@@ -142,7 +155,7 @@ def charge_figure(
     return _save(fig, path)
 
 
-def series_figure(rows: list[dict], path: str | Path) -> Path:
+def series_figure(rows: list[dict], path: str | Path):
     """Mean power against the varied value, one panel per series (``millac series``)."""
     names = list(dict.fromkeys(r["series"] for r in rows))
     fig, axes = new_figure(1, len(names), size=(3.6 * len(names), 3.4), squeeze=False)
@@ -173,7 +186,7 @@ def plot_bank(
     snr_db,
     validation_error,
     max_time_s: float = 0.05,
-) -> Path:
+):
     """Quality plot of a bank: h(phi, t), |H(phi, f)| with the valid band, SNR and the
     held-out validation error per angle.
 
@@ -244,17 +257,13 @@ def plot_bank(
 _COLOURS = ("tab:blue", "tab:red", "tab:green", "tab:purple")
 
 
-def _save_png(fig, path: str | Path) -> Path:
-    """Like ``_save`` but with the format named (the atomic writer's temporary name
-    does not end in .png)."""
-    p = Path(path)
-    fig.tight_layout()
-    fig.savefig(p, dpi=DPI, format="png")
-    plt.close(fig)
-    return p
+def _save_png(fig, path: str | Path | None, fmt: str | None = "png"):
+    """``_save`` with the format named (the atomic writer's temporary name does not end in
+    the format's suffix); PNG unless ``fmt`` says otherwise."""
+    return _save(fig, path, fmt)
 
 
-def plot_compare_power_time(path, series, *, n_revolutions: float = 4.0) -> Path:
+def plot_compare_power_time(path, series, *, n_revolutions: float = 4.0, fmt: str = "png"):
     """Power A^2 normalised to its maximum against time, a few revolutions (Fig. 10 style).
 
     Parameters
@@ -284,10 +293,12 @@ def plot_compare_power_time(path, series, *, n_revolutions: float = 4.0) -> Path
         ax.set_ylabel("A$^2$ / max")
         ax.set_ylim(0, 1.05)
     axes[-1, 0].set_xlabel("time from start (s)")
-    return _save_png(fig, path)
+    return _save_png(fig, path, fmt)
 
 
-def plot_compare_order_spectrum(path, series, *, lifter_count: int, n_orders: int) -> Path:
+def plot_compare_order_spectrum(
+    path, series, *, lifter_count: int, n_orders: int, fmt: str = "png"
+):
     """Spectrum of the power against mill order, normalised to its maximum (Fig. 11 style).
 
     Parameters
@@ -319,14 +330,14 @@ def plot_compare_order_spectrum(path, series, *, lifter_count: int, n_orders: in
     )
     ax.set_ylabel("amplitude of A$^2$ / max")
     ax.legend(fontsize=8)
-    return _save_png(fig, path)
+    return _save_png(fig, path, fmt)
 
 
 #: dynamic range of the band-level bars, dB below the loudest band
 BAND_RANGE_DB = 80.0
 
 
-def plot_compare_psd_bands(path, series) -> Path:
+def plot_compare_psd_bands(path, series, *, fmt: str = "png"):
     """Welch PSD of the pressure (left) and third-octave band levels (right).
 
     Parameters
@@ -366,7 +377,7 @@ def plot_compare_psd_bands(path, series) -> Path:
     ax2.set_xlabel("third-octave band (Hz)")
     ax2.set_ylabel("band level (dB re 20 µPa)")
     ax2.legend(fontsize=8)
-    return _save_png(fig, path)
+    return _save_png(fig, path, fmt)
 
 
 def _nominal_band_label(fm: float) -> str:
@@ -382,7 +393,7 @@ def _nominal_band_label(fm: float) -> str:
     return f"{v:g}"
 
 
-def plot_compare_power_angle(path, series) -> Path:
+def plot_compare_power_angle(path, series, *, fmt: str = "png"):
     """Revolution-synchronous power against the microphone's lab angle (polar).
 
     0 degrees is the bottom of the mill (6 o'clock), angles counter-clockwise as seen from
@@ -395,7 +406,7 @@ def plot_compare_power_angle(path, series) -> Path:
     """
     import numpy as np
 
-    fig = plt.figure(figsize=(5.5, 5.5))
+    fig = Figure(figsize=(5.5, 5.5))
     ax = fig.add_subplot(projection="polar")
     ax.set_theta_zero_location("S")
     ax.set_theta_direction(1)
@@ -406,4 +417,4 @@ def plot_compare_power_angle(path, series) -> Path:
     ax.tick_params(axis="y", labelsize=7, labelcolor="0.4")
     ax.set_title("power / mean against lab angle (0 = bottom, counter-clockwise)", fontsize=9)
     ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.06))  # clear of 0 deg
-    return _save_png(fig, path)
+    return _save_png(fig, path, fmt)

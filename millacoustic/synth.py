@@ -53,6 +53,7 @@ def synth(
     max_contact_s: float | None = None,
     n_fft: int | None = None,
     interp: str = "linear",
+    wav_format: str = "pcm16",
 ) -> dict:
     """Synthesise the on-shell pressure of ``sim`` through ``bank`` and write ``output``.
 
@@ -72,7 +73,7 @@ def synth(
         Force model: the DEM load field; each collision of ``/events`` as its impulse
         (Eq. 6); or as a Hertz pulse of the same impulse (``docs/synth.md``).
     wav : path, optional
-        Also write the first microphone as a normalised 16-bit WAV.
+        Also write the first microphone as a WAV (``wav_format``).
     force : bool
         Overwrite existing outputs.
     quasi_static : {"remove", "keep"}
@@ -88,6 +89,8 @@ def synth(
         or the nearest bank angle (:mod:`.synthesis.project`).
     n_fft : int, optional
         FFT block length (memory ~ ``n_fft (n_bins + 3 n_mics n_angles)`` float64).
+    wav_format : {"pcm16", "float32"}
+        ``pcm16``: 16-bit, normalised to its peak (to listen to); ``float32``: pascals.
 
     Returns
     -------
@@ -103,6 +106,8 @@ def synth(
     schema.check_output(output, force)
     if wav is not None:
         schema.check_output(wav, force)
+    if wav_format not in ("pcm16", "float32"):
+        raise ParameterError(f"wav_format={wav_format!r} must be 'pcm16' or 'float32'")
     meta = schema.read_sim_meta(sim)
     bk = schema.read_bank(bank)
     if not meta.complete:
@@ -182,7 +187,12 @@ def synth(
                 sink,
                 n_fft=n_fft,
             )
-        if wav is not None:
+        if wav is not None and wav_format == "float32":
+            from .formats.wavfloat import write_wav_float32
+
+            write_wav_float32(wav, lambda k0, k1: ds[0, k0:k1], n_out, fs, force=force)
+            extra.update(wav=str(wav), wav_format="float32 Pa")
+        elif wav is not None:
             scale = write_wav(
                 wav, lambda k0, k1: ds[0, k0:k1], n_out, fs, float(stats.peak[0]), force=force
             )

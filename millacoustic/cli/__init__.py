@@ -147,6 +147,7 @@ progress_opt = click.option(
 from . import (  # noqa: E402, F401
     compare,
     example_data,
+    export,
     fit_tf,
     import_,
     init_config,

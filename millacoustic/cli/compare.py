@@ -59,8 +59,13 @@ from . import CONTEXT, _echo_summary, force_opt, log, main
     show_default=True,
     help="Search the mill frequency within nominal x (1 +- this).",
 )
+@click.option("--figures/--no-figures", default=True, show_default=True, help="Write the figures.")
 @click.option(
-    "--figures/--no-figures", default=True, show_default=True, help="Write the PNG figures."
+    "--figure-format",
+    type=click.Choice(["png", "svg", "pdf"]),
+    default="png",
+    show_default=True,
+    help="File format of the figures (svg, pdf: vector).",
 )
 @force_opt
 @click.pass_context
@@ -76,6 +81,7 @@ def compare(
     n_orders: int | None,
     search_window: float,
     figures: bool,
+    figure_format: str,
     force: bool,
 ) -> None:
     """Periodicity, order spectra and figures of two signals (simulated, measured).
@@ -104,6 +110,7 @@ def compare(
         n_orders=n_orders,
         search_window=search_window,
         figures=figures,
+        figure_format=figure_format,
     )
     log.info("wrote %s", output)
     _echo_summary(summary, ctx)

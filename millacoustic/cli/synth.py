@@ -31,7 +31,14 @@ from . import CONTEXT, _echo_summary, force_opt, log, main, output_opt
     "--wav",
     type=click.Path(path_type=Path),
     default=None,
-    help="Also write a normalised 16-bit WAV (first microphone) to listen to.",
+    help="Also write a WAV of the first microphone (see --wav-format).",
+)
+@click.option(
+    "--wav-format",
+    type=click.Choice(["pcm16", "float32"]),
+    default="pcm16",
+    show_default=True,
+    help="pcm16: 16-bit normalised to the peak, to listen to; float32: pascals.",
 )
 @click.option(
     "--quasi-static",
@@ -68,6 +75,7 @@ def synth(
     mic_theta_deg: tuple[float, ...],
     pulse: str,
     wav: Path | None,
+    wav_format: str,
     quasi_static: str,
     interp: str,
     max_contact_s: float | None,
@@ -95,6 +103,7 @@ def synth(
         quasi_static=quasi_static,
         max_contact_s=max_contact_s,
         interp=interp,
+        wav_format=wav_format,
     )
     log.info("wrote %s", output)
     _echo_summary(summary, ctx)
