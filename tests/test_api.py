@@ -23,9 +23,7 @@ def test_docs_api_example_runs_and_leaves_matplotlib_alone(tmp_path):
     # in a fresh interpreter: the backend chosen before millac must stay, pyplot unloaded
     code = (
         "import matplotlib\n"
-        "matplotlib.use('pdf')\n"
-        + doc_code()
-        + "\nimport sys\n"
+        "matplotlib.use('pdf')\n" + doc_code() + "\nimport sys\n"
         "from matplotlib.figure import Figure\n"
         "assert isinstance(fig, Figure)\n"
         "assert matplotlib.get_backend() == 'pdf', matplotlib.get_backend()\n"

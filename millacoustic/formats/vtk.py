@@ -110,7 +110,7 @@ def export_vtk(
                 )
             name = f"charge_{i:05d}"
             pointsToVTK(str(tmp / name), x, y, z, data=data or None)
-            charge.addFile(f"{name}.vtu", sim_time=float(ti))
+            charge.addFile(str(tmp / f"{name}.vtu"), sim_time=float(ti))
             if shell is not None:
                 a = np.radians(bins + 6.0 * rpm * ti)
                 sname = f"shell_{i:05d}"
@@ -121,7 +121,7 @@ def export_vtk(
                     np.full(bins.size, z_mid),
                     data={"load_n": np.ascontiguousarray(load[i]), "theta_deg": bins.copy()},
                 )
-                shell.addFile(f"{sname}.vtu", sim_time=float(ti))
+                shell.addFile(str(tmp / f"{sname}.vtu"), sim_time=float(ti))
         charge.save()
         if shell is not None:
             shell.save()

@@ -1,0 +1,133 @@
+"""The package as pip users get it: the wheel builds without warnings, holds the configs
+and the LICENSE, installs in a fresh venv and runs."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory):
+    d = tmp_path_factory.mktemp("wheel")
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            str(ROOT),
+            "--no-deps",
+            "--no-build-isolation",
+            "-w",
+            str(d),
+            "-v",
+        ],  # fmt: skip
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    (whl,) = d.glob("millacoustic-*.whl")
+    return whl, r.stdout + r.stderr
+
+
+def test_wheel_builds_without_packaging_warnings(wheel):
+    _, log = wheel
+    bad = [
+        line
+        for line in log.splitlines()
+        if "BuildBackendWarning" in line
+        or "DeprecationWarning" in line
+        or ("warning" in line.lower() and "license" in line.lower())
+    ]
+    assert not bad, bad
+
+
+def test_wheel_holds_the_configs_and_the_license(wheel):
+    whl, _ = wheel
+    names = zipfile.ZipFile(whl).namelist()
+    for cfg in (ROOT / "configs").glob("*.yaml"):
+        assert f"millacoustic/configs/{cfg.name}" in names
+    assert any(n.endswith("licenses/LICENSE") for n in names)
+    meta = zipfile.ZipFile(whl).read(next(n for n in names if n.endswith("METADATA"))).decode()
+    assert "License-Expression: MIT" in meta
+
+
+def _fresh_venv(tmp_path, whl) -> Path:
+    """A venv with the wheel installed (no downloads: --no-deps), whose dependencies come
+    from this interpreter's site-packages through a .pth line."""
+    import site
+    import sysconfig
+
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
+    py = venv / "bin" / "python"
+    purelib = subprocess.run(
+        [str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+        capture_output=True, text=True, check=True,
+    ).stdout.strip()  # fmt: skip
+    deps = sysconfig.get_paths()["purelib"]
+    Path(purelib, "deps.pth").write_text(deps + "\n" + "\n".join(site.getsitepackages()) + "\n")
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "--python",
+            str(py),
+            "install",
+            "--no-deps",
+            "--no-index",
+            "-q",
+            str(whl),
+        ],  # fmt: skip
+        check=True,
+        timeout=300,
+    )
+    return venv
+
+
+def _run(venv, *args, cwd):
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH",)}
+    return subprocess.run(
+        [str(venv / "bin" / "millac"), *map(str, args)],
+        cwd=cwd, capture_output=True, text=True, timeout=600, env=env,
+    )  # fmt: skip
+
+
+def test_installed_wheel_runs_help_and_init_config(wheel, tmp_path):
+    venv = _fresh_venv(tmp_path, wheel[0])
+    work = tmp_path / "work"
+    work.mkdir()
+    r = subprocess.run(
+        [str(venv / "bin" / "python"), "-c", "import millacoustic; print(millacoustic.__file__)"],
+        cwd=work, capture_output=True, text=True,
+    )  # fmt: skip
+    assert str(venv) in r.stdout, r.stdout + r.stderr  # the wheel, not this checkout
+    r = _run(venv, "--help", cwd=work)
+    assert r.returncode == 0 and "init-config" in r.stdout and "import" in r.stdout
+    r = _run(venv, "init-config", "mill.yaml", cwd=work)
+    assert r.returncode == 0, r.stderr
+    assert "diameter_m: 1.524" in (work / "mill.yaml").read_text()
+
+
+@pytest.mark.slow
+def test_installed_wheel_runs_a_tiny_simulate(wheel, tmp_path):
+    venv = _fresh_venv(tmp_path, wheel[0])
+    work = tmp_path / "work"
+    work.mkdir()
+    assert _run(venv, "init-config", "mill.yaml", cwd=work).returncode == 0
+    r = _run(
+        venv, "-q", "simulate", "mill.yaml", "-o", "sim.h5", "--set", "charge.count=10",
+        "--set", "simulation.duration_s=0.2", "--set", "simulation.settle_s=0.1", cwd=work,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert (work / "sim.h5").stat().st_size > 0
