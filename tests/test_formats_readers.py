@@ -399,3 +399,44 @@ def test_compare_reads_mat_and_tdms_recordings(tmp_path):
     rec = load_record(tmp_path / "r.mat", mic=1, mill_speed_rpm=24, lifter_count=12)
     assert rec.sample_rate_hz == fs and rec.kind == "mat"
     assert_allclose(rec.pressure_pa, 2 * x)
+
+
+def test_dump_events_against_a_loop():
+    """The vectorised events equal a frame-by-frame loop over each atom's contacts."""
+    from millacoustic.formats.lammps import _events
+
+    rng = np.random.default_rng(2)
+    n_f, n_a = 40, 5
+    touching = rng.random((n_f, n_a)) < 0.6
+    radial = np.where(touching, rng.uniform(-0.1, 3, (n_f, n_a)), 0.0)
+    theta = rng.uniform(0, 360, (n_f, n_a))
+    vel = rng.normal(size=(n_f, n_a, 3))
+    rhat = rng.normal(size=(n_f, n_a, 2))
+    t = 0.5 + 1e-3 * np.arange(n_f)
+    ev, ball = _events(t, touching, radial, theta, vel, rhat)
+    rows = []
+    for j in range(n_a):
+        k = 0
+        while k < n_f:
+            if not touching[k, j]:
+                k += 1
+                continue
+            a = k
+            while k < n_f and touching[k, j]:
+                k += 1
+            f = np.maximum(radial[a:k, j], 0)
+            pk = a + int(np.argmax(f))
+            v = max(0.0, float(vel[a, j, :2] @ rhat[a, j]))
+            rows.append((t[pk], theta[pk, j], f.sum() * 1e-3, f.max(), (k - a) * 1e-3, v, j))
+    rows.sort(key=lambda r: r[0])
+    want = np.array(rows)
+    got = np.column_stack(
+        [ev[c] for c in ("t_s", "theta_deg", "impulse_n_s", "peak_force_n", "duration_s",
+                         "normal_speed_m_s")] + [ball]
+    )  # fmt: skip
+    assert got.shape == want.shape
+
+    def by_time_and_ball(a):
+        return a[np.lexsort((a[:, 6], a[:, 0]))]
+
+    assert_allclose(by_time_and_ball(got), by_time_and_ball(want))

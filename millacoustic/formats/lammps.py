@@ -392,29 +392,44 @@ def convert_dump(
 
 
 def _events(t, touching, radial, theta, vel, rhat):
-    """One event per run of consecutive frames of an atom in contact with the shell."""
+    """One event per run of consecutive frames of an atom in contact with the shell.
+
+    Vectorised over all runs: the frames in contact, atom-major, are split into runs
+    where the frame index jumps or the atom changes; per run, the sum and the maximum of
+    the (compressive) radial force and the frame of the maximum (the first of a tie).
+    """
     dt = float(t[1] - t[0])
-    cols = {k: [] for k in ("t_s", "theta_deg", "impulse_n_s", "peak_force_n", "duration_s")}
-    speed, balls = [], []
-    for j in range(touching.shape[1]):
-        m = touching[:, j].astype(np.int8)
-        d = np.diff(np.concatenate([[0], m, [0]]))
-        for a, b in zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1), strict=True):
-            f = np.maximum(radial[a:b, j], 0.0)
-            k = a + int(np.argmax(f))
-            cols["t_s"].append(t[k])
-            cols["theta_deg"].append(theta[k, j])
-            cols["impulse_n_s"].append(float(np.sum(f)) * dt)
-            cols["peak_force_n"].append(float(f.max()))
-            cols["duration_s"].append((b - a) * dt)
-            # approach speed along the outward normal at first touch (>= 0)
-            speed.append(max(0.0, float(np.dot(vel[a, j, :2], rhat[a, j]))))
-            balls.append(j)
-    order = np.argsort(np.asarray(cols["t_s"]), kind="stable")
-    ev = {k: np.asarray(v, np.float64)[order] for k, v in cols.items()}
-    ev["normal_speed_m_s"] = np.asarray(speed, np.float64)[order]
-    ev["kind"] = np.full(order.size, EVENT_KIND_SHELL, np.uint8)
-    return ev, np.asarray(balls, np.int32)[order]
+    n_f = touching.shape[0]
+    flat = np.flatnonzero(touching.T.ravel())  # atom-major: k = atom * n_f + frame
+    if flat.size == 0:
+        empty = np.zeros(0)
+        ev = {k: empty for k in ("t_s", "theta_deg", "impulse_n_s", "peak_force_n")}
+        ev.update(duration_s=empty, normal_speed_m_s=empty, kind=np.zeros(0, np.uint8))
+        return ev, np.zeros(0, np.int32)
+    start = np.ones(flat.size, bool)
+    start[1:] = (flat[1:] != flat[:-1] + 1) | (flat[1:] % n_f == 0)
+    seg = np.cumsum(start) - 1
+    n_seg = int(seg[-1]) + 1
+    atom, frame = flat // n_f, flat % n_f
+    f = np.maximum(radial[frame, atom], 0.0)
+    order = np.lexsort((-f, seg))
+    first = order[np.searchsorted(seg[order], np.arange(n_seg))]
+    j_pk, k_pk = atom[first], frame[first]
+    j0, k0 = atom[start], frame[start]
+    # approach speed along the outward normal at first touch (>= 0)
+    speed = np.maximum(0.0, np.einsum("ij,ij->i", vel[k0, j0, :2], rhat[k0, j0]))
+    ev = {
+        "t_s": t[k_pk],
+        "theta_deg": theta[k_pk, j_pk],
+        "impulse_n_s": np.bincount(seg, f, n_seg) * dt,
+        "peak_force_n": f[first],
+        "duration_s": np.bincount(seg, minlength=n_seg) * dt,
+        "normal_speed_m_s": speed,
+    }
+    o = np.argsort(ev["t_s"], kind="stable")
+    ev = {k: np.asarray(v, np.float64)[o] for k, v in ev.items()}
+    ev["kind"] = np.full(n_seg, EVENT_KIND_SHELL, np.uint8)
+    return ev, j0[o].astype(np.int32)
 
 
 def write_dump_sim(
