@@ -229,8 +229,11 @@ def main(quick: bool = False) -> str:
             "|---|---|---|---|---|",
             *rows,
             "",
-            "A LAMMPS dump is read at the rate above: a 30 s run of the paper's 3D mill dumped "
-            "at 1 kHz (30,000 frames, about 7 GB of text) takes 150 times the 200-frame time.",
+            "A LAMMPS dump is parsed at about the rate above (numpy's loadtxt, frame by frame) "
+            "and held in memory whole (8 bytes per value: 250 kB per frame of 1475 balls x 21 "
+            "columns): a 30 s run of the paper's 3D mill dumped at 1 kHz (30,000 frames, about "
+            "7 GB of text) takes 150 times the 200-frame time and 7.5 GB of memory; dump only "
+            "the columns the reader uses, less often, or import it in parts.",
         ]
     )
     print(md)
