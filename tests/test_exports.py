@@ -145,3 +145,29 @@ def test_init_config_writes_an_example_that_loads(tmp_path):
     r = CliRunner().invoke(main, ["init-config", str(tmp_path / "n.yaml"), "--example", "nope"])
     assert r.exit_code != 0 and "hosseini2011" in r.output
     assert "series" in run("init-config", "x", "--list").output
+
+
+def test_new_commands_have_help_with_examples():
+    for cmd in ("import", "init-config", "export-vtk"):
+        r = CliRunner().invoke(main, [cmd, "--help"])
+        assert r.exit_code == 0 and "Examples:" in r.output and f"millac {cmd}" in r.output
+    out = CliRunner().invoke(main, ["import", "--help"]).output
+    for kind in ("lammps", "uff-frf", "tdms-hammer", "mat-recording"):
+        assert kind in out
+    out = CliRunner().invoke(main, ["synth", "--help"]).output
+    assert "--wav-format" in out and "float32" in out
+    assert "--figure-format" in CliRunner().invoke(main, ["compare", "--help"]).output
+
+
+def test_bank_figure_as_pdf_and_as_a_figure(tmp_path):
+    from matplotlib.figure import Figure
+
+    from millacoustic import plotting
+
+    ir = np.zeros((3, 256))
+    ir[:, 2] = 1.0
+    args = (ir, [0.0, 120.0, 240.0], [10.0, 1000.0], 4000.0)
+    kw = {"snr_db": np.ones(3), "validation_error": np.zeros(3)}
+    assert isinstance(plotting.plot_bank(None, *args, **kw), Figure)
+    plotting.plot_bank(tmp_path / "b.pdf", *args, **kw)
+    assert (tmp_path / "b.pdf").read_bytes()[:5] == b"%PDF-"
