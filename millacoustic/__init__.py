@@ -84,6 +84,12 @@ _install_stage_modules()
 
 
 def __getattr__(name: str):
+    if name in ("simulate", "fit_tf", "synth", "compare"):
+        # the stage module itself, callable: a module to ``from millacoustic import synth``
+        # as before, the API function to ``millacoustic.synth(...)``
+        import importlib
+
+        return importlib.import_module(f"{__name__}.{name}")
     if name in _API:
         from . import api
 

@@ -47,5 +47,8 @@ def test_stage_names_are_functions_and_modules():
 
     assert callable(mc.fit_tf) and callable(mc.simulate)
     assert mc.fit_tf.fit_bank is fit_bank  # the module stays reachable
+    from millacoustic import synth
+
+    assert callable(synth) and hasattr(synth, "synth")
     with pytest.raises(AttributeError):
         mc.no_such_thing  # noqa: B018

@@ -403,7 +403,7 @@ def test_compare_reads_mat_and_tdms_recordings(tmp_path):
 
 def test_dump_events_against_a_loop():
     """The vectorised events equal a frame-by-frame loop over each atom's contacts."""
-    from millacoustic.formats.lammps import _events
+    from millacoustic.formats.dump_events import contact_events as _events
 
     rng = np.random.default_rng(2)
     n_f, n_a = 40, 5
