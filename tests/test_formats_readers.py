@@ -440,3 +440,23 @@ def test_dump_events_against_a_loop():
         return a[np.lexsort((a[:, 6], a[:, 0]))]
 
     assert_allclose(by_time_and_ball(got), by_time_and_ball(want))
+
+
+def test_an_imported_dump_goes_through_synth(tmp_path):
+    """What the LAMMPS reader writes, synth accepts: the load field and the events."""
+    from millacoustic import schema
+
+    sim = tmp_path / "sim.h5"
+    run("import", "lammps", DUMP, "-o", sim, "--mill-speed-rpm", 30, "--mill-diameter-m", 0.2,
+        "--axis", "-z", "--dt-s", 1e-5)  # fmt: skip
+    phi = np.arange(0.0, 360.0, 30.0)
+    ir = np.zeros((phi.size, 128))
+    ir[:, 1] = 8000.0
+    schema.write_bank(tmp_path / "bank.h5", ir, phi, [5.0, 2000.0], 8000.0,
+                      quality={k: np.zeros(phi.size) for k in schema.QUALITY_FIELDS})  # fmt: skip
+    for pulse in ("load", "impulse"):
+        out = tmp_path / f"s_{pulse}.h5"
+        run("synth", sim, tmp_path / "bank.h5", "-o", out, "--mic-theta-deg", 0, "--pulse", pulse)
+        s = schema.read_signal(out)
+        assert s.sample_rate_hz == 8000.0 and s.mill_speed_rpm == 30
+        assert np.all(np.isfinite(s.pressure_pa)) and np.abs(s.pressure_pa).max() > 0
