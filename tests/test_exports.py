@@ -105,8 +105,8 @@ def test_csv_is_generic_and_compare_writes_one(tmp_path):
     assert rows[1]["b"] == "z"
     g = np.random.default_rng(3)
     for name in ("a", "b"):
-        p = mill_like_pressure(g, duration_s=20, sample_rate_hz=4000.0, period_s=2.5)
-        schema.write_signal(tmp_path / f"{name}.h5", p[None], [7.5], 4000.0, t0_s=0.0,
+        p = mill_like_pressure(g, duration_s=12, sample_rate_hz=2000.0, period_s=2.5)
+        schema.write_signal(tmp_path / f"{name}.h5", p[None], [7.5], 2000.0, t0_s=0.0,
                             mill_speed_rpm=24, lifter_count=12)  # fmt: skip
     run("compare", tmp_path / "a.h5", tmp_path / "b.h5", "-o", tmp_path / "out",
         "--figure-format", "svg")  # fmt: skip
