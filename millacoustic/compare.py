@@ -7,7 +7,10 @@ stage ``compare``) and PNG figures. See ``docs/compare.md``.
 
 A recording announces its tracking buzzer with root attributes ``buzzer_hz`` (tone
 frequency, Hz) and optionally ``buzzer_duration_s`` (burst length, s) and
-``buzzer_mark_deg`` (lab angle of the mark, degrees, 0 = bottom).
+``buzzer_mark_deg`` (lab angle of the mark, degrees, 0 = bottom); per-input options
+(:mod:`.compare_inputs`) give or override them for one input. The output folder is written
+as a whole (:mod:`.outfolder`): an earlier run's files are replaced only with ``force``,
+and an interrupted run leaves them as they were.
 """
 
 from __future__ import annotations
@@ -15,8 +18,6 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import logging
-import os
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -26,12 +27,13 @@ from ._version import __version__
 from .analysis import Analysis, analyse
 from .analysis.pair import PairComparison, compare_pair
 from .analysis.power import normalise_max, normalise_robust
-from .analysis.wavio import read_wav
-from .errors import OutputExistsError, ParameterError, SchemaError
+from .compare_inputs import InputOptions, Record, load_record, resolve_options
+from .errors import ParameterError
+from .outfolder import check_folder, staged_folder
 
 log = logging.getLogger("millac")
 
-__all__ = ["Analysis", "Record", "analyse", "compare", "load_record"]
+__all__ = ["Analysis", "InputOptions", "Record", "analyse", "compare", "load_record"]
 
 JSON_NAME = "compare.json"
 H5_NAME = "compare.h5"
@@ -43,140 +45,13 @@ FIGURES = {
 }
 
 
-@dataclass(frozen=True)
-class Record:
-    """One input record, ready for :func:`analyse`."""
-
-    path: Path
-    name: str  #: the file stem
-    kind: str  #: "signal" or "wav"
-    stage: str  #: "synth", "recording" or "wav"
-    pressure_pa: np.ndarray  #: (n,)
-    sample_rate_hz: float
-    mill_speed_rpm: float
-    lifter_count: int
-    t0_s: float
-    mic: int
-    mic_theta_deg: float
-    buzzer_hz: float | None
-    buzzer_duration_s: float | None
-    buzzer_mark_deg: float
-
-
-def _attr_opt(attrs: dict, key: str, path: Path) -> float | None:
-    if key not in attrs:
-        return None
-    try:
-        v = float(np.asarray(attrs[key]).item())
-    except (TypeError, ValueError):
-        raise SchemaError(f"{path}: root attribute {key}={attrs[key]!r} is not a number") from None
-    if not np.isfinite(v):
-        raise SchemaError(f"{path}: root attribute {key}={v} must be finite")
-    return v
-
-
-def load_record(
-    path: str | os.PathLike,
-    *,
-    mic: int = 0,
-    mill_speed_rpm: float | None = None,
-    lifter_count: int | None = None,
-    buzzer_hz: float | None = None,
-) -> Record:
-    """Read one input of ``compare``: a signal file or a WAV file.
-
-    Parameters
-    ----------
-    path : path-like
-        ``.wav`` (then ``mill_speed_rpm`` and ``lifter_count`` are required) or a signal
-        file in the docs/schema.md layout.
-    mic : int
-        Microphone (row of ``/signal/pressure_pa``, or WAV channel), from 0.
-    mill_speed_rpm, lifter_count : optional
-        Required for WAV; for signal files they override the file's attributes.
-    buzzer_hz : float, optional
-        Buzzer frequency for a file without the ``buzzer_hz`` attribute.
-
-    Raises
-    ------
-    ParameterError, SchemaError
-    """
-    p = Path(path)
-    if p.suffix.lower() == ".wav":
-        missing = [
-            o
-            for o, v in (("--mill-speed-rpm", mill_speed_rpm), ("--lifters", lifter_count))
-            if v is None
-        ]
-        if missing:
-            raise ParameterError(
-                f"{p}: a WAV file carries no mill speed or lifter count; pass "
-                f"{' and '.join(missing)} (e.g. --mill-speed-rpm 24 --lifters 12)"
-            )
-        x, fs = read_wav(p, channel=mic)
-        return Record(
-            p,
-            p.stem,
-            "wav",
-            "wav",
-            x,
-            fs,
-            float(mill_speed_rpm),
-            int(lifter_count),
-            0.0,
-            mic,
-            0.0,
-            buzzer_hz,
-            None,
-            0.0,
-        )
-    sig = schema.read_signal(p)
-    n_mics = sig.pressure_pa.shape[0]
-    if not 0 <= mic < n_mics:
-        raise ParameterError(
-            f"{p}: --mic {mic} is out of range; /signal/pressure_pa has "
-            f"{n_mics} microphone(s), 0..{n_mics - 1}"
-        )
-    rpm, lifters = sig.mill_speed_rpm, sig.lifter_count
-    if mill_speed_rpm is not None and mill_speed_rpm != rpm:
-        log.warning(
-            "%s: using --mill-speed-rpm %g instead of the file's %g", p, mill_speed_rpm, rpm
-        )
-        rpm = float(mill_speed_rpm)
-    if lifter_count is not None and lifter_count != lifters:
-        log.warning("%s: using --lifters %d instead of the file's %d", p, lifter_count, lifters)
-        lifters = int(lifter_count)
-    bz = _attr_opt(sig.attrs, "buzzer_hz", p)
-    if bz is None:
-        bz = buzzer_hz
-    dur = _attr_opt(sig.attrs, "buzzer_duration_s", p)
-    mark = _attr_opt(sig.attrs, "buzzer_mark_deg", p) or 0.0
-    st = sig.attrs.get("stage", "?")
-    stage = st.decode() if isinstance(st, bytes) else str(st)
-    return Record(
-        p,
-        p.stem,
-        "signal",
-        stage,
-        sig.pressure_pa[mic],
-        sig.sample_rate_hz,
-        rpm,
-        lifters,
-        sig.t0_s,
-        mic,
-        float(sig.mic_theta_deg[mic]),
-        bz,
-        dur,
-        mark,
-    )
-
-
 def analyse_record(rec: Record, **kwargs) -> Analysis:
     """:func:`analyse` on a :class:`Record`; errors name the file."""
     try:
         return analyse(
             rec.pressure_pa,
             rec.sample_rate_hz,
+            calibrated=rec.calibrated,
             mill_speed_rpm=rec.mill_speed_rpm,
             lifter_count=rec.lifter_count,
             buzzer_hz=rec.buzzer_hz,
@@ -214,6 +89,11 @@ def build_json(recs: dict[str, Record], res: dict[str, Analysis], pair: PairComp
             "mic": r.mic,
             "mic_theta_deg": r.mic_theta_deg,
             "mill_speed_rpm": r.mill_speed_rpm,
+            "calibrated": bool(r.calibrated),
+            "calibration": r.calibration,
+            "pa_per_full_scale": r.pa_per_fs,
+            "buzzer_requested_hz": r.buzzer_hz,
+            "buzzer_mark_deg": r.buzzer_mark_deg,
             **res[key].summary(),
         }
     out.update(
@@ -234,6 +114,20 @@ def build_json(recs: dict[str, Record], res: dict[str, Analysis], pair: PairComp
         }
     )
     return out
+
+
+def _unit_attrs(a: Analysis, key: str) -> dict | None:
+    """The ``unit`` of a dataset whose unit depends on the calibration (None: the spec's)."""
+    if a.pressure_unit == "Pa":
+        return None
+    fs_units = {
+        "power/envelope": "FS^2",
+        "power/frame_power": "FS^2",
+        "psd/psd_pa2_hz": "FS^2/Hz",
+        "bands/third_octave_db": "dBFS",
+        "bands/octave_db": "dBFS",
+    }
+    return {"unit": fs_units[key]} if key in fs_units else None
 
 
 def _write_h5(path: Path, recs, res, pair: PairComparison, *, force: bool) -> None:
@@ -279,6 +173,8 @@ def _write_h5(path: Path, recs, res, pair: PairComparison, *, force: bool) -> No
                 "sync/count": (a.sync.count, None),
             }
             for k, (v, at) in data.items():
+                u = _unit_attrs(a, k)
+                at = {**(at or {}), **u} if u else at
                 schema.write_dataset(g, spec[k], np.asarray(v), attrs=at)
             if a.buzzer is not None:
                 schema.write_dataset(g, schema.COMPARE_BUZZER_PASSES, a.buzzer.pass_times_s)
@@ -339,6 +235,7 @@ def _write_figures(outdir: Path, recs, res, *, force: bool) -> dict[str, Path]:
                     res[k].psd_pa2_hz,
                     res[k].third_octave_hz,
                     res[k].third_octave_db,
+                    res[k].level_unit,
                 )
                 for k in keys
             ],
@@ -372,10 +269,13 @@ def compare(
     force: bool = False,
     mill_speed_rpm: float | None = None,
     lifter_count: int | None = None,
-    mic: int = 0,
+    mic: int | None = None,
     buzzer_hz: float | None = None,
+    options_a: InputOptions | None = None,
+    options_b: InputOptions | None = None,
     n_orders: int | None = None,
     search_window: float = 0.15,
+    speed_tolerance: float = 0.05,
     figures: bool = True,
 ) -> dict:
     """Compare two records: periods, order spectra, acoustics; write OUTDIR.
@@ -385,20 +285,29 @@ def compare(
     a, b : Path
         Signal files (docs/schema.md layout, stage ``synth`` or ``recording``) or ``.wav`` files.
     outdir : Path
-        Output folder, created if missing; refused if it holds a compare.json, unless
-        ``force``.
+        Output folder, created if missing; refused if it holds compare.json, compare.h5 or
+        a figure of an earlier run, unless ``force``. Written as a whole
+        (:mod:`millacoustic.outfolder`).
     force : bool
-        Overwrite the outputs.
+        Replace the outputs of an earlier run (and remove its figures if ``figures`` is
+        false).
     mill_speed_rpm, lifter_count : optional
-        Required for WAV inputs; override a signal file's attributes.
-    mic : int
-        Microphone index of both inputs (row of ``/signal/pressure_pa``, WAV channel).
+        For the inputs that do not carry them (WAV); an error on an input that carries
+        another value (use ``options_a``/``options_b``).
+    mic : int, optional
+        Microphone of both inputs, unless the per-input options give one [0].
     buzzer_hz : float, optional
-        Buzzer frequency (Hz) for inputs without the ``buzzer_hz`` attribute.
+        Buzzer of the one input that is a recording (the other a simulation); otherwise
+        give it per input.
+    options_a, options_b : InputOptions, optional
+        Per-input options (:class:`millacoustic.compare_inputs.InputOptions`).
     n_orders : int, optional
         Harmonics in the comb, table and order spectrum [``max(16, 2 * lifters)``].
     search_window : float
         Relative half-width of the mill-frequency search (0.15 = +-15 % of nominal).
+    speed_tolerance : float
+        Relative deviation of the found mill frequency from the stated speed beyond which
+        no period is reported (0.05 = 5 %; :mod:`millacoustic.analysis.consistency`).
     figures : bool
         Write the PNG figures.
 
@@ -409,37 +318,37 @@ def compare(
         spectral correlation, confidence.
     """
     outdir = Path(outdir)
-    if outdir.exists() and not outdir.is_dir():
-        raise OutputExistsError(f"{outdir}: exists and is not a folder")
+    own = (JSON_NAME, H5_NAME, *FIGURES.values())
     json_path = outdir / JSON_NAME
-    if json_path.exists() and not force:
-        raise OutputExistsError(f"{json_path}: output exists; pass --force to overwrite it")
-    recs = {
-        k: load_record(
-            p,
-            mic=mic,
-            mill_speed_rpm=mill_speed_rpm,
-            lifter_count=lifter_count,
-            buzzer_hz=buzzer_hz,
-        )
-        for k, p in zip(schema.COMPARE_JSON_NAMES, (a, b), strict=True)
-    }
+    keys = schema.COMPARE_JSON_NAMES
+    paths = dict(zip(keys, (Path(a), Path(b)), strict=True))
+    check_folder(outdir, own, force=force)  # refuse an occupied folder before any work
+    opts = resolve_options(
+        paths,
+        {"a": options_a or InputOptions(), "b": options_b or InputOptions()},
+        mic=mic,
+        mill_speed_rpm=mill_speed_rpm,
+        lifter_count=lifter_count,
+        buzzer_hz=buzzer_hz,
+    )
+    recs = {k: load_record(paths[k], opts[k], key=k) for k in keys}
     res = {
-        k: analyse_record(r, n_orders=n_orders, search_window=search_window)
+        k: analyse_record(
+            r, n_orders=n_orders, search_window=search_window, speed_tolerance=speed_tolerance
+        )
         for k, r in recs.items()
     }
     pair = compare_pair(res["a"], res["b"])
     doc = build_json(recs, res, pair)
+    if not figures:
+        doc["figures"] = {}
     schema.validate_compare_json(doc, json_path)
-    outdir.mkdir(parents=True, exist_ok=True)
-    # compare.json is written last: its presence marks a complete output folder, so the
-    # other files of an interrupted run are overwritten without --force.
-    _write_h5(outdir / H5_NAME, recs, res, pair, force=True)
-    if figures:
-        _write_figures(outdir, recs, res, force=True)
-    with schema.atomic_path(json_path, force=force, suffix=".json") as tmp:
-        tmp.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
-    for k in schema.COMPARE_JSON_NAMES:
+    with staged_folder(outdir, own, marker=JSON_NAME, force=force) as stage:
+        _write_h5(stage / H5_NAME, recs, res, pair, force=True)
+        if figures:
+            _write_figures(stage, recs, res, force=True)
+        (stage / JSON_NAME).write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
+    for k in keys:
         for note in res[k].notes:
             log.warning("%s: %s", recs[k].path, note)
 
@@ -458,4 +367,6 @@ def compare(
         "spectral_correlation": s(doc["spectral_correlation"]),
         "confidence_a": s(doc["a"]["confidence"]),
         "confidence_b": s(doc["b"]["confidence"]),
+        "levels_a": doc["a"]["level_unit"],
+        "levels_b": doc["b"]["level_unit"],
     }

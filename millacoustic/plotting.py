@@ -331,41 +331,63 @@ def plot_compare_psd_bands(path, series) -> Path:
 
     Parameters
     ----------
-    series : sequence of (label, freq_hz (m,), psd_pa2_hz (m,), band_hz (b,), band_db (b,))
+    series : sequence of (label, freq_hz (m,), psd (m,), band_hz (b,), band_db (b,)[, unit])
+        ``unit`` is ``"dB re 20 uPa"`` (the default; psd in Pa^2/Hz) or ``"dBFS"`` (an
+        uncalibrated record; psd in FS^2/Hz, levels re a full-scale sine). Levels of the
+        second unit are drawn on their own (right-hand) axes, never on the same axis as
+        the first.
     """
     import numpy as np
 
     fig, (ax1, ax2) = new_figure(1, 2, size=(10.0, 4.0))
+    series = [tuple(s) + ("dB re 20 uPa",) * (6 - len(s)) for s in series]
+    units = list(dict.fromkeys(s[5] for s in series))
+    axes = {units[0]: (ax1, ax2)}
+    if len(units) > 1:
+        axes[units[1]] = (ax1.twinx(), ax2.twinx())
+    ref = {"dBFS": 0.5}
     width = 0.8 / max(len(series), 1)
-    top, low = -np.inf, np.inf
-    bars = []
-    for j, ((label, f, psd, bc, bl), c) in enumerate(zip(series, _COLOURS, strict=False)):
-        sel = f > 0
-        db = 10 * np.log10(np.maximum(psd, 1e-30) / (20e-6) ** 2)
-        ax1.semilogx(f[sel], db[sel], color=c, lw=0.8, label=label)
-        x = np.arange(bc.size) + (j - (len(series) - 1) / 2) * width
-        bars.append((x, bl, width, c, label))
-        ax2.set_xticks(np.arange(bc.size)[::3])
-        ax2.set_xticklabels([_nominal_band_label(v) for v in bc[::3]], fontsize=7, rotation=45)
-        top = max(top, float(np.max(db[sel]))) if sel.any() else top
-        low = min(low, float(np.percentile(db[sel], 25)) - 30) if sel.any() else low
-    if np.isfinite(top) and np.isfinite(low):
-        ax1.set_ylim(low, top + 5)  # a notch dips far below: keep the spectrum legible
-    # Band levels as bars standing on a common floor, BAND_RANGE_DB below the loudest band
-    # (bars hanging from 0 dB would draw the quietest bands as the biggest).
-    levels = np.concatenate([b[1][np.isfinite(b[1])] for b in bars]) if bars else np.array([])
-    if levels.size:
-        b_top = float(levels.max())
-        floor = 10.0 * np.floor(max(float(levels.min()), b_top - BAND_RANGE_DB) / 10.0)
-        for x, bl, w, c, label in bars:
-            ax2.bar(x, np.maximum(bl, floor) - floor, bottom=floor, width=w, color=c, label=label)
-        ax2.set_ylim(floor, b_top + 5)
+    for unit, (a1, a2) in axes.items():
+        top, low = -np.inf, np.inf
+        bars = []
+        for j, ((label, f, psd, bc, bl, u), c) in enumerate(zip(series, _COLOURS, strict=False)):
+            if u != unit:
+                continue
+            sel = f > 0
+            db = 10 * np.log10(np.maximum(psd, 1e-30) / ref.get(u, (20e-6) ** 2))
+            a1.semilogx(f[sel], db[sel], color=c, lw=0.8, label=f"{label} [{u}]")
+            x = np.arange(bc.size) + (j - (len(series) - 1) / 2) * width
+            bars.append((x, bl, width, c, f"{label} [{u}]"))
+            ax2.set_xticks(np.arange(bc.size)[::3])
+            ax2.set_xticklabels([_nominal_band_label(v) for v in bc[::3]], fontsize=7, rotation=45)
+            top = max(top, float(np.max(db[sel]))) if sel.any() else top
+            low = min(low, float(np.percentile(db[sel], 25)) - 30) if sel.any() else low
+        if np.isfinite(top) and np.isfinite(low):
+            a1.set_ylim(low, top + 5)  # a notch dips far below: keep the spectrum legible
+        # Band levels as bars standing on a common floor, BAND_RANGE_DB below the loudest
+        # band (bars hanging from 0 dB would draw the quietest bands as the biggest).
+        levels = np.concatenate([b[1][np.isfinite(b[1])] for b in bars]) if bars else np.array([])
+        if levels.size:
+            b_top = float(levels.max())
+            floor = 10.0 * np.floor(max(float(levels.min()), b_top - BAND_RANGE_DB) / 10.0)
+            for x, bl, w, c, label in bars:
+                a2.bar(
+                    x,
+                    np.maximum(bl, floor) - floor,
+                    bottom=floor,
+                    width=w,
+                    color=c,
+                    label=label,
+                    alpha=1.0 if unit == units[0] else 0.6,
+                )
+            a2.set_ylim(floor, b_top + 5)
+        psd_unit = "dBFS²/Hz re full-scale sine" if unit == "dBFS" else "dB re 20 µPa²/Hz"
+        a1.set_ylabel(f"PSD ({psd_unit})")
+        a2.set_ylabel("band level (dBFS)" if unit == "dBFS" else "band level (dB re 20 µPa)")
+        a1.legend(fontsize=8, loc="upper right" if unit == units[0] else "lower left")
+        a2.legend(fontsize=8, loc="upper right" if unit == units[0] else "lower left")
     ax1.set_xlabel("frequency (Hz)")
-    ax1.set_ylabel("PSD (dB re 20 µPa²/Hz)")
-    ax1.legend(fontsize=8)
     ax2.set_xlabel("third-octave band (Hz)")
-    ax2.set_ylabel("band level (dB re 20 µPa)")
-    ax2.legend(fontsize=8)
     return _save_png(fig, path)
 
 

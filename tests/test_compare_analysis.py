@@ -36,11 +36,13 @@ def test_period_and_lifter_order_from_30_s(rng, period_s):
 
 
 def test_periods_are_told_apart_and_not_the_nominal(rng):
-    # 2.30 s is 8 % off the nominal 2.5 s: the search must find it, not return the nominal.
+    # 2.30 s is 8 % off the nominal 2.5 s: the search must find it, not return the nominal
+    # (with a speed tolerance that admits it; the default 5 % does not: test_speed_check).
     p = mill_like_pressure(rng, duration_s=30, sample_rate_hz=FS, period_s=2.30)
-    a = analyse(p, FS, mill_speed_rpm=24, lifter_count=12)
+    a = analyse(p, FS, mill_speed_rpm=24, lifter_count=12, speed_tolerance=0.1)
     assert_allclose(a.period_s, 2.30, rtol=1e-3)
     assert abs(a.period_s - 2.5) > 0.1
+    assert a.speed_check.consistent
 
 
 def test_uncertainty_is_calibrated():
@@ -215,12 +217,13 @@ def test_frame_power_and_normalisations(rng):
 @example(period_s=2.25, phase=5.625, seed=219)
 def test_any_period_in_the_window_is_found(period_s, phase, seed):
     # postcondition: a mill-like power of any period within +-12 % of the nominal and any
-    # phase is found within 0.1 %, and the reported uncertainty covers the error
+    # phase is found within 0.1 %, and the reported uncertainty covers the error (the speed
+    # check's tolerance widened to the window: test_speed_check tests the check)
     g = np.random.default_rng(seed)
     p = mill_like_pressure(
         g, duration_s=30, sample_rate_hz=2000.0, period_s=period_s, phase_rad=phase
     )
-    a = analyse(p, 2000.0, mill_speed_rpm=24, lifter_count=12)
+    a = analyse(p, 2000.0, mill_speed_rpm=24, lifter_count=12, speed_tolerance=0.15)
     assert a.periodic
     assert_allclose(a.period_s, period_s, rtol=1e-3)
     assert abs(a.period_s - period_s) < 5 * a.period_uncertainty_s

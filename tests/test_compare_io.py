@@ -148,9 +148,9 @@ def test_wav_inputs_need_the_mill_speed_and_lifters(tmp_path, rng):
     pcm = np.round(p / np.abs(p).max() * 20000).astype(np.int16)
     wav = tmp_path / "rec.wav"
     wavfile.write(wav, int(FS), np.column_stack([pcm, pcm // 2]))
-    with pytest.raises(ParameterError, match="--mill-speed-rpm and --lifters"):
+    with pytest.raises(ParameterError, match="--a-speed-rpm and --a-lifters"):
         compare(wav, wav, tmp_path / "o1")
-    with pytest.raises(ParameterError, match="--lifters"):
+    with pytest.raises(ParameterError, match="--a-lifters"):
         compare(wav, wav, tmp_path / "o1", mill_speed_rpm=24)
     s = compare(wav, wav, tmp_path / "o2", mill_speed_rpm=24, lifter_count=12, mic=1, figures=False)
     assert_allclose(s["period_a_s"], 2.5, rtol=1e-3)
@@ -171,7 +171,7 @@ def test_bad_inputs_name_the_file(tmp_path, rng):
     with pytest.raises(ParameterError, match=r"const\.h5.*constant"):
         compare(const, const, tmp_path / "o")
     two = _write(tmp_path / "two.h5", rng.standard_normal((2, int(10 * FS))), mics=(0, 90))
-    with pytest.raises(ParameterError, match="--mic 5"):
+    with pytest.raises(ParameterError, match="microphone 5 is out of range.*--a-mic"):
         compare(two, two, tmp_path / "o", mic=5)
     assert not (tmp_path / "o" / "compare.json").exists()
 

@@ -4,7 +4,10 @@ revolution-synchronous average of the power against the microphone's lab angle.
 Band levels follow the base-10 bands of IEC 61260-1: third-octave mid-band frequencies
 ``f_m = 1000 * 10^(k / 10)`` Hz, octaves every third of those (``k`` a multiple of 3),
 band edges ``f_m * 10^(-+b / 20)`` with ``b = 1`` (third octaves) or ``3`` (octaves).
-Levels are in dB re 20 uPa: ``L = 10 log10(integral of the PSD over the band / p_ref^2)``.
+Levels are in dB re 20 uPa: ``L = 10 log10(integral of the PSD over the band / p_ref^2)``,
+for a pressure in Pa. For an uncalibrated record (a WAV without ``--a-pa-per-fs`` or a
+calibrator tone; full scale = 1) they are in dBFS instead, ``p_ref^2 = 1/2`` (AES17: a
+full-scale sine is 0 dBFS), and never drawn on the same axis as levels in dB re 20 uPa.
 """
 
 from __future__ import annotations
@@ -17,6 +20,10 @@ from scipy import signal as sps
 from ..errors import ParameterError
 
 P_REF_PA = 20e-6
+#: reference mean square of dBFS (full scale = 1): a full-scale sine is 0 dBFS (AES17)
+FS_REF_MEAN_SQUARE = 0.5
+LEVEL_UNIT_PA = "dB re 20 uPa"
+LEVEL_UNIT_FS = "dBFS"
 #: width of the circular smoothing behind the loudest lab angle (degrees)
 LOUDEST_SMOOTH_DEG = 30.0
 
@@ -78,7 +85,12 @@ def band_centres(fraction: int, f_lo_hz: float, f_hi_hz: float) -> np.ndarray:
 
 
 def band_levels(
-    freq_hz: np.ndarray, psd: np.ndarray, *, fraction: int = 3, min_bins: float = 3.0
+    freq_hz: np.ndarray,
+    psd: np.ndarray,
+    *,
+    fraction: int = 3,
+    min_bins: float = 3.0,
+    ref_pa2: float = P_REF_PA**2,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Band levels (dB re 20 uPa) from a one-sided PSD, exact fractional-bin overlap.
 
@@ -93,6 +105,9 @@ def band_levels(
         1 (octave) or 3 (third octave).
     min_bins : float
         Only bands at least this many bins wide (narrower ones are not resolved).
+    ref_pa2 : float
+        Reference mean square: ``(20 uPa)^2`` (dB SPL), or :data:`FS_REF_MEAN_SQUARE`
+        (dBFS) for a record in full-scale units.
 
     Returns
     -------
@@ -110,13 +125,14 @@ def band_levels(
         ov = np.clip(np.minimum(hi_e, b) - np.maximum(lo_e, a), 0.0, None)
         out[j] = float(np.sum(psd * ov))
     with np.errstate(divide="ignore"):
-        return fm, 10 * np.log10(out / P_REF_PA**2)
+        return fm, 10 * np.log10(out / ref_pa2)
 
 
-def overall_level_db(pressure: np.ndarray) -> float:
-    """Overall sound pressure level, dB re 20 uPa (of the mean-removed pressure)."""
+def overall_level_db(pressure: np.ndarray, *, ref_pa2: float = P_REF_PA**2) -> float:
+    """Overall level of the mean-removed pressure: dB re 20 uPa, or dBFS with
+    ``ref_pa2 = FS_REF_MEAN_SQUARE`` (see :func:`band_levels`)."""
     p = np.asarray(pressure, dtype=np.float64)
-    return float(10 * np.log10(np.var(p) / P_REF_PA**2))
+    return float(10 * np.log10(np.var(p) / ref_pa2))
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ import numpy as np
 from ..errors import ParameterError
 from . import acoustics, orders
 from .buzzer import BuzzerPasses, detect_buzzer, notch_buzzer
+from .consistency import CONFIDENCE_CAP, SPEED_TOLERANCE, SpeedCheck, check_speed
 from .power import PowerEnvelope, power_envelope
 
 log = logging.getLogger("millac")
@@ -65,6 +66,10 @@ class Analysis:
     angle_reference: str  #: "buzzer" or "nominal" (mill speed, t0_s and mic_theta_deg)
     buzzer: BuzzerPasses | None = None
     notes: list[str] = field(default_factory=list)
+    speed_check: SpeedCheck | None = None  #: the estimate against the stated speed
+    comb_period_s: float = float("nan")  #: the comb's period before the checks' veto
+    level_unit: str = acoustics.LEVEL_UNIT_PA  #: "dB re 20 uPa", or "dBFS" (uncalibrated)
+    pressure_unit: str = "Pa"  #: "Pa", or "FS" (full scale = 1, uncalibrated)
 
     def summary(self) -> dict:
         """The numbers of compare.json for this record (NaN as None)."""
@@ -100,6 +105,10 @@ class Analysis:
             "duration_s": num(self.duration_s),
             "sample_rate_hz": num(self.sample_rate_hz),
             "overall_level_db": num(self.overall_level_db),
+            "level_unit": self.level_unit,
+            "pressure_unit": self.pressure_unit,
+            "comb_period_s": num(self.comb_period_s),
+            "speed_check": None if self.speed_check is None else self.speed_check.summary(),
             "loudest_lab_angle_deg": num(self.sync.loudest_deg),
             "angle_reference": self.angle_reference,
             "buzzer": None
@@ -186,6 +195,8 @@ def analyse(
     buzzer_mark_deg: float = 0.0,
     n_orders: int | None = None,
     search_window: float = SEARCH_WINDOW,
+    speed_tolerance: float = SPEED_TOLERANCE,
+    calibrated: bool = True,
     rng: np.random.Generator | None = None,
 ) -> Analysis:
     """Analyse one on-shell pressure record: power periodicity, orders, acoustics.
@@ -218,6 +229,13 @@ def analyse(
         Harmonics in the comb and table [default ``max(16, 2 * lifter_count)``].
     search_window : float
         Relative half-width of the frequency search (0.15 = +-15 %).
+    speed_tolerance : float
+        Relative deviation of the estimated mill frequency from ``mill_speed_rpm / 60``
+        beyond which the estimate is not trusted (:mod:`.consistency`; 0.05 = 5 %).
+    calibrated : bool
+        True: ``pressure`` is in Pa and levels are dB re 20 uPa. False: it is in full-scale
+        units (an uncalibrated WAV, full scale = 1) and levels are dBFS (a full-scale sine
+        is 0 dBFS, AES17).
     rng : numpy.random.Generator, optional
         Source of the Monte Carlo null behind ``confidence`` (see :mod:`.orders`); by
         default a fixed seed, so that the same record always gets the same confidence.
@@ -239,6 +257,11 @@ def analyse(
         )
     if lifter_count < 0:
         raise ParameterError(f"lifter_count={lifter_count} must be >= 0")
+    if not speed_tolerance > 0:
+        raise ParameterError(
+            f"speed_tolerance={speed_tolerance} must be positive (0.05 = 5 % of the stated speed)"
+        )
+    ref_pa2 = acoustics.P_REF_PA**2 if calibrated else acoustics.FS_REF_MEAN_SQUARE
     notes: list[str] = []
     f_nom = mill_speed_rpm / 60.0
     k_max = int(n_orders) if n_orders is not None else default_n_orders(lifter_count)
@@ -277,6 +300,19 @@ def analyse(
     acf_clear = bool(np.isfinite(acf.period_s) and acf.peak >= ACF_MIN_PEAK)
     acf_agrees = bool(acf_clear and abs(acf.period_s * comb.peak_hz - 1.0) <= tol)
     confidence = comb.confidence
+    comb_period = 1.0 / comb.peak_hz if comb.periodic else float("nan")
+    speed = check_speed(
+        spec,
+        mill_hz=comb.peak_hz if comb.periodic else float("nan"),
+        nominal_hz=f_nom,
+        sample_rate_hz=fs,
+        n_orders=k_max,
+        tolerance=speed_tolerance,
+    )
+    if not speed.consistent:
+        confidence = min(confidence, CONFIDENCE_CAP)
+        notes.append(speed.note)
+        log.warning("%s", speed.note)
     if comb.periodic and acf_clear and not acf_agrees:
         confidence *= 0.5
         notes.append(
@@ -289,6 +325,8 @@ def analyse(
     if not periodic:
         f_mill = f_unc = float("nan")
         halved = " after the autocorrelation's veto halved it" if comb.periodic else ""
+        if not speed.consistent:
+            halved = " after the speed check capped it"
         notes.append(
             f"no periodicity found within +-{100 * search_window:g} % of "
             f"{mill_speed_rpm:g} rpm: confidence {_fmt_confidence(confidence)}{halved} is "
@@ -306,8 +344,8 @@ def analyse(
     order_axis, order_amp = orders.order_spectrum(spec, f_axis, max_order)
 
     f_psd, psd = acoustics.welch_psd(p, fs)
-    c3, l3 = acoustics.band_levels(f_psd, psd, fraction=3)
-    c1, l1 = acoustics.band_levels(f_psd, psd, fraction=1)
+    c3, l3 = acoustics.band_levels(f_psd, psd, fraction=3, ref_pa2=ref_pa2)
+    c1, l1 = acoustics.band_levels(f_psd, psd, fraction=1, ref_pa2=ref_pa2)
 
     t_frames = pe.frame_time()
     if buzz is not None and np.isfinite(buzz.period_s):
@@ -351,9 +389,13 @@ def analyse(
         third_octave_db=l3,
         octave_hz=c1,
         octave_db=l1,
-        overall_level_db=acoustics.overall_level_db(p),
+        overall_level_db=acoustics.overall_level_db(p, ref_pa2=ref_pa2),
         sync=sync,
         angle_reference=ref,
         buzzer=buzz,
         notes=notes,
+        speed_check=speed,
+        comb_period_s=comb_period,
+        level_unit=acoustics.LEVEL_UNIT_PA if calibrated else acoustics.LEVEL_UNIT_FS,
+        pressure_unit="Pa" if calibrated else "FS",
     )

@@ -8,6 +8,52 @@ import click
 
 from . import CONTEXT, _echo_summary, force_opt, log, main
 
+#: per-input options: (name, type, help); each becomes --a-NAME and --b-NAME
+PER_INPUT = (
+    ("mic", int, "Microphone of {X}: row of /signal/pressure_pa or WAV channel [--mic, else 0]."),
+    ("speed-rpm", float, "Mill speed of {X}, rpm (required for a WAV; overrides a file's)."),
+    ("lifters", int, "Lifter count of {X} (required for a WAV; overrides a file's)."),
+    ("buzzer-hz", float, "Tracking-buzzer tone on {X}, Hz (a file's buzzer_hz otherwise)."),
+    (
+        "buzzer-mark-deg",
+        float,
+        "Lab angle of {X}'s buzzer mark, degrees from the bottom, CCW [file's, else 0].",
+    ),
+    ("buzzer-duration-s", float, "Length of {X}'s buzzer bursts, s [file's, else found]."),
+    ("pa-per-fs", float, "Calibration of WAV {X}: pressure (Pa) that reads as full scale."),
+    (
+        "calibrator",
+        click.Path(path_type=Path),
+        "Calibration of WAV {X}: a WAV of a calibrator tone recorded through the same chain.",
+    ),
+    ("calibrator-db", float, "Level of {X}'s calibrator, dB re 20 uPa [94]."),
+    ("calibrator-hz", float, "Frequency of {X}'s calibrator tone, Hz [1000]."),
+)
+
+
+def _per_input_options(f):
+    for side in ("b", "a"):
+        for name, typ, text in reversed(PER_INPUT):
+            f = click.option(
+                f"--{side}-{name}",
+                f"{side}_{name.replace('-', '_')}",
+                type=typ,
+                default=None,
+                help=text.format(X=side.upper()),
+            )(f)
+    return f
+
+
+def _options(side: str, kw: dict):
+    from ..compare_inputs import InputOptions
+
+    v = {n.replace("-", "_"): kw.pop(f"{side}_{n.replace('-', '_')}") for n, _, _ in PER_INPUT}
+    v["speed_rpm"] = v.pop("speed_rpm")
+    for k, d in (("calibrator_db", 94.0), ("calibrator_hz", 1000.0)):
+        if v[k] is None:
+            v[k] = d
+    return InputOptions(**v)
+
 
 @main.command(context_settings=CONTEXT)
 @click.argument("a", type=click.Path(path_type=Path))
@@ -23,27 +69,26 @@ from . import CONTEXT, _echo_summary, force_opt, log, main
     "--mill-speed-rpm",
     type=float,
     default=None,
-    help="Mill speed, for WAV inputs (signal files carry it; given, it overrides).",
+    help="Mill speed of the inputs that do not carry one (WAV); per input: --a/--b-speed-rpm.",
 )
 @click.option(
     "--lifters",
     "lifter_count",
     type=int,
     default=None,
-    help="Lifter count, for WAV inputs (signal files carry it; given, it overrides).",
+    help="Lifter count of the inputs that do not carry one (WAV); per input: --a/--b-lifters.",
 )
 @click.option(
     "--mic",
     type=int,
-    default=0,
-    show_default=True,
-    help="Microphone of both inputs: row of /signal/pressure_pa or WAV channel.",
+    default=None,
+    help="Microphone of both inputs (row of /signal/pressure_pa or WAV channel) [0].",
 )
 @click.option(
     "--buzzer-hz",
     type=float,
     default=None,
-    help="Tracking-buzzer tone (Hz) for inputs without the buzzer_hz attribute.",
+    help="Tracking-buzzer tone (Hz) of the one input that is a recording; else --a/--b-buzzer-hz.",
 )
 @click.option(
     "--orders",
@@ -60,6 +105,14 @@ from . import CONTEXT, _echo_summary, force_opt, log, main
     help="Search the mill frequency within nominal x (1 +- this).",
 )
 @click.option(
+    "--speed-tolerance",
+    type=float,
+    default=0.05,
+    show_default=True,
+    help="No period is reported when it differs from the stated speed by more (0.05 = 5 %).",
+)
+@_per_input_options
+@click.option(
     "--figures/--no-figures", default=True, show_default=True, help="Write the PNG figures."
 )
 @force_opt
@@ -71,27 +124,33 @@ def compare(
     output: Path,
     mill_speed_rpm: float | None,
     lifter_count: int | None,
-    mic: int,
+    mic: int | None,
     buzzer_hz: float | None,
     n_orders: int | None,
     search_window: float,
+    speed_tolerance: float,
     figures: bool,
     force: bool,
+    **per_input,
 ) -> None:
     """Periodicity, order spectra and figures of two signals (simulated, measured).
 
     A and B are signal files (docs/schema.md) or WAV files. The mill frequency is the
-    periodicity of the power A^2, found to a small fraction of the FFT bin; see
-    docs/compare.md.
+    periodicity of the power A^2, found to a small fraction of the FFT bin, and checked
+    against the stated speed; see docs/compare.md. Options --a-* and --b-* apply to one
+    input; an uncalibrated WAV's levels are in dBFS.
 
     \b
     Examples:
-      millac compare signal.h5 data/measured.h5 -o out/
-      millac compare signal.h5 recording.wav -o out/ --mill-speed-rpm 24 --lifters 12
-      millac compare sim.h5 lab.h5 -o out/ --buzzer-hz 3000 --mic 1 --force
+      millac compare signal.h5 data/measured.h5 -o out/compare
+      millac compare signal.h5 recording.wav -o out/wav --b-speed-rpm 24 --b-lifters 12 \\
+          --b-calibrator calibrator.wav --b-calibrator-db 94
+      millac compare signal.h5 lab.h5 -o out/lab --b-buzzer-hz 3000 --b-buzzer-mark-deg 90 \\
+          --b-mic 1 --force
     """
     from ..compare import compare as run
 
+    opts = {side: _options(side, per_input) for side in ("a", "b")}
     summary = run(
         a,
         b,
@@ -101,8 +160,11 @@ def compare(
         lifter_count=lifter_count,
         mic=mic,
         buzzer_hz=buzzer_hz,
+        options_a=opts["a"],
+        options_b=opts["b"],
         n_orders=n_orders,
         search_window=search_window,
+        speed_tolerance=speed_tolerance,
         figures=figures,
     )
     log.info("wrote %s", output)
