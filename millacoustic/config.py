@@ -114,6 +114,16 @@ SPEC: dict[str, dict[str, Key]] = {
             help="auto dt as a fraction of the shortest contact period",
         ),
         "seed": Key(int, 0, 0, 2**63 - 1),
+        "slice_scale": Key(
+            float,
+            "auto",
+            0.0,
+            1e6,
+            lo_open=True,
+            auto=True,
+            help="2D: slices the mill's length holds (auto: from filling; 1 for count or "
+            "positions_m)",
+        ),
     },
     "output": {
         "shell_bins": Key(int, 72, 1, 36000),
@@ -188,6 +198,7 @@ class Simulation:
     dt_s: float | str
     dt_fraction: float
     seed: int
+    slice_scale: float | str = "auto"
 
 
 @dataclass(frozen=True)
@@ -269,12 +280,21 @@ class Config:
 
 
 def slice_scale(cfg: Config, n_balls_2d: int, ball_volume_m3: float) -> float:
-    """How many 2D slices stand for the mill's length: ``length_m / t_slice``.
+    """How many 2D slices stand for the mill's length (``simulation.slice_scale``).
 
-    ``t_slice`` is the axial length of a 3D bed at porosity 0.40 that holds the slice's
-    solid volume, so that the 2D charge has the mass of the 3D one.
+    ``auto`` with ``charge.filling``: ``length_m / t_slice``, where ``t_slice`` is the axial
+    length of a 3D bed at porosity 0.40 that holds the slice's solid volume, so that the 2D
+    charge has the mass of the 3D one. ``auto`` with ``charge.count`` or ``positions_m``:
+    1 (the scene is what it is, not a slice of a filled mill; its forces are the slice's
+    own). A number: that scale. The fluctuating forces of the slices combine like
+    independent impacts (``millacoustic.synthesis.slices``).
     """
-    bed_area = (cfg.charge.filling or 0.3) * math.pi * cfg.mill.radius_m**2
+    given = cfg.simulation.slice_scale
+    if given != "auto":
+        return float(given)
+    if cfg.charge.filling is None:
+        return 1.0
+    bed_area = cfg.charge.filling * math.pi * cfg.mill.radius_m**2
     t_slice = n_balls_2d * ball_volume_m3 / (bed_area * (1.0 - DEFAULT_POROSITY[3]))
     return cfg.mill.length_m / t_slice
 

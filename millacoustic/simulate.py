@@ -10,7 +10,9 @@ radial force over each sample interval, per mill-frame bin, summed over the leng
 torque of the charge about the axis two ways (contact torque, and the torque arm
 ``M g x_cm``) and the power ``torque x omega`` of each; one event per ball-wall collision;
 snapshots. In 2D every force is multiplied by ``slice_scale`` so that load, torque, power
-and event forces are those of the whole mill length.
+and event forces are those of the whole mill length (their means; ``synth`` scales the
+fluctuation back to ``sqrt(slice_scale)``, :mod:`millacoustic.synthesis.slices`); a scene
+given by ``count`` or ``positions_m`` has ``slice_scale`` 1 unless the config gives one.
 """
 
 from __future__ import annotations
@@ -261,6 +263,13 @@ def simulate(
     }
     if sc.dims == 2:
         attrs["slice_scale"] = float(setup.force_scale)
+        attrs["slice_scale_from"] = (
+            "simulation.slice_scale"
+            if cfg.simulation.slice_scale != "auto"
+            else "charge.filling"
+            if cfg.charge.filling is not None
+            else "none: a scene given by charge.count or positions_m is not scaled"
+        )
     with S.stage_writer(
         output, S.STAGE_SIMULATE, force=force, config_text=cfg.text, attrs=attrs, keep_partial=True
     ) as f:

@@ -9,6 +9,7 @@ Method and choices: ``docs/synth.md``.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import os
@@ -32,6 +33,7 @@ from .synthesis.pulses import (
     nearest_bin,
 )
 from .synthesis.resample import BlockResampler, rational_ratio, resampled_length
+from .synthesis.slices import SliceCombiner, read_slice_scale
 from .synthesis.wav import write_wav
 
 log = logging.getLogger("millac")
@@ -130,6 +132,9 @@ def synth(
         "resample_up": up,
         "resample_down": down,
     }
+    slice_scale = read_slice_scale(sim)  # 2D: fluctuation x 1/sqrt(s) (synthesis/slices.py)
+    attrs["slice_scale"] = slice_scale
+    attrs["slice_fluctuation_gain"] = 1.0 / math.sqrt(slice_scale)
     with schema.signal_writer(
         output,
         len(mics),
@@ -150,16 +155,27 @@ def synth(
 
         if pulse == "load":
             with schema.open_sim_load(sim) as load_ds:
-                rs = BlockResampler(
-                    load_ds,
-                    up,
-                    down,
-                    read=lambda a, lo, hi: project(schema.read_load_rows(a, lo, hi, sim)),
-                    axis=-1,
-                )
+                comb = None
+                if slice_scale != 1.0:
+                    comb = SliceCombiner(
+                        load_ds,
+                        meta.bin_deg,
+                        meta.sample_rate_hz,
+                        meta.t0_s,
+                        meta.mill_speed_rpm,
+                        slice_scale,
+                    )
+
+                def read(a, lo, hi):
+                    rows = schema.read_load_rows(a, lo, hi, sim)
+                    return project(rows if comb is None else comb(rows, lo))
+
+                rs = BlockResampler(load_ds, up, down, read=read, axis=-1)
                 run_blocks(rs.block, n_out, len(mics), kernels, delay, sink, n_fft=n_fft)
         else:
             col, counts = _collisions(sim, pulse, meta.bin_deg, max_contact_s, config_text)
+            if slice_scale != 1.0:  # impacts of independent slices: amplitude x sqrt(s)
+                col = dataclasses.replace(col, impulse_n_s=col.impulse_n_s / math.sqrt(slice_scale))
             extra.update(counts)
             outside = np.count_nonzero((col.t_s < meta.t0_s) | (col.t_s >= meta.t0_s + n_out / fs))
             if outside:

@@ -1,0 +1,116 @@
+"""A 2D slice's forces as the whole mill's: mean linearly, fluctuation like independent slices.
+
+A 2D simulation is one slice of the mill; the mill's length holds ``s = slice_scale`` such
+slices (root attribute of ``sim.h5``, docs/dem.md). ``simulate`` writes the slice's forces
+multiplied by ``s`` (``/shell/load``, torque, power and the events' impulses), which is
+right for what adds up coherently along the length: the mean load of the charge on the
+shell, the torque and the power draw.
+
+It is wrong for the impacts. The ``s`` slices of a real mill are not copies of one another:
+their impacts happen at independent times, so their fluctuating forces add like independent
+noise: power proportional to ``s``, amplitude to ``sqrt(s)``. Multiplying each impact by
+``s`` (``s`` identical, simultaneous copies) would make the acoustic power grow like ``s^2``
+and a 2D level incomparable with a 3D one. So ``synth`` splits the stored load ``L`` (mill
+frame, bins ``j``) into
+
+    Q_j(t) = mean of L over the record at the lab angle theta_j + omega t of bin j
+             (the revolution-synchronous mean: the quasi-static load of the charge)
+    L_synth = Q + (L - Q) / sqrt(s)
+
+i.e. the mean scaled by ``s`` and the fluctuation by ``sqrt(s)`` relative to the slice.
+Impulse and Hertz pulses (one per collision, all of them fluctuation) are scaled by
+``1 / sqrt(s)``. ``s = 1`` (3D, or a 2D scene given by ``count`` or ``positions_m``)
+changes nothing. See docs/synth.md.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import h5py
+import numpy as np
+
+from ..errors import SchemaError
+
+#: lab-angle bins of the revolution-synchronous mean (at least this many)
+MIN_LAB_BINS = 72
+#: rows read at a time in the pre-pass
+PASS_ROWS = 65536
+
+
+def read_slice_scale(path: str | os.PathLike) -> float:
+    """The root attribute ``slice_scale`` of a ``sim.h5`` (1 when absent).
+
+    Raises
+    ------
+    SchemaError
+        Not a positive finite number.
+    """
+    with h5py.File(path, "r") as f:
+        if "slice_scale" not in f.attrs:
+            return 1.0
+        try:
+            s = float(np.asarray(f.attrs["slice_scale"]).item())
+        except (TypeError, ValueError):
+            s = float("nan")
+    if not (math.isfinite(s) and s > 0):
+        raise SchemaError(
+            f"{path}: root attribute slice_scale = {s} must be a positive number "
+            "(the number of 2D slices the mill's length holds; 1 = none)"
+        )
+    return s
+
+
+class SliceCombiner:
+    """``rows -> Q + (rows - Q) / sqrt(s)`` for blocks of ``/shell/load`` (module doc).
+
+    Parameters
+    ----------
+    load_ds : h5py.Dataset or ndarray, shape (n_samples, n_bins)
+        The stored load field, N (slice forces times ``s``).
+    bin_deg : ndarray (n_bins,)
+        Mill-frame bin centres, degrees.
+    sample_rate_hz, t0_s : float
+        Of the load field.
+    mill_speed_rpm : float
+        The mill's speed (bin ``j`` is at lab angle ``bin_deg[j] + 6 rpm t`` degrees).
+    slice_scale : float
+        ``s``.
+    """
+
+    def __init__(self, load_ds, bin_deg, sample_rate_hz, t0_s, mill_speed_rpm, slice_scale):
+        self.gain = 1.0 / math.sqrt(slice_scale)
+        self.bin_deg = np.asarray(bin_deg, dtype=np.float64)
+        self.fs, self.t0 = float(sample_rate_hz), float(t0_s)
+        self.deg_s = 6.0 * float(mill_speed_rpm)
+        self.n_lab = max(MIN_LAB_BINS, self.bin_deg.size)
+        acc = np.zeros(self.n_lab)
+        cnt = np.zeros(self.n_lab)
+        n = load_ds.shape[0]
+        for lo in range(0, n, PASS_ROWS):
+            rows = np.asarray(load_ds[lo : lo + PASS_ROWS], dtype=np.float64)
+            idx = self._lab_index(lo, rows.shape[0])
+            acc += np.bincount(idx.ravel(), weights=rows.ravel(), minlength=self.n_lab)
+            cnt += np.bincount(idx.ravel(), minlength=self.n_lab)
+        mean = acc.sum() / cnt.sum() if cnt.sum() else 0.0
+        with np.errstate(invalid="ignore", divide="ignore"):
+            self.profile = np.where(cnt > 0, acc / cnt, mean)  #: (n_lab,) N per bin
+
+    def _lab_deg(self, lo: int, n: int) -> np.ndarray:
+        t = self.t0 + (lo + np.arange(n)) / self.fs
+        return (self.bin_deg[None, :] + self.deg_s * t[:, None]) % 360.0
+
+    def _lab_index(self, lo: int, n: int) -> np.ndarray:
+        lab = self._lab_deg(lo, n)
+        return np.minimum((lab * (self.n_lab / 360.0)).astype(np.int64), self.n_lab - 1)
+
+    def quasi_static(self, lo: int, n: int) -> np.ndarray:
+        """``Q`` for rows ``[lo, lo + n)``, (n, n_bins), N: the lab-angle profile
+        interpolated linearly (circularly) between its bin centres."""
+        centres = (np.arange(self.n_lab) + 0.5) * (360.0 / self.n_lab)
+        return np.interp(self._lab_deg(lo, n), centres, self.profile, period=360.0)
+
+    def __call__(self, rows: np.ndarray, lo: int) -> np.ndarray:
+        q = self.quasi_static(lo, rows.shape[0])
+        return q + (rows - q) * self.gain
