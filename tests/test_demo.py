@@ -21,6 +21,7 @@ from millacoustic.report import lab_load_profile, toe_and_shoulder, write_report
 from millacoustic.series import load_series, run_series
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
+E2E_DURATION_S = 15.0
 
 
 @pytest.fixture(scope="module")
@@ -188,7 +189,12 @@ def test_the_whole_pipeline_end_to_end_through_the_command_line(tmp_path, tiny_c
     """simulate -> fit-tf -> synth -> compare -> report on a tiny mill, as make demo runs it."""
     run = CliRunner()
     t = str(tmp_path / "timings.jsonl")
-    vx = VirtualExperiment(dimensions=2, duration_s=6.0, settle_s=1.0, dt_s=1e-4)
+    # 15 s recorded (6 revolutions): enough for the period and the lifter peak
+    data = yaml.safe_load(tiny_config.read_text())
+    data["simulation"]["duration_s"] = E2E_DURATION_S
+    tiny_config = tmp_path / "tiny.yaml"
+    tiny_config.write_text(yaml.safe_dump(data))
+    vx = VirtualExperiment(dimensions=2, duration_s=E2E_DURATION_S, settle_s=1.0, dt_s=1e-4)
     make_measured_recording(tmp_path / "measured.h5", config=tiny_config, vx=vx)
     steps = [
         ["simulate", str(tiny_config), "-o", str(tmp_path / "sim.h5")],
@@ -253,6 +259,46 @@ def test_the_whole_pipeline_end_to_end_through_the_command_line(tmp_path, tiny_c
         assert f"]({png})" in report or png == "bank.png"
     doc = json.loads((tmp_path / "compare" / "compare.json").read_text())
     assert {"a", "b", "period_discrepancy", "spectral_correlation"} <= set(doc)
+    print("E2E", json.dumps({k: {q: doc[k][q] for q in ("period_s", "period_uncertainty_s", "confidence", "lifter_order", "lifter_detected", "notes")} for k in "ab"}))
+    # the same pipeline against a WAV (the synthesised signal, uncalibrated): the report
+    # takes it, with levels in dBFS and no invented numbers
+    r = run.invoke(
+        main,
+        [
+            "compare",
+            str(tmp_path / "signal.h5"),
+            str(tmp_path / "signal.wav"),
+            "-o",
+            str(tmp_path / "cmpwav"),
+            "--b-speed-rpm",
+            "24",
+            "--b-lifters",
+            "12",
+            "--no-figures",
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    r = run.invoke(
+        main,
+        [
+            "report",
+            str(tmp_path / "wavreport"),
+            "--sim",
+            str(tmp_path / "sim.h5"),
+            "--bank",
+            str(tmp_path / "bank.h5"),
+            "--signal",
+            str(tmp_path / "signal.h5"),
+            "--measured",
+            str(tmp_path / "signal.wav"),
+            "--compare-dir",
+            str(tmp_path / "cmpwav"),
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    wrep = (tmp_path / "wavreport" / "report.md").read_text()
+    print(wrep)
+    print(report)
     # provenance chain: the signal names the sim and the bank by hash
     with h5py.File(tmp_path / "signal.h5") as f:
         inputs = json.loads(f.attrs["inputs"])
