@@ -396,7 +396,7 @@ def write_report(
     if dims == 2 and math.isfinite(sc) and sc != 1.0:
         what = f"2D, the slice's means scaled to the mill length, x {sc:.4g}"
     elif dims == 2:
-        what = "2D, the slice's own forces, not scaled (the scene is not a filled mill)"
+        what = "2D, the slice's own forces: not scaled, the scene is not a slice of a filled mill"
     else:
         what = f"{dims}D" if dims in (2, 3) else "dimension not recorded"
     L += [

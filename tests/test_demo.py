@@ -17,7 +17,7 @@ from millacoustic import schema
 from millacoustic.cli import main
 from millacoustic.errors import ConfigError
 from millacoustic.experiment import VirtualExperiment, buzzer_pass_times, make_measured_recording
-from millacoustic.report import lab_load_profile, toe_and_shoulder, write_report
+from millacoustic.report import is_paper_mill, lab_load_profile, toe_and_shoulder, write_report
 from millacoustic.series import load_series, run_series
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
@@ -77,6 +77,15 @@ def test_virtual_experiment_writes_a_labelled_synthetic_recording(tmp_path, tiny
     assert sorted(x.name for x in tmp_path.iterdir()) == ["measured.h5"]
     with pytest.raises(Exception, match="exists"):
         make_measured_recording(out, config=tiny_config, vx=vx)
+
+
+def test_only_the_papers_mill_is_called_the_paper_s(tiny_config):
+    assert is_paper_mill(yaml.safe_load(PAPER.read_text()))
+    assert not is_paper_mill(yaml.safe_load(tiny_config.read_text()))  # 40 balls, no filling
+    data = yaml.safe_load(PAPER.read_text())
+    data["mill"]["diameter_m"] = 2.0
+    assert not is_paper_mill(data)
+    assert not is_paper_mill({})
 
 
 def test_toe_and_shoulder_are_the_ends_of_the_loaded_arc():
@@ -259,7 +268,19 @@ def test_the_whole_pipeline_end_to_end_through_the_command_line(tmp_path, tiny_c
         assert f"]({png})" in report or png == "bank.png"
     doc = json.loads((tmp_path / "compare" / "compare.json").read_text())
     assert {"a", "b", "period_discrepancy", "spectral_correlation"} <= set(doc)
-    print("E2E", json.dumps({k: {q: doc[k][q] for q in ("period_s", "period_uncertainty_s", "confidence", "lifter_order", "lifter_detected", "notes")} for k in "ab"}))
+    # the numbers: 6 revolutions give the period to about 0.15 % (one standard
+    # uncertainty); the tolerances are 1 % of the rotation period and 0.1 of the lifter
+    # order (a wrong period, a harmonic or the nominal would fail them)
+    a, b = doc["a"], doc["b"]
+    assert a["periodic"] and b["periodic"]
+    assert_allclose(a["period_s"], 60.0 / 24.0, rtol=0.01)
+    assert_allclose(b["period_s"], 60.0 / vx.true_speed_rpm, rtol=0.01)
+    assert a["lifter_detected"] and b["lifter_detected"]
+    assert_allclose([a["lifter_order"], b["lifter_order"]], 12.0, atol=0.1)
+    # the period discrepancy is the virtual mill's speed difference, within 1 %
+    expected = vx.true_speed_rpm / 24.0 - 1.0
+    assert abs(doc["period_discrepancy"] - expected) < 0.01
+    assert "## Periodicity" in report and "(true speed)" in report
     # the same pipeline against a WAV (the synthesised signal, uncalibrated): the report
     # takes it, with levels in dBFS and no invented numbers
     r = run.invoke(
@@ -297,8 +318,12 @@ def test_the_whole_pipeline_end_to_end_through_the_command_line(tmp_path, tiny_c
     )
     assert r.exit_code == 0, r.output
     wrep = (tmp_path / "wavreport" / "report.md").read_text()
-    print(wrep)
-    print(report)
+    for rep in (report, wrep):  # not the paper's config: no paper text, nothing invented
+        for bad in ("Hosseini", "2.44 s", "? m", "NoneD", "nan", "None"):
+            assert bad not in rep, bad
+    assert "recording (`signal.wav`)" in wrep and "(stated speed)" in wrep
+    assert "dBFS" in wrep and "dB re 20 uPa" in wrep
+    assert "not scaled" in wrep  # a 40-ball scene is not a slice of a filled mill
     # provenance chain: the signal names the sim and the bank by hash
     with h5py.File(tmp_path / "signal.h5") as f:
         inputs = json.loads(f.attrs["inputs"])
