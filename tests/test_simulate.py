@@ -48,7 +48,7 @@ def test_sim_h5_has_the_contract_and_validates(tmp_path):
         assert_allclose(a["dt_s"], summary["dt_s"])
         assert_allclose(a["critical_speed_rpm"], 42.3 / math.sqrt(1.524 - 0.0506), rtol=1e-3)
         assert_allclose(a["fraction_critical"], 24 / a["critical_speed_rpm"])
-        assert a["slice_scale"] > 1 and "config" in a
+        assert a["slice_scale"] == 1.0 and "config" in a  # a count scene is not scaled
         n_ev = f["events/t_s"].shape[0]
         for k in (
             "theta_deg",
