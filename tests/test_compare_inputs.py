@@ -118,7 +118,7 @@ def test_wav_levels_are_dbfs_unless_calibrated(files, tmp_path):
     rec = _wav(tmp_path / "rec.wav", x)
     xr = wavfile.read(rec)[1] / 32768.0
     ob = InputOptions(speed_rpm=24, lifters=12)
-    compare(sim, rec, tmp_path / "u", options_b=ob)
+    compare(sim, rec, tmp_path / "u", options_b=ob, figures=False)
     doc = _doc(tmp_path / "u")
     assert doc["b"]["level_unit"] == "dBFS" and doc["b"]["calibrated"] is False
     assert doc["a"]["level_unit"] == "dB re 20 uPa"
@@ -154,6 +154,34 @@ def test_wav_levels_are_dbfs_unless_calibrated(files, tmp_path):
         pa_per_full_scale(rec, freq_hz=300.0)
     with pytest.raises(ParameterError, match="signal file, in Pa already"):
         compare(rec, sim, tmp_path / "z", options_a=ob, options_b=InputOptions(pa_per_fs=1.0))
+
+
+def test_dbfs_levels_get_their_own_axes(tmp_path, monkeypatch):
+    from millacoustic import plotting
+    from millacoustic.plotting import plot_compare_psd_bands
+
+    figs = []
+    save = plotting._save_png
+
+    def keep(fig, path):
+        figs.append([ax.get_ylabel() for ax in fig.axes])
+        return save(fig, path)
+
+    monkeypatch.setattr(plotting, "_save_png", keep)
+
+    f = np.linspace(0, 1000, 257)
+    bands = np.array([100.0, 125.0, 160.0])
+    series = [
+        ("a: Pa", f, np.full(f.size, 1e-4), bands, np.array([70.0, 71.0, 72.0]), "dB re 20 uPa"),
+        ("b: FS", f, np.full(f.size, 1e-8), bands, np.array([-40.0, -41.0, -42.0]), "dBFS"),
+    ]
+    out = plot_compare_psd_bands(tmp_path / "p.png", series)
+    assert out.read_bytes()[:4] == b"\x89PNG"
+    labels = figs[-1]
+    assert len(labels) == 4  # two panels, each with a right-hand dBFS axis of its own
+    assert sum("dBFS" in x for x in labels) == 2 and sum("20 µPa" in x for x in labels) == 2
+    plot_compare_psd_bands(tmp_path / "q.png", series[:1])
+    assert len(figs[-1]) == 2 and not any("dBFS" in x for x in figs[-1])
 
 
 def test_truncated_wav_is_an_error(files, tmp_path):
