@@ -189,14 +189,8 @@ def test_torque_balance_identity():
     )
 
 
-def test_paper_mill_2d_short():
-    cfg = cfg_with("simulation.duration_s=4", "output.snapshot_rate_hz=1")
-    s, a = run_in_memory(cfg)
-    assert s["balls"] == 223
-    pos = run.last_engine.pos
-    assert np.all(np.hypot(pos[:, 0], pos[:, 1]) < 0.762)
-    assert_allclose(s["mean_power_w"], s["mean_power_arm_w"], rtol=0.01)
-    assert 150 < s["mean_power_w"] < 600
+# The 2D paper mill's power: tests/test_paper_mill_ci.py (within 10 % of its documented
+# long-run value, where a 150-600 W band stood here).
 
 
 def test_paper_mill_3d_short_at_the_benchmark_dt():
