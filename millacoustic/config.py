@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import logging
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -37,6 +38,8 @@ from typing import Any
 import yaml
 
 from .errors import ConfigError
+
+log = logging.getLogger("millac")
 
 #: default porosity of the charge at rest, by dimension (bulk voids / bulk volume)
 DEFAULT_POROSITY = {2: 0.18, 3: 0.40}
@@ -72,7 +75,7 @@ SPEC: dict[str, dict[str, Key]] = {
         "length_m": Key(float, _REQ, 0.0, 20.0, lo_open=True, help="inner length"),
         "speed_rpm": Key(float, None, 0.0, 600.0, help="mill speed"),
         "speed_fraction_critical": Key(float, None, 0.0, 3.0, help="speed / critical speed"),
-        "gravity_m_s2": Key(float, 9.81, 0.0, 1000.0),
+        "gravity_m_s2": Key(float, 9.81, 0.0, 1000.0, lo_open=True),
         "lifters": Key(dict, None),
     },
     "lifters": {
@@ -280,6 +283,57 @@ def slice_scale(cfg: Config, n_balls_2d: int, ball_volume_m3: float) -> float:
 
 
 # ------------------------------------------------------------------ parsing
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, but a key given twice in one mapping is an error.
+
+    (PyYAML keeps the last value silently: a second ``mill:`` section would replace the
+    first one whole.)
+    """
+
+    source = "<config>"
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen: dict = {}
+            for key_node, _ in node.value:
+                try:
+                    key = self.construct_object(key_node, deep=True)
+                    hash(key)
+                except TypeError:
+                    continue  # an unhashable key: PyYAML's own error follows
+                if key in seen:
+                    raise ConfigError(
+                        f"{self.source}: line {key_node.start_mark.line + 1}: key {key!r} "
+                        f"is given twice (first on line {seen[key]}); give it once"
+                    )
+                seen[key] = key_node.start_mark.line + 1
+        return super().construct_mapping(node, deep=deep)
+
+
+def safe_load_unique(text: str, source: str = "<config>"):
+    """``yaml.safe_load`` that refuses duplicate keys (:class:`_UniqueKeyLoader`).
+
+    Raises
+    ------
+    ConfigError
+        A duplicate key (naming it and both lines) or invalid YAML.
+    """
+
+    class Loader(_UniqueKeyLoader):
+        pass
+
+    Loader.source = source
+    try:
+        return yaml.load(text, Loader=Loader)  # noqa: S506 (a SafeLoader subclass)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}: " if mark is not None else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ConfigError(f"{source}: not valid YAML ({where}{problem})") from None
+    except RecursionError:
+        raise ConfigError(f"{source}: not valid YAML (nested too deeply)") from None
+
+
 def _nearest(name: str, known: Sequence[str]) -> str:
     m = difflib.get_close_matches(name, list(known), n=1, cutoff=0.5)
     return f"; did you mean {m[0]!r}?" if m else f"; known keys: {', '.join(known)}"
@@ -295,7 +349,7 @@ def _check_value(source: str, where: str, key: Key, value: Any) -> Any:
             return "auto"
         try:  # PyYAML reads 1e-4 (no dot) as a string
             value = float(value)
-        except ValueError:
+        except (ValueError, OverflowError):
             raise ConfigError(f"{loc} = {value!r}; expected a number or 'auto'") from None
     t = key.type
     if t is bool:
@@ -306,7 +360,7 @@ def _check_value(source: str, where: str, key: Key, value: Any) -> Any:
         if (
             isinstance(value, bool)
             or not isinstance(value, (int, float))
-            or float(value) != int(value)
+            or (isinstance(value, float) and (not math.isfinite(value) or value != int(value)))
         ):
             raise ConfigError(f"{loc} = {value!r}; expected an integer")
         value = int(value)
@@ -318,7 +372,10 @@ def _check_value(source: str, where: str, key: Key, value: Any) -> Any:
                 pass
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{loc} = {value!r}; expected a number")
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:
+            raise ConfigError(f"{loc} = {value!r}; expected a finite number") from None
         if not math.isfinite(value):
             raise ConfigError(f"{loc} = {value!r}; expected a finite number")
     elif t is list:
@@ -361,7 +418,7 @@ def _section(source: str, name: str, raw: Any, spec: Mapping[str, Key]) -> dict[
 def _points(source: str, where: str, value, dims: int) -> tuple:
     try:
         pts = tuple(tuple(float(c) for c in p) for p in value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ConfigError(
             f"{source}: {where} must be a list of [x, y{', z' if dims == 3 else ''}] points in m"
         ) from None
@@ -440,7 +497,7 @@ def from_dict(data: Mapping[str, Any], *, source: str = "<config>", text: str = 
     mic = mics["theta_deg"]
     try:
         mic = tuple(float(x) for x in mic)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ConfigError(
             f"{source}: microphones.theta_deg = {mic!r}; expected a list of angles in degrees"
         ) from None
@@ -460,7 +517,37 @@ def from_dict(data: Mapping[str, Any], *, source: str = "<config>", text: str = 
     )
     if cfg.charge.filling is not None and cfg.ball_count < 1:
         raise ConfigError(f"{source}: charge.filling = {cfg.charge.filling} holds no ball")
+    _warn_unusual(cfg)
     return cfg
+
+
+#: fewer balls than this from ``charge.filling`` is warned about (not a charge)
+FEW_BALLS = 10
+
+
+def _warn_unusual(cfg: Config) -> None:
+    """Warnings for a valid but probably unintended configuration."""
+    src = cfg.source
+    fc = cfg.fraction_critical
+    if fc > 1.0:
+        log.warning(
+            "%s: the mill turns at %.0f %% of its critical speed (%.4g of %.4g rpm): the "
+            "charge centrifuges onto the shell and hardly tumbles; intended?",
+            src,
+            100 * fc,
+            cfg.speed_rpm,
+            cfg.critical_speed_rpm,
+        )
+    if cfg.charge.filling is not None and cfg.ball_count < FEW_BALLS:
+        log.warning(
+            "%s: charge.filling = %g gives %d ball%s in this mill (%dD): not a charge; "
+            "intended? (charge.count or positions_m place single balls)",
+            src,
+            cfg.charge.filling,
+            cfg.ball_count,
+            "" if cfg.ball_count == 1 else "s",
+            cfg.simulation.dimensions,
+        )
 
 
 def parse_override(item: str) -> tuple[list[str], Any]:
@@ -482,7 +569,13 @@ def apply_overrides(data: dict, overrides: Sequence[str]) -> dict:
     """Apply ``--set`` items to a parsed configuration mapping (in place; returned).
 
     Setting one of a mutually exclusive pair (``speed_rpm`` / ``speed_fraction_critical``,
-    ``filling`` / ``count`` / ``positions_m``) removes the other.
+    ``filling`` / ``count`` / ``positions_m``) replaces the one the file gives (and says
+    so); setting both of a pair with ``--set``, or one key twice, is an error.
+
+    Raises
+    ------
+    ConfigError
+        Conflicting or repeated ``--set`` items, naming both.
     """
     exclusive = {
         ("mill", "speed_rpm"): [("mill", "speed_fraction_critical")],
@@ -491,8 +584,21 @@ def apply_overrides(data: dict, overrides: Sequence[str]) -> dict:
         ("charge", "count"): [("charge", "filling"), ("charge", "positions_m")],
         ("charge", "positions_m"): [("charge", "filling"), ("charge", "count")],
     }
+    given: dict[tuple, str] = {}
     for item in overrides:
         path, value = parse_override(item)
+        key = tuple(path)
+        if key in given:
+            raise ConfigError(
+                f"--set {item!r}: {'.'.join(path)} is already set by --set {given[key]!r}"
+            )
+        for other in exclusive.get(key, []):
+            if other in given:
+                raise ConfigError(
+                    f"--set {item!r} conflicts with --set {given[other]!r}: give only one "
+                    f"of {'.'.join(path)} and {'.'.join(other)}"
+                )
+        given[key] = item
         node = data
         for p in path[:-1]:
             if node.get(p) is None:
@@ -501,8 +607,12 @@ def apply_overrides(data: dict, overrides: Sequence[str]) -> dict:
             if not isinstance(node, dict):
                 raise ConfigError(f"--set {item!r}: '{p}' is not a section")
         node[path[-1]] = value
-        for sec, key in exclusive.get(tuple(path), []):
-            data.get(sec, {}).pop(key, None)
+        for sec, k in exclusive.get(key, []):
+            sect = data.get(sec)
+            if isinstance(sect, dict) and sect.get(k) is not None:
+                log.info("--set %s replaces %s.%s = %r of the file", item, sec, k, sect[k])
+            if isinstance(sect, dict):
+                sect.pop(k, None)
     return data
 
 
@@ -522,14 +632,8 @@ def load_config(path: str | Path, overrides: Sequence[str] = ()) -> Config:
         Naming the file, the key, the value and the allowed range.
     """
     p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read the configuration ({exc.strerror})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{p}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    text = read_text_file(p, "configuration")
+    data = safe_load_unique(text, str(p))
     if data is None:
         raise ConfigError(f"{p}: the configuration is empty")
     if not isinstance(data, dict):
@@ -546,8 +650,29 @@ def load_config(path: str | Path, overrides: Sequence[str] = ()) -> Config:
 
 def load_config_text(text: str, *, source: str = "<config>") -> Config:
     """Validate a configuration from YAML text (e.g. the ``config`` attribute of sim.h5)."""
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{source}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    data = safe_load_unique(text, source)
     return from_dict(data or {}, source=source, text=text)
+
+
+#: a text file larger than this is not a configuration, bytes
+MAX_TEXT_BYTES = 16 << 20
+
+
+def read_text_file(p: Path, what: str) -> str:
+    """The UTF-8 text of ``p``; a missing, huge or binary file is a ConfigError naming it."""
+    try:
+        if p.is_dir():
+            raise ConfigError(f"{p}: is a folder, expected a YAML {what} file")
+        if p.stat().st_size > MAX_TEXT_BYTES:
+            raise ConfigError(f"{p}: {p.stat().st_size} bytes is too large for a YAML {what} file")
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read the {what} ({exc.strerror or exc})") from None
+    if b"\0" in raw:
+        raise ConfigError(f"{p}: is a binary file, not a YAML {what} (docs/schema.md)")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"{p}: is not UTF-8 text (byte {exc.start}); expected a YAML {what}"
+        ) from None

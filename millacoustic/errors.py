@@ -32,3 +32,23 @@ class SimulationError(MillacError):
 
 class OutputExistsError(MillacError):
     """An output exists and ``--force`` was not given."""
+
+
+class OutputWriteError(MillacError):
+    """An output cannot be written (a full disk, a quota, a size limit); nothing replaced."""
+
+    exit_code = 1
+
+
+class InvalidOutputError(MillacError):
+    """What a stage computed is not valid (NaN or infinite values); nothing written."""
+
+    exit_code = 1
+
+
+class ResourceLimitError(MillacError):
+    """A run would need more memory or time than its limit (``--max-memory-gb`` ...)."""
+
+
+class Terminated(KeyboardInterrupt):
+    """The process was asked to stop (SIGTERM, SIGHUP): handled like Ctrl-C."""

@@ -22,12 +22,14 @@ from pathlib import Path
 
 import numpy as np
 
+from . import limits
 from . import schema as S
 from .config import Config
 from .dem import step as K
-from .dem.engine import Engine
+from .dem.engine import SLOTS, Engine
 from .dem.recorder import H5Recorder, MemoryRecorder
-from .dem.scene import Setup, build
+from .dem.scene import Setup, auto_load_rate, build
+from .dem.timestep import choose_dt, contact_scales
 
 log = logging.getLogger("millac")
 
@@ -209,6 +211,71 @@ def run_in_memory(
     return summary, rec.arrays()
 
 
+#: bytes of engine state per ball (history slots, neighbour list, event buffer, state)
+_BYTES_PER_BALL = (
+    2 * SLOTS * (8 + 3 * 8 + K.N_EV * 8) + 16 + 48 * 8 + 8 * (K.N_EV + 2) * 8 + 20 * 24
+)
+#: bytes per candidate point of the random placement's lattice (coordinates, sort keys)
+_BYTES_PER_LATTICE_POINT = 80
+
+
+def estimate(cfg: Config, *, trajectories: bool = False) -> limits.Estimate:
+    """Memory, time and output size of ``simulate(cfg)``, before anything is allocated.
+
+    Memory: the engine's state per ball and, for a random start, the placement lattice;
+    time: particle-steps (settling included) at :data:`limits.PARTICLE_STEPS_PER_S`;
+    output: the load field, torque and power, snapshots (uncompressed, an upper bound).
+    """
+    ch, sim, m = cfg.charge, cfg.simulation, cfg.mill
+    n = float(cfg.ball_count)
+    r_min = 0.5 * ch.ball_diameter_m * max(1e-3, 1.0 - 3.0 * ch.ball_diameter_spread)
+    r_max = 0.5 * ch.ball_diameter_m * (1.0 + 3.0 * ch.ball_diameter_spread)
+    mass = ch.ball_density_kg_m3 * 4.0 / 3.0 * math.pi * r_min**3
+    co = cfg.contact
+    scales = contact_scales(
+        co.normal_stiffness_n_m,
+        co.tangential_stiffness_n_m,
+        co.normal_damping_ratio,
+        co.tangential_damping_ratio,
+        mass,
+        co.friction,
+    )
+    try:
+        dt = choose_dt(scales, sim.dt_s, sim.dt_fraction)
+    except Exception:  # an unstable explicit dt: build() says so, with the limit
+        dt = float(sim.dt_s) if sim.dt_s != "auto" else 1e-4
+    fs = cfg.output.load_rate_hz
+    fs = auto_load_rate(scales.contact_time_s) if fs == "auto" else float(fs)
+    steps = (sim.settle_s + sim.duration_s) / dt
+    lattice = 0.0
+    if ch.positions_m is None:
+        pitch = 2.2 * r_max
+        side = 2.0 * math.floor(m.radius_m / pitch) + 1.0
+        lattice = side**2 * (max(1.0, m.length_m / pitch) if sim.dimensions == 3 else 1.0)
+    n_samples = sim.duration_s * fs
+    bins = cfg.output.shell_bins
+    n_snap = sim.duration_s * cfg.output.snapshot_rate_hz
+    chunk = max(1.0, fs / cfg.output.snapshot_rate_hz) if n_snap else 256.0
+    memory = (
+        n * _BYTES_PER_BALL
+        + lattice * _BYTES_PER_LATTICE_POINT
+        + chunk * (bins * 8 * 3 + 64)
+        + 64e6  # the interpreter, numpy, numba and h5py
+    )
+    disk = (
+        n_samples * (4 * bins + 3 * 8)
+        + n_snap * n * sim.dimensions * 8 * (3 if trajectories else 1)
+        + n * sim.duration_s * 2 * 8 * 8  # events: a few collisions per ball and second
+    )
+    return limits.Estimate(
+        "simulate",
+        memory,
+        n * steps / limits.PARTICLE_STEPS_PER_S,
+        disk,
+        f"{n:.4g} balls, {steps:.4g} steps of {dt:.3g} s",
+    )
+
+
 def simulate(
     cfg: Config,
     output: Path,
@@ -216,13 +283,18 @@ def simulate(
     force: bool = False,
     progress: bool = True,
     trajectories: bool = False,
+    max_memory_gb: float | None = None,
+    max_hours: float | None = None,
+    no_limits: bool = False,
 ) -> dict:
     """Run the DEM for ``cfg`` and write ``output`` (sim.h5, layout in docs/schema.md).
 
     A wrapper around :func:`run` with an :class:`~millacoustic.dem.recorder.H5Recorder`:
     the file is written under a temporary name, appended chunk by chunk, and renamed when
-    the run ends. On Ctrl-C or a blow-up the partial file is kept, readable, with
-    ``complete = False``.
+    the run ends. On Ctrl-C, SIGTERM or a blow-up ``output`` is left as it was and what
+    was computed is kept, readable, with ``complete = False``, in ``OUTPUT.partial.h5``
+    beside it (:func:`millacoustic.schema.partial_path`). Before anything is allocated,
+    :func:`estimate` is checked against the limits of :mod:`millacoustic.limits`.
 
     Parameters
     ----------
@@ -236,6 +308,8 @@ def simulate(
         Show a progress bar of simulated time and ETA.
     trajectories : bool
         Snapshots also hold velocities and angular velocities.
+    max_memory_gb, max_hours, no_limits
+        Limits of the up-front estimate (:func:`millacoustic.limits.check`).
 
     Returns
     -------
@@ -243,6 +317,14 @@ def simulate(
         Summary (balls, dt_s, n_steps, wall_time_s, particle_steps_per_s, mean power both
         ways, ...).
     """
+    S.check_output(output, force)
+    limits.check(
+        estimate(cfg, trajectories=trajectories),
+        output=output,
+        max_memory_gb=max_memory_gb,
+        max_hours=max_hours,
+        no_limits=no_limits,
+    )
     setup = build(cfg, np.random.default_rng(cfg.simulation.seed))
     sc = setup.scene
     nb = cfg.output.shell_bins

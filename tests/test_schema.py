@@ -54,11 +54,13 @@ def test_a_crash_leaves_no_file_and_keeps_the_old_one(tmp_path):
 
 def test_keep_partial_leaves_a_readable_incomplete_file(tmp_path):
     out = tmp_path / "x.h5"
+    out.write_bytes(b"old")
     with pytest.raises(KeyboardInterrupt):
-        with schema.stage_writer(out, "simulate", keep_partial=True) as f:
+        with schema.stage_writer(out, "simulate", keep_partial=True, force=True) as f:
             f["d"] = np.arange(3)
             raise KeyboardInterrupt
-    with h5py.File(out) as f:
+    assert out.read_bytes() == b"old"  # the good output is never replaced by a partial one
+    with h5py.File(tmp_path / "x.partial.h5") as f:
         assert not f.attrs["complete"]
         np.testing.assert_array_equal(f["d"][...], [0, 1, 2])
 
@@ -124,9 +126,9 @@ def test_hammer_validation(tmp_path):
     schema.write_hammer(p, np.zeros((2, 10)), np.zeros((2, 10)), [0.0, 360.0], 1000.0, force=True)
     with pytest.raises(SchemaError, match="in \\[0, 360\\)"):
         schema.read_hammer(p)
-    f = np.zeros((2, 10))
-    f[0, 3] = np.nan
-    schema.write_hammer(p, f, np.zeros((2, 10)), [0.0, 10.0], 1000.0, force=True)
+    schema.write_hammer(p, np.zeros((2, 10)), np.zeros((2, 10)), [0.0, 10.0], 1000.0, force=True)
+    with h5py.File(p, "a") as f:  # the writer refuses NaN (tests/test_safety.py)
+        f["hits/force_n"][0, 3] = np.nan
     with pytest.raises(SchemaError, match="/hits/force_n holds 1 NaN"):
         schema.read_hammer(p)
 

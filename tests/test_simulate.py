@@ -93,10 +93,12 @@ def test_interrupted_run_leaves_a_readable_incomplete_file(tmp_path, monkeypatch
     out = tmp_path / "sim.h5"
     with pytest.raises(KeyboardInterrupt):
         simulate(cfg_with(*TINY), out, progress=False)
-    meta = schema.read_sim_meta(out)
+    assert not out.exists()  # never a partial file under the output's name
+    part = tmp_path / "sim.partial.h5"
+    meta = schema.read_sim_meta(part)
     assert not meta.complete
     assert meta.n_samples == 2 * 256  # two chunks of 2560 / 10 Hz samples made it
-    with h5py.File(out) as f:
+    with h5py.File(part) as f:
         assert f.attrs["n_steps"] > 0 and f.attrs["wall_time_s"] > 0
         assert f["mill/power_w"].shape[0] == meta.n_samples
     assert not list(tmp_path.glob(".*part"))

@@ -10,16 +10,19 @@ library and prints its one-paragraph summary. Errors derived from
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
 import click
 
 from .._version import __version__
-from ..errors import MillacError
+from ..errors import MillacError, Terminated
 
 log = logging.getLogger("millac")
 
@@ -32,12 +35,16 @@ class _Group(click.Group):
     def invoke(self, ctx: click.Context):
         t0 = time.perf_counter()
         try:
-            result = super().invoke(ctx)
+            with _terminate_as_interrupt():
+                result = super().invoke(ctx)
             _record_timing(ctx, time.perf_counter() - t0)
             return result
         except MillacError as exc:
             click.echo(f"millac: error: {exc}", err=True)
             sys.exit(exc.exit_code)
+        except Terminated as exc:
+            click.echo(f"millac: terminated ({exc})", err=True)
+            sys.exit(143)
         except KeyboardInterrupt:
             click.echo("millac: interrupted", err=True)
             sys.exit(130)
@@ -56,6 +63,30 @@ class _Group(click.Group):
                 err=True,
             )
             sys.exit(70)
+
+
+@contextlib.contextmanager
+def _terminate_as_interrupt():
+    """SIGTERM and SIGHUP raise :class:`~millacoustic.errors.Terminated` (a KeyboardInterrupt),
+    so that every output's cleanup runs as it does on Ctrl-C; the old handlers come back."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, _frame):
+        raise Terminated(signal.Signals(signum).name)
+
+    old = {}
+    for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+        if sig is not None:
+            with contextlib.suppress(ValueError, OSError):
+                old[sig] = signal.signal(sig, handler)
+    try:
+        yield
+    finally:
+        for sig, h in old.items():
+            with contextlib.suppress(ValueError, OSError, TypeError):
+                signal.signal(sig, h)
 
 
 def _record_timing(ctx: click.Context, wall_s: float) -> None:
@@ -136,6 +167,24 @@ output_opt = click.option(
     "-o", "--output", required=True, type=click.Path(path_type=Path), help="Output file."
 )
 force_opt = click.option("--force", is_flag=True, help="Overwrite an existing output.")
+allow_incomplete_opt = click.option(
+    "--allow-incomplete",
+    is_flag=True,
+    help="Use inputs marked complete = False (an interrupted run); the output records it "
+    "in its root attribute incomplete_inputs.",
+)
+max_memory_opt = click.option(
+    "--max-memory-gb",
+    type=float,
+    default=None,
+    help="Refuse a run whose estimated memory exceeds this [default: 80 % of the memory "
+    "available now].",
+)
+no_limits_opt = click.option(
+    "--no-limits",
+    is_flag=True,
+    help="Run even when the up-front estimate of memory, time or disk exceeds its limit.",
+)
 progress_opt = click.option(
     "--progress/--no-progress",
     default=None,

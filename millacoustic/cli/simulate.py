@@ -6,7 +6,18 @@ from pathlib import Path
 
 import click
 
-from . import CONTEXT, _echo_summary, _progress, force_opt, log, main, output_opt, progress_opt
+from . import (
+    CONTEXT,
+    _echo_summary,
+    _progress,
+    force_opt,
+    log,
+    main,
+    max_memory_opt,
+    no_limits_opt,
+    output_opt,
+    progress_opt,
+)
 
 
 @main.command(context_settings=CONTEXT)
@@ -25,6 +36,14 @@ from . import CONTEXT, _echo_summary, _progress, force_opt, log, main, output_op
     help="Snapshots (at output.snapshot_rate_hz) also hold every ball's velocity "
     "and angular velocity (larger file).",
 )
+@max_memory_opt
+@click.option(
+    "--max-hours",
+    type=float,
+    default=None,
+    help="Refuse a run whose estimated wall time exceeds this [default: 24].",
+)
+@no_limits_opt
 @force_opt
 @progress_opt
 @click.pass_context
@@ -34,10 +53,17 @@ def simulate(
     output: Path,
     overrides: tuple[str, ...],
     trajectories: bool,
+    max_memory_gb: float | None,
+    max_hours: float | None,
+    no_limits: bool,
     force: bool,
     progress: bool | None,
 ) -> None:
     """DEM of the charge in the rotating mill -> shell load field (sim.h5).
+
+    Ctrl-C (or SIGTERM) stops the run within a second; OUTPUT is then left as it was and
+    what was computed is in OUTPUT's name with .partial.h5 (complete = False). Memory,
+    time and disk are estimated first; a run above a limit is refused (--no-limits).
 
     \b
     Examples:
@@ -60,7 +86,14 @@ def simulate(
         cfg.critical_speed_rpm,
     )
     summary = run(
-        cfg, output, force=force, progress=_progress(ctx, progress), trajectories=trajectories
+        cfg,
+        output,
+        force=force,
+        progress=_progress(ctx, progress),
+        trajectories=trajectories,
+        max_memory_gb=max_memory_gb,
+        max_hours=max_hours,
+        no_limits=no_limits,
     )
     log.info("wrote %s", output)
     _echo_summary(summary, ctx)

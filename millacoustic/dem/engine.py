@@ -7,6 +7,7 @@ No per-ball Python work happens per step: each call into the kernel advances man
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,6 +19,10 @@ from .geometry import lab_angle, lifter_gap
 
 #: contact-history slots per ball (pairs stored on the lower index, plus walls)
 SLOTS = 24
+#: wall time of one kernel call, s: Ctrl-C (and SIGTERM) is seen between calls
+CALL_BUDGET_S = 0.2
+#: particle-steps of the first call, before the speed is measured (~0.1 s at 1e7 /s)
+FIRST_CALL_PARTICLE_STEPS = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -170,6 +175,8 @@ class Engine:
         self.events_f: list[np.ndarray] = []
         self.events_i: list[np.ndarray] = []
         self.g = 0  #: steps done; the state is at time g * dt
+        #: steps per kernel call, adapted to the measured speed (:data:`CALL_BUDGET_S`)
+        self.steps_per_call = max(1, FIRST_CALL_PARTICLE_STEPS // max(1, n))
         self._none = np.zeros(0, np.int64)
         self._dummy1 = np.zeros(1)
         self._dummy2 = np.zeros((1, scene.n_bins))
@@ -200,6 +207,8 @@ class Engine:
         self.pos_ref[:] = self.pos
 
     def _call(self, n_steps, rows, load, tq, arm, cnt) -> int:
+        n_steps = min(int(n_steps), self.steps_per_call)
+        t_call = time.perf_counter()
         done = K.advance(
             self.pos,
             self.vel,
@@ -232,6 +241,7 @@ class Engine:
             self._ev_i,
         )
         self.g += done
+        self._adapt(done, time.perf_counter() - t_call)
         ne = int(self.C[K.C_EVENTS])
         if ne:
             self.events_f.append(self._ev_f[:ne].copy())
@@ -241,6 +251,13 @@ class Engine:
         if err != K.ERR_NONE:
             self._raise(err)
         return done
+
+    def _adapt(self, done: int, wall_s: float) -> None:
+        """Steps per call from the measured speed: about :data:`CALL_BUDGET_S` of wall time."""
+        if done <= 0 or done < self.steps_per_call:
+            return
+        target = done * CALL_BUDGET_S / max(wall_s, 1e-6)
+        self.steps_per_call = int(max(1, min(4 * self.steps_per_call, target)))
 
     def _raise(self, err: int) -> None:
         g, i = int(self.C[K.C_ERR_STEP]), int(self.C[K.C_ERR_BALL])

@@ -20,10 +20,10 @@ mapping of file name to SHA-256).
 
 import types as _types
 
-from . import _core, bank, compare, hammer, signal, sim
+from . import _core, _files, _layout, bank, compare, hammer, signal, sim
 
 # one face: ``schema.X`` for every name of the submodules, private helpers included
-for _m in (_core, sim, hammer, bank, signal, compare):
+for _m in (_files, _layout, _core, sim, hammer, bank, signal, compare):
     globals().update(
         {
             k: v

@@ -6,9 +6,9 @@ import contextlib
 import datetime as _dt
 import hashlib
 import json
+import logging
 import os
 import platform
-import tempfile
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,10 +17,28 @@ import h5py
 import numpy as np
 
 from .._version import __version__
-from ..errors import OutputExistsError, SchemaError
+from ..errors import InvalidOutputError, SchemaError
+from ._files import (
+    GuardedFile,
+    check_output,
+    is_write_error,
+    make_temp,
+    partial_path,
+    replace,
+    write_error,
+)
+from ._layout import (
+    attach_dimension_scales,
+    set_units,
+    storage,
+)
+
+log = logging.getLogger("millac")
 
 SCHEMA_VERSION = 1
 KNOWN_SCHEMAS = (1,)
+#: HDF5 object versions: from 1.10 on, every object header carries a checksum
+LIBVER = ("v110", "latest")
 CREATOR = "millac"
 
 STAGE_SIMULATE = "simulate"
@@ -92,54 +110,48 @@ def software_versions() -> dict[str, str]:
     }
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def _make_temp(p: Path, suffix: str) -> Path:
-    """A new empty file beside ``p``, with the permissions of a normally created file."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=suffix + ".part", dir=p.parent)
-    os.close(fd)
-    os.chmod(tmp, 0o666 & ~_umask())
-    return Path(tmp)
-
-
-def check_output(path: str | os.PathLike, force: bool) -> Path:
-    """Refuse to overwrite ``path`` unless ``force``; check that its folder exists.
-
-    Returns
-    -------
-    pathlib.Path
-        The output path.
-    """
-    p = Path(path)
-    if p.exists() and not force:
-        raise OutputExistsError(f"{p}: output exists; pass --force to overwrite it")
-    if not p.parent.exists():
-        raise OutputExistsError(f"{p}: folder {p.parent} does not exist; create it first")
-    if p.is_dir():
-        raise OutputExistsError(f"{p}: is a folder, expected a file name")
-    return p
-
-
 @contextlib.contextmanager
 def atomic_path(
     path: str | os.PathLike, *, force: bool = False, suffix: str = ""
 ) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it to ``path`` when the block succeeds.
 
-    On an exception the temporary file is removed and ``path`` is left as it was.
+    On an exception (Ctrl-C and SIGTERM included) the temporary file is removed and
+    ``path`` is left as it was; a write error becomes an
+    :class:`~millacoustic.errors.OutputWriteError` naming ``path``.
     """
     p = check_output(path, force)
-    tmp_p = _make_temp(p, suffix)
+    tmp_p = make_temp(p, suffix)
     try:
-        yield tmp_p
-        os.replace(tmp_p, p)
+        try:
+            yield tmp_p
+        except OSError as exc:
+            if is_write_error(exc):
+                raise write_error(p, exc) from None
+            raise
+        replace(tmp_p, p)
     finally:
         if tmp_p.exists():
             tmp_p.unlink()
+
+
+def _stamp(f: h5py.File, stage, inputs, config_text, attrs, incomplete: list[str]) -> None:
+    f.attrs["stage"] = stage
+    f.attrs["schema"] = SCHEMA_VERSION
+    f.attrs["millac_version"] = __version__
+    f.attrs["creator"] = CREATOR
+    f.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    f.attrs["versions"] = json.dumps(software_versions())
+    if inputs:
+        f.attrs["inputs"] = json.dumps({Path(v).name: sha256_file(v) for v in inputs.values()})
+        f.attrs["input_paths"] = json.dumps({k: str(v) for k, v in inputs.items()})
+        if incomplete:
+            f.attrs["incomplete_inputs"] = json.dumps(incomplete)
+    if config_text is not None:
+        f.attrs["config"] = config_text
+    f.attrs["complete"] = False
+    for k, v in (attrs or {}).items():
+        f.attrs[k] = v
 
 
 @contextlib.contextmanager
@@ -152,14 +164,19 @@ def stage_writer(
     config_text: str | None = None,
     attrs: Mapping[str, object] | None = None,
     keep_partial: bool = False,
+    allow_incomplete: bool = False,
 ) -> Iterator[h5py.File]:
     """Open a stage file for writing, atomically, stamped with provenance.
 
     The file is written under a temporary name in the output's folder and renamed to
-    ``path`` when the block ends without error. If the block raises, the temporary file is
-    removed, unless ``keep_partial`` is true: then it is closed, keeps the root attribute
-    ``complete = False`` and is renamed to ``path`` so that what was computed stays
-    readable (used by ``simulate`` on Ctrl-C).
+    ``path`` when the block ends without error; on the way every array gets its
+    dimension scales (:func:`attach_dimension_scales`). If the block raises, ``path`` is
+    left as it was and the temporary file is removed, unless ``keep_partial`` is true:
+    then what was computed is kept, closed and readable, with the root attribute
+    ``complete = False``, at :func:`partial_path` (``sim.h5`` -> ``sim.partial.h5``), and
+    a warning says where (used by ``simulate`` on Ctrl-C and blow-ups). A write error
+    (full disk, quota, size limit) keeps nothing and raises
+    :class:`~millacoustic.errors.OutputWriteError` naming ``path``.
 
     Parameters
     ----------
@@ -170,52 +187,141 @@ def stage_writer(
     force : bool
         Overwrite an existing ``path``.
     inputs : mapping of str to path, optional
-        Files this stage read; their SHA-256 go into the ``inputs`` attribute.
+        Files this stage read; their SHA-256 go into the ``inputs`` attribute. An input
+        marked ``complete = False`` is refused unless ``allow_incomplete``; then its name
+        goes into the root attribute ``incomplete_inputs`` (JSON list).
     config_text : str, optional
         The configuration (YAML text) that produced the file.
     attrs : mapping, optional
         Further root attributes.
     keep_partial : bool
         See above.
+    allow_incomplete : bool
+        See ``inputs``.
     """
     if stage not in STAGES:
         raise ValueError(f"stage={stage!r} is not one of {STAGES}")
     p = check_output(path, force)
-    tmp_p = _make_temp(p, "")
-    f = h5py.File(tmp_p, "w")
+    bad = incomplete_inputs(inputs or {}, allow_incomplete=allow_incomplete)  # before work
+    tmp_p = make_temp(p, "")
+    guard = GuardedFile(tmp_p)
+    f = None
     committed = False
     try:
-        f.attrs["stage"] = stage
-        f.attrs["schema"] = SCHEMA_VERSION
-        f.attrs["millac_version"] = __version__
-        f.attrs["creator"] = CREATOR
-        f.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-        f.attrs["versions"] = json.dumps(software_versions())
-        if inputs:
-            f.attrs["inputs"] = json.dumps({Path(v).name: sha256_file(v) for v in inputs.values()})
-            f.attrs["input_paths"] = json.dumps({k: str(v) for k, v in inputs.items()})
-        if config_text is not None:
-            f.attrs["config"] = config_text
-        f.attrs["complete"] = False
-        for k, v in (attrs or {}).items():
-            f.attrs[k] = v
-        yield f
-        f.attrs["complete"] = True
-        f.close()
-        os.replace(tmp_p, p)
-        committed = True
-    except BaseException:
-        if keep_partial and f.id.valid:
-            f.attrs["complete"] = False
+        try:
+            f = h5py.File(guard, "w", libver=LIBVER)
+            _stamp(f, stage, inputs, config_text, attrs, bad)
+            yield f
+            check_written_finite(f, p)
+            attach_dimension_scales(f)
+            f.attrs["complete"] = True
             f.close()
-            os.replace(tmp_p, p)
+        except BaseException as exc:
+            if guard.error is not None or (isinstance(exc, OSError) and is_write_error(exc)):
+                raise write_error(p, guard.error or exc) from None
+            raise
+        guard.close()
+        replace(tmp_p, p)
+        committed = True
+    except BaseException as exc:
+        if keep_partial and f is not None and f.id.valid and guard.error is None:
+            _keep_partial(f, guard, tmp_p, p, exc)
             committed = True
         raise
     finally:
-        if f.id.valid:
-            f.close()
+        if f is not None and f.id.valid:
+            with contextlib.suppress(Exception):
+                f.close()
+        with contextlib.suppress(Exception):
+            guard.close()
         if not committed and tmp_p.exists():
             tmp_p.unlink()
+
+
+def _keep_partial(f: h5py.File, guard, tmp_p: Path, p: Path, exc: BaseException) -> None:
+    """Close an interrupted stage file and move it to ``partial_path(p)``; say so."""
+    part = partial_path(p)
+    try:
+        f.attrs["complete"] = False
+        f.attrs["interrupted_by"] = type(exc).__name__
+        attach_dimension_scales(f)
+        f.close()
+        guard.close()
+        replace(tmp_p, part)
+    except Exception as err:  # nothing worth keeping: leave only the message
+        log.warning("%s: the partial output could not be kept (%s)", p, err)
+        if tmp_p.exists():
+            tmp_p.unlink()
+        return
+    what = f"{p} was left as it was" if p.exists() else f"{p} was not written"
+    log.warning(
+        "%s; what was computed before the %s is in %s (complete = False)",
+        what,
+        "interruption" if isinstance(exc, KeyboardInterrupt) else "error",
+        part,
+    )
+
+
+def incomplete_inputs(
+    inputs: Mapping[str, str | os.PathLike], *, allow_incomplete: bool = False
+) -> list[str]:
+    """Names of the HDF5 inputs marked ``complete = False``; refused unless allowed.
+
+    Files without the attribute (made by other tools) count as complete.
+
+    Raises
+    ------
+    SchemaError
+        An incomplete input without ``allow_incomplete``, naming it and the option.
+    """
+    bad = []
+    for v in inputs.values():
+        pv = Path(v)
+        try:
+            if not pv.is_file() or not h5py.is_hdf5(pv):
+                continue
+            with h5py.File(pv, "r") as f:
+                c = np.asarray(f.attrs.get("complete", True))
+                complete = bool(c.item()) if c.size == 1 else True
+        except (OSError, TypeError, ValueError):
+            continue
+        if not complete:
+            if not allow_incomplete:
+                raise _fail(
+                    pv,
+                    "is marked incomplete (complete = False: the run that made it was "
+                    "interrupted or failed); rerun that stage, or pass --allow-incomplete "
+                    "to use what it holds",
+                )
+            log.warning("%s: marked incomplete; used as --allow-incomplete asks", pv)
+            bad.append(pv.name)
+    return bad
+
+
+def write_array(group: h5py.Group, path: str, data, *, unit: str | None = None, **kwargs):
+    """Create dataset ``path`` from ``data`` with the file's storage rules (``_layout``).
+
+    Arrays are chunked with a Fletcher-32 checksum and, when large or growing, compressed;
+    ``unit`` goes to ``units`` and ``unit``; ``kwargs`` go to
+    :meth:`h5py.Group.create_dataset` and take precedence.
+    """
+    if "data" in kwargs:
+        data = kwargs.pop("data")
+    if data is not None:
+        data = np.asarray(data)
+        shape, itemsize = data.shape, data.dtype.itemsize
+        if data.dtype.kind == "O":  # variable-length strings: stored as they come
+            itemsize = 0
+    else:
+        shape = tuple(kwargs["shape"])
+        itemsize = np.dtype(kwargs.get("dtype", "f4")).itemsize
+    kw = storage(shape, itemsize, extendable=kwargs.get("maxshape") is not None)
+    if data is not None and data.dtype.kind == "O":
+        kw.pop("fletcher32", None)
+    kw.update(kwargs)
+    ds = group.create_dataset(path, data=data, **kw)
+    set_units(ds, unit)
+    return ds
 
 
 def write_dataset(
@@ -226,16 +332,71 @@ def write_dataset(
     attrs: Mapping[str, object] | None = None,
     **kwargs,
 ) -> h5py.Dataset:
-    """Write ``data`` at ``spec.path`` with its ``unit`` attribute (and ``attrs``).
+    """Write ``data`` at ``spec.path`` with its ``units``/``unit`` attributes (and ``attrs``).
 
-    ``kwargs`` go to :meth:`h5py.Group.create_dataset` (``maxshape``, ``chunks``, ...).
+    A wrapper around :func:`write_array`; ``kwargs`` go to
+    :meth:`h5py.Group.create_dataset` (``maxshape``, ``chunks``, ...).
     """
-    ds = group.create_dataset(spec.path, data=data, **kwargs)
-    if spec.unit is not None:
-        ds.attrs["unit"] = spec.unit
+    ds = write_array(group, spec.path, data, unit=spec.unit, **kwargs)
     for k, v in (attrs or {}).items():
         ds.attrs[k] = v
     return ds
+
+
+#: datasets whose values must be finite for a file to be complete
+FINITE_ON_WRITE = (
+    "shell/load",
+    "shell/bin_deg",
+    "mill/torque_n_m",
+    "mill/power_w",
+    "mill/power_arm_w",
+    "events/t_s",
+    "events/theta_deg",
+    "events/impulse_n_s",
+    "events/peak_force_n",
+    "signal/pressure_pa",
+    "signal/mic_theta_deg",
+    "bank/ir",
+    "bank/phi_deg",
+    "bank/band_hz",
+    "hits/force_n",
+    "hits/pressure_pa",
+    "hits/phi_deg",
+)
+#: elements read at a time by :func:`check_written_finite`
+_FINITE_BLOCK = 1 << 22
+
+
+def check_written_finite(f: h5py.File, path) -> None:
+    """Refuse to complete a file whose main arrays hold NaN or infinite values.
+
+    Raises
+    ------
+    InvalidOutputError
+        Naming the file, the dataset, how many values and the first row.
+    """
+    for name in FINITE_ON_WRITE:
+        ds = f.get(name)
+        if not isinstance(ds, h5py.Dataset) or ds.dtype.kind != "f" or ds.size == 0:
+            continue
+        axis = 1 if name == "signal/pressure_pa" else 0
+        n_ax = ds.shape[axis] if ds.ndim else 1
+        row = max(1, _FINITE_BLOCK // max(1, ds.size // max(1, n_ax)))
+        for k0 in range(0, n_ax, row):
+            if ds.ndim == 0:
+                block = np.asarray(ds[()])
+            elif axis == 0:
+                block = ds[k0 : k0 + row]
+            else:
+                block = ds[:, k0 : k0 + row]
+            bad = ~np.isfinite(block)
+            if bad.any():
+                first = k0 + int(np.argwhere(bad)[0][axis if ds.ndim > 1 else 0])
+                raise InvalidOutputError(
+                    f"{path}: /{name} holds NaN or infinite values (the first at "
+                    f"{'sample' if axis else 'row'} {first}); the output was not written. "
+                    "Check the inputs' magnitudes (values beyond the float range)"
+                )
 
 
 # ============================================================================ reading
@@ -297,7 +458,10 @@ def open_stage_file(
         specs = required.values() if isinstance(required, Mapping) else required
         for spec in specs:
             check_dataset(f, spec, p)
-        yield f
+        try:
+            yield f
+        except (OSError, RuntimeError) as exc:  # a checksum or a read that HDF5 refused
+            raise _fail(p, f"cannot be read ({_h5_reason(exc)}); the file is damaged") from None
 
 
 def check_dataset(f: h5py.File, spec: DatasetSpec, path) -> h5py.Dataset:
@@ -317,6 +481,54 @@ def check_dataset(f: h5py.File, spec: DatasetSpec, path) -> h5py.Dataset:
         if a not in ds.attrs:
             raise _fail(path, f"dataset /{spec.path} lacks attribute {a!r}")
     return ds
+
+
+def _h5_reason(exc: BaseException) -> str:
+    text = str(exc)
+    if "checksum" in text or "Fletcher" in text or "filter" in text:
+        return "a checksum does not match"
+    return text.split("(")[0].strip() or type(exc).__name__
+
+
+def read_array(f: h5py.File, name: str, path, dtype=None) -> np.ndarray:
+    """All of dataset ``name``, verifying its checksums; a damaged one is a SchemaError.
+
+    Raises
+    ------
+    SchemaError
+        Naming the file and the dataset: a checksum that does not match (flipped bytes),
+        a read the HDF5 library refuses, or values that do not convert to ``dtype``.
+    """
+    name = name.lstrip("/")
+    try:
+        a = f[name][()]
+    except (OSError, RuntimeError) as exc:
+        raise _fail(
+            path, f"dataset /{name} cannot be read ({_h5_reason(exc)}); the file is damaged"
+        ) from None
+    try:
+        return np.asarray(a, dtype=dtype) if dtype is not None else np.asarray(a)
+    except (TypeError, ValueError):
+        raise _fail(
+            path, f"dataset /{name} has dtype {np.asarray(a).dtype}; expected numbers"
+        ) from None
+
+
+def _attr_bool(v) -> bool:
+    """A boolean attribute (HDF5 enum, integer or string); unreadable counts as true."""
+    try:
+        a = np.asarray(v)
+        if a.dtype.kind in "SU":
+            return str(
+                a.item().decode() if isinstance(a.item(), bytes) else a.item()
+            ).lower() not in (
+                "false",
+                "0",
+                "no",
+            )
+        return bool(a.item()) if a.size == 1 else True
+    except (TypeError, ValueError):
+        return True
 
 
 def _attr_str(v) -> str | None:

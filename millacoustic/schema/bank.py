@@ -16,7 +16,9 @@ from ._core import (
     _specs,
     attr_float,
     open_stage_file,
+    read_array,
     stage_writer,
+    write_array,
     write_dataset,
 )
 
@@ -50,9 +52,9 @@ def read_bank(path: str | os.PathLike) -> BankData:
         what="bank (from millac fit-tf)",
     ) as f:
         fs = attr_float(f, "sample_rate_hz", path, positive=True)
-        ir = _finite(np.asarray(f[BANK_IR.path], dtype=np.float64), path, BANK_IR.path)
-        phi = _finite(np.asarray(f[BANK_PHI.path], dtype=np.float64), path, BANK_PHI.path)
-        band = _finite(np.asarray(f[BANK_BAND.path], dtype=np.float64), path, BANK_BAND.path)
+        ir = _finite(read_array(f, BANK_IR.path, path, np.float64), path, BANK_IR.path)
+        phi = _finite(read_array(f, BANK_PHI.path, path, np.float64), path, BANK_PHI.path)
+        band = _finite(read_array(f, BANK_BAND.path, path, np.float64), path, BANK_BAND.path)
     if ir.shape[0] != phi.shape[0] or ir.shape[0] == 0 or ir.shape[1] == 0:
         raise _fail(
             path, f"/bank/ir has shape {ir.shape} for {phi.shape[0]} angles in /bank/phi_deg"
@@ -93,6 +95,6 @@ def write_bank(
         write_dataset(f, BANK_PHI, np.asarray(phi_deg, dtype=np.float64))
         write_dataset(f, BANK_BAND, np.asarray(band_hz, dtype=np.float64))
         for k, v in quality.items():
-            f.create_dataset(f"quality/{k}", data=np.asarray(v))
+            write_array(f, f"quality/{k}", np.asarray(v))
         for k, v in (extra or {}).items():
-            f.create_dataset(k, data=np.asarray(v))
+            write_array(f, k, np.asarray(v))

@@ -16,7 +16,9 @@ from ._core import (
     _specs,
     attr_float,
     open_stage_file,
+    read_array,
     stage_writer,
+    write_array,
     write_dataset,
 )
 
@@ -51,11 +53,11 @@ def read_hammer(path: str | os.PathLike) -> HammerData:
         path, stages=(STAGE_RECORDING,), required=HAMMER, what="hammer recording"
     ) as f:
         fs = attr_float(f, "sample_rate_hz", path, positive=True)
-        force = _finite(np.asarray(f[HITS_FORCE.path], dtype=np.float64), path, HITS_FORCE.path)
+        force = _finite(read_array(f, HITS_FORCE.path, path, np.float64), path, HITS_FORCE.path)
         pres = _finite(
-            np.asarray(f[HITS_PRESSURE.path], dtype=np.float64), path, HITS_PRESSURE.path
+            read_array(f, HITS_PRESSURE.path, path, np.float64), path, HITS_PRESSURE.path
         )
-        phi = _finite(np.asarray(f[HITS_PHI.path], dtype=np.float64), path, HITS_PHI.path)
+        phi = _finite(read_array(f, HITS_PHI.path, path, np.float64), path, HITS_PHI.path)
         attrs = {k: f.attrs[k] for k in f.attrs}
     if force.shape != pres.shape:
         raise _fail(
@@ -110,4 +112,4 @@ def write_hammer(
         )
         write_dataset(f, HITS_PHI, np.asarray(phi_deg, dtype=np.float64))
         for k, v in (extra or {}).items():
-            f.create_dataset(k, data=np.asarray(v))
+            write_array(f, k, np.asarray(v))

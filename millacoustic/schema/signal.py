@@ -19,7 +19,9 @@ from ._core import (
     _specs,
     attr_float,
     open_stage_file,
+    read_array,
     stage_writer,
+    write_array,
     write_dataset,
 )
 
@@ -56,9 +58,9 @@ def read_signal(path: str | os.PathLike) -> SignalData:
         fs = attr_float(f, "sample_rate_hz", path, positive=True)
         rpm = attr_float(f, "mill_speed_rpm", path, positive=True)
         lifters = int(attr_float(f, "lifter_count", path))
-        p = np.asarray(f[SIGNAL_PRESSURE.path])
+        p = read_array(f, SIGNAL_PRESSURE.path, path)
         p = _finite(p if p.dtype.kind == "f" else p.astype(np.float64), path, SIGNAL_PRESSURE.path)
-        mic = _finite(np.asarray(f[SIGNAL_MIC.path], dtype=np.float64), path, SIGNAL_MIC.path)
+        mic = _finite(read_array(f, SIGNAL_MIC.path, path, np.float64), path, SIGNAL_MIC.path)
         t0 = float(f["signal"].attrs.get("t0_s", 0.0))
         attrs = {k: f.attrs[k] for k in f.attrs}
     if mic.shape[0] != p.shape[0]:
@@ -114,7 +116,7 @@ def write_signal(
         if p.size:
             ds[...] = p
         for k, v in (extra or {}).items():
-            f.create_dataset(k, data=np.asarray(v))
+            write_array(f, k, np.asarray(v))
 
 
 @contextlib.contextmanager
@@ -156,10 +158,17 @@ def signal_writer(
     ) as f:
         shape = (int(n_mics), int(n_samples))
         chunks = (1, max(1, min(int(chunk), shape[1]))) if shape[1] > 0 else None
-        ds = f.create_dataset(
-            SIGNAL_PRESSURE.path, shape=shape, dtype=np.float32, chunks=chunks, fillvalue=0.0
+        ds = write_array(
+            f,
+            SIGNAL_PRESSURE.path,
+            None,
+            unit=SIGNAL_PRESSURE.unit,
+            shape=shape,
+            dtype=np.float32,
+            chunks=chunks,
+            fillvalue=0.0,
+            **({} if chunks else {"fletcher32": False}),
         )
-        ds.attrs["unit"] = SIGNAL_PRESSURE.unit
         write_dataset(f, SIGNAL_MIC, np.atleast_1d(np.asarray(mic_theta_deg, dtype=np.float64)))
         f["signal"].attrs["t0_s"] = float(t0_s)
         yield f, ds

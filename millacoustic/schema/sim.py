@@ -13,13 +13,16 @@ import numpy as np
 from ._core import (
     STAGE_SIMULATE,
     DatasetSpec,
+    _attr_bool,
     _attr_str,
     _fail,
     _finite,
+    _h5_reason,
     _specs,
     attr_float,
     check_dataset,
     open_stage_file,
+    read_array,
 )
 
 # ---------------------------------------------------------------- simulate -> sim.h5
@@ -115,7 +118,7 @@ def read_sim_meta(path: str | os.PathLike, *, required=SIM_FOR_SYNTH) -> SimMeta
         fs = attr_float(load, "sample_rate_hz", path, positive=True)
         t0 = attr_float(load, "t0_s", path)
         bins = _finite(
-            np.asarray(f[SHELL_BIN_DEG.path], dtype=np.float64), path, SHELL_BIN_DEG.path
+            read_array(f, SHELL_BIN_DEG.path, path, np.float64), path, SHELL_BIN_DEG.path
         )
         if bins.shape[0] != load.shape[1]:
             raise _fail(
@@ -125,7 +128,8 @@ def read_sim_meta(path: str | os.PathLike, *, required=SIM_FOR_SYNTH) -> SimMeta
             )
         mic = None
         if "microphones/theta_deg" in f:
-            mic = np.atleast_1d(np.asarray(f["microphones/theta_deg"], dtype=np.float64))
+            mic = np.atleast_1d(read_array(f, "microphones/theta_deg", path, np.float64))
+            mic = _finite(mic, path, "microphones/theta_deg")
         return SimMeta(
             mill_speed_rpm=attr_float(f, "mill_speed_rpm", path, positive=True),
             lifter_count=int(attr_float(f, "lifter_count", path)),
@@ -134,7 +138,7 @@ def read_sim_meta(path: str | os.PathLike, *, required=SIM_FOR_SYNTH) -> SimMeta
             n_samples=int(load.shape[0]),
             bin_deg=bins,
             mic_theta_deg=mic,
-            complete=bool(f.attrs.get("complete", True)),
+            complete=_attr_bool(f.attrs.get("complete", True)),
             path=str(path),
         )
 
@@ -157,7 +161,14 @@ def open_sim_load(path: str | os.PathLike) -> Iterator[h5py.Dataset]:
 
 def read_load_rows(ds: h5py.Dataset, start: int, stop: int, path) -> np.ndarray:
     """Rows ``[start, stop)`` of ``/shell/load`` as float64 (n, n_bins); NaN is a SchemaError."""
-    rows = np.asarray(ds[start:stop], dtype=np.float64)
+    try:
+        rows = np.asarray(ds[start:stop], dtype=np.float64)
+    except (OSError, RuntimeError) as exc:
+        raise _fail(
+            path,
+            f"dataset /{SHELL_LOAD.path} cannot be read at rows {start}..{stop} "
+            f"({_h5_reason(exc)}); the file is damaged",
+        ) from None
     if rows.size and not np.all(np.isfinite(rows)):
         bad = int(np.argwhere(~np.isfinite(rows))[0, 0]) + start
         raise _fail(path, f"dataset /{SHELL_LOAD.path} holds NaN or infinite values (row {bad})")
@@ -182,7 +193,7 @@ def read_sim_events(path: str | os.PathLike) -> SimEvents:
     ) as f:
         fields = {}
         for name, spec in EVENTS.items():
-            a = np.asarray(f[name])
+            a = read_array(f, name, path)
             fields[spec.path.split("/")[-1]] = _finite(
                 a.astype(np.float64) if a.dtype.kind == "f" else a, path, name
             )
@@ -194,7 +205,8 @@ def read_sim_events(path: str | os.PathLike) -> SimEvents:
         n_ev = fields["t_s"].shape[0]
         ball = None
         if EVENT_BALL.path in f:
-            ball = np.asarray(check_dataset(f, EVENT_BALL, path)).astype(np.int64)
+            check_dataset(f, EVENT_BALL, path)
+            ball = read_array(f, EVENT_BALL.path, path).astype(np.int64)
             if ball.shape[0] != n_ev:
                 raise _fail(
                     path,
@@ -203,8 +215,9 @@ def read_sim_events(path: str | os.PathLike) -> SimEvents:
         balls = {}
         for spec in (BALLS_RADIUS, BALLS_MASS):
             if spec.path in f:
+                check_dataset(f, spec, path)
                 balls[spec.path] = _finite(
-                    np.asarray(check_dataset(f, spec, path), dtype=np.float64), path, spec.path
+                    read_array(f, spec.path, path, np.float64), path, spec.path
                 )
         if ball is not None and ball.size:
             n_balls = min((v.shape[0] for v in balls.values()), default=0)

@@ -1,0 +1,270 @@
+"""Output files that never replace a good file with a worse one.
+
+Every output is written under a temporary name beside it,
+``.NAME.<pid>-<random>.part``, and renamed onto ``NAME`` only when complete. What this
+module guarantees (docs/stability.md, "Outputs and faults"):
+
+- the temporary file is removed on every exit Python can catch (an exception, Ctrl-C,
+  SIGTERM, which the command line turns into an exception); one left by an exit it
+  cannot catch (SIGKILL, a power cut) carries the id of the process that wrote it, and
+  the next run that writes the same output removes it once that process is gone;
+- an existing output is replaced only with ``--force``, and only by a regular file: a
+  device, a FIFO or a socket at the output path is refused, never replaced;
+- an interrupted or failed run that has something worth keeping (``simulate``) writes it
+  to ``NAME.partial.h5`` beside the output (``complete = False``) and leaves the output as
+  it was; see :func:`partial_path`;
+- a write error (a full disk, a quota, a file-size limit) is an
+  :class:`~millacoustic.errors.OutputWriteError` that names the output: HDF5 files are
+  written through :class:`GuardedFile`, which keeps the HDF5 library from seeing a second
+  failed write (HDF5 2.0 crashes when it closes a file after a failed write).
+"""
+
+from __future__ import annotations
+
+import errno
+import io
+import logging
+import os
+import re
+import secrets
+import stat
+import time
+from pathlib import Path
+
+from ..errors import OutputExistsError, OutputWriteError
+
+log = logging.getLogger("millac")
+
+#: temporary files older than this whose writer cannot be identified are stale, s
+STALE_UNKNOWN_S = 3600.0
+_TMP_RE = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)-[0-9a-f]+(?P<suffix>\.[^.]*)?\.part$")
+#: errno values that mean "the output cannot be written" (disk, quota, size limit, ...)
+WRITE_ERRNOS = {
+    errno.ENOSPC,
+    errno.EFBIG,
+    errno.EDQUOT,
+    errno.EROFS,
+    errno.EIO,
+    errno.EACCES,
+    errno.EPERM,
+}
+
+
+def partial_path(path: str | os.PathLike) -> Path:
+    """Where an interrupted run keeps what it computed: ``sim.h5`` -> ``sim.partial.h5``."""
+    p = Path(path)
+    return p.with_name(f"{p.stem}.partial{p.suffix or '.h5'}")
+
+
+def _is_regular_or_absent(p: Path) -> bool:
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        return True
+    return stat.S_ISREG(st.st_mode)
+
+
+def check_output(path: str | os.PathLike, force: bool) -> Path:
+    """Refuse to overwrite ``path`` unless ``force``; refuse non-regular files; check the folder.
+
+    Also removes stale temporary files of ``path`` left by killed runs
+    (:func:`clean_stale_temporaries`).
+
+    Returns
+    -------
+    pathlib.Path
+        The output path.
+
+    Raises
+    ------
+    OutputExistsError
+        The output exists (without ``force``), is a folder, a device, a FIFO or a socket,
+        or its folder does not exist.
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise OutputExistsError(f"{p}: is a folder, expected a file name")
+    if not _is_regular_or_absent(p):
+        raise OutputExistsError(
+            f"{p}: is not a regular file (a device, FIFO or socket); millac writes only "
+            "regular files and never replaces one that is not: choose another output path"
+        )
+    if p.exists() and not force:
+        raise OutputExistsError(f"{p}: output exists; pass --force to overwrite it")
+    if not p.parent.exists():
+        raise OutputExistsError(f"{p}: folder {p.parent} does not exist; create it first")
+    clean_stale_temporaries(p)
+    return p
+
+
+def _pid_alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def clean_stale_temporaries(path: str | os.PathLike) -> list[Path]:
+    """Remove temporary files of ``path`` whose writing process no longer runs.
+
+    Such files are left only by exits that no handler sees (SIGKILL, a crash of the
+    interpreter, a power cut). Returns the files removed (each is logged).
+    """
+    p = Path(path)
+    removed = []
+    try:
+        candidates = list(p.parent.glob(f".{p.name}.*.part"))
+    except OSError:
+        return removed
+    for c in candidates:
+        m = _TMP_RE.match(c.name)
+        try:
+            if m is not None and m.group("name") == p.name:
+                stale = not _pid_alive(int(m.group("pid")))
+            else:  # an older naming without a process id
+                stale = time.time() - c.stat().st_mtime > STALE_UNKNOWN_S
+            if stale and c.is_file():
+                c.unlink()
+                removed.append(c)
+                log.warning(
+                    "%s: removed %s, a temporary file left by a run that was killed", p, c.name
+                )
+        except OSError:
+            continue
+    return removed
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def make_temp(p: Path, suffix: str) -> Path:
+    """A new empty file beside ``p``, named after this process, with normal permissions."""
+    for _ in range(100):
+        tmp = p.parent / f".{p.name}.{os.getpid()}-{secrets.token_hex(4)}{suffix}.part"
+        try:
+            fd = os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666 & ~_umask())
+        except FileExistsError:
+            continue
+        except OSError as exc:
+            raise write_error(p, exc) from None
+        os.close(fd)
+        return tmp
+    raise OutputWriteError(f"{p}: cannot create a temporary file beside it")
+
+
+def is_write_error(exc: BaseException) -> bool:
+    """Whether ``exc`` (an OSError or an HDF5 error) says that writing failed."""
+    if isinstance(exc, OSError) and exc.errno in WRITE_ERRNOS:
+        return True
+    text = str(exc)
+    return any(
+        s in text
+        for s in (
+            "write failed",
+            "No space left",
+            "File too large",
+            "Disk quota",
+            "Can't write",
+            "unable to write",
+            "unable to extend file",
+        )
+    )
+
+
+def write_error(p: Path, exc: BaseException) -> OutputWriteError:
+    """One-line :class:`OutputWriteError` naming the output and the cause."""
+    cause = getattr(exc, "strerror", None) or str(exc).split("(")[0].strip() or type(exc).__name__
+    for code, text in ((errno.ENOSPC, "No space left on device"), (errno.EFBIG, "File too large")):
+        if os.strerror(code) in str(exc) or getattr(exc, "errno", None) == code:
+            cause = text
+    return OutputWriteError(
+        f"{p}: cannot write the output ({cause}); nothing was replaced; free space in "
+        f"{p.parent or '.'} (or raise the limit) and rerun"
+    )
+
+
+def replace(tmp: Path, p: Path) -> None:
+    """Rename ``tmp`` onto ``p``, refusing a ``p`` that became a non-regular file meanwhile."""
+    if not _is_regular_or_absent(p):
+        raise OutputExistsError(f"{p}: is not a regular file; not replaced ({tmp} removed)")
+    try:
+        os.replace(tmp, p)
+    except OSError as exc:
+        raise write_error(p, exc) from None
+
+
+class GuardedFile(io.RawIOBase):
+    """A file for h5py's ``fileobj`` driver that stops writing after the first failure.
+
+    The first failed write raises (h5py reports it as an error of the operation that
+    wrote); later writes are dropped and reported as done, so that closing the file does
+    not fail again inside the HDF5 library. :attr:`error` holds the first failure.
+    """
+
+    def __init__(self, path: str | os.PathLike):
+        super().__init__()
+        self.path = Path(path)
+        self._f = open(self.path, "r+b", buffering=0)  # noqa: SIM115 (closed in close())
+        self.error: OSError | None = None
+
+    def readable(self) -> bool:
+        return True
+
+    def writable(self) -> bool:
+        return True
+
+    def seekable(self) -> bool:
+        return True
+
+    def seek(self, offset: int, whence: int = 0) -> int:
+        return self._f.seek(offset, whence)
+
+    def tell(self) -> int:
+        return self._f.tell()
+
+    def readinto(self, b) -> int:
+        return self._f.readinto(b)
+
+    def write(self, b) -> int:
+        mv = memoryview(b).cast("B")
+        if self.error is not None:
+            return mv.nbytes
+        try:
+            n = 0
+            while n < mv.nbytes:
+                n += self._f.write(mv[n:])
+            return n
+        except OSError as exc:
+            self.error = exc
+            raise
+
+    def truncate(self, size: int | None = None) -> int:
+        if self.error is not None:
+            return self._f.tell() if size is None else size
+        try:
+            return self._f.truncate(size)
+        except OSError as exc:
+            self.error = exc
+            raise
+
+    def flush(self) -> None:
+        if self.error is None and not self._f.closed:
+            try:
+                self._f.flush()
+            except OSError as exc:
+                self.error = exc
+                raise
+
+    def close(self) -> None:
+        try:
+            super().close()
+        finally:
+            self._f.close()
