@@ -11,6 +11,9 @@ OUT     := out
 CONFIG  := configs/hosseini2011.yaml
 
 .PHONY: all install demo test test-all lint format bench clean distclean
+
+# a stage that fails leaves no target behind that make would take for up to date
+.DELETE_ON_ERROR:
 all: demo
 
 $(STAMP): pyproject.toml

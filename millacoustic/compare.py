@@ -236,12 +236,15 @@ def build_json(recs: dict[str, Record], res: dict[str, Analysis], pair: PairComp
     return out
 
 
-def _write_h5(path: Path, recs, res, pair: PairComparison, *, force: bool) -> None:
+def _write_h5(
+    path: Path, recs, res, pair: PairComparison, *, force: bool, allow_incomplete: bool = False
+) -> None:
     spec = schema.COMPARE_SIGNAL
     with schema.stage_writer(
         path,
         schema.STAGE_COMPARE,
         force=force,
+        allow_incomplete=allow_incomplete,
         inputs={k: recs[k].path for k in schema.COMPARE_JSON_NAMES},
         attrs={
             "period_discrepancy": pair.period_discrepancy,
@@ -377,6 +380,7 @@ def compare(
     n_orders: int | None = None,
     search_window: float = 0.15,
     figures: bool = True,
+    allow_incomplete: bool = False,
 ) -> dict:
     """Compare two records: periods, order spectra, acoustics; write OUTDIR.
 
@@ -401,6 +405,9 @@ def compare(
         Relative half-width of the mill-frequency search (0.15 = +-15 % of nominal).
     figures : bool
         Write the PNG figures.
+    allow_incomplete : bool
+        Use inputs marked ``complete = False`` (refused otherwise); compare.h5 and
+        compare.json then name them in ``incomplete_inputs``.
 
     Returns
     -------
@@ -414,6 +421,7 @@ def compare(
     json_path = outdir / JSON_NAME
     if json_path.exists() and not force:
         raise OutputExistsError(f"{json_path}: output exists; pass --force to overwrite it")
+    incomplete = schema.incomplete_inputs({"a": a, "b": b}, allow_incomplete=allow_incomplete)
     recs = {
         k: load_record(
             p,
@@ -430,11 +438,13 @@ def compare(
     }
     pair = compare_pair(res["a"], res["b"])
     doc = build_json(recs, res, pair)
+    if incomplete:
+        doc["incomplete_inputs"] = incomplete
     schema.validate_compare_json(doc, json_path)
     outdir.mkdir(parents=True, exist_ok=True)
     # compare.json is written last: its presence marks a complete output folder, so the
     # other files of an interrupted run are overwritten without --force.
-    _write_h5(outdir / H5_NAME, recs, res, pair, force=True)
+    _write_h5(outdir / H5_NAME, recs, res, pair, force=True, allow_incomplete=allow_incomplete)
     if figures:
         _write_figures(outdir, recs, res, force=True)
     with schema.atomic_path(json_path, force=force, suffix=".json") as tmp:

@@ -381,6 +381,7 @@ def fit_tf(
     ir_length_s: float | None = None,
     regularisation: str = "auto",
     plot: Path | None = None,
+    allow_incomplete: bool = False,
 ) -> dict:
     """The ``fit-tf`` stage: hammer test -> ``bank.h5`` (and a quality plot on request).
 
@@ -393,18 +394,21 @@ def fit_tf(
     ir_length_s, regularisation
         See :func:`fit_bank`.
     plot : path, optional
-        PNG of the bank and its quality.
+        PNG of the bank and its quality; an existing one is replaced only with ``force``.
+    allow_incomplete : bool
+        Use a hammer.h5 marked ``complete = False`` (refused otherwise).
 
     Returns
     -------
     dict
         The summary printed by the command line.
     """
-    from .schema import check_output
+    from .schema import atomic_path, check_output, incomplete_inputs
 
     check_output(output, force)
     if plot is not None:
-        check_output(plot, True)
+        check_output(plot, force)
+    incomplete_inputs({"hammer": hammer}, allow_incomplete=allow_incomplete)
     data = load_hammer(hammer)
     fit = fit_bank(data, ir_length_s=ir_length_s, regularisation=regularisation)
     q = dict(fit.quality)
@@ -419,19 +423,21 @@ def fit_tf(
         force=force,
         inputs={"hammer": hammer},
         attrs={f"fit_{k}": v for k, v in fit.attrs.items()},
+        allow_incomplete=allow_incomplete,
     )
     if plot is not None:
         from .plotting import plot_bank
 
-        plot_bank(
-            plot,
-            fit.ir,
-            fit.phi_deg,
-            fit.band_hz,
-            fit.sample_rate_hz,
-            snr_db=fit.quality["snr_db"],
-            validation_error=fit.quality["validation_error"],
-        )
+        with atomic_path(plot, force=force, suffix=".png") as tmp_plot:
+            plot_bank(
+                tmp_plot,
+                fit.ir,
+                fit.phi_deg,
+                fit.band_hz,
+                fit.sample_rate_hz,
+                snr_db=fit.quality["snr_db"],
+                validation_error=fit.quality["validation_error"],
+            )
     summary = fit.summary()
     summary["output"] = str(output)
     return summary

@@ -161,10 +161,12 @@ def write_report(
     compare_dir: Path,
     timings: Path | None = None,
     force: bool = False,
+    allow_incomplete: bool = False,
 ) -> Path:
     """Write ``outdir/report.md`` (and ``outdir/charge.png``); return the report's path.
 
-    An existing report is overwritten only with ``force``.
+    An existing report is overwritten only with ``force``. Stage files marked
+    ``complete = False`` are refused unless ``allow_incomplete``; the report then says so.
 
     Raises
     ------
@@ -176,6 +178,10 @@ def write_report(
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     schema.check_output(outdir / "report.md", force)  # before any work
+    incomplete = schema.incomplete_inputs(
+        {"sim": sim, "bank": bank, "signal": signal, "measured": measured},
+        allow_incomplete=allow_incomplete,
+    )
     compare_dir = Path(compare_dir)
     cj = compare_dir / "compare.json"
     if not cj.exists():
@@ -321,6 +327,12 @@ def write_report(
         L += [
             f"DEM throughput: {s['particle_steps_per_s']:.3g} particle-steps/s over "
             f"{s.get('n_steps')} steps.",
+            "",
+        ]
+    if incomplete:
+        L += [
+            f"**Made from incomplete inputs** (interrupted runs, --allow-incomplete): "
+            f"{', '.join(incomplete)}.",
             "",
         ]
     out = outdir / "report.md"

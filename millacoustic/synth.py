@@ -18,9 +18,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from . import schema
+from . import limits, schema
 from .config import SPEC, _section
 from .errors import ConfigError, ParameterError, SchemaError
+from .synthesis.convolve import fft_length
 from .synthesis.engine import bank_kernels, run_blocks
 from .synthesis.project import bank_weights, projector
 from .synthesis.pulses import (
@@ -53,6 +54,9 @@ def synth(
     max_contact_s: float | None = None,
     n_fft: int | None = None,
     interp: str = "linear",
+    allow_incomplete: bool = False,
+    max_memory_gb: float | None = None,
+    no_limits: bool = False,
 ) -> dict:
     """Synthesise the on-shell pressure of ``sim`` through ``bank`` and write ``output``.
 
@@ -88,6 +92,11 @@ def synth(
         or the nearest bank angle (:mod:`.synthesis.project`).
     n_fft : int, optional
         FFT block length (memory ~ ``n_fft (n_bins + 3 n_mics n_angles)`` float64).
+    allow_incomplete : bool
+        Use a ``sim`` marked ``complete = False`` (refused otherwise); the output records
+        it in ``incomplete_inputs``.
+    max_memory_gb, no_limits
+        Limits of the up-front memory and disk estimate (:func:`millacoustic.limits.check`).
 
     Returns
     -------
@@ -103,15 +112,18 @@ def synth(
     schema.check_output(output, force)
     if wav is not None:
         schema.check_output(wav, force)
+    schema.incomplete_inputs({"sim": sim, "bank": bank}, allow_incomplete=allow_incomplete)
     meta = schema.read_sim_meta(sim)
     bk = schema.read_bank(bank)
-    if not meta.complete:
-        log.warning(
-            "%s: the simulation is marked incomplete (interrupted); using what it holds", sim
-        )
     config_text = schema.read_sim_config_text(sim)
     mics = _microphones(mic_theta_deg, meta, config_text, sim)
     fs = bk.sample_rate_hz
+    limits.check(
+        _estimate(meta, bk, len(mics), n_fft),
+        output=output,
+        max_memory_gb=max_memory_gb,
+        no_limits=no_limits,
+    )
     project = projector(bank_weights(meta.bin_deg, bk.phi_deg, mics, interp=interp))
 
     hp = _highpass_hz(bk, quasi_static, bank)
@@ -142,6 +154,7 @@ def synth(
         force=force,
         inputs={"sim": sim, "bank": bank},
         attrs=attrs,
+        allow_incomplete=allow_incomplete,
     ) as (_f, ds):
 
         def sink(i0: int, y: np.ndarray) -> None:
@@ -204,6 +217,21 @@ def synth(
         **extra,
         "wall_s": time.perf_counter() - t_start,
     }
+
+
+def _estimate(meta: schema.SimMeta, bk: schema.BankData, n_mics: int, n_fft) -> limits.Estimate:
+    """Peak memory and output size of :func:`synth` (the FFT blocks dominate)."""
+    n_b, n_a = meta.bin_deg.size, bk.phi_deg.size
+    nf = int(n_fft) if n_fft else fft_length(bk.ir.shape[1])
+    n_out = meta.n_samples * max(1.0, bk.sample_rate_hz / meta.sample_rate_hz)
+    memory = nf * (n_b + 3 * n_mics * n_a) * 8 + n_mics * n_b * n_a * 8 + bk.ir.nbytes * 4 + 64e6
+    return limits.Estimate(
+        "synth",
+        memory,
+        0.0,
+        n_mics * n_out * 4,
+        f"{n_mics} microphones x {n_a} bank angles, FFT blocks of {nf}",
+    )
 
 
 def _highpass_hz(bk: schema.BankData, quasi_static: str, bank) -> float | None:

@@ -162,9 +162,9 @@ def test_bad_inputs_name_the_file(tmp_path, rng):
     short = _write(tmp_path / "short.h5", rng.standard_normal(int(3 * FS)))
     with pytest.raises(ParameterError, match=r"short\.h5.*revolutions"):
         compare(short, short, tmp_path / "o")
-    p = rng.standard_normal(int(10 * FS))
-    p[10] = np.nan
-    nan = _write(tmp_path / "nan.h5", p)
+    nan = _write(tmp_path / "nan.h5", rng.standard_normal(int(10 * FS)))
+    with h5py.File(nan, "a") as f:  # the writer refuses NaN (tests/test_safety.py)
+        f["signal/pressure_pa"][0, 10] = np.nan
     with pytest.raises(SchemaError, match=r"nan\.h5.*NaN"):
         compare(nan, nan, tmp_path / "o")
     const = _write(tmp_path / "const.h5", np.full(int(10 * FS), 0.5))

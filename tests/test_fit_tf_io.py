@@ -89,10 +89,10 @@ def test_cli_fits_the_example_and_reports_the_gating(example, tmp_path):
 
 def test_cli_bad_file_is_a_one_line_error(tmp_path, rng):
     d = simulate_hammer_test(MODEL, [0.0, 90.0], 1, rng=rng)
-    p = d.pressure_pa.copy()
-    p[0, 5] = np.nan
     bad = tmp_path / "nan.h5"
-    write_hammer(bad, d.force_n, p, d.phi_deg, FS)
+    write_hammer(bad, d.force_n, d.pressure_pa, d.phi_deg, FS)
+    with h5py.File(bad, "a") as f:  # the writer refuses NaN (tests/test_safety.py)
+        f["hits/pressure_pa"][0, 5] = np.nan
     r = CliRunner().invoke(main, ["fit-tf", str(bad), "-o", str(tmp_path / "b.h5")])
     assert r.exit_code == 2 and "NaN" in r.output and "pressure_pa" in r.output
     with pytest.raises(SchemaError, match="NaN"):

@@ -315,9 +315,13 @@ def test_empty_record_and_incomplete_file(tmp_path, rng, caplog):
     with h5py.File(sim, "a") as f:
         f.attrs["complete"] = False
     bank, _, _ = make_bank(tmp_path / "bank.h5", rng)
+    with pytest.raises(SchemaError, match="allow-incomplete"):
+        synth(sim, bank, tmp_path / "s.h5")
     with caplog.at_level("WARNING", logger="millac"):
-        s = synth(sim, bank, tmp_path / "s.h5", wav=tmp_path / "s.wav")
+        s = synth(sim, bank, tmp_path / "s.h5", wav=tmp_path / "s.wav", allow_incomplete=True)
     assert "incomplete" in caplog.text
+    with h5py.File(tmp_path / "s.h5") as f:
+        assert json.loads(f.attrs["incomplete_inputs"]) == ["sim.h5"]
     sig = schema.read_signal(tmp_path / "s.h5")
     assert sig.pressure_pa.shape == (2, 0) and s["samples"] == 0 and s["rms_pa_mic0"] == 0.0
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from . import CONTEXT, _echo_summary, force_opt, log, main
+from . import CONTEXT, _echo_summary, allow_incomplete_opt, force_opt, log, main
 
 
 @main.command(context_settings=CONTEXT)
@@ -62,6 +62,7 @@ from . import CONTEXT, _echo_summary, force_opt, log, main
 @click.option(
     "--figures/--no-figures", default=True, show_default=True, help="Write the PNG figures."
 )
+@allow_incomplete_opt
 @force_opt
 @click.pass_context
 def compare(
@@ -76,6 +77,7 @@ def compare(
     n_orders: int | None,
     search_window: float,
     figures: bool,
+    allow_incomplete: bool,
     force: bool,
 ) -> None:
     """Periodicity, order spectra and figures of two signals (simulated, measured).
@@ -104,6 +106,7 @@ def compare(
         n_orders=n_orders,
         search_window=search_window,
         figures=figures,
+        allow_incomplete=allow_incomplete,
     )
     log.info("wrote %s", output)
     _echo_summary(summary, ctx)

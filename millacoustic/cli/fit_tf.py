@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from . import CONTEXT, _echo_summary, force_opt, log, main, output_opt
+from . import CONTEXT, _echo_summary, allow_incomplete_opt, force_opt, log, main, output_opt
 
 
 @main.command("fit-tf", context_settings=CONTEXT)
@@ -26,8 +26,12 @@ from . import CONTEXT, _echo_summary, force_opt, log, main, output_opt
     help="Deconvolution regularisation.",
 )
 @click.option(
-    "--plot", type=click.Path(path_type=Path), default=None, help="Also write a quality plot (PNG)."
+    "--plot",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Also write a quality plot (PNG); an existing one is replaced only with --force.",
 )
+@allow_incomplete_opt
 @force_opt
 @click.pass_context
 def fit_tf(
@@ -37,6 +41,7 @@ def fit_tf(
     ir_length_s: float | None,
     regularisation: str,
     plot: Path | None,
+    allow_incomplete: bool,
     force: bool,
 ) -> None:
     """Impact-hammer tests -> angular impulse-response bank (bank.h5).
@@ -57,6 +62,7 @@ def fit_tf(
         ir_length_s=ir_length_s,
         regularisation=regularisation,
         plot=plot,
+        allow_incomplete=allow_incomplete,
     )
     log.info("wrote %s", output)
     _echo_summary(summary, ctx)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from . import CONTEXT, force_opt, main
+from . import CONTEXT, allow_incomplete_opt, force_opt, main
 
 
 @main.command(context_settings=CONTEXT)
@@ -33,6 +33,7 @@ from . import CONTEXT, force_opt, main
     default=None,
     help="JSON-lines file of stage wall times (millac --timings).",
 )
+@allow_incomplete_opt
 @force_opt
 @click.pass_context
 def report(
@@ -44,6 +45,7 @@ def report(
     measured: Path,
     compare_dir: Path,
     timings_file: Path | None,
+    allow_incomplete: bool,
     force: bool,
 ) -> None:
     """Write OUTDIR/report.md: the demo's results with figures.
@@ -64,6 +66,7 @@ def report(
         compare_dir=compare_dir,
         timings=timings_file,
         force=force,
+        allow_incomplete=allow_incomplete,
     )
     if not ctx.obj.get("quiet"):
         click.echo(f"  report: {path}")

@@ -6,7 +6,17 @@ from pathlib import Path
 
 import click
 
-from . import CONTEXT, _echo_summary, force_opt, log, main, output_opt
+from . import (
+    CONTEXT,
+    _echo_summary,
+    allow_incomplete_opt,
+    force_opt,
+    log,
+    main,
+    max_memory_opt,
+    no_limits_opt,
+    output_opt,
+)
 
 
 @main.command(context_settings=CONTEXT)
@@ -58,6 +68,9 @@ from . import CONTEXT, _echo_summary, force_opt, log, main, output_opt
     help="Pulse models: longer contacts are the charge riding the shell and are "
     "left out [default: 4 x the median event duration].",
 )
+@allow_incomplete_opt
+@max_memory_opt
+@no_limits_opt
 @force_opt
 @click.pass_context
 def synth(
@@ -71,6 +84,9 @@ def synth(
     quasi_static: str,
     interp: str,
     max_contact_s: float | None,
+    allow_incomplete: bool,
+    max_memory_gb: float | None,
+    no_limits: bool,
     force: bool,
 ) -> None:
     """Shell forces x impulse-response bank -> on-shell pressure (signal.h5).
@@ -95,6 +111,9 @@ def synth(
         quasi_static=quasi_static,
         max_contact_s=max_contact_s,
         interp=interp,
+        allow_incomplete=allow_incomplete,
+        max_memory_gb=max_memory_gb,
+        no_limits=no_limits,
     )
     log.info("wrote %s", output)
     _echo_summary(summary, ctx)

@@ -316,8 +316,8 @@ def write_array(group: h5py.Group, path: str, data, *, unit: str | None = None, 
         shape = tuple(kwargs["shape"])
         itemsize = np.dtype(kwargs.get("dtype", "f4")).itemsize
     kw = storage(shape, itemsize, extendable=kwargs.get("maxshape") is not None)
-    if data is not None and data.dtype.kind == "O":
-        kw.pop("fletcher32", None)
+    if (data is not None and data.dtype.kind == "O") or kwargs.get("scaleoffset") is not None:
+        kw.pop("fletcher32", None)  # HDF5 allows no checksum with these (lossy scale-offset)
     kw.update(kwargs)
     ds = group.create_dataset(path, data=data, **kw)
     set_units(ds, unit)

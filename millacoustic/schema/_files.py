@@ -1,7 +1,7 @@
 """Output files that never replace a good file with a worse one.
 
 Every output is written under a temporary name beside it,
-``.NAME.<pid>-<random>.part``, and renamed onto ``NAME`` only when complete. What this
+``.NAME.<pid>-<random>.part`` (plus the output's suffix, for tools that go by it), and renamed onto ``NAME`` only when complete. What this
 module guarantees (docs/stability.md, "Outputs and faults"):
 
 - the temporary file is removed on every exit Python can catch (an exception, Ctrl-C,
@@ -37,7 +37,7 @@ log = logging.getLogger("millac")
 
 #: temporary files older than this whose writer cannot be identified are stale, s
 STALE_UNKNOWN_S = 3600.0
-_TMP_RE = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)-[0-9a-f]+(?P<suffix>\.[^.]*)?\.part$")
+_TMP_RE = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)-[0-9a-f]+\.part(?P<suffix>\.[^.]*)?$")
 #: errno values that mean "the output cannot be written" (disk, quota, size limit, ...)
 WRITE_ERRNOS = {
     errno.ENOSPC,
@@ -118,7 +118,7 @@ def clean_stale_temporaries(path: str | os.PathLike) -> list[Path]:
     p = Path(path)
     removed = []
     try:
-        candidates = list(p.parent.glob(f".{p.name}.*.part"))
+        candidates = list(p.parent.glob(f".{p.name}.*.part*"))
     except OSError:
         return removed
     for c in candidates:
@@ -148,7 +148,7 @@ def _umask() -> int:
 def make_temp(p: Path, suffix: str) -> Path:
     """A new empty file beside ``p``, named after this process, with normal permissions."""
     for _ in range(100):
-        tmp = p.parent / f".{p.name}.{os.getpid()}-{secrets.token_hex(4)}{suffix}.part"
+        tmp = p.parent / f".{p.name}.{os.getpid()}-{secrets.token_hex(4)}.part{suffix}"
         try:
             fd = os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666 & ~_umask())
         except FileExistsError:

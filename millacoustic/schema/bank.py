@@ -78,8 +78,9 @@ def write_bank(
     inputs: Mapping[str, str | os.PathLike] | None = None,
     attrs: Mapping[str, object] | None = None,
     extra: Mapping[str, np.ndarray] | None = None,
+    allow_incomplete: bool = False,
 ) -> None:
-    """Write ``bank.h5``. ``quality`` must hold at least :data:`QUALITY_FIELDS`;
+    """Write ``bank.h5`` (``allow_incomplete`` as in :func:`stage_writer`). ``quality`` must hold at least :data:`QUALITY_FIELDS`;
     ``extra`` maps further dataset paths (e.g. ``quality/coherence``) to arrays."""
     missing = [q for q in QUALITY_FIELDS if q not in quality]
     if missing:
@@ -89,6 +90,7 @@ def write_bank(
         STAGE_FIT_TF,
         force=force,
         inputs=inputs,
+        allow_incomplete=allow_incomplete,
         attrs={"sample_rate_hz": float(sample_rate_hz), **(attrs or {})},
     ) as f:
         write_dataset(f, BANK_IR, np.asarray(ir, dtype=np.float64))

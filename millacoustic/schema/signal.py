@@ -136,17 +136,19 @@ def signal_writer(
     config_text: str | None = None,
     attrs: Mapping[str, object] | None = None,
     chunk: int = 1 << 16,
+    allow_incomplete: bool = False,
 ) -> Iterator[tuple[h5py.File, h5py.Dataset]]:
     """Write a signal file block by block: yields the file and ``/signal/pressure_pa``.
 
     The dataset is float32 (n_mics, n_samples), chunked along time, filled with zeros
     until written (``ds[:, k0:k1] = block``). Atomic and stamped as :func:`stage_writer`;
-    ``stage="recording"`` for measured data.
+    ``stage="recording"`` for measured data; ``allow_incomplete`` as in :func:`stage_writer`.
     """
     with stage_writer(
         path,
         stage,
         force=force,
+        allow_incomplete=allow_incomplete,
         inputs=inputs,
         config_text=config_text,
         attrs={
