@@ -149,6 +149,7 @@ class H5Recorder:
         self._append(self.torque, torque)
         self._append(self.power, power)
         self._append(self.power_arm, power_arm)
+        S.check_writable(self.f)  # a full disk stops the run here, by name
 
     def append_events(self, ev: dict) -> None:
         for k in EVENT_KEYS:

@@ -204,18 +204,21 @@ def stage_writer(
     p = check_output(path, force)
     bad = incomplete_inputs(inputs or {}, allow_incomplete=allow_incomplete)  # before work
     tmp_p = make_temp(p, "")
-    guard = GuardedFile(tmp_p)
+    guard = GuardedFile(tmp_p, p)
     f = None
     committed = False
     try:
         try:
             f = h5py.File(guard, "w", libver=LIBVER)
+            f._millac_guard = guard  # for check_writable
             _stamp(f, stage, inputs, config_text, attrs, bad)
             yield f
+            guard.check()
             check_written_finite(f, p)
             attach_dimension_scales(f)
             f.attrs["complete"] = True
             f.close()
+            guard.check()
         except BaseException as exc:
             if guard.error is not None or (isinstance(exc, OSError) and is_write_error(exc)):
                 raise write_error(p, guard.error or exc) from None
@@ -236,6 +239,15 @@ def stage_writer(
             guard.close()
         if not committed and tmp_p.exists():
             tmp_p.unlink()
+
+
+def check_writable(f: h5py.File) -> None:
+    """Raise :class:`~millacoustic.errors.OutputWriteError` if a write to ``f`` has failed
+    (a full disk ...); call it after each block a long run writes. Files not opened by
+    :func:`stage_writer` pass."""
+    guard = getattr(f, "_millac_guard", None)
+    if guard is not None:
+        guard.check()
 
 
 def _keep_partial(f: h5py.File, guard, tmp_p: Path, p: Path, exc: BaseException) -> None:

@@ -15,8 +15,9 @@ module guarantees (docs/stability.md, "Outputs and faults"):
   it was; see :func:`partial_path`;
 - a write error (a full disk, a quota, a file-size limit) is an
   :class:`~millacoustic.errors.OutputWriteError` that names the output: HDF5 files are
-  written through :class:`GuardedFile`, which keeps the HDF5 library from seeing a second
-  failed write (HDF5 2.0 crashes when it closes a file after a failed write).
+  written through :class:`GuardedFile`, which keeps the HDF5 library from ever seeing a
+  failed write (HDF5 2.0 crashes when it closes a file after one), and the writers check
+  it after every block (:func:`check_writable`).
 """
 
 from __future__ import annotations
@@ -202,16 +203,18 @@ def replace(tmp: Path, p: Path) -> None:
 
 
 class GuardedFile(io.RawIOBase):
-    """A file for h5py's ``fileobj`` driver that stops writing after the first failure.
+    """A file for h5py's ``fileobj`` driver that stops writing at the first failure.
 
-    The first failed write raises (h5py reports it as an error of the operation that
-    wrote); later writes are dropped and reported as done, so that closing the file does
-    not fail again inside the HDF5 library. :attr:`error` holds the first failure.
+    A failed write is recorded in :attr:`error` and reported to HDF5 as done, as are all
+    later writes (dropped): the HDF5 library never sees a write fail, so closing the file
+    cannot crash it. The writers call :func:`check_writable` after each block and the
+    stage writer before it renames, so the failure still stops the run, by name.
     """
 
-    def __init__(self, path: str | os.PathLike):
+    def __init__(self, path: str | os.PathLike, output: str | os.PathLike | None = None):
         super().__init__()
         self.path = Path(path)
+        self.output = Path(output) if output is not None else self.path
         self._f = open(self.path, "r+b", buffering=0)  # noqa: SIM115 (closed in close())
         self.error: OSError | None = None
 
@@ -241,19 +244,17 @@ class GuardedFile(io.RawIOBase):
             n = 0
             while n < mv.nbytes:
                 n += self._f.write(mv[n:])
-            return n
         except OSError as exc:
             self.error = exc
-            raise
+        return mv.nbytes
 
     def truncate(self, size: int | None = None) -> int:
-        if self.error is not None:
-            return self._f.tell() if size is None else size
-        try:
-            return self._f.truncate(size)
-        except OSError as exc:
-            self.error = exc
-            raise
+        if self.error is None:
+            try:
+                return self._f.truncate(size)
+            except OSError as exc:
+                self.error = exc
+        return self._f.tell() if size is None else size
 
     def flush(self) -> None:
         if self.error is None and not self._f.closed:
@@ -261,7 +262,11 @@ class GuardedFile(io.RawIOBase):
                 self._f.flush()
             except OSError as exc:
                 self.error = exc
-                raise
+
+    def check(self) -> None:
+        """Raise :class:`OutputWriteError` naming the output if a write has failed."""
+        if self.error is not None:
+            raise write_error(self.output, self.error)
 
     def close(self) -> None:
         try:

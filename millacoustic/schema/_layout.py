@@ -53,8 +53,8 @@ DIMENSIONS: dict[str, tuple[str, ...]] = {
     "signal/pressure_pa": ("mic_theta_deg", "time"),
     "signal/mic_theta_deg": ("mic_theta_deg",),
 }
-#: the axis name of every 1-D dataset of a group whose path starts with the key
-GROUP_AXIS = {"events/": "event"}
+#: the axis name of every 1-D dataset whose path starts with the key (first match)
+GROUP_AXIS = {"events/": "event", "quality/hit_": "hit", "quality/": "angle"}
 
 
 def storage(data_shape: tuple, itemsize: int, *, extendable: bool = False) -> dict:

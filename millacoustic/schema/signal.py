@@ -18,6 +18,7 @@ from ._core import (
     _finite,
     _specs,
     attr_float,
+    check_writable,
     open_stage_file,
     read_array,
     stage_writer,
@@ -173,7 +174,24 @@ def signal_writer(
         )
         write_dataset(f, SIGNAL_MIC, np.atleast_1d(np.asarray(mic_theta_deg, dtype=np.float64)))
         f["signal"].attrs["t0_s"] = float(t0_s)
-        yield f, ds
+        yield f, _CheckedDataset(ds, f)
+
+
+class _CheckedDataset:
+    """``/signal/pressure_pa`` whose writes are followed by :func:`check_writable`."""
+
+    def __init__(self, ds: h5py.Dataset, f: h5py.File):
+        self._ds, self._f = ds, f
+
+    def __setitem__(self, key, value) -> None:
+        self._ds[key] = value
+        check_writable(self._f)
+
+    def __getitem__(self, key):
+        return self._ds[key]
+
+    def __getattr__(self, name):
+        return getattr(self._ds, name)
 
 
 # ============================================================================ compare

@@ -1,0 +1,88 @@
+"""Tiny stage files for the safety, fuzz and interoperability tests (fast to make and read)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from millacoustic import schema
+
+FS_LOAD = 2560.0
+FS_BANK = 2560.0
+N_BINS = 12
+
+
+def tiny_sim(path: Path, *, n: int = 512, scale: float = 1.0, seed: int = 0) -> Path:
+    """A sim.h5 as another DEM code would write it (h5py, only what synth needs)."""
+    rng = np.random.default_rng(seed)
+    with h5py.File(path, "w") as f:
+        f.attrs.update(stage="simulate", schema=1, mill_speed_rpm=24.0, lifter_count=12)
+        f.attrs["complete"] = True
+        d = f.create_dataset("shell/load", data=scale * rng.standard_normal((n, N_BINS)))
+        d.attrs.update(sample_rate_hz=FS_LOAD, t0_s=5.0)
+        f["shell/bin_deg"] = np.arange(N_BINS) * 30.0 + 15.0
+        f["microphones/theta_deg"] = np.array([7.5])
+    return Path(path)
+
+
+def tiny_bank(path: Path, *, n_angles: int = 4, n_taps: int = 32, force: bool = False) -> Path:
+    rng = np.random.default_rng(1)
+    schema.write_bank(
+        path,
+        rng.standard_normal((n_angles, n_taps)) * np.exp(-np.arange(n_taps) / 8.0),
+        np.arange(n_angles) * 360.0 / n_angles,
+        [10.0, 1000.0],
+        FS_BANK,
+        quality={k: np.ones(n_angles) for k in schema.QUALITY_FIELDS},
+        force=force,
+    )
+    return Path(path)
+
+
+def tiny_hammer(path: Path, *, force: bool = False) -> Path:
+    """Two angles, three hits each, of a decaying response to a short pulse."""
+    rng = np.random.default_rng(2)
+    n, fs = 512, 2560.0
+    t = np.arange(n) / fs
+    f = np.zeros((6, n))
+    f[:, 20:27] = np.sin(np.pi * np.arange(1, 8) / 8.0) * (80.0 + 10.0 * np.arange(6))[:, None]
+    h = np.exp(-t / 0.01) * np.sin(2 * np.pi * 300 * t)
+    p = np.array([np.convolve(fi, h)[:n] / fs for fi in f]) + 1e-4 * rng.standard_normal((6, n))
+    schema.write_hammer(path, f, p, [0.0, 0.0, 0.0, 90.0, 90.0, 90.0], fs, force=force)
+    return Path(path)
+
+
+def tiny_signal(path: Path, *, seconds: float = 8.0, fs: float = 1000.0, force=False) -> Path:
+    """A recording with a clear 24 rpm, 12-lifter periodicity (compare accepts it)."""
+    rng = np.random.default_rng(3)
+    t = np.arange(int(seconds * fs)) / fs
+    f_mill = 24.0 / 60.0
+    env = 1.0 + 0.8 * np.cos(2 * np.pi * f_mill * t) + 0.5 * np.cos(2 * np.pi * 12 * f_mill * t)
+    p = np.sqrt(env.clip(0.05)) * rng.standard_normal(t.size)
+    schema.write_signal(
+        path,
+        p,
+        [7.5],
+        fs,
+        t0_s=0.0,
+        mill_speed_rpm=24.0,
+        lifter_count=12,
+        stage="recording",
+        force=force,
+    )
+    return Path(path)
+
+
+def mark_incomplete(path: Path) -> Path:
+    with h5py.File(path, "a") as f:
+        f.attrs["complete"] = False
+    return Path(path)
+
+
+def chunk_offset(path: Path, name: str) -> tuple[int, int]:
+    """File offset and size of the first stored chunk of dataset ``name``."""
+    with h5py.File(path, "r") as f:
+        info = f[name].id.get_chunk_info(0)
+        return int(info.byte_offset), int(info.size)
