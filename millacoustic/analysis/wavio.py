@@ -8,6 +8,7 @@ them as options) nor a calibration: integer samples are scaled to full scale = 1
 from __future__ import annotations
 
 import os
+import struct
 import warnings
 from pathlib import Path
 
@@ -45,8 +46,8 @@ def read_wav(path: str | os.PathLike, *, channel: int = 0) -> tuple[np.ndarray, 
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", wavfile.WavFileWarning)  # unknown chunks
             fs, data = wavfile.read(p)
-    except (ValueError, OSError) as exc:
-        raise SchemaError(f"{p}: cannot be read as a WAV file ({exc})") from None
+    except (ValueError, OSError, EOFError, struct.error) as exc:  # struct: a truncated header
+        raise SchemaError(f"{p}: cannot be read as a WAV file ({exc or 'truncated'})") from None
     data = np.asarray(data)
     if data.ndim == 1:
         data = data[:, None]
