@@ -81,8 +81,6 @@ def _simulate_check(cfg_text: bytes | str, overrides=()) -> None:
         _check(CliRunner().invoke(main, args), out)
 
 
-@FUZZ
-@given(st.lists(st.tuples(keys, values), min_size=1, max_size=3))
 def test_base_files_are_valid(base_files, tmp_path):
     """The fuzz starts from files every stage accepts (else it tests nothing)."""
     f = base_files
@@ -95,6 +93,8 @@ def test_base_files_are_valid(base_files, tmp_path):
         assert r.exit_code == 0, r.output
 
 
+@FUZZ
+@given(st.lists(st.tuples(keys, values), min_size=1, max_size=3))
 def test_config_with_random_values(changes):
     data = copy.deepcopy(BASE)
     for (sec, key), v in changes:
