@@ -6,6 +6,7 @@ from __future__ import annotations
 import errno
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -353,3 +354,92 @@ def test_write_errors_are_recognised():
     assert not schema.is_write_error(OSError(errno.ENOENT, "No such file"))
     e = schema.write_error(Path("/x/out.h5"), OSError(errno.EFBIG, "File too large"))
     assert isinstance(e, OutputWriteError) and "/x/out.h5" in str(e)
+
+
+# --------------------------------------------------------------------- configuration
+def _cfg(tmp_path, text: str) -> Path:
+    p = tmp_path / "c.yaml"
+    p.write_text(text)
+    return p
+
+
+PAPER = CONFIG.read_text()
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        (PAPER.replace("  length_m: 0.3048", "  length_m: 0.3048\n  length_m: 0.5"), "'length_m' is given twice"),
+        (PAPER + "\nmill:\n  diameter_m: 2.0\n", "key 'mill' is given twice"),
+    ],
+)  # fmt: skip
+def test_duplicate_keys_and_sections_name_the_key_and_the_lines(tmp_path, text, match):
+    r = _run("simulate", _cfg(tmp_path, text), "-o", tmp_path / "s.h5")
+    assert r.exit_code == 2 and re.search(match, r.output) and "line" in r.output, r.output
+
+
+def test_conflicting_set_items_are_errors(tmp_path):
+    out = tmp_path / "s.h5"
+    r = _run(
+        "simulate", CONFIG, "-o", out, "--set", "mill.speed_rpm=20",
+        "--set", "mill.speed_fraction_critical=0.8",
+    )  # fmt: skip
+    assert r.exit_code == 2 and "conflicts with" in r.output
+    r = _run(
+        "simulate", CONFIG, "-o", out, "--set", "mill.speed_rpm=20", "--set", "mill.speed_rpm=30"
+    )
+    assert r.exit_code == 2 and "already set" in r.output
+    both = PAPER.replace("  speed_rpm: 24", "  speed_rpm: 24\n  speed_fraction_critical: 0.7")
+    r = _run("simulate", _cfg(tmp_path, both), "-o", out)
+    assert r.exit_code == 2 and "exactly one of 'mill.speed_rpm'" in r.output
+
+
+def test_unusual_configs_are_warned_about(caplog):
+    from millacoustic.config import load_config
+
+    with caplog.at_level("WARNING", logger="millac"):
+        load_config(CONFIG, ["mill.speed_fraction_critical=2.3"])
+    assert "230 % of its critical speed" in caplog.text
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="millac"):
+        cfg = load_config(CONFIG, ["charge.filling=1e-9"])
+    assert cfg.ball_count == 1 and "gives 1 ball" in caplog.text
+
+
+@pytest.mark.parametrize(
+    "sets, match",
+    [
+        (["output.shell_bins=.nan"], "shell_bins = nan; expected an integer"),
+        (["simulation.seed=.inf"], "seed = inf; expected an integer"),
+        (["mill.gravity_m_s2=0"], r"gravity_m_s2 = 0.0 is out of range; allowed \(0"),
+        (["simulation.seed=1000000000000000000000000000000"], "seed = 1000000000000000000000000000000 is out of range"),
+        (["microphones.theta_deg=[1e400]"], "need finite angles"),
+    ],
+)  # fmt: skip
+def test_former_internal_errors_are_messages(tmp_path, sets, match):
+    args = [x for s in sets for x in ("--set", s)]
+    r = _run("simulate", CONFIG, "-o", tmp_path / "s.h5", *args)
+    assert r.exit_code == 2 and re.search(match, r.output), r.output
+
+
+def test_a_binary_file_as_config_is_a_message(tmp_path):
+    p = tmp_path / "c.yaml"
+    p.write_bytes(b"\x7fELF\x02\x01\x01\x00" + bytes(range(256)))
+    r = _run("simulate", p, "-o", tmp_path / "s.h5")
+    assert r.exit_code == 2 and "binary file" in r.output
+    p.write_bytes(b"mill: \xff\xfe")
+    r = _run("simulate", p, "-o", tmp_path / "s.h5")
+    assert r.exit_code == 2 and "not UTF-8" in r.output
+
+
+def test_a_truncated_wav_and_text_angles_are_messages(tmp_path):
+    w = tmp_path / "short.wav"
+    w.write_bytes(b"RIFF\x16\x00\x00\x00WAVEfmt \x10\x00\x00\x00\x01\x00")  # 26 bytes
+    r = _run("compare", w, w, "-o", tmp_path / "o", "--mill-speed-rpm", "24", "--lifters", "12")
+    assert r.exit_code == 2 and "short.wav: cannot be read as a WAV file" in r.output
+    h = tiny_hammer(tmp_path / "h.h5")
+    with h5py.File(h, "a") as f:
+        del f["hits/phi_deg"]
+        f["hits/phi_deg"] = np.array([b"north"] * 6)
+    r = _run("fit-tf", h, "-o", tmp_path / "b.h5")
+    assert r.exit_code == 2 and "/hits/phi_deg has dtype" in r.output
