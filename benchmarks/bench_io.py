@@ -61,6 +61,10 @@ def demo_arrays(quick: bool) -> dict:
     }
     for k, v in a["events"].items():
         out[f"events/{k}"] = np.tile(v, reps)
+    n_balls = a["snap_pos"].shape[1]
+    r = 0.5 * cfg.charge.ball_diameter_m
+    out["balls/radius_m"] = np.full(n_balls, r)
+    out["balls/mass_kg"] = np.full(n_balls, cfg.charge.ball_density_kg_m3 * 4 / 3 * np.pi * r**3)
     return out, summary
 
 
