@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 from io_helpers import chunk_offset, mark_incomplete, tiny_bank, tiny_hammer, tiny_signal, tiny_sim
+from numpy.testing import assert_array_equal
 
 from millacoustic import schema
 from millacoustic.cli import main
@@ -443,3 +444,29 @@ def test_a_truncated_wav_and_text_angles_are_messages(tmp_path):
         f["hits/phi_deg"] = np.array([b"north"] * 6)
     r = _run("fit-tf", h, "-o", tmp_path / "b.h5")
     assert r.exit_code == 2 and "/hits/phi_deg has dtype" in r.output
+
+
+def test_ctrl_c_inside_an_hdf5_write_is_held_back_until_the_write_is_done(tmp_path, monkeypatch):
+    """An interrupt raised inside HDF5's file callbacks would reach HDF5 as a failed write."""
+    from millacoustic.schema import _files
+
+    real = os.pwrite
+    hits = {"n": 0}
+
+    def pwrite(fd, data, offset):
+        hits["n"] += 1
+        if hits["n"] == 3:
+            raise KeyboardInterrupt
+        return real(fd, data, offset)
+
+    monkeypatch.setattr(_files.os, "pwrite", pwrite)
+    out = tmp_path / "x.h5"
+    with pytest.raises(KeyboardInterrupt):
+        with schema.stage_writer(out, "simulate", keep_partial=True) as f:
+            schema.write_array(f, "d", np.arange(100_000.0))
+            f.flush()
+            schema.check_writable(f)
+    monkeypatch.undo()
+    with h5py.File(tmp_path / "x.partial.h5") as f:  # intact: the interrupted write was redone
+        assert_array_equal(f["d"][()], np.arange(100_000.0))
+    assert _no_temporaries(tmp_path)

@@ -222,11 +222,14 @@ def stage_writer(
         except BaseException as exc:
             if guard.error is not None or (isinstance(exc, OSError) and is_write_error(exc)):
                 raise write_error(p, guard.error or exc) from None
+            if guard.pending is not None and not isinstance(exc, KeyboardInterrupt):
+                raise guard.pending from None  # Ctrl-C held back during a write
             raise
         guard.close()
         replace(tmp_p, p)
         committed = True
     except BaseException as exc:
+        guard.pending = None
         if keep_partial and f is not None and f.id.valid and guard.error is None:
             _keep_partial(f, guard, tmp_p, p, exc)
             committed = True

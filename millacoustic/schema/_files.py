@@ -209,14 +209,29 @@ class GuardedFile(io.RawIOBase):
     later writes (dropped): the HDF5 library never sees a write fail, so closing the file
     cannot crash it. The writers call :func:`check_writable` after each block and the
     stage writer before it renames, so the failure still stops the run, by name.
+
+    Ctrl-C (or SIGTERM) arriving while HDF5 is inside one of these callbacks is held
+    back until the operation is done and raised by :meth:`check`, for the same reason:
+    reads and writes go through ``os.pread``/``os.pwrite`` at explicit offsets, so an
+    operation can be repeated after an interruption without harm.
     """
 
     def __init__(self, path: str | os.PathLike, output: str | os.PathLike | None = None):
         super().__init__()
         self.path = Path(path)
         self.output = Path(output) if output is not None else self.path
-        self._f = open(self.path, "r+b", buffering=0)  # noqa: SIM115 (closed in close())
+        self._fd = os.open(self.path, os.O_RDWR)
+        self._pos = 0
         self.error: OSError | None = None
+        self.pending: BaseException | None = None
+
+    def _hold(self, fn, *args):
+        """Run ``fn(*args)`` to completion; an interrupt meanwhile is kept in ``pending``."""
+        while True:
+            try:
+                return fn(*args)
+            except KeyboardInterrupt as exc:
+                self.pending = self.pending or exc
 
     def readable(self) -> bool:
         return True
@@ -228,48 +243,74 @@ class GuardedFile(io.RawIOBase):
         return True
 
     def seek(self, offset: int, whence: int = 0) -> int:
-        return self._f.seek(offset, whence)
+        return self._hold(self._seek, offset, whence)
+
+    def _seek(self, offset: int, whence: int) -> int:
+        if whence == 0:
+            pos = offset
+        elif whence == 1:
+            pos = self._pos + offset
+        else:
+            pos = os.fstat(self._fd).st_size + offset
+        self._pos = pos
+        return pos
 
     def tell(self) -> int:
-        return self._f.tell()
+        return self._pos
 
     def readinto(self, b) -> int:
-        return self._f.readinto(b)
+        return self._hold(self._readinto, b)
+
+    def _readinto(self, b) -> int:
+        mv = memoryview(b).cast("B")
+        data = os.pread(self._fd, mv.nbytes, self._pos)
+        mv[: len(data)] = data
+        self._pos += len(data)
+        return len(data)
 
     def write(self, b) -> int:
+        return self._hold(self._write, b)
+
+    def _write(self, b) -> int:
         mv = memoryview(b).cast("B")
-        if self.error is not None:
-            return mv.nbytes
-        try:
-            n = 0
-            while n < mv.nbytes:
-                n += self._f.write(mv[n:])
-        except OSError as exc:
-            self.error = exc
+        if self.error is None:
+            try:
+                n = 0
+                while n < mv.nbytes:
+                    n += os.pwrite(self._fd, mv[n:], self._pos + n)
+            except OSError as exc:
+                self.error = exc
+        self._pos += mv.nbytes
         return mv.nbytes
 
     def truncate(self, size: int | None = None) -> int:
+        return self._hold(self._truncate, size)
+
+    def _truncate(self, size: int | None) -> int:
+        size = self._pos if size is None else size
         if self.error is None:
             try:
-                return self._f.truncate(size)
+                os.ftruncate(self._fd, size)
             except OSError as exc:
                 self.error = exc
-        return self._f.tell() if size is None else size
+        return size
 
     def flush(self) -> None:
-        if self.error is None and not self._f.closed:
-            try:
-                self._f.flush()
-            except OSError as exc:
-                self.error = exc
+        pass  # os.pwrite does not buffer
 
     def check(self) -> None:
-        """Raise :class:`OutputWriteError` naming the output if a write has failed."""
+        """Raise a held-back interrupt, or :class:`OutputWriteError` naming the output if a
+        write has failed."""
+        if self.pending is not None:
+            exc, self.pending = self.pending, None
+            raise exc
         if self.error is not None:
             raise write_error(self.output, self.error)
 
     def close(self) -> None:
+        if self.closed:
+            return
         try:
             super().close()
         finally:
-            self._f.close()
+            os.close(self._fd)
