@@ -476,6 +476,8 @@ def open_stage_file(
         try:
             yield f
         except (OSError, RuntimeError) as exc:  # a checksum or a read that HDF5 refused
+            if not _is_h5_read_error(exc):
+                raise
             raise _fail(p, f"cannot be read ({_h5_reason(exc)}); the file is damaged") from None
 
 
@@ -496,6 +498,11 @@ def check_dataset(f: h5py.File, spec: DatasetSpec, path) -> h5py.Dataset:
         if a not in ds.attrs:
             raise _fail(path, f"dataset /{spec.path} lacks attribute {a!r}")
     return ds
+
+
+def _is_h5_read_error(exc: BaseException) -> bool:
+    text = str(exc)
+    return any(k in text for k in ("read failed", "Can't read", "checksum", "filter", "decompress"))
 
 
 def _h5_reason(exc: BaseException) -> str:
