@@ -126,11 +126,11 @@ def main(quick: bool = False) -> str:
             "",
             *rows,
             "",
-            "millac writes gzip level 1 after the shuffle filter: it gives the smallest file "
-            "but one (gzip 4 saves little more and writes slower), reads as fast as no "
-            "compression, and, unlike lzf (an h5py filter), every HDF5 and netCDF tool "
-            "decodes it. The checksums cost a fraction of the write time and nothing "
-            "measurable on read.",
+            "millac writes gzip level 1 after the shuffle filter: the file is 30 % smaller, "
+            "gzip 4 saves almost nothing more, and, unlike lzf (an h5py filter), every HDF5 "
+            "and netCDF tool decodes it. Compression costs write time (seconds for the "
+            "demo's file on this shared machine, against the DEM's minute) and a little "
+            "read time; the checksums cost a fraction of the write time.",
             "",
         ]
     )
