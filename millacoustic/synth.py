@@ -158,7 +158,8 @@ def synth(
     ) as (_f, ds):
 
         def sink(i0: int, y: np.ndarray) -> None:
-            ds[:, i0 : i0 + y.shape[1]] = y.astype(np.float32)
+            with np.errstate(over="ignore"):  # beyond float32: refused when the file closes
+                ds[:, i0 : i0 + y.shape[1]] = y.astype(np.float32)
             stats.add(y)
 
         if pulse == "load":

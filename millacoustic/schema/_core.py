@@ -17,7 +17,7 @@ import h5py
 import numpy as np
 
 from .._version import __version__
-from ..errors import InvalidOutputError, SchemaError
+from ..errors import InvalidOutputError, MillacError, SchemaError
 from ._files import (
     GuardedFile,
     check_output,
@@ -298,8 +298,8 @@ def incomplete_inputs(
             with h5py.File(pv, "r") as f:
                 c = np.asarray(f.attrs.get("complete", True))
                 complete = bool(c.item()) if c.size == 1 else True
-        except (OSError, TypeError, ValueError):
-            continue
+        except (OSError, TypeError, ValueError, KeyError, RuntimeError):
+            continue  # a damaged file: its reader says so
         if not complete:
             if not allow_incomplete:
                 raise _fail(
@@ -446,37 +446,37 @@ def open_stage_file(
         raise _fail(p, f"is not an HDF5 file (expected a {what} as in docs/schema.md)")
     try:
         f = h5py.File(p, "r")
-    except OSError as exc:
+    except (OSError, RuntimeError, KeyError, ValueError) as exc:
         raise _fail(p, f"cannot be opened as HDF5 ({exc})") from None
     with f:
-        schema = f.attrs.get("schema")
-        if schema is None:
-            raise _fail(
-                p, f"root attribute 'schema' is missing; expected schema = {SCHEMA_VERSION}"
-            )
         try:
-            schema_i = int(np.asarray(schema).item())
-        except (TypeError, ValueError):
-            raise _fail(p, f"root attribute schema={schema!r} is not an integer") from None
-        if schema_i not in KNOWN_SCHEMAS:
-            raise _fail(
-                p,
-                f"schema={schema_i} is not known to millac {__version__}; "
-                f"expected one of {list(KNOWN_SCHEMAS)}",
-            )
-        stage = _attr_str(f.attrs.get("stage"))
-        if stages is not None and stage not in stages:
-            raise _fail(p, f"root attribute stage={stage!r}; expected one of {list(stages)}")
-        for name in root_attrs:
-            if name not in f.attrs:
-                raise _fail(p, f"root attribute {name!r} is missing")
-        specs = required.values() if isinstance(required, Mapping) else required
-        for spec in specs:
-            check_dataset(f, spec, p)
-        try:
+            schema = f.attrs.get("schema")
+            if schema is None:
+                raise _fail(
+                    p, f"root attribute 'schema' is missing; expected schema = {SCHEMA_VERSION}"
+                )
+            try:
+                schema_i = int(np.asarray(schema).item())
+            except (TypeError, ValueError):
+                raise _fail(p, f"root attribute schema={schema!r} is not an integer") from None
+            if schema_i not in KNOWN_SCHEMAS:
+                raise _fail(
+                    p,
+                    f"schema={schema_i} is not known to millac {__version__}; "
+                    f"expected one of {list(KNOWN_SCHEMAS)}",
+                )
+            stage = _attr_str(f.attrs.get("stage"))
+            if stages is not None and stage not in stages:
+                raise _fail(p, f"root attribute stage={stage!r}; expected one of {list(stages)}")
+            for name in root_attrs:
+                if name not in f.attrs:
+                    raise _fail(p, f"root attribute {name!r} is missing")
+            specs = required.values() if isinstance(required, Mapping) else required
+            for spec in specs:
+                check_dataset(f, spec, p)
             yield f
-        except (OSError, RuntimeError) as exc:  # a checksum or a read that HDF5 refused
-            if not _is_h5_read_error(exc):
+        except (OSError, RuntimeError, KeyError, ValueError) as exc:  # HDF5 refused a read
+            if isinstance(exc, MillacError) or not _is_h5_read_error(exc):
                 raise
             raise _fail(p, f"cannot be read ({_h5_reason(exc)}); the file is damaged") from None
 
@@ -502,7 +502,8 @@ def check_dataset(f: h5py.File, spec: DatasetSpec, path) -> h5py.Dataset:
 
 def _is_h5_read_error(exc: BaseException) -> bool:
     text = str(exc)
-    return any(k in text for k in ("read failed", "Can't read", "checksum", "filter", "decompress"))
+    keys = ("Can't", "Unable to", "read failed", "checksum", "filter", "precision")
+    return any(k in text for k in keys)
 
 
 def _h5_reason(exc: BaseException) -> str:
@@ -524,7 +525,9 @@ def read_array(f: h5py.File, name: str, path, dtype=None) -> np.ndarray:
     name = name.lstrip("/")
     try:
         a = f[name][()]
-    except (OSError, RuntimeError) as exc:
+    except (OSError, RuntimeError, KeyError) as exc:
+        if not _is_h5_read_error(exc):
+            raise
         raise _fail(
             path, f"dataset /{name} cannot be read ({_h5_reason(exc)}); the file is damaged"
         ) from None
