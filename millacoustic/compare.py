@@ -132,12 +132,15 @@ def _unit_attrs(a: Analysis, key: str) -> dict | None:
     return {"unit": fs_units[key]} if key in fs_units else None
 
 
-def _write_h5(path: Path, recs, res, pair: PairComparison, *, force: bool) -> None:
+def _write_h5(
+    path: Path, recs, res, pair: PairComparison, *, force: bool, allow_incomplete: bool = False
+) -> None:
     spec = schema.COMPARE_SIGNAL
     with schema.stage_writer(
         path,
         schema.STAGE_COMPARE,
         force=force,
+        allow_incomplete=allow_incomplete,
         inputs={k: recs[k].path for k in schema.COMPARE_JSON_NAMES},
         attrs={
             "period_discrepancy": pair.period_discrepancy,
@@ -284,6 +287,7 @@ def compare(
     speed_tolerance: float = 0.05,
     figures: bool = True,
     figure_format: str = "png",
+    allow_incomplete: bool = False,
 ) -> dict:
     """Compare two records: periods, order spectra, acoustics; write OUTDIR.
 
@@ -319,6 +323,9 @@ def compare(
         Write the figures.
     figure_format : {"png", "svg", "pdf"}
         Their file format.
+    allow_incomplete : bool
+        Use inputs marked ``complete = False`` (refused otherwise); compare.h5 and
+        compare.json then name them in ``incomplete_inputs``.
 
     Returns
     -------
@@ -349,6 +356,7 @@ def compare(
         lifter_count=lifter_count,
         buzzer_hz=buzzer_hz,
     )
+    incomplete = schema.incomplete_inputs({"a": a, "b": b}, allow_incomplete=allow_incomplete)
     recs = {k: load_record(paths[k], opts[k], key=k) for k in keys}
     res = {
         k: analyse_record(
@@ -364,11 +372,13 @@ def compare(
         doc["figures"] = {
             k: str(Path(v).with_suffix(f".{figure_format}")) for k, v in FIGURES.items()
         }
+    if incomplete:
+        doc["incomplete_inputs"] = incomplete
     schema.validate_compare_json(doc, json_path)
     from .formats.table import compare_records, write_csv
 
     with staged_folder(outdir, own, marker=JSON_NAME, force=force) as stage:
-        _write_h5(stage / H5_NAME, recs, res, pair, force=True)
+        _write_h5(stage / H5_NAME, recs, res, pair, force=True, allow_incomplete=allow_incomplete)
         if figures:
             _write_figures(stage, recs, res, force=True, fmt=figure_format)
         write_csv(stage / CSV_NAME, compare_records(doc), force=True)

@@ -19,9 +19,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from . import schema
+from . import limits, schema
 from .config import SPEC, _section
 from .errors import ConfigError, ParameterError, SchemaError
+from .synthesis.convolve import fft_length
 from .synthesis.engine import bank_kernels, run_blocks
 from .synthesis.project import bank_weights, projector
 from .synthesis.pulses import (
@@ -56,6 +57,9 @@ def synth(
     n_fft: int | None = None,
     interp: str = "linear",
     wav_format: str = "pcm16",
+    allow_incomplete: bool = False,
+    max_memory_gb: float | None = None,
+    no_limits: bool = False,
 ) -> dict:
     """Synthesise the on-shell pressure of ``sim`` through ``bank`` and write ``output``.
 
@@ -93,6 +97,11 @@ def synth(
         FFT block length (memory ~ ``n_fft (n_bins + 3 n_mics n_angles)`` float64).
     wav_format : {"pcm16", "float32"}
         ``pcm16``: 16-bit, normalised to its peak (to listen to); ``float32``: pascals.
+    allow_incomplete : bool
+        Use a ``sim`` marked ``complete = False`` (refused otherwise); the output records
+        it in ``incomplete_inputs``.
+    max_memory_gb, no_limits
+        Limits of the up-front memory and disk estimate (:func:`millacoustic.limits.check`).
 
     Returns
     -------
@@ -110,15 +119,18 @@ def synth(
         schema.check_output(wav, force)
     if wav_format not in ("pcm16", "float32"):
         raise ParameterError(f"wav_format={wav_format!r} must be 'pcm16' or 'float32'")
+    schema.incomplete_inputs({"sim": sim, "bank": bank}, allow_incomplete=allow_incomplete)
     meta = schema.read_sim_meta(sim)
     bk = schema.read_bank(bank)
-    if not meta.complete:
-        log.warning(
-            "%s: the simulation is marked incomplete (interrupted); using what it holds", sim
-        )
     config_text = schema.read_sim_config_text(sim)
     mics = _microphones(mic_theta_deg, meta, config_text, sim)
     fs = bk.sample_rate_hz
+    limits.check(
+        _estimate(meta, bk, len(mics), n_fft),
+        output=output,
+        max_memory_gb=max_memory_gb,
+        no_limits=no_limits,
+    )
     project = projector(bank_weights(meta.bin_deg, bk.phi_deg, mics, interp=interp))
 
     hp = _highpass_hz(bk, quasi_static, bank)
@@ -152,10 +164,12 @@ def synth(
         force=force,
         inputs={"sim": sim, "bank": bank},
         attrs=attrs,
+        allow_incomplete=allow_incomplete,
     ) as (_f, ds):
 
         def sink(i0: int, y: np.ndarray) -> None:
-            ds[:, i0 : i0 + y.shape[1]] = y.astype(np.float32)
+            with np.errstate(over="ignore"):  # beyond float32: refused when the file closes
+                ds[:, i0 : i0 + y.shape[1]] = y.astype(np.float32)
             stats.add(y)
 
         if pulse == "load":
@@ -230,6 +244,21 @@ def synth(
         **extra,
         "wall_s": time.perf_counter() - t_start,
     }
+
+
+def _estimate(meta: schema.SimMeta, bk: schema.BankData, n_mics: int, n_fft) -> limits.Estimate:
+    """Peak memory and output size of :func:`synth` (the FFT blocks dominate)."""
+    n_b, n_a = meta.bin_deg.size, bk.phi_deg.size
+    nf = int(n_fft) if n_fft else fft_length(bk.ir.shape[1])
+    n_out = meta.n_samples * max(1.0, bk.sample_rate_hz / meta.sample_rate_hz)
+    memory = nf * (n_b + 3 * n_mics * n_a) * 8 + n_mics * n_b * n_a * 8 + bk.ir.nbytes * 4 + 64e6
+    return limits.Estimate(
+        "synth",
+        memory,
+        0.0,
+        n_mics * n_out * 4,
+        f"{n_mics} microphones x {n_a} bank angles, FFT blocks of {nf}",
+    )
 
 
 def _highpass_hz(bk: schema.BankData, quasi_static: str, bank) -> float | None:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from . import CONTEXT, _echo_summary, force_opt, log, main
+from . import CONTEXT, _echo_summary, allow_incomplete_opt, force_opt, log, main
 
 #: per-input options: (name, type, help); each becomes --a-NAME and --b-NAME
 PER_INPUT = (
@@ -120,6 +120,7 @@ def _options(side: str, kw: dict):
     help="No period is reported when it differs from the stated speed by more (0.05 = 5 %).",
 )
 @_per_input_options
+@allow_incomplete_opt
 @force_opt
 @click.pass_context
 def compare(
@@ -136,6 +137,7 @@ def compare(
     speed_tolerance: float,
     figures: bool,
     figure_format: str,
+    allow_incomplete: bool,
     force: bool,
     **per_input,
 ) -> None:
@@ -173,6 +175,7 @@ def compare(
         speed_tolerance=speed_tolerance,
         figures=figures,
         figure_format=figure_format,
+        allow_incomplete=allow_incomplete,
     )
     log.info("wrote %s", output)
     _echo_summary(summary, ctx)

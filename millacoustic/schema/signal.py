@@ -18,8 +18,11 @@ from ._core import (
     _finite,
     _specs,
     attr_float,
+    check_writable,
     open_stage_file,
+    read_array,
     stage_writer,
+    write_array,
     write_dataset,
 )
 
@@ -56,9 +59,9 @@ def read_signal(path: str | os.PathLike) -> SignalData:
         fs = attr_float(f, "sample_rate_hz", path, positive=True)
         rpm = attr_float(f, "mill_speed_rpm", path, positive=True)
         lifters = int(attr_float(f, "lifter_count", path))
-        p = np.asarray(f[SIGNAL_PRESSURE.path])
+        p = read_array(f, SIGNAL_PRESSURE.path, path)
         p = _finite(p if p.dtype.kind == "f" else p.astype(np.float64), path, SIGNAL_PRESSURE.path)
-        mic = _finite(np.asarray(f[SIGNAL_MIC.path], dtype=np.float64), path, SIGNAL_MIC.path)
+        mic = _finite(read_array(f, SIGNAL_MIC.path, path, np.float64), path, SIGNAL_MIC.path)
         t0 = float(f["signal"].attrs.get("t0_s", 0.0))
         attrs = {k: f.attrs[k] for k in f.attrs}
     if mic.shape[0] != p.shape[0]:
@@ -114,7 +117,7 @@ def write_signal(
         if p.size:
             ds[...] = p
         for k, v in (extra or {}).items():
-            f.create_dataset(k, data=np.asarray(v))
+            write_array(f, k, np.asarray(v))
 
 
 @contextlib.contextmanager
@@ -134,17 +137,19 @@ def signal_writer(
     config_text: str | None = None,
     attrs: Mapping[str, object] | None = None,
     chunk: int = 1 << 16,
+    allow_incomplete: bool = False,
 ) -> Iterator[tuple[h5py.File, h5py.Dataset]]:
     """Write a signal file block by block: yields the file and ``/signal/pressure_pa``.
 
     The dataset is float32 (n_mics, n_samples), chunked along time, filled with zeros
     until written (``ds[:, k0:k1] = block``). Atomic and stamped as :func:`stage_writer`;
-    ``stage="recording"`` for measured data.
+    ``stage="recording"`` for measured data; ``allow_incomplete`` as in :func:`stage_writer`.
     """
     with stage_writer(
         path,
         stage,
         force=force,
+        allow_incomplete=allow_incomplete,
         inputs=inputs,
         config_text=config_text,
         attrs={
@@ -156,13 +161,37 @@ def signal_writer(
     ) as f:
         shape = (int(n_mics), int(n_samples))
         chunks = (1, max(1, min(int(chunk), shape[1]))) if shape[1] > 0 else None
-        ds = f.create_dataset(
-            SIGNAL_PRESSURE.path, shape=shape, dtype=np.float32, chunks=chunks, fillvalue=0.0
+        ds = write_array(
+            f,
+            SIGNAL_PRESSURE.path,
+            None,
+            unit=SIGNAL_PRESSURE.unit,
+            shape=shape,
+            dtype=np.float32,
+            chunks=chunks,
+            fillvalue=0.0,
+            **({} if chunks else {"fletcher32": False}),
         )
-        ds.attrs["unit"] = SIGNAL_PRESSURE.unit
         write_dataset(f, SIGNAL_MIC, np.atleast_1d(np.asarray(mic_theta_deg, dtype=np.float64)))
         f["signal"].attrs["t0_s"] = float(t0_s)
-        yield f, ds
+        yield f, _CheckedDataset(ds, f)
+
+
+class _CheckedDataset:
+    """``/signal/pressure_pa`` whose writes are followed by :func:`check_writable`."""
+
+    def __init__(self, ds: h5py.Dataset, f: h5py.File):
+        self._ds, self._f = ds, f
+
+    def __setitem__(self, key, value) -> None:
+        self._ds[key] = value
+        check_writable(self._f)
+
+    def __getitem__(self, key):
+        return self._ds[key]
+
+    def __getattr__(self, name):
+        return getattr(self._ds, name)
 
 
 # ============================================================================ compare
