@@ -20,7 +20,9 @@ from .schema import HammerData, read_hammer, write_bank
 from .tf import deconv
 from .tf.bank import bank_angles, choose_length, fade_out, interpolate_bank, unique_angles
 from .tf.gating import GateSettings, gate_hits
+from .tf.modal_fit import ModalFit, fit_modal, loo_angle_errors, overall
 from .tf.quality import band_mask, snr_db, valid_band
+from .tf.symmetry import SymmetryTest, symmetry_test
 
 __all__ = ["BankFit", "fit_bank", "fit_tf", "interpolate_bank"]
 
@@ -37,6 +39,8 @@ COHERENCE_BLOCK = 16
 GAIN_BLOCK = 32
 #: a hit is an outlier when its held-out error exceeds this many times the median
 OUTLIER_RATIO = 3.0
+#: ``--symmetry``: test it, apply it, or fit the full circle
+SYMMETRIES = ("auto", "on", "off")
 
 
 @dataclass(frozen=True)
@@ -70,6 +74,8 @@ class BankFit:
     sample_rate_hz: float
     quality: dict = field(default_factory=dict)
     attrs: dict = field(default_factory=dict)
+    model: ModalFit | None = None
+    symmetry: SymmetryTest | None = None
 
     def summary(self) -> dict:
         """The one-paragraph summary the command line prints."""
@@ -90,6 +96,8 @@ class BankFit:
             "max acausal energy fraction": float(np.max(q["acausal_energy_fraction"])),
             "noise": f"{self.attrs['noise_source']} (scatter across hits / that = "
             f"{self.attrs['noise_scatter_ratio']:.3g})",
+            "symmetry": self.attrs["symmetry_summary"],
+            "between positions": self.attrs["between_summary"],
         }
 
 
@@ -136,8 +144,9 @@ def fit_bank(
     *,
     ir_length_s: float | None = None,
     regularisation: str = "auto",
-    symmetric: bool = True,
+    symmetric: bool | str = True,
     gate: GateSettings | None = None,
+    modal: bool = True,
 ) -> BankFit:
     """Fit an angular impulse-response bank to impact-hammer recordings.
 
@@ -154,9 +163,14 @@ def fit_bank(
         Length of the responses (s); default: where they sink into the noise floor.
     regularisation : {"auto", "fixed", "none"}
         See :mod:`millacoustic.tf.deconv`.
-    symmetric : bool
-        Apply ``G(phi) = G(360 - phi)``.
+    symmetric : bool or {"auto", "on", "off"}
+        Apply ``G(phi) = G(360 - phi)`` (True, "on"), fit the full circle (False, "off"),
+        or test whether the mirrored pairs agree within the hit-to-hit scatter and apply it
+        if they do ("auto", :mod:`millacoustic.tf.symmetry`).
     gate : GateSettings, optional
+    modal : bool
+        Also identify the modal model (:mod:`millacoustic.tf.modal_fit`) when the bank's
+        angles lie on a regular grid, and the leave-one-angle-out errors.
 
     Returns
     -------
@@ -173,6 +187,9 @@ def fit_bank(
             f"regularisation={regularisation!r} must be one of {list(deconv.REGULARISATIONS)}"
         )
     where = data.path or "hammer data"
+    mode = {True: "on", False: "off"}.get(symmetric, symmetric)
+    if mode not in SYMMETRIES:
+        raise ParameterError(f"symmetry={symmetric!r} must be one of {list(SYMMETRIES)}")
     force, pressure, phi, fs = _check(data)
     n_hits, n = force.shape
     g = gate_hits(force, pressure, fs, gate)
@@ -252,6 +269,19 @@ def fit_bank(
         )
     remap = np.flatnonzero(have)
 
+    lam_m = deconv.regularisation(regularisation, S_ff, noise_rec, href2, fs)
+    H_meas = deconv.solve(S_fp, S_ff, lam_m, fs)
+    var_meas = fs**2 * noise_rec[None, :] * S_ff / (S_ff + lam_m) ** 2
+    sym = symmetry_test(measured_ok, H_meas[remap], var_meas[remap], bm)
+    symmetric = mode == "on" or (mode == "auto" and sym.supported)
+    sym_summary = ("on" if symmetric else "off") + (
+        f" (auto: {sym.describe()})" if mode == "auto" else f" (asked; {sym.describe()})"
+    )
+    if mode == "auto" and not symmetric:
+        log.warning("%s: %s; fitting the full circle without the symmetry", where, sym.describe())
+    elif mode == "on" and not sym.supported:
+        log.warning("%s: %s; the symmetry is applied as asked", where, sym.describe())
+
     phi_bank, sources, pairs = bank_angles(measured_ok, symmetric)
     nb = phi_bank.size
     S_fp_b = np.stack([S_fp[remap[src]].sum(0) for src in sources])
@@ -305,9 +335,6 @@ def fit_bank(
     val = np.full(nb, np.nan)
     coh = []
     asym = np.full(nb, np.nan)
-    H_meas = deconv.solve(
-        S_fp, S_ff, deconv.regularisation(regularisation, S_ff, noise_rec, href2, fs), fs
-    )
     for b, src in enumerate(sources):
         hit_mask = np.isin(inv, remap[src])
         idx = np.flatnonzero(hit_mask & used)
@@ -344,6 +371,35 @@ def fit_bank(
     }
     if not np.all(np.isfinite(ir)):  # never write NaN; this is a bug if it happens
         raise ParameterError(f"{where}: the fitted bank is not finite (please report this)")
+
+    # the bank between positions: the modal model and the leave-one-angle-out errors
+    model, why = (
+        (None, "not asked") if not modal else fit_modal(ir, phi_bank, fs, band, symmetric=symmetric)
+    )
+    if model is not None and not np.all(np.isfinite(model.order_ir)):
+        model, why = None, "the modal fit is not finite"
+    if model is None and modal:
+        log.warning("%s: no modal model: %s; synth interpolates linearly", where, why)
+    if model is not None:
+        loo_modal, loo_lin = loo_angle_errors(model, ir, phi_bank, fs, band, symmetric=symmetric)
+        quality["loo_angle_error_modal"] = loo_modal
+    else:
+        from .tf.modal_fit import mirror_fold
+
+        loo_modal = None
+        loo_lin = _loo_linear(
+            ir, phi_bank, fs, band, mirror_fold(phi_bank) if symmetric else phi_bank
+        )
+    quality["loo_angle_error_linear"] = loo_lin
+    quality["loo_angle_error"] = loo_modal if loo_modal is not None else loo_lin
+    between = (
+        f"modal model ({model.order.size} order terms, {360 / model.grid_steps:g} deg grid); "
+        f"leave-one-angle-out error {100 * overall(loo_modal):.3g} % "
+        f"(linear interpolation: {100 * overall(loo_lin):.3g} %)"
+        if model is not None
+        else f"linear interpolation ({why}); leave-one-angle-out error "
+        f"{100 * overall(loo_lin):.3g} %"
+    )
     scatter_ratio = (
         float(np.mean(scatter[bm]) / np.mean(noise_rec[bm]))
         if scatter is not None
@@ -359,8 +415,55 @@ def fit_bank(
         "fade_taps": int(np.sum(fade < 1)),
         "measured_angles": int(measured_ok.size),
         "n_fft": int(n_fft),
+        "symmetry": mode,
+        "symmetry_pairs": int(sym.n_pairs),
+        "symmetry_ratio": float(sym.ratio),
+        "symmetry_relative": float(sym.relative),
+        "symmetry_summary": sym_summary,
+        "between_summary": between,
+        "loo_angle_error": overall(quality["loo_angle_error"]),
+        "loo_angle_error_linear": overall(loo_lin),
+        "interp_default": "modal" if model is not None else "linear",
     }
-    return BankFit(ir, phi_bank, band, fs, quality, attrs)
+    return BankFit(ir, phi_bank, band, fs, quality, attrs, model, sym)
+
+
+def _loo_linear(ir, phi_bank, fs, band, key) -> np.ndarray:
+    """Leave-one-angle-out error of linear interpolation (with the mirror left out too)."""
+    from .tf.quality import band_error
+
+    key = np.round(key, 6)
+    out = np.full(phi_bank.size, np.nan)
+    for k in np.unique(key):
+        o = key == k
+        if np.sum(~o) >= 2:
+            lin = interpolate_bank(ir[~o], phi_bank[~o], phi_bank[o])
+            out[o] = band_error(lin, ir[o], fs, band, 2 * ir.shape[1])
+    return out
+
+
+def modal_data(model: ModalFit | None):
+    """The :class:`~millacoustic.schema.ModalData` written to ``/model`` (None: none)."""
+    from .schema import ModalData
+
+    if model is None:
+        return None
+    return ModalData(
+        model.order,
+        model.kind,
+        model.order_ir,
+        model.pole_hz,
+        model.pole_damping,
+        model.pole_order,
+        attrs={
+            "method": "modal",
+            "grid_steps": int(model.grid_steps),
+            "grid_step_deg": 360.0 / model.grid_steps,
+            "delay_s": float(model.delay_s),
+            "dispersion_alpha": float(model.dispersion[0]),
+            "dispersion_beta": float(model.dispersion[1]),
+        },
+    )
 
 
 def load_hammer(path: str | Path) -> HammerData:
@@ -381,6 +484,7 @@ def fit_tf(
     ir_length_s: float | None = None,
     regularisation: str = "auto",
     plot: Path | None = None,
+    symmetry: str = "auto",
 ) -> dict:
     """The ``fit-tf`` stage: hammer test -> ``bank.h5`` (and a quality plot on request).
 
@@ -392,6 +496,8 @@ def fit_tf(
         ``bank.h5``; refused if it exists, unless ``force``.
     ir_length_s, regularisation
         See :func:`fit_bank`.
+    symmetry : {"auto", "on", "off"}
+        :func:`fit_bank`'s ``symmetric``.
     plot : path, optional
         PNG of the bank and its quality.
 
@@ -406,7 +512,7 @@ def fit_tf(
     if plot is not None:
         check_output(plot, True)
     data = load_hammer(hammer)
-    fit = fit_bank(data, ir_length_s=ir_length_s, regularisation=regularisation)
+    fit = fit_bank(data, ir_length_s=ir_length_s, regularisation=regularisation, symmetric=symmetry)
     q = dict(fit.quality)
     q["hit_reason"] = np.array([r.encode() for r in q["hit_reason"]], dtype="S")
     write_bank(
@@ -419,6 +525,7 @@ def fit_tf(
         force=force,
         inputs={"hammer": hammer},
         attrs={f"fit_{k}": v for k, v in fit.attrs.items()},
+        model=modal_data(fit.model),
     )
     if plot is not None:
         from .plotting import plot_bank
@@ -431,6 +538,8 @@ def fit_tf(
             fit.sample_rate_hz,
             snr_db=fit.quality["snr_db"],
             validation_error=fit.quality["validation_error"],
+            loo_angle_error=fit.quality["loo_angle_error"],
+            loo_label="modal" if fit.model is not None else "linear",
         )
     summary = fit.summary()
     summary["output"] = str(output)

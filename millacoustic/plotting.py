@@ -173,6 +173,8 @@ def plot_bank(
     snr_db,
     validation_error,
     max_time_s: float = 0.05,
+    loo_angle_error=None,
+    loo_label: str = "modal",
 ) -> Path:
     """Quality plot of a bank: h(phi, t), |H(phi, f)| with the valid band, SNR and the
     held-out validation error per angle.
@@ -230,10 +232,18 @@ def plot_bank(
     )
     ax[1, 0].plot(phi, snr_db, "o-")
     ax[1, 0].set(xlabel="phi (deg)", ylabel="SNR (dB)", title="pressure SNR per angle")
-    ax[1, 1].plot(phi, 100 * np.asarray(validation_error, float), "o-")
-    ax[1, 1].set(
-        xlabel="phi (deg)", ylabel="error (%)", title="held-out validation error (in band)"
-    )
+    ax[1, 1].plot(phi, 100 * np.asarray(validation_error, float), "o-", label="held-out hits")
+    title = "held-out validation error (in band)"
+    if loo_angle_error is not None:  # how well the response between positions is known
+        ax[1, 1].plot(
+            phi,
+            100 * np.asarray(loo_angle_error, float),
+            "s-",
+            label=f"held-out angle ({loo_label})",
+        )
+        ax[1, 1].legend()
+        title = "held-out hits and angles: error in band"
+    ax[1, 1].set(xlabel="phi (deg)", ylabel="error (%)", title=title)
     return _save(fig, path)
 
 

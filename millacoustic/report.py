@@ -309,6 +309,14 @@ def write_report(
         f"{b.band_hz[0]:.0f}-{b.band_hz[1]:.0f} Hz.",
         "",
     ]
+    for key, label in (("fit_symmetry_summary", "Symmetry"), ("fit_between_summary", "Between")):
+        if b.attrs and key in b.attrs:  # how well the response between positions is known
+            L += [
+                f"{label} hammer positions: {b.attrs[key]}."
+                if label == "Between"
+                else f"{label}: {b.attrs[key]}.",
+                "",
+            ]
     bank_png = Path(bank).with_suffix(".png")
     if bank_png.exists():
         L += [f"![bank]({rel(bank_png)})", ""]

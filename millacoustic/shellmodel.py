@@ -75,6 +75,15 @@ class ShellModel:
         Pressure per radial shell velocity at the microphone (Pa s/m).
     oversample : int
         Oversampling factor of the band-limiting filter.
+    pair_split : float
+        Relative frequency split of each flexural pair (0: a perfect ring, the response
+        symmetric in phi). A shell with a stiffer or heavier sector has, for each order n,
+        two modes ``cos n(theta - alpha)`` and ``sin n(theta - alpha)`` at
+        ``omega_n (1 -+ pair_split / 2)``; with the microphone off their axis
+        (``split_angle_deg`` not a multiple of 90 / n) the response is no longer symmetric,
+        ``G(phi) != G(360 - phi)``.
+    split_angle_deg : float
+        The axis ``alpha`` of the split pairs, degrees from the microphone.
     """
 
     inner_diameter_m: float = 1.524
@@ -89,6 +98,8 @@ class ShellModel:
     lowpass_order: int = 8
     mic_coupling_pa_s_m: float = 415.0
     oversample: int = 4
+    pair_split: float = 0.0
+    split_angle_deg: float = 0.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -112,6 +123,8 @@ class ShellModel:
             raise ParameterError(
                 f"ShellModel: min_decay_rate_1_s={self.min_decay_rate_1_s} must be >= 0"
             )
+        if not 0 <= self.pair_split < 0.5:
+            raise ParameterError(f"ShellModel: pair_split={self.pair_split} must be in [0, 0.5)")
         if self.oversample < 1 or self.lowpass_order < 0:
             raise ParameterError("ShellModel: oversample must be >= 1 and lowpass_order >= 0")
 
@@ -180,7 +193,8 @@ class ShellModel:
         Returns
         -------
         ndarray, (n_phi, n_taps)
-            Pa per N s, causal, symmetric in phi, band-limited below fs / 2.
+            Pa per N s, causal, band-limited below fs / 2; symmetric in phi unless
+            ``pair_split > 0``.
         """
         phi = np.atleast_1d(np.asarray(phi_deg, dtype=np.float64))
         fs = float(sample_rate_hz)
@@ -190,18 +204,45 @@ class ShellModel:
         if int(n_taps) < 1:
             raise ParameterError(f"n_taps={n_taps} must be a positive integer")
         n, omega, sigma, mass = self.modes()
+        shape = np.cos(np.deg2rad(np.outer(phi, n)))
+        if self.pair_split > 0:  # each flexural order: two modes about the axis alpha
+            flex = n >= 2
+            a = np.deg2rad(self.split_angle_deg) * n[flex]
+            ph = np.deg2rad(phi)[:, None] * n[flex][None, :]
+            shape_b = -np.sin(ph - a) * np.sin(a)
+            shape[:, flex] = np.cos(ph - a) * np.cos(a)
+            eps = 0.5 * self.pair_split
+            omega_b = omega[flex] * (1 + eps)
+            omega = np.concatenate([np.where(flex, omega * (1 - eps), omega), omega_b])
+            sigma = np.concatenate([sigma, sigma[flex]])
+            sigma = np.minimum(sigma, 0.99 * omega)
+            mass = np.concatenate([mass, mass[flex]])
+            shape = np.concatenate([shape, shape_b], axis=1)
         r = int(self.oversample) if self.lowpass_order > 0 else 1
         t = np.arange(int(n_taps) * r) / (fs * r)
         wd = np.sqrt(omega**2 - sigma**2)
         # modal unit-impulse velocity responses, (n_modes, n_t)
         env = np.exp(-np.outer(sigma, t))
         vel = env * (np.cos(np.outer(wd, t)) - (sigma / wd)[:, None] * np.sin(np.outer(wd, t)))
-        coupling = np.cos(np.deg2rad(np.outer(phi, n))) / mass[None, :]
+        coupling = shape / mass[None, :]
         h = self.mic_coupling_pa_s_m * (coupling @ vel)
         if self.lowpass_order > 0:
             sos = scipy.signal.butter(self.lowpass_order, cutoff, fs=fs * r, output="sos")
             h = scipy.signal.sosfilt(sos, h, axis=-1)
         return np.ascontiguousarray(h[:, ::r])
+
+
+#: the example shells. ``damped``: the paper's shell loaded by its charge and liners (10 %
+#: modal damping; the demo's). ``light``: a bare steel shell, lightly damped (2 % above
+#: 160 Hz; the decay-rate floor of 20 1/s puts 2.7 % at 118 Hz and 8 % at 38 Hz), struck
+#: with a harder tip (:data:`EXAMPLE_TIPS`) for a band to about 3 kHz: its responses at
+#: neighbouring angles differ most, the hard case of the bank between hammer positions.
+EXAMPLE_SHELLS = {
+    "damped": ShellModel(),
+    "light": ShellModel(damping_ratio=0.02, min_decay_rate_1_s=20.0),
+}
+#: the hammer tip of each example shell's test
+EXAMPLE_TIPS = {"damped": "soft", "light": "medium"}
 
 
 # ------------------------------------------------------------------------- the hammer

@@ -1,6 +1,7 @@
 """Bank models: the shell's impulse response at any relative angle phi.
 
-One interface, one module per model (``linear``, ``nearest``, and the models fit-tf adds):
+One interface, one module per model (``linear``, ``nearest``, ``modal``: the modal model
+fit-tf stores in ``/model``):
 a model is built from a :class:`~millacoustic.schema.BankData` and answers
 ``model.response(phi_deg) -> ndarray (n_phi, n_taps)`` in Pa per N s at the bank's sample
 rate, tap 0 being the instant of the impulse (docs/schema.md). Synthesis asks a model for
@@ -19,10 +20,15 @@ from __future__ import annotations
 from ..errors import ParameterError
 from .base import BankModel
 from .linear import LinearModel
+from .modal import ModalModel
 from .nearest import NearestModel
 
 #: name -> model class; fit-tf's own models register here too
-MODELS: dict[str, type[BankModel]] = {"linear": LinearModel, "nearest": NearestModel}
+MODELS: dict[str, type[BankModel]] = {
+    "linear": LinearModel,
+    "nearest": NearestModel,
+    "modal": ModalModel,
+}
 
 
 def get(bank, method: str = "linear") -> BankModel:
@@ -42,4 +48,9 @@ def get(bank, method: str = "linear") -> BankModel:
     return cls.from_bank(bank)
 
 
-__all__ = ["BankModel", "LinearModel", "NearestModel", "MODELS", "get"]
+def best(bank) -> str:
+    """The best method a bank offers: ``"modal"`` when it holds a model, else ``"linear"``."""
+    return "modal" if getattr(bank, "model", None) is not None else "linear"
+
+
+__all__ = ["BankModel", "LinearModel", "ModalModel", "NearestModel", "MODELS", "best", "get"]

@@ -1,0 +1,417 @@
+"""A modal model of the shell from the whole hammer test: the response at any angle.
+
+Why
+---
+A shell's response is a sum of modes, each with one frequency and one circumferential
+shape ``cos n phi`` (and ``sin n phi`` where the shell is not symmetric). Flexural waves
+travel round the shell, so the responses at neighbouring hammer positions differ in phase
+and no interpolation in angle alone holds between them (docs/fit_tf.md). Identified from
+all positions together, the modes give the response at any angle.
+
+How
+---
+1. **Circumferential orders.** The bank angles must lie on a grid of ``M`` equal steps
+   round the circle (the measured angles and, with the symmetry, their mirrors; gaps are
+   allowed). The responses are projected (least squares) on the orders the grid resolves,
+   ``c = 0 .. M/2`` (``cos c phi``, and ``sin c phi`` without the symmetry): the *order
+   classes* ``b_c(t)``. On the grid, the orders ``n = kM +- c`` are indistinguishable
+   from ``c`` (aliases): class ``c`` holds the sum of the responses of all of them.
+2. **Poles per class.** Each class's frequency response in the band is fitted by a few
+   damped pole pairs shared by its cos and sin parts (:func:`.vecfit.vector_fit`), after
+   removing a delay common to all angles (the acquisition chain's; found by a scan that
+   minimises the misfit).
+3. **Orders by the dispersion.** Each mode has its own frequency, and the flexural
+   frequencies of a shell rise with the order. The lowest strong mode of each class
+   ``c >= 2`` anchors a dispersion law ``log f = alpha + beta log(n (n^2 - 1) / sqrt(n^2 +
+   1))`` (the thin ring's shape, ``beta = 1`` for a ring, fitted with outliers dropped);
+   every pole is then given the alias of its class whose predicted frequency is nearest;
+   orders 0 and 1 (breathing, rigid body) only when no alias is within a factor 1.3.
+4. **Order responses.** Each order's response is the sum of its poles' terms, plus its
+   share of what the fit leaves over (in proportion to the terms' power at each
+   frequency; the constants go to the class's own order ``c``). The shares add up to the
+   class, so the model returns the bank itself at every bank angle; between them, each
+   order is evaluated at its own ``cos n phi``. Stored as one impulse response per order
+   and kind: ``h(phi, t) = sum_i g_i(t) cos(n_i phi)`` (or ``sin``).
+
+On a regular grid the aliases of an order take the same values at every hammer position,
+so no test at the measured angles (not even the leave-one-angle-out error) can tell which
+was right: the choice rests on the dispersion. It holds for shells whose modes are
+separated in frequency from their aliases (``n`` and ``M - n`` near ``M / 2`` are the
+closest; a finer grid widens the gap).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.fft
+
+from .vecfit import vector_fit
+
+log = logging.getLogger("millac")
+
+#: kinds of circumferential shapes
+COS, SIN = 0, 1
+#: pole pairs per order class
+POLES_PER_CLASS = 6
+#: at most this many band bins per class fit (decimated evenly)
+MAX_FIT_BINS = 250
+#: candidate common delays (s) of the scan
+DELAY_SCAN_S = np.arange(0.0, 0.4001e-3, 0.05e-3)
+#: an order 0 or 1 is chosen when no alias lies within this frequency ratio
+NON_FLEXURAL_RATIO = 1.3
+#: a pole anchors the dispersion when its peak term is at least this fraction of the class
+ANCHOR_LEVEL = 0.1
+#: largest grid (steps per circle) considered regular
+MAX_GRID = 720
+
+
+@dataclass(frozen=True)
+class ModalFit:
+    """The modal model: impulse responses per circumferential order.
+
+    Attributes
+    ----------
+    order : ndarray of int, (n_terms,)
+        Circumferential order ``n`` of each term.
+    kind : ndarray of uint8, (n_terms,)
+        0: ``cos n phi``, 1: ``sin n phi``.
+    order_ir : ndarray, (n_terms, n_taps)
+        Pa per N s: ``h(phi, t) = sum_i order_ir[i, t] shape_i(phi)``.
+    pole_hz, pole_damping : ndarray, (n_poles,)
+        Frequency (Hz) and damping ratio of each identified pole.
+    pole_order, pole_class : ndarray of int, (n_poles,)
+        The order it was given and the class it was found in.
+    grid_steps : int
+        ``M``: steps of the hammer grid round the circle.
+    delay_s : float
+        Common delay removed before the pole fit.
+    dispersion : (float, float)
+        ``alpha, beta`` of the dispersion law.
+    """
+
+    order: np.ndarray
+    kind: np.ndarray
+    order_ir: np.ndarray
+    pole_hz: np.ndarray
+    pole_damping: np.ndarray
+    pole_order: np.ndarray
+    pole_class: np.ndarray
+    grid_steps: int
+    delay_s: float
+    dispersion: tuple
+
+    def response(self, phi_deg) -> np.ndarray:
+        """``h(phi, t)`` at any angles: (n_phi, n_taps), Pa per N s."""
+        return shapes(self.order, self.kind, phi_deg) @ self.order_ir
+
+
+def shapes(order: np.ndarray, kind: np.ndarray, phi_deg) -> np.ndarray:
+    """``cos n phi`` or ``sin n phi`` of each term at each angle: (n_phi, n_terms)."""
+    ph = np.deg2rad(np.mod(np.atleast_1d(np.asarray(phi_deg, np.float64)), 360.0))
+    arg = np.outer(ph, np.asarray(order, np.float64))
+    return np.where(np.asarray(kind)[None, :] == SIN, np.sin(arg), np.cos(arg))
+
+
+def grid_steps(phi_deg: np.ndarray, tol_deg: float = 1e-6) -> int | None:
+    """``M`` such that every angle is a multiple of ``360 / M`` (smallest), or None.
+
+    None also when the grid is much finer than the angles fill (fewer than half its points
+    are bank angles): the angles are then not a regular grid with gaps.
+    """
+    phi = np.asarray(phi_deg, np.float64)
+    for m in range(max(phi.size, 1), MAX_GRID + 1):
+        x = phi * m / 360.0
+        if np.all(np.abs(x - np.round(x)) * 360.0 / m < tol_deg):
+            return m if phi.size >= m / 2 else None
+    return None
+
+
+def mirror_fold(phi_deg) -> np.ndarray:
+    """``min(phi, 360 - phi)``: the angle that the symmetry identifies with ``phi``."""
+    p = np.mod(np.asarray(phi_deg, np.float64), 360.0)
+    return np.minimum(p, 360.0 - p)
+
+
+def _classes(m: int, symmetric: bool) -> list[tuple[int, int]]:
+    """(c, kind) of every order class the grid resolves."""
+    out = [(c, COS) for c in range(m // 2 + 1)]
+    if not symmetric:
+        out += [(c, SIN) for c in range(1, (m + 1) // 2) if 2 * c != m]
+    return out
+
+
+def _aliases(c: int, kind: int, m: int, n_max: int) -> list[tuple[int, float]]:
+    """(n, sign) of the orders equal to class ``c`` on the grid: ``shape_n = sign shape_c``."""
+    out = []
+    for k in range(0, n_max // m + 2):
+        for n, sign in ((k * m + c, 1.0), (k * m - c, -1.0 if kind == SIN else 1.0)):
+            if 0 <= n <= n_max and (kind == COS or n > 0):
+                out.append((n, sign))
+    return sorted(set(out))
+
+
+def _ring_shape(n: np.ndarray) -> np.ndarray:
+    n = np.asarray(n, np.float64)
+    return n * (n * n - 1) / np.sqrt(n * n + 1)
+
+
+def _fit_dispersion(anchors: list[tuple[int, float]]) -> tuple[float, float]:
+    """``alpha, beta`` of ``log f = alpha + beta log ring(n)`` through the anchors."""
+    if not anchors:
+        return 0.0, 1.0
+    n = np.array([a[0] for a in anchors], float)
+    lf = np.log([a[1] for a in anchors])
+    lg = np.log(_ring_shape(n))
+    keep = np.ones(n.size, bool)
+    alpha, beta = float(np.median(lf - lg)), 1.0
+    for _ in range(3):
+        if keep.sum() >= 3:
+            beta, alpha = np.polyfit(lg[keep], lf[keep], 1)
+            beta = float(np.clip(beta, 0.5, 1.5))
+            alpha = float(np.median(lf[keep] - beta * lg[keep]))
+        elif keep.any():
+            alpha, beta = float(np.median(lf[keep] - lg[keep])), 1.0
+        r = np.abs(lf - alpha - beta * lg)
+        new = r < np.log(1.5)
+        if not new.any() or np.array_equal(new, keep):
+            break
+        keep = new
+    return float(alpha), float(beta)
+
+
+def _assign(f_hz: float, cands: list[tuple[int, float]], disp: tuple[float, float]):
+    """The alias whose predicted frequency is nearest to ``f_hz`` (orders 0, 1 apart)."""
+    alpha, beta = disp
+    flex = [(n, s) for n, s in cands if n >= 2]
+    other = [(n, s) for n, s in cands if n < 2]
+    if flex and f_hz > 0:
+        cost = [abs(np.log(f_hz) - alpha - beta * np.log(_ring_shape(n))) for n, _ in flex]
+        best = int(np.argmin(cost))
+        if not other or cost[best] < np.log(NON_FLEXURAL_RATIO):
+            return flex[best]
+    return other[0] if other else flex[0]
+
+
+def _smooth(x: np.ndarray, k: int) -> np.ndarray:
+    k = max(1, int(k))
+    return np.convolve(x, np.ones(k) / k, mode="same")
+
+
+def fit_modal(
+    ir: np.ndarray,
+    phi_deg: np.ndarray,
+    sample_rate_hz: float,
+    band_hz,
+    *,
+    symmetric: bool,
+) -> tuple[ModalFit | None, str]:
+    """Identify the modal model of a bank (see the module docstring).
+
+    Parameters
+    ----------
+    ir : ndarray, (n_angles, n_taps)
+        The bank's responses (Pa per N s) at ``phi_deg``.
+    phi_deg : ndarray, (n_angles,)
+        Ascending in [0, 360), on a regular grid (gaps allowed).
+    sample_rate_hz : float
+    band_hz : (2,)
+        The valid band; the poles are fitted inside it.
+    symmetric : bool
+        Cos shapes only (``G(phi) = G(360 - phi)``).
+
+    Returns
+    -------
+    ModalFit or None
+        None when the angles are not on a regular grid.
+    str
+        Why not, or "".
+    """
+    ir = np.asarray(ir, np.float64)
+    phi = np.asarray(phi_deg, np.float64)
+    fs = float(sample_rate_hz)
+    m = grid_steps(phi)
+    if m is None or phi.size < 3:
+        return None, (
+            f"the bank angles {phi.tolist()} are not on a regular grid round the circle "
+            "(the modal model needs one; gaps are allowed)"
+        )
+    classes = _classes(m, symmetric)
+    distinct = np.unique(np.round(mirror_fold(phi) if symmetric else phi, 6)).size
+    if distinct < len(classes) - 1:
+        return None, (
+            f"the bank's {distinct} distinct angles do not resolve the {len(classes)} "
+            f"order classes of a {360 / m:g} deg grid"
+            + (
+                ""
+                if symmetric
+                else " round the whole circle (without the symmetry the hits must go all round)"
+            )
+        )
+    cls_c = np.array([c for c, _ in classes])
+    cls_k = np.array([k for _, k in classes])
+    C = shapes(cls_c, cls_k, phi)
+    b = np.linalg.lstsq(C, ir, rcond=1e-10)[0]  # (n_cls, n_taps)
+    n_taps = ir.shape[1]
+    n_fft = scipy.fft.next_fast_len(2 * n_taps, real=True)
+    freq = np.fft.rfftfreq(n_fft, 1 / fs)
+    Bf = scipy.fft.rfft(b, n_fft, axis=1)
+    inb = np.flatnonzero((freq >= max(band_hz[0], freq[1])) & (freq <= band_hz[1]))
+    if inb.size < 8:
+        return None, f"the band {band_hz} holds too few frequency bins for a modal fit"
+    sel = inb[np.unique(np.linspace(0, inb.size - 1, min(MAX_FIT_BINS, inb.size)).astype(int))]
+    s = 2j * np.pi * freq[sel]
+    groups: dict[int, list[int]] = {}
+    for i, c in enumerate(cls_c):
+        groups.setdefault(int(c), []).append(i)
+    level = np.abs(Bf[:, sel])
+    scale = level.max() + 1e-300
+    strength = {c: float(level[idx].max()) for c, idx in groups.items()}
+
+    def fit_all(tau: float, only=None, n_iter: int = 8):
+        out, err = {}, 0.0
+        rot = np.exp(s * tau)
+        for c, idx in groups.items():
+            if only is not None and c not in only:
+                continue
+            Y = Bf[idx][:, sel] * rot[None, :]
+            w = 1.0 / (_smooth(np.sqrt(np.sum(np.abs(Y) ** 2, 0)), 9) + 1e-3 * scale)
+            fit = vector_fit(s, Y, POLES_PER_CLASS, weight=w, n_iter=n_iter)
+            out[c] = fit
+            err += float(np.sum(np.abs((fit(s) - Y) * w[None, :]) ** 2))
+        return out, err
+
+    strong = sorted(groups, key=lambda c: -strength[c])[:3]
+    errs = [fit_all(t, strong, 4)[1] for t in DELAY_SCAN_S]
+    tau = float(DELAY_SCAN_S[int(np.argmin(errs))])
+    fits, _ = fit_all(tau)
+
+    # anchors of the dispersion: the lowest strong in-band pole of each class c >= 2
+    anchors = []
+    for c, fit in fits.items():
+        if c < 2:
+            continue
+        f_p = fit.poles.imag / (2 * np.pi)
+        peak = np.max(np.abs(fit.residues), axis=0) / np.maximum(-fit.poles.real, 1e-300)
+        ok = (f_p >= band_hz[0]) & (f_p <= band_hz[1]) & (peak >= ANCHOR_LEVEL * strength[c])
+        if ok.any():
+            anchors.append((c, float(f_p[ok].min())))
+    disp = _fit_dispersion(anchors)
+
+    # order responses on the whole frequency grid
+    s_all = 2j * np.pi * freq
+    rot_all = np.exp(-s_all * tau)
+    n_max = 4 * m
+    terms: dict[tuple[int, int], np.ndarray] = {}
+    p_hz, p_zeta, p_order, p_class = [], [], [], []
+    for c, idx in groups.items():
+        fit = fits[c]
+        T = fit.terms(s_all) * rot_all[None, None, :]  # (n_resp, n_poles, n_f)
+        per_order: dict[tuple[int, int], np.ndarray] = {}
+        for r, i in enumerate(idx):
+            kind = int(cls_k[i])
+            cands = _aliases(c, kind, m, n_max)
+            base = (c, kind)
+            acc: dict[tuple[int, int], np.ndarray] = {base: fit.const[r] * rot_all}
+            for k, pole in enumerate(fit.poles):
+                n, sign = _assign(pole.imag / (2 * np.pi), cands, disp)
+                key = (n, kind)
+                acc[key] = acc.get(key, 0.0) + sign * T[r, k]
+                if r == 0:
+                    p_hz.append(pole.imag / (2 * np.pi))
+                    p_zeta.append(-pole.real / abs(pole))
+                    p_order.append(n)
+                    p_class.append(c)
+            # the sign of each order's share: shape_n = sign shape_c on the grid
+            signs = {(n, kind): sg for n, sg in cands}
+            signs[base] = 1.0
+            total = sum(signs[k] * v for k, v in acc.items())
+            resid = Bf[i] - total
+            power = {k: np.abs(v) ** 2 for k, v in acc.items()}
+            p_sum = sum(power.values()) + 1e-300
+            for key, v in acc.items():
+                per_order[key] = v + signs[key] * resid * power[key] / p_sum
+        terms.update(per_order)
+    keys = sorted(terms)
+    A = np.stack([terms[k] for k in keys])
+    g = scipy.fft.irfft(A, n_fft, axis=1)[:, :n_taps]
+    fit = ModalFit(
+        order=np.array([k[0] for k in keys], np.int64),
+        kind=np.array([k[1] for k in keys], np.uint8),
+        order_ir=g,
+        pole_hz=np.asarray(p_hz),
+        pole_damping=np.asarray(p_zeta),
+        pole_order=np.asarray(p_order, np.int64),
+        pole_class=np.asarray(p_class, np.int64),
+        grid_steps=int(m),
+        delay_s=tau,
+        dispersion=disp,
+    )
+    return fit, ""
+
+
+def loo_angle_errors(
+    fit: ModalFit,
+    ir: np.ndarray,
+    phi_deg: np.ndarray,
+    sample_rate_hz: float,
+    band_hz,
+    *,
+    symmetric: bool,
+    max_bins: int = 160,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Leave-one-angle-out error of the modal model and of linear interpolation.
+
+    Each bank angle (with its mirror, when the symmetry pooled them) is left out and
+    predicted from the others: by linear interpolation between its neighbours, and by the
+    modal model's orders, their responses re-estimated at every frequency from the other
+    angles (least squares with a prior: each order's power spectrum, smoothed, from the
+    whole fit; poles and order assignment are kept). Error: relative L2 inside the band.
+
+    Returns
+    -------
+    modal, linear : ndarray, (n_angles,)
+        NaN where too few angles remain.
+    """
+    from .bank import interpolate_bank
+    from .quality import band_error
+
+    ir = np.asarray(ir, np.float64)
+    phi = np.asarray(phi_deg, np.float64)
+    n_taps = ir.shape[1]
+    n_fft = scipy.fft.next_fast_len(2 * n_taps, real=True)
+    freq = np.fft.rfftfreq(n_fft, 1 / sample_rate_hz)
+    inb = np.flatnonzero((freq >= band_hz[0]) & (freq <= band_hz[1]))
+    sel = inb[np.unique(np.linspace(0, inb.size - 1, min(max_bins, inb.size)).astype(int))]
+    H = scipy.fft.rfft(ir, n_fft, axis=1)[:, sel].T  # (n_f, n_angles)
+    A = scipy.fft.rfft(fit.order_ir, n_fft, axis=1)[:, sel]
+    P = np.stack([_smooth(a, 9) for a in np.abs(A) ** 2]).T + 1e-30  # (n_f, n_terms)
+    noise = 1e-4 * np.mean(np.abs(H) ** 2, axis=1)  # (n_f,)
+    S = shapes(fit.order, fit.kind, phi)
+    key = np.round(mirror_fold(phi) if symmetric else phi, 6)
+    modal = np.full(phi.size, np.nan)
+    linear = np.full(phi.size, np.nan)
+    for k in np.unique(key):
+        out = key == k
+        rest = ~out
+        if rest.sum() < 2:
+            continue
+        SR, SJ = S[rest], S[out]
+        K = np.einsum("ri,fi,si->frs", SR, P, SR, optimize=True)
+        K[:, np.arange(SR.shape[0]), np.arange(SR.shape[0])] += noise[:, None]
+        alpha = np.linalg.solve(K, H[:, rest][..., None])[..., 0]
+        pred = np.einsum("ji,fi,ri,fr->fj", SJ, P, SR, alpha, optimize=True)
+        num = np.sum(np.abs(pred - H[:, out]) ** 2, axis=0)
+        den = np.maximum(np.sum(np.abs(H[:, out]) ** 2, axis=0), 1e-300)
+        modal[out] = np.sqrt(num / den)
+        lin = interpolate_bank(ir[rest], phi[rest], phi[out])
+        linear[out] = band_error(lin, ir[out], sample_rate_hz, band_hz, n_fft)
+    return modal, linear
+
+
+def overall(err: np.ndarray) -> float:
+    """The RMS of the per-angle errors (NaN when none is finite)."""
+    e = err[np.isfinite(err)]
+    return float(np.sqrt(np.mean(e**2))) if e.size else float("nan")
