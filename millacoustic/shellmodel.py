@@ -403,20 +403,20 @@ def simulate_hammer_test(
     return HammerData(force, pressure, phi, fs, "", attrs)
 
 
-#: hit positions of the example hammer test: the half circle in 10 degree steps (19
-#: positions), the other half by symmetry. 10 degrees, not 15: linear interpolation between
-#: responses 15 degrees apart loses energy (docs/synth.md), 10 degrees does not.
-EXAMPLE_PHI_DEG = np.arange(0.0, 181.0, 10.0)
+#: hit positions of the example hammer test: the paper's grid, 24 positions every 15
+#: degrees round the whole circle (fit-tf tests the mirror symmetry on the pairs and pools
+#: them; its modal model gives the response between the positions, docs/fit_tf.md).
+EXAMPLE_PHI_DEG = np.arange(0.0, 360.0, 15.0)
 
 
 def write_example_hammer(path: str | Path, *, seed: int = 0, force: bool = False) -> Path:
     """Write the repository's example hammer test (``data/hammer.h5``) deterministically.
 
-    19 positions at phi = 0, 10, ..., 180 deg (:data:`EXAMPLE_PHI_DEG`; fit-tf mirrors
-    them to the whole circle), 5 hits each, 0.5 s at 25.6 kHz, soft tip, 40 dB pressure
-    SNR, 60 dB force SNR; one double hit (phi = 30 deg), one clipped hit (phi = 80 deg)
-    and one DC offset (phi = 180 deg). Samples are stored with HDF5's scale-offset filter
-    (to 1/20 of the noise) and deflate: about 3 MB.
+    24 positions at phi = 0, 15, ..., 345 deg (:data:`EXAMPLE_PHI_DEG`, the paper's grid),
+    5 hits each, 0.5 s at 25.6 kHz, soft tip, 40 dB pressure SNR, 60 dB force SNR; one
+    double hit (phi = 45 deg), one clipped hit (phi = 120 deg) and one DC offset
+    (phi = 270 deg). Samples are stored with HDF5's scale-offset filter (to 1/20 of the
+    noise) and deflate: about 5 MB.
 
     Returns
     -------

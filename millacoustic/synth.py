@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from . import schema
+from . import bankmodels, schema
 from .config import SPEC, _section
 from .errors import ConfigError, ParameterError, SchemaError
 from .synthesis.engine import bank_kernels, run_blocks
@@ -52,7 +52,7 @@ def synth(
     quasi_static: str = "keep",
     max_contact_s: float | None = None,
     n_fft: int | None = None,
-    interp: str = "linear",
+    interp: str | None = None,
 ) -> dict:
     """Synthesise the on-shell pressure of ``sim`` through ``bank`` and write ``output``.
 
@@ -83,9 +83,11 @@ def synth(
     max_contact_s : float, optional
         Pulse models: longer contacts are the charge riding the shell and are left out.
         Default: 4 times the median event duration.
-    interp : {"linear", "nearest"}
-        Interpolation of the bank between its angles: linear in phi (docs/schema.md, default)
-        or the nearest bank angle (:mod:`.synthesis.project`).
+    interp : {"linear", "nearest", "modal"}, optional
+        The bank between its angles (:mod:`millacoustic.bankmodels`): linear in phi
+        (docs/schema.md), the nearest bank angle, or the bank's modal model (each bin's
+        response at its exact relative angle). Default: the best the bank offers, modal
+        when it holds a model, else linear.
     n_fft : int, optional
         FFT block length (memory ~ ``n_fft (n_bins + 3 n_mics n_angles)`` float64).
 
@@ -112,10 +114,12 @@ def synth(
     config_text = schema.read_sim_config_text(sim)
     mics = _microphones(mic_theta_deg, meta, config_text, sim)
     fs = bk.sample_rate_hz
-    project = projector(bank_weights(meta.bin_deg, bk.phi_deg, mics, interp=interp))
+    interp = bankmodels.best(bk) if interp is None else interp
+    phi_k, ir_k, weighting = bankmodels.kernels_for_bins(bk, interp, meta.bin_deg, mics)
+    project = projector(bank_weights(meta.bin_deg, phi_k, mics, interp=weighting))
 
     hp = _highpass_hz(bk, quasi_static, bank)
-    kernels, delay = bank_kernels(bk.ir, fs, hp)
+    kernels, delay = bank_kernels(ir_k, fs, hp)
 
     up, down = rational_ratio(meta.sample_rate_hz, fs)
     n_out = resampled_length(meta.n_samples, up, down)

@@ -53,4 +53,45 @@ def best(bank) -> str:
     return "modal" if getattr(bank, "model", None) is not None else "linear"
 
 
-__all__ = ["BankModel", "LinearModel", "ModalModel", "NearestModel", "MODELS", "best", "get"]
+def kernels_for_bins(bank, method: str, bin_deg, mic_theta_deg):
+    """Responses for a binned load field: ``(phi_deg, ir, weighting)``.
+
+    ``linear`` and ``nearest`` keep the bank's own angles and responses (the bins are
+    projected onto them with that weighting, :func:`~millacoustic.synthesis.project.bank_weights`).
+    Any other model is evaluated at every relative angle ``(bin - mic) mod 360`` that the
+    bins and microphones make, and each bin takes its own response (weighting
+    ``nearest`` onto those exact angles).
+
+    Returns
+    -------
+    phi_deg : ndarray, (n_k,)
+        Strictly ascending in [0, 360).
+    ir : ndarray, (n_k, n_taps)
+        Pa per N s.
+    weighting : {"linear", "nearest"}
+    """
+    import numpy as np
+
+    if method in ("linear", "nearest"):
+        if method not in MODELS:
+            raise ParameterError(f"interpolation method {method!r} is not known")
+        return bank.phi_deg, bank.ir, method
+    model = get(bank, method)
+    bins = np.asarray(bin_deg, dtype=np.float64)
+    mics = np.atleast_1d(np.asarray(mic_theta_deg, dtype=np.float64))
+    phi = np.mod(bins[None, :] - mics[:, None], 360.0).ravel()
+    phi[phi >= 360.0] = 0.0
+    phi = np.unique(phi)
+    return phi, model.response(phi), "nearest"
+
+
+__all__ = [
+    "BankModel",
+    "LinearModel",
+    "ModalModel",
+    "NearestModel",
+    "MODELS",
+    "best",
+    "get",
+    "kernels_for_bins",
+]

@@ -45,11 +45,11 @@ from . import CONTEXT, _echo_summary, force_opt, log, main, output_opt
 )
 @click.option(
     "--interp",
-    type=click.Choice(["linear", "nearest"]),
-    default="linear",
-    show_default=True,
-    help="Bank between its angles: linear in phi (the contract's formula) or the "
-    "nearest angle (keeps the energy of sparse banks; docs/synth.md).",
+    type=click.Choice(["linear", "nearest", "modal"]),
+    default=None,
+    help="Bank between its angles: linear in phi (the contract's formula), the nearest "
+    "angle, or the bank's modal model (the response at each exact angle; docs/fit_tf.md) "
+    "[default: modal when the bank holds a model, else linear].",
 )
 @click.option(
     "--max-contact-s",
@@ -69,7 +69,7 @@ def synth(
     pulse: str,
     wav: Path | None,
     quasi_static: str,
-    interp: str,
+    interp: str | None,
     max_contact_s: float | None,
     force: bool,
 ) -> None:
@@ -81,6 +81,7 @@ def synth(
       millac synth sim.h5 bank.h5 -o signal.h5 --mic-theta-deg 0 --mic-theta-deg 90 --force
       millac synth sim.h5 bank.h5 -o hertz.h5 --pulse hertz --wav hertz.wav
       millac synth sim.h5 bank.h5 -o ac.h5 --quasi-static remove
+      millac synth sim.h5 bank.h5 -o lin.h5 --interp linear
     """
     from ..synth import synth as run
 

@@ -48,7 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.fft
 
-from .vecfit import vector_fit
+from .vecfit import fit_residues, vector_fit
 
 log = logging.getLogger("millac")
 
@@ -61,9 +61,13 @@ MAX_FIT_BINS = 250
 #: candidate common delays (s) of the scan
 DELAY_SCAN_S = np.arange(0.0, 0.4001e-3, 0.05e-3)
 #: an order 0 or 1 is chosen when no alias lies within this frequency ratio
-NON_FLEXURAL_RATIO = 1.3
+NON_FLEXURAL_RATIO = 2.5
 #: a pole anchors the dispersion when its peak term is at least this fraction of the class
 ANCHOR_LEVEL = 0.1
+#: poles more damped than this are not modes (they and the constant are the remainder)
+MAX_MODE_DAMPING = 0.5
+#: poles are added at the predicted frequencies of the orders up to this x the band's top
+ABOVE_BAND = 1.3
 #: largest grid (steps per circle) considered regular
 MAX_GRID = 720
 
@@ -300,6 +304,35 @@ def fit_modal(
             anchors.append((c, float(f_p[ok].min())))
     disp = _fit_dispersion(anchors)
 
+    # the modes just above the band: their tails reach into it. Each class gets a pole at
+    # the predicted frequency of each of its orders up to ABOVE_BAND x the band's top
+    # (with the median damping of the modes found) that the fit has not found itself;
+    # the residues are then fitted again on all the poles.
+    zetas = [
+        -p.real / abs(p)
+        for fit in fits.values()
+        for p in fit.poles
+        if band_hz[0] <= p.imag / (2 * np.pi) <= band_hz[1] and 0.002 < -p.real / abs(p) < 0.3
+    ]
+    zeta = float(np.median(zetas)) if zetas else 0.05
+    for c, idx in groups.items():
+        fit = fits[c]
+        f_have = fit.poles.imag / (2 * np.pi)
+        new_p = []
+        for n, _ in _aliases(c, COS, m, 4 * m):
+            if n < 2:
+                continue
+            f_n = float(np.exp(disp[0] + disp[1] * np.log(_ring_shape(n))))
+            if band_hz[1] < f_n <= ABOVE_BAND * band_hz[1] and not np.any(
+                np.abs(f_have / f_n - 1) < 0.15
+            ):
+                w_n = 2 * np.pi * f_n
+                new_p.append(-zeta * w_n + 1j * w_n * np.sqrt(1 - zeta**2))
+        if new_p:
+            Y = Bf[idx][:, sel] * np.exp(s * tau)[None, :]
+            w = 1.0 / (_smooth(np.sqrt(np.sum(np.abs(Y) ** 2, 0)), 9) + 1e-3 * scale)
+            fits[c] = fit_residues(s, Y, np.concatenate([fit.poles, new_p]), weight=w)
+
     # order responses on the whole frequency grid
     s_all = 2j * np.pi * freq
     rot_all = np.exp(-s_all * tau)
@@ -313,24 +346,31 @@ def fit_modal(
         for r, i in enumerate(idx):
             kind = int(cls_k[i])
             cands = _aliases(c, kind, m, n_max)
-            base = (c, kind)
-            acc: dict[tuple[int, int], np.ndarray] = {base: fit.const[r] * rot_all}
+            acc: dict[tuple[int, int], np.ndarray] = {}
             for k, pole in enumerate(fit.poles):
-                n, sign = _assign(pole.imag / (2 * np.pi), cands, disp)
+                f_k, z_k = pole.imag / (2 * np.pi), -pole.real / abs(pole)
+                if f_k < band_hz[0] or z_k > MAX_MODE_DAMPING:
+                    continue  # not a mode: left to the remainder (as the constant)
+                n, sign = _assign(f_k, cands, disp)
                 key = (n, kind)
                 acc[key] = acc.get(key, 0.0) + sign * T[r, k]
                 if r == 0:
-                    p_hz.append(pole.imag / (2 * np.pi))
-                    p_zeta.append(-pole.real / abs(pole))
+                    p_hz.append(f_k)
+                    p_zeta.append(z_k)
                     p_order.append(n)
                     p_class.append(c)
+            if not acc:
+                acc[(c, kind)] = np.zeros(freq.size, complex)
             # the sign of each order's share: shape_n = sign shape_c on the grid
             signs = {(n, kind): sg for n, sg in cands}
-            signs[base] = 1.0
+            signs.setdefault((c, kind), 1.0)
             total = sum(signs[k] * v for k, v in acc.items())
             resid = Bf[i] - total
             power = {k: np.abs(v) ** 2 for k, v in acc.items()}
             p_sum = sum(power.values()) + 1e-300
+            if len(acc) == 1 or not np.any(p_sum > 1e-300):
+                power = {k: np.ones(freq.size) for k in acc}
+                p_sum = float(len(acc))
             for key, v in acc.items():
                 per_order[key] = v + signs[key] * resid * power[key] / p_sum
         terms.update(per_order)

@@ -133,12 +133,24 @@ def vector_fit(
             ev = np.concatenate([ev, -extra + 1j * 1e-3 * np.maximum(extra, 1e-6)])
         ev = ev[np.argsort(ev.imag)]
         poles = ev[:n_poles]
-    B = _basis(z, poles)
-    res = np.zeros((n_r, n_poles), complex)
-    const = np.zeros(n_r)
-    A = np.concatenate([B, np.ones((z.size, 1))], axis=1)
-    for r in range(n_r):
+    return fit_residues(s, F, poles * w_ref, weight=w)
+
+
+def fit_residues(
+    s: np.ndarray, F: np.ndarray, poles: np.ndarray, *, weight: np.ndarray | None = None
+) -> RationalFit:
+    """Residues and constants of ``F`` on fixed ``poles`` (rad/s): linear least squares."""
+    F = np.atleast_2d(F)
+    w_ref = float(np.max(np.abs(s)))
+    z = np.asarray(s) / w_ref
+    p = np.asarray(poles) / w_ref
+    w = np.ones(z.size) if weight is None else np.asarray(weight, float)
+    m = 2 * p.size
+    A = np.concatenate([_basis(z, p), np.ones((z.size, 1))], axis=1)
+    res = np.zeros((F.shape[0], p.size), complex)
+    const = np.zeros(F.shape[0])
+    for r in range(F.shape[0]):
         x = _lstsq_real(A, F[r], w)
         res[r] = x[0:m:2] + 1j * x[1:m:2]
         const[r] = x[m]
-    return RationalFit(poles * w_ref, res * w_ref, const)
+    return RationalFit(p * w_ref, res * w_ref, const)
