@@ -25,11 +25,11 @@ from millacoustic.tf.vecfit import vector_fit
 FS = 25600.0
 
 
-def _fit(shell: str, phi, rng, symmetric="on"):
+def _fit(shell: str, phi, rng, symmetric="on", hits=5, modal=True):
     model = EXAMPLE_SHELLS[shell] if isinstance(shell, str) else shell
     tip = EXAMPLE_TIPS[shell] if isinstance(shell, str) else "soft"
-    d = simulate_hammer_test(model, phi, 5, tip=tip, snr_db=40.0, rng=rng)
-    return model, fit_bank(d, symmetric=symmetric)
+    d = simulate_hammer_test(model, phi, hits, tip=tip, snr_db=40.0, rng=rng)
+    return model, fit_bank(d, symmetric=symmetric, modal=modal)
 
 
 def _between_errors(model, fit, q):
@@ -84,24 +84,26 @@ def test_symmetry_auto_detects_an_asymmetric_shell(rng):
     asym = ShellModel(pair_split=0.06, split_angle_deg=20.0)
     h = asym.impulse_response([30.0, 330.0], FS, 4000)
     assert np.linalg.norm(h[0] - h[1]) > 0.1 * np.linalg.norm(h[0])  # really asymmetric
-    _, fit = _fit(asym, phi, rng, symmetric="auto")
+    _, fit = _fit(asym, phi, rng, symmetric="auto", hits=3)
     assert not fit.attrs["symmetric"]
-    assert fit.symmetry.n_pairs == 11 and fit.symmetry.ratio > 10
+    assert fit.symmetry.n_pairs == 11 and fit.symmetry.ratio > 10, fit.symmetry
     assert "differ" in fit.summary()["symmetry"] and fit.summary()["symmetry"].startswith("off")
     # without the symmetry the model has sin terms and holds between the positions
     assert np.any(fit.model.kind == 1)
     e_modal, e_lin = _between_errors(asym, fit, np.arange(7.5, 360.0, 15.0))
     assert e_modal.mean() < 0.10 and e_lin.mean() > 3 * e_modal.mean()
     # the same test of a symmetric shell keeps the symmetry
-    _, fit_s = _fit("damped", phi, rng, symmetric="auto")
+    _, fit_s = _fit("damped", phi, rng, symmetric="auto", hits=3, modal=False)
     assert fit_s.attrs["symmetric"] and fit_s.symmetry.ratio < 4
     assert "agree" in fit_s.summary()["symmetry"]
     # half circle: nothing to test, the symmetry is assumed and said so
-    _, fit_h = _fit("damped", np.arange(0.0, 181.0, 30.0), rng, symmetric="auto")
+    _, fit_h = _fit(
+        "damped", np.arange(0.0, 181.0, 30.0), rng, symmetric="auto", hits=2, modal=False
+    )
     assert fit_h.attrs["symmetric"] and "cannot be tested" in fit_h.summary()["symmetry"]
-    # off: the full circle as measured
-    _, fit_o = _fit(asym, phi, rng, symmetric="off")
-    assert not fit_o.attrs["symmetric"]
+    # on: applied as asked, the test's verdict still said
+    _, fit_o = _fit(asym, phi[::2], rng, symmetric="on", hits=2, modal=False)
+    assert fit_o.attrs["symmetric"] and "differ" in fit_o.summary()["symmetry"]
 
 
 def _write_sim(path, load, bins, fs):

@@ -59,7 +59,7 @@ POLES_PER_CLASS = 6
 #: at most this many band bins per class fit (decimated evenly)
 MAX_FIT_BINS = 250
 #: candidate common delays (s) of the scan
-DELAY_SCAN_S = np.arange(0.0, 0.4001e-3, 0.05e-3)
+DELAY_SCAN_S = np.arange(0.0, 0.5001e-3, 0.005e-3)
 #: an order 0 or 1 is chosen when no alias lies within this frequency ratio
 NON_FLEXURAL_RATIO = 2.5
 #: a pole anchors the dispersion when its peak term is at least this fraction of the class
@@ -204,6 +204,32 @@ def _smooth(x: np.ndarray, k: int) -> np.ndarray:
     return np.convolve(x, np.ones(k) / k, mode="same")
 
 
+def _common_delay(fits: dict, band_hz) -> float:
+    """The delay common to all modes (s), from the phases of their residues.
+
+    A mode's velocity (and on-shell pressure) response ``r / (s - lambda) + c.c.`` has
+    ``r`` proportional to ``lambda / (i Im lambda)`` times a real modal constant (its sign
+    the shape's); a delay ``tau`` turns it by ``-omega tau``. The delay is the one that
+    makes the strong modes' constants real: the minimum over :data:`DELAY_SCAN_S` of
+    ``sum_k w_k sin^2(theta_k + omega_k tau)``, ``w_k`` the peak of mode ``k``.
+    """
+    theta, omega, weight = [], [], []
+    for fit in fits.values():
+        for k, lam in enumerate(fit.poles):
+            f_k, z_k = lam.imag / (2 * np.pi), -lam.real / abs(lam)
+            if not (band_hz[0] <= f_k <= band_hz[1] and 0.005 < z_k < 0.3):
+                continue
+            r = fit.residues[0, k]
+            theta.append(np.angle(r * 1j * lam.imag / lam))
+            omega.append(lam.imag)
+            weight.append(abs(r) / -lam.real)
+    if not theta:
+        return 0.0
+    th, om, w = np.asarray(theta), np.asarray(omega), np.asarray(weight)
+    cost = [np.sum(w * np.sin(th + om * t) ** 2) for t in DELAY_SCAN_S]
+    return float(DELAY_SCAN_S[int(np.argmin(cost))])
+
+
 def fit_modal(
     ir: np.ndarray,
     phi_deg: np.ndarray,
@@ -257,7 +283,7 @@ def fit_modal(
     cls_c = np.array([c for c, _ in classes])
     cls_k = np.array([k for _, k in classes])
     C = shapes(cls_c, cls_k, phi)
-    b = np.linalg.lstsq(C, ir, rcond=1e-10)[0]  # (n_cls, n_taps)
+    b = np.einsum("ca,at->ct", np.linalg.pinv(C, rcond=1e-10), ir)  # (n_cls, n_taps)
     n_taps = ir.shape[1]
     n_fft = scipy.fft.next_fast_len(2 * n_taps, real=True)
     freq = np.fft.rfftfreq(n_fft, 1 / fs)
@@ -287,12 +313,10 @@ def fit_modal(
             err += float(np.sum(np.abs((fit(s) - Y) * w[None, :]) ** 2))
         return out, err
 
-    strong = sorted(groups, key=lambda c: -strength[c])[:3]
-    errs = [fit_all(t, strong, 4)[1] for t in DELAY_SCAN_S]
-    tau = float(DELAY_SCAN_S[int(np.argmin(errs))])
+    tau = _common_delay(fit_all(0.0)[0], band_hz)
     fits, _ = fit_all(tau)
 
-    # anchors of the dispersion: the lowest strong in-band pole of each class c >= 2
+    # anchors of the dispersion: the strongest in-band pole of each class c >= 2
     anchors = []
     for c, fit in fits.items():
         if c < 2:
@@ -300,8 +324,8 @@ def fit_modal(
         f_p = fit.poles.imag / (2 * np.pi)
         peak = np.max(np.abs(fit.residues), axis=0) / np.maximum(-fit.poles.real, 1e-300)
         ok = (f_p >= band_hz[0]) & (f_p <= band_hz[1]) & (peak >= ANCHOR_LEVEL * strength[c])
-        if ok.any():
-            anchors.append((c, float(f_p[ok].min())))
+        if ok.any():  # the strongest: the class's own order c is the least damped
+            anchors.append((c, float(f_p[ok][np.argmax(peak[ok])])))
     disp = _fit_dispersion(anchors)
 
     # the modes just above the band: their tails reach into it. Each class gets a pole at

@@ -58,9 +58,10 @@ def _lstsq_real(A: np.ndarray, b: np.ndarray, w: np.ndarray) -> np.ndarray:
     scale = np.maximum(np.sqrt(np.einsum("ij,ij->j", M, M)), 1e-300)
     Ms = M / scale
     # normal equations of the column-scaled system, with a ridge far below its conditioning
-    G = Ms.T @ Ms
+    # (einsum, not BLAS: these systems are small, and threads only cost here)
+    G = np.einsum("ij,ik->jk", Ms, Ms)
     G[np.diag_indices_from(G)] += 1e-12
-    x = np.linalg.solve(G, Ms.T @ v)
+    x = np.linalg.solve(G, np.einsum("ij,i->j", Ms, v))
     return x / scale
 
 
