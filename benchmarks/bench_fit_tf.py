@@ -7,19 +7,37 @@ response inside the valid band (:func:`millacoustic.tf.quality.band_error`), max
 mean over the angles; "above 2 x band" is the largest ``|H|`` above twice the band's
 upper edge relative to the largest true ``|H|`` (a bank that blows up shows it here).
 
+Second section, the bank between hammer positions: the paper mill's sound (a short 3D
+DEM run, Hertz pulses from its events) synthesised through banks fitted from hammer tests
+on grids of 30, 15, 10 and 5 degrees (the half circle, mirrored) with each interpolation
+(nearest, linear, modal), on both example shells, against the true response.
+
 Run: ``python -m benchmarks.bench_fit_tf [--quick]``.
 """
 
 from __future__ import annotations
 
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
+import scipy.signal
 
-from millacoustic.fit_tf import fit_bank
-from millacoustic.shellmodel import ShellModel, simulate_hammer_test
+from millacoustic import schema
+from millacoustic.config import load_config
+from millacoustic.fit_tf import fit_bank, modal_data
+from millacoustic.shellmodel import (
+    EXAMPLE_SHELLS,
+    EXAMPLE_TIPS,
+    ShellModel,
+    simulate_hammer_test,
+)
+from millacoustic.tf.modal_fit import overall
 from millacoustic.tf.quality import band_error
+
+ROOT = Path(__file__).resolve().parents[1]
 
 FS = 25600.0
 N = 12800
@@ -76,8 +94,131 @@ def main(quick: bool = False) -> str:
                 f"{Hb / Ht:.3g} | {dt:.3f} |"
             )
     md = "\n".join(lines) + "\n"
+    with tempfile.TemporaryDirectory() as tmp:
+        md += "\n" + between_positions(quick, Path(tmp))
     print(md)
     return md
+
+
+# ------------------------------------------------------ the bank between hammer positions
+IR_LENGTH_S = {"damped": 0.25, "light": 0.5}
+
+
+def _band(x: np.ndarray, band_hz, fs: float) -> np.ndarray:
+    sos = scipy.signal.butter(
+        6, [max(band_hz[0], 20.0), min(band_hz[1], 0.45 * fs)], "bandpass", fs=fs, output="sos"
+    )
+    return scipy.signal.sosfiltfilt(sos, x, axis=-1)
+
+
+def _envelope(p: np.ndarray, frame_s: float = 0.05) -> np.ndarray:
+    """Mean power A^2 in frames of ``frame_s`` (what the comparison analyses)."""
+    n = int(frame_s * FS)
+    m = p.size // n
+    return np.mean(p[: m * n].reshape(m, n) ** 2, axis=1)
+
+
+def _write(path, ir, phi, band, model=None, **attrs):
+    q = {k: np.zeros(len(phi)) for k in schema.QUALITY_FIELDS}
+    schema.write_bank(path, ir, phi, band, FS, quality=q, force=True, model=model, attrs=attrs)
+    return path
+
+
+def _pressure(sim, bank, tmp, interp):
+    from millacoustic.synth import synth
+
+    out = tmp / "signal.h5"
+    t0 = time.perf_counter()
+    synth(sim, bank, out, pulse="hertz", quasi_static="remove", force=True, interp=interp)
+    wall = time.perf_counter() - t0
+    return schema.read_signal(out).pressure_pa[0].astype(np.float64), wall
+
+
+def between_positions(quick: bool, tmp: Path) -> str:
+    from millacoustic.simulate import simulate
+
+    dur = 4.0 if quick else 8.0
+    cfg = load_config(
+        ROOT / "configs" / "hosseini2011.yaml",
+        [
+            "output.snapshot_rate_hz=0",
+            "simulation.dimensions=3",
+            "simulation.dt_s=1e-4",
+            "simulation.settle_s=2",
+            f"simulation.duration_s={dur}",
+        ],
+    )
+    sim = tmp / "sim.h5"
+    simulate(cfg, sim, progress=False)
+    steps = (30.0, 15.0) if quick else (30.0, 15.0, 10.0, 5.0)
+    rows = []
+    summary = {}
+    for shell, model in EXAMPLE_SHELLS.items():
+        n_ref = int(IR_LENGTH_S[shell] * FS)
+        phi_ref = np.arange(0.0, 360.0, 2.5)
+        ref_bank = _write(
+            tmp / f"true_{shell}.h5",
+            model.impulse_response(phi_ref, FS, n_ref),
+            phi_ref,
+            [20.0, model.lowpass_hz],
+        )
+        ref, _ = _pressure(sim, ref_bank, tmp, "linear")
+        rng = np.random.default_rng(11)
+        for step in steps:
+            phis = np.arange(0.0, 180.0 + 1e-9, step)
+            data = simulate_hammer_test(model, phis, 5, tip=EXAMPLE_TIPS[shell], rng=rng)
+            t0 = time.perf_counter()
+            fit = fit_bank(data)
+            t_fit = time.perf_counter() - t0
+            bank = _write(tmp / "bank.h5", fit.ir, fit.phi_deg, fit.band_hz, modal_data(fit.model))
+            b = _band(ref, fit.band_hz, FS)
+            eb = _envelope(b)
+            loo = overall(fit.quality["loo_angle_error"])
+            for interp in ("nearest", "linear", "modal"):
+                p, t_syn = _pressure(sim, bank, tmp, interp)
+                a = _band(p, fit.band_hz, FS)
+                err = np.linalg.norm(a - b) / np.linalg.norm(b)
+                ea = _envelope(a)
+                env = np.linalg.norm(ea - eb) / np.linalg.norm(eb - eb.mean())
+                summary[(shell, step, interp)] = (err, env)
+                rows.append(
+                    f"| {shell} | {step:g} ({phis.size} + symmetry) | {interp} | "
+                    f"{fit.band_hz[0]:.0f}-{fit.band_hz[1]:.0f} | {100 * err:.1f} | "
+                    f"{100 * env:.1f} | "
+                    + (f"{100 * loo:.1f}" if interp == "modal" else "")
+                    + f" | {t_fit:.2f} | {t_syn:.2f} |"
+                )
+    met = [
+        f"{shell}: waveform {100 * summary[(shell, 15.0, 'modal')][0]:.1f} %, envelope "
+        f"{100 * summary[(shell, 15.0, 'modal')][1]:.1f} %"
+        for shell in EXAMPLE_SHELLS
+    ]
+    ok = all(
+        summary[(sh, 15.0, "modal")][0] <= 0.10 and summary[(sh, 15.0, "modal")][1] <= 0.05
+        for sh in EXAMPLE_SHELLS
+    )
+    return "\n".join(
+        [
+            "### The bank between hammer positions (signal error against the true response)",
+            "",
+            f"{dur:g} s of the 3D paper mill (Hertz pulses, 72 bins), microphone at 7.5 deg; "
+            "hammer tests of the example shells (damped: 10 % modal damping, soft tip; light: "
+            "2 %, medium tip) on the half circle at each step, mirrored, 5 hits per position "
+            "at 40 dB SNR; reference: the true response every 2.5 deg. Waveform error: "
+            "relative L2 of the pressure inside the bank's band; envelope error: relative L2 "
+            "of the 50 ms power envelope A^2 about its mean (what compare analyses); "
+            "held-out angle: the bank's leave-one-angle-out error (RMS over angles).",
+            "",
+            "| shell | grid [deg] (positions) | interp | band [Hz] | waveform error % | "
+            "envelope error % | held-out angle error % | fit wall [s] | synth wall [s] |",
+            "|---|---|---|---|---|---|---|---|---|",
+            *rows,
+            "",
+            "Targets at the 15 deg grid (waveform <= 10 %, envelope <= 5 %) with the modal "
+            f"bank: {'met' if ok else 'NOT met'} ({'; '.join(met)}).",
+            "",
+        ]
+    )
 
 
 if __name__ == "__main__":

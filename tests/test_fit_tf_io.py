@@ -42,7 +42,10 @@ def test_cli_fits_the_example_and_reports_the_gating(example, tmp_path):
     assert "band_hz" in r.output and "mean validation error" in r.output
     assert png.stat().st_size > 10_000
     bank = read_bank(out)
-    assert_allclose(bank.phi_deg, np.arange(0, 360, 10.0))  # the half circle, mirrored
+    assert_allclose(bank.phi_deg, np.arange(0, 360, 15.0))  # the paper's grid
+    assert bank.model is not None  # the modal model of the whole test
+    assert "symmetry" in r.output and "agree" in r.output  # the mirrored pairs, tested
+    assert "leave-one-angle-out" in r.output
     assert bank.sample_rate_hz == FS and np.all(np.isfinite(bank.ir))
     with h5py.File(out) as f:
         assert f.attrs["stage"] == "fit-tf"
@@ -225,10 +228,12 @@ def test_gate_finds_missing_double_and_clipped_pulses(rng):
 
 def test_fit_bank_on_hammer_file_data(example):
     fit = fit_bank(read_hammer(example))
-    # the half circle measured: 19 angles, mirrored to 36; no pair measured twice
-    assert fit.ir.shape[0] == 36 and fit.attrs["measured_angles"] == 19
-    assert np.all(np.isnan(fit.quality["mirror_asymmetry"]))
-    assert_allclose(fit.ir[1], fit.ir[35])  # G(10) = G(350)
+    # the whole circle measured (24 positions): the pairs agree, the symmetry pools them
+    assert fit.ir.shape[0] == 24 and fit.attrs["measured_angles"] == 24
+    assert fit.attrs["symmetric"] and fit.symmetry.n_pairs == 11
+    asym = fit.quality["mirror_asymmetry"]
+    assert np.all(np.isnan(asym[[0, 12]])) and np.all(np.isfinite(np.delete(asym, [0, 12])))
+    assert_allclose(fit.ir[1], fit.ir[23])  # G(15) = G(345)
 
 
 @settings(max_examples=40, deadline=None)

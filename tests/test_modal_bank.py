@@ -70,7 +70,9 @@ def test_modal_bank_reproduces_held_out_angles(shell, max_err, mean_err, rng):
     n, omega, _, _ = model.modes()
     f_true = dict(zip(n.tolist(), (omega / (2 * np.pi)).tolist(), strict=True))
     strong = fit.model.pole_damping > 0.01
-    for order in (4, 12, 13, 20):  # below, at and above the grid's Nyquist order 12
+    top = max(k for k, f in f_true.items() if f < 0.9 * fit.band_hz[1])
+    assert top >= 16
+    for order in (4, 12, 13, top):  # below, at and above the grid's Nyquist order 12
         got = fit.model.pole_hz[strong & (fit.model.pole_order == order)]
         assert got.size >= 1 and np.min(np.abs(got / f_true[order] - 1)) < 0.03, (order, got)
     # the held-out angle error says how well the response between positions is known

@@ -102,16 +102,16 @@ def test_example_hammer_file_is_deterministic_and_small(tmp_path):
     da, db = read_hammer(a), read_hammer(b)
     assert_allclose(da.force_n, db.force_n, rtol=0, atol=0)
     assert_allclose(da.pressure_pa, db.pressure_pa, rtol=0, atol=0)
-    assert da.force_n.shape == (95, 12800) and da.sample_rate_hz == 25600
-    assert_allclose(np.unique(da.phi_deg), np.arange(0, 181, 10.0))
-    assert a.stat().st_size < 5e6
+    assert da.force_n.shape == (120, 12800) and da.sample_rate_hz == 25600
+    assert_allclose(np.unique(da.phi_deg), np.arange(0, 360, 15.0))  # the paper's grid
+    assert a.stat().st_size < 6e6
     with pytest.raises(Exception, match="exists"):
         write_example_hammer(a)
     # the stored samples are within a small fraction of the noise of the exact ones
     m = ShellModel()
     ref = simulate_hammer_test(
         m,
-        np.arange(0.0, 181.0, 10.0),
+        np.arange(0.0, 360.0, 15.0),
         5,
         tip="soft",
         snr_db=40.0,
@@ -140,3 +140,28 @@ def test_response_is_local_around_the_hit():
     level = 10 * np.log10(e / e[0])
     assert level[-1] < -10.0
     assert np.all(np.diff(level[:-1]) < 0)
+
+
+def test_split_pairs_make_the_shell_asymmetric_and_light_shell_rings_longer():
+    """pair_split = 0 is the symmetric ring; a split makes G(phi) != G(360 - phi); the light
+    example shell decays slower than the damped one."""
+    from millacoustic.shellmodel import EXAMPLE_SHELLS
+
+    fs = 25600.0
+    phi = np.array([40.0, 320.0])
+    sym = ShellModel().impulse_response(phi, fs, 3000)
+    assert_allclose(sym[0], sym[1], rtol=0, atol=1e-12 * np.abs(sym).max())
+    zero = ShellModel(pair_split=0.0, split_angle_deg=20.0).impulse_response(phi, fs, 3000)
+    assert_allclose(zero, sym, rtol=0, atol=0)
+    asym = ShellModel(pair_split=0.06, split_angle_deg=20.0).impulse_response(phi, fs, 3000)
+    assert np.linalg.norm(asym[0] - asym[1]) > 0.1 * np.linalg.norm(asym[0])
+    # at the split axis the pair's shapes are cos and sin about it: symmetric about alpha
+    a = ShellModel(pair_split=0.06, split_angle_deg=0.0).impulse_response(phi, fs, 3000)
+    assert_allclose(a[0], a[1], rtol=0, atol=1e-12 * np.abs(a).max())
+    with pytest.raises(ParameterError, match="pair_split"):
+        ShellModel(pair_split=0.7)
+    n = 12800
+    tail = slice(n // 2, n)
+    e = {k: m.impulse_response([0.0], fs, n)[0] for k, m in EXAMPLE_SHELLS.items()}
+    ratio = {k: np.sum(v[tail] ** 2) / np.sum(v**2) for k, v in e.items()}
+    assert ratio["light"] > 10 * ratio["damped"]

@@ -26,6 +26,14 @@ from . import CONTEXT, _echo_summary, force_opt, log, main, output_opt
     help="Deconvolution regularisation.",
 )
 @click.option(
+    "--symmetry",
+    type=click.Choice(["auto", "on", "off"]),
+    default="auto",
+    show_default=True,
+    help="Mirror symmetry G(phi) = G(360 - phi): auto tests it on the mirrored pairs "
+    "against the hit-to-hit scatter and applies it if they agree; off fits the full circle.",
+)
+@click.option(
     "--plot", type=click.Path(path_type=Path), default=None, help="Also write a quality plot (PNG)."
 )
 @force_opt
@@ -36,6 +44,7 @@ def fit_tf(
     output: Path,
     ir_length_s: float | None,
     regularisation: str,
+    symmetry: str,
     plot: Path | None,
     force: bool,
 ) -> None:
@@ -47,6 +56,7 @@ def fit_tf(
     Examples:
       millac fit-tf data/hammer.h5 -o bank.h5
       millac fit-tf tests.yaml -o bank.h5 --plot bank.png --force
+      millac fit-tf hammer.h5 -o bank.h5 --symmetry off   # a shell that is not symmetric
     """
     from ..fit_tf import fit_tf as run
 
@@ -57,6 +67,7 @@ def fit_tf(
         ir_length_s=ir_length_s,
         regularisation=regularisation,
         plot=plot,
+        symmetry=symmetry,
     )
     log.info("wrote %s", output)
     _echo_summary(summary, ctx)
