@@ -416,7 +416,7 @@ def write_example_hammer(path: str | Path, *, seed: int = 0, force: bool = False
     5 hits each, 0.5 s at 25.6 kHz, soft tip, 40 dB pressure SNR, 60 dB force SNR; one
     double hit (phi = 45 deg), one clipped hit (phi = 120 deg) and one DC offset
     (phi = 270 deg). Samples are stored with HDF5's scale-offset filter (to 1/20 of the
-    noise) and deflate: about 5 MB.
+    noise) and deflate: about 3.5 MB.
 
     Returns
     -------
