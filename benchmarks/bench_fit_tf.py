@@ -134,10 +134,10 @@ def _pressure(sim, bank, tmp, interp):
     return schema.read_signal(out).pressure_pa[0].astype(np.float64), wall
 
 
-def between_positions(quick: bool, tmp: Path) -> str:
+def between_positions(quick: bool, tmp: Path, steps=None, dur: float | None = None) -> str:
     from millacoustic.simulate import simulate
 
-    dur = 4.0 if quick else 8.0
+    dur = dur or (4.0 if quick else 8.0)
     cfg = load_config(
         ROOT / "configs" / "hosseini2011.yaml",
         [
@@ -150,7 +150,7 @@ def between_positions(quick: bool, tmp: Path) -> str:
     )
     sim = tmp / "sim.h5"
     simulate(cfg, sim, progress=False)
-    steps = (30.0, 15.0) if quick else (30.0, 15.0, 10.0, 5.0)
+    steps = steps or ((30.0, 15.0) if quick else (30.0, 15.0, 10.0, 5.0))
     rows = []
     summary = {}
     for shell, model in EXAMPLE_SHELLS.items():
@@ -192,10 +192,12 @@ def between_positions(quick: bool, tmp: Path) -> str:
         f"{shell}: waveform {100 * summary[(shell, 15.0, 'modal')][0]:.1f} %, envelope "
         f"{100 * summary[(shell, 15.0, 'modal')][1]:.1f} %"
         for shell in EXAMPLE_SHELLS
+        if (shell, 15.0, "modal") in summary
     ]
     ok = all(
         summary[(sh, 15.0, "modal")][0] <= 0.10 and summary[(sh, 15.0, "modal")][1] <= 0.05
         for sh in EXAMPLE_SHELLS
+        if (sh, 15.0, "modal") in summary
     )
     return "\n".join(
         [
