@@ -18,20 +18,24 @@ How
    from ``c`` (aliases): class ``c`` holds the sum of the responses of all of them.
 2. **Poles per class.** Each class's frequency response in the band is fitted by a few
    damped pole pairs shared by its cos and sin parts (:func:`.vecfit.vector_fit`), after
-   removing a delay common to all angles (the acquisition chain's; found by a scan that
-   minimises the misfit).
+   removing a delay common to all angles (the acquisition chain's): the one that makes
+   the strong modes' modal constants real (:func:`_common_delay`).
 3. **Orders by the dispersion.** Each mode has its own frequency, and the flexural
-   frequencies of a shell rise with the order. The lowest strong mode of each class
+   frequencies of a shell rise with the order. The strongest mode of each class
    ``c >= 2`` anchors a dispersion law ``log f = alpha + beta log(n (n^2 - 1) / sqrt(n^2 +
    1))`` (the thin ring's shape, ``beta = 1`` for a ring, fitted with outliers dropped);
    every pole is then given the alias of its class whose predicted frequency is nearest;
-   orders 0 and 1 (breathing, rigid body) only when no alias is within a factor 1.3.
+   orders 0 and 1 (breathing, rigid body) only when no alias is within
+   :data:`NON_FLEXURAL_RATIO`. Each class also gets a pole at the predicted frequency of
+   each of its orders just above the band (up to :data:`ABOVE_BAND` x its top) that the
+   fit did not find, and the residues are fitted again: those modes' tails reach into
+   the band.
 4. **Order responses.** Each order's response is the sum of its poles' terms, plus its
-   share of what the fit leaves over (in proportion to the terms' power at each
-   frequency; the constants go to the class's own order ``c``). The shares add up to the
-   class, so the model returns the bank itself at every bank angle; between them, each
-   order is evaluated at its own ``cos n phi``. Stored as one impulse response per order
-   and kind: ``h(phi, t) = sum_i g_i(t) cos(n_i phi)`` (or ``sin``).
+   share of what they leave over (the constants, the overdamped poles, the misfit), in
+   proportion to the terms' power at each frequency. The shares add up to the class, so
+   the model returns the bank itself at every bank angle; between them, each order is
+   evaluated at its own ``cos n phi``. Stored as one impulse response per order and
+   kind: ``h(phi, t) = sum_i g_i(t) cos(n_i phi)`` (or ``sin``).
 
 On a regular grid the aliases of an order take the same values at every hammer position,
 so no test at the measured angles (not even the leave-one-angle-out error) can tell which
