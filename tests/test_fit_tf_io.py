@@ -67,7 +67,8 @@ def test_cli_fits_the_example_and_reports_the_gating(example, tmp_path):
         reasons = [x.decode() for x in q["hit_reason"][:] if x]
         assert sorted(r.split(" (")[0] for r in reasons) == ["clipped force", "double hit"]
         assert f.attrs["fit_regularisation"] == "auto"
-        assert q["coherence"].shape == (36, q["coherence_freq_hz"].shape[0])
+        assert q["coherence"].shape == (24, q["coherence_freq_hz"].shape[0])
+        assert q["loo_angle_error"].shape == (24,)
         assert np.all(q["validation_error"][:] < 0.02)
     # refuses to overwrite; one-line error
     r2 = CliRunner().invoke(main, ["fit-tf", str(example), "-o", str(out)])
@@ -87,7 +88,7 @@ def test_cli_fits_the_example_and_reports_the_gating(example, tmp_path):
         ],
     )
     assert r3.exit_code == 0, r3.output
-    assert read_bank(out).ir.shape == (36, 2560)
+    assert read_bank(out).ir.shape == (24, 2560)
 
 
 def test_cli_bad_file_is_a_one_line_error(tmp_path, rng):
