@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from . import limits, schema
+from . import bankmodels, limits, schema
 from .config import SPEC, _section
 from .errors import ConfigError, ParameterError, SchemaError
 from .synthesis.convolve import fft_length
@@ -55,7 +55,7 @@ def synth(
     quasi_static: str = "keep",
     max_contact_s: float | None = None,
     n_fft: int | None = None,
-    interp: str = "linear",
+    interp: str | None = None,
     wav_format: str = "pcm16",
     allow_incomplete: bool = False,
     max_memory_gb: float | None = None,
@@ -90,9 +90,11 @@ def synth(
     max_contact_s : float, optional
         Pulse models: longer contacts are the charge riding the shell and are left out.
         Default: 4 times the median event duration.
-    interp : {"linear", "nearest"}
-        Interpolation of the bank between its angles: linear in phi (docs/schema.md, default)
-        or the nearest bank angle (:mod:`.synthesis.project`).
+    interp : {"linear", "nearest", "modal"}, optional
+        The bank between its angles (:mod:`millacoustic.bankmodels`): linear in phi
+        (docs/schema.md), the nearest bank angle, or the bank's modal model (each bin's
+        response at its exact relative angle). Default: the best the bank offers, modal
+        when it holds a model, else linear.
     n_fft : int, optional
         FFT block length (memory ~ ``n_fft (n_bins + 3 n_mics n_angles)`` float64).
     wav_format : {"pcm16", "float32"}
@@ -125,16 +127,18 @@ def synth(
     config_text = schema.read_sim_config_text(sim)
     mics = _microphones(mic_theta_deg, meta, config_text, sim)
     fs = bk.sample_rate_hz
+    interp = bankmodels.best(bk) if interp is None else interp
+    phi_k, ir_k, weighting = bankmodels.kernels_for_bins(bk, interp, meta.bin_deg, mics)
     limits.check(
         _estimate(meta, bk, len(mics), n_fft),
         output=output,
         max_memory_gb=max_memory_gb,
         no_limits=no_limits,
     )
-    project = projector(bank_weights(meta.bin_deg, bk.phi_deg, mics, interp=interp))
+    project = projector(bank_weights(meta.bin_deg, phi_k, mics, interp=weighting))
 
     hp = _highpass_hz(bk, quasi_static, bank)
-    kernels, delay = bank_kernels(bk.ir, fs, hp)
+    kernels, delay = bank_kernels(ir_k, fs, hp)
 
     up, down = rational_ratio(meta.sample_rate_hz, fs)
     n_out = resampled_length(meta.n_samples, up, down)
