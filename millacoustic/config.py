@@ -119,6 +119,14 @@ SPEC: dict[str, dict[str, Key]] = {
         "shell_bins": Key(int, 72, 1, 36000),
         "load_rate_hz": Key(float, "auto", 0.0, 1e7, lo_open=True, auto=True),
         "snapshot_rate_hz": Key(float, 20.0, 0.0, 1e6),
+        "shell_orders": Key(
+            int,
+            "auto",
+            0,
+            4096,
+            auto=True,
+            help="circumferential orders of the exact-angle shell load (0 = off)",
+        ),
     },
     "microphones": {
         "theta_deg": Key(list, [7.5]),
@@ -195,6 +203,7 @@ class Output:
     shell_bins: int = 72
     load_rate_hz: float | str = "auto"
     snapshot_rate_hz: float = 20.0
+    shell_orders: int | str = "auto"
 
 
 @dataclass(frozen=True)

@@ -136,7 +136,8 @@ def run(
             g_end = _steps_before(k1, dt, t0, fs, eng.g)
             g = np.arange(eng.g + 1, g_end + 1)
             rows = _sample_of_step(g, dt, t0, fs) - k
-            load, tq, arm, cnt = eng.record(rows, k1 - k)
+            exact: dict = {}
+            load, tq, arm, cnt = eng.record(rows, k1 - k, exact)
             if np.any(cnt == 0):
                 raise RuntimeError("a load sample without steps")  # guarded in scene.build
             c = cnt.astype(np.float64)
@@ -144,6 +145,8 @@ def run(
             tq_m = tq / c * scale
             arm_m = arm / c * scale
             recorder.append_load(load_m, tq_m, tq_m * omega, arm_m * omega)
+            if exact:
+                recorder.append_exact(exact_rows(exact, c, scale, sc.dims))
             sums += (np.sum(tq_m * omega), np.sum(arm_m * omega))
             n_rec += k1 - k
             ev = _events(eng, t0, scale)
@@ -183,10 +186,37 @@ def run(
     return info["summary"]
 
 
+def exact_rows(exact: dict, count: np.ndarray, scale: float, dims: int) -> dict:
+    """Box averages of the exact-angle accumulators (:meth:`Engine.record`) per dataset.
+
+    Returns ``{dataset path: (m, ...) array}``: the total (collision + sustained) and the
+    sustained part of the shell orders, of each lifter channel and (3D) of the end walls.
+    """
+    w = scale / count.astype(np.float64)
+    orders = exact["orders"] * w[:, None, None, None]  # (m, phase, cos/sin, n)
+    out = {
+        S.SHELL_ORDERS.path: orders.sum(axis=1),
+        S.SHELL_ORDERS_SUSTAINED.path: orders[:, 1],
+    }
+    lift = exact["lifters"] * w[:, None, None, None]  # (m, phase, k, channel)
+    if lift.shape[2]:
+        for c, name in enumerate(S.LIFTER_CHANNELS):
+            out[f"lifters/{name}"] = lift[:, :, :, c].sum(axis=1)
+            out[f"lifters/{S._sustained_name(name)}"] = lift[:, 1, :, c]
+    if dims == 3:
+        end = exact["end"] * w[:, None, None]
+        out[S.END_LOAD.path] = end.sum(axis=1)
+        out[S.END_LOAD_SUSTAINED.path] = end[:, 1]
+    return out
+
+
 def _events(eng: Engine, t0: float, scale: float) -> dict:
     f, i = eng.take_events()
     keep = f[:, K.EV_T_PEAK] >= t0 - 1e-12
     f, i = f[keep], i[keep]
+    c_imp = f[:, K.EV_C_IMP]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c_t = np.where(c_imp > 0, f[:, K.EV_C_TMOM] / c_imp, f[:, K.EV_T_START])
     return {
         "t_s": f[:, K.EV_T_PEAK],
         "theta_deg": np.degrees(f[:, K.EV_THETA]) % 360.0,
@@ -196,6 +226,14 @@ def _events(eng: Engine, t0: float, scale: float) -> dict:
         "normal_speed_m_s": f[:, K.EV_VN0],
         "kind": i[:, 1].astype(np.uint8),
         "ball": i[:, 0].astype(np.int32),
+        "collision_t_s": c_t,
+        "collision_theta_deg": np.degrees(f[:, K.EV_C_THETA]) % 360.0,
+        "collision_impulse_n_s": c_imp * scale,
+        "collision_duration_s": f[:, K.EV_C_END],
+        "collision_peak_force_n": np.maximum(f[:, K.EV_C_PEAK], 0.0) * scale,
+        "lifter": f[:, K.EV_LIFTER].astype(np.int32),
+        "collision_radial_impulse_n_s": f[:, K.EV_C_JR] * scale,
+        "collision_face_impulse_n_s": f[:, K.EV_C_JF] * scale,
     }
 
 
@@ -267,6 +305,9 @@ def simulate(
         S.write_dataset(f, S.BALLS_RADIUS, sc.radius)
         S.write_dataset(f, S.BALLS_MASS, sc.mass)
         S.write_dataset(f, S.MIC_THETA, np.asarray(cfg.microphones.theta_deg, np.float64))
+        count, _, _, _, off = sc.lifters
+        if sc.shell_orders > 0 and count > 0:
+            S.write_dataset(f, S.LIFTER_THETA, (off + 360.0 * np.arange(count) / count) % 360.0)
         rec = H5Recorder(
             f,
             n_bins=nb,

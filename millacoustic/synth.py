@@ -18,10 +18,13 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from . import schema
+from . import bankmodels, schema
 from .config import SPEC, _section
 from .errors import ConfigError, ParameterError, SchemaError
+from .synthesis import channels
+from .synthesis.convolve import highpass_gain
 from .synthesis.engine import bank_kernels, run_blocks
+from .synthesis.orders import bank_orders, order_vectors, order_weights
 from .synthesis.project import bank_weights, projector
 from .synthesis.pulses import (
     Collisions,
@@ -38,6 +41,10 @@ log = logging.getLogger("millac")
 
 PULSES = ("load", "impulse", "hertz")
 QUASI_STATIC = ("remove", "keep")
+#: angles of the shell load: the exact-angle recording where the file has it, or the bins
+ANGLES = ("auto", "exact", "binned")
+#: ``--quasi-static remove`` cuts at least this many times the lifter frequency
+LIFTER_CUTOFF_FACTOR = 2.0
 
 
 def synth(
@@ -53,6 +60,7 @@ def synth(
     max_contact_s: float | None = None,
     n_fft: int | None = None,
     interp: str = "linear",
+    angles: str = "auto",
 ) -> dict:
     """Synthesise the on-shell pressure of ``sim`` through ``bank`` and write ``output``.
 
@@ -88,6 +96,11 @@ def synth(
         or the nearest bank angle (:mod:`.synthesis.project`).
     n_fft : int, optional
         FFT block length (memory ~ ``n_fft (n_bins + 3 n_mics n_angles)`` float64).
+    angles : {"auto", "exact", "binned"}
+        ``exact``: the exact-angle recording of ``sim`` (``/shell/orders_n``, lifter
+        channels, collision parts of the events; :mod:`.synthesis.channels`); ``binned``:
+        ``/shell/load`` and ``/events`` as in docs/schema.md; ``auto`` (default): exact
+        where the file has it.
 
     Returns
     -------
@@ -100,6 +113,8 @@ def synth(
         raise ParameterError(f"pulse={pulse!r}; expected one of {list(PULSES)}")
     if quasi_static not in QUASI_STATIC:
         raise ParameterError(f"quasi_static={quasi_static!r}; expected one of {list(QUASI_STATIC)}")
+    if angles not in ANGLES:
+        raise ParameterError(f"angles={angles!r}; expected one of {list(ANGLES)}")
     schema.check_output(output, force)
     if wav is not None:
         schema.check_output(wav, force)
@@ -112,31 +127,71 @@ def synth(
     config_text = schema.read_sim_config_text(sim)
     mics = _microphones(mic_theta_deg, meta, config_text, sim)
     fs = bk.sample_rate_hz
-    project = projector(bank_weights(meta.bin_deg, bk.phi_deg, mics, interp=interp))
+    exact = schema.read_sim_exact(sim, meta) if angles != "binned" else None
+    if angles == "exact" and exact is None:
+        raise SchemaError(
+            f"{sim}: --angles exact needs the exact-angle load (/shell/orders_n, "
+            "docs/schema.md), which this file does not hold; use --angles binned, or "
+            "simulate again with output.shell_orders > 0"
+        )
+    if exact is not None and pulse != "load" and not exact.has_collisions:
+        raise SchemaError(
+            f"{sim}: --pulse {pulse} with exact angles needs /events/collision_*; "
+            "use --angles binned"
+        )
+    extra: dict = {}  # what the pulse model and the WAV add to the summary
+    if exact is None:
+        project = projector(bank_weights(meta.bin_deg, bk.phi_deg, mics, interp=interp))
+        ir = bk.ir
+    else:
+        n_max = exact.n_orders
+        ir, left = bank_orders(bankmodels.get(bk, interp), n_max)
+        project = projector(order_weights(n_max, mics))
+        extra.update(shell_orders=n_max, bank_order_energy_left_out=left)
 
-    hp = _highpass_hz(bk, quasi_static, bank)
-    kernels, delay = bank_kernels(bk.ir, fs, hp)
+    hp, qs_attrs = _highpass_hz(bk, quasi_static, bank, meta)
+    kernels, delay = bank_kernels(ir, fs, hp)
 
     up, down = rational_ratio(meta.sample_rate_hz, fs)
     n_out = resampled_length(meta.n_samples, up, down)
-    extra: dict = {}  # what the pulse model and the WAV add to the summary
+    # a load sample is the mean over [t0 + n / fs_load, t0 + (n + 1) / fs_load): the
+    # output's sample k is at the centre of that interval's image, as are the pulses
+    t0_out = meta.t0_s + 0.5 / meta.sample_rate_hz
     stats = _Stats(len(mics))
     attrs = {
         "pulse": pulse,
         "interp": interp,
+        "angles": "binned" if exact is None else "exact",
         "quasi_static": quasi_static,
         "quasi_static_highpass_hz": hp if hp is not None else 0.0,
+        **qs_attrs,
         "load_rate_hz": meta.sample_rate_hz,
+        "load_time_offset_s": t0_out - meta.t0_s,
         "resample_up": up,
         "resample_down": down,
     }
+    if exact is not None:
+        with schema.open_sim_datasets(sim, channels.share_datasets(exact)) as dsets:
+            extra.update(channels.impulse_shares(dsets, exact))
+        attrs.update(
+            {
+                k: extra[k]
+                for k in (
+                    "shell_orders",
+                    "bank_order_energy_left_out",
+                    "impulse_share_lifter_face",
+                    "impulse_share_end_wall",
+                    "impulse_share_left_out",
+                )
+            }
+        )
     with schema.signal_writer(
         output,
         len(mics),
         n_out,
         mics,
         fs,
-        t0_s=meta.t0_s,
+        t0_s=t0_out,
         mill_speed_rpm=meta.mill_speed_rpm,
         lifter_count=meta.lifter_count,
         force=force,
@@ -148,7 +203,25 @@ def synth(
             ds[:, i0 : i0 + y.shape[1]] = y.astype(np.float32)
             stats.add(y)
 
-        if pulse == "load":
+        if exact is not None:
+            _run_exact(
+                sim,
+                exact,
+                pulse,
+                project,
+                (up, down),
+                n_out,
+                len(mics),
+                kernels,
+                delay,
+                sink,
+                n_fft,
+                t0_out,
+                fs,
+                extra,
+                config_text,
+            )
+        elif pulse == "load":
             with schema.open_sim_load(sim) as load_ds:
                 rs = BlockResampler(
                     load_ds,
@@ -172,7 +245,7 @@ def synth(
                     meta.t0_s,
                     meta.t0_s + n_out / fs,
                 )
-            src = PulseSource(col, meta.bin_deg.size, fs, meta.t0_s, n_out)
+            src = PulseSource(col, meta.bin_deg.size, fs, t0_out, n_out)
             run_blocks(
                 lambda k0, k1: project(src.block(k0, k1)),
                 n_out,
@@ -192,6 +265,7 @@ def synth(
         "output": str(output),
         "pulse": pulse,
         "interp": interp,
+        "angles": attrs["angles"],
         "microphones_deg": ", ".join(f"{m:g}" for m in mics),
         "samples": n_out,
         "duration_s": n_out / fs,
@@ -206,20 +280,38 @@ def synth(
     }
 
 
-def _highpass_hz(bk: schema.BankData, quasi_static: str, bank) -> float | None:
-    """Cut-off of the quasi-static filter: the bank's ``band_hz[0]``, or None (keep)."""
+def _highpass_hz(
+    bk: schema.BankData, quasi_static: str, bank, meta: schema.SimMeta
+) -> tuple[float | None, dict]:
+    """Cut-off of the quasi-static filter, or None (keep), and what it leaves.
+
+    The cut-off is the larger of the bank's ``band_hz[0]`` and
+    :data:`LIFTER_CUTOFF_FACTOR` times the lifter frequency (lifters x mill frequency),
+    so that the lifter order, the strongest component of the quasi-static load, lies in the
+    filter's stop band. Returns the attributes ``quasi_static_gain_lifter_order`` and
+    ``quasi_static_gain_mill_order`` (amplitude gain of the filter at the lifter frequency
+    and at the mill frequency: what remains of each).
+    """
     if quasi_static == "keep":
-        return None
+        return None, {}
     hp = float(bk.band_hz[0])
+    f_mill = meta.mill_speed_rpm / 60.0
+    f_lift = meta.lifter_count * f_mill
+    if f_lift > 0:
+        hp = max(hp, LIFTER_CUTOFF_FACTOR * f_lift)
     if hp <= 0:
         log.info("%s: band_hz[0] = %g Hz: no quasi-static component to remove", bank, hp)
-        return None
+        return None, {}
     if hp >= 0.5 * bk.sample_rate_hz:
         raise SchemaError(
             f"{bank}: /bank/band_hz[0] = {hp} Hz is above the Nyquist frequency "
             f"{0.5 * bk.sample_rate_hz} Hz of the bank"
         )
-    return hp
+    gains = highpass_gain(hp, bk.sample_rate_hz, [f_lift, f_mill])
+    return hp, {
+        "quasi_static_gain_lifter_order": float(gains[0]) if f_lift > 0 else 0.0,
+        "quasi_static_gain_mill_order": float(gains[1]),
+    }
 
 
 class _Stats:
@@ -351,3 +443,86 @@ def _ball_properties(ev: schema.SimEvents, keep: np.ndarray) -> tuple[np.ndarray
         ev.mass_kg.mean(),
     )
     return np.full(n, ev.mass_kg.mean()), np.full(n, ev.radius_m.mean())
+
+
+def _run_exact(
+    sim,
+    exact,
+    pulse,
+    project,
+    ratio,
+    n_out,
+    n_mics,
+    kernels,
+    delay,
+    sink,
+    n_fft,
+    t0_out,
+    fs,
+    extra,
+    config_text,
+) -> None:
+    """The exact-angle synthesis (:mod:`.synthesis.channels`) into ``sink``."""
+    n_max = exact.n_orders
+    names = channels.slow_and_total(exact, pulse)
+    with schema.open_sim_datasets(sim, names) as dsets:
+        read = channels.order_reader(dsets, names, n_max, exact.lifter_theta_deg, sim)
+        rs = BlockResampler(
+            dsets[names[0]], *ratio, read=lambda _a, lo, hi: project(read(lo, hi)), axis=-1
+        )
+        source = rs.block
+        if pulse != "load":
+            ev = schema.read_sim_collisions(sim)
+            col = channels.collisions(ev, exact.lifter_theta_deg)
+            contact = None
+            if pulse == "hertz":
+                contact = _hertz_contact_s(sim, config_text, col["used"])
+            pulses = PulseSource(
+                Collisions(
+                    col["t_s"], np.zeros(col["t_s"].size, np.int64), col["impulse_n_s"], contact
+                ),
+                2 * (n_max + 1),
+                fs,
+                t0_out,
+                n_out,
+                weights=order_vectors(col["theta_deg"], n_max),
+            )
+            total = float(np.sum(ev["impulse_n_s"]))
+            extra.update(
+                events_collisions_shell=int(
+                    np.count_nonzero(col["used"] & (ev["kind"] == schema.EVENT_KIND_SHELL))
+                ),
+                events_collisions_lifter=int(
+                    np.count_nonzero(col["used"] & (ev["kind"] == schema.EVENT_KIND_LIFTER))
+                ),
+                events_end_wall_left_out=int(
+                    np.count_nonzero(ev["kind"] == schema.EVENT_KIND_END_WALL)
+                ),
+                collision_impulse_share=float(np.sum(ev["collision_impulse_n_s"]) / total)
+                if total > 0
+                else 0.0,
+            )
+
+            def source(k0: int, k1: int) -> np.ndarray:
+                return rs.block(k0, k1) + project(pulses.block(k0, k1))
+
+        run_blocks(source, n_out, n_mics, kernels, delay, sink, n_fft=n_fft)
+
+
+def _hertz_contact_s(sim, config_text, used: np.ndarray) -> np.ndarray:
+    """Hertz contact time (s) of the events ``used`` (:func:`hertz_contact_time_s`)."""
+    ev = schema.read_sim_events(sim)
+    mass, radius = _ball_properties(ev, used)
+    mat = _section(
+        f"{sim}: config",
+        "materials",
+        _config_section(config_text, "materials", sim),
+        SPEC["materials"],
+    )
+    e_star = effective_modulus_pa(
+        mat["ball_youngs_modulus_pa"],
+        mat["ball_poisson_ratio"],
+        mat["shell_youngs_modulus_pa"],
+        mat["shell_poisson_ratio"],
+    )
+    return hertz_contact_time_s(mass, radius, ev.fields["normal_speed_m_s"][used], e_star)

@@ -105,7 +105,7 @@ def test_stages_only_file_is_accepted_and_matches_the_twin(tmp_path, rng):
     ref = naive_synth(load, bins, ir, phi, FS_BANK, [0.0, 45.0])
     assert sig.pressure_pa.dtype == np.float32 and sig.pressure_pa.shape == ref.shape
     assert_allclose(sig.pressure_pa, ref, rtol=1e-5, atol=1e-6 * np.abs(ref).max())
-    assert sig.sample_rate_hz == FS_BANK and sig.t0_s == 5.0
+    assert sig.sample_rate_hz == FS_BANK and sig.t0_s == 5.0 + 0.5 / FS_BANK  # interval centre
     assert sig.mill_speed_rpm == 24.0 and sig.lifter_count == 12
     assert_allclose(sig.mic_theta_deg, [0.0, 45.0])
     assert set(json.loads(sig.attrs["input_paths"])) == {"sim", "bank"}

@@ -46,6 +46,9 @@ class Scene:
         ``(count, height_m, thickness_m, angle_deg, offset_deg)``.
     n_bins : int
         Mill-frame bins of the load field.
+    shell_orders : int
+        Highest circumferential order N of the exact-angle recording (orders 0..N of the
+        radial shell force, lifter and end-wall channels); 0: not recorded.
     """
 
     radius: np.ndarray
@@ -65,6 +68,7 @@ class Scene:
     lifters: tuple = (0, 0.05, 0.012, 90.0, 0.0)
     n_bins: int = 72
     skin: float = field(default=-1.0)
+    shell_orders: int = 0
 
     @property
     def n(self) -> int:
@@ -100,6 +104,7 @@ class Scene:
         IP = np.zeros(K.N_IP, np.int64)
         IP[K.DIMS], IP[K.N_LIFT], IP[K.N_BINS] = self.dims, count, self.n_bins
         IP[K.HISTORY] = 1 if self.history else 0
+        IP[K.N_ORD] = self.shell_orders + 1 if self.shell_orders > 0 else 0
         return P, IP
 
     @property
@@ -174,6 +179,10 @@ class Engine:
         self._dummy1 = np.zeros(1)
         self._dummy2 = np.zeros((1, scene.n_bins))
         self._dummyc = np.zeros(1, np.int64)
+        n_lift = max(1, int(scene.lifters[0]))
+        self._dummy_ord = np.zeros((1, 2, 2, 1))
+        self._dummy_lift = np.zeros((1, 2, n_lift, 3))
+        self._dummy_end = np.zeros((1, 2, scene.n_bins))
 
     @property
     def t(self) -> float:
@@ -199,7 +208,7 @@ class Engine:
             self.nbr_list = np.zeros(2 * -m, np.int64)
         self.pos_ref[:] = self.pos
 
-    def _call(self, n_steps, rows, load, tq, arm, cnt) -> int:
+    def _call(self, n_steps, rows, load, tq, arm, cnt, ord_acc, lift_acc, end_acc) -> int:
         done = K.advance(
             self.pos,
             self.vel,
@@ -230,6 +239,9 @@ class Engine:
             cnt,
             self._ev_f,
             self._ev_i,
+            ord_acc,
+            lift_acc,
+            end_acc,
         )
         self.g += done
         ne = int(self.C[K.C_EVENTS])
@@ -263,11 +275,28 @@ class Engine:
         left = int(n_steps)
         while left > 0:
             left -= self._call(
-                left, self._none, self._dummy2, self._dummy1, self._dummy1, self._dummyc
+                left,
+                self._none,
+                self._dummy2,
+                self._dummy1,
+                self._dummy1,
+                self._dummyc,
+                self._dummy_ord,
+                self._dummy_lift,
+                self._dummy_end,
             )
 
-    def record(self, rows: np.ndarray, n_rows: int) -> tuple[np.ndarray, ...]:
+    def record(
+        self, rows: np.ndarray, n_rows: int, exact: dict | None = None
+    ) -> tuple[np.ndarray, ...]:
         """Advance ``len(rows)`` steps; step ``s`` is accumulated into sample ``rows[s]``.
+
+        With ``scene.shell_orders > 0`` and a dict ``exact``, the exact-angle channels
+        (sums over the steps of each sample, :func:`~.step.advance`) are put in it:
+        ``orders`` (n_rows, 2, 2, N + 1) ``[row, phase, cos / sin, n]`` of the radial shell
+        force (phase 0 collision, 1 sustained), ``lifters`` (n_rows, 2, n_lifters, 3)
+        (radial and face-normal force, N; moment about the foot, N m) and ``end``
+        (n_rows, 2, n_bins) (outward axial force on the end walls per bin).
 
         Returns
         -------
@@ -283,9 +312,21 @@ class Engine:
         tq = np.zeros(n_rows)
         arm = np.zeros(n_rows)
         cnt = np.zeros(n_rows, np.int64)
+        n_ord = int(self.IP[K.N_ORD])
+        if n_ord > 0:
+            acc = (
+                np.zeros((n_rows, 2, 2, n_ord)),
+                np.zeros((n_rows, 2, max(1, int(self.scene.lifters[0])), 3)),
+                np.zeros((n_rows, 2, self.scene.n_bins)),
+            )
+        else:
+            acc = (self._dummy_ord, self._dummy_lift, self._dummy_end)
         s = 0
         while s < rows.shape[0]:
-            s += self._call(rows.shape[0] - s, rows[s:], load, tq, arm, cnt)
+            s += self._call(rows.shape[0] - s, rows[s:], load, tq, arm, cnt, *acc)
+        if n_ord > 0 and exact is not None:
+            n_lift = int(self.scene.lifters[0])
+            exact.update(orders=acc[0], lifters=acc[1][:, :, :n_lift], end=acc[2])
         return load, tq, arm, cnt
 
     def take_events(self) -> tuple[np.ndarray, np.ndarray]:

@@ -1,8 +1,8 @@
 """Where a run's outputs go: appended chunk by chunk to sim.h5, or kept in memory.
 
 Both recorders take the same calls (:meth:`append_load`, :meth:`append_events`,
-:meth:`append_snapshot`), so memory stays bounded for long runs written to a file, and
-tests and benchmarks can run without one.
+:meth:`append_snapshot`, :meth:`append_exact`), so memory stays bounded for long runs
+written to a file, and tests and benchmarks can run without one.
 """
 
 from __future__ import annotations
@@ -13,8 +13,17 @@ import numpy as np
 from .. import schema as S
 
 #: the /events columns of docs/schema.md (from the schema) and the ball index extension
-EVENT_KEYS = (*S.EVENT_FIELDS, S.EVENT_BALL.path.split("/")[-1])
-_EVENT_DTYPES = {"kind": np.uint8, "ball": np.int32}
+EVENT_KEYS = (
+    *S.EVENT_FIELDS,
+    S.EVENT_BALL.path.split("/")[-1],
+    *S.EVENT_COLLISION_FIELDS,
+    S.EVENT_LIFTER.path.split("/")[-1],
+)
+#: datasets of the exact-angle recording (schema specs by path)
+EXACT_SPECS = S._specs(
+    S.SHELL_ORDERS, S.SHELL_ORDERS_SUSTAINED, *S.LIFTERS.values(), S.END_LOAD, S.END_LOAD_SUSTAINED
+)
+_EVENT_DTYPES = {"kind": np.uint8, "ball": np.int32, "lifter": np.int32}
 
 
 class MemoryRecorder:
@@ -24,6 +33,7 @@ class MemoryRecorder:
         self._load, self._tq, self._pw, self._arm = [], [], [], []
         self._ev = {k: [] for k in EVENT_KEYS}
         self._snap_t, self._snap_x, self._snap_v, self._snap_w = [], [], [], []
+        self._exact: dict[str, list] = {}
 
     def append_load(self, load, torque, power, power_arm) -> None:
         self._load.append(np.asarray(load, np.float32))
@@ -35,6 +45,11 @@ class MemoryRecorder:
         for k in EVENT_KEYS:
             self._ev[k].append(np.asarray(ev[k]))
 
+    def append_exact(self, arrays: dict) -> None:
+        """Rows of the exact-angle datasets: ``{path (EXACT_SPECS): (m, ...) array}``."""
+        for k, v in arrays.items():
+            self._exact.setdefault(k, []).append(np.asarray(v, np.float32))
+
     def append_snapshot(self, t, pos, vel=None, angvel=None) -> None:
         self._snap_t.append(t)
         self._snap_x.append(pos.copy())
@@ -44,7 +59,8 @@ class MemoryRecorder:
 
     def arrays(self) -> dict:
         """Everything recorded, joined: keys ``load``, ``torque``, ``power``, ``power_arm``,
-        ``events`` (dict), ``snap_t``, ``snap_pos`` (and ``snap_vel``, ``snap_angvel``)."""
+        ``events`` (dict), ``exact`` (dict: dataset path -> array), ``snap_t``,
+        ``snap_pos`` (and ``snap_vel``, ``snap_angvel``)."""
 
         def cat(x, shape):
             return np.concatenate(x) if x else np.zeros(shape)
@@ -61,6 +77,7 @@ class MemoryRecorder:
             "snap_t": np.asarray(self._snap_t),
             "snap_pos": np.asarray(self._snap_x),
         }
+        out["exact"] = {k: np.concatenate(v) for k, v in self._exact.items()}
         if self._snap_v:
             out["snap_vel"] = np.asarray(self._snap_v)
             out["snap_angvel"] = np.asarray(self._snap_w)
@@ -117,12 +134,14 @@ class H5Recorder:
         self.power_arm = S.write_dataset(f, S.MILL_POWER_ARM, np.zeros(0), attrs=rate, **series)
         self.events = {}
         for k in EVENT_KEYS:
-            spec = S.EVENT_BALL if k == "ball" else S.EVENTS[f"events/{k}"]
+            spec = S.EVENT_BALL if k == "ball" else {**S.EVENTS, **S.EVENT_COLLISION}[f"events/{k}"]
             dt = _EVENT_DTYPES.get(k, np.float64)
             self.events[k] = S.write_dataset(
                 f, spec, np.zeros(0, dt), maxshape=(None,), chunks=(4096,)
             )
         f["events"].attrs["kinds"] = "1 shell, 2 lifter, 3 end wall"
+        self._rate = rate
+        self.exact: dict[str, h5py.Dataset] = {}
         snap = {"maxshape": (None, n_balls, dims), "chunks": (1, n_balls, dims)}
         self.snap_t = S.write_dataset(f, S.SNAP_T, np.zeros(0), maxshape=(None,), chunks=(1024,))
         self.snap_x = S.write_dataset(f, S.SNAP_POS, np.zeros((0, n_balls, dims)), **snap)
@@ -153,6 +172,24 @@ class H5Recorder:
     def append_events(self, ev: dict) -> None:
         for k in EVENT_KEYS:
             self._append(self.events[k], np.asarray(ev[k], self.events[k].dtype))
+
+    def append_exact(self, arrays: dict) -> None:
+        """Rows of the exact-angle datasets (created, chunked, on the first call)."""
+        for k, v in arrays.items():
+            v = np.asarray(v, np.float32)
+            if k not in self.exact:
+                shape = (0, *v.shape[1:])
+                per_row = max(1, int(np.prod(v.shape[1:])))
+                rows = max(1, min(4096, (1 << 20) // (4 * per_row)))
+                self.exact[k] = S.write_dataset(
+                    self.f,
+                    EXACT_SPECS[k],
+                    np.zeros(shape, np.float32),
+                    maxshape=(None, *v.shape[1:]),
+                    chunks=(rows, *v.shape[1:]),
+                    attrs=self._rate,
+                )
+            self._append(self.exact[k], v)
 
     def append_snapshot(self, t, pos, vel=None, angvel=None) -> None:
         self._append(self.snap_t, [t])

@@ -48,6 +48,16 @@ def auto_load_rate(contact_time_s: float) -> float:
     return LOAD_RATES_HZ[-1]
 
 
+def shell_orders(value, shell_bins: int) -> int:
+    """Highest circumferential order of the exact-angle recording (``output.shell_orders``).
+
+    ``auto`` is ``shell_bins // 2`` (36 for 72 bins): about as many numbers per sample as
+    the binned load field (2 N + 1 against n_bins) and the same angular Nyquist order, but
+    without binning (docs/dem.md). 0 turns the recording off.
+    """
+    return int(shell_bins) // 2 if value == "auto" else int(value)
+
+
 def build(cfg: Config, rng: np.random.Generator) -> Setup:
     """Sizes, positions, contact parameters, time step and rates for ``cfg``.
 
@@ -92,6 +102,7 @@ def build(cfg: Config, rng: np.random.Generator) -> Setup:
         dt=dt,
         lifters=(lf.count, lf.height_m, lf.thickness_m, lf.angle_deg, lf.offset_deg),
         n_bins=cfg.output.shell_bins,
+        shell_orders=shell_orders(cfg.output.shell_orders, cfg.output.shell_bins),
     )
     if ch.positions_m is not None:
         pos = np.zeros((n, 3))

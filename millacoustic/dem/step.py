@@ -17,7 +17,14 @@ angle, approach speed). Pair history is kept only when friction is on (``mu > 0`
 Outputs are accumulated per load sample into the accumulator row that the caller gives
 for each step: the radial force per mill-frame bin, the contact torque, the torque-arm
 estimate and the number of steps, so that the caller can form box averages over each
-sample interval.
+sample interval. With ``IP[N_ORD] > 0`` the exact-angle channels are accumulated too, each
+split by the phase of the contact (collision or sustained, :data:`PH_SUSTAINED`): the
+circumferential Fourier coefficients ``sum f cos(n theta)``, ``sum f sin(n theta)``,
+``n < IP[N_ORD]``, of the radial force on the shell proper at the exact mill-frame angle of
+each contact (``ord_acc``; powers of ``exp(i theta)`` in two interleaved chains, no
+trigonometric call); per lifter the radial and face-normal force at its foot and the
+moment about the foot (``lift_acc``); and the outward axial force on the end walls per
+theta bin (``end_acc``).
 
 Speed: the whole step is in this one kernel, and no array is passed to a helper inside
 the ball loop (each such call costs reference-count updates); the wall contacts of a ball
@@ -44,8 +51,8 @@ LIFT_H, LIFT_W, LIFT_COS, LIFT_SIN, LIFT_OFFSET = 13, 14, 15, 16, 17
 SKIN, CELL, LIFT_REACH = 18, 19, 20
 N_P = 21
 # ---- indices into the integer parameter vector IP
-DIMS, N_LIFT, N_BINS, HISTORY = 0, 1, 2, 3
-N_IP = 4
+DIMS, N_LIFT, N_BINS, HISTORY, N_ORD = 0, 1, 2, 3, 4
+N_IP = 5
 # ---- indices into the counter vector C (in/out)
 C_EVENTS, C_REBUILDS, C_CUR, C_ERROR, C_ERR_STEP, C_ERR_BALL, C_NBR, C_OVERFLOW = range(8)
 N_C = 8
@@ -55,7 +62,17 @@ ERR_NONE, ERR_NAN, ERR_ESCAPED, ERR_NEIGHBOURS = 0, 1, 2, 3
 WALL_SHELL, WALL_END0, WALL_END1, WALL_LIFTER0 = -1, -2, -3, -10
 # event record fields (hist_ev last axis) and output event fields (ev_f columns)
 EV_T_START, EV_T_LAST, EV_IMPULSE, EV_PEAK, EV_T_PEAK, EV_THETA, EV_VN0 = range(7)
-N_EV = 7
+# the collision part of an event (first touch until the rebound ends: the normal velocity,
+# after turning from approach to separation, turns back to approach) and its phase
+EV_PHASE, EV_C_IMP, EV_C_TMOM, EV_C_END, EV_C_PEAK, EV_C_THETA = range(7, 13)
+# lifter contacts: the lifter's index (-1 for other walls) and the collision's impulse on
+# it, radial and face-normal at its foot
+EV_LIFTER, EV_C_JR, EV_C_JF = range(13, 16)
+N_EV = 16
+#: phases of a wall contact: compression, rebound, sustained (after the collision)
+PH_COMPRESS, PH_REBOUND, PH_SUSTAINED = 0.0, 1.0, 2.0
+# channels of the exact-angle recording: lift_acc columns
+LF_RADIAL, LF_FACE, LF_MOMENT = 0, 1, 2
 TWO_PI = 2.0 * math.pi
 
 
@@ -106,6 +123,9 @@ def advance(
     cnt,
     ev_f,
     ev_i,
+    ord_acc,
+    lift_acc,
+    end_acc,
 ):
     """Advance the charge by up to ``n_steps`` steps (a wrapper-free kernel; see the module).
 
@@ -137,8 +157,17 @@ def advance(
     load_acc : (n_rows, n_bins) float64; tq_acc, arm_acc : (n_rows,) float64; cnt : (n_rows,) int64
         Accumulators (sums over the steps of each sample).
     ev_f : (cap, N_EV) float64; ev_i : (cap, 2) int64
-        Finished events (t_start, duration, impulse, peak, t_peak, theta, vn0) and
-        (ball, kind), appended from ``C[C_EVENTS]``.
+        Finished events (t_start, duration, impulse, peak, t_peak, theta, vn0, phase,
+        collision impulse, its first moment in time, collision duration, collision peak
+        force and its theta) and (ball, kind), appended from ``C[C_EVENTS]``.
+    ord_acc : (n_rows, 2, 2, IP[N_ORD]) float64
+        ``[row, phase, 0 / 1, n]``: ``sum f cos(n theta)`` / ``sum f sin(n theta)`` of the
+        radial force on the shell (phase 0 collision, 1 sustained).
+    lift_acc : (n_rows, 2, n_lifters, 3) float64
+        ``[row, phase, k, :]``: radial (outward) and face-normal force on lifter ``k`` and
+        the moment about its foot centre (:data:`LF_RADIAL`, :data:`LF_FACE`, :data:`LF_MOMENT`).
+    end_acc : (n_rows, 2, n_bins) float64
+        ``[row, phase, bin]``: outward axial force on the end walls per theta bin.
 
     Returns
     -------
@@ -155,6 +184,8 @@ def advance(
     n_lift = IP[N_LIFT]
     n_bins = IP[N_BINS]
     history = IP[HISTORY] > 0
+    n_ord = IP[N_ORD]
+    lift_cos, lift_sin = P[LIFT_COS], P[LIFT_SIN]
     pitch = TWO_PI / n_lift if n_lift > 0 else 0.0
     reach = R - P[LIFT_H] - 2.0 * P[LIFT_W]  # balls beyond rho > reach - r may touch a lifter
     S = hid.shape[2]
@@ -415,20 +446,46 @@ def advance(
                 trq[i, 1] -= ri * (n2 * f0 - n0 * f2)
                 trq[i, 2] -= ri * (n0 * f1 - n1 * f0)
                 theta = -1.0  # mill-frame angle of the contact point, when needed
+                fr_k = ff_k = 0.0  # lifter contacts: force on the lifter, radial and face
+                sf = cf = 0.0
+                if wid <= WALL_LIFTER0:
+                    k = WALL_LIFTER0 - wid
+                    sf = lift_sc[k, 0] * cphi + lift_sc[k, 1] * sphi  # sin and cos of the
+                    cf = lift_sc[k, 1] * cphi - lift_sc[k, 0] * sphi  # foot's lab angle
+                    fr_k = -F0 * sf + F1 * cf  # force on the lifter . outward radial
+                    ff_k = -(lift_cos * fr_k + lift_sin * (-F0 * cf - F1 * sf))  # . face normal
+                ph = PH_COMPRESS  # phase of this contact (a slot overflow counts as collision)
                 sn = nsl[new, i]
                 if sn < S:
                     hid[new, i, sn] = wid
                     hxi[new, i, sn, 0] = x0
                     hxi[new, i, sn, 1] = x1
                     hxi[new, i, sn, 2] = x2
+                    vn = -(v0 * n0 + v1 * n1 + v2 * n2)  # approach speed
                     if so >= 0:
                         for f in range(N_EV):
                             hev[new, i, sn, f] = hev[old, i, so, f]
+                        # the collision ends when the rebound (vn <= 0) turns back to approach
+                        ph = hev[new, i, sn, EV_PHASE]
+                        if ph == PH_COMPRESS and vn <= 0.0:
+                            ph = PH_REBOUND
+                        elif ph == PH_REBOUND and vn > 0.0:
+                            ph = PH_SUSTAINED
+                        hev[new, i, sn, EV_PHASE] = ph
                     else:
                         hev[new, i, sn, EV_T_START] = t
                         hev[new, i, sn, EV_IMPULSE] = 0.0
                         hev[new, i, sn, EV_PEAK] = -1.0
-                        hev[new, i, sn, EV_VN0] = -(v0 * n0 + v1 * n1 + v2 * n2)
+                        hev[new, i, sn, EV_VN0] = vn
+                        hev[new, i, sn, EV_PHASE] = PH_COMPRESS
+                        hev[new, i, sn, EV_C_IMP] = 0.0
+                        hev[new, i, sn, EV_C_TMOM] = 0.0
+                        hev[new, i, sn, EV_C_PEAK] = -1.0
+                        hev[new, i, sn, EV_LIFTER] = (
+                            WALL_LIFTER0 - wid if wid <= WALL_LIFTER0 else -1
+                        )
+                        hev[new, i, sn, EV_C_JR] = 0.0
+                        hev[new, i, sn, EV_C_JF] = 0.0
                     hev[new, i, sn, EV_T_LAST] = t
                     hev[new, i, sn, EV_IMPULSE] += fn * dt
                     if fn > hev[new, i, sn, EV_PEAK]:
@@ -436,6 +493,17 @@ def advance(
                         hev[new, i, sn, EV_PEAK] = fn
                         hev[new, i, sn, EV_T_PEAK] = t
                         hev[new, i, sn, EV_THETA] = theta
+                    if ph != PH_SUSTAINED:
+                        hev[new, i, sn, EV_C_IMP] += fn * dt
+                        hev[new, i, sn, EV_C_TMOM] += fn * dt * t
+                        hev[new, i, sn, EV_C_END] = t
+                        hev[new, i, sn, EV_C_JR] += fr_k * dt
+                        hev[new, i, sn, EV_C_JF] += ff_k * dt
+                        if fn > hev[new, i, sn, EV_C_PEAK]:
+                            if theta < 0.0:
+                                theta = _wrap(lab_angle(c0, c1) - phi)
+                            hev[new, i, sn, EV_C_PEAK] = fn
+                            hev[new, i, sn, EV_C_THETA] = theta
                     nsl[new, i] = sn + 1
                 else:
                     C[C_OVERFLOW] += 1  # slot overflow: no history for this contact
@@ -450,6 +518,44 @@ def advance(
                         if b >= n_bins:
                             b = n_bins - 1
                         load_acc[row, b] += fr
+                    if n_ord > 0:
+                        pi_ = 1 if ph == PH_SUSTAINED else 0
+                        if wid == WALL_SHELL:
+                            # exp(i theta) of the contact point, theta = lab angle - phi
+                            rc = math.sqrt(c0 * c0 + c1 * c1)
+                            sa = c0 / rc
+                            ca = -c1 / rc
+                            zc = ca * cphi + sa * sphi
+                            zs = sa * cphi - ca * sphi
+                            z2c = zc * zc - zs * zs
+                            z2s = 2.0 * zc * zs
+                            ac, as_ = fn, 0.0  # even orders: fn exp(i n theta), n = 0, 2, ...
+                            bc, bs = fn * zc, fn * zs  # odd orders
+                            o = 0
+                            while o + 1 < n_ord:
+                                ord_acc[row, pi_, 0, o] += ac
+                                ord_acc[row, pi_, 1, o] += as_
+                                ord_acc[row, pi_, 0, o + 1] += bc
+                                ord_acc[row, pi_, 1, o + 1] += bs
+                                ac, as_ = ac * z2c - as_ * z2s, as_ * z2c + ac * z2s
+                                bc, bs = bc * z2c - bs * z2s, bs * z2c + bc * z2s
+                                o += 2
+                            if o < n_ord:
+                                ord_acc[row, pi_, 0, o] += ac
+                                ord_acc[row, pi_, 1, o] += as_
+                        elif wid <= WALL_LIFTER0:
+                            lift_acc[row, pi_, k, LF_RADIAL] += fr_k
+                            lift_acc[row, pi_, k, LF_FACE] += ff_k
+                            lift_acc[row, pi_, k, LF_MOMENT] += (c1 + R * cf) * F0 - (
+                                c0 - R * sf
+                            ) * F1
+                        else:
+                            if theta < 0.0:
+                                theta = _wrap(lab_angle(c0, c1) - phi)
+                            b = int(theta * bin_scale)
+                            if b >= n_bins:
+                                b = n_bins - 1
+                            end_acc[row, pi_, b] += fn
             # -- wall contacts of ball i that ended this step become events
             for so in range(nsl[old, i]):
                 wid = hid[old, i, so]
@@ -469,6 +575,7 @@ def advance(
                     ev_f[e, EV_T_LAST] = (
                         hev[old, i, so, EV_T_LAST] - hev[old, i, so, EV_T_START] + dt
                     )
+                    ev_f[e, EV_C_END] = hev[old, i, so, EV_C_END] - hev[old, i, so, EV_T_START] + dt
                     ev_i[e, 0] = i
                     ev_i[e, 1] = wall_kind(wid)
                     C[C_EVENTS] = e + 1

@@ -63,6 +63,68 @@ SNAP_VEL = DatasetSpec("snapshots/velocity_m_s", "m/s", 3, "f", (), "with --traj
 SNAP_ANGVEL = DatasetSpec(
     "snapshots/angular_velocity_rad_s", "rad/s", 3, "f", (), "with --trajectories"
 )
+#: collision part of each event (first touch until the rebound ends), extensions
+EVENT_COLLISION_FIELDS = {
+    "collision_t_s": ("s", "centroid time of the collision's normal force"),
+    "collision_theta_deg": ("deg", "mill-frame theta at the collision's peak force"),
+    "collision_impulse_n_s": ("N s", "impulse of the collision (the rest is sustained)"),
+    "collision_duration_s": ("s", "first touch to the end of the rebound"),
+    "collision_peak_force_n": ("N", "peak normal force of the collision"),
+    "collision_radial_impulse_n_s": ("N s", "lifter events: radial impulse at the foot"),
+    "collision_face_impulse_n_s": ("N s", "lifter events: face-normal impulse"),
+}
+EVENT_LIFTER = DatasetSpec("events/lifter", None, 1, "iu", (), "lifter index, -1 other walls")
+EVENT_COLLISION = _specs(
+    *(DatasetSpec(f"events/{k}", u, 1, "f", (), d) for k, (u, d) in EVENT_COLLISION_FIELDS.items()),
+    EVENT_LIFTER,
+)
+#: the exact-angle load (extensions): circumferential orders of the radial force on the
+#: shell proper, per-lifter forces at the foot, axial end-wall force per bin; each also as
+#: its sustained part (contacts after their collision)
+_RATE = ("sample_rate_hz", "t0_s")
+SHELL_ORDERS = DatasetSpec(
+    "shell/orders_n",
+    "N",
+    3,
+    "f",
+    _RATE,
+    "(n_samples, 2, N + 1): sum f cos(n theta) and sum f sin(n theta) of the radial force "
+    "on the shell (not the lifters) at each contact's exact theta",
+)
+SHELL_ORDERS_SUSTAINED = DatasetSpec(
+    "shell/orders_sustained_n", "N", 3, "f", _RATE, "the sustained part of /shell/orders_n"
+)
+LIFTER_THETA = DatasetSpec("lifters/theta_deg", "deg", 1, "f", (), "mill-frame theta of each foot")
+LIFTER_CHANNELS = {
+    "radial_n": ("N", "outward radial force on each lifter at its foot"),
+    "face_n": ("N", "force on each lifter along its face normal (against the rotation)"),
+    "moment_n_m": ("N m", "moment of the force on each lifter about its foot centre"),
+}
+
+
+def _sustained_name(name: str) -> str:
+    """``lifters/face_n`` -> ``lifters/face_sustained_n`` (the unit suffix stays last)."""
+    for unit in ("_n_m", "_n"):
+        if name.endswith(unit):
+            return name[: -len(unit)] + "_sustained" + unit
+    raise ValueError(name)
+
+
+LIFTERS = _specs(
+    *(DatasetSpec(f"lifters/{k}", u, 2, "f", _RATE, d) for k, (u, d) in LIFTER_CHANNELS.items()),
+    *(
+        DatasetSpec(f"lifters/{_sustained_name(k)}", u, 2, "f", _RATE, d + ", sustained part")
+        for k, (u, d) in LIFTER_CHANNELS.items()
+    ),
+)
+END_LOAD = DatasetSpec(
+    "end/load_n", "N", 2, "f", _RATE, "outward axial force on both end walls per theta bin"
+)
+END_LOAD_SUSTAINED = DatasetSpec(
+    "end/load_sustained_n", "N", 2, "f", _RATE, "the sustained part of /end/load_n"
+)
+
+
 SIM_ROOT_ATTRS = (
     "mill_speed_rpm",
     "lifter_count",
@@ -223,3 +285,74 @@ def read_sim_config_text(path: str | os.PathLike) -> str | None:
     """The root attribute ``config`` (YAML text of the simulate config) of a sim.h5, or None."""
     with open_stage_file(path, stages=(STAGE_SIMULATE,), what="simulation") as f:
         return _attr_str(f.attrs.get("config"))
+
+
+# ============================================================ exact-angle load (ext)
+@dataclass(frozen=True)
+class SimExact:
+    """What a ``sim.h5`` holds of the exact-angle recording (:data:`SHELL_ORDERS` etc.)."""
+
+    n_orders: int  #: highest order N of /shell/orders_n
+    lifter_theta_deg: np.ndarray  #: (n_lifters,), empty without lifter channels
+    has_end: bool  #: /end/load_n present
+    has_collisions: bool  #: /events/collision_* present
+    path: str = ""
+
+
+def read_sim_exact(path: str | os.PathLike, meta: SimMeta) -> SimExact | None:
+    """The exact-angle datasets of a sim.h5, validated against its ``/shell/load``; None
+    when the file has none (a file of the earlier layout, or of another DEM code)."""
+    with open_stage_file(path, stages=(STAGE_SIMULATE,), what="simulation") as f:
+        if SHELL_ORDERS.path not in f:
+            return None
+        n = meta.n_samples
+        need = [SHELL_ORDERS, SHELL_ORDERS_SUSTAINED]
+        lifters = np.zeros(0)
+        if LIFTER_THETA.path in f:
+            lifters = _finite(np.asarray(f[LIFTER_THETA.path], np.float64), path, "lifters")
+            need += list(LIFTERS.values())
+        has_end = END_LOAD.path in f
+        if has_end:
+            need += [END_LOAD, END_LOAD_SUSTAINED]
+        for spec in need:
+            ds = check_dataset(f, spec, path)
+            if ds.shape[0] != n:
+                raise _fail(
+                    path, f"dataset /{spec.path} has {ds.shape[0]} rows for {n} of /shell/load"
+                )
+            for a in _RATE:
+                v = attr_float(ds, a, path)
+                if v != {"sample_rate_hz": meta.sample_rate_hz, "t0_s": meta.t0_s}[a]:
+                    raise _fail(path, f"/{spec.path} attribute {a}={v} differs from /shell/load's")
+        ords = f[SHELL_ORDERS.path]
+        if ords.shape[1] != 2 or ords.shape[2] < 1:
+            raise _fail(
+                path, f"/{SHELL_ORDERS.path} has shape {ords.shape}; expected (n, 2, N + 1)"
+            )
+        if lifters.size and f[f"lifters/{next(iter(LIFTER_CHANNELS))}"].shape[1] != lifters.size:
+            raise _fail(path, "the /lifters datasets do not have one column per /lifters/theta_deg")
+        if has_end and f[END_LOAD.path].shape[1] != meta.bin_deg.size:
+            raise _fail(path, f"/{END_LOAD.path} does not have one column per /shell/bin_deg")
+        coll = all(spec.path in f for spec in EVENT_COLLISION.values())
+        return SimExact(int(ords.shape[2]) - 1, lifters, has_end, coll, str(path))
+
+
+@contextlib.contextmanager
+def open_sim_datasets(path: str | os.PathLike, names) -> Iterator[dict]:
+    """Open ``sim.h5`` and yield ``{name: h5py.Dataset}`` for the dataset paths ``names``."""
+    with open_stage_file(path, stages=(STAGE_SIMULATE,), what="simulation") as f:
+        yield {k: f[k] for k in names}
+
+
+def read_sim_collisions(path: str | os.PathLike) -> dict:
+    """``/events/collision_*``, ``/events/lifter``, ``kind`` and ``impulse_n_s`` (n_events,)."""
+    names = [*EVENT_COLLISION, "events/kind", "events/impulse_n_s", "events/t_s"]
+    with open_stage_file(path, stages=(STAGE_SIMULATE,), what="simulation") as f:
+        out = {}
+        for k in names:
+            a = np.asarray(f[k])
+            out[k.split("/")[-1]] = _finite(a, path, k)
+    n = {k: v.shape[0] for k, v in out.items()}
+    if len(set(n.values())) > 1:
+        raise _fail(path, f"the /events datasets have different lengths {n}; they must be equal")
+    return out

@@ -138,3 +138,12 @@ def highpass_kernels(ir: np.ndarray, cutoff_hz: float, fs_hz: float) -> tuple[np
     out = -low
     out[:, delay : delay + h.shape[1]] += h
     return out, delay
+
+
+def highpass_gain(cutoff_hz: float, fs_hz: float, freqs_hz) -> np.ndarray:
+    """Amplitude gain of the quasi-static high-pass ``delta - lowpass`` at ``freqs_hz``."""
+    lp = lowpass_fir(cutoff_hz, fs_hz)
+    n = np.arange(lp.size) - (lp.size - 1) // 2  # centred: the low-pass is real, even
+    f = np.atleast_1d(np.asarray(freqs_hz, dtype=np.float64))
+    lp_gain = np.cos(2.0 * np.pi * f[:, None] * n[None, :] / fs_hz) @ lp
+    return np.abs(1.0 - lp_gain)

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.integrate
+import scipy.sparse
 
 from ..errors import ParameterError
 
@@ -170,11 +171,31 @@ class PulseSource:
         Time of sample 0, s.
     n_out : int
         Number of samples; pulses outside ``[0, n_out)`` are cut off there.
+    weights : ndarray, shape (n, n_bins), optional
+        Instead of one bin per collision, collision ``i`` adds its pulse times
+        ``weights[i]`` to every column (e.g. ``cos(n theta_i)``, ``sin(n theta_i)``: the
+        circumferential orders of exact angles, :mod:`.orders`); ``bin_index`` is then
+        ignored.
     """
 
-    def __init__(self, col: Collisions, n_bins: int, fs_hz: float, t0_s: float, n_out: int):
+    def __init__(
+        self,
+        col: Collisions,
+        n_bins: int,
+        fs_hz: float,
+        t0_s: float,
+        n_out: int,
+        *,
+        weights: np.ndarray | None = None,
+    ):
         self.n_bins, self.fs, self.t0, self.n_out = int(n_bins), float(fs_hz), t0_s, int(n_out)
-        if col.bin_index.size and (col.bin_index.min() < 0 or col.bin_index.max() >= n_bins):
+        if weights is not None:
+            weights = np.asarray(weights, dtype=np.float64)
+            if weights.shape != (np.size(col.t_s), self.n_bins):
+                raise ParameterError(
+                    f"weights have shape {weights.shape}; expected ({np.size(col.t_s)}, {n_bins})"
+                )
+        elif col.bin_index.size and (col.bin_index.min() < 0 or col.bin_index.max() >= n_bins):
             raise ParameterError(f"bin_index must lie in [0, {n_bins})")
         pos = (np.asarray(col.t_s, dtype=np.float64) - t0_s) * self.fs  # in samples
         if col.contact_s is None:
@@ -190,7 +211,12 @@ class PulseSource:
         order = np.argsort(first, kind="stable")
         self._first = first[order].astype(np.int64)
         self._J = np.asarray(col.impulse_n_s, dtype=np.float64)[order] * self.fs
-        self._bin = np.asarray(col.bin_index, dtype=np.int64)[order]
+        self._w = None if weights is None else weights[order]
+        self._bin = (
+            np.zeros(order.size, np.int64)
+            if weights is not None
+            else np.asarray(col.bin_index, dtype=np.int64)[order]
+        )
         if col.contact_s is None:
             self._start = self._len = None
         else:
@@ -211,6 +237,8 @@ class PulseSource:
         if self._start is None:
             k = self._first[sel]
             ok = (k >= k0) & (k < k1)
+            if self._w is not None:
+                return self._weighted(k[ok] - k0, sel[ok] - lo, J[ok], sel, out.shape[0])
             np.add.at(out, (k[ok] - k0, b[ok]), J[ok])
             return out
         # samples first .. first + width - 1 of each pulse; sample k covers [k - 1/2, k + 1/2)
@@ -219,5 +247,13 @@ class PulseSource:
         u_hi = (k + 0.5 - self._start[sel, None]) / self._len[sel, None]
         val = J[:, None] * (hertz_shape_cdf(u_hi) - hertz_shape_cdf(u_lo))
         ok = (k >= k0) & (k < k1) & (val != 0.0)
+        if self._w is not None:
+            ev = np.broadcast_to((sel - lo)[:, None], k.shape)
+            return self._weighted(k[ok] - k0, ev[ok], val[ok], sel, out.shape[0])
         np.add.at(out, (k[ok] - k0, np.broadcast_to(b[:, None], k.shape)[ok]), val[ok])
         return out
+
+    def _weighted(self, rows, events, val, sel, m) -> np.ndarray:
+        """``sum_i pulse_i weights[i]``: a sparse (m, n_sel) pulse matrix times the weights."""
+        pm = scipy.sparse.csr_matrix((val, (rows, events)), shape=(m, sel.size))
+        return np.asarray(pm @ self._w[sel])
