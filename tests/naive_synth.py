@@ -82,3 +82,31 @@ def naive_pulse_train(
                 continue
             out[k, bin_index[i]] += impulse[i] * fs * (shape_cdf(b) - shape_cdf(a))
     return out
+
+
+def naive_contact_synth(
+    sample: np.ndarray,
+    theta_deg: np.ndarray,
+    force: np.ndarray,
+    response,
+    fs: float,
+    mic_theta_deg,
+    n: int,
+) -> np.ndarray:
+    """Eq. 17 contact by contact: ``p_m[k] = sum_i f_i (1 / fs) h(phi_i, k - n_i)``.
+
+    Contact ``i`` is a force ``force[i]`` (N) held over load sample ``sample[i]`` at the
+    exact mill-frame angle ``theta_deg[i]``; ``response(phi) -> (n_taps,)`` is the bank's
+    response at one relative angle ``phi = (theta_i - theta_m) mod 360``. Returns
+    (n_mics, n).
+    """
+    mics = np.atleast_1d(mic_theta_deg)
+    p = np.zeros((len(mics), n))
+    for m, mic in enumerate(mics):
+        for i in range(len(sample)):
+            h = response((theta_deg[i] - mic) % 360.0)
+            k0 = int(sample[i])
+            taps = min(len(h), n - k0)
+            if taps > 0:
+                p[m, k0 : k0 + taps] += force[i] * h[:taps] / fs
+    return p

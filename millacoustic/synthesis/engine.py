@@ -198,3 +198,55 @@ def synthesize(
     )
     kernels, delay = bank_kernels(ir, bank_rate_hz, highpass_hz)
     return run_to_array(rs.block, rs.n_out, mics.size, kernels, delay, n_fft=n_fft)
+
+
+def synthesize_exact(
+    orders: np.ndarray,
+    load_rate_hz: float,
+    model,
+    mic_theta_deg,
+    *,
+    highpass_hz: float | None = None,
+    n_fft: int | None = None,
+) -> np.ndarray:
+    """On-shell pressure of a load given by its circumferential orders (Eq. 17 at exact
+    angles, :mod:`.orders`); a wrapper around :func:`run_blocks`.
+
+    Parameters
+    ----------
+    orders : ndarray, shape (n_samples, 2, N + 1)
+        ``[:, 0, n] = sum_i f_i cos(n theta_i)``, ``[:, 1, n] = sum_i f_i sin(n theta_i)``,
+        N, at ``load_rate_hz`` (the layout of ``/shell/orders_n``).
+    load_rate_hz : float
+        Sample rate of ``orders``, Hz (resampled to the bank's rate when it differs).
+    model : BankModel
+        :func:`millacoustic.bankmodels.get`: the response at any phi.
+    mic_theta_deg : float or sequence of float (n_mics,)
+        Mill-frame microphone positions, degrees.
+    highpass_hz : float, optional
+        The quasi-static high-pass (:func:`.convolve.highpass_kernels`); None: none.
+    n_fft : int, optional
+        FFT block length.
+
+    Returns
+    -------
+    ndarray, shape (n_mics, n_out), float64
+        Pressure, Pa, ``n_out = ceil(n_samples bank_rate / load_rate_hz)``.
+    """
+    from .orders import bank_orders, order_weights
+
+    x = np.asarray(orders, dtype=np.float64)
+    if x.ndim != 3 or x.shape[1] != 2 or x.shape[2] < 1:
+        raise ParameterError(f"orders have shape {x.shape}; expected (n_samples, 2, N + 1)")
+    if not np.all(np.isfinite(x)):
+        raise ParameterError("orders hold NaN or infinite values")
+    n_max = x.shape[2] - 1
+    mics = np.atleast_1d(np.asarray(mic_theta_deg, dtype=np.float64))
+    fs = float(model.sample_rate_hz)
+    ir, _ = bank_orders(model, n_max)
+    project = projector(order_weights(n_max, mics))
+    flat = x.reshape(x.shape[0], -1)
+    up, down = rational_ratio(load_rate_hz, fs)
+    rs = BlockResampler(flat, up, down, read=lambda a, lo, hi: project(a[lo:hi]), axis=-1)
+    kernels, delay = bank_kernels(ir, fs, highpass_hz)
+    return run_to_array(rs.block, rs.n_out, mics.size, kernels, delay, n_fft=n_fft)
