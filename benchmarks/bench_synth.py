@@ -10,6 +10,11 @@
    collisions at random angles, against Eq. 17 at their exact angles.
 4. Error of the pulse models (impulse, 6 ms soft DEM contacts) against Hertz pulses of
    the same impulses, in the bank's band.
+5. Exact angles: Eq. 17 through circumferential orders N against binned loads (72, 144,
+   360 bins), both against the per-contact sum at exact angles, through the example
+   shell's true response; synthesis time of 30 s exact against binned; DEM throughput with
+   and without the exact-angle recording (same process, best of 3).
+6. The pulse models against each other on one DEM scene (2D paper mill).
 """
 
 from __future__ import annotations
@@ -24,9 +29,17 @@ import h5py
 import numpy as np
 import scipy.signal
 
-from millacoustic import schema
+from millacoustic import bankmodels, schema
+from millacoustic.bankmodels.base import BankModel
+from millacoustic.shellmodel import ShellModel
 from millacoustic.synth import synth
-from millacoustic.synthesis.engine import bank_kernels, run_to_array, synthesize
+from millacoustic.synthesis.engine import (
+    bank_kernels,
+    run_to_array,
+    synthesize,
+    synthesize_exact,
+)
+from millacoustic.synthesis.orders import bank_orders, order_vectors, order_weights
 from millacoustic.synthesis.project import bank_weights, projector
 from millacoustic.synthesis.pulses import (
     Collisions,
@@ -256,6 +269,213 @@ def bench_pulses(rng, quick: bool) -> list[str]:
     return rows
 
 
+class TrueShell(BankModel):
+    """The example shell's true response at any angle (:class:`ShellModel`)."""
+
+    def __init__(self, fs: float = FS, n_taps: int = int(IR_S * FS), **kw):
+        self.shell = ShellModel(**kw)
+        self.sample_rate_hz, self.n_taps = fs, n_taps
+        self.band_hz = np.array([20.0, self.shell.lowpass_hz])
+
+    @classmethod
+    def from_bank(cls, bank):  # pragma: no cover
+        raise NotImplementedError
+
+    def response(self, phi_deg):
+        return self.shell.impulse_response(phi_deg, self.sample_rate_hz, self.n_taps)
+
+
+def bench_exact_angles(rng, quick: bool) -> list[str]:
+    """Orders and bins against the per-contact sum, for impulses and for 6 ms pulses."""
+    dur = 1.0 if quick else 4.0
+    n = int(dur * FS)
+    n_ev = int(400 * dur)
+    t = np.sort(rng.uniform(0.0, dur - IR_S, n_ev))
+    theta = rng.uniform(0.0, 360.0, n_ev)
+    J = rng.uniform(0.01, 0.1, n_ev)
+    model = TrueShell()
+    mic = 7.5
+    kernels0 = model.response(theta - mic)  # each contact's own response: the reference
+    rows = ["| angles | impulses: relative RMS error | 6 ms pulses (DEM-like) | wall (s) |"]
+    rows.append("|---|---|---|---|")
+    res = {}
+    for pulse_s in (None, 6e-3):
+        contact = None if pulse_s is None else np.full(n_ev, pulse_s)
+        col = Collisions(t, np.arange(n_ev), J, contact)
+        # reference: each contact's pulse through its own response, at its exact angle
+        ref = np.zeros(n + kernels0.shape[1] + 1024)
+        half = 0 if pulse_s is None else int(np.ceil(pulse_s * FS)) + 2
+        for i in range(n_ev):
+            one = Collisions(
+                t[i : i + 1],
+                np.zeros(1, np.int64),
+                J[i : i + 1],
+                None if contact is None else contact[i : i + 1],
+            )
+            k0 = max(0, int(t[i] * FS) - half)
+            f_i = PulseSource(one, 1, FS, 0.0, n).block(k0, min(n, k0 + 2 * half + 2))[:, 0]
+            y = np.convolve(f_i, kernels0[i] / FS)
+            ref[k0 : k0 + y.size] += y
+        ref = ref[:n]
+        for nb in (72, 144, 360):
+            bins = (np.arange(nb) + 0.5) * 360.0 / nb
+            t0 = time.perf_counter()
+            c = Collisions(t, nearest_bin(theta, bins), J, contact)
+            s2 = PulseSource(c, nb, FS, 0.0, n)
+            kb = model.response(bins - mic) / FS  # the true response at each bin centre
+            out = run_to_array(lambda a, b, s=s2: s.block(a, b).T, n, 1, kb, 0)[0]
+            res[(f"{nb} bins ({360 / nb:g} deg)", pulse_s)] = (
+                _rel(out, ref),
+                time.perf_counter() - t0,
+            )
+        for n_max in (12, 24, 36, 48, 72):
+            t0 = time.perf_counter()
+            ir, left = bank_orders(model, n_max)
+            s3 = PulseSource(col, 2 * (n_max + 1), FS, 0.0, n, weights=order_vectors(theta, n_max))
+            proj = projector(order_weights(n_max, mic))
+            out = run_to_array(lambda a, b, p=proj, s=s3: p(s.block(a, b)), n, 1, ir / FS, 0)[0]
+            res[(f"orders N = {n_max} (left out of h: {left:.1e})", pulse_s)] = (
+                _rel(out, ref),
+                time.perf_counter() - t0,
+            )
+    names = list(dict.fromkeys(k for k, _ in res))
+    for name in names:
+        e0, w0 = res[(name, None)]
+        e1, _ = res[(name, 6e-3)]
+        rows.append(f"| {name} | {e0:.2e} | {e1:.2e} | {w0:.2f} |")
+    return rows
+
+
+def bench_exact_speed(rng, quick: bool) -> list[str]:
+    """30 s of load at 2560 Hz: binned (72 bins, 24 angles) against exact (N = 36)."""
+    dur = 30.0
+    rep = 1 if quick else 3
+    ir, phi = shell_bank(rng)
+    model = bankmodels.LinearModel(ir, phi, FS, BAND)
+    bins = np.arange(N_BINS) * 5.0 + 2.5
+    n = int(dur * FS_DEM)
+    load = rng.standard_normal((n, N_BINS)).astype(np.float32)
+    orders = rng.standard_normal((n, 2, 37)).astype(np.float32)
+    rows = ["| 30 s, load at 2560 Hz, 1 mic, 25.6 kHz out | wall (s) | CPU (s) |", "|---|---|---|"]
+    for name, f in (
+        (
+            "binned: 72 bins -> 24 bank angles",
+            lambda: synthesize(load, bins, FS_DEM, ir, phi, FS, 7.5),
+        ),
+        ("exact: orders N = 36 (73 kernels)", lambda: synthesize_exact(orders, FS_DEM, model, 7.5)),
+        (
+            f"exact, with the quasi-static high-pass at {2 * 4.8:g} Hz",
+            lambda: synthesize_exact(orders, FS_DEM, model, 7.5, highpass_hz=9.6),
+        ),
+    ):
+        w, c = _best(f, rep)
+        rows.append(f"| {name} | {w:.2f} | {c:.2f} |")
+    return rows
+
+
+def bench_dem_recording(quick: bool) -> list[str]:
+    """Throughput of the DEM's recording with and without the exact-angle channels."""
+    from millacoustic.config import load_config
+    from millacoustic.dem.engine import Engine
+    from millacoustic.dem.scene import build
+
+    paper = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
+    engines = {}
+    for name, orders in (
+        ("binned load only (shell_orders 0)", 0),
+        ("with exact angles (N = 36)", "auto"),
+    ):
+        cfg = load_config(
+            paper,
+            ["simulation.dimensions=3", "simulation.dt_s=0.0001", f"output.shell_orders={orders}"],
+        )
+        st = build(cfg, np.random.default_rng(0))
+        eng = Engine(st.scene, st.pos, st.vel)
+        eng.step(2000 if quick else 10000)
+        engines[name] = eng
+    n = 500 if quick else 2500
+    rows_ = np.floor(np.arange(1, n + 1) * 1e-4 * 2560 + 1e-7).astype(np.int64)
+    rows_ -= rows_[0]
+    best = {k: np.inf for k in engines}
+    for _ in range(3):  # alternate, so that both see the same load of the machine
+        for name, eng in engines.items():
+            c0 = time.process_time()
+            eng.record(rows_, int(rows_[-1]) + 1, {})
+            best[name] = min(best[name], time.process_time() - c0)
+    n_b = next(iter(engines.values())).scene.n
+    base = n * n_b / best[next(iter(engines))]
+    rows = ["| 3D paper mill, recording | particle-steps per CPU s | change |", "|---|---|---|"]
+    for name, b in best.items():
+        ps = n * n_b / b
+        rows.append(f"| {name} | {ps:.3g} | {100 * (ps / base - 1):+.1f} % |")
+    return rows
+
+
+def bench_pulse_scene(quick: bool, tmp: Path) -> list[str]:
+    """The pulse models on one scene: a 2D paper-mill run through the true shell response."""
+    from millacoustic.config import load_config
+    from millacoustic.simulate import simulate
+
+    paper = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
+    dur = 1.0 if quick else 3.0
+    cfg = load_config(
+        paper,
+        ["simulation.settle_s=1.5", f"simulation.duration_s={dur}", "output.snapshot_rate_hz=0"],
+    )
+    sim = tmp / "scene.h5"
+    simulate(cfg, sim, progress=False, force=True)
+    model = TrueShell(n_taps=int(0.05 * FS))
+    phi = np.arange(24) * 15.0
+    q = {k: np.zeros(24) for k in schema.QUALITY_FIELDS}
+    bank = tmp / "true_bank.h5"
+    schema.write_bank(bank, model.response(phi), phi, (20.0, 7000.0), FS, quality=q, force=True)
+    sig, wall, summ = {}, {}, {}
+    for pulse in ("load", "impulse", "hertz"):
+        for angles in ("exact", "binned"):
+            out = tmp / f"{pulse}_{angles}.h5"
+            t0 = time.perf_counter()
+            summ[pulse, angles] = synth(
+                sim, bank, out, pulse=pulse, angles=angles, quasi_static="remove", force=True
+            )
+            wall[pulse, angles] = time.perf_counter() - t0
+            sig[pulse, angles] = schema.read_signal(out).pressure_pa[0].astype(np.float64)
+    bands = {"20-200 Hz": (20.0, 200.0), "200 Hz-7 kHz": (200.0, 7000.0)}
+    filt = {k: scipy.signal.butter(4, b, "bandpass", fs=FS, output="sos") for k, b in bands.items()}
+    rows = [
+        "| pulse model | angles | RMS 20-200 Hz (Pa) | RMS 200 Hz-7 kHz (Pa) | "
+        "difference to `load` 20-200 Hz | lag to `load` 5-60 Hz (samples) | wall (s) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    ref = {k: scipy.signal.sosfiltfilt(f, sig["load", "exact"]) for k, f in filt.items()}
+    sos_lo = scipy.signal.butter(4, (5.0, 60.0), "bandpass", fs=FS, output="sos")
+    lo_ref = scipy.signal.sosfiltfilt(sos_lo, sig["load", "exact"])
+    for (pulse, angles), x in sig.items():
+        y = {k: scipy.signal.sosfiltfilt(f, x) for k, f in filt.items()}
+        lo = scipy.signal.sosfiltfilt(sos_lo, x)
+        xc = scipy.signal.correlate(lo, lo_ref, mode="full")
+        lags = scipy.signal.correlation_lags(lo.size, lo_ref.size, mode="full")
+        i = int(np.argmax(xc))
+        y0, y1, y2 = xc[i - 1 : i + 2]
+        lag = lags[i] + 0.5 * (y0 - y2) / (y0 - 2 * y1 + y2)
+        r = {k: float(np.sqrt(np.mean(v**2))) for k, v in y.items()}
+        rows.append(
+            f"| {pulse} | {angles} | {r['20-200 Hz']:.3g} | {r['200 Hz-7 kHz']:.3g} | "
+            f"{_rel(y['20-200 Hz'], ref['20-200 Hz']):.3f} | {lag:+.2f} | "
+            f"{wall[pulse, angles]:.2f} |"
+        )
+    s = summ["impulse", "exact"]
+    rows += [
+        "",
+        f"Scene: 2D paper mill, {dur:g} s after 1.5 s settling; bank: the example shell's "
+        "true response at 24 angles (linear); `--quasi-static remove` (cut-off "
+        f"{summ['load', 'exact']['quasi_static']}). Collisions carry "
+        f"{100 * s['collision_impulse_share']:.0f} % of the events' impulse; left out (no "
+        f"bank of their own): lifter faces {100 * s['impulse_share_lifter_face']:.1f} %, end "
+        f"walls {100 * s['impulse_share_end_wall']:.1f} % of the impulse on the walls.",
+    ]
+    return rows
+
+
 def main(quick: bool = False) -> str:
     """Run the synth benchmarks; print and return them as markdown."""
     rng = np.random.default_rng(2011)
@@ -266,6 +486,14 @@ def main(quick: bool = False) -> str:
     parts += ["", "### Error against the angular resolution of the load field", ""]
     parts += bench_angular(rng, quick)
     parts += ["", "### Error of the pulse models", ""] + bench_pulses(rng, quick)
+    parts += ["", "### Exact angles against bins (per-contact sum through the true shell)", ""]
+    parts += bench_exact_angles(rng, quick)
+    parts += ["", "### Synthesis time, exact against binned", ""] + bench_exact_speed(rng, quick)
+    parts += ["", "### DEM throughput with the exact-angle recording", ""]
+    parts += bench_dem_recording(quick)
+    with tempfile.TemporaryDirectory() as tmp:
+        parts += ["", "### The pulse models on one scene", ""]
+        parts += bench_pulse_scene(quick, Path(tmp))
     md = "\n".join(parts) + "\n"
     print(md)
     return md

@@ -7,3 +7,5 @@ compiled machine code in ``__pycache__`` so only the first run after an install 
 
 njit_opts = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 njit_par = {**njit_opts, "parallel": True}
+#: reductions that may be reordered (vectorised sums of many terms; results to rounding)
+njit_fast = {**njit_opts, "fastmath": True}

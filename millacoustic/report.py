@@ -91,6 +91,19 @@ def toe_and_shoulder(lab_deg: np.ndarray, load_n: np.ndarray, level: float = 0.1
     return wrap(lab_deg[lo % n] - step / 2), wrap(lab_deg[hi % n] + step / 2)
 
 
+def _forces_note(attrs: dict) -> list[str]:
+    """What the synthesis took of the forces (signal.h5 attributes of docs/synth.md)."""
+    if "impulse_share_left_out" not in attrs:
+        return []
+    return [
+        f"Synthesis: {attrs.get('angles', '?')} angles, pulse model `{attrs.get('pulse', '?')}`; "
+        "left out for want of a bank of their own: "
+        f"{100 * float(attrs['impulse_share_lifter_face']):.1f} % of the impulse on the walls "
+        f"(lifter faces) and {100 * float(attrs['impulse_share_end_wall']):.1f} % (end walls).",
+        "",
+    ]
+
+
 def _sim_summary(sim: Path) -> dict:
     with h5py.File(sim, "r") as f:
         a = dict(f.attrs)
@@ -238,6 +251,7 @@ def write_report(
         f"{100 * s.get('fraction_critical', math.nan):.1f} % of the critical speed "
         f"{s.get('critical_speed_rpm', math.nan):.4g} rpm; dt = {s.get('dt_s', math.nan):.3g} s.",
         "",
+        *_forces_note(sig.attrs),
         "## Periodicity",
         "",
         "| signal | estimated period [s] | uncertainty [s] | rotation period [s] | error |",

@@ -89,8 +89,10 @@ def synth(
         response cannot carry the weight of the charge turning with the shell (the demo
         uses it).
     max_contact_s : float, optional
-        Pulse models: longer contacts are the charge riding the shell and are left out.
-        Default: 4 times the median event duration.
+        Pulse models on binned files (``angles="binned"``, or a file without the
+        collision parts of its events): longer contacts are the charge riding the shell
+        and are left out. Default: 4 times the median event duration. With exact angles
+        each event's collision is taken and its sustained contact stays in the slow load.
     interp : {"linear", "nearest"}
         Interpolation of the bank between its angles: linear in phi (docs/schema.md, default)
         or the nearest bank angle (:mod:`.synthesis.project`).

@@ -52,6 +52,14 @@ from . import CONTEXT, _echo_summary, force_opt, log, main, output_opt
     "nearest angle (keeps the energy of sparse banks; docs/synth.md).",
 )
 @click.option(
+    "--angles",
+    type=click.Choice(["auto", "exact", "binned"]),
+    default="auto",
+    show_default=True,
+    help="Angles of the shell load: exact (the circumferential orders of sim.h5, any "
+    "microphone angle), binned (/shell/load); auto: exact where sim.h5 has it.",
+)
+@click.option(
     "--max-contact-s",
     type=float,
     default=None,
@@ -71,6 +79,7 @@ def synth(
     quasi_static: str,
     interp: str,
     max_contact_s: float | None,
+    angles: str,
     force: bool,
 ) -> None:
     """Shell forces x impulse-response bank -> on-shell pressure (signal.h5).
@@ -81,6 +90,7 @@ def synth(
       millac synth sim.h5 bank.h5 -o signal.h5 --mic-theta-deg 0 --mic-theta-deg 90 --force
       millac synth sim.h5 bank.h5 -o hertz.h5 --pulse hertz --wav hertz.wav
       millac synth sim.h5 bank.h5 -o ac.h5 --quasi-static remove
+      millac synth sim.h5 bank.h5 -o binned.h5 --angles binned
     """
     from ..synth import synth as run
 
@@ -95,6 +105,7 @@ def synth(
         quasi_static=quasi_static,
         max_contact_s=max_contact_s,
         interp=interp,
+        angles=angles,
     )
     log.info("wrote %s", output)
     _echo_summary(summary, ctx)

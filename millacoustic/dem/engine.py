@@ -15,6 +15,7 @@ from ..errors import ParameterError, SimulationError
 from . import step as K
 from .cells import build_neighbours
 from .geometry import lab_angle, lifter_gap
+from .orders import accumulate_orders
 
 #: contact-history slots per ball (pairs stored on the lower index, plus walls)
 SLOTS = 24
@@ -180,7 +181,8 @@ class Engine:
         self._dummy2 = np.zeros((1, scene.n_bins))
         self._dummyc = np.zeros(1, np.int64)
         n_lift = max(1, int(scene.lifters[0]))
-        self._dummy_ord = np.zeros((1, 2, 2, 1))
+        self._cb_r = np.zeros(16 * n + 1024, np.int64)  # shell contacts of recorded steps
+        self._cb_f = np.zeros((16 * n + 1024, K.N_CB))
         self._dummy_lift = np.zeros((1, 2, n_lift, 3))
         self._dummy_end = np.zeros((1, 2, scene.n_bins))
 
@@ -209,6 +211,7 @@ class Engine:
         self.pos_ref[:] = self.pos
 
     def _call(self, n_steps, rows, load, tq, arm, cnt, ord_acc, lift_acc, end_acc) -> int:
+        """One kernel call; the buffered shell contacts go into ``ord_acc`` (or nowhere)."""
         done = K.advance(
             self.pos,
             self.vel,
@@ -239,10 +242,16 @@ class Engine:
             cnt,
             self._ev_f,
             self._ev_i,
-            ord_acc,
+            self._cb_r,
+            self._cb_f,
             lift_acc,
             end_acc,
         )
+        nc = int(self.C[K.C_CONTACTS])
+        if nc:
+            if ord_acc is not None:
+                accumulate_orders(self._cb_r, self._cb_f, nc, ord_acc)
+            self.C[K.C_CONTACTS] = 0
         self.g += done
         ne = int(self.C[K.C_EVENTS])
         if ne:
@@ -281,7 +290,7 @@ class Engine:
                 self._dummy1,
                 self._dummy1,
                 self._dummyc,
-                self._dummy_ord,
+                None,
                 self._dummy_lift,
                 self._dummy_end,
             )
@@ -320,7 +329,7 @@ class Engine:
                 np.zeros((n_rows, 2, self.scene.n_bins)),
             )
         else:
-            acc = (self._dummy_ord, self._dummy_lift, self._dummy_end)
+            acc = (None, self._dummy_lift, self._dummy_end)
         s = 0
         while s < rows.shape[0]:
             s += self._call(rows.shape[0] - s, rows[s:], load, tq, arm, cnt, *acc)

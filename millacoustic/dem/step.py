@@ -21,8 +21,10 @@ sample interval. With ``IP[N_ORD] > 0`` the exact-angle channels are accumulated
 split by the phase of the contact (collision or sustained, :data:`PH_SUSTAINED`): the
 circumferential Fourier coefficients ``sum f cos(n theta)``, ``sum f sin(n theta)``,
 ``n < IP[N_ORD]``, of the radial force on the shell proper at the exact mill-frame angle of
-each contact (``ord_acc``; powers of ``exp(i theta)`` in two interleaved chains, no
-trigonometric call); per lifter the radial and face-normal force at its foot and the
+each contact: here each shell contact of a recorded step is only appended to a buffer
+(``cb_r``, ``cb_f``: its row, ``exp(i theta)``, the force and its phase), and
+:func:`~.orders.accumulate_orders` forms the sums after the call, vectorised over the
+contacts of each sample; per lifter the radial and face-normal force at its foot and the
 moment about the foot (``lift_acc``); and the outward axial force on the end walls per
 theta bin (``end_acc``).
 
@@ -55,7 +57,12 @@ DIMS, N_LIFT, N_BINS, HISTORY, N_ORD = 0, 1, 2, 3, 4
 N_IP = 5
 # ---- indices into the counter vector C (in/out)
 C_EVENTS, C_REBUILDS, C_CUR, C_ERROR, C_ERR_STEP, C_ERR_BALL, C_NBR, C_OVERFLOW = range(8)
-N_C = 8
+C_CONTACTS = 8  # shell contacts in the exact-angle buffer
+N_C = 9
+# columns of the exact-angle contact buffer cb_f: cos, sin of the mill-frame theta, the
+# radial force, 1 for a sustained contact (0 in its collision)
+CB_COS, CB_SIN, CB_F, CB_SUST = 0, 1, 2, 3
+N_CB = 4
 # error codes
 ERR_NONE, ERR_NAN, ERR_ESCAPED, ERR_NEIGHBOURS = 0, 1, 2, 3
 # wall ids
@@ -123,7 +130,8 @@ def advance(
     cnt,
     ev_f,
     ev_i,
-    ord_acc,
+    cb_r,
+    cb_f,
     lift_acc,
     end_acc,
 ):
@@ -160,9 +168,9 @@ def advance(
         Finished events (t_start, duration, impulse, peak, t_peak, theta, vn0, phase,
         collision impulse, its first moment in time, collision duration, collision peak
         force and its theta) and (ball, kind), appended from ``C[C_EVENTS]``.
-    ord_acc : (n_rows, 2, 2, IP[N_ORD]) float64
-        ``[row, phase, 0 / 1, n]``: ``sum f cos(n theta)`` / ``sum f sin(n theta)`` of the
-        radial force on the shell (phase 0 collision, 1 sustained).
+    cb_r : (cap_c,) int64; cb_f : (cap_c, N_CB) float64
+        Shell contacts of the recorded steps (row; cos and sin of theta, radial force,
+        sustained flag), appended from ``C[C_CONTACTS]`` when ``IP[N_ORD] > 0``.
     lift_acc : (n_rows, 2, n_lifters, 3) float64
         ``[row, phase, k, :]``: radial (outward) and face-normal force on lifter ``k`` and
         the moment about its foot centre (:data:`LF_RADIAL`, :data:`LF_FACE`, :data:`LF_MOMENT`).
@@ -525,24 +533,13 @@ def advance(
                             rc = math.sqrt(c0 * c0 + c1 * c1)
                             sa = c0 / rc
                             ca = -c1 / rc
-                            zc = ca * cphi + sa * sphi
-                            zs = sa * cphi - ca * sphi
-                            z2c = zc * zc - zs * zs
-                            z2s = 2.0 * zc * zs
-                            ac, as_ = fn, 0.0  # even orders: fn exp(i n theta), n = 0, 2, ...
-                            bc, bs = fn * zc, fn * zs  # odd orders
-                            o = 0
-                            while o + 1 < n_ord:
-                                ord_acc[row, pi_, 0, o] += ac
-                                ord_acc[row, pi_, 1, o] += as_
-                                ord_acc[row, pi_, 0, o + 1] += bc
-                                ord_acc[row, pi_, 1, o + 1] += bs
-                                ac, as_ = ac * z2c - as_ * z2s, as_ * z2c + ac * z2s
-                                bc, bs = bc * z2c - bs * z2s, bs * z2c + bc * z2s
-                                o += 2
-                            if o < n_ord:
-                                ord_acc[row, pi_, 0, o] += ac
-                                ord_acc[row, pi_, 1, o] += as_
+                            e = C[C_CONTACTS]
+                            cb_r[e] = row
+                            cb_f[e, CB_COS] = ca * cphi + sa * sphi
+                            cb_f[e, CB_SIN] = sa * cphi - ca * sphi
+                            cb_f[e, CB_F] = fn
+                            cb_f[e, CB_SUST] = pi_
+                            C[C_CONTACTS] = e + 1
                         elif wid <= WALL_LIFTER0:
                             lift_acc[row, pi_, k, LF_RADIAL] += fr_k
                             lift_acc[row, pi_, k, LF_FACE] += ff_k
@@ -605,4 +602,6 @@ def advance(
             cnt[row] += 1
         if C[C_EVENTS] > cap - 4 * n - 16:
             return step + 1
+        if n_ord > 0 and row >= 0 and C[C_CONTACTS] > cb_r.shape[0] - n:
+            return step + 1  # the contact buffer is nearly full
     return n_steps
