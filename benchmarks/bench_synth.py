@@ -287,7 +287,7 @@ class TrueShell(BankModel):
 
 def bench_exact_angles(rng, quick: bool) -> list[str]:
     """Orders and bins against the per-contact sum, for impulses and for 6 ms pulses."""
-    dur = 1.0 if quick else 4.0
+    dur = 1.0 if quick else 2.0
     n = int(dur * FS)
     n_ev = int(400 * dur)
     t = np.sort(rng.uniform(0.0, dur - IR_S, n_ev))
@@ -439,12 +439,17 @@ def bench_pulse_scene(quick: bool, tmp: Path) -> list[str]:
             )
             wall[pulse, angles] = time.perf_counter() - t0
             sig[pulse, angles] = schema.read_signal(out).pressure_pa[0].astype(np.float64)
-    bands = {"20-200 Hz": (20.0, 200.0), "200 Hz-7 kHz": (200.0, 7000.0)}
+    bands = {
+        "20-60 Hz": (20.0, 60.0),
+        "20-200 Hz": (20.0, 200.0),
+        "200 Hz-7 kHz": (200.0, 7000.0),
+    }
     filt = {k: scipy.signal.butter(4, b, "bandpass", fs=FS, output="sos") for k, b in bands.items()}
     rows = [
         "| pulse model | angles | RMS 20-200 Hz (Pa) | RMS 200 Hz-7 kHz (Pa) | "
-        "difference to `load` 20-200 Hz | lag to `load` 5-60 Hz (samples) | wall (s) |",
-        "|---|---|---|---|---|---|---|",
+        "difference to exact `load`, 20-60 Hz | same, 20-200 Hz | lag to exact `load`, "
+        "5-60 Hz (samples) | wall (s) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     ref = {k: scipy.signal.sosfiltfilt(f, sig["load", "exact"]) for k, f in filt.items()}
     sos_lo = scipy.signal.butter(4, (5.0, 60.0), "bandpass", fs=FS, output="sos")
@@ -460,6 +465,7 @@ def bench_pulse_scene(quick: bool, tmp: Path) -> list[str]:
         r = {k: float(np.sqrt(np.mean(v**2))) for k, v in y.items()}
         rows.append(
             f"| {pulse} | {angles} | {r['20-200 Hz']:.3g} | {r['200 Hz-7 kHz']:.3g} | "
+            f"{_rel(y['20-60 Hz'], ref['20-60 Hz']):.3f} | "
             f"{_rel(y['20-200 Hz'], ref['20-200 Hz']):.3f} | {lag:+.2f} | "
             f"{wall[pulse, angles]:.2f} |"
         )

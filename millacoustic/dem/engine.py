@@ -102,6 +102,13 @@ class Scene:
         P[K.LIFT_REACH] = 1.25 * (w + lean) / max(inner, 1e-9)
         P[K.SKIN] = self.skin_m
         P[K.CELL] = 2.0 * float(self.radius.max()) + self.skin_m
+        # collision window: 1.5 linear-spring contact times pi / w_d of a ball on a wall,
+        # w_d = sqrt(k_n / m (1 - zeta^2)) (overdamped: as zeta = 0.87)
+        P[K.COLL_WIN] = (
+            1.5 * math.pi / math.sqrt(self.k_n * max(1.0 - self.zeta_n**2, 0.25))
+            if self.k_n > 0
+            else 0.0
+        )
         IP = np.zeros(K.N_IP, np.int64)
         IP[K.DIMS], IP[K.N_LIFT], IP[K.N_BINS] = self.dims, count, self.n_bins
         IP[K.HISTORY] = 1 if self.history else 0

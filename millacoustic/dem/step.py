@@ -51,7 +51,8 @@ K_N, K_T, ZETA_N, ZETA_T, MU, CLAMP = 0, 1, 2, 3, 4, 5
 RADIUS, LENGTH, OMEGA, GX, GY, GZ, DT = 6, 7, 8, 9, 10, 11, 12
 LIFT_H, LIFT_W, LIFT_COS, LIFT_SIN, LIFT_OFFSET = 13, 14, 15, 16, 17
 SKIN, CELL, LIFT_REACH = 18, 19, 20
-N_P = 21
+COLL_WIN = 21  # longest collision of a ball of unit mass, s / sqrt(kg) (see the events)
+N_P = 22
 # ---- indices into the integer parameter vector IP
 DIMS, N_LIFT, N_BINS, HISTORY, N_ORD = 0, 1, 2, 3, 4
 N_IP = 5
@@ -193,6 +194,7 @@ def advance(
     n_bins = IP[N_BINS]
     history = IP[HISTORY] > 0
     n_ord = IP[N_ORD]
+    coll_win = P[COLL_WIN]
     lift_cos, lift_sin = P[LIFT_COS], P[LIFT_SIN]
     pitch = TWO_PI / n_lift if n_lift > 0 else 0.0
     reach = R - P[LIFT_H] - 2.0 * P[LIFT_W]  # balls beyond rho > reach - r may touch a lifter
@@ -478,6 +480,10 @@ def advance(
                         if ph == PH_COMPRESS and vn <= 0.0:
                             ph = PH_REBOUND
                         elif ph == PH_REBOUND and vn > 0.0:
+                            ph = PH_SUSTAINED
+                        # a ball pressed on slowly by the charge never rebounds: its
+                        # collision ends after a window of about one contact time
+                        if t - hev[new, i, sn, EV_T_START] > coll_win * math.sqrt(mi):
                             ph = PH_SUSTAINED
                         hev[new, i, sn, EV_PHASE] = ph
                     else:
