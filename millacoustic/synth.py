@@ -24,7 +24,7 @@ from .errors import ConfigError, ParameterError, SchemaError
 from .synthesis import channels
 from .synthesis.convolve import highpass_gain
 from .synthesis.engine import bank_kernels, run_blocks
-from .synthesis.orders import bank_orders, order_vectors, order_weights
+from .synthesis.orders import bank_orders, order_vectors, order_weights, orders_needed
 from .synthesis.project import bank_weights, projector
 from .synthesis.pulses import (
     Collisions,
@@ -43,6 +43,8 @@ PULSES = ("load", "impulse", "hertz")
 QUASI_STATIC = ("remove", "keep")
 #: angles of the shell load: the exact-angle recording where the file has it, or the bins
 ANGLES = ("auto", "exact", "binned")
+#: collisions at exact angles are expanded up to this many times the file's orders
+PULSE_ORDER_FACTOR = 2
 #: ``--quasi-static remove`` cuts at least this many times the lifter frequency
 LIFTER_CUTOFF_FACTOR = 2.0
 
@@ -146,8 +148,13 @@ def synth(
         project = projector(bank_weights(meta.bin_deg, bk.phi_deg, mics, interp=interp))
         ir = bk.ir
     else:
+        # the recorded load has N orders; collisions, at exact angles, are expanded as far
+        # as the bank needs (up to 2 N)
+        model = bankmodels.get(bk, interp)
         n_max = exact.n_orders
-        ir, left = bank_orders(bankmodels.get(bk, interp), n_max)
+        if pulse != "load":
+            n_max = orders_needed(model, n_max, PULSE_ORDER_FACTOR * n_max)
+        ir, left = bank_orders(model, n_max)
         project = projector(order_weights(n_max, mics))
         extra.update(shell_orders=n_max, bank_order_energy_left_out=left)
 
@@ -465,7 +472,7 @@ def _run_exact(
     config_text,
 ) -> None:
     """The exact-angle synthesis (:mod:`.synthesis.channels`) into ``sink``."""
-    n_max = exact.n_orders
+    n_max = extra["shell_orders"]  # the orders synthesised (>= those recorded)
     names = channels.slow_and_total(exact, pulse)
     with schema.open_sim_datasets(sim, names) as dsets:
         read = channels.order_reader(dsets, names, n_max, exact.lifter_theta_deg, sim)

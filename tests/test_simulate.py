@@ -83,11 +83,11 @@ def test_interrupted_run_leaves_a_readable_incomplete_file(tmp_path, monkeypatch
     calls = {"n": 0}
     orig = Engine.record
 
-    def record(self, rows, n_rows):
+    def record(self, rows, n_rows, exact=None):
         calls["n"] += 1
         if calls["n"] == 3:
             raise KeyboardInterrupt
-        return orig(self, rows, n_rows)
+        return orig(self, rows, n_rows, exact)
 
     monkeypatch.setattr(Engine, "record", record)
     out = tmp_path / "sim.h5"
@@ -99,6 +99,8 @@ def test_interrupted_run_leaves_a_readable_incomplete_file(tmp_path, monkeypatch
     with h5py.File(out) as f:
         assert f.attrs["n_steps"] > 0 and f.attrs["wall_time_s"] > 0
         assert f["mill/power_w"].shape[0] == meta.n_samples
+        assert f["shell/orders_n"].shape[0] == meta.n_samples  # the exact load keeps step
+    assert schema.read_sim_exact(out, meta) is not None
     assert not list(tmp_path.glob(".*part"))
 
 

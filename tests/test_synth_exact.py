@@ -181,6 +181,9 @@ def test_the_pulse_models_share_the_impulse_of_each_collision(scene_files):
     s = synth(sim, bank, tmp / "imp.h5", pulse="impulse", mic_theta_deg=[0.0], force=True)
     assert s["events_collisions_shell"] == int(np.count_nonzero(ev["kind"] == 1))
     assert 0.0 < s["collision_impulse_share"] < 1.0
+    # collisions, at exact angles, are expanded beyond the recorded orders as the bank needs
+    assert 36 <= s["shell_orders"] <= 72
+    assert synth(sim, bank, tmp / "l.h5", mic_theta_deg=[0.0], force=True)["shell_orders"] == 36
 
 
 def test_quasi_static_remove_cuts_above_the_lifter_order(tmp_path, rng):

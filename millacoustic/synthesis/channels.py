@@ -56,7 +56,7 @@ def order_reader(
 ) -> Callable[[int, int], np.ndarray]:
     """``read(lo, hi) -> (hi - lo, 2 (n_max + 1))`` order vectors of the shell channel.
 
-    The shell orders up to ``n_max`` plus each lifter's radial force at its foot angle
+    The shell orders up to ``n_max`` (zero beyond the recorded ones) plus each lifter's radial force at its foot angle
     (exact: the foot's own order vector).
     """
     L = order_vectors(lifter_theta_deg, n_max) if lifter_theta_deg.size else None
@@ -64,6 +64,8 @@ def order_reader(
 
     def read(lo: int, hi: int) -> np.ndarray:
         o = np.asarray(shell[lo:hi, :, : n_max + 1], dtype=np.float64)
+        if o.shape[2] < n_max + 1:  # orders beyond the recorded ones are zero
+            o = np.concatenate([o, np.zeros((o.shape[0], 2, n_max + 1 - o.shape[2]))], axis=2)
         x = o.reshape(o.shape[0], -1)
         if L is not None:
             x = x + np.asarray(datasets[names[1]][lo:hi], dtype=np.float64) @ L

@@ -105,3 +105,18 @@ def order_weights(n_max: int, mic_theta_deg) -> np.ndarray:
         W[m, n_max + 1 + n, n_max + n] = c  # S_n -> b_n
         W[m, n, n_max + n] = -s  # C_n -> b_n
     return W
+
+
+def orders_needed(model, n_min: int, n_cap: int, tol: float = 1e-6) -> int:
+    """Smallest N in ``[n_min, n_cap]`` whose orders hold all but ``tol`` of the response's
+    energy (``n_cap`` if none does): how far collisions at exact angles need expanding."""
+    n_cap = max(int(n_cap), int(n_min))
+    m = max(MIN_GRID, 4 * (n_cap + 1))
+    m += m % 2
+    h = np.asarray(model.response(np.arange(m) * 360.0 / m), dtype=np.float64)
+    power = np.sum(np.abs(np.fft.rfft(h, axis=0) / m) ** 2, axis=1)
+    power[1:] *= 2.0
+    power[-1] *= 0.5
+    tail = (power.sum() - np.cumsum(power)) / max(power.sum(), 1e-300)  # share above n
+    ok = np.flatnonzero(tail[int(n_min) : n_cap + 1] <= tol)
+    return int(n_min) + int(ok[0]) if ok.size else n_cap
