@@ -63,8 +63,9 @@ from . import CONTEXT, _echo_summary, force_opt, log, main, output_opt
     "--max-contact-s",
     type=float,
     default=None,
-    help="Pulse models: longer contacts are the charge riding the shell and are "
-    "left out [default: 4 x the median event duration].",
+    help="Pulse models on binned files: longer contacts are the charge riding the shell "
+    "and are left out [default: 4 x the median event duration]; with exact angles each "
+    "event's collision is used and its sustained contact stays in the slow load.",
 )
 @force_opt
 @click.pass_context
