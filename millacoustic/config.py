@@ -132,6 +132,14 @@ SPEC: dict[str, dict[str, Key]] = {
         "shell_bins": Key(int, 72, 1, 36000),
         "load_rate_hz": Key(float, "auto", 0.0, 1e7, lo_open=True, auto=True),
         "snapshot_rate_hz": Key(float, 20.0, 0.0, 1e6),
+        "shell_orders": Key(
+            int,
+            "auto",
+            0,
+            4096,
+            auto=True,
+            help="circumferential orders of the exact-angle shell load (0 = off)",
+        ),
     },
     "microphones": {
         "theta_deg": Key(list, [7.5]),
@@ -209,6 +217,7 @@ class Output:
     shell_bins: int = 72
     load_rate_hz: float | str = "auto"
     snapshot_rate_hz: float = 20.0
+    shell_orders: int | str = "auto"
 
 
 @dataclass(frozen=True)
@@ -613,12 +622,13 @@ def apply_overrides(data: dict, overrides: Sequence[str]) -> dict:
                 f"--set {item!r}: {'.'.join(path)} is already set by --set {given[key]!r}"
             )
         for other in exclusive.get(key, []):
-            if other in given:
+            if other in given and value is not None:  # `key=null` unsets, it sets nothing
                 raise ConfigError(
                     f"--set {item!r} conflicts with --set {given[other]!r}: give only one "
                     f"of {'.'.join(path)} and {'.'.join(other)}"
                 )
-        given[key] = item
+        if value is not None:
+            given[key] = item
         node = data
         for p in path[:-1]:
             if node.get(p) is None:

@@ -120,6 +120,19 @@ def toe_and_shoulder(lab_deg: np.ndarray, load_n: np.ndarray, level: float = 0.1
     return wrap(lab_deg[lo % n] - step / 2), wrap(lab_deg[hi % n] + step / 2)
 
 
+def _forces_note(attrs: dict) -> list[str]:
+    """What the synthesis took of the forces (signal.h5 attributes of docs/synth.md)."""
+    if "impulse_share_left_out" not in attrs:
+        return []
+    return [
+        f"Synthesis: {attrs.get('angles', '?')} angles, pulse model `{attrs.get('pulse', '?')}`; "
+        "left out for want of a bank of their own: "
+        f"{100 * float(attrs['impulse_share_lifter_face']):.1f} % of the impulse on the walls "
+        f"(lifter faces) and {100 * float(attrs['impulse_share_end_wall']):.1f} % (end walls).",
+        "",
+    ]
+
+
 def _sim_summary(sim: Path) -> dict:
     with h5py.File(sim, "r") as f:
         a = dict(f.attrs)
@@ -244,7 +257,7 @@ def write_report(
     cmp_doc = json.loads(cj.read_text())
     s = _sim_summary(Path(sim))
     rec_attrs = _read_recording(Path(measured))
-    schema.read_signal(signal)  # validates the simulated signal
+    sig_attrs = dict(schema.read_signal(signal).attrs)  # validates the simulated signal
     b = schema.read_bank(bank)
     try:
         cfg = yaml.safe_load(s["config"]) if s["config"] else {}
@@ -324,6 +337,7 @@ def write_report(
     dt = _num(s.get("dt_s"))
     L += ["Mill: " + ", ".join(mill) + (f"; dt = {dt:.3g} s." if math.isfinite(dt) else "."), ""]
     L += [
+        *_forces_note(sig_attrs),
         "## Periodicity",
         "",
         "| signal | estimated period [s] | uncertainty [s] | rotation period [s] | error |",

@@ -16,7 +16,7 @@ from millacoustic import schema
 from millacoustic.config import load_config, slice_scale
 from millacoustic.errors import ConfigError
 from millacoustic.synth import synth
-from millacoustic.synthesis.slices import SliceCombiner
+from millacoustic.synthesis.slices import OrderSliceCombiner, SliceCombiner
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
 BALL_V = 4.0 / 3.0 * math.pi * 0.0253**3
@@ -59,6 +59,34 @@ def test_combiner_keeps_the_mean_and_scales_the_fluctuation_by_sqrt_s(rng):
     assert_allclose(comb.quasi_static(0, n).mean(axis=0), q_true.mean(axis=0), rtol=0.02)
     # the fluctuation is sqrt(s) times the slice's, not s times
     assert_allclose(np.std(out - q_true), math.sqrt(s) * 1.0, rtol=0.05)
+
+
+def _orders(load, bins, n_max):
+    """``[C_0 .. C_N, S_0 .. S_N]`` per row of a binned load (contacts at the bin centres)."""
+    a = np.radians(bins)[:, None] * np.arange(n_max + 1)[None, :]
+    return np.concatenate([load @ np.cos(a), load @ np.sin(a)], axis=1)
+
+
+def test_order_combiner_keeps_the_mean_and_scales_the_fluctuation_by_sqrt_s(rng):
+    # the exact-angle twin of the test above: the same load as circumferential orders
+    fs, n, rpm, s, n_max = 800.0, 16000, 24.0, 16.0, 4  # below the 12 bins Nyquist order
+    bins = np.arange(12) * 30.0 + 15.0
+    rng_noise = np.random.default_rng(7)
+    slice_load = _rotating_load(rng_noise, n, fs, bins, rpm, static=10.0, noise=1.0)
+    x = _orders(s * slice_load, bins, n_max)
+    comb = OrderSliceCombiner(lambda lo, hi: x[lo:hi], n, n_max, fs, 5.0, rpm, s)
+    out = comb(x, 0)
+    q_true = _orders(s * _rotating_load(rng, n, fs, bins, rpm, 10.0, 0.0), bins, n_max)
+    noise = _orders(slice_load, bins, n_max) - q_true / s  # the slice's fluctuation
+    assert_allclose(comb.quasi_static(0, n), q_true, atol=0.05 * s)  # the mean: s x slice
+    fluct = out - q_true
+    keep = np.std(noise, axis=0) > 1e-9  # S_0 is zero
+    assert_allclose(
+        np.std(fluct, axis=0)[keep], math.sqrt(s) * np.std(noise, axis=0)[keep], rtol=0.05
+    )
+    assert_allclose(
+        OrderSliceCombiner(lambda lo, hi: x[lo:hi], n, n_max, fs, 5.0, rpm, 1.0)(x, 0), x
+    )
 
 
 def _power_of_synth(tmp_path, rng, s):

@@ -69,11 +69,20 @@ from . import (
     "[default: modal when the bank holds a model, else linear].",
 )
 @click.option(
+    "--angles",
+    type=click.Choice(["auto", "exact", "binned"]),
+    default="auto",
+    show_default=True,
+    help="Angles of the shell load: exact (the circumferential orders of sim.h5, any "
+    "microphone angle), binned (/shell/load); auto: exact where sim.h5 has it.",
+)
+@click.option(
     "--max-contact-s",
     type=float,
     default=None,
-    help="Pulse models: longer contacts are the charge riding the shell and are "
-    "left out [default: 4 x the median event duration].",
+    help="Pulse models on binned files: longer contacts are the charge riding the shell "
+    "and are left out [default: 4 x the median event duration]; with exact angles each "
+    "event's collision is used and its sustained contact stays in the slow load.",
 )
 @allow_incomplete_opt
 @max_memory_opt
@@ -95,6 +104,7 @@ def synth(
     allow_incomplete: bool,
     max_memory_gb: float | None,
     no_limits: bool,
+    angles: str,
     force: bool,
 ) -> None:
     """Shell forces x impulse-response bank -> on-shell pressure (signal.h5).
@@ -106,6 +116,7 @@ def synth(
       millac synth sim.h5 bank.h5 -o hertz.h5 --pulse hertz --wav hertz.wav
       millac synth sim.h5 bank.h5 -o ac.h5 --quasi-static remove
       millac synth sim.h5 bank.h5 -o lin.h5 --interp linear
+      millac synth sim.h5 bank.h5 -o binned.h5 --angles binned
     """
     from ..synth import synth as run
 
@@ -124,6 +135,7 @@ def synth(
         allow_incomplete=allow_incomplete,
         max_memory_gb=max_memory_gb,
         no_limits=no_limits,
+        angles=angles,
     )
     log.info("wrote %s", output)
     _echo_summary(summary, ctx)

@@ -114,3 +114,61 @@ class SliceCombiner:
     def __call__(self, rows: np.ndarray, lo: int) -> np.ndarray:
         q = self.quasi_static(lo, rows.shape[0])
         return q + (rows - q) * self.gain
+
+
+class OrderSliceCombiner:
+    """``x -> Q + (x - Q) / sqrt(s)`` for blocks of the exact-angle load (circumferential
+    orders, :mod:`.channels`), the order-domain twin of :class:`SliceCombiner`.
+
+    A row holds ``[C_0 .. C_N, S_0 .. S_N]`` (mill frame). Turned to the lab frame, order
+    ``n`` of a row at time ``t`` is ``C_n cos(n w t) - S_n sin(n w t)``,
+    ``S_n cos(n w t) + C_n sin(n w t)``; the record's mean of these is the lab-fixed
+    profile ``Q`` (the quasi-static load), turned back to the mill frame row by row.
+
+    Parameters
+    ----------
+    read : callable ``(lo, hi) -> ndarray (hi - lo, 2 (N + 1))``
+        The order vectors of the load, N.
+    n_rows : int
+        Rows of the load.
+    n_max : int
+        ``N``.
+    sample_rate_hz, t0_s, mill_speed_rpm, slice_scale : float
+        As for :class:`SliceCombiner`.
+    """
+
+    def __init__(self, read, n_rows, n_max, sample_rate_hz, t0_s, mill_speed_rpm, slice_scale):
+        self.gain = 1.0 / math.sqrt(slice_scale)
+        self.n = np.arange(n_max + 1, dtype=np.float64)
+        self.fs, self.t0 = float(sample_rate_hz), float(t0_s)
+        self.w = 2.0 * math.pi * float(mill_speed_rpm) / 60.0
+        c_acc = np.zeros(n_max + 1)
+        s_acc = np.zeros(n_max + 1)
+        for lo in range(0, n_rows, PASS_ROWS):
+            hi = min(n_rows, lo + PASS_ROWS)
+            c, s = self._split(read(lo, hi))
+            cos, sin = self._phase(lo, hi - lo)
+            c_acc += np.sum(c * cos - s * sin, axis=0)
+            s_acc += np.sum(s * cos + c * sin, axis=0)
+        k = max(n_rows, 1)
+        self.c_lab, self.s_lab = c_acc / k, s_acc / k  #: the lab-fixed profile's orders, N
+
+    def _split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        m = self.n.size
+        return x[:, :m], x[:, m : 2 * m]
+
+    def _phase(self, lo: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+        t = self.t0 + (lo + np.arange(n)) / self.fs
+        a = self.w * t[:, None] * self.n[None, :]
+        return np.cos(a), np.sin(a)
+
+    def quasi_static(self, lo: int, n: int) -> np.ndarray:
+        """``Q`` for rows ``[lo, lo + n)`` in the mill frame, (n, 2 (N + 1)), N."""
+        cos, sin = self._phase(lo, n)
+        qc = self.c_lab * cos + self.s_lab * sin
+        qs = self.s_lab * cos - self.c_lab * sin
+        return np.concatenate([qc, qs], axis=1)
+
+    def __call__(self, x: np.ndarray, lo: int) -> np.ndarray:
+        q = self.quasi_static(lo, x.shape[0])
+        return q + (x - q) * self.gain
