@@ -21,6 +21,8 @@ import numpy as np
 import yaml
 
 from . import schema
+from .analysis.charge import lab_profile
+from .analysis.charge import toe_and_shoulder as _charge_toe_and_shoulder
 from .errors import SchemaError
 
 PAPER_SIM_PERIOD_S = 2.44
@@ -41,54 +43,31 @@ def lab_load_profile(sim: str | Path, n_lab_bins: int = 72, max_samples: int = 2
         Mean radial load per lab bin, N (summed over the mill-frame bins that fall in it).
     """
     meta = schema.read_sim_meta(sim)
-    omega_deg_s = meta.mill_speed_rpm * 6.0
     with h5py.File(sim, "r") as f:
         ds = f[schema.SHELL_LOAD.path]
         step = max(1, meta.n_samples // max_samples)
         load = np.asarray(ds[::step], dtype=np.float64)
-    t = meta.t0_s + np.arange(load.shape[0]) * step / meta.sample_rate_hz
-    lab = (meta.bin_deg[None, :] + omega_deg_s * t[:, None]) % 360.0
-    idx = np.minimum((lab / 360.0 * n_lab_bins).astype(int), n_lab_bins - 1)
-    acc = np.bincount(idx.ravel(), weights=load.ravel(), minlength=n_lab_bins)
-    centres = (np.arange(n_lab_bins) + 0.5) * 360.0 / n_lab_bins
-    return centres, acc / max(load.shape[0], 1)
+    return lab_profile(
+        load,
+        meta.bin_deg,
+        t0_s=meta.t0_s,
+        sample_rate_hz=meta.sample_rate_hz / step,
+        speed_rpm=meta.mill_speed_rpm,
+        n_lab_bins=n_lab_bins,
+    )
 
 
 def toe_and_shoulder(lab_deg: np.ndarray, load_n: np.ndarray, level: float = 0.1):
-    """Toe and shoulder: the ends of the loaded arc of the shell around its maximum.
-
-    The loaded arc is the contiguous run of lab bins (circularly) around the largest load
-    where the load exceeds ``level`` times the maximum. The mill turns counter-clockwise,
-    so the charge is lifted on the side of positive lab angles: the arc's clockwise end is
-    the toe (where the cascade lands), its counter-clockwise end the shoulder (where the
-    charge leaves the shell).
+    """Toe and shoulder of the lab load profile: a wrapper around
+    :func:`millacoustic.analysis.charge.toe_and_shoulder` (the one definition that infer
+    uses too: smoothed over 10 degrees, 10 % of the peak).
 
     Returns
     -------
     (toe_deg, shoulder_deg) : tuple of float
         Lab angles, degrees in (-180, 180]; NaN when the shell carries no load.
     """
-    n = load_n.size
-    if n == 0 or not np.any(load_n > 0):
-        return math.nan, math.nan
-    thr = level * load_n.max()
-    i0 = int(np.argmax(load_n))
-    lo = i0
-    for _ in range(n - 1):
-        if load_n[(lo - 1) % n] <= thr:
-            break
-        lo -= 1
-    hi = i0
-    for _ in range(n - 1):
-        if load_n[(hi + 1) % n] <= thr:
-            break
-        hi += 1
-    step = 360.0 / n
-
-    def wrap(a):
-        return (a + 180.0) % 360.0 - 180.0
-
-    return wrap(lab_deg[lo % n] - step / 2), wrap(lab_deg[hi % n] + step / 2)
+    return _charge_toe_and_shoulder(lab_deg, load_n, level=level)
 
 
 def _sim_summary(sim: Path) -> dict:

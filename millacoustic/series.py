@@ -2,7 +2,9 @@
 
 A series file (``configs/series.yaml``) names a base configuration, overrides applied to
 every run, and series that each vary one key over a list of values. Every run is a DEM
-simulation in memory (no sim.h5); the table of mean power (both estimates), ball count,
+simulation in memory (no sim.h5), run as a task of :func:`millacoustic.tasks.run_tasks`
+(a dask LocalCluster over this machine's cores by default, or a running scheduler); a run
+that fails is reported with its parameters and left out of the table; the table of mean power (both estimates), ball count,
 wall time and throughput is written as ``series.md`` and ``series.json`` and drawn as
 ``series.png`` (power against the varied value, one panel per series).
 """
@@ -18,6 +20,7 @@ import yaml
 from . import schema
 from .config import load_config
 from .errors import ConfigError
+from .tasks import Task, failures_line, run_tasks
 
 log = logging.getLogger("millac")
 
@@ -50,20 +53,56 @@ def load_series(path: str | Path) -> tuple[Path, list[str], dict[str, tuple[str,
     return base, overrides, series
 
 
+def _series_run(base: str, overrides: list[str], name: str, key: str, value) -> dict:
+    """One run of a series (a task): the row of the table."""
+    from .simulate import run_in_memory
+
+    cfg = load_config(base, [*overrides, f"{key}={json.dumps(value)}"])
+    log.info(
+        "series %s: %s = %s (%d balls, %dD)",
+        name,
+        key,
+        value,
+        cfg.ball_count,
+        cfg.simulation.dimensions,
+    )
+    s, _ = run_in_memory(cfg)
+    return {
+        "series": name,
+        "key": key,
+        "value": value,
+        "balls": s["balls"],
+        "dimensions": s["dimensions"],
+        "fraction_critical": cfg.fraction_critical,
+        "speed_rpm": cfg.speed_rpm,
+        "mean_power_w": s["mean_power_w"],
+        "mean_power_arm_w": s["mean_power_arm_w"],
+        "wall_time_s": s["wall_time_s"],
+        "particle_steps_per_s": s["particle_steps_per_s"],
+    }
+
+
 def run_series(
-    path: str | Path, outdir: str | Path, *, force: bool = False, only: list[str] | None = None
+    path: str | Path,
+    outdir: str | Path,
+    *,
+    force: bool = False,
+    only: list[str] | None = None,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    progress: bool = False,
 ) -> dict:
     """Run every series of ``path``; write series.md, series.json and series.png in ``outdir``.
 
     Every configuration is validated before the first run, so a bad value fails at once.
+    The runs are tasks (:func:`millacoustic.tasks.run_tasks`: ``scheduler``, ``workers``).
 
     Returns
     -------
     dict
-        Summary: runs, total wall time, output folder.
+        Summary: runs, total wall time, output folder, and the failed runs if any.
     """
     from .plotting import series_figure
-    from .simulate import run_in_memory
 
     base, overrides, series = load_series(path)
     if only:
@@ -74,37 +113,22 @@ def run_series(
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     out_json = schema.check_output(outdir / "series.json", force)
-    plan = []
+    tasks = []
     for name, (key, values) in series.items():
-        for v in values:
-            cfg = load_config(base, [*overrides, f"{key}={json.dumps(v)}"])
-            plan.append((name, key, v, cfg))
-    rows = []
-    for name, key, v, cfg in plan:
-        log.info(
-            "series %s: %s = %s (%d balls, %dD)",
-            name,
-            key,
-            v,
-            cfg.ball_count,
-            cfg.simulation.dimensions,
-        )
-        s, _ = run_in_memory(cfg)
-        rows.append(
-            {
-                "series": name,
-                "key": key,
-                "value": v,
-                "balls": s["balls"],
-                "dimensions": s["dimensions"],
-                "fraction_critical": cfg.fraction_critical,
-                "speed_rpm": cfg.speed_rpm,
-                "mean_power_w": s["mean_power_w"],
-                "mean_power_arm_w": s["mean_power_arm_w"],
-                "wall_time_s": s["wall_time_s"],
-                "particle_steps_per_s": s["particle_steps_per_s"],
-            }
-        )
+        for i, v in enumerate(values):
+            load_config(base, [*overrides, f"{key}={json.dumps(v)}"])  # validate first
+            tasks.append(
+                Task(
+                    f"series-{name}-{i}",
+                    _series_run,
+                    (str(base), overrides, name, key, v),
+                    {"series": name, key: v},
+                )
+            )
+    results = run_tasks(
+        tasks, scheduler=scheduler, workers=workers, progress=progress, desc="series"
+    )
+    rows = [r.value for r in results if r.ok]
     md = [f"# Series on {base.name}", "", f"Overrides: {', '.join(overrides) or 'none'}.", ""]
     for name in series:
         md += [
@@ -129,8 +153,11 @@ def run_series(
         tmp.write_text(
             json.dumps({"base": str(base), "overrides": overrides, "runs": rows}, indent=2) + "\n"
         )
-    return {
+    out = {
         "runs": len(rows),
         "wall_time_s": sum(r["wall_time_s"] for r in rows),
         "output": str(outdir),
     }
+    if failures_line(results):
+        out["failed"] = failures_line(results)
+    return out

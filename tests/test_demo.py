@@ -84,7 +84,14 @@ def test_toe_and_shoulder_are_the_ends_of_the_loaded_arc():
     arc = (lab > 300) | (lab < 120)  # from -60 to +120 degrees, through the bottom
     load[arc] = 1.0 + np.cos(np.radians(lab[arc] - 30.0))
     toe, shoulder = toe_and_shoulder(lab, load)
-    assert toe == pytest.approx(-60.0) and shoulder == pytest.approx(120.0)
+    # smoothed over 10 degrees ([1/4, 1/2, 1/4] on 5-degree bins), the edge bin outside the
+    # arc holds v/4, v = 1 + cos(272.5 deg) = 1.0436; the 10 % crossing lies
+    # 5 (1 - 0.1 peak / (v / 4)) degrees beyond 297.5 (and 122.5)
+    v = 1.0 + math.cos(math.radians(272.5))
+    peak = np.max(0.25 * np.roll(load, 1) + 0.5 * load + 0.25 * np.roll(load, -1))
+    d = 5.0 * (1.0 - 0.1 * peak / (v / 4))
+    assert toe == pytest.approx(-62.5 - d, abs=1e-6)
+    assert shoulder == pytest.approx(122.5 + d, abs=1e-6)
     assert all(math.isnan(x) for x in toe_and_shoulder(lab, np.zeros(72)))
 
 

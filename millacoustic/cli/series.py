@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from . import CONTEXT, _echo_summary, force_opt, main
+from . import CONTEXT, _echo_summary, _progress, force_opt, main
 
 
 @main.command(context_settings=CONTEXT)
@@ -19,9 +19,28 @@ from . import CONTEXT, _echo_summary, force_opt, main
     help="Output folder (series.md, series.json, series.png).",
 )
 @click.option("--only", multiple=True, help="Run only this series (repeatable).")
+@click.option(
+    "--scheduler",
+    default=None,
+    help="Address of a running dask scheduler (tcp://HOST:8786) [default: a local cluster].",
+)
+@click.option(
+    "--workers",
+    type=click.IntRange(min=0),
+    default=None,
+    help="Worker processes of the local cluster [default: the cores]; 0: in this process.",
+)
 @force_opt
 @click.pass_context
-def series(ctx, series_file: Path, output: Path, only: tuple[str, ...], force: bool) -> None:
+def series(
+    ctx,
+    series_file: Path,
+    output: Path,
+    only: tuple[str, ...],
+    scheduler: str | None,
+    workers: int | None,
+    force: bool,
+) -> None:
     """Parameter series of DEM runs: power draw against speed, filling, dimension.
 
     \b
@@ -31,4 +50,15 @@ def series(ctx, series_file: Path, output: Path, only: tuple[str, ...], force: b
     """
     from ..series import run_series
 
-    _echo_summary(run_series(series_file, output, force=force, only=list(only) or None), ctx)
+    summary = run_series(
+        series_file,
+        output,
+        force=force,
+        only=list(only) or None,
+        scheduler=scheduler,
+        workers=workers,
+        progress=_progress(ctx, None),
+    )
+    _echo_summary(summary, ctx)
+    if "failed" in summary:
+        raise click.ClickException(summary["failed"])
