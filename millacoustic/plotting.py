@@ -407,3 +407,36 @@ def plot_compare_power_angle(path, series) -> Path:
     ax.set_title("power / mean against lab angle (0 = bottom, counter-clockwise)", fontsize=9)
     ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.06))  # clear of 0 deg
     return _save_png(fig, path)
+
+
+# ============================================================ infer
+def infer_figure(
+    lab_deg, dynamic_n2, dynamic_sd, load_n, load_sd, toe_deg, shoulder_deg, path
+) -> Path:
+    """The inferred distribution on the shell against the lab angle (-180..180 degrees):
+    the fluctuating force power of the inversion (left axis) and the load profile from the
+    library (right axis), each with its one-sigma band; toe and shoulder marked."""
+    import numpy as np
+
+    a = (np.asarray(lab_deg) + 180.0) % 360.0 - 180.0
+    o = np.argsort(a)
+    fig, ax = new_figure(size=(7.0, 3.8))
+    d, ds = np.asarray(dynamic_n2)[o], np.asarray(dynamic_sd)[o]
+    ax.plot(a[o], d, color="C0", label="fluctuating force power (inversion)")
+    ax.fill_between(a[o], d - ds, d + ds, color="C0", alpha=0.25, lw=0)
+    ax.set_xlabel("lab angle [deg] (0 = bottom, counter-clockwise)")
+    ax.set_ylabel("force power [N$^2$]", color="C0")
+    ax.set_xlim(-180, 180)
+    L = np.asarray(load_n)[o]
+    if np.any(np.isfinite(L)):
+        ax2 = ax.twinx()
+        Ls = np.asarray(load_sd)[o]
+        ax2.plot(a[o], L, color="C1", label="load profile (library)")
+        ax2.fill_between(a[o], L - Ls, L + Ls, color="C1", alpha=0.25, lw=0)
+        ax2.set_ylabel("radial load [N]", color="C1")
+    for x, name in ((toe_deg, "toe"), (shoulder_deg, "shoulder")):
+        if x is not None and np.isfinite(x):
+            ax.axvline(x, color="k", ls="--", lw=1)
+            ax.text(x, ax.get_ylim()[1], f" {name} {x:.0f}°", va="top", fontsize=8)
+    ax.legend(loc="upper left", fontsize=8)
+    return _save(fig, path)

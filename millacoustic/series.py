@@ -89,13 +89,15 @@ def run_series(
     force: bool = False,
     only: list[str] | None = None,
     scheduler: str | None = None,
-    workers: int | None = None,
+    workers: int | None = 0,
     progress: bool = False,
 ) -> dict:
     """Run every series of ``path``; write series.md, series.json and series.png in ``outdir``.
 
     Every configuration is validated before the first run, so a bad value fails at once.
-    The runs are tasks (:func:`millacoustic.tasks.run_tasks`: ``scheduler``, ``workers``).
+    The runs are tasks (:func:`millacoustic.tasks.run_tasks`): in this process by default
+    (``workers = 0``), on a LocalCluster of ``workers`` processes (``None``: one per core,
+    the command line's default) or on a running ``scheduler``.
 
     Returns
     -------

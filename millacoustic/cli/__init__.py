@@ -148,6 +148,8 @@ from . import (  # noqa: E402, F401
     compare,
     example_data,
     fit_tf,
+    infer,
+    library,
     report,
     series,
     simulate,

@@ -118,19 +118,26 @@ def kernel_table(
     n_fft = spfft.next_fast_len(2 * n_t)
     Hf = spfft.rfft(h, n_fft, axis=1)
     f = spfft.rfftfreq(n_fft, 1.0 / model.sample_rate_hz)
-    shift = speed_rpm * 6.0 * np.arange(n_fft) / model.sample_rate_hz  # omega tau, degrees
+    # tap k (lag tau_k, two-sided after the band-pass) is heard omega tau_k further on:
+    # s_k grid steps, split between the grid points floor(s_k) and floor(s_k) + 1
+    lag = np.where(np.arange(n_fft) < n_fft // 2, np.arange(n_fft), np.arange(n_fft) - n_fft)
+    s_k = speed_rpm * 6.0 * lag / model.sample_rate_hz / (360.0 / n_fine)
+    m0 = np.floor(s_k).astype(np.int64)
+    frac = s_k - m0
+    shifts = np.unique(np.concatenate([m0, m0 + 1]))
+    col = np.searchsorted(shifts, m0)
+    W = np.zeros((n_fft, shifts.size))
+    W[np.arange(n_fft), col] += 1.0 - frac
+    W[np.arange(n_fft), col + 1] += frac
     out = np.empty((bands_hz.shape[0], n_lab))
     for b, (lo, hi) in enumerate(bands_hz):
         m = (f >= lo) & (f < hi)
         e = spfft.irfft(np.where(m[None, :], Hf, 0.0), n_fft, axis=1) ** 2  # (n_fine, n_fft)
-        # keep the taps that carry the energy (the band-passed response is two-sided)
-        keep = np.sum(e, axis=0) > 1e-9 * np.max(np.sum(e, axis=0))
+        E = e @ W  # (n_fine, n_shifts): the energy heard at each grid shift
         g = np.zeros(n_fine)
-        for k in np.flatnonzero(keep):
-            # e(phi + omega tau_k, tau_k) on the grid, periodic linear interpolation
-            tau = k if k < n_fft // 2 else k - n_fft
-            q = (phi + shift[abs(tau)] * np.sign(tau)) % 360.0
-            g += np.interp(q, phi, e[:, k], period=360.0)
+        for j, sh in enumerate(shifts):
+            # e(phi + shift, tau) at phi: the value of the grid point sh further on
+            g += np.roll(E[:, j], -int(sh))
         g *= n_fft / (2.0 * max(int(np.sum(m)), 1))
         out[b] = g.reshape(n_lab, OVERSAMPLE).mean(axis=1)
     return out
@@ -171,16 +178,19 @@ def sync_bins(
     -------
     mean, sigma : ndarray, shape (n_bands, n_lab)
         Pa^2; sigma from the scatter of the per-revolution means (frames' own scatter when
-        fewer than 3 revolutions), floored at 1 % of the band's mean.
+        fewer than 3 revolutions), floored at 1 % of the band's mean; a bin the
+        microphone never passed has mean 0 and sigma inf (no equation).
     """
     idx = np.minimum((np.mod(angle_deg, 360.0) * n_lab / 360.0).astype(np.int64), n_lab - 1)
     nb = power.shape[0]
     cnt = np.bincount(idx, minlength=n_lab).astype(np.float64)
-    if np.any(cnt == 0):
+    if np.sum(cnt > 0) < n_lab / 2:
         raise ParameterError(
-            "the recording does not cover every lab angle (shorter than a revolution?); "
-            "infer needs at least one full turn of the mill"
+            f"the recording covers {np.sum(cnt > 0)} of {n_lab} lab-angle bins (less than "
+            "half a revolution); infer needs at least half a turn of the mill, better many"
         )
+    empty = cnt == 0
+    cnt = np.where(empty, 1.0, cnt)
     mean = np.stack([np.bincount(idx, weights=power[b], minlength=n_lab) / cnt for b in range(nb)])
     revs = np.unique(revolution)
     sigma = np.empty_like(mean)
@@ -198,8 +208,10 @@ def sync_bins(
         for b in range(nb):
             sq = np.bincount(idx, weights=power[b] ** 2, minlength=n_lab) / cnt
             sigma[b] = np.sqrt(np.maximum(sq - mean[b] ** 2, 0.0) / cnt)
-    floor = 0.01 * np.mean(mean, axis=1, keepdims=True)
-    return mean, np.maximum(np.nan_to_num(sigma, nan=0.0), floor)
+    floor = 0.01 * np.sum(mean, axis=1, keepdims=True) / np.sum(~empty)
+    sigma = np.maximum(np.nan_to_num(sigma, nan=0.0), floor)
+    # a bin the microphone never passed carries no equation
+    return np.where(empty, 0.0, mean), np.where(empty, np.inf, sigma)
 
 
 def _circulant(g: np.ndarray) -> np.ndarray:
@@ -240,7 +252,7 @@ def solve_band(
     fitted : ndarray, shape (n_mics, n)
     """
     n_mics, n = y.shape
-    scale_y = float(np.mean(y)) or 1.0
+    scale_y = float(np.mean(y[np.isfinite(sigma)])) or 1.0
     scale_g = float(np.max(g)) or 1.0
     A1 = _circulant(g / scale_g)
     # unknowns: F (n) then one floor per microphone
@@ -315,7 +327,9 @@ def invert(
     Inversion
     """
     n_bands, n = kernels.shape
-    obs = [sync_bins(p, a, r, n) for p, a, r in zip(band_frames, angles_deg, revolutions)]
+    obs = [
+        sync_bins(p, a, r, n) for p, a, r in zip(band_frames, angles_deg, revolutions, strict=True)
+    ]
     y = np.stack([o[0] for o in obs])  # (n_mics, n_bands, n)
     s = np.stack([o[1] for o in obs])
     F = np.empty((n_bands, n))

@@ -12,6 +12,8 @@ Layout version 1::
     hammer.h5   /hits/force_n, /hits/pressure_pa (n_hits, n_samples), /hits/phi_deg
     bank.h5     /bank/ir (n_angles, n_taps) Pa/(N s), /bank/phi_deg, /bank/band_hz, /quality/*
     signal.h5   /signal/pressure_pa (n_mics, n_samples) Pa, /signal/mic_theta_deg
+    state.h5    /lab/angle_deg, /lab/load_n, /lab/load_uncertainty_n, /lab/dynamic_n2 (infer);
+                library runs: the same /lab/* of one simulation, its state and features
 
 Every file carries root attributes ``stage``, ``schema``, ``millac_version``, ``created``,
 ``creator``, ``versions`` (JSON) and, where the stage read other files, ``inputs`` (JSON
@@ -20,10 +22,10 @@ mapping of file name to SHA-256).
 
 import types as _types
 
-from . import _core, bank, compare, hammer, signal, sim
+from . import _core, bank, compare, hammer, signal, sim, state
 
 # one face: ``schema.X`` for every name of the submodules, private helpers included
-for _m in (_core, sim, hammer, bank, signal, compare):
+for _m in (_core, sim, hammer, bank, signal, compare, state):
     globals().update(
         {
             k: v

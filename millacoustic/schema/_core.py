@@ -28,7 +28,10 @@ STAGE_FIT_TF = "fit-tf"
 STAGE_SYNTH = "synth"
 STAGE_COMPARE = "compare"
 STAGE_RECORDING = "recording"
+STAGE_LIBRARY = "library"  # one run of ``millac library``
+STAGE_INFER = "infer"  # state.h5 of ``millac infer``
 STAGES = (STAGE_SIMULATE, STAGE_FIT_TF, STAGE_SYNTH, STAGE_COMPARE, STAGE_RECORDING)
+STAGES = (*STAGES, STAGE_LIBRARY, STAGE_INFER)
 
 #: kinds of wall in ``/events/kind``
 EVENT_KIND_SHELL = 1

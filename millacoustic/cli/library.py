@@ -1,0 +1,100 @@
+"""``millac library``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from . import CONTEXT, _echo_summary, _progress, force_opt, main, progress_opt
+
+
+@main.command(context_settings=CONTEXT)
+@click.argument("config", type=click.Path(path_type=Path))
+@click.option(
+    "-o",
+    "--output",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Library folder (one run file per state, library.json); created if missing.",
+)
+@click.option(
+    "--bank", required=True, type=click.Path(path_type=Path), help="bank.h5 of the shell."
+)
+@click.option(
+    "--filling", default="0.2:0.4:5", show_default=True, help="Fillings A:B:N (N values, A..B)."
+)
+@click.option(
+    "--speed-fraction",
+    default="0.6:0.8:5",
+    show_default=True,
+    help="Speeds as fractions of the critical speed, A:B:N.",
+)
+@click.option(
+    "--seeds", type=click.IntRange(min=1), default=1, show_default=True, help="Seeds per state."
+)
+@click.option(
+    "--set",
+    "overrides",
+    multiple=True,
+    help="Override a config value for every run (repeatable), e.g. --set simulation.duration_s=8.",
+)
+@click.option(
+    "--scheduler",
+    default=None,
+    help="Address of a running dask scheduler (tcp://HOST:8786) [default: a local cluster].",
+)
+@click.option(
+    "--workers",
+    type=click.IntRange(min=0),
+    default=None,
+    help="Worker processes of the local cluster [default: the cores]; 0: in this process.",
+)
+@progress_opt
+@force_opt
+@click.pass_context
+def library(
+    ctx,
+    config: Path,
+    output: Path,
+    bank: Path,
+    filling: str,
+    speed_fraction: str,
+    seeds: int,
+    overrides: tuple[str, ...],
+    scheduler: str | None,
+    workers: int | None,
+    progress: bool | None,
+    force: bool,
+) -> None:
+    """Simulations of the mill over filling x speed (x seeds), heard through the bank.
+
+    Each run is a task on dask (a local cluster over this machine's cores, or the workers
+    of --scheduler) and a file named by its parameters; a rerun skips the finished runs and
+    redoes the missing or incomplete ones (--force: all). A failed run is reported with its
+    parameters and does not stop the others.
+
+    \b
+    Examples:
+      millac library configs/hosseini2011.yaml -o out/library --bank out/bank.h5
+      millac library configs/hosseini2011.yaml -o lib --bank bank.h5 --filling 0.2:0.4:5 \\
+          --speed-fraction 0.6:0.8:5 --seeds 2 --scheduler tcp://head:8786
+    """
+    from ..inverse.library import build_library, parse_range
+
+    summary = build_library(
+        config,
+        output,
+        bank=bank,
+        fillings=parse_range(filling, "--filling"),
+        speed_fractions=parse_range(speed_fraction, "--speed-fraction"),
+        seeds=seeds,
+        overrides=list(overrides),
+        scheduler=scheduler,
+        workers=workers,
+        force=force,
+        progress=_progress(ctx, progress),
+    )
+    _echo_summary(summary, ctx)
+    if summary.get("failed"):
+        raise click.ClickException(summary["failures"])

@@ -1,0 +1,235 @@
+"""``millac infer``: the state of the charge from a recording of its sound.
+
+1. :func:`.observe.observe`: the speed (buzzer or periodicity) and the regularised
+   inversion of every microphone through the bank: the power of the fluctuating force
+   against the lab angle (``/lab/dynamic_n2``), with its uncertainty. This is what the
+   recording alone says (``inversion`` in state.json).
+2. With a library (:mod:`.library`): the Gaussian-process model (:mod:`.model`) of filling,
+   toe, shoulder and power on the features of the sound, calibrated by cross-validation,
+   and the load profile ``/lab/load_n`` from the library's simulations near that state.
+   ``in_library`` is false (and a warning says why) when the recording lies outside what the
+   library spans; the numbers are then an extrapolation, labelled so.
+
+Outputs in OUTDIR: state.json, state.h5 (docs/schema.md), state.png.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .. import schema
+from ..analysis.charge import toe_and_shoulder
+from ..config import load_config
+from .observe import features, inversion_summary, observe
+
+log = logging.getLogger("millac")
+
+STATE_KEYS = ("speed_rpm", "filling", "toe_deg", "shoulder_deg", "power_w")
+
+
+def _num(x) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def infer(
+    recording: str | Path,
+    *,
+    bank: str | Path,
+    mill: str | Path,
+    outdir: str | Path,
+    library: str | Path | None = None,
+    force: bool = False,
+    mill_speed_rpm: float | None = None,
+    lifter_count: int | None = None,
+    buzzer_hz: float | None = None,
+    calibrated: bool | None = None,
+    interp: str = "linear",
+) -> dict:
+    """Infer the state of the charge; write state.json, state.h5 and state.png in ``outdir``.
+
+    Parameters
+    ----------
+    recording : path
+        signal.h5, a recording in the signal layout, or a WAV (with ``mill_speed_rpm`` and
+        ``lifter_count``).
+    bank : path
+        bank.h5 of the shell (``millac fit-tf``).
+    mill : path
+        The mill's configuration (YAML): its critical speed.
+    outdir : path
+        Output folder (created).
+    library : path, optional
+        Library folder (``millac library``); without it only the speed and what the
+        inversion alone gives are estimated, the rest is null.
+    force : bool
+        Overwrite existing outputs.
+    calibrated : bool, optional
+        The recording's pressure is in true Pa (levels become features).
+
+    Returns
+    -------
+    dict
+        state.json's content.
+    """
+    from ..plotting import infer_figure
+    from .library import load_runs
+    from .model import LibraryModel
+
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    js = schema.check_output(out / "state.json", force)
+    h5 = schema.check_output(out / "state.h5", force)
+    cfg = load_config(mill)
+    bk = schema.read_bank(bank)
+    obs = observe(
+        recording,
+        bk,
+        interp=interp,
+        mill_speed_rpm=mill_speed_rpm,
+        lifter_count=lifter_count,
+        buzzer_hz=buzzer_hz,
+        calibrated=calibrated,
+    )
+    inv = obs.inversion
+    feats = features(obs, cfg.critical_speed_rpm)
+    state: dict = {
+        "speed_rpm": obs.speed_rpm,
+        "speed_rpm_uncertainty": obs.speed_uncertainty_rpm,
+        "speed_fraction_critical": obs.speed_rpm / cfg.critical_speed_rpm,
+        "speed_reference": obs.speed_reference,
+    }
+    for k in STATE_KEYS[1:]:
+        state[k] = math.nan
+        state[f"{k}_uncertainty"] = math.nan
+    state["in_library"] = False
+    warnings_: list[str] = list(obs.notes)
+    n = inv.lab_deg.size
+    load, load_sd = np.full(n, np.nan), np.full(n, np.nan)
+    if library is not None:
+        runs = load_runs(library)
+        model = LibraryModel(runs, calibrated_levels=obs.calibrated)
+        pred = model.predict(feats)
+        for k in STATE_KEYS[1:]:
+            state[k] = pred[k].value
+            state[f"{k}_uncertainty"] = pred[k].sigma
+        why = model.coverage(feats, pred["filling"].value)
+        state["in_library"] = not why
+        for w in why:
+            msg = (
+                f"{recording}: outside the library {library}: {w}; the estimate is an extrapolation"
+            )
+            log.warning("%s", msg)
+            warnings_.append(msg)
+        s_sd = obs.speed_uncertainty_rpm / cfg.critical_speed_rpm
+        _, load, load_sd = model.load_profile(
+            pred["filling"], state["speed_fraction_critical"], s_sd
+        )
+        state["library"] = {
+            "path": str(library),
+            "runs": len(runs),
+            "features": model.names,
+            "sigma_calibration": model.scale,
+        }
+        toe_p, sh_p = toe_and_shoulder(inv.lab_deg, load)
+        state["profile_toe_deg"], state["profile_shoulder_deg"] = toe_p, sh_p
+    else:
+        warnings_.append("no --library: filling, toe, shoulder and power need one")
+    state["inversion"] = {
+        **inversion_summary(inv),
+        "bands_hz": inv.bands_hz.tolist(),
+        "band_weight": inv.band_weight.tolist(),
+        "microphones": int(obs.mic_theta_deg.size),
+        "revolutions": inv.n_revolutions,
+    }
+    state["features"] = feats
+    state["calibrated"] = obs.calibrated
+    state["warnings"] = warnings_
+    schema.write_lab(
+        h5,
+        schema.STAGE_INFER,
+        {
+            schema.LAB_ANGLE.path: inv.lab_deg,
+            schema.LAB_LOAD.path: load,
+            schema.LAB_LOAD_UNC.path: load_sd,
+            schema.LAB_DYNAMIC.path: inv.dynamic_n2,
+            schema.LAB_DYNAMIC_UNC.path: inv.dynamic_sigma_n2,
+        },
+        attrs={"in_library": bool(state["in_library"])},
+        inputs={"recording": recording, "bank": bank},
+        force=force,
+    )
+    fig = infer_figure(
+        inv.lab_deg,
+        inv.dynamic_n2,
+        inv.dynamic_sigma_n2,
+        load,
+        load_sd,
+        state["toe_deg"],
+        state["shoulder_deg"],
+        out / "state.png",
+    )
+    state["figure"] = fig.name
+
+    def clean(v):
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items()}
+        if isinstance(v, list):
+            return [clean(x) for x in v]
+        if isinstance(v, (bool, str)) or v is None:
+            return v
+        if isinstance(v, (int, float, np.floating, np.integer)):
+            return _num(v)
+        return v
+
+    doc = clean(state)
+    with schema.atomic_path(js, force=force, suffix=".json") as tmp:
+        tmp.write_text(json.dumps(doc, indent=2) + "\n")
+    return doc
+
+
+def report_section(infer_dir: str | Path, *, truth: dict | None = None, rel=str) -> list[str]:
+    """Markdown lines of the report's section on an infer output folder.
+
+    ``truth`` (optional): the virtual experiment's own values, same keys as state.json;
+    ``rel`` turns the figure's path into the link the report writes.
+    """
+    d = Path(infer_dir)
+    doc = json.loads((d / "state.json").read_text())
+
+    def fmt(k, spec=".3g"):
+        v, u = doc.get(k), doc.get(f"{k}_uncertainty")
+        if v is None:
+            return "n/a"
+        return f"{v:{spec}} ± {u:{spec}}" if u is not None else f"{v:{spec}}"
+
+    L = ["## The charge from its sound (`millac infer`)", ""]
+    if not doc.get("in_library"):
+        L += ["> **Outside the library** (or no library): " + "; ".join(doc["warnings"]), ""]
+    L += ["| | inferred | truth |", "|---|---|---|"]
+    for k, label in (
+        ("speed_rpm", "speed [rpm]"),
+        ("filling", "filling"),
+        ("toe_deg", "toe [°]"),
+        ("shoulder_deg", "shoulder [°]"),
+        ("power_w", "power [W]"),
+    ):
+        t = (truth or {}).get(k)
+        L.append(f"| {label} | {fmt(k)} | {'n/a' if t is None else f'{t:.3g}'} |")
+    iv = doc.get("inversion", {})
+    L += [
+        "",
+        "The inversion alone: the fluctuating force is strongest at "
+        f"{iv.get('dynamic_peak_deg')}° and spans {iv.get('dynamic_start_deg')}° to "
+        f"{iv.get('dynamic_end_deg')}° (10 % of its peak), resolution "
+        f"{iv.get('resolution_deg')}°.",
+        "",
+        f"![state]({rel(d / doc.get('figure', 'state.png'))})",
+        "",
+    ]
+    return L

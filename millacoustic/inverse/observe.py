@@ -1,0 +1,233 @@
+"""From a recording to what the inverse works with: speed, the inversion, the features.
+
+:func:`observe` reads every microphone of a recording (a signal file, a recording in that
+layout, or a WAV, as ``compare`` takes them), finds the rotation (the buzzer when there is
+one, else the periodicity of the power: :func:`millacoustic.analysis.analyse.analyse`),
+removes the buzzer tone, cuts the sound into octave bands within the bank's band, and hands
+the band powers against the microphones' lab angles to :func:`.invert.invert`.
+
+:func:`features` turns an :class:`Observation` into the numbers the library's model is
+trained on. Without a calibrated level only shapes and ratios count: the speed as a fraction
+of the critical speed, the shape of the inverted force power against the lab angle (its
+circular mean and spread, its own 10 % ends), the band-level ratios, the modulation of the
+power over a turn (its first order against the lab angle) and the ratio of its second
+order to its first. With ``calibrated`` the overall
+level is a feature too.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .. import bankmodels, schema
+from ..analysis.acoustics import lab_angle_deg
+from ..analysis.buzzer import notch_buzzer
+from ..analysis.charge import circular_stats, toe_and_shoulder, wrap_deg
+from ..compare import analyse_record, load_record
+from ..errors import ParameterError
+from .invert import N_LAB, Inversion, band_power_frames, invert, kernel_table, octave_bands
+
+log = logging.getLogger("millac")
+
+#: frame length of the band powers, as the lab angle the microphone turns through
+FRAME_DEG = 2.5
+#: reference pressure of the levels, Pa
+P_REF_PA = 20e-6
+
+
+@dataclass
+class Observation:
+    """A recording as the inverse sees it."""
+
+    path: str
+    speed_rpm: float  #: estimated rotation speed, rpm
+    speed_uncertainty_rpm: float
+    speed_reference: str  #: "buzzer", "periodicity", "nominal" or "known"
+    nominal_speed_rpm: float
+    mic_theta_deg: np.ndarray  #: (n_mics,)
+    inversion: Inversion
+    overall_level_db: float  #: of the first microphone (buzzer notched), dB re 20 uPa
+    calibrated: bool
+    notes: list[str] = field(default_factory=list)
+
+
+def _n_mics(path: Path) -> int:
+    if path.suffix.lower() == ".wav":
+        return 1
+    return int(schema.read_signal(path).pressure_pa.shape[0])
+
+
+def observe(
+    recording: str | Path,
+    bank: schema.BankData,
+    *,
+    interp: str = "linear",
+    mill_speed_rpm: float | None = None,
+    lifter_count: int | None = None,
+    buzzer_hz: float | None = None,
+    calibrated: bool | None = None,
+    lam: float | None = None,
+    n_lab: int = N_LAB,
+    known_speed_rpm: float | None = None,
+) -> Observation:
+    """Read ``recording`` (every microphone) and invert it through ``bank``.
+
+    Parameters
+    ----------
+    recording : path
+        signal.h5, a recording in the signal layout, or a WAV (then ``mill_speed_rpm`` and
+        ``lifter_count`` are needed, as for ``compare``).
+    bank : BankData
+        The shell's bank (``millac fit-tf``); its response at any angle comes from
+        :func:`millacoustic.bankmodels.get` with ``interp``.
+    mill_speed_rpm, lifter_count, buzzer_hz : optional
+        As ``compare`` takes them.
+    calibrated : bool, optional
+        The pressure is in true Pa (levels count). Default: the file's ``calibrated``
+        attribute, else true for a ``synth`` file and false otherwise.
+    lam : float, optional
+        Fixed regularisation weight of the inversion (:func:`.invert.solve_band`).
+    n_lab : int
+        Lab bins (72 = 5 degrees).
+    known_speed_rpm : float, optional
+        The true speed (a simulation's): no search for the rotation, the lab angle from the
+        microphones' theta and ``t`` (library runs).
+
+    Returns
+    -------
+    Observation
+    """
+    path = Path(recording)
+    model = bankmodels.get(bank, interp)
+    n_mics = _n_mics(path)
+    recs = [
+        load_record(
+            path,
+            mic=m,
+            mill_speed_rpm=mill_speed_rpm,
+            lifter_count=lifter_count,
+            buzzer_hz=buzzer_hz,
+        )
+        for m in range(n_mics)
+    ]
+    fs = recs[0].sample_rate_hz
+    if abs(fs - bank.sample_rate_hz) > 1e-6 * fs:
+        raise ParameterError(
+            f"{path}: sampled at {fs:g} Hz but the bank {bank.path or ''} at "
+            f"{bank.sample_rate_hz:g} Hz; resample the recording or fit the bank at its rate"
+        )
+    notes: list[str] = []
+    r0 = recs[0]
+    a0 = None
+    if known_speed_rpm is not None:
+        period, unc, ref = 60.0 / known_speed_rpm, 0.0, "known"
+    else:
+        # the rotation: buzzer first, then the power's periodicity, then the nominal speed
+        a0 = analyse_record(r0)
+        if a0.buzzer is not None and np.isfinite(a0.buzzer.period_s):
+            period = a0.buzzer.period_s
+            unc = a0.buzzer.period_uncertainty_s
+            ref = "buzzer"
+        elif a0.periodic:
+            period, unc, ref = a0.period_s, a0.period_uncertainty_s, "periodicity"
+        else:
+            period, unc, ref = 60.0 / r0.mill_speed_rpm, math.nan, "nominal"
+            notes.append("no periodicity found: the lab angle assumes the nominal speed")
+            log.warning("%s: no periodicity found; infer assumes the nominal speed", path)
+    speed = 60.0 / period
+    speed_unc = 60.0 * unc / period**2 if np.isfinite(unc) else math.nan
+
+    bands = octave_bands(bank.band_hz, fs)
+    kernels = kernel_table(model, bands, n_lab, speed_rpm=speed)
+    frame_len = max(8, int(round(FRAME_DEG / (speed * 6.0) * fs)))
+    frames, angles, revs = [], [], []
+    level_db = math.nan
+    for rec in recs:
+        p = np.asarray(rec.pressure_pa, dtype=np.float64)
+        if rec.buzzer_hz is not None and known_speed_rpm is None:
+            p = notch_buzzer(p, fs, freq_hz=rec.buzzer_hz, duration_s=rec.buzzer_duration_s)
+        P = band_power_frames(p, fs, bands, frame_len)
+        t = rec.t0_s + (np.arange(P.shape[1]) + 0.5) * frame_len / fs
+        if ref == "buzzer":
+            # the buzzer's mark is a lab angle: microphone m is (theta_m - theta_0) ahead
+            ang = lab_angle_deg(
+                t,
+                theta0_deg=r0.buzzer_mark_deg + rec.mic_theta_deg - r0.mic_theta_deg,
+                t_ref_s=r0.t0_s + a0.buzzer.phase_s,
+                period_s=period,
+            )
+        else:
+            ang = lab_angle_deg(t, theta0_deg=rec.mic_theta_deg, t_ref_s=0.0, period_s=period)
+        if math.isnan(level_db):
+            level_db = 10.0 * math.log10(max(float(np.mean(p**2)), 1e-30) / P_REF_PA**2)
+        frames.append(P)
+        angles.append(ang)
+        revs.append(np.floor((t - t[0]) / period))
+    inv = invert(frames, angles, revs, kernels, bands, lam=lam)
+    if calibrated is None:
+        attrs = {} if path.suffix.lower() == ".wav" else schema.read_signal(path).attrs
+        cal = attrs.get("calibrated")
+        calibrated = bool(cal) if cal is not None else (recs[0].stage == "synth")
+    return Observation(
+        path=str(path),
+        speed_rpm=speed,
+        speed_uncertainty_rpm=speed_unc,
+        speed_reference=ref,
+        nominal_speed_rpm=r0.mill_speed_rpm,
+        mic_theta_deg=np.array([r.mic_theta_deg for r in recs]),
+        inversion=inv,
+        overall_level_db=level_db,
+        calibrated=bool(calibrated),
+        notes=notes + (list(a0.notes) if a0 is not None else []),
+    )
+
+
+def inversion_summary(inv: Inversion) -> dict:
+    """What the inversion alone gives: the shape of the fluctuating force against the lab
+    angle (degrees in (-180, 180]) and its total power (N^2)."""
+    mean, spread = circular_stats(inv.lab_deg, inv.dynamic_n2)
+    lo, hi = toe_and_shoulder(inv.lab_deg, inv.dynamic_n2)
+    peak = (
+        wrap_deg(inv.lab_deg[int(np.argmax(inv.dynamic_n2))]) if inv.dynamic_n2.any() else math.nan
+    )
+    return {
+        "dynamic_total_n2": float(inv.dynamic_n2.sum()),
+        "dynamic_peak_deg": peak,
+        "dynamic_mean_deg": mean,
+        "dynamic_spread_deg": spread,
+        "dynamic_start_deg": lo,
+        "dynamic_end_deg": hi,
+        "resolution_deg": inv.resolution_deg,
+    }
+
+
+def features(obs: Observation, critical_speed_rpm: float) -> dict[str, float]:
+    """The features of :func:`observe`'s result (see the module docstring)."""
+    inv = obs.inversion
+    s = inversion_summary(inv)
+    f = {
+        "speed_fraction": obs.speed_rpm / critical_speed_rpm,
+        "dyn_mean_deg": s["dynamic_mean_deg"],
+        "dyn_spread_deg": s["dynamic_spread_deg"],
+        "dyn_start_deg": s["dynamic_start_deg"],
+        "dyn_end_deg": s["dynamic_end_deg"],
+    }
+    y = inv.observed_pa2.mean(axis=0)  # (n_bands, n): the mean over microphones
+    tot = y.sum(axis=0)
+    band_mean = y.mean(axis=1)
+    for b, lo in enumerate(inv.bands_hz[:, 0]):
+        f[f"band_{lo:.0f}_db"] = float(10 * np.log10(band_mean[b] / band_mean.sum()))
+    z = np.sum(tot * np.exp(1j * np.radians(inv.lab_deg))) / tot.sum()
+    f["modulation_cos"] = float(z.real)
+    f["modulation_sin"] = float(z.imag)
+    # the second order of the turn's power, relative to the first (a harmonic ratio)
+    z2 = np.sum(tot * np.exp(2j * np.radians(inv.lab_deg))) / tot.sum()
+    f["harmonic_2_ratio"] = float(abs(z2) / max(abs(z), 1e-12))
+    if obs.calibrated:
+        f["level_db"] = obs.overall_level_db
+    return f
