@@ -58,10 +58,22 @@ $(OUT)/report.md: $(OUT)/compare/compare.json
 	    --compare-dir $(OUT)/compare --timings $(OUT)/timings.jsonl --force
 	@echo "report: $(OUT)/report.md"
 
+# The inverse: a library of 25 short 2D states of the mill (filling x speed), heard through
+# the demo's bank, then the demo's recording through infer (docs/infer.md). A rerun of the
+# library skips its finished runs.
+LIBRARY_SET ?= --set simulation.duration_s=8 --set simulation.settle_s=3
+$(OUT)/library/library.json: $(CONFIG) $(OUT)/bank.h5
+	$(RUN) library $(CONFIG) -o $(OUT)/library --bank $(OUT)/bank.h5 \
+	    --filling 0.2:0.4:5 --speed-fraction 0.6:0.8:5 --seeds 1 $(LIBRARY_SET)
+
+$(OUT)/infer/state.json: $(DATA)/measured.h5 $(OUT)/bank.h5 $(OUT)/library/library.json
+	$(RUN) infer $(DATA)/measured.h5 --bank $(OUT)/bank.h5 --mill $(CONFIG) -o $(OUT)/infer \
+	    --library $(OUT)/library --force
+
 series: | $(STAMP) $(OUT)
 	$(MILLAC) series configs/series.yaml -o $(OUT)/series --force
 
-.PHONY: data sim bank signal compare report series
+.PHONY: data sim bank signal compare report series library infer
 data: $(DATA)/hammer.h5 $(DATA)/measured.h5
 sim: $(OUT)/sim.h5
 bank: $(OUT)/bank.h5
@@ -69,6 +81,8 @@ signal: $(OUT)/signal.h5
 compare: $(OUT)/compare/compare.json
 report: $(OUT)/report.md
 demo: $(OUT)/report.md
+library: $(OUT)/library/library.json
+infer: $(OUT)/infer/state.json
 
 # ------------------------------------------------------------------ checks
 test: $(STAMP)

@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-MODULES = ("dem", "fit_tf", "synth", "compare", "pipeline")
+MODULES = ("dem", "fit_tf", "synth", "compare", "pipeline", "infer")
 
 
 def _machine() -> str:

@@ -197,6 +197,7 @@ def make_measured_recording(
             vx.seed,
         )
         sim_summary = simulate(cfg, tmp_p / "sim.h5", progress=progress)
+        truth = _charge_truth(tmp_p / "sim.h5")
         true_bank(tmp_p / "bank.h5", vx)
         synth(
             tmp_p / "sim.h5",
@@ -252,6 +253,8 @@ def make_measured_recording(
             "virtual_pulse": vx.pulse,
             "noise_db": vx.noise_db,
             "mean_power_w": float(sim_summary.get("mean_power_w", float("nan"))),
+            "true_filling": float(cfg.charge.filling or float("nan")),
+            **truth,
         },
     )
     return {
@@ -263,6 +266,15 @@ def make_measured_recording(
         "signal_rms_pa": rms,
         "buzzer_passes": int(passes.size),
     }
+
+
+def _charge_truth(sim: Path) -> dict:
+    """The virtual experiment's own toe and shoulder (what ``millac infer`` estimates)."""
+    from .analysis.charge import toe_and_shoulder
+    from .report import lab_load_profile
+
+    toe, shoulder = toe_and_shoulder(*lab_load_profile(sim))
+    return {"true_toe_deg": float(toe), "true_shoulder_deg": float(shoulder)}
 
 
 def make_example_data(

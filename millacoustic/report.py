@@ -140,10 +140,13 @@ def write_report(
     compare_dir: Path,
     timings: Path | None = None,
     force: bool = False,
+    infer_dir: Path | None = None,
 ) -> Path:
     """Write ``outdir/report.md`` (and ``outdir/charge.png``); return the report's path.
 
-    An existing report is overwritten only with ``force``.
+    An existing report is overwritten only with ``force``. With ``infer_dir`` (the output
+    folder of ``millac infer``) the report gets a section on the charge inferred from the
+    recording, beside the virtual experiment's own values when the recording is synthetic.
 
     Raises
     ------
@@ -291,6 +294,18 @@ def write_report(
     bank_png = Path(bank).with_suffix(".png")
     if bank_png.exists():
         L += [f"![bank]({rel(bank_png)})", ""]
+    if infer_dir is not None and (Path(infer_dir) / "state.json").exists():
+        from .inverse.infer import report_section
+
+        truth = {
+            "speed_rpm": rec.attrs.get("true_speed_rpm"),
+            "filling": rec.attrs.get("true_filling"),
+            "toe_deg": rec.attrs.get("true_toe_deg"),
+            "shoulder_deg": rec.attrs.get("true_shoulder_deg"),
+            "power_w": rec.attrs.get("mean_power_w"),
+        }
+        truth = {k: float(v) for k, v in truth.items() if v is not None} if synthetic else None
+        L += report_section(infer_dir, truth=truth, rel=rel)
     rows = _timings(timings)
     if rows:
         L += ["## Wall time of each stage", "", "| stage | wall time [s] |", "|---|---|"]

@@ -119,6 +119,7 @@ def run_tasks(
                 threads_per_worker=1,
                 processes=True,
                 dashboard_address=None,
+                silence_logs=logging.WARNING,
             )
             client = Client(cluster)
         try:

@@ -33,6 +33,13 @@ from . import CONTEXT, force_opt, main
     default=None,
     help="JSON-lines file of stage wall times (millac --timings).",
 )
+@click.option(
+    "--infer",
+    "infer_dir",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Output folder of millac infer: adds the charge inferred from the recording.",
+)
 @force_opt
 @click.pass_context
 def report(
@@ -44,6 +51,7 @@ def report(
     measured: Path,
     compare_dir: Path,
     timings_file: Path | None,
+    infer_dir: Path | None,
     force: bool,
 ) -> None:
     """Write OUTDIR/report.md: the demo's results with figures.
@@ -64,6 +72,7 @@ def report(
         compare_dir=compare_dir,
         timings=timings_file,
         force=force,
+        infer_dir=infer_dir,
     )
     if not ctx.obj.get("quiet"):
         click.echo(f"  report: {path}")
