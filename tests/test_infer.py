@@ -89,13 +89,13 @@ def test_a_lightly_damped_shell_degrades_with_a_larger_uncertainty(rng):
 def test_toe_and_shoulder_are_the_10_percent_crossings_of_the_smoothed_profile():
     lab = (np.arange(72) + 0.5) * 5.0
     a = wrap_deg(lab)
-    load = np.clip(1.0 - np.abs(a - 20.0) / 60.0, 0.0, None)  # a triangle from -40 to 80
-    # a box of 10 degrees leaves a straight flank straight: the crossing is where the
-    # triangle is at 10 % of the smoothed peak (the peak loses 5/(2 60) of its height)
-    peak = 1.0 - 2.5 / 60.0 * 0.5
+    load = np.clip(1.0 - np.abs(a - 20.0) / 120.0, 0.0, None)  # a triangle, -100 to 140
+    # the box of 10 degrees ([1/4, 1/2, 1/4] on 5-degree bins) leaves the straight flanks
+    # as they are; the peak (bins at 17.5 and 22.5) becomes 1 - 3.75/120
+    thr = 0.1 * (1.0 - 3.75 / 120.0)
     toe, sh = toe_and_shoulder(lab, load)
-    assert toe == pytest.approx(-40.0 + 60.0 * 0.1 * peak, abs=0.05)
-    assert sh == pytest.approx(80.0 - 60.0 * 0.1 * peak, abs=0.05)
+    assert toe == pytest.approx(20.0 - 120.0 * (1.0 - thr), abs=1e-9)
+    assert sh == pytest.approx(20.0 + 120.0 * (1.0 - thr), abs=1e-9)
     s = smooth_circular(np.eye(72)[0], 5.0)
     np.testing.assert_allclose(s[[71, 0, 1]], [0.25, 0.5, 0.25])
     assert s.sum() == pytest.approx(1.0)
