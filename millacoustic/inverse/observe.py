@@ -128,8 +128,15 @@ def observe(
         period, unc, ref = 60.0 / known_speed_rpm, 0.0, "known"
     else:
         # the rotation: buzzer first, then the power's periodicity, then the nominal speed
-        a0 = analyse_record(r0)
-        if a0.buzzer is not None and np.isfinite(a0.buzzer.period_s):
+        try:
+            a0 = analyse_record(r0)
+        except ParameterError as exc:  # too short for the period estimator
+            a0 = None
+            notes.append(f"the rotation was not measured ({exc}); the nominal speed is used")
+            log.warning("%s: the rotation was not measured; infer uses the nominal speed", path)
+        if a0 is None:
+            period, unc, ref = 60.0 / r0.mill_speed_rpm, math.nan, "nominal"
+        elif a0.buzzer is not None and np.isfinite(a0.buzzer.period_s):
             period = a0.buzzer.period_s
             unc = a0.buzzer.period_uncertainty_s
             ref = "buzzer"
