@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ParameterError
 from ..schema import LabData
 
 TARGETS = ("filling", "toe_deg", "shoulder_deg", "power_w")
@@ -100,7 +101,10 @@ class LibraryModel:
     def vector(self, feats: dict) -> np.ndarray:
         missing = [n for n in self.names if n not in feats or not np.isfinite(feats[n])]
         if missing:
-            raise ValueError(f"the recording lacks the feature(s) {missing} of the library")
+            raise ParameterError(
+                f"the recording lacks the feature(s) {missing} of the library (a bank with "
+                "another band than the library's?); rebuild the library with this bank"
+            )
         return np.array([feats[n] for n in self.names], dtype=np.float64)
 
     def predict(self, feats: dict) -> dict[str, Prediction]:
