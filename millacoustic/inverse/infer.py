@@ -113,6 +113,16 @@ def infer(
     load, load_sd = np.full(n, np.nan), np.full(n, np.nan)
     if library is not None:
         runs = load_runs(library)
+        index = Path(library) / "library.json"
+        if index.exists():
+            sha = json.loads(index.read_text()).get("bank_sha256")
+            if sha and sha != schema.sha256_file(bank):
+                msg = (
+                    f"{bank} is not the bank the library {library} was built with; its "
+                    "features may not match (rebuild the library with this bank)"
+                )
+                log.warning("%s", msg)
+                warnings_.append(msg)
         model = LibraryModel(runs, calibrated_levels=obs.calibrated)
         pred = model.predict(feats)
         for k in STATE_KEYS[1:]:
