@@ -34,6 +34,13 @@ from . import CONTEXT, allow_incomplete_opt, force_opt, main
     help="JSON-lines file of stage wall times (millac --timings).",
 )
 @allow_incomplete_opt
+@click.option(
+    "--infer",
+    "infer_dir",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Output folder of millac infer: adds the charge inferred from the recording.",
+)
 @force_opt
 @click.pass_context
 def report(
@@ -46,6 +53,7 @@ def report(
     compare_dir: Path,
     timings_file: Path | None,
     allow_incomplete: bool,
+    infer_dir: Path | None,
     force: bool,
 ) -> None:
     """Write OUTDIR/report.md: the demo's results with figures.
@@ -67,6 +75,7 @@ def report(
         timings=timings_file,
         force=force,
         allow_incomplete=allow_incomplete,
+        infer_dir=infer_dir,
     )
     if not ctx.obj.get("quiet"):
         click.echo(f"  report: {path}")

@@ -46,7 +46,17 @@ STAGE_FIT_TF = "fit-tf"
 STAGE_SYNTH = "synth"
 STAGE_COMPARE = "compare"
 STAGE_RECORDING = "recording"
-STAGES = (STAGE_SIMULATE, STAGE_FIT_TF, STAGE_SYNTH, STAGE_COMPARE, STAGE_RECORDING)
+STAGE_LIBRARY = "library"  # one run of ``millac library``
+STAGE_INFER = "infer"  # state.h5 of ``millac infer``
+STAGES = (
+    STAGE_SIMULATE,
+    STAGE_FIT_TF,
+    STAGE_SYNTH,
+    STAGE_COMPARE,
+    STAGE_RECORDING,
+    STAGE_LIBRARY,
+    STAGE_INFER,
+)
 
 #: kinds of wall in ``/events/kind``
 EVENT_KIND_SHELL = 1
