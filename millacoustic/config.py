@@ -65,6 +65,18 @@ class Key:
 
 
 _REQ = dataclasses.MISSING
+#: contact models (``contact.model``), millacoustic.dem.contact.MODELS
+CONTACT_MODELS = ("linear", "hertz_mindlin")
+#: keys each contact model requires
+CONTACT_REQUIRED = {
+    "linear": (
+        "normal_stiffness_n_m",
+        "tangential_stiffness_n_m",
+        "normal_damping_ratio",
+        "tangential_damping_ratio",
+    ),
+    "hertz_mindlin": ("youngs_modulus_pa", "poisson_ratio", "restitution"),
+}
 
 SPEC: dict[str, dict[str, Key]] = {
     "mill": {
@@ -93,12 +105,24 @@ SPEC: dict[str, dict[str, Key]] = {
         "velocities_m_s": Key(list, None, help="initial velocities with positions_m"),
     },
     "contact": {
-        "normal_stiffness_n_m": Key(float, _REQ, 0.0, 1e12, lo_open=True),
-        "tangential_stiffness_n_m": Key(float, _REQ, 0.0, 1e12),
-        "normal_damping_ratio": Key(float, _REQ, 0.0, 20.0),
-        "tangential_damping_ratio": Key(float, _REQ, 0.0, 20.0),
+        # the four linear keys are required for model: linear (checked in from_dict)
+        "normal_stiffness_n_m": Key(float, None, 0.0, 1e12, lo_open=True),
+        "tangential_stiffness_n_m": Key(float, None, 0.0, 1e12),
+        "normal_damping_ratio": Key(float, None, 0.0, 20.0),
+        "tangential_damping_ratio": Key(float, None, 0.0, 20.0),
         "friction": Key(float, _REQ, 0.0, 10.0),
         "clamp_normal_force": Key(bool, True),
+        "model": Key(str, "linear", choices=CONTACT_MODELS, help="contact model"),
+        # hertz_mindlin: from material properties (required for that model)
+        "youngs_modulus_pa": Key(float, None, 1e3, 1e13, help="balls' Young's modulus"),
+        "poisson_ratio": Key(float, None, -1.0, 0.5, help="balls' Poisson ratio"),
+        "restitution": Key(float, None, 0.0, 1.0, lo_open=True, help="coefficient of restitution"),
+        "wall_youngs_modulus_pa": Key(float, None, 1e3, 1e13, help="shell and lifters (balls')"),
+        "wall_poisson_ratio": Key(float, None, -1.0, 0.5, help="shell and lifters (balls')"),
+        "max_impact_speed_m_s": Key(
+            float, "auto", 0.0, 1e3, lo_open=True, auto=True, help="for the Hertz auto dt"
+        ),
+        "rolling_friction": Key(float, 0.0, 0.0, 1.0, help="rolling resistance (cdt); 0: none"),
     },
     "simulation": {
         "dimensions": Key(int, 2, choices=(2, 3)),
@@ -172,12 +196,20 @@ class Charge:
 
 @dataclass(frozen=True)
 class Contact:
-    normal_stiffness_n_m: float
-    tangential_stiffness_n_m: float
-    normal_damping_ratio: float
-    tangential_damping_ratio: float
+    normal_stiffness_n_m: float | None
+    tangential_stiffness_n_m: float | None
+    normal_damping_ratio: float | None
+    tangential_damping_ratio: float | None
     friction: float
     clamp_normal_force: bool
+    model: str = "linear"
+    youngs_modulus_pa: float | None = None
+    poisson_ratio: float | None = None
+    restitution: float | None = None
+    wall_youngs_modulus_pa: float | None = None
+    wall_poisson_ratio: float | None = None
+    max_impact_speed_m_s: float | str = "auto"
+    rolling_friction: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -393,6 +425,12 @@ def from_dict(data: Mapping[str, Any], *, source: str = "<config>", text: str = 
     mics = _section(source, "microphones", data.get("microphones"), SPEC["microphones"])
     mat = _section(source, "materials", data.get("materials"), SPEC["materials"])
 
+    for k in CONTACT_REQUIRED[contact["model"]]:
+        if contact[k] is None:
+            raise ConfigError(
+                f"{source}: required key 'contact.{k}' is missing "
+                f"(contact.model = {contact['model']})"
+            )
     # exactly one speed key
     if (mill["speed_rpm"] is None) == (mill["speed_fraction_critical"] is None):
         raise ConfigError(

@@ -60,3 +60,56 @@ def contact_time(zeta: float, w0: float, clamped: bool) -> float:
         return math.atanh(2.0 * g * W / (g * g + W * W)) / W
     # critical: w0^2 t + 2 w0 (1 - w0 t) = 0 with delta = v0 t e^{-w0 t}  ->  t = 2 / w0
     return 2.0 / w0
+
+
+def hertz_collision(g: float, clamped: bool) -> tuple[float, float]:
+    """Restitution and dimensionless contact time of a damped Hertz collision.
+
+    The head-on collision ``m x'' = -4/3 E* sqrt(R) x^(3/2) - g sqrt(2 E* sqrt(R x) m) x'``
+    (:mod:`.contact_hertz`), made dimensionless with the elastic largest overlap
+    ``d = (15 m v^2 / (16 E* sqrt(R)))^(2/5)`` and the time ``d / v``, is
+    ``s'' = -5/4 s^(3/2) - g sqrt(15/8) s^(1/4) s'``, ``s(0) = 0``, ``s'(0) = 1``: the
+    restitution ``e`` depends on ``g`` alone, not on the impact speed, and the contact time
+    is ``tau d / v``. Solved here to 1e-10 (the elastic ``tau`` is 2.9432, i.e.
+    ``t_c = 2.868 (m^2 / (R E*^2 v))^(1/5)``). Clamped: the contact ends when the force
+    vanishes, and the ball leaves at the speed it has then.
+
+    Returns
+    -------
+    e : float
+        Restitution coefficient.
+    tau : float
+        Contact time in units of ``d / v``.
+    """
+    from scipy.integrate import solve_ivp
+
+    c = g * math.sqrt(15.0 / 8.0)
+
+    def force(s, u):
+        sp = max(s, 0.0)
+        return -1.25 * sp**1.5 - c * sp**0.25 * u
+
+    def rhs(_t, y):
+        f = force(y[0], y[1])
+        if clamped and f > 0.0:  # the force would pull: the ball is free
+            f = 0.0
+        return [y[1], f]
+
+    def back(_t, y):  # the overlap returns to zero
+        return y[0]
+
+    back.terminal, back.direction = True, -1
+
+    def released(_t, y):  # the unclamped force crosses zero (clamped release)
+        return force(y[0], y[1])
+
+    released.terminal, released.direction = True, 1
+    events = [back, released] if clamped else [back]
+    sol = solve_ivp(
+        rhs, (0.0, 50.0), [0.0, 1.0], events=events, rtol=1e-10, atol=1e-12, max_step=0.5
+    )
+    if clamped and sol.t_events[1].size:
+        return -float(sol.y_events[1][0][1]), float(sol.t_events[1][0])
+    if sol.t_events[0].size:
+        return -float(sol.y_events[0][0][1]), float(sol.t_events[0][0])
+    return 0.0, math.inf

@@ -14,6 +14,7 @@ import numpy as np
 from ..errors import ParameterError, SimulationError
 from . import step as K
 from .cells import build_neighbours
+from .contact import MODELS
 from .geometry import lab_angle, lifter_gap
 
 #: contact-history slots per ball (pairs stored on the lower index, plus walls)
@@ -37,7 +38,8 @@ class Scene:
     gravity : (3,) tuple
         m/s^2; the mill's is ``(0, -g, 0)``.
     k_n, k_t, zeta_n, zeta_t, mu : float
-        Contact law (:mod:`.contact`).
+        Linear contact law (:mod:`.contact_linear`) and the friction coefficient of every
+        model.
     clamp : bool
         No attractive normal force.
     dt : float
@@ -46,6 +48,15 @@ class Scene:
         ``(count, height_m, thickness_m, angle_deg, offset_deg)``.
     n_bins : int
         Mill-frame bins of the load field.
+    skin : float
+        Verlet skin, m (<= 0: 0.4 of the mean radius).
+    model : str
+        Contact model, a key of :data:`.contact.MODELS`.
+    coeffs_pair, coeffs_wall : tuple
+        The model's four coefficients (:func:`.contact.model_force`) for ball pairs and for
+        ball-wall contacts; empty for ``linear``: ``(k_n, k_t, zeta_n, zeta_t)``.
+    mu_roll : float
+        Rolling-resistance coefficient (:mod:`.rolling`); 0: none.
     """
 
     radius: np.ndarray
@@ -65,6 +76,10 @@ class Scene:
     lifters: tuple = (0, 0.05, 0.012, 90.0, 0.0)
     n_bins: int = 72
     skin: float = field(default=-1.0)
+    model: str = "linear"
+    coeffs_pair: tuple = ()
+    coeffs_wall: tuple = ()
+    mu_roll: float = 0.0
 
     @property
     def n(self) -> int:
@@ -76,6 +91,8 @@ class Scene:
 
     @property
     def history(self) -> bool:
+        if self.model != "linear":
+            return self.mu > 0 and len(self.coeffs_pair) == 4 and self.coeffs_pair[1] > 0
         return self.mu > 0 and self.k_t > 0
 
     def params(self) -> tuple[np.ndarray, np.ndarray]:
@@ -95,11 +112,20 @@ class Scene:
         inner = self.R - h - 2.0 * w
         lean = h * abs(math.cos(math.radians(ang))) / math.sin(math.radians(ang))
         P[K.LIFT_REACH] = 1.25 * (w + lean) / max(inner, 1e-9)
+        lin = (self.k_n, self.k_t, self.zeta_n, self.zeta_t)
+        P[K.PC0 : K.PC3 + 1] = self.coeffs_pair or lin
+        P[K.WC0 : K.WC3 + 1] = self.coeffs_wall or self.coeffs_pair or lin
+        P[K.MU_ROLL] = self.mu_roll
         P[K.SKIN] = self.skin_m
         P[K.CELL] = 2.0 * float(self.radius.max()) + self.skin_m
         IP = np.zeros(K.N_IP, np.int64)
         IP[K.DIMS], IP[K.N_LIFT], IP[K.N_BINS] = self.dims, count, self.n_bins
         IP[K.HISTORY] = 1 if self.history else 0
+        if self.model not in MODELS:
+            raise ParameterError(
+                f"contact model {self.model!r} is not known; allowed: {', '.join(MODELS)}"
+            )
+        IP[K.MODEL] = MODELS[self.model]
         return P, IP
 
     @property

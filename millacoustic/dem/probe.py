@@ -120,3 +120,86 @@ def head_on_collision(
         k_on = int(np.searchsorted(ts, t_on))
         t_off = _cross(ts[k_on:], ds[k_on:])
     return e, t_off - t_on
+
+
+def hertz_head_on_collision(
+    kind: str,
+    *,
+    v: float,
+    restitution: float,
+    clamp: bool,
+    youngs: float = 12e9,
+    poisson: float = 0.3,
+    dt_fraction: float = 0.01,
+    phase: float = 0.5,
+):
+    """Head-on Hertz-Mindlin collision of the paper's ball with the shell (``"wall"``) or
+    with another ball (``"pair"``) at ``v`` m/s.
+
+    Returns
+    -------
+    e, t_c, dt : float
+        Restitution, contact time (s; from the interpolated crossings of the overlap and,
+        clamped, of the unclamped Hertz force) and the auto time step used.
+    """
+    from .contact_hertz import damping_for_restitution, effective_moduli
+    from .timestep import choose_dt, hertz_scales
+
+    e_star, g_star = effective_moduli(youngs, poisson, youngs, poisson)
+    g = damping_for_restitution(restitution, clamp)
+    co = (e_star, g_star, g, g)
+    dt = choose_dt(hertz_scales(co, co, M_BALL, R_BALL, v, friction=0.0), "auto", dt_fraction)
+    n = 2 if kind == "pair" else 1
+    sc = Scene(
+        radius=np.full(n, R_BALL),
+        mass=np.full(n, M_BALL),
+        R=0.762,
+        length=0.3,
+        dims=2,
+        omega=0.0,
+        gravity=(0.0, 0.0, 0.0),
+        k_n=0.0,
+        k_t=0.0,
+        zeta_n=0.0,
+        zeta_t=0.0,
+        mu=0.0,
+        clamp=clamp,
+        dt=dt,
+        model="hertz_mindlin",
+        coeffs_pair=co,
+        coeffs_wall=co,
+    )
+    gap0 = phase * dt * v
+    if kind == "wall":
+        eng = Engine(sc, [[0.0, -(sc.R - R_BALL) + gap0]], vel=[[0.0, -v]])
+        m_eff, r_eff = M_BALL, R_BALL
+
+        def delta_vn(e):
+            return -(sc.R - R_BALL + e.pos[0, 1]), e.vel[0, 1]
+    else:
+        x = R_BALL + 0.5 * gap0
+        eng = Engine(sc, [[-x, 0.0], [x, 0.0]], vel=[[0.5 * v, 0.0], [-0.5 * v, 0.0]])
+        m_eff, r_eff = 0.5 * M_BALL, 0.5 * R_BALL
+
+        def delta_vn(e):
+            return 2 * R_BALL - (e.pos[1, 0] - e.pos[0, 0]), e.vel[1, 0] - e.vel[0, 0]
+
+    ts, ds, fs = [0.0], [-gap0], [0.0]
+    for _ in range(100000):
+        eng.step(1)
+        d, vn = delta_vn(eng)
+        ts.append(eng.t)
+        ds.append(d)
+        if d > 0:
+            s_n = 2.0 * e_star * math.sqrt(r_eff * d)
+            fs.append(s_n * d / 1.5 - g * math.sqrt(s_n * m_eff) * vn)
+        else:
+            fs.append(-1.0)
+        if d < -0.1 * R_BALL:
+            break
+    ts, ds, fs = np.array(ts), np.array(ds), np.array(fs)
+    t_on = _cross(ts, -ds)
+    k_on = int(np.searchsorted(ts, t_on))
+    t_off = _cross(ts[k_on:], fs[k_on:] if clamp else ds[k_on:])
+    _, vn = delta_vn(eng)
+    return vn / v, t_off - t_on, dt

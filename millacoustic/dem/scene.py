@@ -17,9 +17,10 @@ import numpy as np
 
 from ..config import Config, slice_scale
 from ..errors import ConfigError
+from .contact_hertz import damping_for_restitution, effective_moduli
 from .engine import Scene
 from .placement import ball_radii, check_positions, random_positions
-from .timestep import ContactScales, choose_dt, contact_scales
+from .timestep import ContactScales, choose_dt, contact_scales, hertz_scales, rayleigh_time
 
 #: candidate load-field rates for ``auto``, Hz
 LOAD_RATES_HZ = (2560.0, 5120.0, 12800.0, 25600.0, 51200.0, 128000.0, 256000.0, 512000.0)
@@ -48,6 +49,32 @@ def auto_load_rate(contact_time_s: float) -> float:
     return LOAD_RATES_HZ[-1]
 
 
+def max_impact_speed(cfg: Config) -> float:
+    """Highest expected impact speed, m/s: ``contact.max_impact_speed_m_s``, or for ``auto``
+    a ball thrown at the tip speed ``omega R`` that falls across the diameter, against
+    the shell coming the other way: ``omega R + sqrt((omega R)^2 + 2 g D)``."""
+    v = cfg.contact.max_impact_speed_m_s
+    if v != "auto":
+        return float(v)
+    tip = cfg.omega_rad_s * cfg.mill.radius_m
+    return tip + math.sqrt(tip * tip + 2.0 * cfg.mill.gravity_m_s2 * cfg.mill.diameter_m)
+
+
+def hertz_coefficients(cfg: Config) -> tuple[tuple, tuple]:
+    """``(E*, G*, g_n, g_t)`` of ball pairs and of ball-wall contacts from the contact
+    section (:mod:`.contact_hertz`); the wall's material is the balls' unless given."""
+    co = cfg.contact
+    e_b, nu_b = co.youngs_modulus_pa, co.poisson_ratio
+    e_w = co.wall_youngs_modulus_pa if co.wall_youngs_modulus_pa is not None else e_b
+    nu_w = co.wall_poisson_ratio if co.wall_poisson_ratio is not None else nu_b
+    g = damping_for_restitution(co.restitution, co.clamp_normal_force)
+    return (*effective_moduli(e_b, nu_b, e_b, nu_b), g, g), (
+        *effective_moduli(e_b, nu_b, e_w, nu_w),
+        g,
+        g,
+    )
+
+
 def build(cfg: Config, rng: np.random.Generator) -> Setup:
     """Sizes, positions, contact parameters, time step and rates for ``cfg``.
 
@@ -65,14 +92,28 @@ def build(cfg: Config, rng: np.random.Generator) -> Setup:
     R = m.radius_m
     radius = ball_radii(n, ch.ball_diameter_m, ch.ball_diameter_spread, rng)
     mass = ch.ball_density_kg_m3 * 4.0 / 3.0 * math.pi * radius**3  # spheres, also in 2D
-    scales = contact_scales(
-        co.normal_stiffness_n_m,
-        co.tangential_stiffness_n_m,
-        co.normal_damping_ratio,
-        co.tangential_damping_ratio,
-        float(mass.min()),
-        co.friction,
-    )
+    coeffs_pair = coeffs_wall = ()
+    if co.model == "hertz_mindlin":
+        coeffs_pair, coeffs_wall = hertz_coefficients(cfg)
+        r_min = float(radius.min())
+        scales = hertz_scales(
+            coeffs_pair,
+            coeffs_wall,
+            float(mass.min()),
+            r_min,
+            max_impact_speed(cfg),
+            co.friction,
+            rayleigh_time(r_min, ch.ball_density_kg_m3, co.youngs_modulus_pa, co.poisson_ratio),
+        )
+    else:
+        scales = contact_scales(
+            co.normal_stiffness_n_m,
+            co.tangential_stiffness_n_m,
+            co.normal_damping_ratio,
+            co.tangential_damping_ratio,
+            float(mass.min()),
+            co.friction,
+        )
     dt = choose_dt(scales, sim.dt_s, sim.dt_fraction)
     lf = m.lifters
     scene = Scene(
@@ -83,15 +124,19 @@ def build(cfg: Config, rng: np.random.Generator) -> Setup:
         dims=dims,
         omega=cfg.omega_rad_s,
         gravity=(0.0, -m.gravity_m_s2, 0.0),
-        k_n=co.normal_stiffness_n_m,
-        k_t=co.tangential_stiffness_n_m,
-        zeta_n=co.normal_damping_ratio,
-        zeta_t=co.tangential_damping_ratio,
+        k_n=co.normal_stiffness_n_m or 0.0,
+        k_t=co.tangential_stiffness_n_m or 0.0,
+        zeta_n=co.normal_damping_ratio or 0.0,
+        zeta_t=co.tangential_damping_ratio or 0.0,
         mu=co.friction,
         clamp=co.clamp_normal_force,
         dt=dt,
         lifters=(lf.count, lf.height_m, lf.thickness_m, lf.angle_deg, lf.offset_deg),
         n_bins=cfg.output.shell_bins,
+        model=co.model,
+        coeffs_pair=coeffs_pair,
+        coeffs_wall=coeffs_wall,
+        mu_roll=co.rolling_friction,
     )
     if ch.positions_m is not None:
         pos = np.zeros((n, 3))

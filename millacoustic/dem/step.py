@@ -34,18 +34,23 @@ import numpy as np
 
 from .._numba import njit_opts
 from .cells import build_neighbours
-from .contact import contact_force
+from .contact import model_force
 from .geometry import end_wall_gap, lab_angle, lifter_gap, shell_gap
+from .rolling import cdt_torque
 
 # ---- indices into the float parameter vector P
 K_N, K_T, ZETA_N, ZETA_T, MU, CLAMP = 0, 1, 2, 3, 4, 5
 RADIUS, LENGTH, OMEGA, GX, GY, GZ, DT = 6, 7, 8, 9, 10, 11, 12
 LIFT_H, LIFT_W, LIFT_COS, LIFT_SIN, LIFT_OFFSET = 13, 14, 15, 16, 17
 SKIN, CELL, LIFT_REACH = 18, 19, 20
-N_P = 21
+# contact-model coefficients (c0..c3 of contact.model_force) of ball pairs and of walls,
+# and the rolling-resistance coefficient
+PC0, PC1, PC2, PC3, WC0, WC1, WC2, WC3, MU_ROLL = 21, 22, 23, 24, 25, 26, 27, 28, 29
+N_P = 30
 # ---- indices into the integer parameter vector IP
 DIMS, N_LIFT, N_BINS, HISTORY = 0, 1, 2, 3
-N_IP = 4
+MODEL = 4  # contact model id (contact.MODELS)
+N_IP = 5
 # ---- indices into the counter vector C (in/out)
 C_EVENTS, C_REBUILDS, C_CUR, C_ERROR, C_ERR_STEP, C_ERR_BALL, C_NBR, C_OVERFLOW = range(8)
 N_C = 8
@@ -160,7 +165,11 @@ def advance(
     S = hid.shape[2]
     cap = ev_f.shape[0]
     gx, gy, gz = P[GX], P[GY], P[GZ]
-    k_n, k_t, zeta_n, zeta_t, mu = P[K_N], P[K_T], P[ZETA_N], P[ZETA_T], P[MU]
+    mu = P[MU]
+    model = IP[MODEL]
+    pc0, pc1, pc2, pc3 = P[PC0], P[PC1], P[PC2], P[PC3]
+    wc0, wc1, wc2, wc3 = P[WC0], P[WC1], P[WC2], P[WC3]
+    mu_roll = P[MU_ROLL]
     clamp = P[CLAMP] > 0.5
     bin_scale = n_bins / TWO_PI
     lift_reach = P[LIFT_REACH]
@@ -249,7 +258,8 @@ def advance(
                 else:
                     xs0 = xs1 = xs2 = 0.0
                 mj = mass[j]
-                fn, f0, f1, f2, x0, x1, x2 = contact_force(
+                fn, f0, f1, f2, x0, x1, x2 = model_force(
+                    model,
                     rs - dist,
                     n0,
                     n1,
@@ -260,12 +270,13 @@ def advance(
                     xs0,
                     xs1,
                     xs2,
-                    k_n,
-                    k_t,
-                    zeta_n,
-                    zeta_t,
+                    pc0,
+                    pc1,
+                    pc2,
+                    pc3,
                     mu,
                     mi * mj / (mi + mj),
+                    ri * rj / rs,
                     clamp,
                     dt,
                 )
@@ -287,6 +298,16 @@ def advance(
                 trq[j, 0] -= rj * c0
                 trq[j, 1] -= rj * c1
                 trq[j, 2] -= rj * c2
+                if mu_roll > 0.0:
+                    m0, m1, m2 = cdt_torque(
+                        wi0 - wj0, wi1 - wj1, wi2 - wj2, n0, n1, n2, fn, mu_roll, ri * rj / rs
+                    )
+                    trq[i, 0] += m0
+                    trq[i, 1] += m1
+                    trq[i, 2] += m2
+                    trq[j, 0] -= m0
+                    trq[j, 1] -= m1
+                    trq[j, 2] -= m2
                 if history:
                     sn = nsl[new, i]
                     if sn < S:
@@ -384,7 +405,8 @@ def advance(
                     xs0, xs1, xs2 = hxi[old, i, so, 0], hxi[old, i, so, 1], hxi[old, i, so, 2]
                 else:
                     xs0 = xs1 = xs2 = 0.0
-                fn, f0, f1, f2, x0, x1, x2 = contact_force(
+                fn, f0, f1, f2, x0, x1, x2 = model_force(
+                    model,
                     -gap,
                     n0,
                     n1,
@@ -395,12 +417,13 @@ def advance(
                     xs0,
                     xs1,
                     xs2,
-                    k_n,
-                    k_t,
-                    zeta_n,
-                    zeta_t,
+                    wc0,
+                    wc1,
+                    wc2,
+                    wc3,
                     mu,
                     mi,
+                    ri,
                     clamp,
                     dt,
                 )
@@ -414,6 +437,11 @@ def advance(
                 trq[i, 0] -= ri * (n1 * f2 - n2 * f1)
                 trq[i, 1] -= ri * (n2 * f0 - n0 * f2)
                 trq[i, 2] -= ri * (n0 * f1 - n1 * f0)
+                if mu_roll > 0.0:  # the walls turn with the mill: w_wall = (0, 0, omega)
+                    m0, m1, m2 = cdt_torque(w0, w1, w2 - om, n0, n1, n2, fn, mu_roll, ri)
+                    trq[i, 0] += m0
+                    trq[i, 1] += m1
+                    trq[i, 2] += m2
                 theta = -1.0  # mill-frame angle of the contact point, when needed
                 sn = nsl[new, i]
                 if sn < S:

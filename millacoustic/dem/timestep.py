@@ -17,6 +17,15 @@ An explicit ``dt`` is refused when it exceeds the stability limit of the velocit
 step of a damped oscillator with explicit (lagged-velocity) damping,
 ``dt_max = (2 / w) (sqrt(1 + zeta^2) - zeta)``, for any of the four modes, where the
 tangential damping ratio in the reduced-mass mode is ``zeta_t sqrt(m_eff / m_t)``.
+
+Hertz-Mindlin contacts (:func:`hertz_scales`) stiffen with the overlap, so their modes are
+taken at the largest overlap, that of a head-on impact at the highest expected impact
+speed ``v_max``: ``delta_max = (15 m* v^2 / (16 E* sqrt(R*)))^(2/5)``, with the tangent
+stiffness ``S_n = 2 E* sqrt(R* delta_max)`` (normal) and ``8 G* sqrt(R* delta_max)``
+(tangential); ``zeta = g / 2``. ``dt_fraction`` of the shortest period is then about 1/64
+of the Hertz contact time ``t_c = 2.868 (m*^2 / (R* E*^2 v))^(1/5)`` at ``v_max``; ``auto``
+also stays below :data:`RAYLEIGH_FRACTION` of the Rayleigh time of the smallest ball,
+``T_R = pi r sqrt(rho / G) / (0.1631 nu + 0.8766)``, the usual bound of Hertzian DEM codes.
 """
 
 from __future__ import annotations
@@ -26,6 +35,11 @@ from dataclasses import dataclass
 
 from ..errors import ParameterError
 
+#: ``auto`` dt stays below this fraction of the Rayleigh time (Hertz-Mindlin contacts)
+RAYLEIGH_FRACTION = 0.2
+#: Hertz contact time constant: ``t_c = HERTZ_TC (m*^2 / (R* E*^2 v))^(1/5)``
+HERTZ_TC = 2.8683
+
 
 @dataclass(frozen=True)
 class ContactScales:
@@ -34,6 +48,7 @@ class ContactScales:
     omega: dict  #: mode name -> undamped angular frequency
     zeta: dict  #: mode name -> damping ratio of that mode
     contact_time_s: float  #: shortest normal contact duration (half a damped period)
+    rayleigh_time_s: float = 0.0  #: Rayleigh time of the smallest ball (Hertz); 0: none
 
     @property
     def shortest_period_s(self) -> float:
@@ -90,7 +105,10 @@ def choose_dt(
     """
     limit = scales.stable_dt_s
     if dt_s == "auto":
-        return min(dt_fraction * scales.shortest_period_s, 0.5 * limit)
+        dt = min(dt_fraction * scales.shortest_period_s, 0.5 * limit)
+        if scales.rayleigh_time_s > 0:
+            dt = min(dt, RAYLEIGH_FRACTION * scales.rayleigh_time_s)
+        return dt
     dt = float(dt_s)
     if dt > limit:
         fastest = max(scales.omega, key=scales.omega.get)
@@ -100,3 +118,65 @@ def choose_dt(
             f"{2 * math.pi / scales.omega[fastest]:.4g} s); use a smaller dt_s or 'auto'"
         )
     return dt
+
+
+def hertz_max_overlap(m_eff: float, r_eff: float, e_star: float, v: float) -> float:
+    """Largest overlap (m) of an elastic head-on Hertz impact at ``v`` m/s."""
+    return (15.0 * m_eff * v * v / (16.0 * e_star * math.sqrt(r_eff))) ** 0.4
+
+
+def hertz_contact_time(m_eff: float, r_eff: float, e_star: float, v: float) -> float:
+    """Elastic Hertz contact time ``2.868 (m*^2 / (R* E*^2 v))^(1/5)``, s."""
+    return HERTZ_TC * (m_eff**2 / (r_eff * e_star**2 * v)) ** 0.2
+
+
+def rayleigh_time(radius: float, density: float, youngs: float, poisson: float) -> float:
+    """Rayleigh time ``pi r sqrt(rho / G) / (0.1631 nu + 0.8766)`` of a ball, s."""
+    shear = youngs / (2.0 * (1.0 + poisson))
+    return math.pi * radius * math.sqrt(density / shear) / (0.1631 * poisson + 0.8766)
+
+
+def hertz_scales(
+    pair: tuple,
+    wall: tuple,
+    m_min: float,
+    r_min: float,
+    v_max: float,
+    friction: float = 1.0,
+    rayleigh_time_s: float = 0.0,
+) -> ContactScales:
+    """Contact modes of Hertz-Mindlin contacts at the highest impact speed (module doc).
+
+    Parameters
+    ----------
+    pair, wall : tuple
+        ``(E*, G*, g_n, g_t)`` of ball pairs and of ball-wall contacts (Pa, Pa, -, -).
+    m_min, r_min : float
+        Mass (kg) and radius (m) of the smallest ball.
+    v_max : float
+        Highest expected impact speed, m/s.
+    friction : float
+        Friction coefficient (0: no tangential modes).
+    rayleigh_time_s : float
+        Rayleigh time of the smallest ball (0: not used).
+    """
+    if m_min <= 0 or r_min <= 0 or v_max <= 0:
+        raise ParameterError(
+            f"m_min={m_min} kg, r_min={r_min} m and v_max={v_max} m/s must be positive"
+        )
+    omega, zeta = {}, {}
+    t_c = math.inf
+    for name, (e_star, g_star, g_n, g_t), m_eff, r_eff in (
+        ("ball-ball", pair, 0.5 * m_min, 0.5 * r_min),
+        ("ball-wall", wall, m_min, r_min),
+    ):
+        if e_star <= 0:
+            raise ParameterError(f"E* = {e_star} Pa must be positive")
+        a = math.sqrt(r_eff * hertz_max_overlap(m_eff, r_eff, e_star, v_max))
+        omega[f"normal {name}"] = math.sqrt(2.0 * e_star * a / m_eff)
+        zeta[f"normal {name}"] = 0.5 * g_n
+        if g_star > 0 and friction > 0:
+            omega[f"tangential {name}"] = math.sqrt(3.5 * 8.0 * g_star * a / m_eff)
+            zeta[f"tangential {name}"] = 0.5 * g_t * math.sqrt(3.5)
+        t_c = min(t_c, hertz_contact_time(m_eff, r_eff, e_star, v_max))
+    return ContactScales(omega, zeta, t_c, rayleigh_time_s)
