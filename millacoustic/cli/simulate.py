@@ -25,6 +25,27 @@ from . import CONTEXT, _echo_summary, _progress, force_opt, log, main, output_op
     help="Snapshots (at output.snapshot_rate_hz) also hold every ball's velocity "
     "and angular velocity (larger file).",
 )
+@click.option(
+    "--engine",
+    type=click.Choice(["millac", "lammps"]),
+    default="millac",
+    show_default=True,
+    help="DEM engine: millac's own time loop, or LAMMPS (pip install 'millacoustic[lammps]'; "
+    "3D, radial lifters; the same sim.h5, without events).",
+)
+@click.option(
+    "--mpi",
+    type=click.IntRange(1, 4096),
+    default=1,
+    show_default=True,
+    help="MPI processes of the LAMMPS run (--engine lammps).",
+)
+@click.option(
+    "--threads",
+    type=click.IntRange(1, 1024),
+    default=None,
+    help="Threads of millac's time loop [default: all cores].",
+)
 @force_opt
 @progress_opt
 @click.pass_context
@@ -34,6 +55,9 @@ def simulate(
     output: Path,
     overrides: tuple[str, ...],
     trajectories: bool,
+    engine: str,
+    mpi: int,
+    threads: int | None,
     force: bool,
     progress: bool | None,
 ) -> None:
@@ -45,6 +69,8 @@ def simulate(
       millac simulate configs/hosseini2011.yaml -o sim3d.h5 --set simulation.dimensions=3
       millac simulate configs/hosseini2011.yaml -o fast.h5 \\
           --set simulation.duration_s=5 --set mill.speed_fraction_critical=0.8 --force
+      millac simulate configs/hosseini2011.yaml -o lmp.h5 --engine lammps --mpi 4 \\
+          --set simulation.dimensions=3 --set simulation.dt_s=1e-4
     """
     from ..config import load_config
     from ..simulate import simulate as run
@@ -59,8 +85,18 @@ def simulate(
         100 * cfg.fraction_critical,
         cfg.critical_speed_rpm,
     )
-    summary = run(
-        cfg, output, force=force, progress=_progress(ctx, progress), trajectories=trajectories
-    )
+    if mpi > 1 and engine != "lammps":
+        raise click.UsageError("--mpi needs --engine lammps")
+    if engine == "lammps":
+        from ..engines.lammps.reader import simulate_lammps
+
+        summary = simulate_lammps(cfg, output, force=force, mpi=mpi)
+    else:
+        from ..dem.threads import set_threads
+
+        set_threads(threads)
+        summary = run(
+            cfg, output, force=force, progress=_progress(ctx, progress), trajectories=trajectories
+        )
     log.info("wrote %s", output)
     _echo_summary(summary, ctx)

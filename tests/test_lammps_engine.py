@@ -1,0 +1,96 @@
+"""``millac simulate --engine lammps``: the same sim.h5 as millac's own run, and the same
+physics on the reference scene. Skipped where the lammps package is not installed."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+from click.testing import CliRunner
+
+from millacoustic.cli import main
+from millacoustic.config import load_config
+from millacoustic.engines.lammps import available, run_lammps
+from millacoustic.schema import read_sim_events, read_sim_meta
+from millacoustic.simulate import run_in_memory
+
+pytestmark = pytest.mark.skipif(
+    not available(), reason="LAMMPS is not installed: pip install 'millacoustic[lammps]'"
+)
+
+SMALL = {
+    "mill": {
+        "diameter_m": 0.6,
+        "length_m": 0.1,
+        "speed_rpm": 40,
+        "lifters": {"count": 8, "height_m": 0.04, "thickness_m": 0.012, "angle_deg": 90},
+    },
+    "charge": {"count": 40, "ball_diameter_m": 0.0506, "ball_density_kg_m3": 490},
+    "contact": {
+        "normal_stiffness_n_m": 1e4,
+        "tangential_stiffness_n_m": 2e4,
+        "normal_damping_ratio": 0.3,
+        "tangential_damping_ratio": 0.4,
+        "friction": 0.5,
+    },
+    "simulation": {"dimensions": 3, "duration_s": 0.3, "settle_s": 0.5, "dt_s": 1e-4},
+    "output": {"snapshot_rate_hz": 20},
+}
+
+
+def test_lammps_writes_a_sim_file_that_synth_reads(tmp_path):
+    cfg = tmp_path / "small.yaml"
+    cfg.write_text(yaml.safe_dump(SMALL))
+    out = tmp_path / "sim.h5"
+    res = CliRunner().invoke(
+        main, ["simulate", str(cfg), "-o", str(out), "--engine", "lammps", "--no-progress"]
+    )
+    assert res.exit_code == 0, res.output
+    meta = read_sim_meta(out)
+    assert meta.lifter_count == 8 and meta.mill_speed_rpm == 40
+    ev = read_sim_events(out)
+    assert ev.fields["t_s"].shape == (0,)
+    import h5py
+
+    with h5py.File(out) as f:
+        load = f["shell/load"][...]
+        assert load.shape == (768, 72) and f.attrs["engine"] == "lammps"
+        assert f["snapshots/position_m"].shape[1:] == (40, 3)
+        p, pa = f["mill/power_w"][...].mean(), f["mill/power_arm_w"][...].mean()
+    # the balls press on the lower shell, outwards; the two power estimates agree
+    assert load.sum(axis=1).mean() > 0.5 * 40 * 0.0332 * 9.81
+    assert abs(p - pa) < 0.25 * abs(pa)
+
+
+def test_mpi_without_lammps_engine_is_refused(tmp_path):
+    cfg = tmp_path / "small.yaml"
+    cfg.write_text(yaml.safe_dump(SMALL))
+    res = CliRunner().invoke(
+        main, ["simulate", str(cfg), "-o", str(tmp_path / "x.h5"), "--mpi", "2"]
+    )
+    assert res.exit_code != 0 and "--mpi needs --engine lammps" in res.output
+
+
+def _com_deg(pos):
+    c = pos.mean(axis=1)[:, :2]
+    return float(np.degrees(np.arctan2(c[:, 0], -c[:, 1])).mean())
+
+
+@pytest.mark.slow
+def test_reference_scene_same_power_and_charge_in_both_engines():
+    # the 3D paper mill (1475 balls, 12 lifters, dt = 1e-4 s), 2 s settling + 3 s
+    cfg = load_config(
+        "configs/hosseini2011.yaml",
+        [
+            "simulation.dimensions=3",
+            "simulation.dt_s=1e-4",
+            "simulation.settle_s=2",
+            "simulation.duration_s=3",
+        ],
+    )
+    s, arr = run_in_memory(cfg)
+    lmp = run_lammps(cfg)
+    om = cfg.omega_rad_s
+    p_m, p_l = s["mean_power_arm_w"], float(np.mean(lmp["arm"]) * om)
+    assert abs(p_l / p_m - 1) < 0.03, (p_m, p_l)
+    assert abs(_com_deg(lmp["snap_pos"]) - _com_deg(arr["snap_pos"])) < 3.0
