@@ -173,7 +173,15 @@ def full_paper_3d() -> str:
 
 def main(quick: bool = False) -> str:
     """Run the DEM benchmarks, print and return the markdown section."""
-    parts = ["## DEM", "", throughput(), dt_table(quick)]
+    parts = [
+        "## DEM",
+        "",
+        throughput(),
+        dt_table(quick),
+        scaling(quick),
+        hertz_vs_linear(quick),
+        lammps_vs_millac(quick),
+    ]
     if not quick:
         parts.append(full_paper_3d())
     md = "\n".join(parts)
@@ -183,3 +191,201 @@ def main(quick: bool = False) -> str:
 
 if __name__ == "__main__":
     main(quick="--quick" in sys.argv[1:])
+
+
+# ---------------------------------------------------------------- scaling with ball count
+INDUSTRIAL = ROOT / "configs" / "industrial_ball_mill.yaml"
+
+_SCALING = r"""
+import json, math, resource, sys, time
+import numpy as np
+from millacoustic.config import load_config
+from millacoustic.dem.engine import Engine
+from millacoustic.dem.scene import build
+from millacoustic.dem import step as K
+n, steps = int(sys.argv[2]), int(sys.argv[3])
+extra = sys.argv[4:]
+# a geometrically similar mill (L = 1.2 D, 30 % filling at porosity 0.4) that holds n balls
+cfg0 = load_config(sys.argv[1], extra)
+d = cfg0.charge.ball_diameter_m
+D = (n * math.pi / 6 * d**3 / (0.3 * 0.6 * math.pi / 4 * 1.2)) ** (1 / 3)
+cfg = load_config(sys.argv[1], [f"mill.diameter_m={D!r}", f"mill.length_m={1.2 * D!r}",
+                  f"charge.count={n}", "mill.lifters.count=0", *extra])
+st = build(cfg, np.random.default_rng(0))
+sc = st.scene
+# a settled-looking bed: a cubic lattice of pitch 0.99 d (contacts everywhere) in the
+# bottom of the drum, lowest points first
+r = float(sc.radius.max()); p = 0.99 * 2 * r
+R, L = sc.R, sc.length
+g = np.arange(-R + r, R - r, p); zs = np.arange(r, L - r, p)
+x, y, z = np.meshgrid(g, g, zs, indexing="ij")
+x, y, z = x.ravel(), y.ravel(), z.ravel()
+keep = np.hypot(x, y) < R - 1.01 * r
+x, y, z = x[keep], y[keep], z[keep]
+o = np.argsort(y, kind="stable")[:n]
+pos = np.stack([x[o], y[o], z[o]], 1)
+from dataclasses import replace
+sc = replace(sc, radius=np.full(n, r), mass=np.full(n, sc.mass.max()))
+eng = Engine(sc, pos, np.random.default_rng(1).normal(0, 0.05, (n, 3)))
+eng.step(20)
+c0, w0 = time.process_time(), time.perf_counter()
+eng.step(steps)
+cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+pairs = int(eng.C[K.C_NBR])
+print(json.dumps({"n": n, "D": D, "steps": steps, "dt": sc.dt, "cpu": cpu, "wall": wall,
+                  "ps_cpu": n * steps / cpu, "ns_per_ps": 1e9 * cpu / (n * steps),
+                  "nbr_per_ball": pairs / n,
+                  "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def scaling(quick: bool) -> str:
+    """CPU cost per particle-step and peak memory against the ball count (one core)."""
+    sizes = (1000, 10000, 50000, 200000)
+    rows = []
+    base = None
+    for n in sizes:
+        steps = max(200, min(2000, int(2e7 / n)))
+        r = _subprocess(_SCALING, str(INDUSTRIAL), str(n), str(steps))
+        base = base or r["ps_cpu"]
+        rows.append(
+            f"| {n} | {r['D']:.2f} | {r['steps']} | {r['nbr_per_ball']:.1f} | "
+            f"{r['ps_cpu']:.3g} | {r['ns_per_ps']:.0f} | {100 * r['ps_cpu'] / base:.0f} | "
+            f"{r['rss_mb']:.0f} |"
+        )
+    return "\n".join(
+        [
+            "### DEM cost against ball count",
+            "",
+            "Geometrically similar mills of the industrial config (`configs/industrial_ball_mill.yaml`: "
+            "60 mm steel balls, Hertz-Mindlin, L = 1.2 D, no lifters) holding n balls in a dense "
+            "bed (cubic lattice of pitch 0.99 d, every ball in contact), one core, CPU time of the "
+            "time loop only. Target: 2e5 balls within 8 GB at >= 80 % of the small scene's "
+            "throughput per particle.",
+            "",
+            "| balls | D [m] | steps | neighbours/ball | particle-steps/s | ns per particle-step | "
+            "% of 1e3 | peak RSS [MB] |",
+            "|---|---|---|---|---|---|---|---|",
+            *rows,
+            "",
+        ]
+    )
+
+
+# ---------------------------------------------------------------- Hertz-Mindlin against linear
+HERTZ_SET = [
+    "contact.model=hertz_mindlin",
+    "contact.youngs_modulus_pa=12e9",  # birch (the paper's balls)
+    "contact.poisson_ratio=0.3",
+    "contact.restitution=0.5",
+    "contact.wall_youngs_modulus_pa=200e9",  # steel shell
+    "contact.wall_poisson_ratio=0.29",
+]
+
+
+def hertz_vs_linear(quick: bool) -> str:
+    """The 2D paper mill with the paper's linear springs and with Hertz-Mindlin contacts of
+    birch on birch and birch on steel (restitution 0.5): power, toe, shoulder, dt, wall."""
+    from millacoustic.config import load_config
+    from millacoustic.report import lab_load_profile, toe_and_shoulder
+    from millacoustic.simulate import simulate
+
+    settle, dur = (1.0, 1.0) if quick else (2.0, 2.0)
+    base = [
+        f"simulation.settle_s={settle}",
+        f"simulation.duration_s={dur}",
+        "output.load_rate_hz=2560",
+        "output.snapshot_rate_hz=0",
+    ]
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, extra in (("linear (Table 1)", []), ("Hertz-Mindlin", HERTZ_SET)):
+            cfg = load_config(PAPER, [*base, *extra])
+            out = Path(tmp) / "sim.h5"
+            c0 = time.process_time()
+            s = simulate(cfg, out, force=True, progress=False)
+            cpu = time.process_time() - c0
+            toe, sh = toe_and_shoulder(*lab_load_profile(out))
+            rows.append(
+                f"| {name} | {s['dt_s']:.3g} | {s['n_steps']} | {cpu:.1f} | "
+                f"{s['mean_power_w']:.1f} | {s['mean_power_arm_w']:.1f} | {toe:.0f} | {sh:.0f} |"
+            )
+    return "\n".join(
+        [
+            "### Hertz-Mindlin against linear contacts: 2D paper mill",
+            "",
+            f"{settle:g} s settling + {dur:g} s recorded, auto dt. Hertz-Mindlin: birch balls "
+            "(E = 12 GPa, nu = 0.3) on a steel shell (200 GPa, 0.29), restitution 0.5, friction "
+            "0.5 as the paper's. Toe and shoulder: lab angles of the ends of the loaded arc of the "
+            "shell (as in the report).",
+            "",
+            "| contacts | dt [s] | steps | CPU [s] | power [W] | power, torque arm [W] | "
+            "toe [deg] | shoulder [deg] |",
+            "|---|---|---|---|---|---|---|---|",
+            *rows,
+            "",
+        ]
+    )
+
+
+# ---------------------------------------------------------------- against LAMMPS
+def lammps_vs_millac(quick: bool) -> str:
+    """millac's time loop against LAMMPS (pair granular, the same scene) on the 3D paper
+    mill at dt = 1e-4 s: CPU seconds per particle-step, one process each, and LAMMPS on
+    two MPI processes."""
+    import resource
+
+    from millacoustic.config import load_config
+    from millacoustic.engines.lammps import available, run_lammps
+    from millacoustic.simulate import run_in_memory
+
+    if not available():
+        return "### millac against LAMMPS\n\nLAMMPS is not installed (pip install 'millacoustic[lammps]').\n"
+    dur = 0.2 if quick else 0.5
+    cfg = load_config(
+        PAPER,
+        [
+            "simulation.dimensions=3",
+            "simulation.dt_s=0.0001",
+            f"simulation.settle_s={dur}",
+            f"simulation.duration_s={dur}",
+            "output.snapshot_rate_hz=0",
+        ],
+    )
+    run_in_memory(cfg)  # compile
+    c0 = time.process_time()
+    s, _ = run_in_memory(cfg)
+    cpu_m = time.process_time() - c0
+    rows = [
+        f"| millac | 1 | {s['n_steps']} | {s['wall_time_s']:.1f} | {cpu_m:.1f} | "
+        f"{s['n_steps'] * s['balls'] / cpu_m:.3g} | {s['mean_power_arm_w']:.0f} |"
+    ]
+    cpu_l1 = None
+    for procs in (1, 2):
+        ch0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        lm = run_lammps(cfg, mpi=procs)
+        ch1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (ch1.ru_utime + ch1.ru_stime) - (ch0.ru_utime + ch0.ru_stime)
+        cpu_l1 = cpu_l1 or cpu
+        n_steps = int(lm["n_steps"])
+        rows.append(
+            f"| LAMMPS | {procs} | {n_steps} | {float(lm['wall_time_s']):.1f} | {cpu:.1f} | "
+            f"{n_steps * s['balls'] / cpu:.3g} | {float(lm['arm'].mean()) * cfg.omega_rad_s:.0f} |"
+        )
+    return "\n".join(
+        [
+            "### millac against LAMMPS: 3D paper mill",
+            "",
+            f"{s['balls']} balls, 12 lifters, dt = 1e-4 s, {dur:g} s settling + {dur:g} s; the same "
+            "initial state. LAMMPS: pair granular, the shell, end walls and each lifter bar as a "
+            "turning region wall (`fix wall/gran/region`), sampled at the load rate through the "
+            "Python package (CPU of the LAMMPS processes, start-up included). "
+            f"Per core, millac is {cpu_l1 / cpu_m:.1f}x faster (target 3x).",
+            "",
+            "| engine | processes | steps | wall [s] | CPU [s] | particle-steps per CPU s | "
+            "power, torque arm [W] |",
+            "|---|---|---|---|---|---|---|",
+            *rows,
+            "",
+        ]
+    )

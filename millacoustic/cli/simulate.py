@@ -40,12 +40,6 @@ from . import CONTEXT, _echo_summary, _progress, force_opt, log, main, output_op
     show_default=True,
     help="MPI processes of the LAMMPS run (--engine lammps).",
 )
-@click.option(
-    "--threads",
-    type=click.IntRange(1, 1024),
-    default=None,
-    help="Threads of millac's time loop [default: all cores].",
-)
 @force_opt
 @progress_opt
 @click.pass_context
@@ -57,7 +51,6 @@ def simulate(
     trajectories: bool,
     engine: str,
     mpi: int,
-    threads: int | None,
     force: bool,
     progress: bool | None,
 ) -> None:
@@ -92,9 +85,6 @@ def simulate(
 
         summary = simulate_lammps(cfg, output, force=force, mpi=mpi)
     else:
-        from ..dem.threads import set_threads
-
-        set_threads(threads)
         summary = run(
             cfg, output, force=force, progress=_progress(ctx, progress), trajectories=trajectories
         )
