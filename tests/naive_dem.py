@@ -59,27 +59,43 @@ def walls(scene, p, t):
     return out
 
 
-def contact(sc, delta, n, v, xi, m_eff, dt):
-    """The contact law, written with vectors (same rules as millacoustic.dem.contact)."""
+def contact(sc, delta, n, v, xi, m_eff, dt, r_eff=1.0, wall=False):
+    """The contact laws, written with vectors (same rules as millacoustic.dem.contact_*)."""
     vn = v @ n
-    c = 2 * sc.zeta_n * np.sqrt(sc.k_n * m_eff)
-    wgt = min(1.0, delta / (abs(vn) * dt) + 0.5) if vn != 0 else 1.0
-    fn = sc.k_n * delta - wgt * c * vn
+    if sc.model == "hertz_mindlin":
+        e_star, g_star, g_n, g_t = sc.coeffs_wall if wall else sc.coeffs_pair
+        a = np.sqrt(r_eff * delta)
+        fn = 4 / 3 * e_star * a * delta - g_n * np.sqrt(2 * e_star * a * m_eff) * vn
+        k_t = 8 * g_star * a
+        ct = g_t * np.sqrt(k_t * m_eff)
+    else:
+        c = 2 * sc.zeta_n * np.sqrt(sc.k_n * m_eff)
+        wgt = min(1.0, delta / (abs(vn) * dt) + 0.5) if vn != 0 else 1.0
+        fn = sc.k_n * delta - wgt * c * vn
+        k_t = sc.k_t
+        ct = 2 * sc.zeta_t * np.sqrt(sc.k_t * m_eff)
     if sc.clamp:
         fn = max(fn, 0.0)
-    if sc.k_t <= 0 or sc.mu <= 0:
+    if k_t <= 0 or sc.mu <= 0:
         return fn, np.zeros(3), np.zeros(3)
     vt = v - vn * n
     x = xi - (xi @ n) * n
     if np.linalg.norm(x) > 0:
         x = x * np.linalg.norm(xi) / np.linalg.norm(x)
     x = x + vt * dt
-    ct = 2 * sc.zeta_t * np.sqrt(sc.k_t * m_eff)
-    ft = -sc.k_t * x - ct * vt
+    ft = -k_t * x - ct * vt
     if np.linalg.norm(ft) > sc.mu * abs(fn):
         ft = ft * sc.mu * abs(fn) / np.linalg.norm(ft)
-        x = -(ft + ct * vt) / sc.k_t
+        x = -(ft + ct * vt) / k_t
     return fn, ft, x
+
+
+def rolling(sc, w_rel, n, fn, r_eff):
+    """Constant directional rolling torque on the ball (millacoustic.dem.rolling)."""
+    wr = w_rel - (w_rel @ n) * n
+    if sc.mu_roll <= 0 or not np.any(wr):
+        return np.zeros(3)
+    return -sc.mu_roll * r_eff * abs(fn) * wr / np.linalg.norm(wr)
 
 
 def step(scene, pos, vel, w, frc, trq, hist, g):
@@ -105,11 +121,15 @@ def step(scene, pos, vel, w, frc, trq, hist, g):
             n = d / dist
             v = vel[i] + np.cross(w[i], -r[i] * n) - vel[j] - np.cross(w[j], r[j] * n)
             m_eff = scene.mass[i] * scene.mass[j] / (scene.mass[i] + scene.mass[j])
+            r_eff = r[i] * r[j] / (r[i] + r[j])
             fn, ft, x = contact(
-                scene, r[i] + r[j] - dist, n, v, hist.get((i, j), np.zeros(3)), m_eff, dt
+                scene, r[i] + r[j] - dist, n, v, hist.get((i, j), np.zeros(3)), m_eff, dt, r_eff
             )
-            if scene.mu > 0 and scene.k_t > 0:
+            if scene.history:
                 new[(i, j)] = x
+            tr = rolling(scene, w[i] - w[j], n, fn, r_eff)
+            trq[i] += tr
+            trq[j] -= tr
             F = fn * n + ft
             frc[i] += F
             frc[j] -= F
@@ -121,9 +141,18 @@ def step(scene, pos, vel, w, frc, trq, hist, g):
             vw = scene.omega * np.array([-c[1], c[0], 0.0])
             v = vel[i] + np.cross(w[i], -r[i] * n) - vw
             fn, ft, x = contact(
-                scene, r[i] - gap, n, v, hist.get((i, wid), np.zeros(3)), scene.mass[i], dt
+                scene,
+                r[i] - gap,
+                n,
+                v,
+                hist.get((i, wid), np.zeros(3)),
+                scene.mass[i],
+                dt,
+                r[i],
+                wall=True,
             )
             new[(i, wid)] = x
+            trq[i] += rolling(scene, w[i] - np.array([0.0, 0.0, scene.omega]), n, fn, r[i])
             frc[i] += fn * n + ft
             trq[i] += np.cross(-r[i] * n, ft)
     vel = vel + 0.5 * dt * frc / m

@@ -65,3 +65,43 @@ def test_numba_step_matches_numpy_twin(rng, dims, clamp, lifters):
     eng.step(3)
     for got, want in zip((eng.pos, eng.vel, eng.angvel, eng.frc, eng.trq), state, strict=True):
         assert_allclose(got, want, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("dims", [2, 3])
+def test_hertz_mindlin_and_rolling_step_matches_numpy_twin(rng, dims):
+    from dataclasses import replace
+
+    from millacoustic.dem.contact_hertz import effective_moduli
+
+    n = 40
+    pair = (*effective_moduli(5e6, 0.3, 5e6, 0.3), 0.4, 0.4)
+    wall = (*effective_moduli(5e6, 0.3, 2e7, 0.29), 0.4, 0.4)
+    sc = scene(
+        n,
+        dt=2e-5,
+        mu=0.5,
+        dims=dims,
+        omega=2.5,
+        gravity=(0.0, -9.81, 0.0),
+        R=0.3,
+        length=0.15,
+        lifters=(8, 0.04, 0.012, 75.0, 10.0),
+    )
+    sc = replace(sc, model="hertz_mindlin", coeffs_pair=pair, coeffs_wall=wall, mu_roll=0.05)
+    pos = random_positions(sc.radius, sc.R, sc.length, dims, sc.R - 0.04 - 0.03, rng)
+    vel = rng.normal(0, 0.3, (n, 3))
+    if dims == 2:
+        vel[:, 2] = 0
+    eng = Engine(sc, pos, vel=vel)
+    eng.step(8000)
+    hist = _history(eng)
+    assert any(k[1] >= 0 for k in hist) and any(k[1] == -1 for k in hist)
+    state = [a.copy() for a in (eng.pos, eng.vel, eng.angvel, eng.frc, eng.trq)]
+    g = eng.g
+    for _ in range(3):
+        state = list(naive_step(sc, *state, hist, g))
+        hist = state.pop()
+        g += 1
+    eng.step(3)
+    for got, want in zip((eng.pos, eng.vel, eng.angvel, eng.frc, eng.trq), state, strict=True):
+        assert_allclose(got, want, rtol=1e-9, atol=1e-12)
