@@ -290,7 +290,7 @@ def hertz_vs_linear(quick: bool) -> str:
     from millacoustic.report import lab_load_profile, toe_and_shoulder
     from millacoustic.simulate import simulate
 
-    settle, dur = (1.0, 1.0) if quick else (2.0, 2.0)
+    settle, dur = (0.3, 0.3) if quick else (2.0, 2.0)
     base = [
         f"simulation.settle_s={settle}",
         f"simulation.duration_s={dur}",

@@ -14,8 +14,8 @@ mill:
   lifters:
     count: 40                  # [ours] lifter pitch 0.39 m, ~3x the lifter height
     height_m: 0.12             # [ours] wave/rail liners of 0.1-0.15 m
-    thickness_m: 0.10          # [ours] face width
-    angle_deg: 70              # [ours] 20 degree face angle against the radial (a leaning face)
+    thickness_m: 0.08          # [ours] bar width
+    angle_deg: 90              # [ours] radial faces (--engine lammps writes radial bars only)
     offset_deg: 0
 charge:
   filling: 0.30                # [Cleary 2001] 30 % of the mill volume (bulk)
