@@ -44,6 +44,21 @@ from . import (
     help="Refuse a run whose estimated wall time exceeds this [default: 24].",
 )
 @no_limits_opt
+@click.option(
+    "--engine",
+    type=click.Choice(["millac", "lammps"]),
+    default="millac",
+    show_default=True,
+    help="DEM engine: millac's own time loop, or LAMMPS (pip install 'millacoustic[lammps]'; "
+    "3D, radial lifters; the same sim.h5, without events).",
+)
+@click.option(
+    "--mpi",
+    type=click.IntRange(1, 4096),
+    default=1,
+    show_default=True,
+    help="MPI processes of the LAMMPS run (--engine lammps).",
+)
 @force_opt
 @progress_opt
 @click.pass_context
@@ -56,6 +71,8 @@ def simulate(
     max_memory_gb: float | None,
     max_hours: float | None,
     no_limits: bool,
+    engine: str,
+    mpi: int,
     force: bool,
     progress: bool | None,
 ) -> None:
@@ -71,6 +88,8 @@ def simulate(
       millac simulate configs/hosseini2011.yaml -o sim3d.h5 --set simulation.dimensions=3
       millac simulate configs/hosseini2011.yaml -o fast.h5 \\
           --set simulation.duration_s=5 --set mill.speed_fraction_critical=0.8 --force
+      millac simulate configs/hosseini2011.yaml -o lmp.h5 --engine lammps --mpi 4 \\
+          --set simulation.dimensions=3 --set simulation.dt_s=1e-4
     """
     from ..config import load_config
     from ..simulate import simulate as run
@@ -85,15 +104,22 @@ def simulate(
         100 * cfg.fraction_critical,
         cfg.critical_speed_rpm,
     )
-    summary = run(
-        cfg,
-        output,
-        force=force,
-        progress=_progress(ctx, progress),
-        trajectories=trajectories,
-        max_memory_gb=max_memory_gb,
-        max_hours=max_hours,
-        no_limits=no_limits,
-    )
+    if mpi > 1 and engine != "lammps":
+        raise click.UsageError("--mpi needs --engine lammps")
+    if engine == "lammps":
+        from ..engines.lammps.reader import simulate_lammps
+
+        summary = simulate_lammps(cfg, output, force=force, mpi=mpi)
+    else:
+        summary = run(
+            cfg,
+            output,
+            force=force,
+            progress=_progress(ctx, progress),
+            trajectories=trajectories,
+            max_memory_gb=max_memory_gb,
+            max_hours=max_hours,
+            no_limits=no_limits,
+        )
     log.info("wrote %s", output)
     _echo_summary(summary, ctx)

@@ -15,6 +15,7 @@ import numpy as np
 from ..errors import ParameterError, SimulationError
 from . import step as K
 from .cells import build_neighbours
+from .contact import MODELS
 from .geometry import lab_angle, lifter_gap
 from .orders import accumulate_orders
 
@@ -24,6 +25,10 @@ SLOTS = 24
 CALL_BUDGET_S = 0.2
 #: particle-steps of the first call, before the speed is measured (~0.1 s at 1e7 /s)
 FIRST_CALL_PARTICLE_STEPS = 1_000_000
+
+
+#: impact speed (m/s) of the Hertz collision window's contact time: slow, so long
+HERTZ_SLOW_M_S = 0.1
 
 
 @dataclass(frozen=True)
@@ -43,7 +48,8 @@ class Scene:
     gravity : (3,) tuple
         m/s^2; the mill's is ``(0, -g, 0)``.
     k_n, k_t, zeta_n, zeta_t, mu : float
-        Contact law (:mod:`.contact`).
+        Linear contact law (:mod:`.contact_linear`) and the friction coefficient of every
+        model.
     clamp : bool
         No attractive normal force.
     dt : float
@@ -55,6 +61,15 @@ class Scene:
     shell_orders : int
         Highest circumferential order N of the exact-angle recording (orders 0..N of the
         radial shell force, lifter and end-wall channels); 0: not recorded.
+    skin : float
+        Verlet skin, m (<= 0: 0.4 of the mean radius).
+    model : str
+        Contact model, a key of :data:`.contact.MODELS`.
+    coeffs_pair, coeffs_wall : tuple
+        The model's four coefficients (:func:`.contact.model_force`) for ball pairs and for
+        ball-wall contacts; empty for ``linear``: ``(k_n, k_t, zeta_n, zeta_t)``.
+    mu_roll : float
+        Rolling-resistance coefficient (:mod:`.rolling`); 0: none.
     """
 
     radius: np.ndarray
@@ -75,6 +90,10 @@ class Scene:
     n_bins: int = 72
     skin: float = field(default=-1.0)
     shell_orders: int = 0
+    model: str = "linear"
+    coeffs_pair: tuple = ()
+    coeffs_wall: tuple = ()
+    mu_roll: float = 0.0
 
     @property
     def n(self) -> int:
@@ -86,6 +105,8 @@ class Scene:
 
     @property
     def history(self) -> bool:
+        if self.model != "linear":
+            return self.mu > 0 and len(self.coeffs_pair) == 4 and self.coeffs_pair[1] > 0
         return self.mu > 0 and self.k_t > 0
 
     def params(self) -> tuple[np.ndarray, np.ndarray]:
@@ -105,19 +126,33 @@ class Scene:
         inner = self.R - h - 2.0 * w
         lean = h * abs(math.cos(math.radians(ang))) / math.sin(math.radians(ang))
         P[K.LIFT_REACH] = 1.25 * (w + lean) / max(inner, 1e-9)
+        lin = (self.k_n, self.k_t, self.zeta_n, self.zeta_t)
+        P[K.PC0 : K.PC3 + 1] = self.coeffs_pair or lin
+        P[K.WC0 : K.WC3 + 1] = self.coeffs_wall or self.coeffs_pair or lin
+        P[K.MU_ROLL] = self.mu_roll
         P[K.SKIN] = self.skin_m
         P[K.CELL] = 2.0 * float(self.radius.max()) + self.skin_m
         # collision window: 1.5 linear-spring contact times pi / w_d of a ball on a wall,
         # w_d = sqrt(k_n / m (1 - zeta^2)) (overdamped: as zeta = 0.87)
-        P[K.COLL_WIN] = (
-            1.5 * math.pi / math.sqrt(self.k_n * max(1.0 - self.zeta_n**2, 0.25))
-            if self.k_n > 0
-            else 0.0
-        )
+        # Hertz-Mindlin: 1.5 Hertz contact times 2.87 (m^2 / (R E*^2 v))^(1/5) of a ball of
+        # unit mass and the mean radius on a wall at a slow 0.1 m/s (a generous upper bound)
+        if self.model == "hertz_mindlin" and self.coeffs_wall:
+            e_star = float(self.coeffs_wall[0])
+            r = float(self.radius.mean())
+            P[K.COLL_WIN] = 1.5 * 2.87 * (1.0 / (r * e_star**2 * HERTZ_SLOW_M_S)) ** 0.2
+        elif self.k_n > 0:
+            P[K.COLL_WIN] = 1.5 * math.pi / math.sqrt(self.k_n * max(1.0 - self.zeta_n**2, 0.25))
+        else:
+            P[K.COLL_WIN] = 0.0
         IP = np.zeros(K.N_IP, np.int64)
         IP[K.DIMS], IP[K.N_LIFT], IP[K.N_BINS] = self.dims, count, self.n_bins
         IP[K.HISTORY] = 1 if self.history else 0
         IP[K.N_ORD] = self.shell_orders + 1 if self.shell_orders > 0 else 0
+        if self.model not in MODELS:
+            raise ParameterError(
+                f"contact model {self.model!r} is not known; allowed: {', '.join(MODELS)}"
+            )
+        IP[K.MODEL] = MODELS[self.model]
         return P, IP
 
     @property
