@@ -29,7 +29,8 @@ HERTZ = [
 
 
 def _setup(extra=()):
-    cfg = load_config(PAPER, [*SET3D, *extra])
+    keys = {e.split("=", 1)[0] for e in extra}  # extra items replace SET3D's (one --set a key)
+    cfg = load_config(PAPER, [*(s for s in SET3D if s.split("=", 1)[0] not in keys), *extra])
     return cfg, build(cfg, np.random.default_rng(0))
 
 

@@ -61,11 +61,11 @@ def test_interrupted_force_run_keeps_the_good_output_and_writes_the_partial_besi
     calls = {"n": 0}
     orig = E.Engine.record
 
-    def record(self, rows, n_rows):
+    def record(self, rows, n_rows, *args, **kwargs):
         calls["n"] += 1
         if calls["n"] == 2:
             raise KeyboardInterrupt
-        return orig(self, rows, n_rows)
+        return orig(self, rows, n_rows, *args, **kwargs)
 
     monkeypatch.setattr(E.Engine, "record", record)
     with caplog.at_level("WARNING", logger="millac"):

@@ -102,7 +102,7 @@ def test_interrupted_run_leaves_a_readable_incomplete_file(tmp_path, monkeypatch
         assert f.attrs["n_steps"] > 0 and f.attrs["wall_time_s"] > 0
         assert f["mill/power_w"].shape[0] == meta.n_samples
         assert f["shell/orders_n"].shape[0] == meta.n_samples  # the exact load keeps step
-    assert schema.read_sim_exact(out, meta) is not None
+    assert schema.read_sim_exact(part, meta) is not None
     assert not list(tmp_path.glob(".*part"))
 
 

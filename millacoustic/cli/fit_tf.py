@@ -61,7 +61,7 @@ def fit_tf(
     Examples:
       millac fit-tf data/hammer.h5 -o bank.h5
       millac fit-tf tests.yaml -o bank.h5 --plot bank.png --force
-      millac fit-tf hammer.h5 -o bank.h5 --symmetry off   # a shell that is not symmetric
+      millac fit-tf hammer.h5 -o bank.h5 --symmetry off
     """
     from ..fit_tf import fit_tf as run
 
