@@ -89,7 +89,7 @@ infer: $(OUT)/infer/state.json
 
 # ------------------------------------------------------------------ checks
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(BIN)/python -m pytest -q -m "not slow" --durations=15
 
 test-all: $(STAMP)
 	$(BIN)/python -m pytest -q
