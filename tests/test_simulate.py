@@ -197,6 +197,7 @@ def test_torque_balance_identity():
 # long-run value, where a 150-600 W band stood here).
 
 
+@pytest.mark.slow  # CI runs the auto-dt twin, tests/test_paper_mill_ci.py
 def test_paper_mill_3d_short_at_the_benchmark_dt():
     # dt = 1e-4 s (stable, 0.7 % restitution error) keeps this in CI: 3 s settling + 2 s
     cfg = cfg_with(
