@@ -468,22 +468,7 @@ def _collisions(
             cut,
             pulse,
         )
-    contact = None
-    if pulse == "hertz":
-        mass, radius = _ball_properties(ev, keep)
-        mat = _section(
-            f"{sim}: config",
-            "materials",
-            _config_section(config_text, "materials", sim),
-            SPEC["materials"],
-        )
-        e_star = effective_modulus_pa(
-            mat["ball_youngs_modulus_pa"],
-            mat["ball_poisson_ratio"],
-            mat["shell_youngs_modulus_pa"],
-            mat["shell_poisson_ratio"],
-        )
-        contact = hertz_contact_time_s(mass, radius, f["normal_speed_m_s"][keep], e_star)
+    contact = _hertz_contact_s(sim, config_text, keep, ev) if pulse == "hertz" else None
     col = Collisions(
         t_s=f["t_s"][keep],
         bin_index=nearest_bin(f["theta_deg"][keep], bin_deg),
@@ -597,9 +582,10 @@ def _run_exact(
         run_blocks(source, n_out, n_mics, kernels, delay, sink, n_fft=n_fft)
 
 
-def _hertz_contact_s(sim, config_text, used: np.ndarray) -> np.ndarray:
-    """Hertz contact time (s) of the events ``used`` (:func:`hertz_contact_time_s`)."""
-    ev = schema.read_sim_events(sim)
+def _hertz_contact_s(sim, config_text, used: np.ndarray, ev=None) -> np.ndarray:
+    """Hertz contact time (s) of the events ``used`` (:func:`hertz_contact_time_s`);
+    ``ev``: the events of ``sim`` where already read."""
+    ev = schema.read_sim_events(sim) if ev is None else ev
     mass, radius = _ball_properties(ev, used)
     mat = _section(
         f"{sim}: config",
