@@ -185,6 +185,23 @@ no_limits_opt = click.option(
     is_flag=True,
     help="Run even when the up-front estimate of memory, time or disk exceeds its limit.",
 )
+
+
+def cluster_opts(f):
+    """``--scheduler`` and ``--workers``: where the tasks of a command run (dask)."""
+    f = click.option(
+        "--workers",
+        type=click.IntRange(min=0),
+        default=None,
+        help="Worker processes of the local cluster [default: the cores]; 0: in this process.",
+    )(f)
+    return click.option(
+        "--scheduler",
+        default=None,
+        help="Address of a running dask scheduler (tcp://HOST:8786) [default: a local cluster].",
+    )(f)
+
+
 progress_opt = click.option(
     "--progress/--no-progress",
     default=None,

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from . import CONTEXT, _echo_summary, _progress, force_opt, main, progress_opt
+from . import CONTEXT, _echo_summary, _progress, cluster_opts, force_opt, main, progress_opt
 
 
 @main.command(context_settings=CONTEXT)
@@ -39,17 +39,7 @@ from . import CONTEXT, _echo_summary, _progress, force_opt, main, progress_opt
     multiple=True,
     help="Override a config value for every run (repeatable), e.g. --set simulation.duration_s=8.",
 )
-@click.option(
-    "--scheduler",
-    default=None,
-    help="Address of a running dask scheduler (tcp://HOST:8786) [default: a local cluster].",
-)
-@click.option(
-    "--workers",
-    type=click.IntRange(min=0),
-    default=None,
-    help="Worker processes of the local cluster [default: the cores]; 0: in this process.",
-)
+@cluster_opts
 @progress_opt
 @force_opt
 @click.pass_context

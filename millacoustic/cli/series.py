@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from . import CONTEXT, _echo_summary, _progress, force_opt, main
+from . import CONTEXT, _echo_summary, _progress, cluster_opts, force_opt, main
 
 
 @main.command(context_settings=CONTEXT)
@@ -19,17 +19,7 @@ from . import CONTEXT, _echo_summary, _progress, force_opt, main
     help="Output folder (series.md, series.json, series.png).",
 )
 @click.option("--only", multiple=True, help="Run only this series (repeatable).")
-@click.option(
-    "--scheduler",
-    default=None,
-    help="Address of a running dask scheduler (tcp://HOST:8786) [default: a local cluster].",
-)
-@click.option(
-    "--workers",
-    type=click.IntRange(min=0),
-    default=None,
-    help="Worker processes of the local cluster [default: the cores]; 0: in this process.",
-)
+@cluster_opts
 @force_opt
 @click.pass_context
 def series(
