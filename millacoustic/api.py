@@ -30,18 +30,9 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-__all__ = [
-    "Bank",
-    "Comparison",
-    "Signal",
-    "Simulation",
-    "compare",
-    "fit_tf",
-    "plot_bank",
-    "plot_comparison",
-    "simulate",
-    "synth",
-]
+from . import _API
+
+__all__ = list(_API)  # the package's lazy face lists them (millacoustic/__init__.py)
 
 _SESSION: Path | None = None
 
