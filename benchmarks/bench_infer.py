@@ -117,6 +117,170 @@ def demo_rows() -> list[str]:
     return rows
 
 
+#: held-out virtual experiments: (filling, speed fraction, seed), between the library's grid
+#: points (0.2:0.4:5 x 0.6:0.8:5) and with other seeds than its (0)
+HELD_OUT = (
+    (0.225, 0.625, 11),
+    (0.275, 0.725, 12),
+    (0.325, 0.675, 13),
+    (0.375, 0.775, 14),
+    (0.300, 0.700, 15),
+    (0.350, 0.650, 16),
+)
+#: their recordings: 3D like the library, 10 s after 3 s settling
+HELD_OUT_SECONDS = 10.0
+KEYS = ("filling", "toe_deg", "shoulder_deg", "power_w")
+
+
+def _held_out_recording(rec, sim, filling, speed_fraction, seed, shell_name) -> str:
+    """One held-out recording (a task): the 3D DEM (kept in ``sim``, reused by the other
+    shell), heard through the shell model's true response, 20 dB noise, the buzzer."""
+    from millacoustic.config import load_config
+    from millacoustic.experiment import VirtualExperiment, make_measured_recording
+    from millacoustic.shellmodel import EXAMPLE_SHELLS
+
+    cfg = load_config(ROOT / "configs" / "hosseini2011.yaml")
+    rpm = round(speed_fraction * cfg.critical_speed_rpm, 3)
+    vx = VirtualExperiment(
+        nominal_speed_rpm=round(rpm, 1),
+        true_speed_rpm=rpm,
+        seed=seed,
+        duration_s=HELD_OUT_SECONDS,
+        settle_s=3.0,
+    )
+    make_measured_recording(
+        rec,
+        vx=vx,
+        force=True,
+        overrides=[f"charge.filling={filling}"],
+        shell=EXAMPLE_SHELLS[shell_name],
+        keep_sim=sim,
+    )
+    return str(rec)
+
+
+def _light_bank_and_library(work: Path, library: Path) -> tuple[Path, Path]:
+    """The lightly damped example shell: its hammer test, bank, and the library's
+    simulations heard through that bank (they are reused: only the synthesis runs)."""
+    from millacoustic.fit_tf import fit_tf
+    from millacoustic.inverse.library import build_library
+    from millacoustic.shellmodel import write_example_hammer
+
+    hammer, bank = work / "hammer_light.h5", work / "bank_light.h5"
+    if not bank.exists():
+        write_example_hammer(hammer, shell="light", force=True)
+        fit_tf(hammer, bank, force=True, ir_length_s=0.5)
+    index = json.loads((library / "library.json").read_text())
+    lib2 = work / "library_light"
+    build_library(
+        index["config"],
+        lib2,
+        bank=bank,
+        fillings=index["fillings"],
+        speed_fractions=index["speed_fractions"],
+        seeds=index["seeds"],
+        overrides=index["overrides"],
+        sims=index.get("sims") or library / "sims",
+        progress=False,
+    )
+    return bank, lib2
+
+
+def virtual_experiment_rows(library: Path, work: Path) -> tuple[list[str], list[str]]:
+    """Held-out virtual experiments through both example shells, inferred with the library
+    heard through each shell's fitted bank; per-experiment rows and a summary."""
+    from millacoustic import schema
+    from millacoustic.inverse.infer import infer
+    from millacoustic.tasks import Task, run_tasks
+
+    work.mkdir(parents=True, exist_ok=True)
+    (work / "sims").mkdir(exist_ok=True)
+    shells = {"damped": (ROOT / "out" / "bank.h5", library)}
+    t0 = time.perf_counter()
+    shells["light"] = _light_bank_and_library(work, library)
+    light_wall = time.perf_counter() - t0
+    tasks = []
+    for name in shells:
+        for f, s, k in HELD_OUT:
+            stem = f"vx_f{f:.3f}_s{s:.3f}_seed{k}"
+            rec = work / f"{stem}_{name}.h5"
+            if not rec.exists():
+                tasks.append(
+                    Task(
+                        f"{stem}_{name}",
+                        _held_out_recording,
+                        (str(rec), str(work / "sims" / f"{stem}.sim.h5"), f, s, k, name),
+                        {"filling": f, "speed_fraction": s, "seed": k, "shell": name},
+                    )
+                )
+    # the damped shell's tasks first: they run the DEM, the light shell's reuse it
+    t0 = time.perf_counter()
+    half = [t for t in tasks if t.key.endswith("damped")]
+    res = run_tasks(half, progress=False) + run_tasks(
+        [t for t in tasks if not t.key.endswith("damped")], progress=False
+    )
+    rec_wall = time.perf_counter() - t0
+    bad = [r for r in res if not r.ok]
+    if bad:
+        raise RuntimeError("; ".join(f"{r.key}: {r.error}" for r in bad))
+    rows, summary = [], []
+    cfg_path = ROOT / "configs" / "hosseini2011.yaml"
+    for name, (bank, lib) in shells.items():
+        errs = {k: [] for k in KEYS}
+        zs = {k: [] for k in KEYS}
+        inside = 0
+        for f, s, k in HELD_OUT:
+            stem = f"vx_f{f:.3f}_s{s:.3f}_seed{k}"
+            rec = work / f"{stem}_{name}.h5"
+            doc = infer(
+                rec,
+                bank=bank,
+                mill=cfg_path,
+                outdir=work / f"infer_{stem}_{name}",
+                library=lib,
+                force=True,
+            )
+            a = schema.read_signal(rec).attrs
+            truth = {
+                "filling": float(a["true_filling"]),
+                "toe_deg": float(a["true_toe_deg"]),
+                "shoulder_deg": float(a["true_shoulder_deg"]),
+                "power_w": float(a["mean_power_w"]),
+            }
+            inside += bool(doc["in_library"])
+            cells = []
+            for key in KEYS:
+                v, u = doc[key], doc[f"{key}_uncertainty"]
+                e = v - truth[key]
+                errs[key].append(e / truth[key] if key == "power_w" else e)
+                zs[key].append(e / u if u else float("nan"))
+                cells.append(
+                    f"{v:.3f} ± {u:.3f} ({truth[key]:.3f})"
+                    if key == "filling"
+                    else f"{v:.1f} ± {u:.1f} ({truth[key]:.1f})"
+                )
+            rows.append(
+                f"| {name} | {f:.3f} | {s:.3f} | {k} | "
+                + " | ".join(cells)
+                + f" | {doc['speed_rpm']:.3f} ({float(a['true_speed_rpm']):.3f}) | "
+                f"{doc['in_library']} |"
+            )
+        for key, tol in TARGETS.items():
+            e = np.abs(errs[key])
+            z = np.asarray(zs[key])
+            unit = " (relative)" if key == "power_w" else ""
+            summary.append(
+                f"| {name} | {key}{unit} | {np.mean(e):.3g} | {np.max(e):.3g} | ±{tol:g} | "
+                f"{100 * np.mean(e <= tol):.0f} % | {np.sqrt(np.nanmean(z**2)):.2f} |"
+            )
+        summary.append(f"| {name} | in_library | {inside} of {len(HELD_OUT)} | | | | |")
+    summary.append(
+        f"\nRecordings made in {rec_wall:.0f} s; the light shell's bank and library "
+        f"(synthesis only, the simulations reused) in {light_wall:.0f} s."
+    )
+    return rows, summary
+
+
 def build_time_rows(quick: bool) -> list[str]:
     from millacoustic import schema
     from millacoustic.inverse.library import build_library
@@ -179,6 +343,28 @@ def main(quick: bool = False, library: Path | None = None) -> str:
             "RMS error/σ | median abs error/σ |",
             "|---|---|---|---|---|---|---|",
             *rows,
+        ]
+    if (lib / "library.json").exists() and not quick:
+        rows, summary = virtual_experiment_rows(lib, ROOT / "out" / "heldout")
+        L += [
+            "",
+            f"### Held-out virtual experiments ({len(HELD_OUT)} states, both shells)",
+            "",
+            "3D DEM, other seeds, states between the library's grid points, "
+            f"{HELD_OUT_SECONDS:g} s recorded, heard through each shell model's *true* "
+            "response (the library hears its fitted bank), 20 dB background noise, the "
+            "buzzer; `millac infer` with the library heard through that shell's bank. "
+            "Cells: inferred ± σ (truth).",
+            "",
+            "| shell | filling | speed | seed | filling | toe [°] | shoulder [°] | "
+            "power [W] | speed [rpm] | in_library |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+            *rows,
+            "",
+            "| shell | quantity | mean abs error | max abs error | target | within target | "
+            "RMS error/σ |",
+            "|---|---|---|---|---|---|---|",
+            *summary,
         ]
     rows = demo_rows()
     if rows:

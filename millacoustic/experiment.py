@@ -110,11 +110,14 @@ def buzzer_pass_times(
     return first + period * np.arange(k0, k1 + 1)
 
 
-def true_bank(path: Path, vx: VirtualExperiment, *, force: bool = False) -> Path:
-    """Write the shell model's true response as a bank file (for the virtual experiment)."""
+def true_bank(path: Path, vx: VirtualExperiment, *, force: bool = False, shell=None) -> Path:
+    """Write the shell model's true response as a bank file (for the virtual experiment).
+
+    ``shell``: a :class:`~millacoustic.shellmodel.ShellModel` [default: the demo's shell].
+    """
     from .shellmodel import ShellModel
 
-    model = ShellModel()
+    model = shell if shell is not None else ShellModel()
     phi = np.arange(0.0, 360.0, vx.bank_step_deg)
     n_taps = int(round(vx.ir_length_s * vx.sample_rate_hz))
     ir = model.impulse_response(phi, vx.sample_rate_hz, n_taps)
@@ -147,6 +150,9 @@ def make_measured_recording(
     vx: VirtualExperiment | None = None,
     force: bool = False,
     progress: bool = False,
+    overrides: list[str] | tuple[str, ...] = (),
+    shell=None,
+    keep_sim: str | Path | None = None,
 ) -> dict:
     """Run the virtual experiment and write the synthetic recording ``path``.
 
@@ -162,6 +168,14 @@ def make_measured_recording(
         Overwrite ``path``.
     progress : bool
         Progress bar of the simulation.
+    overrides : list of str
+        More config overrides (``KEY=VALUE``, e.g. ``charge.filling=0.25``), after the
+        experiment's own.
+    shell : ShellModel, optional
+        The true shell [default: the demo's].
+    keep_sim : path-like, optional
+        Keep the simulation there, and reuse it when it is complete and of the same
+        configuration (the same experiment heard through another shell).
 
     Returns
     -------
@@ -169,6 +183,7 @@ def make_measured_recording(
         Summary: true and nominal speed, simulation wall time, signal RMS, buzzer passes.
     """
     from .analysis.buzzer import add_buzzer
+    from .inverse.library import reusable_sim
     from .simulate import simulate
     from .synth import synth
 
@@ -184,6 +199,7 @@ def make_measured_recording(
             f"simulation.settle_s={vx.settle_s}",
             f"simulation.dt_s={vx.dt_s}",
             "output.snapshot_rate_hz=0",
+            *overrides,
         ],
     )
     mic = float(cfg.microphones.theta_deg[0])
@@ -196,11 +212,16 @@ def make_measured_recording(
             vx.true_speed_rpm,
             vx.seed,
         )
-        sim_summary = simulate(cfg, tmp_p / "sim.h5", progress=progress)
-        truth = _charge_truth(tmp_p / "sim.h5")
-        true_bank(tmp_p / "bank.h5", vx)
+        sim = tmp_p / "sim.h5" if keep_sim is None else Path(keep_sim)
+        power = None if keep_sim is None else reusable_sim(sim, cfg.text)
+        if power is None:
+            sim_summary = simulate(cfg, sim, progress=progress, force=True)
+        else:
+            sim_summary = {"mean_power_w": power}
+        truth = _charge_truth(sim)
+        true_bank(tmp_p / "bank.h5", vx, shell=shell)
         synth(
-            tmp_p / "sim.h5",
+            sim,
             tmp_p / "bank.h5",
             tmp_p / "clean.h5",
             mic_theta_deg=[mic],

@@ -409,8 +409,13 @@ def simulate_hammer_test(
 EXAMPLE_PHI_DEG = np.arange(0.0, 360.0, 15.0)
 
 
-def write_example_hammer(path: str | Path, *, seed: int = 0, force: bool = False) -> Path:
+def write_example_hammer(
+    path: str | Path, *, seed: int = 0, force: bool = False, shell: str = "damped"
+) -> Path:
     """Write the repository's example hammer test (``data/hammer.h5``) deterministically.
+
+    ``shell``: one of :data:`EXAMPLE_SHELLS` (``"light"`` is struck with its own tip,
+    :data:`EXAMPLE_TIPS`; the defects below are the same).
 
     24 positions at phi = 0, 15, ..., 345 deg (:data:`EXAMPLE_PHI_DEG`, the paper's grid),
     5 hits each, 0.5 s at 25.6 kHz, soft tip, 40 dB pressure SNR, 60 dB force SNR; one
@@ -425,11 +430,13 @@ def write_example_hammer(path: str | Path, *, seed: int = 0, force: bool = False
     rng = np.random.default_rng(seed)
     phi = EXAMPLE_PHI_DEG
     k = 5
+    if shell not in EXAMPLE_SHELLS:
+        raise ValueError(f"shell={shell!r}; expected one of {sorted(EXAMPLE_SHELLS)}")
     data = simulate_hammer_test(
-        ShellModel(),
+        EXAMPLE_SHELLS[shell],
         phi,
         k,
-        tip="soft",
+        tip=EXAMPLE_TIPS[shell],
         snr_db=40.0,
         double_hit=[3 * k + 2],
         clipped=[8 * k + 1],

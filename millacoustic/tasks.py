@@ -109,6 +109,11 @@ def run_tasks(
             return [results[k] for k in keys]
         from dask.distributed import Client, LocalCluster, as_completed
 
+        # dask's scheduler logs every connection at INFO (its import sets its loggers'
+        # levels): below millac's -vv only its warnings show
+        if log.getEffectiveLevel() > logging.DEBUG:
+            for name in ("distributed", "tornado", "bokeh"):
+                logging.getLogger(name).setLevel(logging.WARNING)
         cluster = None
         if scheduler is not None:
             client = Client(scheduler)

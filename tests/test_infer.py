@@ -15,7 +15,15 @@ from millacoustic import bankmodels, schema
 from millacoustic.analysis.charge import smooth_circular, toe_and_shoulder, wrap_deg
 from millacoustic.cli import main
 from millacoustic.inverse import invert as I
-from millacoustic.inverse.library import build_library, parse_range, run_name
+from millacoustic.inverse.library import (
+    build_library,
+    load_runs,
+    parse_range,
+    reusable_sim,
+    run_is_complete,
+    run_name,
+)
+from millacoustic.inverse.observe import profile_features
 from millacoustic.shellmodel import ShellModel
 from millacoustic.synthesis.engine import synthesize
 from millacoustic.tasks import Task, run_tasks
@@ -101,6 +109,88 @@ def test_toe_and_shoulder_are_the_10_percent_crossings_of_the_smoothed_profile()
     assert s.sum() == pytest.approx(1.0)
 
 
+def test_profile_quantiles_follow_the_heard_power_and_ignore_level_and_floor():
+    """Power heard evenly from -60 to +90 degrees: the cumulative quantiles lie at
+    -60 + q 150 degrees, whatever the level and a uniform background floor."""
+    lab = (np.arange(72) + 0.5) * 5.0
+    a = wrap_deg(lab)
+    y = np.where((a > -60) & (a < 90), 1.0, 0.0)
+    obs = np.stack([y, 0.5 * y])[None]  # one microphone, two bands
+    bands = np.array([[200.0, 400.0], [400.0, 800.0]])
+    f = profile_features(lab, obs, bands)
+    for q in (10, 25, 50, 75, 90):
+        assert f[f"power_q{q:02d}_deg"] == pytest.approx(-60 + 1.5 * q, abs=0.5), q
+    assert f["band_200_db"] == pytest.approx(10 * np.log10(2 / 3), abs=1e-9)
+    g = profile_features(lab, 1e3 * obs + 7.0, bands)  # louder, and a noise floor
+    for k, v in f.items():
+        assert g[k] == pytest.approx(v, abs=1e-6), k
+    # the first circular order points at the middle of the loaded span (15 degrees)
+    assert math.degrees(math.atan2(f["modulation_sin"], f["modulation_cos"])) == pytest.approx(
+        15.0, abs=0.5
+    )
+
+
+def _run_file(path, *, bank_sha="aa", obs=None, features=None):
+    lab = (np.arange(72) + 0.5) * 5.0
+    data = {
+        schema.LAB_ANGLE.path: lab,
+        schema.LAB_LOAD.path: np.ones(72),
+        schema.LAB_DYNAMIC.path: np.ones(72),
+    }
+    if obs is not None:
+        data[schema.OBS_POWER.path] = obs
+        data[schema.OBS_BANDS.path] = np.array([[200.0, 400.0]])
+    attrs = {
+        "filling": 0.3,
+        "speed_fraction_critical": 0.7,
+        "speed_rpm": 24.0,
+        "seed": 0,
+        "power_w": 300.0,
+        "toe_deg": -60.0,
+        "shoulder_deg": 100.0,
+        "features": json.dumps(features or {"speed_fraction": 0.7, "dyn_end_deg": 3.0}),
+        "bank_sha256": bank_sha,
+    }
+    schema.write_lab(path, schema.STAGE_LIBRARY, data, attrs=attrs)
+
+
+def test_a_run_heard_through_another_bank_is_not_finished(tmp_path):
+    p = tmp_path / run_name(0.3, 0.7, 0)
+    _run_file(p, bank_sha="aa")
+    assert run_is_complete(p) and run_is_complete(p, "aa")
+    assert not run_is_complete(p, "bb")
+
+
+def test_features_are_recomputed_from_a_runs_stored_observation(tmp_path):
+    lab = (np.arange(72) + 0.5) * 5.0
+    y = np.where((wrap_deg(lab) > -60) & (wrap_deg(lab) < 90), 1.0, 0.0)
+    for k in range(3):
+        _run_file(tmp_path / run_name(0.3, 0.6 + 0.1 * k, 0), obs=y[None, None, :])
+    _run_file(tmp_path / run_name(0.4, 0.7, 0))  # an old run without its observation
+    runs = load_runs(tmp_path)
+    new = [r for r in runs if r.observed_pa2 is not None]
+    assert len(new) == 3
+    for r in new:  # today's features, the stale threshold feature gone, speed as stored
+        assert r.features["power_q50_deg"] == pytest.approx(15.0, abs=0.5)
+        assert "dyn_end_deg" not in r.features and r.features["speed_fraction"] == 0.7
+    old = [r for r in runs if r.observed_pa2 is None][0]
+    assert old.features == {"speed_fraction": 0.7, "dyn_end_deg": 3.0}
+
+
+def test_a_kept_simulation_is_reused_only_for_the_same_configuration(tmp_path):
+    import h5py
+
+    sim = tmp_path / "a.sim.h5"
+    assert reusable_sim(sim, "x: 1") is None  # missing
+    with h5py.File(sim, "w") as f:
+        f.attrs.update({"complete": True, "config": "x: 1", "mean_power_w": 12.5})
+    assert reusable_sim(sim, "x: 1") == 12.5
+    assert reusable_sim(sim, "x: 2") is None
+    with h5py.File(sim, "a") as f:
+        f.attrs["complete"] = False
+    assert reusable_sim(sim, "x: 1") is None
+
+
 def test_ranges_parse_as_n_values_inclusive():
     assert parse_range("0.2:0.4:3", "--filling") == pytest.approx([0.2, 0.3, 0.4])
     assert parse_range("0.3", "--filling") == [0.3]
@@ -152,6 +242,7 @@ def tiny_library(tmp_path_factory):
         overrides=over,
         workers=2,
         progress=False,
+        sims=d / "sims",
     )
     return d, bank, over, s
 
@@ -189,6 +280,36 @@ def test_a_deleted_or_broken_run_is_rebuilt_and_the_others_are_not(tiny_library)
     assert s["built"] == 2 and s["skipped"] == 2
     assert gone.exists() and schema.read_lab(broken).attrs["speed_fraction_critical"] == 0.8
     assert all(p.stat().st_mtime_ns == t for p, t in kept.items())
+
+
+@pytest.mark.slow
+def test_another_bank_rebuilds_every_run_from_the_kept_simulations(tiny_library, tmp_path):
+    d, bank, over, _ = tiny_library
+    sims = {p: p.stat().st_mtime_ns for p in (d / "sims").glob("*.sim.h5")}
+    assert len(sims) == 4
+    b = schema.read_bank(bank)
+    n = b.phi_deg.size
+    q = {"n_hits_used": np.ones(n, int), "n_hits_rejected": np.zeros(n, int)}
+    q |= {"snr_db": np.full(n, 40.0), "validation_error": np.zeros(n)}
+    bank2 = tmp_path / "bank2.h5"
+    schema.write_bank(bank2, 2.0 * b.ir, b.phi_deg, b.band_hz, FS, quality=q)
+    lib2 = tmp_path / "lib2"
+    for p in (d / "lib").glob("run_*.h5"):  # the first bank's runs, in the second's folder
+        lib2.mkdir(exist_ok=True)
+        (lib2 / p.name).write_bytes(p.read_bytes())
+    kw = dict(fillings=[0.25, 0.35], speed_fractions=[0.6, 0.8], overrides=over, workers=0)
+    s = build_library(PAPER, lib2, bank=bank2, progress=False, sims=d / "sims", **kw)
+    assert s["built"] == 4 and s["skipped"] == 0  # heard through another bank: rebuilt
+    assert {p: p.stat().st_mtime_ns for p in (d / "sims").glob("*.sim.h5")} == sims
+    sha = schema.sha256_file(bank2)
+    for r in load_runs(lib2):
+        assert r.attrs["bank_sha256"] == sha
+    a = schema.read_lab(d / "lib" / run_name(0.35, 0.8, 0))
+    b2 = schema.read_lab(lib2 / run_name(0.35, 0.8, 0))
+    assert a.attrs["power_w"] == b2.attrs["power_w"]  # the same simulation
+    # twice the response: four times the band power, the same shape features
+    assert np.allclose(b2.observed_pa2, 4.0 * a.observed_pa2, rtol=1e-6)
+    assert b2.features["power_q50_deg"] == pytest.approx(a.features["power_q50_deg"], abs=1e-6)
 
 
 @pytest.mark.slow

@@ -39,6 +39,13 @@ from . import CONTEXT, _echo_summary, _progress, cluster_opts, force_opt, main, 
     multiple=True,
     help="Override a config value for every run (repeatable), e.g. --set simulation.duration_s=8.",
 )
+@click.option(
+    "--sims",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Keep the simulations in this folder and reuse those of the same configuration "
+    "(the same library heard through another bank costs only the synthesis).",
+)
 @cluster_opts
 @progress_opt
 @force_opt
@@ -52,6 +59,7 @@ def library(
     speed_fraction: str,
     seeds: int,
     overrides: tuple[str, ...],
+    sims: Path | None,
     scheduler: str | None,
     workers: int | None,
     progress: bool | None,
@@ -61,14 +69,15 @@ def library(
 
     Each run is a task on dask (a local cluster over this machine's cores, or the workers
     of --scheduler) and a file named by its parameters; a rerun skips the finished runs and
-    redoes the missing or incomplete ones (--force: all). A failed run is reported with its
-    parameters and does not stop the others.
+    redoes the missing or incomplete ones and those heard through another bank (--force:
+    all). A failed run is reported with its parameters and does not stop the others.
 
     \b
     Examples:
       millac library configs/hosseini2011.yaml -o out/library --bank out/bank.h5
       millac library configs/hosseini2011.yaml -o lib --bank bank.h5 --filling 0.2:0.4:5 \\
           --speed-fraction 0.6:0.8:5 --seeds 2 --scheduler tcp://head:8786
+      millac library configs/hosseini2011.yaml -o lib2 --bank bank2.h5 --sims lib/sims
     """
     from ..inverse.library import build_library, parse_range
 
@@ -84,6 +93,7 @@ def library(
         workers=workers,
         force=force,
         progress=_progress(ctx, progress),
+        sims=sims,
     )
     _echo_summary(summary, ctx)
     if summary.get("failed"):

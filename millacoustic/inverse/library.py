@@ -15,6 +15,7 @@ missing, incomplete or unreadable ones. ``library.json`` lists the runs and the 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import tempfile
@@ -57,13 +58,49 @@ def run_name(filling: float, speed_fraction: float, seed: int) -> str:
     return f"run_filling{filling:.4f}_speed{speed_fraction:.4f}_seed{int(seed)}.h5"
 
 
-def run_is_complete(path: Path) -> bool:
-    """A readable, complete run file."""
+def run_is_complete(path: Path, bank_sha256: str | None = None) -> bool:
+    """A readable, complete run file (heard through the bank of ``bank_sha256``, if given).
+
+    A run heard through another bank is not finished: its features belong to another shell.
+    """
     try:
-        schema.read_lab(path, stage=schema.STAGE_LIBRARY)
+        run = schema.read_lab(path, stage=schema.STAGE_LIBRARY)
     except SchemaError:
         return False
+    if bank_sha256 is not None and run.attrs.get("bank_sha256", bank_sha256) != bank_sha256:
+        log.info("%s was heard through another bank; it is rebuilt", path)
+        return False
     return True
+
+
+def reusable_sim(path: Path, config_text: str) -> float | None:
+    """The mean power (W) of ``path`` if it is a complete sim.h5 of exactly this
+    configuration, else None."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            ok = bool(f.attrs.get("complete", False)) and "mean_power_w" in f.attrs
+            same = schema._attr_str(f.attrs.get("config", "")) == config_text
+            return float(f.attrs["mean_power_w"]) if ok and same else None
+    except OSError:
+        return None
+
+
+def run_features(run: schema.LabData) -> dict:
+    """The features of a run, recomputed from its stored observation where it has one.
+
+    So a library built by an earlier millac is read with today's feature set; the features
+    that need the sound itself (speed, the inverted distribution, the level) are taken as
+    stored.
+    """
+    from .observe import STORED_FEATURES, profile_features
+
+    if run.observed_pa2 is None:
+        return dict(run.features)
+    f = {k: run.features[k] for k in STORED_FEATURES if k in run.features}
+    f.update(profile_features(run.angle_deg, run.observed_pa2, run.bands_hz))
+    return f
 
 
 def library_run(
@@ -74,8 +111,13 @@ def library_run(
     filling: float,
     speed_fraction: float,
     seed: int,
+    sims: str | None = None,
 ) -> dict:
     """One run of the library (a task): simulate, synthesise, invert, write ``out``.
+
+    With ``sims`` (a folder), the simulation is kept there as ``<run>.sim.h5`` and reused
+    when it is complete and of the same configuration: the same library heard through
+    another bank then costs only the synthesis.
 
     Returns
     -------
@@ -102,8 +144,17 @@ def library_run(
     out_p = Path(out)
     bk = schema.read_bank(bank)
     with tempfile.TemporaryDirectory(dir=out_p.parent, prefix=".run-") as tmp:
-        sim = Path(tmp) / "sim.h5"
-        summary = simulate(cfg, sim, progress=False)
+        if sims is None:
+            sim = Path(tmp) / "sim.h5"
+            summary = simulate(cfg, sim, progress=False)["mean_power_w"]
+        else:
+            sim = Path(sims) / (out_p.stem + ".sim.h5")
+            summary = reusable_sim(sim, cfg.text)
+            if summary is not None:
+                log.info("%s: the simulation %s is reused", out_p.name, sim)
+            else:
+                sim.parent.mkdir(parents=True, exist_ok=True)
+                summary = simulate(cfg, sim, progress=False, force=True)["mean_power_w"]
         synth(sim, Path(bank), Path(tmp) / "signal.h5", pulse="hertz", quasi_static="remove")
         obs = observe(Path(tmp) / "signal.h5", bk, known_speed_rpm=cfg.speed_rpm)
         lab, load = lab_load_profile(sim)
@@ -114,11 +165,11 @@ def library_run(
         "speed_fraction_critical": float(speed_fraction),
         "speed_rpm": float(cfg.speed_rpm),
         "seed": int(seed),
-        "power_w": float(summary["mean_power_w"]),
+        "power_w": float(summary),
         "toe_deg": float(toe),
         "shoulder_deg": float(shoulder),
         "dimensions": int(cfg.simulation.dimensions),
-        "balls": int(summary["balls"]),
+        "balls": int(cfg.ball_count),
     }
     schema.write_lab(
         out_p,
@@ -128,8 +179,10 @@ def library_run(
             schema.LAB_LOAD.path: load,
             schema.LAB_DYNAMIC.path: obs.inversion.dynamic_n2,
             schema.LAB_DYNAMIC_UNC.path: obs.inversion.dynamic_sigma_n2,
+            schema.OBS_POWER.path: obs.inversion.observed_pa2,
+            schema.OBS_BANDS.path: obs.inversion.bands_hz,
         },
-        attrs={**state, "features": json.dumps(feats)},
+        attrs={**state, "features": json.dumps(feats), "bank_sha256": schema.sha256_file(bank)},
         inputs={"bank": bank},
         config_text=cfg.text,
         force=True,
@@ -151,8 +204,12 @@ def build_library(
     workers: int | None = None,
     force: bool = False,
     progress: bool = True,
+    sims: str | Path | None = None,
 ) -> dict:
     """Build (or complete) the library in ``outdir``.
+
+    ``sims``: a folder where the simulations are kept and from which they are reused
+    (:func:`library_run`); a run heard through another bank than ``bank`` is rebuilt.
 
     Every configuration and the bank are checked before the first task. Finished runs are
     kept (``force`` rebuilds them all).
@@ -166,6 +223,7 @@ def build_library(
     if seeds < 1:
         raise ParameterError(f"seeds={seeds} must be >= 1")
     schema.read_bank(bank)
+    bank_sha = schema.sha256_file(bank)
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     tasks, skipped, plan = [], 0, []
@@ -179,14 +237,23 @@ def build_library(
                 p = out / run_name(f, s, k)
                 params = {"filling": round(f, 6), "speed_fraction": round(s, 6), "seed": k}
                 plan.append({"file": p.name, **params})
-                if not force and run_is_complete(p):
+                if not force and run_is_complete(p, bank_sha):
                     skipped += 1
                     continue
                 tasks.append(
                     Task(
                         p.stem,
                         library_run,
-                        (str(config), overrides, str(bank), str(p), f, s, k),
+                        (
+                            str(config),
+                            overrides,
+                            str(bank),
+                            str(p),
+                            f,
+                            s,
+                            k,
+                            None if sims is None else str(Path(sims).resolve()),
+                        ),
                         params,
                     )
                 )
@@ -200,7 +267,8 @@ def build_library(
         "config": str(Path(config).resolve()),
         "overrides": overrides,
         "bank": str(Path(bank).resolve()),
-        "bank_sha256": schema.sha256_file(bank),
+        "bank_sha256": bank_sha,
+        "sims": None if sims is None else str(Path(sims).resolve()),
         "fillings": fillings,
         "speed_fractions": speed_fractions,
         "seeds": seeds,
@@ -232,7 +300,8 @@ def load_runs(libdir: str | Path) -> list[schema.LabData]:
     runs = []
     for p in sorted(d.glob("run_*.h5")):
         try:
-            runs.append(schema.read_lab(p, stage=schema.STAGE_LIBRARY))
+            run = schema.read_lab(p, stage=schema.STAGE_LIBRARY)
+            runs.append(dataclasses.replace(run, features=run_features(run)))
         except SchemaError as exc:
             log.warning("%s; left out of the library", exc)
     if len(runs) < 3:

@@ -9,10 +9,13 @@ the band powers against the microphones' lab angles to :func:`.invert.invert`.
 :func:`features` turns an :class:`Observation` into the numbers the library's model is
 trained on. Without a calibrated level only shapes and ratios count: the speed as a fraction
 of the critical speed, the shape of the inverted force power against the lab angle (its
-circular mean and spread, its own 10 % ends), the band-level ratios, the modulation of the
-power over a turn (its first order against the lab angle) and the ratio of its second
-order to its first. With ``calibrated`` the overall
-level is a feature too.
+circular mean and spread), and, from the revolution-averaged band power against the lab
+angle (:func:`profile_features`): the band-level ratios, the modulation of the power over a
+turn (its first order against the lab angle), the ratio of its second order to its first,
+and the lab angles by which 10, 25, 50, 75 and 90 % of a turn's power has been heard. With
+``calibrated`` the overall level is a feature too. Threshold crossings (the 10 % ends of a
+profile) are not features: on a few turns of sound they jump by tens of degrees from seed to
+seed, where the cumulative quantiles move by a few.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ import numpy as np
 from .. import bankmodels, schema
 from ..analysis.acoustics import lab_angle_deg
 from ..analysis.buzzer import notch_buzzer
-from ..analysis.charge import circular_stats, toe_and_shoulder, wrap_deg
+from ..analysis.charge import circular_stats, smooth_circular, toe_and_shoulder, wrap_deg
 from ..compare import analyse_record, load_record
 from ..errors import ParameterError
 from .invert import N_LAB, Inversion, band_power_frames, invert, kernel_table, octave_bands
@@ -213,6 +216,69 @@ def inversion_summary(inv: Inversion) -> dict:
     }
 
 
+#: features that need the sound itself; a library run stores them (the rest are recomputed
+#: from its stored band power, :func:`millacoustic.inverse.library.run_features`)
+STORED_FEATURES = ("speed_fraction", "dyn_mean_deg", "dyn_spread_deg", "level_db")
+#: cumulative fractions of a turn's sound power whose lab angles are features
+QUANTILES = (0.1, 0.25, 0.5, 0.75, 0.9)
+#: width of the circular smoothing that finds each band's floor and the quiet angle, degrees
+FLOOR_SMOOTH_DEG = 10.0
+
+
+def profile_features(lab_deg: np.ndarray, observed_pa2: np.ndarray, bands_hz) -> dict:
+    """Features of the revolution-averaged band power against the lab angle.
+
+    Parameters
+    ----------
+    lab_deg : ndarray, shape (n,)
+        Uniform lab-bin centres, degrees.
+    observed_pa2 : ndarray, shape (n_mics, n_bands, n)
+        Band power per lab bin, Pa^2 (:attr:`.invert.Inversion.observed_pa2`).
+    bands_hz : ndarray, shape (n_bands, 2)
+        Band edges, Hz.
+
+    Returns
+    -------
+    dict
+        ``band_{lo}_db`` (each band's share of the power, dB), ``modulation_cos`` and
+        ``modulation_sin`` (the first circular order of the total power against the lab
+        angle, relative to its mean), ``harmonic_2_ratio`` (the second order over the first)
+        and ``power_q{10,25,50,75,90}_deg``: the lab angles by which that fraction of the
+        turn's power has been heard, counted counter-clockwise from the quietest angle. Each
+        band's floor (the minimum of its profile smoothed over 10 degrees: background noise,
+        and sound that does not depend on the angle) is removed first, so that none of them
+        depends on the level or on moderate background noise.
+    """
+    lab = np.asarray(lab_deg, dtype=np.float64)
+    y = np.asarray(observed_pa2, dtype=np.float64).mean(axis=0)  # (n_bands, n)
+    step = 360.0 / lab.size
+    sm = np.stack([smooth_circular(b, step, FLOOR_SMOOTH_DEG) for b in y])
+    y = np.clip(y - sm.min(axis=1, keepdims=True), 0.0, None)
+    tot = y.sum(axis=0)
+    f: dict[str, float] = {}
+    band_mean = y.mean(axis=1)
+    total = max(float(band_mean.sum()), 1e-300)
+    for b, lo in enumerate(np.asarray(bands_hz)[:, 0]):
+        f[f"band_{lo:.0f}_db"] = float(10 * np.log10(max(band_mean[b], 1e-300) / total))
+    s = max(float(tot.sum()), 1e-300)
+    z = np.sum(tot * np.exp(1j * np.radians(lab))) / s
+    f["modulation_cos"] = float(z.real)
+    f["modulation_sin"] = float(z.imag)
+    z2 = np.sum(tot * np.exp(2j * np.radians(lab))) / s
+    f["harmonic_2_ratio"] = float(abs(z2) / max(abs(z), 1e-12))
+    # the quantile angles: cut the circle at the quietest (smoothed) angle
+    q0 = int(np.argmin(smooth_circular(tot, step, FLOOR_SMOOTH_DEG)))
+    order = (np.arange(lab.size) + q0) % lab.size
+    cum = np.cumsum(tot[order]) / s  # after bin k of the cut circle
+    edges = lab[q0] - 0.5 * step + step * np.arange(1, lab.size + 1)  # upper bin edges
+    for q in QUANTILES:
+        a = float(
+            np.interp(q, np.concatenate([[0.0], cum]), np.concatenate([[edges[0] - step], edges]))
+        )
+        f[f"power_q{round(100 * q):02d}_deg"] = wrap_deg(a)
+    return f
+
+
 def features(obs: Observation, critical_speed_rpm: float) -> dict[str, float]:
     """The features of :func:`observe`'s result (see the module docstring)."""
     inv = obs.inversion
@@ -221,20 +287,8 @@ def features(obs: Observation, critical_speed_rpm: float) -> dict[str, float]:
         "speed_fraction": obs.speed_rpm / critical_speed_rpm,
         "dyn_mean_deg": s["dynamic_mean_deg"],
         "dyn_spread_deg": s["dynamic_spread_deg"],
-        "dyn_start_deg": s["dynamic_start_deg"],
-        "dyn_end_deg": s["dynamic_end_deg"],
     }
-    y = inv.observed_pa2.mean(axis=0)  # (n_bands, n): the mean over microphones
-    tot = y.sum(axis=0)
-    band_mean = y.mean(axis=1)
-    for b, lo in enumerate(inv.bands_hz[:, 0]):
-        f[f"band_{lo:.0f}_db"] = float(10 * np.log10(band_mean[b] / band_mean.sum()))
-    z = np.sum(tot * np.exp(1j * np.radians(inv.lab_deg))) / tot.sum()
-    f["modulation_cos"] = float(z.real)
-    f["modulation_sin"] = float(z.imag)
-    # the second order of the turn's power, relative to the first (a harmonic ratio)
-    z2 = np.sum(tot * np.exp(2j * np.radians(inv.lab_deg))) / tot.sum()
-    f["harmonic_2_ratio"] = float(abs(z2) / max(abs(z), 1e-12))
+    f.update(profile_features(inv.lab_deg, inv.observed_pa2, inv.bands_hz))
     if obs.calibrated:
         f["level_db"] = obs.overall_level_db
     return f

@@ -32,6 +32,13 @@ LAB_LOAD = DatasetSpec("lab/load_n", "N", 1, "f", (), "revolution-averaged radia
 LAB_LOAD_UNC = DatasetSpec("lab/load_uncertainty_n", "N", 1, "f", (), "one standard deviation")
 LAB_DYNAMIC = DatasetSpec("lab/dynamic_n2", "N^2", 1, "f", (), "fluctuating force power")
 LAB_DYNAMIC_UNC = DatasetSpec("lab/dynamic_uncertainty_n2", "N^2", 1, "f", (), "its 1 sigma")
+#: a library run's observation of its own sound (optional): the revolution-averaged band power
+#: against the lab angle per microphone, from which the features are recomputed when the
+#: library is loaded (so that a library outlives a change of the feature set)
+OBS_POWER = DatasetSpec(
+    "observation/power_pa2", "Pa^2", 3, "f", (), "band power per (mic, band, lab bin)"
+)
+OBS_BANDS = DatasetSpec("observation/bands_hz", "Hz", 2, "f", (), "band edges (n_bands, 2)")
 STATE = _specs(LAB_ANGLE, LAB_LOAD, LAB_LOAD_UNC, LAB_DYNAMIC)
 LIBRARY_RUN = _specs(LAB_ANGLE, LAB_LOAD, LAB_DYNAMIC)
 #: root attributes of a library run: its parameters and the simulation's own values
@@ -67,6 +74,9 @@ def write_lab(
         for spec in (LAB_ANGLE, LAB_LOAD, LAB_LOAD_UNC, LAB_DYNAMIC, LAB_DYNAMIC_UNC):
             if spec.path in lab:
                 write_dataset(f, spec, np.asarray(lab[spec.path], dtype=np.float64))
+        for spec in (OBS_POWER, OBS_BANDS):
+            if spec.path in lab:
+                write_dataset(f, spec, np.asarray(lab[spec.path], dtype=np.float64))
 
 
 @dataclass(frozen=True)
@@ -79,6 +89,10 @@ class LabData:
     load_uncertainty_n: np.ndarray | None = None
     attrs: dict = field(default_factory=dict)
     features: dict = field(default_factory=dict)
+    #: (n_mics, n_bands, n) revolution-averaged band power, Pa^2 (library runs; or None)
+    observed_pa2: np.ndarray | None = None
+    #: (n_bands, 2) its band edges, Hz
+    bands_hz: np.ndarray | None = None
 
 
 def read_lab(path: str | os.PathLike, *, stage: str = STAGE_LIBRARY) -> LabData:
@@ -99,6 +113,8 @@ def read_lab(path: str | os.PathLike, *, stage: str = STAGE_LIBRARY) -> LabData:
             raise _fail(path, "is marked incomplete (complete = False); rebuild it")
         d = {k: np.asarray(f[s.path], dtype=np.float64) for k, s in required.items()}
         unc = np.asarray(f[LAB_LOAD_UNC.path]) if LAB_LOAD_UNC.path in f else None
+        obs = np.asarray(f[OBS_POWER.path], np.float64) if OBS_POWER.path in f else None
+        bands = np.asarray(f[OBS_BANDS.path], np.float64) if OBS_BANDS.path in f else None
         attrs = {}
         for k, v in f.attrs.items():
             s = _attr_str(v) if isinstance(v, (str, bytes)) else None
@@ -107,4 +123,12 @@ def read_lab(path: str | os.PathLike, *, stage: str = STAGE_LIBRARY) -> LabData:
     if any(a.shape != (n,) for a in d.values()):
         raise _fail(path, f"the /lab datasets must all have shape ({n},)")
     feats = json.loads(attrs.get("features", "{}")) if stage == STAGE_LIBRARY else {}
-    return LabData(d[LAB_ANGLE.path], d[LAB_LOAD.path], d[LAB_DYNAMIC.path], unc, attrs, feats)
+    if obs is not None and (obs.ndim != 3 or obs.shape[2] != n or bands is None):
+        raise _fail(
+            path,
+            f"/{OBS_POWER.path} must have shape (n_mics, n_bands, {n}) with "
+            f"/{OBS_BANDS.path} beside it",
+        )
+    return LabData(
+        d[LAB_ANGLE.path], d[LAB_LOAD.path], d[LAB_DYNAMIC.path], unc, attrs, feats, obs, bands
+    )
