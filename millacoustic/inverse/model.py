@@ -1,11 +1,19 @@
 """The library's statistical model: the state of the charge from the features of its sound.
 
-One Gaussian-process regression per target (scikit-learn's ``GaussianProcessRegressor``:
-an anisotropic RBF kernel on the standardised features plus a white-noise term, which takes
-up the seed-to-seed scatter of the simulations) for ``filling``, ``toe_deg``,
-``shoulder_deg`` and ``power_w``. The predictive standard deviations are then calibrated:
-a k-fold cross-validation over the library's states gives the root-mean-square of
-``error / sigma``, and every sigma is multiplied by it (so that on the library's own,
+Two stages, both scikit-learn ``GaussianProcessRegressor`` (an anisotropic RBF kernel on
+standardised inputs plus a white-noise term, which takes up the seed-to-seed scatter of the
+simulations):
+
+1. **filling** from the features of the sound (:data:`FILLING_FEATURES`: the speed and the
+   shape of the heard power against the lab angle; the level too when calibrated);
+2. **toe, shoulder and power** from the state itself: emulators of the simulations' own
+   values on (filling, speed fraction), evaluated over the filling's predictive
+   distribution (Gauss-Hermite nodes), so that their uncertainty carries the filling's. The
+   speed comes from the buzzer or the periodicity, the best-measured part of the state.
+
+Every predictive standard deviation is then calibrated on the library itself: a k-fold
+cross-validation of the whole chain over the library's states gives the root-mean-square of
+``error / sigma`` per target, and every sigma is multiplied by it (so that on the library's
 held-out states ``|error| / sigma`` is about 1).
 
 The load profile against the lab angle is the library's profiles averaged with Gaussian
@@ -29,10 +37,26 @@ from ..errors import ParameterError
 from ..schema import LabData
 
 TARGETS = ("filling", "toe_deg", "shoulder_deg", "power_w")
+#: the features of the filling's model (those the library has; ``level_db`` only when the
+#: recording is calibrated). Chosen by leave-one-out on the demo's 3D library (25 states):
+#: with the speed, the first circular order of the heard power (its sine: the power's
+#: balance between the rising and the falling side) is the best single feature (0.038 RMS
+#: in filling); the angle by which a quarter of the turn's power is heard and the spread of
+#: the inverted distribution bring it to 0.023 (0.020 on the interior states). More
+#: features (the band ratios, the other quantiles, the level) did not lower it on 25 states.
+FILLING_FEATURES = (
+    "speed_fraction",
+    "modulation_sin",
+    "power_q25_deg",
+    "dyn_spread_deg",
+    "level_db",
+)
 #: folds of the calibration's cross-validation (at most the number of states)
 FOLDS = 5
 #: margin of the coverage check, as a fraction of each feature's range in the library
 MARGIN = 0.25
+#: Gauss-Hermite nodes over the filling's distribution for the emulators
+NODES = 15
 
 
 def _gp(n_features: int):
@@ -53,50 +77,87 @@ class Prediction:
     sigma: float
 
 
+class _Chain:
+    """Filling from features, then toe/shoulder/power from (filling, speed): uncalibrated."""
+
+    def __init__(self, X, S, Y):
+        self.mu = X.mean(axis=0)
+        self.sd = np.where(X.std(axis=0) > 0, X.std(axis=0), 1.0)
+        self.filling = _fit((X - self.mu) / self.sd, Y["filling"])
+        st = np.column_stack([Y["filling"], S])
+        self.s_mu = st.mean(axis=0)
+        self.s_sd = np.where(st.std(axis=0) > 0, st.std(axis=0), 1.0)
+        Z = (st - self.s_mu) / self.s_sd
+        self.emulators = {t: _fit(Z, Y[t]) for t in TARGETS[1:]}
+
+    def predict(self, x, speed_fraction: float) -> dict[str, tuple[float, float]]:
+        z = ((np.asarray(x, dtype=np.float64) - self.mu) / self.sd)[None, :]
+        fm, fs = self.filling.predict(z, return_std=True)
+        out = {"filling": (float(fm[0]), float(fs[0]))}
+        nodes, weights = np.polynomial.hermite_e.hermegauss(NODES)
+        weights = weights / weights.sum()
+        f = fm[0] + fs[0] * nodes
+        zs = (np.column_stack([f, np.full(f.size, speed_fraction)]) - self.s_mu) / self.s_sd
+        for t, gp in self.emulators.items():
+            m, s = gp.predict(zs, return_std=True)
+            mean = float(weights @ m)
+            var = float(weights @ (s**2 + m**2)) - mean**2
+            out[t] = (mean, math.sqrt(max(var, 0.0)))
+        return out
+
+
+def _fit(Z, y):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the optimiser's convergence chatter
+        return _gp(Z.shape[1]).fit(Z, y)
+
+
 class LibraryModel:
-    """Gaussian-process models of :data:`TARGETS` on a library's runs."""
+    """The two-stage model (module docstring) of :data:`TARGETS` on a library's runs."""
 
     def __init__(self, runs: list[LabData], *, calibrated_levels: bool = False):
-        names = sorted(set.intersection(*(set(r.features) for r in runs)))
+        common = set.intersection(*(set(r.features) for r in runs))
+        names = [n for n in FILLING_FEATURES if n in common]
         if not calibrated_levels:
             names = [n for n in names if n != "level_db"]
+        if "speed_fraction" not in names:
+            raise ParameterError(
+                "the library's runs lack the feature speed_fraction; rebuild it with this "
+                "millac (millac library ... --force)"
+            )
         X = np.array([[r.features[n] for n in names] for r in runs], dtype=np.float64)
         ok = np.all(np.isfinite(X), axis=0)
         self.names = [n for n, k in zip(names, ok, strict=True) if k]
         self.X = X[:, ok]
         self.runs = runs
-        self.mu = self.X.mean(axis=0)
-        self.sd = np.where(self.X.std(axis=0) > 0, self.X.std(axis=0), 1.0)
+        self.S = np.array([float(r.attrs["speed_fraction_critical"]) for r in runs])
         self.Y = {t: np.array([float(r.attrs[t]) for r in runs]) for t in TARGETS}
-        self.models = {}
-        self.scale = {}
-        Z = (self.X - self.mu) / self.sd
-        for t in TARGETS:
-            y = self.Y[t]
-            good = np.isfinite(y)
-            self.models[t] = self._fit(Z[good], y[good])
-            self.scale[t] = self._calibration(Z[good], y[good])
+        good = np.all([np.isfinite(self.Y[t]) for t in TARGETS], axis=0)
+        self._good = good
+        self.chain = _Chain(self.X[good], self.S[good], {t: v[good] for t, v in self.Y.items()})
+        self.scale = self._calibration()
 
-    def _fit(self, Z, y):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # the optimiser's convergence chatter
-            return _gp(Z.shape[1]).fit(Z, y)
-
-    def _calibration(self, Z, y) -> float:
-        """RMS of error / sigma over a k-fold cross-validation (1 if too few states)."""
-        n = y.size
+    def _calibration(self) -> dict[str, float]:
+        """RMS of error / sigma per target over a k-fold cross-validation of the chain
+        (1 if too few states)."""
+        X, S = self.X[self._good], self.S[self._good]
+        Y = {t: v[self._good] for t, v in self.Y.items()}
+        n = S.size
         if n < 6:
-            return 1.0
+            return {t: 1.0 for t in TARGETS}
         k = min(FOLDS, n)
         idx = np.random.default_rng(0).permutation(n)
-        z = []
+        z = {t: [] for t in TARGETS}
+        si = self.names.index("speed_fraction")
         for i in range(k):
             test = idx[i::k]
             train = np.setdiff1d(idx, test)
-            m = self._fit(Z[train], y[train])
-            mu, sd = m.predict(Z[test], return_std=True)
-            z.extend((y[test] - mu) / np.maximum(sd, 1e-12))
-        return float(np.clip(np.sqrt(np.mean(np.square(z))), 0.5, 10.0))
+            c = _Chain(X[train], S[train], {t: v[train] for t, v in Y.items()})
+            for j in test:
+                p = c.predict(X[j], float(X[j, si]))
+                for t in TARGETS:
+                    z[t].append((Y[t][j] - p[t][0]) / max(p[t][1], 1e-12))
+        return {t: float(np.clip(np.sqrt(np.mean(np.square(z[t]))), 0.5, 10.0)) for t in TARGETS}
 
     def vector(self, feats: dict) -> np.ndarray:
         missing = [n for n in self.names if n not in feats or not np.isfinite(feats[n])]
@@ -108,12 +169,9 @@ class LibraryModel:
         return np.array([feats[n] for n in self.names], dtype=np.float64)
 
     def predict(self, feats: dict) -> dict[str, Prediction]:
-        z = ((self.vector(feats) - self.mu) / self.sd)[None, :]
-        out = {}
-        for t in TARGETS:
-            mu, sd = self.models[t].predict(z, return_std=True)
-            out[t] = Prediction(float(mu[0]), float(sd[0]) * self.scale[t])
-        return out
+        x = self.vector(feats)
+        p = self.chain.predict(x, float(feats["speed_fraction"]))
+        return {t: Prediction(p[t][0], p[t][1] * self.scale[t]) for t in TARGETS}
 
     def coverage(self, feats: dict, filling: float) -> list[str]:
         """Reasons why the recording lies outside the library (empty: inside)."""
