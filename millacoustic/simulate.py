@@ -31,6 +31,8 @@ from .dem import step as K
 from .dem.engine import SLOTS, Engine
 from .dem.recorder import H5Recorder, MemoryRecorder
 from .dem.scene import Setup, auto_load_rate, build
+from .dem.threads import layer as _layer
+from .dem.threads import resolve as resolve_threads
 from .dem.timestep import choose_dt, contact_scales
 
 log = logging.getLogger("millac")
@@ -63,6 +65,7 @@ def run(
     trajectories: bool = False,
     setup: Setup | None = None,
     status: dict | None = None,
+    threads: int = 1,
 ) -> dict:
     """Simulate ``cfg``, passing outputs to ``recorder``; return the summary dict.
 
@@ -81,6 +84,9 @@ def run(
         seed).
     status : dict, optional
         Filled with the summary and the ``engine`` even when the run is interrupted.
+    threads : int
+        Threads of the time loop (:class:`~millacoustic.dem.engine.Engine`; 0: all cores);
+        the results do not depend on it (bit-identical).
 
     Returns
     -------
@@ -91,7 +97,7 @@ def run(
     if setup is None:
         setup = build(cfg, np.random.default_rng(cfg.simulation.seed))
     sc = setup.scene
-    eng = Engine(sc, setup.pos, setup.vel)
+    eng = Engine(sc, setup.pos, setup.vel, threads=threads)
     dt, fs = sc.dt, setup.load_rate_hz
     t0 = float(cfg.simulation.settle_s)
     n_samples = max(1, int(round(cfg.simulation.duration_s * fs)))
@@ -183,11 +189,18 @@ def run(
             "slice_scale": scale,
             "neighbour_rebuilds": int(eng.C[K.C_REBUILDS]),
             "history_overflows": int(eng.C[K.C_OVERFLOW]),
+            "threads": eng.threads,
+            "threading_layer": threading_layer(eng.threads),
         }
         run.last_engine = eng  # for tests that look at the final state
         if status is not None:
             status.update(info["summary"], engine=eng)
     return info["summary"]
+
+
+def threading_layer(threads: int) -> str:
+    """numba's threading layer of a run on ``threads`` (``serial`` for one thread)."""
+    return _layer() if threads > 1 else "serial"
 
 
 def exact_rows(exact: dict, count: np.ndarray, scale: float, dims: int) -> dict:
@@ -326,6 +339,7 @@ def simulate(
     max_memory_gb: float | None = None,
     max_hours: float | None = None,
     no_limits: bool = False,
+    threads: int = 1,
 ) -> dict:
     """Run the DEM for ``cfg`` and write ``output`` (sim.h5, layout in docs/schema.md).
 
@@ -350,6 +364,9 @@ def simulate(
         Snapshots also hold velocities and angular velocities.
     max_memory_gb, max_hours, no_limits
         Limits of the up-front estimate (:func:`millacoustic.limits.check`).
+    threads : int
+        Threads of the DEM time loop, 0 for all cores (bit-identical results); recorded
+        in the root attributes ``threads`` and ``threading_layer``.
 
     Returns
     -------
@@ -358,6 +375,7 @@ def simulate(
         ways, ...).
     """
     S.check_output(output, force)
+    threads = resolve_threads(threads)
     limits.check(
         estimate(cfg, trajectories=trajectories),
         output=output,
@@ -380,6 +398,7 @@ def simulate(
         "mill_length_m": float(cfg.mill.length_m),
         "n_steps": 0,
         "wall_time_s": 0.0,
+        "threads": int(threads),
     }
     if sc.dims == 2:
         attrs["slice_scale"] = float(setup.force_scale)
@@ -411,7 +430,15 @@ def simulate(
         )
         status: dict = {}
         try:
-            run(cfg, rec, progress=progress, trajectories=trajectories, setup=setup, status=status)
+            run(
+                cfg,
+                rec,
+                progress=progress,
+                trajectories=trajectories,
+                setup=setup,
+                status=status,
+                threads=threads,
+            )
         finally:
             if status:
                 f.attrs["n_steps"] = int(status["n_steps"])
@@ -422,6 +449,8 @@ def simulate(
                     "particle_steps_per_s",
                 ):
                     f.attrs[k] = float(status[k])
+                f.attrs["threads"] = int(status["threads"])
+                f.attrs["threading_layer"] = str(status["threading_layer"])
     summary = {k: v for k, v in status.items() if k != "engine"}
     summary["output"] = str(output)
     return summary

@@ -59,6 +59,14 @@ from . import (
     show_default=True,
     help="MPI processes of the LAMMPS run (--engine lammps).",
 )
+@click.option(
+    "--threads",
+    type=click.IntRange(0, None),
+    default=0,
+    show_default=True,
+    help="Threads of the DEM time loop; 0: all cores (NUMBA_NUM_THREADS). The results "
+    "are bit-identical for any count, e.g. --threads 1 for the serial kernel.",
+)
 @force_opt
 @progress_opt
 @click.pass_context
@@ -73,6 +81,7 @@ def simulate(
     no_limits: bool,
     engine: str,
     mpi: int,
+    threads: int,
     force: bool,
     progress: bool | None,
 ) -> None:
@@ -88,6 +97,8 @@ def simulate(
       millac simulate configs/hosseini2011.yaml -o sim3d.h5 --set simulation.dimensions=3
       millac simulate configs/hosseini2011.yaml -o fast.h5 \\
           --set simulation.duration_s=5 --set mill.speed_fraction_critical=0.8 --force
+      millac simulate configs/hosseini2011.yaml -o sim3d.h5 --threads 2 \\
+          --set simulation.dimensions=3
       millac simulate configs/hosseini2011.yaml -o lmp.h5 --engine lammps --mpi 4 \\
           --set simulation.dimensions=3 --set simulation.dt_s=1e-4
     """
@@ -120,6 +131,7 @@ def simulate(
             max_memory_gb=max_memory_gb,
             max_hours=max_hours,
             no_limits=no_limits,
+            threads=threads,
         )
     log.info("wrote %s", output)
     _echo_summary(summary, ctx)

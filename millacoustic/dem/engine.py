@@ -14,6 +14,7 @@ import numpy as np
 
 from ..errors import ParameterError, SimulationError
 from . import step as K
+from . import threads as TH
 from .cells import build_neighbours
 from .contact import MODELS
 from .geometry import lab_angle, lifter_gap
@@ -190,9 +191,14 @@ class Engine:
         Initial lab-frame positions, m.
     vel, angvel : array, optional
         Initial velocities (m/s) and angular velocities (rad/s); zero by default.
+    threads : int
+        Threads of the time-step kernel: 1 the serial :func:`~.step.advance`, more the
+        parallel :func:`~.step_par.advance_par` (bit-identical results); 0: all cores
+        (:func:`.threads.resolve`); fewer for a small scene (:func:`.threads.for_balls`;
+        the count used is ``self.threads``).
     """
 
-    def __init__(self, scene: Scene, pos, vel=None, angvel=None):
+    def __init__(self, scene: Scene, pos, vel=None, angvel=None, threads: int = 1):
         n = scene.n
         self.scene = scene
         self.pos = _as3(pos, n, "pos")
@@ -234,6 +240,8 @@ class Engine:
         self._cb_f = np.zeros((16 * n + 1024, K.N_CB))
         self._dummy_lift = np.zeros((1, 2, n_lift, 3))
         self._dummy_end = np.zeros((1, 2, scene.n_bins))
+        self.threads = TH.for_balls(threads, n)
+        self._par = TH.ParallelBuffers(n, self.threads, self.nbr_list) if self.threads > 1 else None
 
     @property
     def t(self) -> float:
@@ -258,12 +266,17 @@ class Engine:
         ) < 0:
             self.nbr_list = np.zeros(2 * -m, np.int64)
         self.pos_ref[:] = self.pos
+        if getattr(self, "_par", None) is not None:
+            self._par.invalidate()
 
     def _call(self, n_steps, rows, load, tq, arm, cnt, ord_acc, lift_acc, end_acc) -> int:
         """One kernel call; the buffered shell contacts go into ``ord_acc`` (or nowhere)."""
         n_steps = min(int(n_steps), self.steps_per_call)
         t_call = time.perf_counter()
-        done = K.advance(
+        kernel, extra = K.advance, ()
+        if self._par is not None:
+            kernel, extra = self._par.kernel(self.nbr_start, self.nbr_list)
+        done = kernel(
             self.pos,
             self.vel,
             self.angvel,
@@ -297,6 +310,7 @@ class Engine:
             self._cb_f,
             lift_acc,
             end_acc,
+            *extra,
         )
         nc = int(self.C[K.C_CONTACTS])
         if nc:

@@ -1,0 +1,109 @@
+"""Threads of the DEM time loop: how many, and the scratch buffers of the parallel kernel.
+
+``threads = 1`` runs the serial :func:`~.step.advance`; more run
+:func:`~.step_par.advance_par`, whose results are bit-identical (see :mod:`.step_par`).
+``0`` means all the cores numba may use (``NUMBA_NUM_THREADS``, by default the machine's
+cores).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from ..errors import ParameterError
+from . import step_par as KP
+
+#: fewest balls per thread worth a thread (below, fewer threads; results are the same)
+MIN_BALLS_PER_THREAD = 256
+
+
+def available() -> int:
+    """Threads numba may start: ``NUMBA_NUM_THREADS`` (default: the machine's cores)."""
+    return int(numba.config.NUMBA_NUM_THREADS)
+
+
+def resolve(threads: int) -> int:
+    """``threads`` as a count: 0 is :func:`available`; 1..available allowed."""
+    top = available()
+    t = int(threads)
+    if t == 0:
+        return top
+    if not 1 <= t <= top:
+        raise ParameterError(
+            f"threads={threads} is out of range: allowed 1..{top} (the cores numba may use; "
+            "0 for all); raise the limit with the environment variable NUMBA_NUM_THREADS"
+        )
+    return t
+
+
+def for_balls(threads: int, n: int) -> int:
+    """Threads used for ``n`` balls: ``threads`` (:func:`resolve`d), fewer for small scenes
+    (:data:`MIN_BALLS_PER_THREAD`), at least 1."""
+    return max(1, min(resolve(threads), n // max(1, MIN_BALLS_PER_THREAD)))
+
+
+def layer() -> str:
+    """numba's threading layer (``omp``, ``tbb``, ``workqueue``), or ``serial`` before any
+    parallel kernel has run."""
+    try:
+        return str(numba.threading_layer())
+    except ValueError:  # no parallel kernel has run yet
+        return "serial"
+
+
+class ParallelBuffers:
+    """Scratch arrays of :func:`~.step_par.advance_par` for ``n`` balls on ``threads``.
+
+    Parameters
+    ----------
+    n : int
+        Balls.
+    threads : int
+        Chunks, one per thread.
+    nbr_list : int64 array
+        The engine's neighbour list (its capacity sizes the pair buffers).
+    """
+
+    def __init__(self, n: int, threads: int, nbr_list: np.ndarray):
+        self.threads = int(threads)
+        self.n = int(n)
+        rec = KP.REC_PER_BALL * n + KP.REC_PAD * self.threads
+        self.bounds = np.zeros(self.threads + 1, np.int64)
+        self.rv_start = np.zeros(n + 1, np.int64)
+        self.wr_f = np.zeros((rec, KP.N_WR))
+        self.wr_i = np.zeros((rec, KP.N_WI), np.int64)
+        self.er = np.zeros((rec, 3), np.int64)
+        self.armb = np.zeros(n)
+        self._list = None  # the neighbour list the pair buffers and reverse list are for
+        self._size(nbr_list)
+
+    def _size(self, nbr_list: np.ndarray) -> None:
+        cap = nbr_list.shape[0]
+        self.pf = np.zeros((cap, KP.N_PF))
+        self.pc = np.zeros(cap, np.int8)
+        self.rv_list = np.zeros(cap, np.int64)
+
+    def invalidate(self) -> None:
+        """The neighbour list was rebuilt outside the kernel: rebuild the reverse list."""
+        self._list = None
+
+    def kernel(self, nbr_start: np.ndarray, nbr_list: np.ndarray) -> tuple:
+        """``(advance_par, extra arguments)`` for the current neighbour list."""
+        if self._list is not nbr_list:
+            if self.pf.shape[0] != nbr_list.shape[0]:
+                self._size(nbr_list)
+            KP.build_reverse(nbr_start, nbr_list, self.n, self.rv_start, self.rv_list, self.bounds)
+            self._list = nbr_list
+        numba.set_num_threads(self.threads)
+        return KP.advance_par, (
+            self.bounds,
+            self.pf,
+            self.pc,
+            self.rv_start,
+            self.rv_list,
+            self.wr_f,
+            self.wr_i,
+            self.er,
+            self.armb,
+        )

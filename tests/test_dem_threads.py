@@ -1,0 +1,128 @@
+"""The parallel time-step kernel (dem/step_par.py) against the serial one, and --threads."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from dem_helpers import R_BALL, scene
+from numpy.testing import assert_array_equal
+
+from millacoustic.cli import main
+from millacoustic.dem import step_par as KP
+from millacoustic.dem import threads as TH
+from millacoustic.dem.engine import Engine
+from millacoustic.dem.placement import random_positions
+from millacoustic.dem.step import WALL_LIFTER0
+from millacoustic.errors import ParameterError
+
+CONFIG = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
+TWO = min(2, TH.available())
+
+
+@pytest.fixture
+def small_ok(monkeypatch):
+    """Threads for any scene size (the kernel's results do not depend on it)."""
+    monkeypatch.setattr(TH, "MIN_BALLS_PER_THREAD", 1)
+
+
+def _run(sc, pos, vel, threads):
+    eng = Engine(sc, pos, vel=vel, threads=threads)
+    eng.step(3000)
+    exact: dict = {}
+    rows = np.repeat(np.arange(20), 50)
+    acc = eng.record(rows, 20, exact)
+    f, i = eng.take_events()
+    cur = int(eng.C[2])
+    hist = eng.hid[cur][np.arange(sc.n)[:, None] < 0 * eng.hid[cur] + eng.nsl[cur][:, None]]
+    return eng, [eng.pos, eng.vel, eng.angvel, eng.frc, eng.trq, *acc, f, i, eng.C], exact, hist
+
+
+@pytest.mark.parametrize("dims", [2, 3])
+def test_threads_are_bit_identical_to_the_serial_kernel(rng, small_ok, dims):
+    n = 40
+    sc = scene(
+        n,
+        dt=5e-5,
+        mu=0.5,
+        dims=dims,
+        omega=2.5,
+        gravity=(0.0, -9.81, 0.0),
+        R=0.3,
+        length=0.15,
+        lifters=(8, 0.04, 0.012, 75.0, 10.0),
+    )
+    sc = replace(sc, mu_roll=0.05, shell_orders=6)
+    pos = random_positions(sc.radius, sc.R, sc.length, dims, sc.R - 0.04 - 0.03, rng)
+    vel = rng.normal(0, 0.3, (n, 3))
+    if dims == 2:
+        vel[:, 2] = 0
+    e1, a1, x1, h1 = _run(sc, pos, vel, 1)
+    e2, a2, x2, h2 = _run(sc, pos, vel, TWO)
+    assert e1.threads == 1 and e2.threads == TWO
+    # pair, shell and lifter contacts, events and exact-angle channels are all exercised
+    assert np.any(h1 >= 0) and np.any(h1 == -1) and np.any(h1 <= WALL_LIFTER0)
+    assert a1[-2].shape[0] > 10 and np.any(x1["orders"] != 0) and np.any(x1["lifters"] != 0)
+    for u, v in zip(a1, a2, strict=True):
+        assert_array_equal(u, v)
+    for k in x1:
+        assert_array_equal(x1[k], x2[k])
+    assert_array_equal(h1, h2)
+
+
+def test_more_chunks_than_balls(small_ok):
+    # two balls, two chunks, one of them empty after balancing: a head-on collision
+    sc = scene(2, dt=1e-5, dims=2)
+    x = R_BALL + 1e-4
+    pos, vel = [[-x, 0.0], [x, 0.0]], [[0.5, 0.0], [-0.5, 0.0]]
+    a = Engine(sc, pos, vel=vel, threads=1)
+    b = Engine(sc, pos, vel=vel, threads=TWO)
+    a.step(2000)
+    b.step(2000)
+    assert a.vel[0, 0] < 0  # they have bounced
+    assert_array_equal(a.vel, b.vel)
+
+
+def test_threads_option_reaches_the_kernel_and_the_file(tmp_path, small_ok, monkeypatch):
+    calls = []
+    orig = KP.advance_par
+
+    def counting(*args):
+        calls.append(args[-9].shape[0] - 1)  # the chunks (bounds)
+        return orig(*args)
+
+    monkeypatch.setattr(KP, "advance_par", counting)
+    sets = ["charge.count=40", "simulation.settle_s=0.02", "simulation.duration_s=0.02"]
+    args = [x for o in sets for x in ("--set", o)]
+    out = tmp_path / "sim.h5"
+    res = CliRunner().invoke(
+        main, ["simulate", str(CONFIG), "-o", str(out), "--threads", str(TWO), *args]
+    )
+    assert res.exit_code == 0, res.output
+    with h5py.File(out) as f:
+        assert f.attrs["threads"] == TWO
+        layer = f.attrs["threading_layer"]
+    if TWO > 1:
+        assert calls and set(calls) == {TWO}
+        assert layer in ("omp", "tbb", "workqueue")
+    calls.clear()
+    res = CliRunner().invoke(
+        main, ["simulate", str(CONFIG), "-o", str(out), "--force", "--threads", "1", *args]
+    )
+    assert res.exit_code == 0, res.output
+    assert not calls
+    with h5py.File(out) as f:
+        assert f.attrs["threads"] == 1 and f.attrs["threading_layer"] == "serial"
+    res = CliRunner().invoke(main, ["simulate", "--help"])
+    assert "--threads" in res.output and "--threads 2" in res.output
+
+
+def test_thread_counts_out_of_range_are_refused():
+    with pytest.raises(ParameterError, match="NUMBA_NUM_THREADS"):
+        TH.resolve(TH.available() + 1)
+    assert TH.resolve(0) == TH.available()
+    assert TH.for_balls(0, 10) == 1  # a small scene runs serially
