@@ -85,8 +85,10 @@ def run(
     status : dict, optional
         Filled with the summary and the ``engine`` even when the run is interrupted.
     threads : int
-        Threads of the time loop (:class:`~millacoustic.dem.engine.Engine`; 0: all cores);
-        the results do not depend on it (bit-identical).
+        Threads of the time loop (:class:`~millacoustic.dem.engine.Engine`); 0: all
+        cores, each kernel call on the threads or serially, whichever was faster when
+        last measured (a machine shared with other jobs). The results do not depend on
+        it (bit-identical).
 
     Returns
     -------
@@ -97,7 +99,7 @@ def run(
     if setup is None:
         setup = build(cfg, np.random.default_rng(cfg.simulation.seed))
     sc = setup.scene
-    eng = Engine(sc, setup.pos, setup.vel, threads=threads)
+    eng = Engine(sc, setup.pos, setup.vel, threads=threads, adaptive=threads == 0)
     dt, fs = sc.dt, setup.load_rate_hz
     t0 = float(cfg.simulation.settle_s)
     n_samples = max(1, int(round(cfg.simulation.duration_s * fs)))
@@ -191,6 +193,7 @@ def run(
             "history_overflows": int(eng.C[K.C_OVERFLOW]),
             "threads": eng.threads,
             "threading_layer": threading_layer(eng.threads),
+            "thread_steps_fraction": eng.thread_steps_fraction(),
         }
         run.last_engine = eng  # for tests that look at the final state
         if status is not None:
@@ -365,8 +368,9 @@ def simulate(
     max_memory_gb, max_hours, no_limits
         Limits of the up-front estimate (:func:`millacoustic.limits.check`).
     threads : int
-        Threads of the DEM time loop, 0 for all cores (bit-identical results); recorded
-        in the root attributes ``threads`` and ``threading_layer``.
+        Threads of the DEM time loop, 0 for all cores used while they pay (:func:`run`);
+        bit-identical results. Recorded in the root attributes ``threads``,
+        ``threading_layer`` and ``thread_steps_fraction``.
 
     Returns
     -------
@@ -375,7 +379,7 @@ def simulate(
         ways, ...).
     """
     S.check_output(output, force)
-    threads = resolve_threads(threads)
+    resolve_threads(threads)  # a count out of range is refused before anything runs
     limits.check(
         estimate(cfg, trajectories=trajectories),
         output=output,
@@ -398,7 +402,6 @@ def simulate(
         "mill_length_m": float(cfg.mill.length_m),
         "n_steps": 0,
         "wall_time_s": 0.0,
-        "threads": int(threads),
     }
     if sc.dims == 2:
         attrs["slice_scale"] = float(setup.force_scale)
@@ -451,6 +454,7 @@ def simulate(
                     f.attrs[k] = float(status[k])
                 f.attrs["threads"] = int(status["threads"])
                 f.attrs["threading_layer"] = str(status["threading_layer"])
+                f.attrs["thread_steps_fraction"] = float(status["thread_steps_fraction"])
     summary = {k: v for k, v in status.items() if k != "engine"}
     summary["output"] = str(output)
     return summary

@@ -17,7 +17,6 @@ from millacoustic.dem import step_par as KP
 from millacoustic.dem import threads as TH
 from millacoustic.dem.engine import Engine
 from millacoustic.dem.placement import random_positions
-from millacoustic.dem.step import WALL_LIFTER0
 from millacoustic.errors import ParameterError
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
@@ -32,13 +31,13 @@ def small_ok(monkeypatch):
 
 def _run(sc, pos, vel, threads):
     eng = Engine(sc, pos, vel=vel, threads=threads)
-    eng.step(3000)
+    eng.step(600)
     exact: dict = {}
-    rows = np.repeat(np.arange(20), 50)
-    acc = eng.record(rows, 20, exact)
+    rows = np.repeat(np.arange(10), 25)
+    acc = eng.record(rows, 10, exact)
     f, i = eng.take_events()
     cur = int(eng.C[2])
-    hist = eng.hid[cur][np.arange(sc.n)[:, None] < 0 * eng.hid[cur] + eng.nsl[cur][:, None]]
+    hist = eng.hid[cur][np.arange(eng.hid.shape[2])[None, :] < eng.nsl[cur][:, None]]
     return eng, [eng.pos, eng.vel, eng.angvel, eng.frc, eng.trq, *acc, f, i, eng.C], exact, hist
 
 
@@ -47,7 +46,7 @@ def test_threads_are_bit_identical_to_the_serial_kernel(rng, small_ok, dims):
     n = 40
     sc = scene(
         n,
-        dt=5e-5,
+        dt=1e-4,
         mu=0.5,
         dims=dims,
         omega=2.5,
@@ -58,15 +57,17 @@ def test_threads_are_bit_identical_to_the_serial_kernel(rng, small_ok, dims):
     )
     sc = replace(sc, mu_roll=0.05, shell_orders=6)
     pos = random_positions(sc.radius, sc.R, sc.length, dims, sc.R - 0.04 - 0.03, rng)
-    vel = rng.normal(0, 0.3, (n, 3))
+    vel = rng.normal(0, 1.0, (n, 3))
     if dims == 2:
         vel[:, 2] = 0
     e1, a1, x1, h1 = _run(sc, pos, vel, 1)
     e2, a2, x2, h2 = _run(sc, pos, vel, TWO)
     assert e1.threads == 1 and e2.threads == TWO
+    assert e1.C[1] > 2  # neighbour lists rebuilt in the kernel
     # pair, shell and lifter contacts, events and exact-angle channels are all exercised
-    assert np.any(h1 >= 0) and np.any(h1 == -1) and np.any(h1 <= WALL_LIFTER0)
-    assert a1[-2].shape[0] > 10 and np.any(x1["orders"] != 0) and np.any(x1["lifters"] != 0)
+    assert np.any(h1 >= 0) and np.any(h1 < 0)
+    assert 2 in set(a1[-2][:, 1].tolist())  # lifter events (shell contacts: the orders)
+    assert np.any(x1["orders"] != 0) and np.any(x1["lifters"] != 0)
     for u, v in zip(a1, a2, strict=True):
         assert_array_equal(u, v)
     for k in x1:
@@ -76,13 +77,13 @@ def test_threads_are_bit_identical_to_the_serial_kernel(rng, small_ok, dims):
 
 def test_more_chunks_than_balls(small_ok):
     # two balls, two chunks, one of them empty after balancing: a head-on collision
-    sc = scene(2, dt=1e-5, dims=2)
+    sc = scene(2, dt=5e-5, dims=2)
     x = R_BALL + 1e-4
     pos, vel = [[-x, 0.0], [x, 0.0]], [[0.5, 0.0], [-0.5, 0.0]]
     a = Engine(sc, pos, vel=vel, threads=1)
     b = Engine(sc, pos, vel=vel, threads=TWO)
-    a.step(2000)
-    b.step(2000)
+    a.step(400)
+    b.step(400)
     assert a.vel[0, 0] < 0  # they have bounced
     assert_array_equal(a.vel, b.vel)
 
@@ -96,7 +97,12 @@ def test_threads_option_reaches_the_kernel_and_the_file(tmp_path, small_ok, monk
         return orig(*args)
 
     monkeypatch.setattr(KP, "advance_par", counting)
-    sets = ["charge.count=40", "simulation.settle_s=0.02", "simulation.duration_s=0.02"]
+    sets = [
+        "charge.count=40",
+        "simulation.settle_s=0.01",
+        "simulation.duration_s=0.01",
+        "simulation.dt_s=1e-4",
+    ]
     args = [x for o in sets for x in ("--set", o)]
     out = tmp_path / "sim.h5"
     res = CliRunner().invoke(
@@ -126,3 +132,49 @@ def test_thread_counts_out_of_range_are_refused():
         TH.resolve(TH.available() + 1)
     assert TH.resolve(0) == TH.available()
     assert TH.for_balls(0, 10) == 1  # a small scene runs serially
+
+
+@pytest.mark.parametrize("chunks, cap", [(1, 48), (2, 48), (3, 48), (3, 2)])
+def test_parallel_neighbour_build_gives_the_serial_list(rng, chunks, cap):
+    from millacoustic.dem.cells import build_neighbours
+    from millacoustic.dem.cells_par import build_neighbours_par
+
+    n = 300
+    radius = rng.uniform(0.004, 0.006, n)
+    pos = np.stack(
+        [rng.uniform(-0.05, 0.05, n), rng.uniform(-0.05, 0.05, n), rng.uniform(0, 0.05, n)], 1
+    )
+    out = []
+    for par in (False, True):
+        start, lst = np.zeros(n + 1, np.int64), np.zeros(cap * n, np.int64)
+        args = (pos, radius, 0.15, 0.1, 3, 0.013, 0.001, start, lst)
+        bounds = np.array([n * c // chunks for c in range(chunks + 1)], np.int64)
+        m = build_neighbours_par(*args, bounds) if par else build_neighbours(*args)
+        out.append((m, start, lst[: max(m, 0)]))
+    assert out[0][0] > n  # neighbours found
+    assert out[0][0] == out[1][0]
+    assert_array_equal(out[0][1], out[1][1])
+    assert_array_equal(out[0][2], out[1][2])
+
+
+def test_adaptive_runs_switch_kernels_and_stay_identical(rng, small_ok, monkeypatch):
+    # calls alternate between the serial and the parallel kernel (each rebuilds the
+    # neighbour list the other then uses): the same results as one kernel throughout
+    monkeypatch.setattr(TH, "PROBE_EVERY", 2)
+    monkeypatch.setattr(Engine, "_adapt", lambda self, done, wall: None)
+    n = 40
+    sc = scene(n, dt=1e-4, mu=0.5, dims=3, gravity=(0.0, -9.81, 0.0), R=0.3, length=0.15)
+    pos = random_positions(sc.radius, sc.R, sc.length, 3, sc.R - 0.07, rng)
+    vel = rng.normal(0, 0.3, (n, 3))
+    out = []
+    for threads, adaptive in ((1, False), (TWO, True)):
+        eng = Engine(sc, pos, vel=vel, threads=threads, adaptive=adaptive)
+        eng.steps_per_call = 37
+        eng.step(800)
+        out.append((eng, eng.take_events()))
+    (a, (fa, ia)), (b, (fb, ib)) = out
+    if TWO > 1:
+        assert 0.2 < b.thread_steps_fraction() < 0.8
+    assert a.C[1] > 4 and fa.shape[0] > 0
+    for u, v in ((a.pos, b.pos), (a.vel, b.vel), (a.angvel, b.angvel), (fa, fb), (ia, ib)):
+        assert_array_equal(u, v)

@@ -64,8 +64,9 @@ from . import (
     type=click.IntRange(0, None),
     default=0,
     show_default=True,
-    help="Threads of the DEM time loop; 0: all cores (NUMBA_NUM_THREADS). The results "
-    "are bit-identical for any count, e.g. --threads 1 for the serial kernel.",
+    help="Threads of the DEM time loop. 0: all cores (NUMBA_NUM_THREADS), each stretch of "
+    "steps on the threads or on one, whichever ran faster when last tried (a machine "
+    "busy with other jobs); N: exactly N. The results are bit-identical for any count.",
 )
 @force_opt
 @progress_opt

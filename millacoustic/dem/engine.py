@@ -196,9 +196,16 @@ class Engine:
         parallel :func:`~.step_par.advance_par` (bit-identical results); 0: all cores
         (:func:`.threads.resolve`); fewer for a small scene (:func:`.threads.for_balls`;
         the count used is ``self.threads``).
+    adaptive : bool
+        With ``threads > 1``: run each kernel call on the threads or serially, whichever
+        was faster when last measured (:class:`.threads.ParallelBuffers`); for a machine
+        shared with other jobs, where a thread may wait for a core. The results are the
+        same either way.
     """
 
-    def __init__(self, scene: Scene, pos, vel=None, angvel=None, threads: int = 1):
+    def __init__(
+        self, scene: Scene, pos, vel=None, angvel=None, threads: int = 1, adaptive: bool = False
+    ):
         n = scene.n
         self.scene = scene
         self.pos = _as3(pos, n, "pos")
@@ -241,7 +248,9 @@ class Engine:
         self._dummy_lift = np.zeros((1, 2, n_lift, 3))
         self._dummy_end = np.zeros((1, 2, scene.n_bins))
         self.threads = TH.for_balls(threads, n)
-        self._par = TH.ParallelBuffers(n, self.threads, self.nbr_list) if self.threads > 1 else None
+        self._par = None
+        if self.threads > 1:
+            self._par = TH.ParallelBuffers(n, self.threads, self.nbr_list, adaptive=adaptive)
 
     @property
     def t(self) -> float:
@@ -274,8 +283,9 @@ class Engine:
         n_steps = min(int(n_steps), self.steps_per_call)
         t_call = time.perf_counter()
         kernel, extra = K.advance, ()
-        if self._par is not None:
-            kernel, extra = self._par.kernel(self.nbr_start, self.nbr_list)
+        on_threads = self._par is not None and self._par.choose()
+        if on_threads:
+            kernel, extra = self._par.kernel(self.nbr_start, self.nbr_list, self.C)
         done = kernel(
             self.pos,
             self.vel,
@@ -318,7 +328,10 @@ class Engine:
                 accumulate_orders(self._cb_r, self._cb_f, nc, ord_acc)
             self.C[K.C_CONTACTS] = 0
         self.g += done
-        self._adapt(done, time.perf_counter() - t_call)
+        wall = time.perf_counter() - t_call
+        if self._par is not None:
+            self._par.measured(on_threads, done, wall, self.C)
+        self._adapt(done, wall)
         ne = int(self.C[K.C_EVENTS])
         if ne:
             self.events_f.append(self._ev_f[:ne].copy())
@@ -421,6 +434,13 @@ class Engine:
         return f, i
 
     # ---- diagnostics used by tests and summaries
+    def thread_steps_fraction(self) -> float:
+        """Share of the steps done so far on the threads (0 for a serial engine)."""
+        if self._par is None:
+            return 0.0
+        done = self._par.steps[True] + self._par.steps[False]
+        return self._par.steps[True] / done if done else 1.0
+
     def kinetic_energy(self) -> float:
         """Translational plus rotational kinetic energy, J (velocities at full steps)."""
         s = self.scene

@@ -5,8 +5,9 @@ parallel loops over the chunks (numba ``prange``, one chunk per thread) and two 
 passes:
 
 1. half kick and drift of each chunk's balls, and whether one has moved more than
-   ``skin / 2`` (then the neighbour lists are rebuilt, serially, as in :mod:`.step`, and
-   their reverse lists :func:`build_reverse`);
+   ``skin / 2`` (then the neighbour list is rebuilt on the chunks,
+   :func:`~.cells_par.build_neighbours_par`, the same list as the serial build's, and its
+   reverse list, :func:`build_reverse`);
 2. ball pairs: the half neighbour list of ball ``i`` (partners ``j > i``) is walked by the
    chunk of ``i``, which writes ``i``'s pair history and the pair's result into
    ``pf[q]`` (force on ``i``, tangential-force cross product, rolling torque) and
@@ -40,7 +41,7 @@ import numpy as np
 from numba import prange
 
 from .._numba import njit_opts, njit_par
-from .cells import build_neighbours
+from .cells_par import build_neighbours_par
 from .contact import model_force
 from .geometry import end_wall_gap, lab_angle, lifter_gap, shell_gap
 from .rolling import cdt_torque
@@ -824,7 +825,9 @@ def advance_par(
         for c in range(T):
             moved |= moved_c[c]
         if moved:
-            m = build_neighbours(pos, radius, R, L, dims, P[CELL], P[SKIN], nbr_start, nbr_list)
+            m = build_neighbours_par(
+                pos, radius, R, L, dims, P[CELL], P[SKIN], nbr_start, nbr_list, bounds
+            )
             C[C_REBUILDS] += 1
             C[C_NBR] = m
             if m < 0:

@@ -16,6 +16,8 @@ from . import step_par as KP
 
 #: fewest balls per thread worth a thread (below, fewer threads; results are the same)
 MIN_BALLS_PER_THREAD = 256
+#: adaptive runs: kernel calls between two tries of the kernel not in use
+PROBE_EVERY = 16
 
 
 def available() -> int:
@@ -63,9 +65,13 @@ class ParallelBuffers:
         Chunks, one per thread.
     nbr_list : int64 array
         The engine's neighbour list (its capacity sizes the pair buffers).
+    adaptive : bool
+        :meth:`choose` the kernel by measured speed (particle-steps per wall second of
+        the last call on each), trying the other one every :data:`PROBE_EVERY` calls;
+        otherwise always the threads.
     """
 
-    def __init__(self, n: int, threads: int, nbr_list: np.ndarray):
+    def __init__(self, n: int, threads: int, nbr_list: np.ndarray, adaptive: bool = False):
         self.threads = int(threads)
         self.n = int(n)
         rec = KP.REC_PER_BALL * n + KP.REC_PAD * self.threads
@@ -76,7 +82,12 @@ class ParallelBuffers:
         self.er = np.zeros((rec, 3), np.int64)
         self.armb = np.zeros(n)
         self._list = None  # the neighbour list the pair buffers and reverse list are for
+        self._rebuilds = -1  # C[C_REBUILDS] when the reverse list was last valid
         self._size(nbr_list)
+        self.adaptive = bool(adaptive)
+        self.speed = {True: np.inf, False: np.inf}  # steps per wall second, last call
+        self.calls = 0
+        self.steps = {True: 0, False: 0}  # steps done on threads and serially
 
     def _size(self, nbr_list: np.ndarray) -> None:
         cap = nbr_list.shape[0]
@@ -88,13 +99,31 @@ class ParallelBuffers:
         """The neighbour list was rebuilt outside the kernel: rebuild the reverse list."""
         self._list = None
 
-    def kernel(self, nbr_start: np.ndarray, nbr_list: np.ndarray) -> tuple:
-        """``(advance_par, extra arguments)`` for the current neighbour list."""
-        if self._list is not nbr_list:
+    def choose(self) -> bool:
+        """Whether the next call runs on the threads."""
+        if not self.adaptive:
+            return True
+        self.calls += 1
+        best = self.speed[True] >= self.speed[False]
+        return best != (self.calls % PROBE_EVERY == 0)
+
+    def measured(self, on_threads: bool, done: int, wall_s: float, C: np.ndarray) -> None:
+        """Record a call's speed; after a parallel call the reverse list is current."""
+        self.steps[on_threads] += done
+        if done > 0:
+            self.speed[on_threads] = done / max(wall_s, 1e-9)
+        if on_threads:
+            self._rebuilds = int(C[KP.C_REBUILDS])
+
+    def kernel(self, nbr_start: np.ndarray, nbr_list: np.ndarray, C: np.ndarray) -> tuple:
+        """``(advance_par, extra arguments)`` for the current neighbour list (rebuilt by
+        the serial kernel since the last parallel call: the reverse list is rebuilt)."""
+        if self._list is not nbr_list or self._rebuilds != int(C[KP.C_REBUILDS]):
             if self.pf.shape[0] != nbr_list.shape[0]:
                 self._size(nbr_list)
             KP.build_reverse(nbr_start, nbr_list, self.n, self.rv_start, self.rv_list, self.bounds)
             self._list = nbr_list
+            self._rebuilds = int(C[KP.C_REBUILDS])
         numba.set_num_threads(self.threads)
         return KP.advance_par, (
             self.bounds,
