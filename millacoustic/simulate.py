@@ -140,9 +140,9 @@ def run(
             if snap_hz > 0:
                 recorder.append_snapshot(
                     eng.t,
-                    eng.pos[:, : sc.dims].copy(),
-                    eng.vel[:, : sc.dims] if trajectories else None,
-                    eng.angvel if trajectories else None,
+                    eng.in_ball_order(eng.pos)[:, : sc.dims],
+                    eng.in_ball_order(eng.vel)[:, : sc.dims] if trajectories else None,
+                    eng.in_ball_order(eng.angvel) if trajectories else None,
                 )
             k1 = min(n_samples, k + chunk)
             g_end = _steps_before(k1, dt, t0, fs, eng.g)

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ParameterError, SimulationError
+from . import reorder as RO
 from . import step as K
 from . import threads as TH
 from .cells import build_neighbours
@@ -201,10 +202,22 @@ class Engine:
         was faster when last measured (:class:`.threads.ParallelBuffers`); for a machine
         shared with other jobs, where a thread may wait for a core. The results are the
         same either way.
+    sort : bool, optional
+        Renumber the balls by neighbour-list cell now and then (:mod:`.reorder`); default
+        for scenes of :data:`.reorder.SORT_MIN_BALLS` balls or more. The state arrays
+        (``pos``, ``vel``, ...) are then in the engine's order: :meth:`in_ball_order`
+        gives them in the scene's; event ball ids are the scene's.
     """
 
     def __init__(
-        self, scene: Scene, pos, vel=None, angvel=None, threads: int = 1, adaptive: bool = False
+        self,
+        scene: Scene,
+        pos,
+        vel=None,
+        angvel=None,
+        threads: int = 1,
+        adaptive: bool = False,
+        sort: bool | None = None,
     ):
         n = scene.n
         self.scene = scene
@@ -216,6 +229,10 @@ class Engine:
         # forces at t = 0: gravity (the start is free of overlaps; contacts act from step 1)
         self.frc = scene.mass[:, None] * np.asarray(scene.gravity, dtype=np.float64)[None, :]
         self.trq = np.zeros((n, 3))
+        self.radius = np.array(scene.radius, dtype=np.float64)  # in the engine's order
+        self.mass = np.array(scene.mass, dtype=np.float64)
+        #: scene ball id of each engine index (the identity unless sorted)
+        self.order = np.arange(n, dtype=np.int64)
         self.inertia = scene.inertia
         self.inv_mass = 1.0 / scene.mass
         self.inv_inertia = 1.0 / self.inertia
@@ -229,6 +246,11 @@ class Engine:
         self.nbr_start = np.zeros(n + 1, np.int64)
         self.nbr_list = np.zeros(max(64, 48 * n), np.int64)
         self.pos_ref = self.pos.copy()
+        self.sort = n >= RO.SORT_MIN_BALLS if sort is None else bool(sort)
+        self._sorted_at = 0  # C[C_REBUILDS] at the last reordering
+        self.reorders = 0  #: renumberings so far
+        if self.sort:
+            self._reorder()
         self._build()
         cap = 8 * n + 4096
         self._ev_f = np.zeros((cap, K.N_EV))
@@ -263,7 +285,7 @@ class Engine:
         while (
             m := build_neighbours(
                 self.pos,
-                s.radius,
+                self.radius,
                 s.R,
                 s.length,
                 s.dims,
@@ -278,9 +300,41 @@ class Engine:
         if getattr(self, "_par", None) is not None:
             self._par.invalidate()
 
+    def _reorder(self) -> None:
+        """Renumber the balls by cell (:mod:`.reorder`), history and all."""
+        s = self.scene
+        p = RO.cell_order(self.pos, s.R, s.length, s.dims, float(self.P[K.CELL]))
+        for name in (
+            "pos",
+            "vel",
+            "angvel",
+            "frc",
+            "trq",
+            "radius",
+            "mass",
+            "inertia",
+            "inv_mass",
+            "inv_inertia",
+            "order",
+        ):
+            setattr(self, name, np.ascontiguousarray(getattr(self, name)[p]))
+        cur = int(self.C[K.C_CUR])
+        self.C[K.C_OVERFLOW] += RO.permute_history(self.hid, self.hxi, self.hev, self.nsl, cur, p)
+        self._sorted_at = int(self.C[K.C_REBUILDS])
+        self.reorders += 1
+
+    def in_ball_order(self, a: np.ndarray) -> np.ndarray:
+        """A per-ball array of the engine (``(n, ...)``) in the scene's ball order."""
+        out = np.empty_like(a)
+        out[self.order] = a
+        return out
+
     def _call(self, n_steps, rows, load, tq, arm, cnt, ord_acc, lift_acc, end_acc) -> int:
         """One kernel call; the buffered shell contacts go into ``ord_acc`` (or nowhere)."""
         n_steps = min(int(n_steps), self.steps_per_call)
+        if self.sort and self.C[K.C_REBUILDS] - self._sorted_at >= RO.SORT_EVERY_REBUILDS:
+            self._reorder()
+            self._build()
         t_call = time.perf_counter()
         kernel, extra = K.advance, ()
         on_threads = self._par is not None and self._par.choose()
@@ -292,8 +346,8 @@ class Engine:
             self.angvel,
             self.frc,
             self.trq,
-            self.scene.radius,
-            self.scene.mass,
+            self.radius,
+            self.mass,
             self.inv_mass,
             self.inv_inertia,
             self.lift_sc,
@@ -335,7 +389,9 @@ class Engine:
         ne = int(self.C[K.C_EVENTS])
         if ne:
             self.events_f.append(self._ev_f[:ne].copy())
-            self.events_i.append(self._ev_i[:ne].copy())
+            ev_i = self._ev_i[:ne].copy()
+            ev_i[:, 0] = self.order[ev_i[:, 0]]  # the scene's ball ids
+            self.events_i.append(ev_i)
             self.C[K.C_EVENTS] = 0
         err = int(self.C[K.C_ERROR])
         if err != K.ERR_NONE:
@@ -352,6 +408,8 @@ class Engine:
     def _raise(self, err: int) -> None:
         g, i = int(self.C[K.C_ERR_STEP]), int(self.C[K.C_ERR_BALL])
         t = g * self.scene.dt
+        if err != K.ERR_NEIGHBOURS:
+            i_scene = int(self.order[i])
         if err == K.ERR_NEIGHBOURS:
             raise SimulationError(
                 f"neighbour list overflow at step {g} (t = {t:.6g} s): "
@@ -360,7 +418,7 @@ class Engine:
         p = self.pos[i, : self.scene.dims].tolist()
         what = "NaN or infinite state" if err == K.ERR_NAN else "left the drum"
         raise SimulationError(
-            f"blow-up at step {g} (t = {t:.6g} s): ball {i} {what} (position {p} m, "
+            f"blow-up at step {g} (t = {t:.6g} s): ball {i_scene} {what} (position {p} m, "
             f"|v| = {float(np.linalg.norm(self.vel[i])):.4g} m/s); lower simulation.dt_s or "
             "use 'auto', or check the contact stiffness"
         )
@@ -443,19 +501,18 @@ class Engine:
 
     def kinetic_energy(self) -> float:
         """Translational plus rotational kinetic energy, J (velocities at full steps)."""
-        s = self.scene
         return float(
-            0.5 * np.sum(s.mass[:, None] * self.vel**2)
+            0.5 * np.sum(self.mass[:, None] * self.vel**2)
             + 0.5 * np.sum(self.inertia[:, None] * self.angvel**2)
         )
 
     def potential_energy(self) -> float:
         """Gravitational potential energy ``-sum m g . x``, J."""
-        return float(-np.sum(self.scene.mass[:, None] * self.pos * np.asarray(self.scene.gravity)))
+        return float(-np.sum(self.mass[:, None] * self.pos * np.asarray(self.scene.gravity)))
 
     def mill_frame_theta_deg(self) -> np.ndarray:
         """Mill-frame angle of each ball centre, deg in [0, 360)."""
-        a = np.array([lab_angle(x, y) for x, y in self.pos[:, :2]])
+        a = np.array([lab_angle(x, y) for x, y in self.in_ball_order(self.pos)[:, :2]])
         return np.degrees(a - self.scene.omega * self.t) % 360.0
 
 
