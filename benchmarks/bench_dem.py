@@ -197,7 +197,7 @@ if __name__ == "__main__":
 INDUSTRIAL = ROOT / "configs" / "industrial_ball_mill.yaml"
 
 _SCALING = r"""
-import json, math, resource, sys, time
+import json, math, os, resource, sys, time
 import numpy as np
 from millacoustic.config import load_config
 from millacoustic.dem.engine import Engine
@@ -226,14 +226,19 @@ o = np.argsort(y, kind="stable")[:n]
 pos = np.stack([x[o], y[o], z[o]], 1)
 from dataclasses import replace
 sc = replace(sc, radius=np.full(n, r), mass=np.full(n, sc.mass.max()))
-eng = Engine(sc, pos, np.random.default_rng(1).normal(0, 0.05, (n, 3)))
+if os.environ.get("BENCH_SHUFFLE", "1") == "1":  # a mixed charge: neighbours far apart in memory
+    pos = pos[np.random.default_rng(2).permutation(n)]
+threads = int(os.environ.get("BENCH_THREADS", "1"))
+sort = {"auto": None, "0": False, "1": True}[os.environ.get("BENCH_SORT", "auto")]
+eng = Engine(sc, pos, np.random.default_rng(1).normal(0, 0.05, (n, 3)), threads=threads, sort=sort)
 eng.step(20)
 c0, w0 = time.process_time(), time.perf_counter()
 eng.step(steps)
 cpu, wall = time.process_time() - c0, time.perf_counter() - w0
 pairs = int(eng.C[K.C_NBR])
 print(json.dumps({"n": n, "D": D, "steps": steps, "dt": sc.dt, "cpu": cpu, "wall": wall,
-                  "ps_cpu": n * steps / cpu, "ns_per_ps": 1e9 * cpu / (n * steps),
+                  "ps_cpu": n * steps / cpu, "ps_wall": n * steps / wall,
+                  "threads": eng.threads, "sorted": eng.sort, "ns_per_ps": 1e9 * cpu / (n * steps),
                   "nbr_per_ball": pairs / n,
                   "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """

@@ -246,6 +246,7 @@ class Engine:
         self.nbr_start = np.zeros(n + 1, np.int64)
         self.nbr_list = np.zeros(max(64, 48 * n), np.int64)
         self.pos_ref = self.pos.copy()
+        self._pk = np.zeros((n, K.N_PK))  # the kernels' packed rows (step.advance)
         self.sort = n >= RO.SORT_MIN_BALLS if sort is None else bool(sort)
         self._sorted_at = 0  # C[C_REBUILDS] at the last reordering
         self.reorders = 0  #: renumberings so far
@@ -374,6 +375,7 @@ class Engine:
             self._cb_f,
             lift_acc,
             end_acc,
+            self._pk,
             *extra,
         )
         nc = int(self.C[K.C_CONTACTS])

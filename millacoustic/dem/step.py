@@ -65,6 +65,9 @@ N_IP = 6
 C_EVENTS, C_REBUILDS, C_CUR, C_ERROR, C_ERR_STEP, C_ERR_BALL, C_NBR, C_OVERFLOW = range(8)
 C_CONTACTS = 8  # shell contacts in the exact-angle buffer
 N_C = 9
+# columns of the packed per-ball rows (pk) the pair loop reads of a partner
+PK_X, PK_R, PK_V, PK_W, PK_M = 0, 3, 4, 7, 10
+N_PK = 12  # 96 bytes a row
 # columns of the exact-angle contact buffer cb_f: cos, sin of the mill-frame theta, the
 # radial force, 1 for a sustained contact (0 in its collision)
 CB_COS, CB_SIN, CB_F, CB_SUST = 0, 1, 2, 3
@@ -140,6 +143,7 @@ def advance(
     cb_f,
     lift_acc,
     end_acc,
+    pk,
 ):
     """Advance the charge by up to ``n_steps`` steps (a wrapper-free kernel; see the module).
 
@@ -182,6 +186,10 @@ def advance(
         the moment about its foot centre (:data:`LF_RADIAL`, :data:`LF_FACE`, :data:`LF_MOMENT`).
     end_acc : (n_rows, 2, n_bins) float64
         ``[row, phase, bin]``: outward axial force on the end walls per theta bin.
+    pk : (n, N_PK) float64
+        Scratch: each ball's position, radius, velocity, angular velocity and mass in one
+        row (:data:`PK_X`, ...), written in the drift loop: the pair loop reads a partner's
+        data from one or two cache lines instead of five arrays.
 
     Returns
     -------
@@ -239,6 +247,18 @@ def advance(
             frc[i, 0] = mass[i] * gx
             frc[i, 1] = mass[i] * gy
             frc[i, 2] = mass[i] * gz
+            # what the pair loop reads of a partner, in one row
+            pk[i, PK_X] = pos[i, 0]
+            pk[i, PK_X + 1] = pos[i, 1]
+            pk[i, PK_X + 2] = pos[i, 2]
+            pk[i, PK_R] = radius[i]
+            pk[i, PK_V] = vel[i, 0]
+            pk[i, PK_V + 1] = vel[i, 1]
+            pk[i, PK_V + 2] = vel[i, 2]
+            pk[i, PK_W] = angvel[i, 0]
+            pk[i, PK_W + 1] = angvel[i, 1]
+            pk[i, PK_W + 2] = angvel[i, 2]
+            pk[i, PK_M] = mass[i]
             e0 = pos[i, 0] - pos_ref[i, 0]
             e1 = pos[i, 1] - pos_ref[i, 1]
             e2 = pos[i, 2] - pos_ref[i, 2]
@@ -267,27 +287,27 @@ def advance(
             # -- ball pairs (j > i)
             for q in range(nbr_start[i], nbr_start[i + 1]):
                 j = nbr_list[q]
-                d0 = xi_ - pos[j, 0]
-                d1 = yi_ - pos[j, 1]
-                d2 = zi_ - pos[j, 2]
+                d0 = xi_ - pk[j, PK_X]  # the partner's data from its one packed row
+                d1 = yi_ - pk[j, PK_X + 1]
+                d2 = zi_ - pk[j, PK_X + 2]
                 dist2 = d0 * d0 + d1 * d1 + d2 * d2
-                rs = ri + radius[j]
+                rs = ri + pk[j, PK_R]
                 if dist2 >= rs * rs:
                     continue
                 dist = math.sqrt(dist2)
                 n0 = d0 / dist
                 n1 = d1 / dist
                 n2 = d2 / dist
-                rj = radius[j]
+                rj = pk[j, PK_R]
                 # contact-point velocities: v + w x (-r_i n) for i, v + w x (r_j n) for j
                 wi0, wi1, wi2 = angvel[i, 0], angvel[i, 1], angvel[i, 2]
-                wj0, wj1, wj2 = angvel[j, 0], angvel[j, 1], angvel[j, 2]
+                wj0, wj1, wj2 = pk[j, PK_W], pk[j, PK_W + 1], pk[j, PK_W + 2]
                 a0 = ri * wi0 + rj * wj0
                 a1 = ri * wi1 + rj * wj1
                 a2 = ri * wi2 + rj * wj2
-                v0 = vel[i, 0] - vel[j, 0] - (a1 * n2 - a2 * n1)
-                v1 = vel[i, 1] - vel[j, 1] - (a2 * n0 - a0 * n2)
-                v2 = vel[i, 2] - vel[j, 2] - (a0 * n1 - a1 * n0)
+                v0 = vel[i, 0] - pk[j, PK_V] - (a1 * n2 - a2 * n1)
+                v1 = vel[i, 1] - pk[j, PK_V + 1] - (a2 * n0 - a0 * n2)
+                v2 = vel[i, 2] - pk[j, PK_V + 2] - (a0 * n1 - a1 * n0)
                 so = -1
                 if history:
                     for s_ in range(nsl[old, i]):
@@ -298,7 +318,7 @@ def advance(
                     xs0, xs1, xs2 = hxi[old, i, so, 0], hxi[old, i, so, 1], hxi[old, i, so, 2]
                 else:
                     xs0 = xs1 = xs2 = 0.0
-                mj = mass[j]
+                mj = pk[j, PK_M]
                 fn, f0, f1, f2, x0, x1, x2 = model_force(
                     model,
                     rs - dist,

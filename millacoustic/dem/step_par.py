@@ -113,6 +113,11 @@ from .step import (
     PH_COMPRESS,
     PH_REBOUND,
     PH_SUSTAINED,
+    PK_M,
+    PK_R,
+    PK_V,
+    PK_W,
+    PK_X,
     RADIUS,
     SKIN,
     TWO_PI,
@@ -189,7 +194,7 @@ def build_reverse(nbr_start, nbr_list, n, rv_start, rv_list, bounds):
 
 
 @numba.njit(**njit_opts)
-def _drift(lo, hi, pos, vel, angvel, frc, trq, mass, inv_mass, inv_inertia, pos_ref, P):
+def _drift(lo, hi, pos, vel, angvel, frc, trq, radius, mass, inv_mass, inv_inertia, pos_ref, P, pk):
     """Half kick and drift of balls ``lo .. hi - 1``; has one moved more than skin / 2?"""
     dt = P[DT]
     gx, gy, gz = P[GX], P[GY], P[GZ]
@@ -206,6 +211,17 @@ def _drift(lo, hi, pos, vel, angvel, frc, trq, mass, inv_mass, inv_inertia, pos_
         frc[i, 0] = mass[i] * gx
         frc[i, 1] = mass[i] * gy
         frc[i, 2] = mass[i] * gz
+        pk[i, PK_X] = pos[i, 0]
+        pk[i, PK_X + 1] = pos[i, 1]
+        pk[i, PK_X + 2] = pos[i, 2]
+        pk[i, PK_R] = radius[i]
+        pk[i, PK_V] = vel[i, 0]
+        pk[i, PK_V + 1] = vel[i, 1]
+        pk[i, PK_V + 2] = vel[i, 2]
+        pk[i, PK_W] = angvel[i, 0]
+        pk[i, PK_W + 1] = angvel[i, 1]
+        pk[i, PK_W + 2] = angvel[i, 2]
+        pk[i, PK_M] = mass[i]
         e0 = pos[i, 0] - pos_ref[i, 0]
         e1 = pos[i, 1] - pos_ref[i, 1]
         e2 = pos[i, 2] - pos_ref[i, 2]
@@ -233,6 +249,7 @@ def _pairs(
     IP,
     pf,
     pc,
+    pk,
 ):
     """Ball pairs of the lower balls ``lo .. hi - 1``: their history and ``pf``, ``pc``;
     returns the history slots that overflowed."""
@@ -254,11 +271,11 @@ def _pairs(
         mi = mass[i]
         for q in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_list[q]
-            d0 = xi_ - pos[j, 0]
-            d1 = yi_ - pos[j, 1]
-            d2 = zi_ - pos[j, 2]
+            d0 = xi_ - pk[j, PK_X]  # the partner's data from its one packed row
+            d1 = yi_ - pk[j, PK_X + 1]
+            d2 = zi_ - pk[j, PK_X + 2]
             dist2 = d0 * d0 + d1 * d1 + d2 * d2
-            rs = ri + radius[j]
+            rs = ri + pk[j, PK_R]
             if dist2 >= rs * rs:
                 pc[q] = 0
                 continue
@@ -267,15 +284,15 @@ def _pairs(
             n0 = d0 / dist
             n1 = d1 / dist
             n2 = d2 / dist
-            rj = radius[j]
+            rj = pk[j, PK_R]
             wi0, wi1, wi2 = angvel[i, 0], angvel[i, 1], angvel[i, 2]
-            wj0, wj1, wj2 = angvel[j, 0], angvel[j, 1], angvel[j, 2]
+            wj0, wj1, wj2 = pk[j, PK_W], pk[j, PK_W + 1], pk[j, PK_W + 2]
             a0 = ri * wi0 + rj * wj0
             a1 = ri * wi1 + rj * wj1
             a2 = ri * wi2 + rj * wj2
-            v0 = vel[i, 0] - vel[j, 0] - (a1 * n2 - a2 * n1)
-            v1 = vel[i, 1] - vel[j, 1] - (a2 * n0 - a0 * n2)
-            v2 = vel[i, 2] - vel[j, 2] - (a0 * n1 - a1 * n0)
+            v0 = vel[i, 0] - pk[j, PK_V] - (a1 * n2 - a2 * n1)
+            v1 = vel[i, 1] - pk[j, PK_V + 1] - (a2 * n0 - a0 * n2)
+            v2 = vel[i, 2] - pk[j, PK_V + 2] - (a0 * n1 - a1 * n0)
             so = -1
             if history:
                 for s_ in range(nsl[old, i]):
@@ -286,7 +303,7 @@ def _pairs(
                 xs0, xs1, xs2 = hxi[old, i, so, 0], hxi[old, i, so, 1], hxi[old, i, so, 2]
             else:
                 xs0 = xs1 = xs2 = 0.0
-            mj = mass[j]
+            mj = pk[j, PK_M]
             fn, f0, f1, f2, x0, x1, x2 = model_force(
                 model,
                 rs - dist,
@@ -751,6 +768,7 @@ def advance_par(
     cb_f,
     lift_acc,
     end_acc,
+    pk,
     bounds,
     pf,
     pc,
@@ -765,7 +783,7 @@ def advance_par(
 
     Parameters
     ----------
-    pos ... end_acc
+    pos ... pk
         As :func:`~.step.advance`.
     bounds : (T + 1,) int64 array
         Chunk ``c`` holds balls ``bounds[c] .. bounds[c + 1] - 1``; ``bounds[0] = 0``,
@@ -815,11 +833,13 @@ def advance_par(
                 angvel,
                 frc,
                 trq,
+                radius,
                 mass,
                 inv_mass,
                 inv_inertia,
                 pos_ref,
                 P,
+                pk,
             )
         moved = False
         for c in range(T):
@@ -862,6 +882,7 @@ def advance_par(
                 IP,
                 pf,
                 pc,
+                pk,
             )
         # ---- 3. per ball: the pair sums in serial order, walls, half kick, checks
         for c in prange(T):
