@@ -235,7 +235,7 @@ eng.step(20)
 c0, w0 = time.process_time(), time.perf_counter()
 eng.step(steps)
 cpu, wall = time.process_time() - c0, time.perf_counter() - w0
-pairs = int(eng.C[K.C_NBR])
+pairs = int(eng.nbr_start[n])
 print(json.dumps({"n": n, "D": D, "steps": steps, "dt": sc.dt, "cpu": cpu, "wall": wall,
                   "ps_cpu": n * steps / cpu, "ps_wall": n * steps / wall,
                   "threads": eng.threads, "sorted": eng.sort, "ns_per_ps": 1e9 * cpu / (n * steps),
@@ -244,19 +244,41 @@ print(json.dumps({"n": n, "D": D, "steps": steps, "dt": sc.dt, "cpu": cpu, "wall
 """
 
 
+def _scaling_run(n: int, steps: int, threads: int, sort: str) -> dict:
+    env = {"BENCH_THREADS": str(threads), "BENCH_SORT": sort}
+    old = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)
+    try:
+        return _subprocess(_SCALING, str(INDUSTRIAL), str(n), str(steps))
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
 def scaling(quick: bool) -> str:
-    """CPU cost per particle-step and peak memory against the ball count (one core)."""
+    """Cost per particle-step and peak memory against the ball count: the balls in a mixed
+    (shuffled) order as the engine got them, renumbered by cell (the default from
+    4096 balls), and on two threads."""
+    from millacoustic.dem.threads import available
+
     sizes = (1000, 10000, 50000, 200000)
+    two = min(2, available())
     rows = []
     base = None
     for n in sizes:
-        steps = max(200, min(2000, int(2e7 / n)))
-        r = _subprocess(_SCALING, str(INDUSTRIAL), str(n), str(steps))
+        steps = max(100, min(2000, int(1e7 / n)))
+        raw = _scaling_run(n, steps, 1, "0")
+        r = _scaling_run(n, steps, 1, "1")
+        p = _scaling_run(n, steps, two, "1")
         base = base or r["ps_cpu"]
         rows.append(
             f"| {n} | {r['D']:.2f} | {r['steps']} | {r['nbr_per_ball']:.1f} | "
-            f"{r['ps_cpu']:.3g} | {r['ns_per_ps']:.0f} | {100 * r['ps_cpu'] / base:.0f} | "
-            f"{r['rss_mb']:.0f} |"
+            f"{raw['ns_per_ps']:.0f} | {r['ns_per_ps']:.0f} | {r['ps_cpu']:.3g} | "
+            f"{100 * r['ps_cpu'] / base:.0f} | {p['ps_wall']:.3g} | "
+            f"{p['ps_wall'] / r['ps_wall']:.2f} | {r['rss_mb']:.0f} | {p['rss_mb']:.0f} |"
         )
     return "\n".join(
         [
@@ -264,13 +286,17 @@ def scaling(quick: bool) -> str:
             "",
             "Geometrically similar mills of the industrial config (`configs/industrial_ball_mill.yaml`: "
             "60 mm steel balls, Hertz-Mindlin, L = 1.2 D, no lifters) holding n balls in a dense "
-            "bed (cubic lattice of pitch 0.99 d, every ball in contact), one core, CPU time of the "
-            "time loop only. Target: 2e5 balls within 8 GB at >= 80 % of the small scene's "
-            "throughput per particle.",
+            "bed (cubic lattice of pitch 0.99 d, every ball in contact), the balls numbered in a "
+            "random order (a mixed charge), time loop only. Unsorted: the balls kept in that "
+            "order; sorted: renumbered by cell (`dem/reorder.py`, the default from 4096 balls); "
+            f"{two} threads: sorted, per wall second. Target: 2e5 balls within 8 GB at >= 80 % "
+            "of the small scene's throughput per particle.",
             "",
-            "| balls | D [m] | steps | neighbours/ball | particle-steps/s | ns per particle-step | "
-            "% of 1e3 | peak RSS [MB] |",
-            "|---|---|---|---|---|---|---|---|",
+            "| balls | D [m] | steps | neighbours/ball | ns/particle-step unsorted | "
+            "ns/particle-step sorted | particle-steps per CPU s | % of 1e3 | "
+            f"{two} threads, particle-steps per wall s | speedup (wall) | peak RSS [MB] | "
+            f"peak RSS {two} threads [MB] |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|",
             *rows,
             "",
         ]
