@@ -332,13 +332,16 @@ class Engine:
 
     def _call(self, n_steps, rows, load, tq, arm, cnt, ord_acc, lift_acc, end_acc) -> int:
         """One kernel call; the buffered shell contacts go into ``ord_acc`` (or nowhere)."""
+        on_threads = self._par is not None and self._par.choose()
+        if self._par is not None and self._par.adaptive:
+            # each kernel its own steps per call: a try of the slower one stays short
+            self.steps_per_call = self._par.steps_per_call(on_threads, self.steps_per_call)
         n_steps = min(int(n_steps), self.steps_per_call)
         if self.sort and self.C[K.C_REBUILDS] - self._sorted_at >= RO.SORT_EVERY_REBUILDS:
             self._reorder()
             self._build()
         t_call = time.perf_counter()
         kernel, extra = K.advance, ()
-        on_threads = self._par is not None and self._par.choose()
         if on_threads:
             kernel, extra = self._par.kernel(self.nbr_start, self.nbr_list, self.C)
         done = kernel(
@@ -385,9 +388,9 @@ class Engine:
             self.C[K.C_CONTACTS] = 0
         self.g += done
         wall = time.perf_counter() - t_call
-        if self._par is not None:
-            self._par.measured(on_threads, done, wall, self.C)
         self._adapt(done, wall)
+        if self._par is not None:
+            self._par.measured(on_threads, done, wall, self.C, self.steps_per_call)
         ne = int(self.C[K.C_EVENTS])
         if ne:
             self.events_f.append(self._ev_f[:ne].copy())

@@ -87,6 +87,7 @@ class ParallelBuffers:
         self.adaptive = bool(adaptive)
         self.speed = {True: np.inf, False: np.inf}  # steps per wall second, last call
         self.calls = 0
+        self.spc: dict = {}  # steps per call of each kernel (adaptive)
         self.steps = {True: 0, False: 0}  # steps done on threads and serially
 
     def _size(self, nbr_list: np.ndarray) -> None:
@@ -107,9 +108,19 @@ class ParallelBuffers:
         best = self.speed[True] >= self.speed[False]
         return best != (self.calls % PROBE_EVERY == 0)
 
-    def measured(self, on_threads: bool, done: int, wall_s: float, C: np.ndarray) -> None:
-        """Record a call's speed; after a parallel call the reverse list is current."""
+    def steps_per_call(self, on_threads: bool, current: int) -> int:
+        """Steps per call for the kernel chosen: its own, adapted to its speed; a first
+        try of a kernel gets 1/16 of the other's."""
+        return self.spc.get(on_threads, max(1, current // PROBE_EVERY))
+
+    def measured(
+        self, on_threads: bool, done: int, wall_s: float, C: np.ndarray, spc: int = 0
+    ) -> None:
+        """Record a call's speed and the kernel's adapted steps per call ``spc``; after a
+        parallel call the reverse list is current."""
         self.steps[on_threads] += done
+        if spc > 0:
+            self.spc[on_threads] = int(spc)
         if done > 0:
             self.speed[on_threads] = done / max(wall_s, 1e-9)
         if on_threads:
