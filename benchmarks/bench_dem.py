@@ -179,6 +179,7 @@ def main(quick: bool = False) -> str:
         throughput(),
         dt_table(quick),
         scaling(quick),
+        threads_paper(),
         hertz_vs_linear(quick),
         lammps_vs_millac(quick),
     ]
@@ -298,6 +299,55 @@ def scaling(quick: bool) -> str:
             f"peak RSS {two} threads [MB] |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|",
             *rows,
+            "",
+        ]
+    )
+
+
+_THREADS = r"""
+import json, sys, time
+import numpy as np
+from millacoustic.config import load_config
+from millacoustic.dem.engine import Engine
+from millacoustic.dem.scene import build
+from millacoustic.dem.threads import layer
+cfg = load_config(sys.argv[1], ["simulation.dimensions=3", "simulation.dt_s=0.0001"])
+st = build(cfg, np.random.default_rng(0))
+warm = Engine(st.scene, st.pos, st.vel)
+warm.step(5000)
+out = {}
+for rep in range(3):
+    for threads in (1, int(sys.argv[2])):
+        eng = Engine(st.scene, warm.pos, warm.vel, warm.angvel, threads=threads)
+        eng.step(200)
+        w, c = time.perf_counter(), time.process_time()
+        eng.step(2000)
+        w, c = time.perf_counter() - w, time.process_time() - c
+        best = out.get(threads, (1e9, 1e9))
+        out[threads] = (min(best[0], w / 2000), min(best[1], c / 2000))
+print(json.dumps({"best": {str(k): v for k, v in out.items()}, "layer": layer()}))
+"""
+
+
+def threads_paper() -> str:
+    """The 3D paper mill on 1 and on all (up to 2) threads: wall and CPU per step, best of
+    3, runs interleaved."""
+    from millacoustic.dem.threads import available
+
+    two = min(2, available())
+    r = _subprocess(_THREADS, str(PAPER), str(two))
+    (w1, c1), (w2, c2) = r["best"]["1"], r["best"][str(two)]
+    return "\n".join(
+        [
+            f"### Threads: the 3D paper mill, 1 against {two} threads",
+            "",
+            "1475 balls, 12 lifters, dt = 1e-4 s, warm (after 0.5 s), 2000 steps a run, best "
+            f"of 3, interleaved; threading layer {r['layer']}. Target: >= 1.8x from 2 threads.",
+            "",
+            "| threads | wall per step [us] | CPU per step [us] | speedup (wall) |",
+            "|---|---|---|---|",
+            f"| 1 | {1e6 * w1:.0f} | {1e6 * c1:.0f} | 1.00 |",
+            f"| {two} | {1e6 * w2:.0f} | {1e6 * c2:.0f} | {w1 / w2:.2f} |",
             "",
         ]
     )
