@@ -271,11 +271,16 @@ def run_in_memory(
 _BYTES_PER_BALL = (
     2 * SLOTS * (8 + 3 * 8 + K.N_EV * 8) + 16 + 48 * 8 + 8 * (K.N_EV + 2) * 8 + 20 * 24
 )
+#: bytes per ball of the parallel kernel's buffers as used (pair results of about 8
+#: neighbour-list entries, the reverse list, wall-contact and event records) and of the
+#: packed partner rows
+_BYTES_PER_BALL_THREADS = 8 * (9 * 8 + 1 + 8) + 6 * (6 + 4 + 3) * 8 + 24
+_BYTES_PER_BALL_PACKED = 12 * 8
 #: bytes per candidate point of the random placement's lattice (coordinates, sort keys)
 _BYTES_PER_LATTICE_POINT = 80
 
 
-def estimate(cfg: Config, *, trajectories: bool = False) -> limits.Estimate:
+def estimate(cfg: Config, *, trajectories: bool = False, threads: int = 1) -> limits.Estimate:
     """Memory, time and output size of ``simulate(cfg)``, before anything is allocated.
 
     Memory: the engine's state per ball and, for a random start, the placement lattice;
@@ -313,7 +318,8 @@ def estimate(cfg: Config, *, trajectories: bool = False) -> limits.Estimate:
     n_snap = sim.duration_s * cfg.output.snapshot_rate_hz
     chunk = max(1.0, fs / cfg.output.snapshot_rate_hz) if n_snap else 256.0
     memory = (
-        n * _BYTES_PER_BALL
+        n * (_BYTES_PER_BALL + _BYTES_PER_BALL_PACKED)
+        + (n * _BYTES_PER_BALL_THREADS if threads != 1 else 0.0)
         + lattice * _BYTES_PER_LATTICE_POINT
         + chunk * (bins * 8 * 3 + 64)
         + 64e6  # the interpreter, numpy, numba and h5py
@@ -381,7 +387,7 @@ def simulate(
     S.check_output(output, force)
     resolve_threads(threads)  # a count out of range is refused before anything runs
     limits.check(
-        estimate(cfg, trajectories=trajectories),
+        estimate(cfg, trajectories=trajectories, threads=threads),
         output=output,
         max_memory_gb=max_memory_gb,
         max_hours=max_hours,
