@@ -1,8 +1,8 @@
 """The parallel time-step kernel: :func:`~.step.advance` on ``T`` threads, bit for bit.
 
 The balls are split into ``T`` contiguous chunks by index (``bounds``); each step runs three
-parallel loops over the chunks (numba ``prange``, one chunk per thread) and two short serial
-passes:
+parallel loops over the chunks (numba ``prange``, one chunk per thread; the passes of one
+chunk are in :mod:`.step_par_chunks`) and two short serial passes:
 
 1. half kick and drift of each chunk's balls, and whether one has moved more than
    ``skin / 2`` (then the neighbour list is rebuilt on the chunks,
