@@ -179,6 +179,7 @@ def main(quick: bool = False) -> str:
         throughput(),
         dt_table(quick),
         scaling(quick),
+        threads_paper(),
         hertz_vs_linear(quick),
         lammps_vs_millac(quick),
     ]
@@ -197,7 +198,7 @@ if __name__ == "__main__":
 INDUSTRIAL = ROOT / "configs" / "industrial_ball_mill.yaml"
 
 _SCALING = r"""
-import json, math, resource, sys, time
+import json, math, os, resource, sys, time
 import numpy as np
 from millacoustic.config import load_config
 from millacoustic.dem.engine import Engine
@@ -226,32 +227,59 @@ o = np.argsort(y, kind="stable")[:n]
 pos = np.stack([x[o], y[o], z[o]], 1)
 from dataclasses import replace
 sc = replace(sc, radius=np.full(n, r), mass=np.full(n, sc.mass.max()))
-eng = Engine(sc, pos, np.random.default_rng(1).normal(0, 0.05, (n, 3)))
+if os.environ.get("BENCH_SHUFFLE", "1") == "1":  # a mixed charge: neighbours far apart in memory
+    pos = pos[np.random.default_rng(2).permutation(n)]
+threads = int(os.environ.get("BENCH_THREADS", "1"))
+sort = {"auto": None, "0": False, "1": True}[os.environ.get("BENCH_SORT", "auto")]
+eng = Engine(sc, pos, np.random.default_rng(1).normal(0, 0.05, (n, 3)), threads=threads, sort=sort)
 eng.step(20)
 c0, w0 = time.process_time(), time.perf_counter()
 eng.step(steps)
 cpu, wall = time.process_time() - c0, time.perf_counter() - w0
-pairs = int(eng.C[K.C_NBR])
+pairs = int(eng.nbr_start[n])
 print(json.dumps({"n": n, "D": D, "steps": steps, "dt": sc.dt, "cpu": cpu, "wall": wall,
-                  "ps_cpu": n * steps / cpu, "ns_per_ps": 1e9 * cpu / (n * steps),
+                  "ps_cpu": n * steps / cpu, "ps_wall": n * steps / wall,
+                  "threads": eng.threads, "sorted": eng.sort, "ns_per_ps": 1e9 * cpu / (n * steps),
                   "nbr_per_ball": pairs / n,
                   "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
 
 
+def _scaling_run(n: int, steps: int, threads: int, sort: str) -> dict:
+    env = {"BENCH_THREADS": str(threads), "BENCH_SORT": sort}
+    old = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)
+    try:
+        return _subprocess(_SCALING, str(INDUSTRIAL), str(n), str(steps))
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
 def scaling(quick: bool) -> str:
-    """CPU cost per particle-step and peak memory against the ball count (one core)."""
+    """Cost per particle-step and peak memory against the ball count: the balls in a mixed
+    (shuffled) order as the engine got them, renumbered by cell (the default from
+    4096 balls), and on two threads."""
+    from millacoustic.dem.threads import available
+
     sizes = (1000, 10000, 50000, 200000)
+    two = min(2, available())
     rows = []
     base = None
     for n in sizes:
-        steps = max(200, min(2000, int(2e7 / n)))
-        r = _subprocess(_SCALING, str(INDUSTRIAL), str(n), str(steps))
+        steps = max(100, min(2000, int(1e7 / n)))
+        raw = _scaling_run(n, steps, 1, "0")
+        r = _scaling_run(n, steps, 1, "1")
+        p = _scaling_run(n, steps, two, "1")
         base = base or r["ps_cpu"]
         rows.append(
             f"| {n} | {r['D']:.2f} | {r['steps']} | {r['nbr_per_ball']:.1f} | "
-            f"{r['ps_cpu']:.3g} | {r['ns_per_ps']:.0f} | {100 * r['ps_cpu'] / base:.0f} | "
-            f"{r['rss_mb']:.0f} |"
+            f"{raw['ns_per_ps']:.0f} | {r['ns_per_ps']:.0f} | {r['ps_cpu']:.3g} | "
+            f"{100 * r['ps_cpu'] / base:.0f} | {p['ps_wall']:.3g} | "
+            f"{p['ps_wall'] / r['ps_wall']:.2f} | {r['rss_mb']:.0f} | {p['rss_mb']:.0f} |"
         )
     return "\n".join(
         [
@@ -259,14 +287,67 @@ def scaling(quick: bool) -> str:
             "",
             "Geometrically similar mills of the industrial config (`configs/industrial_ball_mill.yaml`: "
             "60 mm steel balls, Hertz-Mindlin, L = 1.2 D, no lifters) holding n balls in a dense "
-            "bed (cubic lattice of pitch 0.99 d, every ball in contact), one core, CPU time of the "
-            "time loop only. Target: 2e5 balls within 8 GB at >= 80 % of the small scene's "
-            "throughput per particle.",
+            "bed (cubic lattice of pitch 0.99 d, every ball in contact), the balls numbered in a "
+            "random order (a mixed charge), time loop only. Unsorted: the balls kept in that "
+            "order; sorted: renumbered by cell (`dem/reorder.py`, the default from 4096 balls); "
+            f"{two} threads: sorted, per wall second. Target: 2e5 balls within 8 GB at >= 80 % "
+            "of the small scene's throughput per particle.",
             "",
-            "| balls | D [m] | steps | neighbours/ball | particle-steps/s | ns per particle-step | "
-            "% of 1e3 | peak RSS [MB] |",
-            "|---|---|---|---|---|---|---|---|",
+            "| balls | D [m] | steps | neighbours/ball | ns/particle-step unsorted | "
+            "ns/particle-step sorted | particle-steps per CPU s | % of 1e3 | "
+            f"{two} threads, particle-steps per wall s | speedup (wall) | peak RSS [MB] | "
+            f"peak RSS {two} threads [MB] |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|",
             *rows,
+            "",
+        ]
+    )
+
+
+_THREADS = r"""
+import json, sys, time
+import numpy as np
+from millacoustic.config import load_config
+from millacoustic.dem.engine import Engine
+from millacoustic.dem.scene import build
+from millacoustic.dem.threads import layer
+cfg = load_config(sys.argv[1], ["simulation.dimensions=3", "simulation.dt_s=0.0001"])
+st = build(cfg, np.random.default_rng(0))
+warm = Engine(st.scene, st.pos, st.vel)
+warm.step(5000)
+out = {}
+for rep in range(3):
+    for threads in (1, int(sys.argv[2])):
+        eng = Engine(st.scene, warm.pos, warm.vel, warm.angvel, threads=threads)
+        eng.step(200)
+        w, c = time.perf_counter(), time.process_time()
+        eng.step(2000)
+        w, c = time.perf_counter() - w, time.process_time() - c
+        best = out.get(threads, (1e9, 1e9))
+        out[threads] = (min(best[0], w / 2000), min(best[1], c / 2000))
+print(json.dumps({"best": {str(k): v for k, v in out.items()}, "layer": layer()}))
+"""
+
+
+def threads_paper() -> str:
+    """The 3D paper mill on 1 and on all (up to 2) threads: wall and CPU per step, best of
+    3, runs interleaved."""
+    from millacoustic.dem.threads import available
+
+    two = min(2, available())
+    r = _subprocess(_THREADS, str(PAPER), str(two))
+    (w1, c1), (w2, c2) = r["best"]["1"], r["best"][str(two)]
+    return "\n".join(
+        [
+            f"### Threads: the 3D paper mill, 1 against {two} threads",
+            "",
+            "1475 balls, 12 lifters, dt = 1e-4 s, warm (after 0.5 s), 2000 steps a run, best "
+            f"of 3, interleaved; threading layer {r['layer']}. Target: >= 1.8x from 2 threads.",
+            "",
+            "| threads | wall per step [us] | CPU per step [us] | speedup (wall) |",
+            "|---|---|---|---|",
+            f"| 1 | {1e6 * w1:.0f} | {1e6 * c1:.0f} | 1.00 |",
+            f"| {two} | {1e6 * w2:.0f} | {1e6 * c2:.0f} | {w1 / w2:.2f} |",
             "",
         ]
     )

@@ -31,6 +31,8 @@ from .dem import step as K
 from .dem.engine import SLOTS, Engine
 from .dem.recorder import H5Recorder, MemoryRecorder
 from .dem.scene import Setup, auto_load_rate, build
+from .dem.threads import layer as _layer
+from .dem.threads import resolve as resolve_threads
 from .dem.timestep import choose_dt, contact_scales
 
 log = logging.getLogger("millac")
@@ -63,6 +65,7 @@ def run(
     trajectories: bool = False,
     setup: Setup | None = None,
     status: dict | None = None,
+    threads: int = 1,
 ) -> dict:
     """Simulate ``cfg``, passing outputs to ``recorder``; return the summary dict.
 
@@ -81,6 +84,11 @@ def run(
         seed).
     status : dict, optional
         Filled with the summary and the ``engine`` even when the run is interrupted.
+    threads : int
+        Threads of the time loop (:class:`~millacoustic.dem.engine.Engine`); 0: all
+        cores, each kernel call on the threads or serially, whichever was faster when
+        last measured (a machine shared with other jobs). The results do not depend on
+        it (bit-identical).
 
     Returns
     -------
@@ -91,7 +99,7 @@ def run(
     if setup is None:
         setup = build(cfg, np.random.default_rng(cfg.simulation.seed))
     sc = setup.scene
-    eng = Engine(sc, setup.pos, setup.vel)
+    eng = Engine(sc, setup.pos, setup.vel, threads=threads, adaptive=threads == 0)
     dt, fs = sc.dt, setup.load_rate_hz
     t0 = float(cfg.simulation.settle_s)
     n_samples = max(1, int(round(cfg.simulation.duration_s * fs)))
@@ -132,9 +140,9 @@ def run(
             if snap_hz > 0:
                 recorder.append_snapshot(
                     eng.t,
-                    eng.pos[:, : sc.dims].copy(),
-                    eng.vel[:, : sc.dims] if trajectories else None,
-                    eng.angvel if trajectories else None,
+                    eng.in_ball_order(eng.pos)[:, : sc.dims],
+                    eng.in_ball_order(eng.vel)[:, : sc.dims] if trajectories else None,
+                    eng.in_ball_order(eng.angvel) if trajectories else None,
                 )
             k1 = min(n_samples, k + chunk)
             g_end = _steps_before(k1, dt, t0, fs, eng.g)
@@ -183,11 +191,19 @@ def run(
             "slice_scale": scale,
             "neighbour_rebuilds": int(eng.C[K.C_REBUILDS]),
             "history_overflows": int(eng.C[K.C_OVERFLOW]),
+            "threads": eng.threads,
+            "threading_layer": threading_layer(eng.threads),
+            "thread_steps_fraction": eng.thread_steps_fraction(),
         }
         run.last_engine = eng  # for tests that look at the final state
         if status is not None:
             status.update(info["summary"], engine=eng)
     return info["summary"]
+
+
+def threading_layer(threads: int) -> str:
+    """numba's threading layer of a run on ``threads`` (``serial`` for one thread)."""
+    return _layer() if threads > 1 else "serial"
 
 
 def exact_rows(exact: dict, count: np.ndarray, scale: float, dims: int) -> dict:
@@ -255,11 +271,16 @@ def run_in_memory(
 _BYTES_PER_BALL = (
     2 * SLOTS * (8 + 3 * 8 + K.N_EV * 8) + 16 + 48 * 8 + 8 * (K.N_EV + 2) * 8 + 20 * 24
 )
+#: bytes per ball of the parallel kernel's buffers as used (pair results of about 8
+#: neighbour-list entries, the reverse list, wall-contact and event records) and of the
+#: packed partner rows
+_BYTES_PER_BALL_THREADS = 8 * (9 * 8 + 1 + 8) + 6 * (6 + 4 + 3) * 8 + 24
+_BYTES_PER_BALL_PACKED = 12 * 8
 #: bytes per candidate point of the random placement's lattice (coordinates, sort keys)
 _BYTES_PER_LATTICE_POINT = 80
 
 
-def estimate(cfg: Config, *, trajectories: bool = False) -> limits.Estimate:
+def estimate(cfg: Config, *, trajectories: bool = False, threads: int = 1) -> limits.Estimate:
     """Memory, time and output size of ``simulate(cfg)``, before anything is allocated.
 
     Memory: the engine's state per ball and, for a random start, the placement lattice;
@@ -297,7 +318,8 @@ def estimate(cfg: Config, *, trajectories: bool = False) -> limits.Estimate:
     n_snap = sim.duration_s * cfg.output.snapshot_rate_hz
     chunk = max(1.0, fs / cfg.output.snapshot_rate_hz) if n_snap else 256.0
     memory = (
-        n * _BYTES_PER_BALL
+        n * (_BYTES_PER_BALL + _BYTES_PER_BALL_PACKED)
+        + (n * _BYTES_PER_BALL_THREADS if threads != 1 else 0.0)
         + lattice * _BYTES_PER_LATTICE_POINT
         + chunk * (bins * 8 * 3 + 64)
         + 64e6  # the interpreter, numpy, numba and h5py
@@ -326,6 +348,7 @@ def simulate(
     max_memory_gb: float | None = None,
     max_hours: float | None = None,
     no_limits: bool = False,
+    threads: int = 1,
 ) -> dict:
     """Run the DEM for ``cfg`` and write ``output`` (sim.h5, layout in docs/schema.md).
 
@@ -350,6 +373,10 @@ def simulate(
         Snapshots also hold velocities and angular velocities.
     max_memory_gb, max_hours, no_limits
         Limits of the up-front estimate (:func:`millacoustic.limits.check`).
+    threads : int
+        Threads of the DEM time loop, 0 for all cores used while they pay (:func:`run`);
+        bit-identical results. Recorded in the root attributes ``threads``,
+        ``threading_layer`` and ``thread_steps_fraction``.
 
     Returns
     -------
@@ -358,8 +385,9 @@ def simulate(
         ways, ...).
     """
     S.check_output(output, force)
+    resolve_threads(threads)  # a count out of range is refused before anything runs
     limits.check(
-        estimate(cfg, trajectories=trajectories),
+        estimate(cfg, trajectories=trajectories, threads=threads),
         output=output,
         max_memory_gb=max_memory_gb,
         max_hours=max_hours,
@@ -411,7 +439,15 @@ def simulate(
         )
         status: dict = {}
         try:
-            run(cfg, rec, progress=progress, trajectories=trajectories, setup=setup, status=status)
+            run(
+                cfg,
+                rec,
+                progress=progress,
+                trajectories=trajectories,
+                setup=setup,
+                status=status,
+                threads=threads,
+            )
         finally:
             if status:
                 f.attrs["n_steps"] = int(status["n_steps"])
@@ -422,6 +458,9 @@ def simulate(
                     "particle_steps_per_s",
                 ):
                     f.attrs[k] = float(status[k])
+                f.attrs["threads"] = int(status["threads"])
+                f.attrs["threading_layer"] = str(status["threading_layer"])
+                f.attrs["thread_steps_fraction"] = float(status["thread_steps_fraction"])
     summary = {k: v for k, v in status.items() if k != "engine"}
     summary["output"] = str(output)
     return summary
