@@ -186,18 +186,28 @@ def _light_bank_and_library(work: Path, library: Path) -> tuple[Path, Path]:
     return bank, lib2
 
 
-def virtual_experiment_rows(library: Path, work: Path) -> tuple[list[str], list[str]]:
+def _infer_one(rec: str, bank: str, library: str, outdir: str) -> dict:
+    """``millac infer`` of one held-out recording (a task)."""
+    from millacoustic.inverse.infer import infer
+
+    cfg = ROOT / "configs" / "hosseini2011.yaml"
+    return infer(rec, bank=bank, mill=cfg, outdir=outdir, library=library, force=True)
+
+
+def virtual_experiment_rows(
+    library: Path, work: Path, shells_wanted: tuple[str, ...] = ("damped", "light")
+) -> tuple[list[str], list[str]]:
     """Held-out virtual experiments through both example shells, inferred with the library
     heard through each shell's fitted bank; per-experiment rows and a summary."""
     from millacoustic import schema
-    from millacoustic.inverse.infer import infer
     from millacoustic.tasks import Task, run_tasks
 
     work.mkdir(parents=True, exist_ok=True)
     (work / "sims").mkdir(exist_ok=True)
     shells = {"damped": (ROOT / "out" / "bank.h5", library)}
     t0 = time.perf_counter()
-    shells["light"] = _light_bank_and_library(work, library)
+    if "light" in shells_wanted:
+        shells["light"] = _light_bank_and_library(work, library)
     light_wall = time.perf_counter() - t0
     tasks = []
     for name in shells:
@@ -224,22 +234,22 @@ def virtual_experiment_rows(library: Path, work: Path) -> tuple[list[str], list[
     if bad:
         raise RuntimeError("; ".join(f"{r.key}: {r.error}" for r in bad))
     rows, summary = [], []
-    cfg_path = ROOT / "configs" / "hosseini2011.yaml"
+    jobs = []
     for name, (bank, lib) in shells.items():
+        for f, s, k in HELD_OUT:
+            stem = f"vx_f{f:.3f}_s{s:.3f}_seed{k}"
+            rec = work / f"{stem}_{name}.h5"
+            args = (str(rec), str(bank), str(lib), str(work / f"infer_{stem}_{name}"))
+            jobs.append(Task(f"infer_{stem}_{name}", _infer_one, args, {"shell": name}))
+    docs = {r.key: r.value for r in run_tasks(jobs, progress=False) if r.ok}
+    for name in shells:
         errs = {k: [] for k in KEYS}
         zs = {k: [] for k in KEYS}
         inside = 0
         for f, s, k in HELD_OUT:
             stem = f"vx_f{f:.3f}_s{s:.3f}_seed{k}"
             rec = work / f"{stem}_{name}.h5"
-            doc = infer(
-                rec,
-                bank=bank,
-                mill=cfg_path,
-                outdir=work / f"infer_{stem}_{name}",
-                library=lib,
-                force=True,
-            )
+            doc = docs[f"infer_{stem}_{name}"]
             a = schema.read_signal(rec).attrs
             truth = {
                 "filling": float(a["true_filling"]),
