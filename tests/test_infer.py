@@ -185,6 +185,7 @@ def test_a_kept_simulation_is_reused_only_for_the_same_configuration(tmp_path):
     with h5py.File(sim, "w") as f:
         f.attrs.update({"complete": True, "config": "x: 1", "mean_power_w": 12.5})
     assert reusable_sim(sim, "x: 1") == 12.5
+    assert reusable_sim(sim, "# /elsewhere/mill.yaml with --set overrides:\nx: 1") == 12.5
     assert reusable_sim(sim, "x: 2") is None
     with h5py.File(sim, "a") as f:
         f.attrs["complete"] = False

@@ -73,15 +73,21 @@ def run_is_complete(path: Path, bank_sha256: str | None = None) -> bool:
     return True
 
 
+def _config_body(text: str) -> str:
+    """A configuration's text without its comment lines (which name the file it came from)."""
+    return "\n".join(ln for ln in str(text).splitlines() if not ln.lstrip().startswith("#"))
+
+
 def reusable_sim(path: Path, config_text: str) -> float | None:
     """The mean power (W) of ``path`` if it is a complete sim.h5 of exactly this
-    configuration, else None."""
+    configuration (comments aside: the same file may be named by another path), else None."""
     import h5py
 
     try:
         with h5py.File(path, "r") as f:
             ok = bool(f.attrs.get("complete", False)) and "mean_power_w" in f.attrs
-            same = schema._attr_str(f.attrs.get("config", "")) == config_text
+            text = schema._attr_str(f.attrs.get("config", "")) or ""
+            same = _config_body(text) == _config_body(config_text)
             return float(f.attrs["mean_power_w"]) if ok and same else None
     except OSError:
         return None
