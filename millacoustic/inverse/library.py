@@ -118,12 +118,14 @@ def library_run(
     speed_fraction: float,
     seed: int,
     sims: str | None = None,
+    bank_sha256: str | None = None,
 ) -> dict:
     """One run of the library (a task): simulate, synthesise, invert, write ``out``.
 
     With ``sims`` (a folder), the simulation is kept there as ``<run>.sim.h5`` and reused
     when it is complete and of the same configuration: the same library heard through
-    another bank then costs only the synthesis.
+    another bank then costs only the synthesis. ``bank_sha256``: the bank's hash, if the
+    caller has it (else it is computed).
 
     Returns
     -------
@@ -152,15 +154,15 @@ def library_run(
     with tempfile.TemporaryDirectory(dir=out_p.parent, prefix=".run-") as tmp:
         if sims is None:
             sim = Path(tmp) / "sim.h5"
-            summary = simulate(cfg, sim, progress=False)["mean_power_w"]
+            power_w = simulate(cfg, sim, progress=False)["mean_power_w"]
         else:
             sim = Path(sims) / (out_p.stem + ".sim.h5")
-            summary = reusable_sim(sim, cfg.text)
-            if summary is not None:
+            power_w = reusable_sim(sim, cfg.text)
+            if power_w is not None:
                 log.info("%s: the simulation %s is reused", out_p.name, sim)
             else:
                 sim.parent.mkdir(parents=True, exist_ok=True)
-                summary = simulate(cfg, sim, progress=False, force=True)["mean_power_w"]
+                power_w = simulate(cfg, sim, progress=False, force=True)["mean_power_w"]
         synth(sim, Path(bank), Path(tmp) / "signal.h5", pulse="hertz", quasi_static="remove")
         obs = observe(Path(tmp) / "signal.h5", bk, known_speed_rpm=cfg.speed_rpm)
         lab, load = lab_load_profile(sim)
@@ -171,7 +173,7 @@ def library_run(
         "speed_fraction_critical": float(speed_fraction),
         "speed_rpm": float(cfg.speed_rpm),
         "seed": int(seed),
-        "power_w": float(summary),
+        "power_w": float(power_w),
         "toe_deg": float(toe),
         "shoulder_deg": float(shoulder),
         "dimensions": int(cfg.simulation.dimensions),
@@ -188,7 +190,11 @@ def library_run(
             schema.OBS_POWER.path: obs.inversion.observed_pa2,
             schema.OBS_BANDS.path: obs.inversion.bands_hz,
         },
-        attrs={**state, "features": json.dumps(feats), "bank_sha256": schema.sha256_file(bank)},
+        attrs={
+            **state,
+            "features": json.dumps(feats),
+            "bank_sha256": bank_sha256 or schema.sha256_file(bank),
+        },
         inputs={"bank": bank},
         config_text=cfg.text,
         force=True,
@@ -259,6 +265,7 @@ def build_library(
                             s,
                             k,
                             None if sims is None else str(Path(sims).resolve()),
+                            bank_sha,
                         ),
                         params,
                     )
