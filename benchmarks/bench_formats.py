@@ -74,42 +74,13 @@ def hammer_records(rng):
 
 
 def write_uff(path, recs):
-    import pyuff
+    """The hammer records as UFF58 time records (the tests' writer)."""
+    import sys
 
-    u = pyuff.UFF(str(path))
-    for phi, f, p in recs:
-        for kind, data in ((13, f), (15, p)):
-            u.write_sets(
-                pyuff.prepare_58(
-                    binary=1,
-                    func_type=1,
-                    rsp_node=int(phi),
-                    rsp_dir=3,
-                    ref_node=int(phi),
-                    ref_dir=3,
-                    id1="h",
-                    ver_num=0,
-                    load_case_id=0,
-                    num_pts=data.size,
-                    abscissa_spacing=1,
-                    abscissa_min=0.0,
-                    abscissa_inc=1 / FS,
-                    z_axis_value=0.0,
-                    abscissa_spec_data_type=17,
-                    ordinate_spec_data_type=kind,
-                    orddenom_spec_data_type=0,
-                    z_axis_spec_data_type=0,
-                    abscissa_len_unit_exp=0,
-                    abscissa_force_unit_exp=0,
-                    abscissa_temp_unit_exp=0,
-                    ordinate_len_unit_exp=0,
-                    ordinate_force_unit_exp=0,
-                    ordinate_temp_unit_exp=0,
-                    data=data,
-                    x=np.arange(data.size) / FS,
-                ),  # fmt: skip
-                "add",
-            )
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from io_helpers import write_uff58_time
+
+    write_uff58_time(path, recs, FS)
 
 
 def write_uff_frf(path, n_lines: int):

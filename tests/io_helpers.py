@@ -86,3 +86,47 @@ def chunk_offset(path: Path, name: str) -> tuple[int, int]:
     with h5py.File(path, "r") as f:
         info = f[name].id.get_chunk_info(0)
         return int(info.byte_offset), int(info.size)
+
+
+def write_uff58_time(path, records, fs: float) -> Path:
+    """Write ``records`` [(phi_deg, force_n, pressure_pa), ...] as UFF58 time records
+    (pyuff): per position a force (type 13, N) and a pressure (type 15, Pa) record."""
+    import pyuff
+
+    u = pyuff.UFF(str(path))
+    for phi, f, p in records:
+        for kind, data, unit in ((13, f, "N"), (15, p, "Pa")):
+            x = np.arange(data.size) / fs
+            u.write_sets(
+                pyuff.prepare_58(
+                    binary=1,
+                    func_type=1,
+                    rsp_node=int(phi),
+                    rsp_dir=3,
+                    ref_node=int(phi),
+                    ref_dir=3,
+                    id1="hammer" if kind == 13 else "mic",
+                    ver_num=0,
+                    load_case_id=0,
+                    num_pts=x.size,
+                    abscissa_spacing=1,
+                    abscissa_min=0.0,
+                    abscissa_inc=1 / fs,
+                    z_axis_value=0.0,
+                    abscissa_spec_data_type=17,
+                    ordinate_spec_data_type=kind,
+                    ordinate_axis_units_lab=unit,
+                    orddenom_spec_data_type=0,
+                    z_axis_spec_data_type=0,
+                    abscissa_len_unit_exp=0,
+                    abscissa_force_unit_exp=0,
+                    abscissa_temp_unit_exp=0,
+                    ordinate_len_unit_exp=0,
+                    ordinate_force_unit_exp=0,
+                    ordinate_temp_unit_exp=0,
+                    data=data,
+                    x=x,
+                ),  # fmt: skip
+                "add",
+            )
+    return Path(path)

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import scipy.io
 from click.testing import CliRunner
+from io_helpers import write_uff58_time
 from numpy.testing import assert_allclose
 
 from millacoustic.cli import main
@@ -196,50 +197,9 @@ def assert_bank_as_good(h, reference):
     assert np.linalg.norm(new.ir - ref.ir) / np.linalg.norm(ref.ir) < 0.2
 
 
-def write_uff_time(path, records, fs):
-    import pyuff
-
-    u = pyuff.UFF(str(path))
-    for phi, f, p in records:
-        for kind, data, unit in ((13, f, "N"), (15, p, "Pa")):
-            x = np.arange(data.size) / fs
-            u.write_sets(
-                pyuff.prepare_58(
-                    binary=1,
-                    func_type=1,
-                    rsp_node=int(phi),
-                    rsp_dir=3,
-                    ref_node=int(phi),
-                    ref_dir=3,
-                    id1="hammer" if kind == 13 else "mic",
-                    ver_num=0,
-                    load_case_id=0,
-                    num_pts=x.size,
-                    abscissa_spacing=1,
-                    abscissa_min=0.0,
-                    abscissa_inc=1 / fs,
-                    z_axis_value=0.0,
-                    abscissa_spec_data_type=17,
-                    ordinate_spec_data_type=kind,
-                    ordinate_axis_units_lab=unit,
-                    orddenom_spec_data_type=0,
-                    z_axis_spec_data_type=0,
-                    abscissa_len_unit_exp=0,
-                    abscissa_force_unit_exp=0,
-                    abscissa_temp_unit_exp=0,
-                    ordinate_len_unit_exp=0,
-                    ordinate_force_unit_exp=0,
-                    ordinate_temp_unit_exp=0,
-                    data=data,
-                    x=x,
-                ),  # fmt: skip
-                "add",
-            )
-
-
 def test_uff58_time_records_written_by_pyuff(tmp_path, hammer):
     path = tmp_path / "hammer.uff"
-    write_uff_time(path, continuous(hammer), FS)
+    write_uff58_time(path, continuous(hammer), FS)
     run("import", "uff", path, "-o", tmp_path / "h.h5")
     h = read_hammer(tmp_path / "h.h5")
     assert h.phi_deg.tolist() == [p for p in PHIS for _ in range(3)]
