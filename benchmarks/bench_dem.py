@@ -214,9 +214,12 @@ cfg = load_config(sys.argv[1], [f"mill.diameter_m={D!r}", f"mill.length_m={1.2 *
                   f"charge.count={n}", "mill.lifters.count=0", *extra])
 st = build(cfg, np.random.default_rng(0))
 sc = st.scene
-# a settled-looking bed: a cubic lattice of pitch 0.99 d (contacts everywhere) in the
-# bottom of the drum, lowest points first
-r = float(sc.radius.max()); p = 0.99 * 2 * r
+# a dense bed: a cubic lattice in the bottom of the drum, lowest points first, of pitch
+# d - 0.1 um and at rest: every lattice neighbour in contact with a force of about 0.6 N,
+# so that the lattice falls as one block and keeps its contacts through the measured
+# window (at a pitch of 0.99 d it burst apart: 16 m/s within 300 steps, and the small
+# beds became a gas of few contacts, cheap per ball)
+r = float(sc.radius.max()); p = 2 * r - 1e-7
 R, L = sc.R, sc.length
 g = np.arange(-R + r, R - r, p); zs = np.arange(r, L - r, p)
 x, y, z = np.meshgrid(g, g, zs, indexing="ij")
@@ -231,16 +234,27 @@ if os.environ.get("BENCH_SHUFFLE", "1") == "1":  # a mixed charge: neighbours fa
     pos = pos[np.random.default_rng(2).permutation(n)]
 threads = int(os.environ.get("BENCH_THREADS", "1"))
 sort = {"auto": None, "0": False, "1": True}[os.environ.get("BENCH_SORT", "auto")]
-eng = Engine(sc, pos, np.random.default_rng(1).normal(0, 0.05, (n, 3)), threads=threads, sort=sort)
-eng.step(20)
-c0, w0 = time.process_time(), time.perf_counter()
-eng.step(steps)
-cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+vel = np.zeros((n, 3))
+# the same window of every bed (steps 20 .. 20 + steps from its start, the lattice falling
+# as a block, its contacts kept); a short run is repeated from the start, the fastest kept
+best = None
+for rep in range(max(1, min(5, 50000 // n))):
+    eng = Engine(sc, pos, vel, threads=threads, sort=sort)
+    eng.step(20)
+    c0, w0 = time.process_time(), time.perf_counter()
+    eng.step(steps)
+    cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+    if best is None or cpu < best[0]:
+        best = (cpu, wall)
+cpu, wall = best
 pairs = int(eng.nbr_start[n])
+cur = int(eng.C[K.C_CUR])
+used = np.arange(eng.hid.shape[2])[None, :] < eng.nsl[cur][:, None]
+contacts = int(np.count_nonzero(used & (eng.hid[cur] >= 0)))
 print(json.dumps({"n": n, "D": D, "steps": steps, "dt": sc.dt, "cpu": cpu, "wall": wall,
                   "ps_cpu": n * steps / cpu, "ps_wall": n * steps / wall,
                   "threads": eng.threads, "sorted": eng.sort, "ns_per_ps": 1e9 * cpu / (n * steps),
-                  "nbr_per_ball": pairs / n,
+                  "nbr_per_ball": pairs / n, "contacts_per_ball": contacts / n,
                   "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
 
@@ -270,13 +284,14 @@ def scaling(quick: bool) -> str:
     rows = []
     base = None
     for n in sizes:
-        steps = max(100, min(2000, int(1e7 / n)))
+        steps = 100  # the same 0.5 ms of every bed (its contacts kept)
         raw = _scaling_run(n, steps, 1, "0")
         r = _scaling_run(n, steps, 1, "1")
         p = _scaling_run(n, steps, two, "1")
         base = base or r["ps_cpu"]
         rows.append(
             f"| {n} | {r['D']:.2f} | {r['steps']} | {r['nbr_per_ball']:.1f} | "
+            f"{r['contacts_per_ball']:.2f} | "
             f"{raw['ns_per_ps']:.0f} | {r['ns_per_ps']:.0f} | {r['ps_cpu']:.3g} | "
             f"{100 * r['ps_cpu'] / base:.0f} | {p['ps_wall']:.3g} | "
             f"{p['ps_wall'] / r['ps_wall']:.2f} | {r['rss_mb']:.0f} | {p['rss_mb']:.0f} |"
@@ -293,11 +308,12 @@ def scaling(quick: bool) -> str:
             f"{two} threads: sorted, per wall second. Target: 2e5 balls within 8 GB at >= 80 % "
             "of the small scene's throughput per particle.",
             "",
-            "| balls | D [m] | steps | neighbours/ball | ns/particle-step unsorted | "
+            "| balls | D [m] | steps | neighbours/ball | pair contacts/ball | "
+            "ns/particle-step unsorted | "
             "ns/particle-step sorted | particle-steps per CPU s | % of 1e3 | "
             f"{two} threads, particle-steps per wall s | speedup (wall) | peak RSS [MB] | "
             f"peak RSS {two} threads [MB] |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
             *rows,
             "",
         ]
