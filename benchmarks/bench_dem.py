@@ -21,6 +21,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import numpy as np
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -181,6 +182,7 @@ def main(quick: bool = False) -> str:
         scaling(quick),
         threads_paper(),
         hertz_vs_linear(quick),
+        hertz_sound(quick),
         lammps_vs_millac(quick),
     ]
     if not quick:
@@ -420,6 +422,112 @@ def hertz_vs_linear(quick: bool) -> str:
             "toe [deg] | shoulder [deg] |",
             "|---|---|---|---|---|---|---|---|",
             *rows,
+            "",
+        ]
+    )
+
+
+def _order_peaks_db(p: np.ndarray, fs: float, f_mill: float, orders=(1, 12, 24)) -> list[float]:
+    """Peaks of the power envelope's spectrum at ``orders`` above its median over orders
+    3-30, dB (the power A^2 in 5 ms frames, high-passed at 100 Hz before squaring)."""
+    import scipy.signal
+
+    sos = scipy.signal.butter(4, 100.0, "highpass", fs=fs, output="sos")
+    a = scipy.signal.sosfiltfilt(sos, p)
+    m = int(0.005 * fs)
+    env = np.mean(a[: a.size // m * m].reshape(-1, m) ** 2, axis=1)
+    spec = np.abs(np.fft.rfft((env - env.mean()) * np.hanning(env.size)))
+    order = np.fft.rfftfreq(env.size, m / fs) / f_mill
+    floor = np.median(spec[(order >= 3) & (order <= 30)])
+    return [
+        float(20 * np.log10(spec[np.abs(order - k) <= max(0.3, order[1])].max() / floor)) for k in orders
+    ]
+
+
+def hertz_sound(quick: bool) -> str:
+    """What Hertz-Mindlin contacts change in the sound: the 2D paper mill with the paper's
+    linear springs and with Hertz-Mindlin contacts (birch on birch, birch on steel), each
+    synthesised from the DEM's own force (``--pulse load``) and with Hertz pulses rebuilt
+    from its collisions (``--pulse hertz``), through the example shell's true response."""
+    import scipy.signal
+
+    from millacoustic import schema
+    from millacoustic.config import load_config
+    from millacoustic.report import lab_load_profile, toe_and_shoulder
+    from millacoustic.simulate import simulate
+    from millacoustic.synth import synth
+
+    from .bench_synth import FS, TrueShell
+
+    settle, dur = (0.3, 0.4) if quick else (1.5, 5.0)
+    base = [
+        f"simulation.settle_s={settle}",
+        f"simulation.duration_s={dur}",
+        f"output.load_rate_hz={FS:g}",
+        "output.snapshot_rate_hz=0",
+    ]
+    bands = {"20-200 Hz": (20.0, 200.0), "0.2-2 kHz": (200.0, 2000.0), "2-7 kHz": (2000.0, 7000.0)}
+    filt = {k: scipy.signal.butter(4, b, "bandpass", fs=FS, output="sos") for k, b in bands.items()}
+    dem_rows, snd_rows = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        model = TrueShell(n_taps=int(0.05 * FS))
+        phi = np.arange(24) * 15.0
+        q = {k: np.zeros(24) for k in schema.QUALITY_FIELDS}
+        bank = tmp / "true_bank.h5"
+        schema.write_bank(bank, model.response(phi), phi, (20.0, 7000.0), FS, quality=q)
+        for name, extra in (("linear (Table 1)", []), ("Hertz-Mindlin", HERTZ_SET)):
+            cfg = load_config(PAPER, [*base, *extra])
+            sim = tmp / f"{len(dem_rows)}.h5"
+            c0 = time.process_time()
+            s = simulate(cfg, sim, progress=False)
+            cpu = time.process_time() - c0
+            toe, sh = toe_and_shoulder(*lab_load_profile(sim))
+            ev = schema.read_sim_events(sim).fields
+            # impacts on the shell: approach faster than 0.2 m/s
+            hit = (ev["kind"] == 1) & (ev["normal_speed_m_s"] > 0.2)
+            tc = ev.get("collision_duration_s", ev["duration_s"])[hit]
+            dem_rows.append(
+                f"| {name} | {s['dt_s']:.3g} | {s['n_steps']} | {cpu:.0f} | "
+                f"{s['mean_power_w']:.0f} | {toe:.0f} | {sh:.0f} | {1e3 * np.median(tc):.2f} |"
+            )
+            for pulse in ("load", "hertz"):
+                out = tmp / f"{name[:3]}_{pulse}.h5"
+                c0 = time.process_time()
+                synth(sim, bank, out, pulse=pulse, quasi_static="remove")
+                cpu_s = time.process_time() - c0
+                x = schema.read_signal(out).pressure_pa[0].astype(np.float64)
+                lv = [
+                    20 * np.log10(np.sqrt(np.mean(scipy.signal.sosfiltfilt(f, x) ** 2)) / 2e-5)
+                    for f in filt.values()
+                ]
+                pk = _order_peaks_db(x, FS, cfg.omega_rad_s / (2 * np.pi))
+                snd_rows.append(
+                    f"| {name} | `{pulse}` | {lv[0]:.1f} | {lv[1]:.1f} | {lv[2]:.1f} | "
+                    f"{pk[0]:.1f} | {pk[1]:.1f} | {pk[2]:.1f} | {cpu_s:.1f} |"
+                )
+    return "\n".join(
+        [
+            "### Hertz-Mindlin against linear contacts: the sound",
+            "",
+            f"2D paper mill, {settle:g} s settling + {dur:g} s recorded, auto dt, the load "
+            f"field at {FS / 1000:g} kHz; Hertz-Mindlin as in the section above. Synthesised "
+            "through the example shell's true response at 24 angles (20 Hz-7 kHz, "
+            "`--quasi-static remove`), from the DEM's own force (`load`) and with each "
+            "collision rebuilt as a Hertz pulse of birch on steel (`hertz`, what the demo "
+            "uses). Band levels: dB re 20 uPa of the band-passed pressure (uncalibrated "
+            "slice, comparable between rows). Order peaks: the power envelope's spectrum "
+            "(above 100 Hz) at that order above its median over orders 3-30, dB.",
+            "",
+            "| contacts | dt [s] | steps | DEM CPU [s] | power [W] | toe [deg] | "
+            "shoulder [deg] | shell impacts (> 0.2 m/s), median contact [ms] |",
+            "|---|---|---|---|---|---|---|---|",
+            *dem_rows,
+            "",
+            "| contacts | synthesis | 20-200 Hz [dB] | 0.2-2 kHz [dB] | 2-7 kHz [dB] | "
+            "order 1 [dB] | order 12 [dB] | order 24 [dB] | synth CPU [s] |",
+            "|---|---|---|---|---|---|---|---|---|",
+            *snd_rows,
             "",
         ]
     )

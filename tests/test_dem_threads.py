@@ -178,3 +178,25 @@ def test_adaptive_runs_switch_kernels_and_stay_identical(rng, small_ok, monkeypa
     assert a.C[1] > 4 and fa.shape[0] > 0
     for u, v in ((a.pos, b.pos), (a.vel, b.vel), (a.angvel, b.angvel), (fa, fb), (ia, ib)):
         assert_array_equal(u, v)
+
+
+@pytest.mark.parametrize("dims", [2, 3])
+def test_neighbour_list_is_the_brute_force_pair_set(rng, dims):
+    # the naive twin: every pair j > i whose surfaces are closer than the skin, from all
+    # n^2 distances; and a list too small reports how much it needs
+    from millacoustic.dem.cells import build_neighbours
+
+    n, skin, R, length = 400, 0.001, 0.15, 0.1
+    radius = rng.uniform(0.004, 0.006, n)
+    z = rng.uniform(0, length, n) if dims == 3 else np.zeros(n)
+    h = 0.1 if dims == 2 else 0.05  # a few neighbours per ball either way
+    pos = np.stack([rng.uniform(-h, h, n), rng.uniform(-h, h, n), z], 1)
+    start, lst = np.zeros(n + 1, np.int64), np.zeros(64 * n, np.int64)
+    m = build_neighbours(pos, radius, R, length, dims, 0.013, skin, start, lst)
+    got = {(i, int(j)) for i in range(n) for j in lst[start[i] : start[i + 1]]}
+    d = np.linalg.norm(pos[:, None, :] - pos[None, :, :], axis=2)
+    near = d < radius[:, None] + radius[None, :] + skin
+    want = {(i, j) for i, j in zip(*np.nonzero(np.triu(near, 1)), strict=True)}
+    assert m == len(want) == len(got) and got == want
+    assert m > n // 2  # a test with pairs in it
+    assert build_neighbours(pos, radius, R, length, dims, 0.013, skin, start, lst[:10]) == -m

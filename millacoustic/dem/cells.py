@@ -17,32 +17,22 @@ from .._numba import njit_opts
 
 
 @numba.njit(**njit_opts)
-def build_neighbours(pos, radius, R, length, dims, cell, skin, nbr_start, nbr_list):
-    """Fill the half neighbour list of the balls at ``pos``.
-
-    Parameters
-    ----------
-    pos : (n, 3) float64 array
-        Ball centres, m (z = 0 in 2D).
-    radius : (n,) float64 array
-        Ball radii, m.
-    R, length : float
-        Shell radius and mill length, m (``length`` unused in 2D).
-    dims : int
-        2 or 3.
-    cell : float
-        Cell side, m (``>= 2 max(radius) + skin``).
-    skin : float
-        Extra distance between surfaces kept in the list, m.
-    nbr_start : (n + 1,) int64 array
-        Output: neighbours of ``i`` are ``nbr_list[nbr_start[i]:nbr_start[i + 1]]``.
-    nbr_list : (capacity,) int64 array
-        Output.
+def bin_balls(pos, radius, R, length, dims, cell):
+    """Sort the balls into cells of side ``cell`` over ``[-R, R]^2 x [0, length]``.
 
     Returns
     -------
-    int
-        Number of entries, or ``-needed`` when ``nbr_list`` is too small (not filled then).
+    nx, ny, nz : int
+        Cells along x, y, z (``nz = 1`` in 2D).
+    cid : (n,) int64 array
+        Cell of each ball, ``(iz * ny + iy) * nx + ix``.
+    count : (n_cells + 1,) int64 array
+        The balls of cell ``c`` are ``items[count[c]:count[c + 1]]``.
+    items : (n,) int64 array
+        Ball indices in cell order (ascending within a cell).
+    sp : (n, 4) float64 array
+        Centre and radius of ``items[q]`` in row ``q``, so that a scan of the cells reads
+        consecutive memory.
     """
     n = pos.shape[0]
     nx = max(1, int(math.ceil(2.0 * R / cell)))
@@ -68,7 +58,6 @@ def build_neighbours(pos, radius, R, length, dims, cell, skin, nbr_start, nbr_li
         c = cid[i]
         items[fill[c]] = i
         fill[c] += 1
-    # centres and radii in cell order, so that the scans below read consecutive memory
     sp = np.empty((n, 4))
     for q in range(n):
         j = items[q]
@@ -76,10 +65,35 @@ def build_neighbours(pos, radius, R, length, dims, cell, skin, nbr_start, nbr_li
         sp[q, 1] = pos[j, 1]
         sp[q, 2] = pos[j, 2]
         sp[q, 3] = radius[j]
-    cap = nbr_list.shape[0]
-    m = 0
+    return nx, ny, nz, cid, count, items, sp
+
+
+@numba.njit(**njit_opts)
+def scan_neighbours(
+    lo,
+    hi,
+    q_lo,
+    q_hi,
+    pos,
+    radius,
+    skin,
+    dims,
+    nx,
+    ny,
+    nz,
+    cid,
+    count,
+    items,
+    sp,
+    nbr_start,
+    nbr_list,
+):
+    """Neighbours ``j > i`` of the balls ``lo .. hi - 1`` (cells of :func:`bin_balls`) into
+    ``nbr_list[q_lo:q_hi]``, with ``nbr_start[i]`` the first entry of ball ``i``; returns
+    the entries found (more than ``q_hi - q_lo``: not all of them written)."""
+    m = q_lo
     zr = 1 if dims == 3 else 0
-    for i in range(n):
+    for i in range(lo, hi):
         nbr_start[i] = m
         c = cid[i]
         ix = c % nx
@@ -108,9 +122,62 @@ def build_neighbours(pos, radius, R, length, dims, cell, skin, nbr_start, nbr_li
                     d1 = sp[q, 1] - yi
                     d2 = sp[q, 2] - zi
                     cut = ri + sp[q, 3] + skin
-                    if m < cap:
+                    if m < q_hi:
                         nbr_list[m] = j  # kept only if m advances
                     m += (j > i) & (d0 * d0 + d1 * d1 + d2 * d2 < cut * cut)
+    return m - q_lo
+
+
+@numba.njit(**njit_opts)
+def build_neighbours(pos, radius, R, length, dims, cell, skin, nbr_start, nbr_list):
+    """Fill the half neighbour list of the balls at ``pos``.
+
+    Parameters
+    ----------
+    pos : (n, 3) float64 array
+        Ball centres, m (z = 0 in 2D).
+    radius : (n,) float64 array
+        Ball radii, m.
+    R, length : float
+        Shell radius and mill length, m (``length`` unused in 2D).
+    dims : int
+        2 or 3.
+    cell : float
+        Cell side, m (``>= 2 max(radius) + skin``).
+    skin : float
+        Extra distance between surfaces kept in the list, m.
+    nbr_start : (n + 1,) int64 array
+        Output: neighbours of ``i`` are ``nbr_list[nbr_start[i]:nbr_start[i + 1]]``.
+    nbr_list : (capacity,) int64 array
+        Output.
+
+    Returns
+    -------
+    int
+        Number of entries, or ``-needed`` when ``nbr_list`` is too small (not filled then).
+    """
+    n = pos.shape[0]
+    nx, ny, nz, cid, count, items, sp = bin_balls(pos, radius, R, length, dims, cell)
+    cap = nbr_list.shape[0]
+    m = scan_neighbours(
+        0,
+        n,
+        0,
+        cap,
+        pos,
+        radius,
+        skin,
+        dims,
+        nx,
+        ny,
+        nz,
+        cid,
+        count,
+        items,
+        sp,
+        nbr_start,
+        nbr_list,
+    )
     nbr_start[n] = m
     if m > cap:
         return -m
