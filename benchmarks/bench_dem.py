@@ -440,7 +440,8 @@ def _order_peaks_db(p: np.ndarray, fs: float, f_mill: float, orders=(1, 12, 24))
     order = np.fft.rfftfreq(env.size, m / fs) / f_mill
     floor = np.median(spec[(order >= 3) & (order <= 30)])
     return [
-        float(20 * np.log10(spec[np.abs(order - k) <= max(0.3, order[1])].max() / floor)) for k in orders
+        float(20 * np.log10(spec[np.abs(order - k) <= max(0.3, order[1])].max() / floor))
+        for k in orders
     ]
 
 
