@@ -21,8 +21,9 @@ import subprocess
 import sys
 import tempfile
 import time
-import numpy as np
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "configs" / "hosseini2011.yaml"

@@ -292,16 +292,29 @@ def virtual_experiment_rows(
 
 
 def build_time_rows(quick: bool) -> list[str]:
+    """Serial (in this process) against a 2-worker LocalCluster: the same 4 states (2 in
+    quick mode), 2D and 3D, wall time per run, the runs' own CPU included."""
     from millacoustic import schema
     from millacoustic.inverse.library import build_library
 
     sys.path.insert(0, str(ROOT / "tests"))
     from test_infer import FS, _bank
 
-    over = ["simulation.duration_s=2", "simulation.settle_s=0.5"]
+    scenes = {
+        "2D, 0.5 + 2 s": ["simulation.duration_s=2", "simulation.settle_s=0.5"],
+        "3D, 1 + 2 s, dt 1e-4 s": [
+            "simulation.dimensions=3",
+            "simulation.dt_s=1e-4",
+            "simulation.duration_s=2",
+            "simulation.settle_s=1",
+        ],
+    }
     fills = [0.25, 0.35]
     speeds = [0.65] if quick else [0.6, 0.8]
-    rows = []
+    rows = [
+        "| scene | build | runs | wall [s] | wall per run [s] | speed-up |",
+        "|---|---|---|---|---|---|",
+    ]
     with tempfile.TemporaryDirectory() as tmp:
         bank = Path(tmp) / "bank.h5"
         b = _bank(0.10)
@@ -309,22 +322,26 @@ def build_time_rows(quick: bool) -> list[str]:
         q = {"n_hits_used": np.ones(n, int), "n_hits_rejected": np.zeros(n, int)}
         q |= {"snr_db": np.full(n, 40.0), "validation_error": np.zeros(n)}
         schema.write_bank(bank, b.ir, b.phi_deg, b.band_hz, FS, quality=q)
-        for label, workers in (("serial (in process)", 0), ("LocalCluster, 2 workers", 2)):
-            t = time.perf_counter()
-            s = build_library(
-                ROOT / "configs" / "hosseini2011.yaml",
-                Path(tmp) / f"lib{workers}",
-                bank=bank,
-                fillings=fills,
-                speed_fractions=speeds,
-                overrides=over,
-                workers=workers,
-                progress=False,
-            )
-            wall = time.perf_counter() - t
-            rows.append(
-                f"| {label} | {s['built']} | {wall:.1f} | {wall / max(s['built'], 1):.1f} |"
-            )
+        for k, (scene, over) in enumerate(scenes.items()):
+            serial = None
+            for label, workers in (("serial (in process)", 0), ("LocalCluster, 2 workers", 2)):
+                t = time.perf_counter()
+                s = build_library(
+                    ROOT / "configs" / "hosseini2011.yaml",
+                    Path(tmp) / f"lib{k}_{workers}",
+                    bank=bank,
+                    fillings=fills,
+                    speed_fractions=speeds,
+                    overrides=over,
+                    workers=workers,
+                    progress=False,
+                )
+                wall = time.perf_counter() - t
+                serial = serial or wall
+                rows.append(
+                    f"| {scene} | {label} | {s['built']} | {wall:.1f} | "
+                    f"{wall / max(s['built'], 1):.1f} | {serial / wall:.2f} |"
+                )
     return rows
 
 
@@ -388,10 +405,8 @@ def main(quick: bool = False, library: Path | None = None) -> str:
         ]
     L += [
         "",
-        "### Library build time (tiny 2D states, 2 s recorded)",
+        "### Library build time: serial against a 2-worker LocalCluster",
         "",
-        "| how | runs | wall [s] | per run [s] |",
-        "|---|---|---|---|",
     ]
     L += build_time_rows(quick)
     md = "\n".join(L) + "\n"
