@@ -122,9 +122,11 @@ def test_a_bad_dump_is_a_one_line_error(tmp_path):
 
 
 def test_lammps_generated_by_lammps_if_installed(tmp_path):
-    lammps = pytest.importorskip("lammps")
-    try:
-        lmp = lammps.lammps(cmdargs=["-log", "none", "-screen", "none"])
+    pytest.importorskip("lammps")
+    from millacoustic.engines.lammps.runner import open_lammps
+
+    try:  # with the MPI library of the mpich wheel loaded first, as the engine does
+        lmp = open_lammps(("-log", "none", "-screen", "none"))
     except OSError as exc:  # the package without its MPI library
         pytest.skip(f"lammps cannot start: {exc}")
     text = (DATA / "in.drum").read_text().replace("drum.dump", str(tmp_path / "d.dump"))
