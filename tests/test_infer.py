@@ -351,3 +351,19 @@ def test_a_recording_outside_the_library_says_so(tiny_library, tmp_path):
     assert lab.angle_deg.size == 72 and np.all(np.isfinite(lab.dynamic_n2))
     assert math.isclose(doc["speed_rpm"], cfg.speed_rpm, rel_tol=0.05)
     assert (tmp_path / "inf" / "state.png").stat().st_size > 5000
+
+
+def test_the_stated_speed_stands_unless_the_periodicity_contradicts_it():
+    from millacoustic.inverse.observe import choose_rotation
+
+    nominal = 60.0 / 22.65
+    # a periodicity 2 % off but with a 2 % uncertainty: the stated speed is kept
+    p, u, ref, note = choose_rotation(22.65, None, (nominal * 0.98, 0.02 * nominal))
+    assert ref == "nominal" and p == pytest.approx(nominal) and "agrees" in note
+    # a precise periodicity 2 % off contradicts it: the periodicity is taken
+    p, u, ref, note = choose_rotation(22.65, None, (nominal * 0.98, 0.001 * nominal))
+    assert ref == "periodicity" and p == pytest.approx(0.98 * nominal) and "contradicts" in note
+    # a buzzer wins over both; no periodicity at all: the stated speed, said so
+    assert choose_rotation(22.65, (2.5, 1e-5), (nominal, 0.001))[:3] == (2.5, 1e-5, "buzzer")
+    p, u, ref, note = choose_rotation(22.65, None, None)
+    assert ref == "nominal" and np.isnan(u) and "no periodicity" in note

@@ -2,8 +2,8 @@
 
 :func:`observe` reads every microphone of a recording (a signal file, a recording in that
 layout, or a WAV, as ``compare`` takes them), finds the rotation (the buzzer when there is
-one, else the periodicity of the power: :func:`millacoustic.analysis.analyse.analyse`),
-removes the buzzer tone, cuts the sound into octave bands within the bank's band, and hands
+one, else the stated speed unless the power's periodicity contradicts it:
+:func:`choose_rotation`), removes the buzzer tone, cuts the sound into octave bands within the bank's band, and hands
 the band powers against the microphones' lab angles to :func:`.invert.invert`.
 
 :func:`features` turns an :class:`Observation` into the numbers the library's model is
@@ -63,6 +63,71 @@ def _n_mics(path: Path) -> int:
     if path.suffix.lower() == ".wav":
         return 1
     return int(schema.read_signal(path).pressure_pa.shape[0])
+
+
+#: the power's periodicity replaces the stated speed only when it differs from it by more
+#: than this many of its standard deviations
+PERIOD_SIGMAS = 2.0
+
+
+def choose_rotation(
+    stated_rpm: float,
+    buzzer: tuple[float, float] | None,
+    periodicity: tuple[float, float] | None,
+) -> tuple[float, float, str, str]:
+    """The mill's period for the lab angle of a recording: buzzer, stated speed or periodicity.
+
+    A buzzer's period (a once-per-turn mark) is taken when there is one. Otherwise the
+    power's periodicity is taken only when it contradicts the stated speed (by more than
+    :data:`PERIOD_SIGMAS` of its uncertainty): from a few revolutions it is much less
+    precise (a 10 s recording of the paper's mill: about 2 %) than a stated speed, and a
+    2 % error turns the lab angle by 7 degrees a revolution, which smears the charge's
+    profile over the recording.
+
+    Parameters
+    ----------
+    stated_rpm : float
+        The recording's stated (nominal) speed, rpm.
+    buzzer, periodicity : (period_s, uncertainty_s) or None
+        The periods measured, s (None: not measured, or no periodicity found).
+
+    Returns
+    -------
+    period_s, uncertainty_s : float
+        The period used and its uncertainty (NaN: the stated speed's is unknown).
+    reference : str
+        ``"buzzer"``, ``"periodicity"`` or ``"nominal"``.
+    note : str
+        Why the stated speed was or was not used ("" for the buzzer).
+    """
+    nominal = 60.0 / stated_rpm
+    if buzzer is not None and np.isfinite(buzzer[0]):
+        return float(buzzer[0]), float(buzzer[1]), "buzzer", ""
+    if periodicity is None or not np.isfinite(periodicity[0]):
+        return (
+            nominal,
+            math.nan,
+            "nominal",
+            "no periodicity found: the lab angle assumes the nominal speed",
+        )
+    period, unc = float(periodicity[0]), float(periodicity[1])
+    rpm, rpm_unc = 60.0 / period, 60.0 * unc / period**2
+    if np.isfinite(unc) and abs(period - nominal) <= PERIOD_SIGMAS * unc:
+        return (
+            nominal,
+            math.nan,
+            "nominal",
+            f"the power's periodicity ({rpm:.3f} +- {rpm_unc:.3f} rpm) agrees with the stated "
+            f"{stated_rpm:g} rpm: the lab angle uses the stated speed (more precise; give a "
+            "buzzer for a measured one)",
+        )
+    return (
+        period,
+        unc,
+        "periodicity",
+        f"the power's periodicity ({rpm:.3f} +- {rpm_unc:.3f} rpm) contradicts the stated "
+        f"{stated_rpm:g} rpm: the lab angle uses the periodicity",
+    )
 
 
 def observe(
@@ -139,16 +204,16 @@ def observe(
             log.warning("%s: the rotation was not measured; infer uses the nominal speed", path)
         if a0 is None:
             period, unc, ref = 60.0 / r0.mill_speed_rpm, math.nan, "nominal"
-        elif a0.buzzer is not None and np.isfinite(a0.buzzer.period_s):
-            period = a0.buzzer.period_s
-            unc = a0.buzzer.period_uncertainty_s
-            ref = "buzzer"
-        elif a0.periodic:
-            period, unc, ref = a0.period_s, a0.period_uncertainty_s, "periodicity"
         else:
-            period, unc, ref = 60.0 / r0.mill_speed_rpm, math.nan, "nominal"
-            notes.append("no periodicity found: the lab angle assumes the nominal speed")
-            log.warning("%s: no periodicity found; infer assumes the nominal speed", path)
+            buzzer = a0.buzzer
+            period, unc, ref, note = choose_rotation(
+                r0.mill_speed_rpm,
+                (buzzer.period_s, buzzer.period_uncertainty_s) if buzzer is not None else None,
+                (a0.period_s, a0.period_uncertainty_s) if a0.periodic else None,
+            )
+            if note:
+                notes.append(note)
+                log.warning("%s: %s", path, note)
     speed = 60.0 / period
     speed_unc = 60.0 * unc / period**2 if np.isfinite(unc) else math.nan
 
