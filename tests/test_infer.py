@@ -223,8 +223,9 @@ def test_a_killed_task_is_rerun_and_a_failed_one_reported(tmp_path):
 
 @pytest.fixture(scope="module")
 def tiny_library(tmp_path_factory):
-    """4 states of the paper's mill, 2D, 1.6 s recorded (half a turn at 60 % of critical),
-    on a 2-worker LocalCluster (minutes on a loaded 2-core machine: the tests are slow)."""
+    """4 states of a 0.6 m version of the paper's mill (it turns faster: half a turn at 60 %
+    of critical in 0.9 s), 2D, 0.3 s settling and 1 s recorded, on a 2-worker LocalCluster
+    (about 15 s; the files and the machinery, not the physics)."""
     d = tmp_path_factory.mktemp("lib")
     bank = d / "bank.h5"
     b = _bank(0.10)
@@ -232,7 +233,7 @@ def tiny_library(tmp_path_factory):
     q = {"n_hits_used": np.ones(n, int), "n_hits_rejected": np.zeros(n, int)}
     q |= {"snr_db": np.full(n, 40.0), "validation_error": np.zeros(n)}
     schema.write_bank(bank, b.ir, b.phi_deg, b.band_hz, FS, quality=q)
-    over = ["simulation.duration_s=1.6", "simulation.settle_s=0.5"]
+    over = ["mill.diameter_m=0.6", "simulation.duration_s=1.0", "simulation.settle_s=0.3"]
     s = build_library(
         PAPER,
         d / "lib",
@@ -248,7 +249,6 @@ def tiny_library(tmp_path_factory):
     return d, bank, over, s
 
 
-@pytest.mark.slow
 def test_a_tiny_library_builds_on_a_local_cluster(tiny_library):
     d, _, _, s = tiny_library
     assert s["runs"] == 4 and s["built"] == 4 and s["failed"] == 0
@@ -260,7 +260,6 @@ def test_a_tiny_library_builds_on_a_local_cluster(tiny_library):
     assert r.dynamic_n2.sum() > 0 and "dyn_mean_deg" in r.features
 
 
-@pytest.mark.slow
 def test_a_deleted_or_broken_run_is_rebuilt_and_the_others_are_not(tiny_library):
     d, bank, over, _ = tiny_library
     lib = d / "lib"
@@ -283,7 +282,6 @@ def test_a_deleted_or_broken_run_is_rebuilt_and_the_others_are_not(tiny_library)
     assert all(p.stat().st_mtime_ns == t for p, t in kept.items())
 
 
-@pytest.mark.slow
 def test_another_bank_rebuilds_every_run_from_the_kept_simulations(tiny_library, tmp_path):
     d, bank, over, _ = tiny_library
     sims = {p: p.stat().st_mtime_ns for p in (d / "sims").glob("*.sim.h5")}
@@ -313,7 +311,6 @@ def test_another_bank_rebuilds_every_run_from_the_kept_simulations(tiny_library,
     assert b2.features["power_q50_deg"] == pytest.approx(a.features["power_q50_deg"], abs=1e-6)
 
 
-@pytest.mark.slow
 def test_a_recording_outside_the_library_says_so(tiny_library, tmp_path):
     d, bank, over, _ = tiny_library
     from millacoustic.config import load_config
