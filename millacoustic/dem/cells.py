@@ -22,6 +22,8 @@ def bin_balls(pos, radius, R, length, dims, cell):
 
     Returns
     -------
+    grid : tuple
+        ``(nx, ny, nz, cid, count, items, sp)``:
     nx, ny, nz : int
         Cells along x, y, z (``nz = 1`` in 2D).
     cid : (n,) int64 array
@@ -65,32 +67,15 @@ def bin_balls(pos, radius, R, length, dims, cell):
         sp[q, 1] = pos[j, 1]
         sp[q, 2] = pos[j, 2]
         sp[q, 3] = radius[j]
-    return nx, ny, nz, cid, count, items, sp
+    return (nx, ny, nz, cid, count, items, sp)
 
 
 @numba.njit(**njit_opts)
-def scan_neighbours(
-    lo,
-    hi,
-    q_lo,
-    q_hi,
-    pos,
-    radius,
-    skin,
-    dims,
-    nx,
-    ny,
-    nz,
-    cid,
-    count,
-    items,
-    sp,
-    nbr_start,
-    nbr_list,
-):
-    """Neighbours ``j > i`` of the balls ``lo .. hi - 1`` (cells of :func:`bin_balls`) into
-    ``nbr_list[q_lo:q_hi]``, with ``nbr_start[i]`` the first entry of ball ``i``; returns
-    the entries found (more than ``q_hi - q_lo``: not all of them written)."""
+def scan_neighbours(lo, hi, q_lo, q_hi, pos, radius, skin, dims, grid, nbr_start, nbr_list):
+    """Neighbours ``j > i`` of the balls ``lo .. hi - 1`` (``grid`` of :func:`bin_balls`)
+    into ``nbr_list[q_lo:q_hi]``, with ``nbr_start[i]`` the first entry of ball ``i``;
+    returns the entries found (more than ``q_hi - q_lo``: not all of them written)."""
+    nx, ny, nz, cid, count, items, sp = grid
     m = q_lo
     zr = 1 if dims == 3 else 0
     for i in range(lo, hi):
@@ -157,27 +142,9 @@ def build_neighbours(pos, radius, R, length, dims, cell, skin, nbr_start, nbr_li
         Number of entries, or ``-needed`` when ``nbr_list`` is too small (not filled then).
     """
     n = pos.shape[0]
-    nx, ny, nz, cid, count, items, sp = bin_balls(pos, radius, R, length, dims, cell)
+    grid = bin_balls(pos, radius, R, length, dims, cell)
     cap = nbr_list.shape[0]
-    m = scan_neighbours(
-        0,
-        n,
-        0,
-        cap,
-        pos,
-        radius,
-        skin,
-        dims,
-        nx,
-        ny,
-        nz,
-        cid,
-        count,
-        items,
-        sp,
-        nbr_start,
-        nbr_list,
-    )
+    m = scan_neighbours(0, n, 0, cap, pos, radius, skin, dims, grid, nbr_start, nbr_list)
     nbr_start[n] = m
     if m > cap:
         return -m

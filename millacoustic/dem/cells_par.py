@@ -1,11 +1,12 @@
 """The half neighbour list of :mod:`.cells`, built on threads: the same list, entry for entry.
 
-:func:`build_neighbours_par` bins the balls into cells serially
-(:func:`~.cells.bin_balls`, as :func:`~.cells.build_neighbours`) and then scans the cells
-around each ball (:func:`~.cells.scan_neighbours`) on ``T`` chunks of balls in parallel, each chunk into its own region of ``nbr_list`` (sized in proportion to
-its balls); the regions are then moved together, in chunk order. The scan of a ball is that
-of the serial build, so the list (and with it every later sum) is identical. A region that
-overflows falls back to the serial build.
+:func:`build_neighbours_par` bins the balls into cells serially (:func:`~.cells.bin_balls`,
+as :func:`~.cells.build_neighbours` does) and then scans the cells around each ball
+(:func:`~.cells.scan_neighbours`) on ``T`` chunks of balls in parallel, each chunk into its
+own region of ``nbr_list`` (sized in proportion to its balls); the regions are then moved
+together, in chunk order. The scan of a ball is that of the serial build, so the list (and
+with it every later sum) is identical. A region that overflows falls back to the serial
+build.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ def build_neighbours_par(pos, radius, R, length, dims, cell, skin, nbr_start, nb
     return value."""
     n = pos.shape[0]
     T = bounds.shape[0] - 1
-    nx, ny, nz, cid, count, items, sp = bin_balls(pos, radius, R, length, dims, cell)
+    grid = bin_balls(pos, radius, R, length, dims, cell)
     cap = nbr_list.shape[0]
     q_lo = np.empty(T + 1, np.int64)
     for c in range(T + 1):
@@ -41,13 +42,7 @@ def build_neighbours_par(pos, radius, R, length, dims, cell, skin, nbr_start, nb
             radius,
             skin,
             dims,
-            nx,
-            ny,
-            nz,
-            cid,
-            count,
-            items,
-            sp,
+            grid,
             nbr_start,
             nbr_list,
         )

@@ -28,14 +28,13 @@ contacts of each sample; per lifter the radial and face-normal force at its foot
 moment about the foot (``lift_acc``); and the outward axial force on the end walls per
 theta bin (``end_acc``).
 
-Speed: the whole step is in this one kernel, and arrays are passed to a helper inside the
-ball loop only once per ball (each such call costs reference-count updates): the wall
-contacts of a ball are collected by :func:`~.walls.find_walls` (shared with the threaded
-kernel) into a small scratch buffer and then handled inline. Helpers that take only
-scalars (:func:`~.contact.contact_force`, the geometry kernels) are free. (Inlining
-``find_walls`` into the kernel with numba's ``inline="always"`` made the step about 15 %
-slower; the plain call cost within the noise, about 3 %, measured interleaved on one
-settled state.)
+Speed: the whole step is in this one kernel, and no array is passed to a helper inside
+the ball loop (each such call costs reference-count updates); the wall contacts of a ball
+are first collected in a small scratch buffer and then handled inline. Helpers that take
+only scalars (:func:`~.contact.contact_force`, the geometry kernels) are free. (The wall
+search as one helper shared with the threaded kernel was tried and measured, interleaved on
+one settled state of the 3D paper mill: a plain call made the step 25 % slower, numba's
+``inline="always"`` 6-16 %; so :mod:`.step_par_chunks` repeats this code instead.)
 """
 
 from __future__ import annotations
@@ -48,17 +47,8 @@ import numpy as np
 from .._numba import njit_opts
 from .cells import build_neighbours
 from .contact import model_force
-from .geometry import lab_angle
+from .geometry import end_wall_gap, lab_angle, lifter_gap, shell_gap
 from .rolling import cdt_torque
-from .walls import (  # the wall ids too, which the other modules take from here
-    N_WB,
-    WALL_END0,  # noqa: F401
-    WALL_END1,  # noqa: F401
-    WALL_LIFTER0,
-    WALL_SHELL,
-    WB,
-    find_walls,
-)
 
 # ---- indices into the float parameter vector P
 K_N, K_T, ZETA_N, ZETA_T, MU, CLAMP = 0, 1, 2, 3, 4, 5
@@ -87,6 +77,8 @@ CB_COS, CB_SIN, CB_F, CB_SUST = 0, 1, 2, 3
 N_CB = 4
 # error codes
 ERR_NONE, ERR_NAN, ERR_ESCAPED, ERR_NEIGHBOURS = 0, 1, 2, 3
+# wall ids
+WALL_SHELL, WALL_END0, WALL_END1, WALL_LIFTER0 = -1, -2, -3, -10
 # event record fields (hist_ev last axis) and output event fields (ev_f columns)
 EV_T_START, EV_T_LAST, EV_IMPULSE, EV_PEAK, EV_T_PEAK, EV_THETA, EV_VN0 = range(7)
 # the collision part of an event (first touch until the rebound ends: the normal velocity,
@@ -235,7 +227,8 @@ def advance(
     lift_reach = P[LIFT_REACH]
     lift_off = P[LIFT_OFFSET]
     rebuild_lim = 0.25 * P[SKIN] * P[SKIN]  # as in needs_rebuild
-    wb = np.empty((WB, N_WB))  # wall contacts of the current ball: gap, normal, point
+    WB = 16
+    wb = np.empty((WB, 7))  # wall contacts of the current ball: gap, normal, point
     wid_b = np.empty(WB, np.int64)
     for step in range(n_steps):
         g = g0 + step + 1
@@ -389,30 +382,74 @@ def advance(
                         nsl[new, i] = sn + 1
                     else:
                         C[C_OVERFLOW] += 1
-            # -- the shell, lifters and end walls it touches
-            nw = find_walls(
-                xi_,
-                yi_,
-                zi_,
-                ri,
-                R,
-                L,
-                dims,
-                n_lift,
-                reach,
-                pitch,
-                lift_off,
-                lift_reach,
-                cphi,
-                sphi,
-                lift_sc,
-                P[LIFT_COS],
-                P[LIFT_SIN],
-                P[LIFT_H],
-                P[LIFT_W],
-                wb,
-                wid_b,
-            )
+            # -- shell
+            # (the gap first, as in shell_gap: the normal only for the few balls in contact)
+            if R - math.sqrt(xi_ * xi_ + yi_ * yi_) - ri < 0.0:
+                gap, n0, n1, c0, c1 = shell_gap(xi_, yi_, ri, R)
+                wb[nw, 0] = gap
+                wb[nw, 1] = n0
+                wb[nw, 2] = n1
+                wb[nw, 3] = 0.0
+                wb[nw, 4] = c0
+                wb[nw, 5] = c1
+                wb[nw, 6] = zi_
+                wid_b[nw] = WALL_SHELL
+                nw += 1
+            # -- lifters near the ball's mill-frame angle
+            if n_lift > 0 and xi_ * xi_ + yi_ * yi_ > (reach - ri) * (reach - ri):
+                xm = xi_ * cphi + yi_ * sphi
+                ym = -xi_ * sphi + yi_ * cphi
+                th = lab_angle(xm, ym)
+                u = (th - lift_off) / pitch
+                k0 = int(math.floor(u + 0.5))
+                lo, hi = (k0 - 1, k0 + 2) if n_lift > 3 else (0, n_lift)
+                for kk in range(lo, hi):
+                    # skip lifters further (in angle) than any part of the bar can reach
+                    du = abs(u - kk)  # kk is within 1.5 of u: no wrap needed
+                    if n_lift > 3 and du * pitch > lift_reach + 1.25 * ri / max(reach - ri, 1e-9):
+                        continue
+                    k = kk % n_lift
+                    gap, m0, m1, e0, e1 = lifter_gap(
+                        xm,
+                        ym,
+                        ri,
+                        R,
+                        lift_sc[k, 0],
+                        lift_sc[k, 1],
+                        P[LIFT_COS],
+                        P[LIFT_SIN],
+                        P[LIFT_H],
+                        P[LIFT_W],
+                    )
+                    if gap < 0.0:
+                        n0 = m0 * cphi - m1 * sphi
+                        n1 = m0 * sphi + m1 * cphi
+                        c0 = e0 * cphi - e1 * sphi
+                        c1 = e0 * sphi + e1 * cphi
+                        if nw < WB:
+                            wb[nw, 0] = gap
+                            wb[nw, 1] = n0
+                            wb[nw, 2] = n1
+                            wb[nw, 3] = 0.0
+                            wb[nw, 4] = c0
+                            wb[nw, 5] = c1
+                            wb[nw, 6] = zi_
+                            wid_b[nw] = WALL_LIFTER0 - k
+                            nw += 1
+            # -- end walls (3D)
+            if dims == 3:
+                for which in range(2):
+                    gap, n2, c2 = end_wall_gap(zi_, ri, L, which)
+                    if gap < 0.0:
+                        wb[nw, 0] = gap
+                        wb[nw, 1] = 0.0
+                        wb[nw, 2] = 0.0
+                        wb[nw, 3] = n2
+                        wb[nw, 4] = xi_
+                        wb[nw, 5] = yi_
+                        wb[nw, 6] = c2
+                        wid_b[nw] = WALL_END0 - which
+                        nw += 1
             # -- forces of the walls found above; history, events, load and torque
             for q in range(nw):
                 wid = wid_b[q]

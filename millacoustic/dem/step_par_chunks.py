@@ -18,7 +18,7 @@ import numpy as np
 
 from .._numba import njit_opts
 from .contact import model_force
-from .geometry import lab_angle
+from .geometry import end_wall_gap, lab_angle, lifter_gap, shell_gap
 from .rolling import cdt_torque
 from .step import (
     CLAMP,
@@ -78,6 +78,7 @@ from .step import (
     RADIUS,
     SKIN,
     TWO_PI,
+    WALL_END0,
     WALL_LIFTER0,
     WALL_SHELL,
     WC0,
@@ -86,7 +87,6 @@ from .step import (
     WC3,
     _wrap,
 )
-from .walls import N_WB, WB, find_walls
 
 #: rows of the wall-contact and event records per ball, and per chunk on top
 REC_PER_BALL, REC_PAD = 6, 16
@@ -337,8 +337,9 @@ def chunk_balls(
     e_r = e_w0
     bad_c = ERR_NONE
     badi_c = -1
-    wb = np.empty((WB, N_WB))
-    wid_b = np.empty(WB, np.int64)
+    wb = np.empty((16, 7))
+    wid_b = np.empty(16, np.int64)
+    WB = 16
     for i in range(lo, hi):
         xi_ = pos[i, 0]
         yi_ = pos[i, 1]
@@ -375,30 +376,74 @@ def chunk_balls(
                 trq[i, 1] += pf[q, PF_M + 1]
                 trq[i, 2] += pf[q, PF_M + 2]
         nw = 0
-        # -- the shell, lifters and end walls it touches
-        nw = find_walls(
-            xi_,
-            yi_,
-            zi_,
-            ri,
-            R,
-            L,
-            dims,
-            n_lift,
-            reach,
-            pitch,
-            lift_off,
-            lift_reach,
-            cphi,
-            sphi,
-            lift_sc,
-            P[LIFT_COS],
-            P[LIFT_SIN],
-            P[LIFT_H],
-            P[LIFT_W],
-            wb,
-            wid_b,
-        )
+        # -- shell
+        # (the gap first, as in shell_gap: the normal only for the few balls in contact)
+        if R - math.sqrt(xi_ * xi_ + yi_ * yi_) - ri < 0.0:
+            gap, n0, n1, c0, c1 = shell_gap(xi_, yi_, ri, R)
+            wb[nw, 0] = gap
+            wb[nw, 1] = n0
+            wb[nw, 2] = n1
+            wb[nw, 3] = 0.0
+            wb[nw, 4] = c0
+            wb[nw, 5] = c1
+            wb[nw, 6] = zi_
+            wid_b[nw] = WALL_SHELL
+            nw += 1
+        # -- lifters near the ball's mill-frame angle
+        if n_lift > 0 and xi_ * xi_ + yi_ * yi_ > (reach - ri) * (reach - ri):
+            xm = xi_ * cphi + yi_ * sphi
+            ym = -xi_ * sphi + yi_ * cphi
+            th = lab_angle(xm, ym)
+            u = (th - lift_off) / pitch
+            k0 = int(math.floor(u + 0.5))
+            lo, hi = (k0 - 1, k0 + 2) if n_lift > 3 else (0, n_lift)
+            for kk in range(lo, hi):
+                # skip lifters further (in angle) than any part of the bar can reach
+                du = abs(u - kk)  # kk is within 1.5 of u: no wrap needed
+                if n_lift > 3 and du * pitch > lift_reach + 1.25 * ri / max(reach - ri, 1e-9):
+                    continue
+                k = kk % n_lift
+                gap, m0, m1, e0, e1 = lifter_gap(
+                    xm,
+                    ym,
+                    ri,
+                    R,
+                    lift_sc[k, 0],
+                    lift_sc[k, 1],
+                    P[LIFT_COS],
+                    P[LIFT_SIN],
+                    P[LIFT_H],
+                    P[LIFT_W],
+                )
+                if gap < 0.0:
+                    n0 = m0 * cphi - m1 * sphi
+                    n1 = m0 * sphi + m1 * cphi
+                    c0 = e0 * cphi - e1 * sphi
+                    c1 = e0 * sphi + e1 * cphi
+                    if nw < WB:
+                        wb[nw, 0] = gap
+                        wb[nw, 1] = n0
+                        wb[nw, 2] = n1
+                        wb[nw, 3] = 0.0
+                        wb[nw, 4] = c0
+                        wb[nw, 5] = c1
+                        wb[nw, 6] = zi_
+                        wid_b[nw] = WALL_LIFTER0 - k
+                        nw += 1
+        # -- end walls (3D)
+        if dims == 3:
+            for which in range(2):
+                gap, n2, c2 = end_wall_gap(zi_, ri, L, which)
+                if gap < 0.0:
+                    wb[nw, 0] = gap
+                    wb[nw, 1] = 0.0
+                    wb[nw, 2] = 0.0
+                    wb[nw, 3] = n2
+                    wb[nw, 4] = xi_
+                    wb[nw, 5] = yi_
+                    wb[nw, 6] = c2
+                    wid_b[nw] = WALL_END0 - which
+                    nw += 1
         # -- forces of the walls found above; history, events, load and torque
         for q in range(nw):
             wid = wid_b[q]
