@@ -89,14 +89,23 @@ def test_more_chunks_than_balls(small_ok):
 
 
 def test_threads_option_reaches_the_kernel_and_the_file(tmp_path, small_ok, monkeypatch):
+    import millacoustic.dem.engine as E
+
     calls = []
-    orig = KP.advance_par
+    orig = E._compiled
 
-    def counting(*args):
-        calls.append(args[-9].shape[0] - 1)  # the chunks (bounds)
-        return orig(*args)
+    def compiled(kernel, model, args):
+        fn = orig(kernel, model, args)
+        if kernel is not KP.advance_par:
+            return fn
 
-    monkeypatch.setattr(KP, "advance_par", counting)
+        def counting(*a):
+            calls.append(a[-10].shape[0] - 1)  # the chunks (bounds; the model comes last)
+            return fn(*a)
+
+        return counting
+
+    monkeypatch.setattr(E, "_compiled", compiled)
     sets = [
         "charge.count=40",
         "simulation.settle_s=0.01",

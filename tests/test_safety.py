@@ -334,13 +334,18 @@ def test_the_kernel_returns_to_python_in_short_calls(monkeypatch):
     setup = build(load_config(CONFIG, TINY), np.random.default_rng(0))
     eng = E.Engine(setup.scene, setup.pos, setup.vel)
     calls = []
-    orig = E.K.advance
+    orig = E._compiled
 
-    def advance(*a):
-        calls.append(a[21])  # n_steps
-        return orig(*a)
+    def compiled(kernel, model, args):
+        fn = orig(kernel, model, args)
 
-    monkeypatch.setattr(E.K, "advance", advance)
+        def call(*a):
+            calls.append(a[21])  # n_steps
+            return fn(*a)
+
+        return call
+
+    monkeypatch.setattr(E, "_compiled", compiled)
     eng.steps_per_call = 7
     monkeypatch.setattr(E, "CALL_BUDGET_S", 0.0)  # adapt to the minimum
     eng.step(30)

@@ -10,6 +10,7 @@ import math
 import time
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from ..errors import ParameterError, SimulationError
@@ -31,6 +32,25 @@ FIRST_CALL_PARTICLE_STEPS = 1_000_000
 
 #: impact speed (m/s) of the Hertz collision window's contact time: slow, so long
 HERTZ_SLOW_M_S = 0.1
+
+
+_COMPILED: dict[tuple, object] = {}
+
+
+def _compiled(kernel, model: int, args: tuple):
+    """``kernel`` (:func:`~.step.advance` or :func:`~.step_par.advance_par`) compiled for
+    contact model ``model`` (its last argument, a literal: one machine code per model) and
+    the argument types of ``args``, as the compiled function itself. Compiled (or loaded
+    from the cache) for that signature directly: called with a plain integer, the
+    dispatcher would first type the whole kernel for it before it finds the literal's
+    version (about 1.5 s, at every call)."""
+    sig = (*(kernel.typeof_pyval(a) for a in args), numba.types.literal(model))
+    key = (kernel.py_func, sig)
+    fn = _COMPILED.get(key)
+    if fn is None:
+        kernel.compile(sig)
+        fn = _COMPILED[key] = kernel.overloads[sig].entry_point
+    return fn
 
 
 @dataclass(frozen=True)
@@ -341,10 +361,7 @@ class Engine:
             self._reorder()
             self._build()
         t_call = time.perf_counter()
-        kernel, extra = K.advance, ()
-        if on_threads:
-            kernel, extra = self._par.kernel(self.nbr_start, self.nbr_list, self.C)
-        done = kernel(
+        args = (
             self.pos,
             self.vel,
             self.angvel,
@@ -379,8 +396,14 @@ class Engine:
             lift_acc,
             end_acc,
             self._pk,
-            *extra,
         )
+        model = int(self.IP[K.MODEL])
+        if on_threads:
+            kernel, extra = self._par.kernel(self.nbr_start, self.nbr_list, self.C)
+            args = (*args, *extra)
+        else:
+            kernel = K.advance
+        done = _compiled(kernel, model, args)(*args, model)
         nc = int(self.C[K.C_CONTACTS])
         if nc:
             if ord_acc is not None:

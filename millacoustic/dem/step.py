@@ -43,6 +43,7 @@ import math
 
 import numba
 import numpy as np
+from numba import literally
 
 from .._numba import njit_opts
 from .cells import build_neighbours
@@ -147,6 +148,7 @@ def advance(
     lift_acc,
     end_acc,
     pk,
+    model,
 ):
     """Advance the charge by up to ``n_steps`` steps (a wrapper-free kernel; see the module).
 
@@ -193,6 +195,11 @@ def advance(
         Scratch: each ball's position, radius, velocity, angular velocity and mass in one
         row (:data:`PK_X`, ...), written in the drift loop: the pair loop reads a partner's
         data from one or two cache lines instead of five arrays.
+    model : int
+        The contact model (``IP[MODEL]``, :data:`~.contact.MODELS`), a compile-time constant:
+        the kernel is compiled once per model (``numba.literally``), so the linear springs
+        do not pay for the branch to Hertz-Mindlin (14-20 % of the step when it was a
+        run-time branch).
 
     Returns
     -------
@@ -218,7 +225,7 @@ def advance(
     cap = ev_f.shape[0]
     gx, gy, gz = P[GX], P[GY], P[GZ]
     mu = P[MU]
-    model = IP[MODEL]
+    literally(model)  # one compiled kernel per contact model
     pc0, pc1, pc2, pc3 = P[PC0], P[PC1], P[PC2], P[PC3]
     wc0, wc1, wc2, wc3 = P[WC0], P[WC1], P[WC2], P[WC3]
     mu_roll = P[MU_ROLL]

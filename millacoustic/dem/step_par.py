@@ -38,7 +38,7 @@ import math
 
 import numba
 import numpy as np
-from numba import prange
+from numba import literally, prange
 
 from .._numba import njit_opts, njit_par
 from .cells_par import build_neighbours_par
@@ -193,8 +193,10 @@ def advance_par(
     wr_i,
     er,
     armb,
+    model,
 ):
-    """:func:`~.step.advance` on ``len(bounds) - 1`` chunks in parallel (see the module).
+    """:func:`~.step.advance` on ``len(bounds) - 1`` chunks in parallel (see the module);
+    ``model`` the contact model, a literal as in :func:`~.step.advance`.
 
     Parameters
     ----------
@@ -219,6 +221,7 @@ def advance_par(
     int
         As :func:`~.step.advance`.
     """
+    literally(model)  # one compiled kernel per contact model
     n = pos.shape[0]
     T = bounds.shape[0] - 1
     dt = P[DT]
@@ -298,6 +301,7 @@ def advance_par(
                 pf,
                 pc,
                 pk,
+                model,
             )
         # ---- 3. per ball: the pair sums in serial order, walls, half kick, checks
         for c in prange(T):
@@ -337,6 +341,7 @@ def advance_par(
                 wr_i,
                 er,
                 armb,
+                model,
             )
             res[c, 0] = nw_
             res[c, 1] = ne_

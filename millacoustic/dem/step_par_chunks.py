@@ -55,7 +55,6 @@ from .step import (
     LIFT_REACH,
     LIFT_SIN,
     LIFT_W,
-    MODEL,
     MU,
     MU_ROLL,
     N_BINS,
@@ -161,14 +160,15 @@ def chunk_pairs(
     pf,
     pc,
     pk,
+    model,
 ):
     """Ball pairs of the lower balls ``lo .. hi - 1``: their history and ``pf``, ``pc``;
-    returns the history slots that overflowed."""
+    returns the history slots that overflowed. ``model``: the contact model, a literal
+    (:func:`~.step_par.advance_par`)."""
     dt = P[DT]
     history = IP[HISTORY] > 0
     S = hid.shape[2]
     mu = P[MU]
-    model = IP[MODEL]
     pc0, pc1, pc2, pc3 = P[PC0], P[PC1], P[PC2], P[PC3]
     mu_roll = P[MU_ROLL]
     clamp = P[CLAMP] > 0.5
@@ -300,8 +300,10 @@ def chunk_balls(
     wr_i,
     er,
     armb,
+    model,
 ):
-    """Pass 3 for balls ``lo .. hi - 1`` (see the module), records from row ``e_w0``.
+    """Pass 3 for balls ``lo .. hi - 1`` (see the module), records from row ``e_w0``;
+    ``model``: the contact model, a literal (:func:`~.step_par.advance_par`).
 
     Returns
     -------
@@ -324,7 +326,6 @@ def chunk_balls(
     S = hid.shape[2]
     gx, gy = P[GX], P[GY]
     mu = P[MU]
-    model = IP[MODEL]
     wc0, wc1, wc2, wc3 = P[WC0], P[WC1], P[WC2], P[WC3]
     mu_roll = P[MU_ROLL]
     clamp = P[CLAMP] > 0.5
