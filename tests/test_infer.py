@@ -225,7 +225,8 @@ def test_a_killed_task_is_rerun_and_a_failed_one_reported(tmp_path):
 def tiny_library(tmp_path_factory):
     """4 states of a 0.6 m version of the paper's mill (it turns faster: half a turn at 60 %
     of critical in 0.9 s), 2D, 0.3 s settling and 1 s recorded, on a 2-worker LocalCluster
-    (about 15 s; the files and the machinery, not the physics)."""
+    (about 15 s, and 30 s for the tests on it: `make test-all`; CI runs the LocalCluster
+    through the killed-task test)."""
     d = tmp_path_factory.mktemp("lib")
     bank = d / "bank.h5"
     b = _bank(0.10)
@@ -249,6 +250,7 @@ def tiny_library(tmp_path_factory):
     return d, bank, over, s
 
 
+@pytest.mark.slow  # a LocalCluster's start-up: with the suite cold, CI's time
 def test_a_tiny_library_builds_on_a_local_cluster(tiny_library):
     d, _, _, s = tiny_library
     assert s["runs"] == 4 and s["built"] == 4 and s["failed"] == 0
@@ -260,6 +262,7 @@ def test_a_tiny_library_builds_on_a_local_cluster(tiny_library):
     assert r.dynamic_n2.sum() > 0 and "dyn_mean_deg" in r.features
 
 
+@pytest.mark.slow  # a LocalCluster's start-up: with the suite cold, CI's time
 def test_a_deleted_or_broken_run_is_rebuilt_and_the_others_are_not(tiny_library):
     d, bank, over, _ = tiny_library
     lib = d / "lib"
@@ -282,6 +285,7 @@ def test_a_deleted_or_broken_run_is_rebuilt_and_the_others_are_not(tiny_library)
     assert all(p.stat().st_mtime_ns == t for p, t in kept.items())
 
 
+@pytest.mark.slow  # a LocalCluster's start-up: with the suite cold, CI's time
 def test_another_bank_rebuilds_every_run_from_the_kept_simulations(tiny_library, tmp_path):
     d, bank, over, _ = tiny_library
     sims = {p: p.stat().st_mtime_ns for p in (d / "sims").glob("*.sim.h5")}
@@ -311,6 +315,7 @@ def test_another_bank_rebuilds_every_run_from_the_kept_simulations(tiny_library,
     assert b2.features["power_q50_deg"] == pytest.approx(a.features["power_q50_deg"], abs=1e-6)
 
 
+@pytest.mark.slow  # a LocalCluster's start-up: with the suite cold, CI's time
 def test_a_recording_outside_the_library_says_so(tiny_library, tmp_path):
     d, bank, over, _ = tiny_library
     from millacoustic.config import load_config
