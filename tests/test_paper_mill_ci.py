@@ -29,7 +29,7 @@ def _centre_of_mass_angle_deg(eng) -> float:
 
 def test_paper_mill_3d_short_at_the_auto_dt():
     # 1.5 s settling + 2 s recorded at dt auto (3.06e-5 s, the default users get): about
-    # 15 s of one core. Measured: 360.0 W, centre of mass at 54 degrees.
+    # 50 s of one core. Measured: 360.0 W, centre of mass at 54 degrees.
     cfg = load_config(
         PAPER,
         [
