@@ -113,6 +113,45 @@ def _wrap(a):
 
 
 @numba.njit(**njit_opts)
+def drift(lo, hi, pos, vel, angvel, frc, trq, radius, mass, inv_mass, inv_inertia, pos_ref, P, pk):
+    """Half kick and drift of balls ``lo .. hi - 1``, gravity as their new force, their
+    packed rows ``pk``; has one moved more than skin / 2 since the last neighbour build?
+    (The serial kernel calls it once a step for all balls, the threaded one per chunk.)"""
+    dt = P[DT]
+    gx, gy, gz = P[GX], P[GY], P[GZ]
+    rebuild_lim = 0.25 * P[SKIN] * P[SKIN]  # as in needs_rebuild
+    mv = False
+    for i in range(lo, hi):
+        im = 0.5 * dt * inv_mass[i]
+        iI = 0.5 * dt * inv_inertia[i]
+        for d in range(3):
+            vel[i, d] += frc[i, d] * im
+            angvel[i, d] += trq[i, d] * iI
+            pos[i, d] += dt * vel[i, d]
+            trq[i, d] = 0.0  # forces of the new positions start from gravity
+        frc[i, 0] = mass[i] * gx
+        frc[i, 1] = mass[i] * gy
+        frc[i, 2] = mass[i] * gz
+        # what the pair loop reads of a partner, in one row
+        pk[i, PK_X] = pos[i, 0]
+        pk[i, PK_X + 1] = pos[i, 1]
+        pk[i, PK_X + 2] = pos[i, 2]
+        pk[i, PK_R] = radius[i]
+        pk[i, PK_V] = vel[i, 0]
+        pk[i, PK_V + 1] = vel[i, 1]
+        pk[i, PK_V + 2] = vel[i, 2]
+        pk[i, PK_W] = angvel[i, 0]
+        pk[i, PK_W + 1] = angvel[i, 1]
+        pk[i, PK_W + 2] = angvel[i, 2]
+        pk[i, PK_M] = mass[i]
+        e0 = pos[i, 0] - pos_ref[i, 0]
+        e1 = pos[i, 1] - pos_ref[i, 1]
+        e2 = pos[i, 2] - pos_ref[i, 2]
+        mv |= e0 * e0 + e1 * e1 + e2 * e2 > rebuild_lim
+    return mv
+
+
+@numba.njit(**njit_opts)
 def advance(
     pos,
     vel,
@@ -223,7 +262,7 @@ def advance(
     reach = R - P[LIFT_H] - 2.0 * P[LIFT_W]  # balls beyond rho > reach - r may touch a lifter
     S = hid.shape[2]
     cap = ev_f.shape[0]
-    gx, gy, gz = P[GX], P[GY], P[GZ]
+    gx, gy = P[GX], P[GY]  # the torque arm (gravity itself is set in drift)
     mu = P[MU]
     literally(model)  # one compiled kernel per contact model
     pc0, pc1, pc2, pc3 = P[PC0], P[PC1], P[PC2], P[PC3]
@@ -233,7 +272,6 @@ def advance(
     bin_scale = n_bins / TWO_PI
     lift_reach = P[LIFT_REACH]
     lift_off = P[LIFT_OFFSET]
-    rebuild_lim = 0.25 * P[SKIN] * P[SKIN]  # as in needs_rebuild
     WB = 16
     wb = np.empty((WB, 7))  # wall contacts of the current ball: gap, normal, point
     wid_b = np.empty(WB, np.int64)
@@ -245,34 +283,9 @@ def advance(
         sphi = math.sin(phi)
         row = rows[step] if rows.shape[0] > 0 else -1
         # ---- half kick and drift; has some ball moved more than skin / 2 since the build?
-        moved = False
-        for i in range(n):
-            im = 0.5 * dt * inv_mass[i]
-            iI = 0.5 * dt * inv_inertia[i]
-            for d in range(3):
-                vel[i, d] += frc[i, d] * im
-                angvel[i, d] += trq[i, d] * iI
-                pos[i, d] += dt * vel[i, d]
-                trq[i, d] = 0.0  # forces of the new positions start from gravity
-            frc[i, 0] = mass[i] * gx
-            frc[i, 1] = mass[i] * gy
-            frc[i, 2] = mass[i] * gz
-            # what the pair loop reads of a partner, in one row
-            pk[i, PK_X] = pos[i, 0]
-            pk[i, PK_X + 1] = pos[i, 1]
-            pk[i, PK_X + 2] = pos[i, 2]
-            pk[i, PK_R] = radius[i]
-            pk[i, PK_V] = vel[i, 0]
-            pk[i, PK_V + 1] = vel[i, 1]
-            pk[i, PK_V + 2] = vel[i, 2]
-            pk[i, PK_W] = angvel[i, 0]
-            pk[i, PK_W + 1] = angvel[i, 1]
-            pk[i, PK_W + 2] = angvel[i, 2]
-            pk[i, PK_M] = mass[i]
-            e0 = pos[i, 0] - pos_ref[i, 0]
-            e1 = pos[i, 1] - pos_ref[i, 1]
-            e2 = pos[i, 2] - pos_ref[i, 2]
-            moved |= e0 * e0 + e1 * e1 + e2 * e2 > rebuild_lim
+        moved = drift(
+            0, n, pos, vel, angvel, frc, trq, radius, mass, inv_mass, inv_inertia, pos_ref, P, pk
+        )
         if moved:
             m = build_neighbours(pos, radius, R, L, dims, P[CELL], P[SKIN], nbr_start, nbr_list)
             C[C_REBUILDS] += 1

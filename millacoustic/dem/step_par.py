@@ -75,6 +75,7 @@ from .step import (
     SKIN,
     WALL_LIFTER0,
     WALL_SHELL,
+    drift,
     wall_kind,
 )
 from .step_par_chunks import (
@@ -94,7 +95,6 @@ from .step_par_chunks import (
     WR_FR,
     WR_TQ,
     chunk_balls,
-    chunk_drift,
     chunk_pairs,
 )
 
@@ -243,7 +243,7 @@ def advance_par(
         row = rows[step] if rows.shape[0] > 0 else -1
         # ---- 1. half kick and drift
         for c in prange(T):
-            moved_c[c] = chunk_drift(
+            moved_c[c] = drift(
                 bounds[c],
                 bounds[c + 1],
                 pos,

@@ -2,7 +2,7 @@
 
 Each function does one pass of a step for the balls ``lo .. hi - 1`` of one chunk, and is
 called by :func:`~.step_par.advance_par` once per chunk and step, on the chunk's thread:
-:func:`chunk_drift` (half kick and drift), :func:`chunk_pairs` (the ball pairs of the
+:func:`~.step.drift` (half kick and drift, shared with the serial kernel), :func:`chunk_pairs` (the ball pairs of the
 chunk's lower balls into the pair buffer) and :func:`chunk_balls` (per ball the pair sums
 in the serial kernel's order, the wall contacts and the half kick). Their bodies are those
 of :func:`~.step.advance`, so that every sum is formed as there; the layout of the
@@ -46,7 +46,6 @@ from .step import (
     EV_VN0,
     GX,
     GY,
-    GZ,
     HISTORY,
     LENGTH,
     LIFT_COS,
@@ -75,7 +74,6 @@ from .step import (
     PK_W,
     PK_X,
     RADIUS,
-    SKIN,
     TWO_PI,
     WALL_END0,
     WALL_LIFTER0,
@@ -99,44 +97,6 @@ N_WR = 6
 #: columns of wr_i: wall id, load bin (-1: none), lifter k or end-wall bin, phase index
 WI_WID, WI_BIN, WI_K, WI_PH = range(4)
 N_WI = 4
-
-
-@numba.njit(**njit_opts)
-def chunk_drift(
-    lo, hi, pos, vel, angvel, frc, trq, radius, mass, inv_mass, inv_inertia, pos_ref, P, pk
-):
-    """Half kick and drift of balls ``lo .. hi - 1``; has one moved more than skin / 2?"""
-    dt = P[DT]
-    gx, gy, gz = P[GX], P[GY], P[GZ]
-    rebuild_lim = 0.25 * P[SKIN] * P[SKIN]  # as in needs_rebuild
-    mv = False
-    for i in range(lo, hi):
-        im = 0.5 * dt * inv_mass[i]
-        iI = 0.5 * dt * inv_inertia[i]
-        for d in range(3):
-            vel[i, d] += frc[i, d] * im
-            angvel[i, d] += trq[i, d] * iI
-            pos[i, d] += dt * vel[i, d]
-            trq[i, d] = 0.0
-        frc[i, 0] = mass[i] * gx
-        frc[i, 1] = mass[i] * gy
-        frc[i, 2] = mass[i] * gz
-        pk[i, PK_X] = pos[i, 0]
-        pk[i, PK_X + 1] = pos[i, 1]
-        pk[i, PK_X + 2] = pos[i, 2]
-        pk[i, PK_R] = radius[i]
-        pk[i, PK_V] = vel[i, 0]
-        pk[i, PK_V + 1] = vel[i, 1]
-        pk[i, PK_V + 2] = vel[i, 2]
-        pk[i, PK_W] = angvel[i, 0]
-        pk[i, PK_W + 1] = angvel[i, 1]
-        pk[i, PK_W + 2] = angvel[i, 2]
-        pk[i, PK_M] = mass[i]
-        e0 = pos[i, 0] - pos_ref[i, 0]
-        e1 = pos[i, 1] - pos_ref[i, 1]
-        e2 = pos[i, 2] - pos_ref[i, 2]
-        mv |= e0 * e0 + e1 * e1 + e2 * e2 > rebuild_lim
-    return mv
 
 
 @numba.njit(**njit_opts)
