@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import gzip
 import logging
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -26,6 +27,9 @@ import scipy.io
 
 from millacoustic.formats.convert import import_file
 from millacoustic.shellmodel import ShellModel, simulate_hammer_test
+
+# the UFF58 writers the reader tests use (tests/io_helpers.py)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 log = logging.getLogger("millac")
 FS = 25600.0
@@ -75,53 +79,18 @@ def hammer_records(rng):
 
 def write_uff(path, recs):
     """The hammer records as UFF58 time records (the tests' writer)."""
-    import sys
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
     from io_helpers import write_uff58_time
 
     write_uff58_time(path, recs, FS)
 
 
 def write_uff_frf(path, n_lines: int):
-    import pyuff
+    from io_helpers import write_uff58_frf
 
     h = ShellModel().impulse_response(np.array(PHIS), FS, 2 * (n_lines - 1))
     H = np.fft.rfft(h, axis=1) / FS
     f = np.fft.rfftfreq(h.shape[1], 1 / FS)
-    u = pyuff.UFF(str(path))
-    for a, phi in enumerate(PHIS):
-        u.write_sets(
-            pyuff.prepare_58(
-                binary=1,
-                func_type=4,
-                rsp_node=900,
-                rsp_dir=1,
-                ref_node=int(phi),
-                ref_dir=3,
-                id1="frf",
-                ver_num=0,
-                load_case_id=0,
-                num_pts=f.size - 1,
-                abscissa_spacing=1,
-                abscissa_min=float(f[1]),
-                abscissa_inc=float(f[1]),
-                z_axis_value=0.0,
-                abscissa_spec_data_type=18,
-                ordinate_spec_data_type=15,
-                orddenom_spec_data_type=13,
-                z_axis_spec_data_type=0,
-                abscissa_len_unit_exp=0,
-                abscissa_force_unit_exp=0,
-                abscissa_temp_unit_exp=0,
-                ordinate_len_unit_exp=0,
-                ordinate_force_unit_exp=0,
-                ordinate_temp_unit_exp=0,
-                data=H[a, 1:],
-                x=f[1:],
-            ),  # fmt: skip
-            "add",
-        )
+    write_uff58_frf(path, PHIS, H, f, binary=1)
 
 
 def write_tdms(path, recs):

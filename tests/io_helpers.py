@@ -130,3 +130,45 @@ def write_uff58_time(path, records, fs: float) -> Path:
                 "add",
             )
     return Path(path)
+
+
+def write_uff58_frf(path, phis, H, f, *, binary: int = 0) -> Path:
+    """Write FRFs ``H`` (n_positions, n_freq; Pa/N at frequencies ``f`` from 0 Hz) as UFF58
+    records (pyuff), one per hammer position ``phis`` (degrees, the reference node), from
+    ``f[1]`` on as an analyser gives them (no 0 Hz line)."""
+    import pyuff
+
+    u = pyuff.UFF(str(path))
+    for a, phi in enumerate(phis):
+        u.write_sets(
+            pyuff.prepare_58(
+                binary=binary,
+                func_type=4,
+                rsp_node=900,
+                rsp_dir=1,
+                ref_node=int(phi),
+                ref_dir=3,
+                id1="frf",
+                ver_num=0,
+                load_case_id=0,
+                num_pts=f.size - 1,
+                abscissa_spacing=1,
+                abscissa_min=float(f[1]),
+                abscissa_inc=float(f[1] - f[0]),
+                z_axis_value=0.0,
+                abscissa_spec_data_type=18,
+                ordinate_spec_data_type=15,
+                orddenom_spec_data_type=13,
+                z_axis_spec_data_type=0,
+                abscissa_len_unit_exp=0,
+                abscissa_force_unit_exp=0,
+                abscissa_temp_unit_exp=0,
+                ordinate_len_unit_exp=0,
+                ordinate_force_unit_exp=0,
+                ordinate_temp_unit_exp=0,
+                data=H[a, 1:],
+                x=f[1:],
+            ),  # fmt: skip
+            "add",
+        )
+    return Path(path)

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import scipy.io
 from click.testing import CliRunner
-from io_helpers import write_uff58_time
+from io_helpers import write_uff58_frf, write_uff58_time
 from numpy.testing import assert_allclose
 
 from millacoustic.cli import main
@@ -213,47 +213,12 @@ def test_uff58_time_records_written_by_pyuff(tmp_path, hammer):
 
 
 def test_uff58_frfs_become_a_bank(tmp_path):
-    import pyuff
-
     model = ShellModel()
     fs, n = 8192.0, 4096
     h_true = model.impulse_response(np.array(PHIS), fs, n)
     H = np.fft.rfft(h_true, axis=1) / fs  # Pa/N, the continuous-time FRF
     f = np.fft.rfftfreq(n, 1 / fs)
-    u = pyuff.UFF(str(tmp_path / "frf.uff"))
-    for a, phi in enumerate(PHIS):
-        sel = slice(1, None)  # the analyser's FRF starts at df, not 0 Hz
-        u.write_sets(
-            pyuff.prepare_58(
-                binary=0,
-                func_type=4,
-                rsp_node=900,
-                rsp_dir=1,
-                ref_node=int(phi),
-                ref_dir=3,
-                id1="frf",
-                ver_num=0,
-                load_case_id=0,
-                num_pts=f[sel].size,
-                abscissa_spacing=1,
-                abscissa_min=float(f[1]),
-                abscissa_inc=float(f[1] - f[0]),
-                z_axis_value=0.0,
-                abscissa_spec_data_type=18,
-                ordinate_spec_data_type=15,
-                orddenom_spec_data_type=13,
-                z_axis_spec_data_type=0,
-                abscissa_len_unit_exp=0,
-                abscissa_force_unit_exp=0,
-                abscissa_temp_unit_exp=0,
-                ordinate_len_unit_exp=0,
-                ordinate_force_unit_exp=0,
-                ordinate_temp_unit_exp=0,
-                data=H[a, sel],
-                x=f[sel],
-            ),  # fmt: skip
-            "add",
-        )
+    write_uff58_frf(tmp_path / "frf.uff", PHIS, H, f)  # from df, as an analyser gives it
     run(
         "import", "uff-frf", tmp_path / "frf.uff", "-o", tmp_path / "bank.h5", "--band-hz", 20, 3000
     )
