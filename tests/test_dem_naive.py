@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from dem_helpers import scene
+from dem_helpers import scene, turning_drum
 from naive_dem import step as naive_step
 from numpy.testing import assert_allclose
 
@@ -76,17 +76,7 @@ def test_hertz_mindlin_and_rolling_step_matches_numpy_twin(rng, dims):
     n = 40
     pair = (*effective_moduli(5e6, 0.3, 5e6, 0.3), 0.4, 0.4)
     wall = (*effective_moduli(5e6, 0.3, 2e7, 0.29), 0.4, 0.4)
-    sc = scene(
-        n,
-        dt=2e-5,
-        mu=0.5,
-        dims=dims,
-        omega=2.5,
-        gravity=(0.0, -9.81, 0.0),
-        R=0.3,
-        length=0.15,
-        lifters=(8, 0.04, 0.012, 75.0, 10.0),
-    )
+    sc = turning_drum(n, dims=dims, dt=2e-5)
     sc = replace(sc, model="hertz_mindlin", coeffs_pair=pair, coeffs_wall=wall, mu_roll=0.05)
     pos = random_positions(sc.radius, sc.R, sc.length, dims, sc.R - 0.04 - 0.03, rng)
     vel = rng.normal(0, 0.3, (n, 3))

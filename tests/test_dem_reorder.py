@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from dem_helpers import scene
+from dem_helpers import turning_drum
 from numpy.testing import assert_allclose, assert_array_equal
 
 from millacoustic.dem import reorder as RO
@@ -20,17 +20,7 @@ def _events(eng):
 def test_sorted_run_matches_the_unsorted_one(rng, monkeypatch):
     monkeypatch.setattr(RO, "SORT_EVERY_REBUILDS", 2)  # reorder often during the run
     n = 150
-    sc = scene(
-        n,
-        dt=1e-4,
-        mu=0.5,
-        dims=3,
-        omega=2.5,
-        gravity=(0.0, -9.81, 0.0),
-        R=0.3,
-        length=0.3,
-        lifters=(8, 0.04, 0.012, 75.0, 10.0),
-    )
+    sc = turning_drum(n, length=0.3)
     pos = random_positions(sc.radius, sc.R, sc.length, 3, sc.R - 0.07, rng)
     vel = rng.normal(0, 0.5, (n, 3))
     out = []

@@ -9,7 +9,7 @@ import h5py
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from dem_helpers import R_BALL, scene
+from dem_helpers import R_BALL, scene, turning_drum
 from numpy.testing import assert_array_equal
 
 from millacoustic.cli import main
@@ -44,17 +44,7 @@ def _run(sc, pos, vel, threads):
 @pytest.mark.parametrize("dims", [2, 3])
 def test_threads_are_bit_identical_to_the_serial_kernel(rng, small_ok, dims):
     n = 40
-    sc = scene(
-        n,
-        dt=1e-4,
-        mu=0.5,
-        dims=dims,
-        omega=2.5,
-        gravity=(0.0, -9.81, 0.0),
-        R=0.3,
-        length=0.15,
-        lifters=(8, 0.04, 0.012, 75.0, 10.0),
-    )
+    sc = turning_drum(n, dims=dims)
     sc = replace(sc, mu_roll=0.05, shell_orders=6)
     pos = random_positions(sc.radius, sc.R, sc.length, dims, sc.R - 0.04 - 0.03, rng)
     vel = rng.normal(0, 1.0, (n, 3))
