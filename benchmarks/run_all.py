@@ -104,8 +104,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="smaller cases")
     ap.add_argument("--only", action="append", choices=MODULES, help="run only these")
     ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks.md"))
+    ap.add_argument(
+        "--assemble-only",
+        action="store_true",
+        help="run nothing: rebuild the report from the section files in docs/benchmarks/",
+    )
     args = ap.parse_args(argv)
     out = Path(args.out)
+    if args.assemble_only:
+        assemble(out)
+        return 0
     parts = out.parent / "benchmarks"  # one file per section: --only reruns just those
     parts.mkdir(parents=True, exist_ok=True)
     now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
@@ -122,6 +130,15 @@ def main(argv: list[str] | None = None) -> int:
         (parts / f"{name}.md").write_text(
             f"{md.rstrip()}\n\n_(section ran in {took:.1f} s, {now}{mode})_\n"
         )
+    assemble(out)
+    return 0
+
+
+def assemble(out: Path) -> None:
+    """Write ``out`` (docs/benchmarks.md) from the section files beside it
+    (``benchmarks/NAME.md``, in :data:`MODULES` order) and draw the speed-against-error
+    figure."""
+    parts = out.parent / "benchmarks"
     sections = [(parts / f"{n}.md").read_text() for n in MODULES if (parts / f"{n}.md").exists()]
     body = "\n\n".join(sections)
     head = (
@@ -136,7 +153,6 @@ def main(argv: list[str] | None = None) -> int:
         speed_error_figure(series, out.with_suffix(".png"))
     out.write_text(head + body + "\n")
     print(f"wrote {out}")
-    return 0
 
 
 if __name__ == "__main__":
