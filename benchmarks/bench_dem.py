@@ -459,7 +459,7 @@ def hertz_sound(quick: bool) -> str:
     from millacoustic.simulate import simulate
     from millacoustic.synth import synth
 
-    from .bench_synth import FS, TrueShell
+    from .bench_synth import FS, true_bank_file
 
     settle, dur = (0.3, 0.4) if quick else (1.5, 5.0)
     base = [
@@ -473,11 +473,7 @@ def hertz_sound(quick: bool) -> str:
     dem_rows, snd_rows = [], []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        model = TrueShell(n_taps=int(0.05 * FS))
-        phi = np.arange(24) * 15.0
-        q = {k: np.zeros(24) for k in schema.QUALITY_FIELDS}
-        bank = tmp / "true_bank.h5"
-        schema.write_bank(bank, model.response(phi), phi, (20.0, 7000.0), FS, quality=q)
+        bank = true_bank_file(tmp / "true_bank.h5")
         for name, extra in (("linear (Table 1)", []), ("Hertz-Mindlin", HERTZ_SET)):
             cfg = load_config(PAPER, [*base, *extra])
             sim = tmp / f"{len(dem_rows)}.h5"

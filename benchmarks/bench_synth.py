@@ -285,6 +285,16 @@ class TrueShell(BankModel):
         return self.shell.impulse_response(phi_deg, self.sample_rate_hz, self.n_taps)
 
 
+def true_bank_file(path: Path) -> Path:
+    """A bank file of the example shell's true response (50 ms) at 24 angles, 15 degrees
+    apart, 20 Hz - 7 kHz, at :data:`FS`."""
+    phi = np.arange(24) * 15.0
+    q = {k: np.zeros(phi.size) for k in schema.QUALITY_FIELDS}
+    ir = TrueShell(n_taps=int(0.05 * FS)).response(phi)
+    schema.write_bank(path, ir, phi, (20.0, 7000.0), FS, quality=q, force=True)
+    return path
+
+
 def bench_exact_angles(rng, quick: bool) -> list[str]:
     """Orders and bins against the per-contact sum, for impulses and for 6 ms pulses."""
     dur = 1.0 if quick else 2.0
@@ -424,11 +434,7 @@ def bench_pulse_scene(quick: bool, tmp: Path) -> list[str]:
     )
     sim = tmp / "scene.h5"
     simulate(cfg, sim, progress=False, force=True)
-    model = TrueShell(n_taps=int(0.05 * FS))
-    phi = np.arange(24) * 15.0
-    q = {k: np.zeros(24) for k in schema.QUALITY_FIELDS}
-    bank = tmp / "true_bank.h5"
-    schema.write_bank(bank, model.response(phi), phi, (20.0, 7000.0), FS, quality=q, force=True)
+    bank = true_bank_file(tmp / "true_bank.h5")
     sig, wall, summ = {}, {}, {}
     for pulse in ("load", "impulse", "hertz"):
         for angles in ("exact", "binned"):
