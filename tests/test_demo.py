@@ -201,6 +201,26 @@ def test_timings_file_gets_one_line_per_command(tmp_path):
     assert d["command"] == "example-data" and d["wall_s"] > 0
 
 
+def test_timings_file_in_a_missing_folder_is_made_and_a_bad_one_only_warns(tmp_path, caplog):
+    """A fresh clone has no out/: the first stage's timing must not fail the stage (make
+    would then delete its good output)."""
+    t = tmp_path / "out" / "t.jsonl"
+    r = CliRunner().invoke(
+        main, ["--timings", str(t), "example-data", str(tmp_path / "d"), "--only", "hammer"]
+    )
+    assert r.exit_code == 0, r.output
+    assert json.loads(t.read_text())["command"] == "example-data"
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    r = CliRunner().invoke(
+        main,
+        ["--timings", str(blocker / "t.jsonl"), "example-data", str(tmp_path / "e"), "--only", "hammer"],
+    )
+    assert r.exit_code == 0, r.output
+    assert "could not append the wall time" in caplog.text
+    assert (tmp_path / "e" / "hammer.h5").exists()
+
+
 def test_the_whole_pipeline_end_to_end_through_the_command_line(tmp_path, tiny_config):
     """simulate -> fit-tf -> synth -> compare -> report on a tiny mill, as make demo runs it."""
     run = CliRunner()

@@ -94,16 +94,18 @@ def _record_timing(ctx: click.Context, wall_s: float) -> None:
     path = (ctx.obj or {}).get("timings")
     if not path or ctx.invoked_subcommand is None:
         return
-    with open(path, "a") as fh:
-        fh.write(
-            json.dumps(
-                {
-                    "command": ctx.invoked_subcommand,
-                    "argv": sys.argv[1:],
-                    "wall_s": round(wall_s, 3),
-                }
-            )
-            + "\n"
+    line = json.dumps(
+        {"command": ctx.invoked_subcommand, "argv": sys.argv[1:], "wall_s": round(wall_s, 3)}
+    )
+    # the command's own output is written by now: a timings file that cannot be written
+    # is a warning, never a failure that would make a caller (make) delete that output
+    try:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "a") as fh:
+            fh.write(line + "\n")
+    except OSError as exc:
+        logging.getLogger("millac").warning(
+            "could not append the wall time to the --timings file %s: %s", path, exc
         )
 
 
