@@ -239,9 +239,9 @@ threads = int(os.environ.get("BENCH_THREADS", "1"))
 sort = {"auto": None, "0": False, "1": True}[os.environ.get("BENCH_SORT", "auto")]
 vel = np.zeros((n, 3))
 # the same window of every bed (steps 20 .. 20 + steps from its start, the lattice falling
-# as a block, its contacts kept); a short run is repeated from the start, the fastest kept
+# as a block, its contacts kept), repeated from the start (BENCH_REPEATS, 5), the fastest kept
 best = None
-for rep in range(max(1, min(5, 50000 // n))):
+for rep in range(int(os.environ.get("BENCH_REPEATS", "5"))):
     eng = Engine(sc, pos, vel, threads=threads, sort=sort)
     eng.step(20)
     c0, w0 = time.process_time(), time.perf_counter()
@@ -305,8 +305,10 @@ def scaling(quick: bool) -> str:
             "",
             "Geometrically similar mills of the industrial config (`configs/industrial_ball_mill.yaml`: "
             "60 mm steel balls, Hertz-Mindlin, L = 1.2 D, no lifters) holding n balls in a dense "
-            "bed (cubic lattice of pitch 0.99 d, every ball in contact), the balls numbered in a "
-            "random order (a mixed charge), time loop only. Unsorted: the balls kept in that "
+            "bed (a cubic lattice of pitch d - 0.1 um at rest, every lattice neighbour in "
+            "contact), the balls numbered in a random order (a mixed charge), time loop only, "
+            "the same 100-step window of every bed, best of "
+            f"{os.environ.get('BENCH_REPEATS', '5')} repeats for every size. Unsorted: the balls kept in that "
             "order; sorted: renumbered by cell (`dem/reorder.py`, the default from 4096 balls); "
             f"{two} threads: sorted, per wall second. Target: 2e5 balls within 8 GB at >= 80 % "
             "of the small scene's throughput per particle.",

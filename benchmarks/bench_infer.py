@@ -63,8 +63,16 @@ def held_out_rows(library: Path) -> tuple[list[str], dict]:
     runs = load_runs(library)
     errs = {k: [] for k in TARGETS}
     zs = {k: [] for k in TARGETS}
-    for i, r in enumerate(runs):
-        others = runs[:i] + runs[i + 1 :]
+
+    def state(r):
+        return (
+            round(float(r.attrs["filling"]), 6),
+            round(float(r.attrs["speed_fraction_critical"]), 6),
+        )
+
+    for r in runs:
+        # the whole state held out, every seed of it (a sibling seed would be a near twin)
+        others = [o for o in runs if state(o) != state(r)]
         m = LibraryModel(others)
         p = m.predict(r.features)
         for k in TARGETS:
@@ -83,7 +91,7 @@ def held_out_rows(library: Path) -> tuple[list[str], dict]:
             f"{100 * ok[k]:.0f} % | {np.sqrt(np.mean(np.square(zs[k]))):.2f} | "
             f"{np.median(z):.2f} |"
         )
-    return rows, {"n": len(runs)}
+    return rows, {"n": len(runs), "states": len({state(r) for r in runs})}
 
 
 def demo_rows() -> list[str]:
@@ -132,9 +140,12 @@ HELD_OUT_SECONDS = 10.0
 KEYS = ("filling", "toe_deg", "shoulder_deg", "power_w")
 
 
-def _held_out_recording(rec, sim, filling, speed_fraction, seed, shell_name) -> str:
+def _held_out_recording(
+    rec, sim, filling, speed_fraction, seed, shell_name, seconds=HELD_OUT_SECONDS
+) -> str:
     """One held-out recording (a task): the 3D DEM (kept in ``sim``, reused by the other
-    shell), heard through the shell model's true response, 20 dB noise, the buzzer."""
+    shell), heard through the shell model's true response, 20 dB noise, the buzzer;
+    ``seconds`` recorded after 3 s of settling."""
     from millacoustic.config import load_config
     from millacoustic.experiment import VirtualExperiment, make_measured_recording
     from millacoustic.shellmodel import EXAMPLE_SHELLS
@@ -145,7 +156,7 @@ def _held_out_recording(rec, sim, filling, speed_fraction, seed, shell_name) -> 
         nominal_speed_rpm=round(rpm, 1),
         true_speed_rpm=rpm,
         seed=seed,
-        duration_s=HELD_OUT_SECONDS,
+        duration_s=seconds,
         settle_s=3.0,
     )
     make_measured_recording(
@@ -291,6 +302,115 @@ def virtual_experiment_rows(
     return rows, summary
 
 
+#: the recording lengths of :func:`recording_length_rows`, s (the longest is simulated, the
+#: shorter ones are its beginning)
+LENGTHS_S = (10.0, 20.0, 30.0)
+_WRITER_ATTRS = (
+    "stage",
+    "schema",
+    "millac_version",
+    "creator",
+    "created",
+    "versions",
+    "complete",
+    "sample_rate_hz",
+    "mill_speed_rpm",
+    "lifter_count",
+)
+
+
+def _crop_recording(src: Path, dst: Path, seconds: float) -> None:
+    """The first ``seconds`` of a recording, every attribute kept (its provenance names
+    the longer recording as its input)."""
+    from millacoustic import schema
+
+    sig = schema.read_signal(src)
+    n = int(round(seconds * sig.sample_rate_hz))
+    attrs = {k: v for k, v in sig.attrs.items() if k not in _WRITER_ATTRS}
+    attrs["cropped_to_s"] = float(seconds)
+    schema.write_signal(
+        dst,
+        sig.pressure_pa[:, :n],
+        sig.mic_theta_deg,
+        sig.sample_rate_hz,
+        t0_s=sig.t0_s,
+        mill_speed_rpm=sig.mill_speed_rpm,
+        lifter_count=sig.lifter_count,
+        stage=sig.attrs.get("stage", "recording"),
+        force=True,
+        attrs=attrs,
+    )
+
+
+def recording_length_rows(
+    library: Path, work: Path, bank: Path | None = None, lengths=LENGTHS_S
+) -> tuple[list[str], dict]:
+    """The held-out experiments (:data:`HELD_OUT`, the example shell) recorded for the
+    longest of ``lengths`` and inferred from their first 10, 20, ... s: mean and max abs
+    error of each target against the recording's length (the filling's error comes from
+    the charge's scatter from revolution to revolution, which a longer recording averages)."""
+    from millacoustic import schema
+    from millacoustic.tasks import Task, run_tasks
+
+    bank = bank or ROOT / "out" / "bank.h5"
+    work.mkdir(parents=True, exist_ok=True)
+    (work / "sims").mkdir(exist_ok=True)
+    longest = max(lengths)
+    tasks = []
+    for f, s, k in HELD_OUT:
+        stem = f"vx_f{f:.3f}_s{s:.3f}_seed{k}_{longest:g}s"
+        rec = work / f"{stem}.h5"
+        if not rec.exists():
+            args = (str(rec), str(work / "sims" / f"{stem}.sim.h5"), f, s, k, "damped", longest)
+            tasks.append(Task(stem, _held_out_recording, args, {"filling": f, "seed": k}))
+    t0 = time.perf_counter()
+    bad = [r for r in run_tasks(tasks, progress=False) if not r.ok]
+    if bad:
+        raise RuntimeError("; ".join(f"{r.key}: {r.error}" for r in bad))
+    rec_wall = time.perf_counter() - t0
+    jobs, truth = [], {}
+    for f, s, k in HELD_OUT:
+        stem = f"vx_f{f:.3f}_s{s:.3f}_seed{k}_{longest:g}s"
+        full = work / f"{stem}.h5"
+        a = schema.read_signal(full).attrs
+        truth[stem] = {
+            "filling": float(a["true_filling"]),
+            "toe_deg": float(a["true_toe_deg"]),
+            "shoulder_deg": float(a["true_shoulder_deg"]),
+            "power_w": float(a["mean_power_w"]),
+        }
+        for sec in lengths:
+            rec = full if sec == longest else work / f"{stem}_first{sec:g}s.h5"
+            if sec != longest:
+                _crop_recording(full, rec, sec)
+            out = work / f"infer_{stem}_{sec:g}s"
+            args = (str(rec), str(bank), str(library), str(out))
+            jobs.append(Task(f"{stem}|{sec:g}", _infer_one, args, {"seconds": sec}))
+    docs = {r.key: r.value for r in run_tasks(jobs, progress=False) if r.ok}
+    rows, per = [], {}
+    for sec in lengths:
+        errs = {k: [] for k in KEYS}
+        zs = {k: [] for k in KEYS}
+        inside = 0
+        for stem, tr in truth.items():
+            doc = docs[f"{stem}|{sec:g}"]
+            inside += bool(doc["in_library"])
+            for key in KEYS:
+                e = doc[key] - tr[key]
+                errs[key].append(e / tr[key] if key == "power_w" else e)
+                u = doc[f"{key}_uncertainty"]
+                zs[key].append(e / u if u else float("nan"))
+        per[sec] = {k: list(map(float, v)) for k, v in errs.items()}
+        cells = []
+        for key in KEYS:
+            e = np.abs(errs[key])
+            z = np.sqrt(np.nanmean(np.square(zs[key])))
+            fmt = "{:.1%}" if key == "power_w" else ("{:.3f}" if key == "filling" else "{:.1f}")
+            cells.append(f"{fmt.format(np.mean(e))} / {fmt.format(np.max(e))} ({z:.2f})")
+        rows.append(f"| {sec:g} | " + " | ".join(cells) + f" | {inside} of {len(truth)} |")
+    return rows, {"errors": per, "recordings_wall_s": rec_wall}
+
+
 def build_time_rows(quick: bool) -> list[str]:
     """Serial (in this process) against a 2-worker LocalCluster: the same 4 states (2 in
     quick mode), 2D and 3D, wall time per run, the runs' own CPU included."""
@@ -392,6 +512,22 @@ def main(quick: bool = False, library: Path | None = None) -> str:
             "RMS error/σ |",
             "|---|---|---|---|---|---|---|",
             *summary,
+        ]
+    if (lib / "library.json").exists() and not quick:
+        rows, info = recording_length_rows(lib, ROOT / "out" / "heldout_len")
+        L += [
+            "",
+            "### Held-out virtual experiments against the recording's length",
+            "",
+            f"The {len(HELD_OUT)} states above on the example shell, each recorded for "
+            f"{max(LENGTHS_S):g} s (true response, 20 dB noise, buzzer) and inferred from its "
+            "first 10, 20 and 30 s. Cells: mean / max abs error (RMS error/σ).",
+            "",
+            "| recorded [s] | filling | toe [°] | shoulder [°] | power (relative) | in_library |",
+            "|---|---|---|---|---|---|",
+            *rows,
+            "",
+            f"Recordings made in {info['recordings_wall_s']:.0f} s.",
         ]
     rows = demo_rows()
     if rows:

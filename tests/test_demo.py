@@ -214,7 +214,14 @@ def test_timings_file_in_a_missing_folder_is_made_and_a_bad_one_only_warns(tmp_p
     blocker.write_text("")
     r = CliRunner().invoke(
         main,
-        ["--timings", str(blocker / "t.jsonl"), "example-data", str(tmp_path / "e"), "--only", "hammer"],
+        [
+            "--timings",
+            str(blocker / "t.jsonl"),
+            "example-data",
+            str(tmp_path / "e"),
+            "--only",
+            "hammer",
+        ],
     )
     assert r.exit_code == 0, r.output
     assert "could not append the wall time" in caplog.text

@@ -369,3 +369,13 @@ def test_the_stated_speed_stands_unless_the_periodicity_contradicts_it():
     assert choose_rotation(22.65, (2.5, 1e-5), (nominal, 0.001))[:3] == (2.5, 1e-5, "buzzer")
     p, u, ref, note = choose_rotation(22.65, None, None)
     assert ref == "nominal" and np.isnan(u) and "no periodicity" in note
+
+
+def test_a_recording_of_few_turns_is_said_to_be_less_certain():
+    from millacoustic.inverse.infer import MIN_REVOLUTIONS, short_recording_note
+
+    msg = short_recording_note("rec.h5", 4.0)
+    assert msg and "rec.h5" in msg and "4.0 turns" in msg and "record longer" in msg
+    assert short_recording_note("rec.h5", MIN_REVOLUTIONS) is None
+    assert short_recording_note("rec.h5", 12.0) is None
+    assert short_recording_note("rec.h5", float("nan"))  # unknown: said, not hidden

@@ -30,6 +30,22 @@ from .observe import features, inversion_summary, observe
 log = logging.getLogger("millac")
 
 STATE_KEYS = ("speed_rpm", "filling", "toe_deg", "shoulder_deg", "power_w")
+#: turns of the mill below which infer warns that the filling and the power are less
+#: certain: the features of the sound scatter from turn to turn with the charge, and a
+#: longer recording averages them (held-out virtual experiments of the paper's mill, the
+#: same states recorded for 4, 8 and 12 turns: docs/benchmarks.md)
+MIN_REVOLUTIONS = 8.0
+
+
+def short_recording_note(recording, n_revolutions: float) -> str | None:
+    """The warning for a recording of fewer than :data:`MIN_REVOLUTIONS` turns, or None."""
+    if n_revolutions >= MIN_REVOLUTIONS:
+        return None
+    return (
+        f"{recording}: {n_revolutions:.1f} turns of the mill heard; the filling and the "
+        f"power are less certain from fewer than {MIN_REVOLUTIONS:g} turns (the sound "
+        "scatters from turn to turn with the charge: docs/infer.md); record longer"
+    )
 
 
 def _num(x) -> float | None:
@@ -109,6 +125,10 @@ def infer(
         state[f"{k}_uncertainty"] = math.nan
     state["in_library"] = False
     warnings_: list[str] = list(obs.notes)
+    short = short_recording_note(recording, inv.n_revolutions)
+    if short and library is not None:
+        log.warning("%s", short)
+        warnings_.append(short)
     n = inv.lab_deg.size
     load, load_sd = np.full(n, np.nan), np.full(n, np.nan)
     if library is not None:
