@@ -128,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
         took = time.perf_counter() - t0
         mode = ", quick mode" if args.quick else ""
         (parts / f"{name}.md").write_text(
-            f"{md.rstrip()}\n\n_(section ran in {took:.1f} s, {now}{mode})_\n"
+            f"{md.rstrip()}\n\n_(section ran in {took:.1f} s, {now}, on {_machine()}{mode})_\n"
         )
     assemble(out)
     return 0
@@ -142,8 +142,11 @@ def assemble(out: Path) -> None:
     sections = [(parts / f"{n}.md").read_text() for n in MODULES if (parts / f"{n}.md").exists()]
     body = "\n\n".join(sections)
     head = (
-        f"# millac benchmarks: speed against error\n\nMeasured on {_machine()}. Regenerate "
-        "with `make bench`; one section with `python -m benchmarks.run_all --only NAME`.\n\n"
+        "# millac benchmarks: speed against error\n\nEach section says when it was measured, "
+        "and on what: machines of one kind (2 cores), whose CPU has varied (an Intel Xeon at "
+        "2.0 GHz until 2026-12-16, an AMD EPYC from 2026-12-19; timings compare only within "
+        f"a section). Assembled on {_machine()}. Regenerate with `make bench`; one section "
+        "with `python -m benchmarks.run_all --only NAME`.\n\n"
         "![speed against error](benchmarks.png)\n\n"
     )
     series = speed_error_points(body)
