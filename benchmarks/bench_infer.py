@@ -343,12 +343,18 @@ def _crop_recording(src: Path, dst: Path, seconds: float) -> None:
 
 
 def recording_length_rows(
-    library: Path, work: Path, bank: Path | None = None, lengths=LENGTHS_S
+    library: Path,
+    work: Path,
+    bank: Path | None = None,
+    lengths=LENGTHS_S,
+    shell: str = "damped",
 ) -> tuple[list[str], dict]:
-    """The held-out experiments (:data:`HELD_OUT`, the example shell) recorded for the
-    longest of ``lengths`` and inferred from their first 10, 20, ... s: mean and max abs
-    error of each target against the recording's length (the filling's error comes from
-    the charge's scatter from revolution to revolution, which a longer recording averages)."""
+    """The held-out experiments (:data:`HELD_OUT`) heard through ``shell`` (an example
+    shell: ``bank`` and ``library`` must be that shell's), recorded for the longest of
+    ``lengths`` and inferred from their first 10, 20, ... s: mean and max abs error of each
+    target against the recording's length (the filling's error comes from the charge's
+    scatter from revolution to revolution, which a longer recording averages). The
+    simulations are kept in ``work/sims`` and reused by the other shell."""
     from millacoustic import schema
     from millacoustic.tasks import Task, run_tasks
 
@@ -357,12 +363,13 @@ def recording_length_rows(
     (work / "sims").mkdir(exist_ok=True)
     longest = max(lengths)
     tasks = []
+    tag = "" if shell == "damped" else f"_{shell}"
     for f, s, k in HELD_OUT:
-        stem = f"vx_f{f:.3f}_s{s:.3f}_seed{k}_{longest:g}s"
-        rec = work / f"{stem}.h5"
+        sim_stem = f"vx_f{f:.3f}_s{s:.3f}_seed{k}_{longest:g}s"
+        rec = work / f"{sim_stem}{tag}.h5"
         if not rec.exists():
-            args = (str(rec), str(work / "sims" / f"{stem}.sim.h5"), f, s, k, "damped", longest)
-            tasks.append(Task(stem, _held_out_recording, args, {"filling": f, "seed": k}))
+            args = (str(rec), str(work / "sims" / f"{sim_stem}.sim.h5"), f, s, k, shell, longest)
+            tasks.append(Task(rec.stem, _held_out_recording, args, {"filling": f, "seed": k}))
     t0 = time.perf_counter()
     bad = [r for r in run_tasks(tasks, progress=False) if not r.ok]
     if bad:
@@ -370,7 +377,7 @@ def recording_length_rows(
     rec_wall = time.perf_counter() - t0
     jobs, truth = [], {}
     for f, s, k in HELD_OUT:
-        stem = f"vx_f{f:.3f}_s{s:.3f}_seed{k}_{longest:g}s"
+        stem = f"vx_f{f:.3f}_s{s:.3f}_seed{k}_{longest:g}s{tag}"
         full = work / f"{stem}.h5"
         a = schema.read_signal(full).attrs
         truth[stem] = {
@@ -528,6 +535,18 @@ def main(quick: bool = False, library: Path | None = None) -> str:
             *rows,
             "",
             f"Recordings made in {info['recordings_wall_s']:.0f} s.",
+        ]
+        bank_l, lib_l = _light_bank_and_library(ROOT / "out" / "heldout_len", lib)
+        rows, info = recording_length_rows(
+            lib_l, ROOT / "out" / "heldout_len", bank=bank_l, shell="light"
+        )
+        L += [
+            "",
+            "The same, heard through the lightly damped shell (its own bank and library):",
+            "",
+            "| recorded [s] | filling | toe [°] | shoulder [°] | power (relative) | in_library |",
+            "|---|---|---|---|---|---|",
+            *rows,
         ]
     rows = demo_rows()
     if rows:
