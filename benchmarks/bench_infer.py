@@ -170,6 +170,21 @@ def _held_out_recording(
     return str(rec)
 
 
+def _truth(rec: Path) -> dict[str, float]:
+    """A virtual experiment's own values of :data:`KEYS` and its speed (its recording's
+    attributes)."""
+    from millacoustic import schema
+
+    a = schema.read_signal(rec).attrs
+    return {
+        "filling": float(a["true_filling"]),
+        "toe_deg": float(a["true_toe_deg"]),
+        "shoulder_deg": float(a["true_shoulder_deg"]),
+        "power_w": float(a["mean_power_w"]),
+        "speed_rpm": float(a["true_speed_rpm"]),
+    }
+
+
 def _light_bank_and_library(work: Path, library: Path) -> tuple[Path, Path]:
     """The lightly damped example shell: its hammer test, bank, and the library's
     simulations heard through that bank (they are reused: only the synthesis runs)."""
@@ -210,7 +225,6 @@ def virtual_experiment_rows(
 ) -> tuple[list[str], list[str]]:
     """Held-out virtual experiments through both example shells, inferred with the library
     heard through each shell's fitted bank; per-experiment rows and a summary."""
-    from millacoustic import schema
     from millacoustic.tasks import Task, run_tasks
 
     work.mkdir(parents=True, exist_ok=True)
@@ -261,13 +275,7 @@ def virtual_experiment_rows(
             stem = f"vx_f{f:.3f}_s{s:.3f}_seed{k}"
             rec = work / f"{stem}_{name}.h5"
             doc = docs[f"infer_{stem}_{name}"]
-            a = schema.read_signal(rec).attrs
-            truth = {
-                "filling": float(a["true_filling"]),
-                "toe_deg": float(a["true_toe_deg"]),
-                "shoulder_deg": float(a["true_shoulder_deg"]),
-                "power_w": float(a["mean_power_w"]),
-            }
+            truth = _truth(rec)
             inside += bool(doc["in_library"])
             cells = []
             for key in KEYS:
@@ -283,7 +291,7 @@ def virtual_experiment_rows(
             rows.append(
                 f"| {name} | {f:.3f} | {s:.3f} | {k} | "
                 + " | ".join(cells)
-                + f" | {doc['speed_rpm']:.3f} ({float(a['true_speed_rpm']):.3f}) | "
+                + f" | {doc['speed_rpm']:.3f} ({truth['speed_rpm']:.3f}) | "
                 f"{doc['in_library']} |"
             )
         for key, tol in TARGETS.items():
@@ -355,7 +363,6 @@ def recording_length_rows(
     target against the recording's length (the filling's error comes from the charge's
     scatter from revolution to revolution, which a longer recording averages). The
     simulations are kept in ``work/sims`` and reused by the other shell."""
-    from millacoustic import schema
     from millacoustic.tasks import Task, run_tasks
 
     bank = bank or ROOT / "out" / "bank.h5"
@@ -379,13 +386,7 @@ def recording_length_rows(
     for f, s, k in HELD_OUT:
         stem = f"vx_f{f:.3f}_s{s:.3f}_seed{k}_{longest:g}s{tag}"
         full = work / f"{stem}.h5"
-        a = schema.read_signal(full).attrs
-        truth[stem] = {
-            "filling": float(a["true_filling"]),
-            "toe_deg": float(a["true_toe_deg"]),
-            "shoulder_deg": float(a["true_shoulder_deg"]),
-            "power_w": float(a["mean_power_w"]),
-        }
+        truth[stem] = _truth(full)
         for sec in lengths:
             rec = full if sec == longest else work / f"{stem}_first{sec:g}s.h5"
             if sec != longest:
@@ -536,7 +537,8 @@ def main(quick: bool = False, library: Path | None = None) -> str:
             "",
             f"Recordings made in {info['recordings_wall_s']:.0f} s.",
         ]
-        bank_l, lib_l = _light_bank_and_library(ROOT / "out" / "heldout_len", lib)
+        # the light shell's bank and library of the table above (made once, in out/heldout)
+        bank_l, lib_l = _light_bank_and_library(ROOT / "out" / "heldout", lib)
         rows, info = recording_length_rows(
             lib_l, ROOT / "out" / "heldout_len", bank=bank_l, shell="light"
         )

@@ -125,8 +125,8 @@ def infer(
         state[f"{k}_uncertainty"] = math.nan
     state["in_library"] = False
     warnings_: list[str] = list(obs.notes)
-    short = short_recording_note(recording, inv.n_revolutions)
-    if short and library is not None:
+    short = short_recording_note(recording, inv.n_revolutions) if library is not None else None
+    if short:
         log.warning("%s", short)
         warnings_.append(short)
     n = inv.lab_deg.size
