@@ -17,7 +17,7 @@ def _history(eng):
     h = {}
     for i in range(eng.scene.n):
         for s in range(eng.nsl[cur, i]):
-            h[(i, int(eng.hid[cur, i, s]))] = eng.hxi[cur, i, s].copy()
+            h[(i, int(eng.hid[cur, s, i]))] = eng.hxi[cur, s, i].copy()
     return h
 
 

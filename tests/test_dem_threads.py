@@ -37,7 +37,7 @@ def _run(sc, pos, vel, threads):
     acc = eng.record(rows, 10, exact)
     f, i = eng.take_events()
     cur = int(eng.C[2])
-    hist = eng.hid[cur][np.arange(eng.hid.shape[2])[None, :] < eng.nsl[cur][:, None]]
+    hist = eng.hid[cur].T[np.arange(eng.hid.shape[1])[None, :] < eng.nsl[cur][:, None]]
     return eng, [eng.pos, eng.vel, eng.angvel, eng.frc, eng.trq, *acc, f, i, eng.C], exact, hist
 
 

@@ -52,7 +52,7 @@ def permute_history(hid, hxi, hev, nsl, cur: int, p: np.ndarray) -> int:
     Parameters
     ----------
     hid, hxi, hev, nsl : arrays
-        History slots as :func:`~.step.advance` (``(2, n, S)``, ``(2, n, S, 3)``,
+        History slots as :func:`~.step.advance` (``(2, S, n)``, ``(2, S, n, 3)``,
         ``(2, n, S, N_EV)``, ``(2, n)``), changed in place (buffer ``cur``).
     cur : int
         The buffer the next step reads.
@@ -64,13 +64,15 @@ def permute_history(hid, hxi, hev, nsl, cur: int, p: np.ndarray) -> int:
     int
         Slots dropped because a ball would hold more than ``S`` (counted as overflows).
     """
-    n, S = hid.shape[1], hid.shape[2]
+    S, n = hid.shape[1], hid.shape[2]
+    hid_c = hid[cur].T  # (n, S) views of the slot-major buffers
+    hxi_c = hxi[cur].transpose(1, 0, 2)
     inv = np.empty(n, np.int64)
     inv[p] = np.arange(n)
     used = np.arange(S)[None, :] < nsl[cur][:, None]
     owner, slot = np.nonzero(used)
-    pid = hid[cur][owner, slot]
-    xi = hxi[cur][owner, slot]
+    pid = hid_c[owner, slot]
+    xi = hxi_c[owner, slot]
     ev = hev[cur][owner, slot]
     a = inv[owner]
     pair = pid >= 0
@@ -85,9 +87,9 @@ def permute_history(hid, hxi, hev, nsl, cur: int, p: np.ndarray) -> int:
     first = np.concatenate(([0], np.cumsum(counts)[:-1]))
     rank = np.arange(new_owner.size) - first[new_owner]
     keep = rank < S
-    hid[cur] = np.iinfo(np.int64).min
-    hid[cur][new_owner[keep], rank[keep]] = new_id[keep]
-    hxi[cur][new_owner[keep], rank[keep]] = xi[keep]
+    hid_c[:] = np.iinfo(np.int64).min
+    hid_c[new_owner[keep], rank[keep]] = new_id[keep]
+    hxi_c[new_owner[keep], rank[keep]] = xi[keep]
     hev[cur][new_owner[keep], rank[keep]] = ev[keep]
     nsl[cur] = np.minimum(counts, S)
     return int(np.count_nonzero(~keep))

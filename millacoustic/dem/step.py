@@ -7,7 +7,8 @@ are evaluated at the rotation angle ``omega t`` of the new time, and the wall ve
 contact point ``c`` is ``omega x c``.
 
 Contact history lives in per-ball slot arrays (two buffers; ``C[C_CUR]`` names the current
-one): slot ``s`` of ball ``i`` holds the partner id (``j > i`` for a ball pair, stored on the
+one): slot ``s`` of ball ``i`` (``hid[cur, s, i]``, ``hxi[cur, s, i]``, ``hev[cur, i, s]``) holds
+the partner id (``j > i`` for a ball pair, stored on the
 lower index; negative for walls: :data:`WALL_SHELL`, :data:`WALL_END0`, :data:`WALL_END1`,
 ``WALL_LIFTER0 - k`` for lifter ``k``), the tangential spring and, for walls, the running
 event record (first touch, last touch, impulse, peak force, its time and mill-frame
@@ -17,7 +18,12 @@ rewrites the current buffer in place: a ball's slots are read and written only w
 ball is handled, so its old slots are first copied to a small scratch row and the new
 ones written over them. That halves the history's memory traffic against reading one
 buffer and writing the other (a charge of 2e5 balls: 25 % less time a step; the paper's
-1475 balls, whose arrays stay in the caches: the same within 2 %). The threaded kernel
+1475 balls, whose arrays stay in the caches: the same within 2 %). The ids and springs are
+stored slot-major, slot ``s`` of all balls side by side: the kernel walks the balls in
+order and most hold 1-4 slots, so each slot is a dense stream in memory (ball-major, ball
+``i``'s 24 slots took 768 bytes of which it used about 100, and a charge of 2e5 balls
+spent 15-25 % more time a step); the event records, read only for wall contacts, stay
+ball-major. The threaded kernel
 (:mod:`.step_par_chunks`) still reads one buffer and writes the other, then flips
 ``C[C_CUR]``; both leave the same history in the buffer ``C[C_CUR]``.
 
@@ -212,7 +218,9 @@ def advance(
     nbr_start, nbr_list : int64 arrays
         Half neighbour list (:func:`~.cells.build_neighbours`).
     hid, hxi, hev, nsl : arrays
-        Contact-history slots ``(2, n, S)``, ``(2, n, S, 3)``, ``(2, n, S, N_EV)``, ``(2, n)``.
+        Contact-history slots ``(2, S, n)``, ``(2, S, n, 3)``, ``(2, n, S, N_EV)``, ``(2, n)``:
+        the ids and tangential springs slot-major (slot ``s`` of all balls side by side),
+        the event records ball-major (see the module).
     P, IP : float64 and int64 arrays
         Parameters (indices at the top of this module).
     C : int64 array
@@ -267,7 +275,7 @@ def advance(
     lift_cos, lift_sin = P[LIFT_COS], P[LIFT_SIN]
     pitch = TWO_PI / n_lift if n_lift > 0 else 0.0
     reach = R - P[LIFT_H] - 2.0 * P[LIFT_W]  # balls beyond rho > reach - r may touch a lifter
-    S = hid.shape[2]
+    S = hid.shape[1]
     cap = ev_f.shape[0]
     gx, gy = P[GX], P[GY]  # the torque arm (gravity itself is set in drift)
     mu = P[MU]
@@ -313,11 +321,11 @@ def advance(
         for i in range(n):
             m_old = nsl[cur, i]
             for s_ in range(m_old):
-                w_ = hid[cur, i, s_]
+                w_ = hid[cur, s_, i]
                 sid[s_] = w_
-                sxi[s_, 0] = hxi[cur, i, s_, 0]
-                sxi[s_, 1] = hxi[cur, i, s_, 1]
-                sxi[s_, 2] = hxi[cur, i, s_, 2]
+                sxi[s_, 0] = hxi[cur, s_, i, 0]
+                sxi[s_, 1] = hxi[cur, s_, i, 1]
+                sxi[s_, 2] = hxi[cur, s_, i, 2]
                 if w_ < 0:  # a wall's slot carries its event record
                     for f in range(N_EV):
                         sev[s_, f] = hev[cur, i, s_, f]
@@ -416,10 +424,10 @@ def advance(
                 if history:
                     sn = nsl[cur, i]
                     if sn < S:
-                        hid[cur, i, sn] = j
-                        hxi[cur, i, sn, 0] = x0
-                        hxi[cur, i, sn, 1] = x1
-                        hxi[cur, i, sn, 2] = x2
+                        hid[cur, sn, i] = j
+                        hxi[cur, sn, i, 0] = x0
+                        hxi[cur, sn, i, 1] = x1
+                        hxi[cur, sn, i, 2] = x2
                         nsl[cur, i] = sn + 1
                     else:
                         C[C_OVERFLOW] += 1
@@ -559,10 +567,10 @@ def advance(
                 ph = PH_COMPRESS  # phase of this contact (a slot overflow counts as collision)
                 sn = nsl[cur, i]
                 if sn < S:
-                    hid[cur, i, sn] = wid
-                    hxi[cur, i, sn, 0] = x0
-                    hxi[cur, i, sn, 1] = x1
-                    hxi[cur, i, sn, 2] = x2
+                    hid[cur, sn, i] = wid
+                    hxi[cur, sn, i, 0] = x0
+                    hxi[cur, sn, i, 1] = x1
+                    hxi[cur, sn, i, 2] = x2
                     vn = -(v0 * n0 + v1 * n1 + v2 * n2)  # approach speed
                     if so >= 0:
                         for f in range(N_EV):
@@ -658,7 +666,7 @@ def advance(
                     continue
                 found = False
                 for s_ in range(nsl[cur, i]):
-                    if hid[cur, i, s_] == wid:
+                    if hid[cur, s_, i] == wid:
                         found = True
                         break
                 if found:

@@ -127,7 +127,7 @@ def chunk_pairs(
     (:func:`~.step_par.advance_par`)."""
     dt = P[DT]
     history = IP[HISTORY] > 0
-    S = hid.shape[2]
+    S = hid.shape[1]
     mu = P[MU]
     pc0, pc1, pc2, pc3 = P[PC0], P[PC1], P[PC2], P[PC3]
     mu_roll = P[MU_ROLL]
@@ -167,11 +167,11 @@ def chunk_pairs(
             so = -1
             if history:
                 for s_ in range(nsl[old, i]):
-                    if hid[old, i, s_] == j:
+                    if hid[old, s_, i] == j:
                         so = s_
                         break
             if so >= 0:
-                xs0, xs1, xs2 = hxi[old, i, so, 0], hxi[old, i, so, 1], hxi[old, i, so, 2]
+                xs0, xs1, xs2 = hxi[old, so, i, 0], hxi[old, so, i, 1], hxi[old, so, i, 2]
             else:
                 xs0 = xs1 = xs2 = 0.0
             mj = pk[j, PK_M]
@@ -213,10 +213,10 @@ def chunk_pairs(
             if history:
                 sn = nsl[new, i]
                 if sn < S:
-                    hid[new, i, sn] = j
-                    hxi[new, i, sn, 0] = x0
-                    hxi[new, i, sn, 1] = x1
-                    hxi[new, i, sn, 2] = x2
+                    hid[new, sn, i] = j
+                    hxi[new, sn, i, 0] = x0
+                    hxi[new, sn, i, 1] = x1
+                    hxi[new, sn, i, 2] = x2
                     nsl[new, i] = sn + 1
                 else:
                     ovf += 1
@@ -283,7 +283,7 @@ def chunk_balls(
     lift_cos, lift_sin = P[LIFT_COS], P[LIFT_SIN]
     pitch = TWO_PI / n_lift if n_lift > 0 else 0.0
     reach = R - P[LIFT_H] - 2.0 * P[LIFT_W]  # balls beyond rho > reach - r may touch a lifter
-    S = hid.shape[2]
+    S = hid.shape[1]
     gx, gy = P[GX], P[GY]
     mu = P[MU]
     wc0, wc1, wc2, wc3 = P[WC0], P[WC1], P[WC2], P[WC3]
@@ -417,11 +417,11 @@ def chunk_balls(
             v2 = vel[i, 2] - ri * (w0 * n1 - w1 * n0)
             so = -1
             for s_ in range(nsl[old, i]):
-                if hid[old, i, s_] == wid:
+                if hid[old, s_, i] == wid:
                     so = s_
                     break
             if so >= 0:
-                xs0, xs1, xs2 = hxi[old, i, so, 0], hxi[old, i, so, 1], hxi[old, i, so, 2]
+                xs0, xs1, xs2 = hxi[old, so, i, 0], hxi[old, so, i, 1], hxi[old, so, i, 2]
             else:
                 xs0 = xs1 = xs2 = 0.0
             fn, f0, f1, f2, x0, x1, x2 = model_force(
@@ -473,10 +473,10 @@ def chunk_balls(
             ph = PH_COMPRESS  # phase of this contact (a slot overflow counts as collision)
             sn = nsl[new, i]
             if sn < S:
-                hid[new, i, sn] = wid
-                hxi[new, i, sn, 0] = x0
-                hxi[new, i, sn, 1] = x1
-                hxi[new, i, sn, 2] = x2
+                hid[new, sn, i] = wid
+                hxi[new, sn, i, 0] = x0
+                hxi[new, sn, i, 1] = x1
+                hxi[new, sn, i, 2] = x2
                 vn = -(v0 * n0 + v1 * n1 + v2 * n2)  # approach speed
                 if so >= 0:
                     for f in range(N_EV):
@@ -569,12 +569,12 @@ def chunk_balls(
                     ovf += 1
         # -- wall contacts of ball i that ended this step: recorded for the events
         for so in range(nsl[old, i]):
-            wid = hid[old, i, so]
+            wid = hid[old, so, i]
             if wid >= 0:
                 continue
             found = False
             for s_ in range(nsl[new, i]):
-                if hid[new, i, s_] == wid:
+                if hid[new, s_, i] == wid:
                     found = True
                     break
             if found:
