@@ -276,6 +276,10 @@ def _scaling_run(n: int, steps: int, threads: int, sort: str) -> dict:
                 os.environ[k] = v
 
 
+def _ns(run: dict) -> float:
+    return run["ns_per_ps"]
+
+
 def scaling(quick: bool) -> str:
     """Cost per particle-step and peak memory against the ball count: the balls in a mixed
     (shuffled) order as the engine got them, renumbered by cell (the default from
@@ -286,16 +290,22 @@ def scaling(quick: bool) -> str:
     two = min(2, available())
     rows = []
     base = None
+    procs = int(os.environ.get("BENCH_PROCS", "3"))
     for n in sizes:
         steps = 100  # the same 0.5 ms of every bed (its contacts kept)
         raw = _scaling_run(n, steps, 1, "0")
-        r = _scaling_run(n, steps, 1, "1")
+        # the sorted serial cost in several processes, their median: one process's best
+        # can sit 30 % above another's (seen for the 1e3 bed: 114 against 154 ns, each
+        # the best of 20 repeats), as if it depended on where the arrays were placed
+        runs = sorted((_scaling_run(n, steps, 1, "1") for _ in range(procs)), key=_ns)
+        r = runs[len(runs) // 2]
         p = _scaling_run(n, steps, two, "1")
         base = base or r["ps_cpu"]
         rows.append(
             f"| {n} | {r['D']:.2f} | {r['steps']} | {r['nbr_per_ball']:.1f} | "
             f"{r['contacts_per_ball']:.2f} | "
-            f"{raw['ns_per_ps']:.0f} | {r['ns_per_ps']:.0f} | {r['ps_cpu']:.3g} | "
+            f"{raw['ns_per_ps']:.0f} | {r['ns_per_ps']:.0f} "
+            f"({_ns(runs[0]):.0f}-{_ns(runs[-1]):.0f}) | {r['ps_cpu']:.3g} | "
             f"{100 * r['ps_cpu'] / base:.0f} | {p['ps_wall']:.3g} | "
             f"{p['ps_wall'] / r['ps_wall']:.2f} | {r['rss_mb']:.0f} | {p['rss_mb']:.0f} |"
         )
@@ -309,7 +319,7 @@ def scaling(quick: bool) -> str:
             "contact), the balls numbered in a random order (a mixed charge), time loop only, "
             "the same 100-step window of every bed, best of "
             f"{os.environ.get('BENCH_REPEATS', '5')} repeats for every size. Unsorted: the balls kept in that "
-            "order; sorted: renumbered by cell (`dem/reorder.py`, the default from 4096 balls); "
+            f"order; sorted: the median of {procs} processes (their range in brackets), renumbered by cell (`dem/reorder.py`, the default from 4096 balls); "
             f"{two} threads: sorted, per wall second. Target: 2e5 balls within 8 GB at >= 80 % "
             "of the small scene's throughput per particle.",
             "",
