@@ -221,10 +221,15 @@ def _infer_one(rec: str, bank: str, library: str, outdir: str) -> dict:
 
 
 def virtual_experiment_rows(
-    library: Path, work: Path, shells_wanted: tuple[str, ...] = ("damped", "light")
+    library: Path,
+    work: Path,
+    long_work: Path,
+    shells_wanted: tuple[str, ...] = ("damped", "light"),
 ) -> tuple[list[str], list[str]]:
     """Held-out virtual experiments through both example shells, inferred with the library
-    heard through each shell's fitted bank; per-experiment rows and a summary."""
+    heard through each shell's fitted bank; per-experiment rows and a summary. The
+    recordings are the first :data:`HELD_OUT_SECONDS` of those of
+    :func:`recording_length_rows` (made in ``long_work`` if missing)."""
     from millacoustic.tasks import Task, run_tasks
 
     work.mkdir(parents=True, exist_ok=True)
@@ -234,30 +239,16 @@ def virtual_experiment_rows(
     if "light" in shells_wanted:
         shells["light"] = _light_bank_and_library(work, library)
     light_wall = time.perf_counter() - t0
-    tasks = []
+    # the first HELD_OUT_SECONDS of the long recordings of recording_length_rows (one DEM
+    # run a state, shared by the shells and by both tables)
+    rec_wall = 0.0
     for name in shells:
-        for f, s, k in HELD_OUT:
-            stem = f"vx_f{f:.3f}_s{s:.3f}_seed{k}"
-            rec = work / f"{stem}_{name}.h5"
+        longs, wall = _long_recordings(long_work, name)
+        rec_wall += wall
+        for (f, s, k), full in longs.items():
+            rec = work / f"vx_f{f:.3f}_s{s:.3f}_seed{k}_{name}.h5"
             if not rec.exists():
-                tasks.append(
-                    Task(
-                        f"{stem}_{name}",
-                        _held_out_recording,
-                        (str(rec), str(work / "sims" / f"{stem}.sim.h5"), f, s, k, name),
-                        {"filling": f, "speed_fraction": s, "seed": k, "shell": name},
-                    )
-                )
-    # the damped shell's tasks first: they run the DEM, the light shell's reuse it
-    t0 = time.perf_counter()
-    half = [t for t in tasks if t.key.endswith("damped")]
-    res = run_tasks(half, progress=False) + run_tasks(
-        [t for t in tasks if not t.key.endswith("damped")], progress=False
-    )
-    rec_wall = time.perf_counter() - t0
-    bad = [r for r in res if not r.ok]
-    if bad:
-        raise RuntimeError("; ".join(f"{r.key}: {r.error}" for r in bad))
+                _crop_recording(full, rec, HELD_OUT_SECONDS)
     rows, summary = [], []
     jobs = []
     for name, (bank, lib) in shells.items():
@@ -350,6 +341,31 @@ def _crop_recording(src: Path, dst: Path, seconds: float) -> None:
     )
 
 
+def _long_recordings(
+    work: Path, shell: str, seconds: float = max(LENGTHS_S)
+) -> tuple[dict[tuple, Path], float]:
+    """The held-out experiments (:data:`HELD_OUT`) heard through ``shell``, recorded for
+    ``seconds``, made where missing (the simulations kept in ``work/sims``, shared by the
+    shells): their paths by (filling, speed fraction, seed), and the wall time spent."""
+    from millacoustic.tasks import Task, run_tasks
+
+    work.mkdir(parents=True, exist_ok=True)
+    (work / "sims").mkdir(exist_ok=True)
+    tag = "" if shell == "damped" else f"_{shell}"
+    paths, tasks = {}, []
+    for f, s, k in HELD_OUT:
+        sim_stem = f"vx_f{f:.3f}_s{s:.3f}_seed{k}_{seconds:g}s"
+        rec = paths[(f, s, k)] = work / f"{sim_stem}{tag}.h5"
+        if not rec.exists():
+            args = (str(rec), str(work / "sims" / f"{sim_stem}.sim.h5"), f, s, k, shell, seconds)
+            tasks.append(Task(rec.stem, _held_out_recording, args, {"filling": f, "seed": k}))
+    t0 = time.perf_counter()
+    bad = [r for r in run_tasks(tasks, progress=False) if not r.ok]
+    if bad:
+        raise RuntimeError("; ".join(f"{r.key}: {r.error}" for r in bad))
+    return paths, time.perf_counter() - t0
+
+
 def recording_length_rows(
     library: Path,
     work: Path,
@@ -366,22 +382,9 @@ def recording_length_rows(
     from millacoustic.tasks import Task, run_tasks
 
     bank = bank or ROOT / "out" / "bank.h5"
-    work.mkdir(parents=True, exist_ok=True)
-    (work / "sims").mkdir(exist_ok=True)
     longest = max(lengths)
-    tasks = []
     tag = "" if shell == "damped" else f"_{shell}"
-    for f, s, k in HELD_OUT:
-        sim_stem = f"vx_f{f:.3f}_s{s:.3f}_seed{k}_{longest:g}s"
-        rec = work / f"{sim_stem}{tag}.h5"
-        if not rec.exists():
-            args = (str(rec), str(work / "sims" / f"{sim_stem}.sim.h5"), f, s, k, shell, longest)
-            tasks.append(Task(rec.stem, _held_out_recording, args, {"filling": f, "seed": k}))
-    t0 = time.perf_counter()
-    bad = [r for r in run_tasks(tasks, progress=False) if not r.ok]
-    if bad:
-        raise RuntimeError("; ".join(f"{r.key}: {r.error}" for r in bad))
-    rec_wall = time.perf_counter() - t0
+    _, rec_wall = _long_recordings(work, shell, longest)
     jobs, truth = [], {}
     for f, s, k in HELD_OUT:
         stem = f"vx_f{f:.3f}_s{s:.3f}_seed{k}_{longest:g}s{tag}"
@@ -500,13 +503,16 @@ def main(quick: bool = False, library: Path | None = None) -> str:
             *rows,
         ]
     if (lib / "library.json").exists() and not quick:
-        rows, summary = virtual_experiment_rows(lib, ROOT / "out" / "heldout")
+        rows, summary = virtual_experiment_rows(
+            lib, ROOT / "out" / "heldout", ROOT / "out" / "heldout_len"
+        )
         L += [
             "",
             f"### Held-out virtual experiments ({len(HELD_OUT)} states, both shells)",
             "",
-            "3D DEM, other seeds, states between the library's grid points, "
-            f"{HELD_OUT_SECONDS:g} s recorded, heard through each shell model's *true* "
+            "3D DEM, other seeds, states between the library's grid points, the first "
+            f"{HELD_OUT_SECONDS:g} s of the {max(LENGTHS_S):g} s recordings of the next table "
+            "(the truth: the DEM's values over all of it), heard through each shell model's *true* "
             "response (the library hears its fitted bank), 20 dB background noise, the "
             "buzzer; `millac infer` with the library heard through that shell's bank. "
             "Cells: inferred ± σ (truth).",
