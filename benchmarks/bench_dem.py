@@ -251,9 +251,7 @@ for rep in range(int(os.environ.get("BENCH_REPEATS", "5"))):
         best = (cpu, wall)
 cpu, wall = best
 pairs = int(eng.nbr_start[n])
-cur = int(eng.C[K.C_CUR])
-used = np.arange(eng.hid.shape[1])[None, :] < eng.nsl[cur][:, None]
-contacts = int(np.count_nonzero(used & (eng.hid[cur].T >= 0)))
+contacts = int(eng.hp_n.sum())  # pair contacts with tangential history
 print(json.dumps({"n": n, "D": D, "steps": steps, "dt": sc.dt, "cpu": cpu, "wall": wall,
                   "ps_cpu": n * steps / cpu, "ps_wall": n * steps / wall,
                   "threads": eng.threads, "sorted": eng.sort, "ns_per_ps": 1e9 * cpu / (n * steps),

@@ -28,7 +28,7 @@ from . import limits
 from . import schema as S
 from .config import Config
 from .dem import step as K
-from .dem.engine import SLOTS, Engine
+from .dem.engine import PAIR_SLOTS, WALL_SLOTS, Engine
 from .dem.recorder import H5Recorder, MemoryRecorder
 from .dem.scene import Setup, auto_load_rate, build
 from .dem.threads import layer as _layer
@@ -269,12 +269,17 @@ def run_in_memory(
 
 #: bytes of engine state per ball (history slots, neighbour list, event buffer, state)
 _BYTES_PER_BALL = (
-    2 * SLOTS * (8 + 3 * 8 + K.N_EV * 8) + 16 + 48 * 8 + 8 * (K.N_EV + 2) * 8 + 20 * 24
+    PAIR_SLOTS * (8 + 3 * 8)
+    + WALL_SLOTS * (8 + 3 * 8 + K.N_EV * 8)
+    + 16
+    + 48 * 8
+    + 8 * (K.N_EV + 2) * 8
+    + 20 * 24
 )
 #: bytes per ball of the parallel kernel's buffers as used (pair results of about 8
 #: neighbour-list entries, the reverse list, wall-contact and event records) and of the
 #: packed partner rows
-_BYTES_PER_BALL_THREADS = 8 * (9 * 8 + 1 + 8) + 6 * (6 + 4 + 3) * 8 + 24
+_BYTES_PER_BALL_THREADS = 8 * (9 * 8 + 1 + 8) + 6 * (6 + 4 + 3 + K.N_EV) * 8 + 24
 _BYTES_PER_BALL_PACKED = 12 * 8
 #: bytes per candidate point of the random placement's lattice (coordinates, sort keys)
 _BYTES_PER_LATTICE_POINT = 80

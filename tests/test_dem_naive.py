@@ -13,11 +13,12 @@ from millacoustic.dem.step import WALL_LIFTER0
 
 
 def _history(eng):
-    cur = int(eng.C[2])
     h = {}
     for i in range(eng.scene.n):
-        for s in range(eng.nsl[cur, i]):
-            h[(i, int(eng.hid[cur, s, i]))] = eng.hxi[cur, s, i].copy()
+        for s in range(eng.hp_n[i]):
+            h[(i, int(eng.hp_id[s, i]))] = eng.hp_xi[s, i].copy()
+        for s in range(eng.hw_n[i]):
+            h[(i, int(eng.hw_id[s, i]))] = eng.hw_xi[s, i].copy()
     return h
 
 

@@ -37,7 +37,7 @@ def test_sorted_run_matches_the_unsorted_one(rng, monkeypatch):
     assert not np.array_equal(b.order, np.arange(n))  # renumbered
     assert b.reorders >= 3 and a.reorders == 0
     # pair contacts with tangential history were carried through the renumbering
-    assert np.count_nonzero(b.hid[int(b.C[2])] >= 0) > 10
+    assert np.count_nonzero(b.hp_id >= 0) > 10
     assert_allclose(b.in_ball_order(b.pos), a.pos, rtol=0, atol=1e-9)
     assert_allclose(b.in_ball_order(b.angvel), a.angvel, rtol=1e-7, atol=1e-7)
     assert_allclose(tq_b, tq_a, rtol=1e-9)

@@ -36,8 +36,9 @@ def _run(sc, pos, vel, threads):
     rows = np.repeat(np.arange(10), 25)
     acc = eng.record(rows, 10, exact)
     f, i = eng.take_events()
-    cur = int(eng.C[2])
-    hist = eng.hid[cur].T[np.arange(eng.hid.shape[1])[None, :] < eng.nsl[cur][:, None]]
+    pairs = eng.hp_id.T[np.arange(eng.hp_id.shape[0])[None, :] < eng.hp_n[:, None]]
+    walls = eng.hw_id.T[np.arange(eng.hw_id.shape[0])[None, :] < eng.hw_n[:, None]]
+    hist = np.concatenate([pairs, walls])
     return eng, [eng.pos, eng.vel, eng.angvel, eng.frc, eng.trq, *acc, f, i, eng.C], exact, hist
 
 
@@ -90,7 +91,7 @@ def test_threads_option_reaches_the_kernel_and_the_file(tmp_path, small_ok, monk
             return fn
 
         def counting(*a):
-            calls.append(a[-10].shape[0] - 1)  # the chunks (bounds; the model comes last)
+            calls.append(a[-11].shape[0] - 1)  # the chunks (bounds; the model comes last)
             return fn(*a)
 
         return counting

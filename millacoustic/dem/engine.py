@@ -22,8 +22,9 @@ from .contact import MODELS
 from .geometry import lab_angle, lifter_gap
 from .orders import accumulate_orders
 
-#: contact-history slots per ball (pairs stored on the lower index, plus walls)
-SLOTS = 24
+#: contact-history slots per ball: ball pairs (stored on the lower index) and walls (the
+#: shell, up to three lifters, two end walls)
+PAIR_SLOTS, WALL_SLOTS = 24, 8
 #: wall time of one kernel call, s: Ctrl-C (and SIGTERM) is seen between calls
 CALL_BUDGET_S = 0.2
 #: particle-steps of the first call, before the speed is measured (~0.1 s at 1e7 /s)
@@ -260,10 +261,13 @@ class Engine:
         self.P, self.IP = scene.params()
         self.C = np.zeros(K.N_C, np.int64)
         # history slots: ids and springs slot-major, event records ball-major (step.py)
-        self.hid = np.full((2, SLOTS, n), np.iinfo(np.int64).min, np.int64)
-        self.hxi = np.zeros((2, SLOTS, n, 3))
-        self.hev = np.zeros((2, n, SLOTS, K.N_EV))
-        self.nsl = np.zeros((2, n), np.int64)
+        self.hp_id = np.full((PAIR_SLOTS, n), np.iinfo(np.int64).min, np.int64)
+        self.hp_xi = np.zeros((PAIR_SLOTS, n, 3))
+        self.hp_n = np.zeros(n, np.int64)
+        self.hw_id = np.full((WALL_SLOTS, n), np.iinfo(np.int64).min, np.int64)
+        self.hw_xi = np.zeros((WALL_SLOTS, n, 3))
+        self.hw_ev = np.zeros((n, WALL_SLOTS, K.N_EV))
+        self.hw_n = np.zeros(n, np.int64)
         self.nbr_start = np.zeros(n + 1, np.int64)
         self.nbr_list = np.zeros(max(64, 48 * n), np.int64)
         self.pos_ref = self.pos.copy()
@@ -340,8 +344,9 @@ class Engine:
             "order",
         ):
             setattr(self, name, np.ascontiguousarray(getattr(self, name)[p]))
-        cur = int(self.C[K.C_CUR])
-        self.C[K.C_OVERFLOW] += RO.permute_history(self.hid, self.hxi, self.hev, self.nsl, cur, p)
+        self.C[K.C_OVERFLOW] += RO.permute_history(
+            self.hp_id, self.hp_xi, self.hp_n, self.hw_id, self.hw_xi, self.hw_ev, self.hw_n, p
+        )
         self._sorted_at = int(self.C[K.C_REBUILDS])
         self.reorders += 1
 
@@ -376,10 +381,13 @@ class Engine:
             self.pos_ref,
             self.nbr_start,
             self.nbr_list,
-            self.hid,
-            self.hxi,
-            self.hev,
-            self.nsl,
+            self.hp_id,
+            self.hp_xi,
+            self.hp_n,
+            self.hw_id,
+            self.hw_xi,
+            self.hw_ev,
+            self.hw_n,
             self.P,
             self.IP,
             self.C,

@@ -46,43 +46,46 @@ def cell_order(pos: np.ndarray, R: float, length: float, dims: int, cell: float)
     return np.argsort((iz * nx + iy) * nx + ix, kind="stable")
 
 
-def permute_history(hid, hxi, hev, nsl, cur: int, p: np.ndarray) -> int:
-    """Move the current contact history (buffer ``cur``) to the new ball order ``p``.
+def permute_history(hp_id, hp_xi, hp_n, hw_id, hw_xi, hw_ev, hw_n, p: np.ndarray) -> int:
+    """Move the contact history to the new ball order ``p``.
 
     Parameters
     ----------
-    hid, hxi, hev, nsl : arrays
-        History slots as :func:`~.step.advance` (``(2, S, n)``, ``(2, S, n, 3)``,
-        ``(2, n, S, N_EV)``, ``(2, n)``), changed in place (buffer ``cur``).
-    cur : int
-        The buffer the next step reads.
+    hp_id, hp_xi, hp_n, hw_id, hw_xi, hw_ev, hw_n : arrays
+        Pair and wall history slots as :func:`~.step.advance` (``(SP, n)``, ``(SP, n, 3)``,
+        ``(n,)``; ``(SW, n)``, ``(SW, n, 3)``, ``(n, SW, N_EV)``, ``(n,)``), changed in
+        place.
     p : (n,) int64 array
         New index -> old index.
 
     Returns
     -------
     int
-        Slots dropped because a ball would hold more than ``S`` (counted as overflows).
+        Pair slots dropped because a ball would hold more than ``SP`` (counted as
+        overflows).
     """
-    S, n = hid.shape[1], hid.shape[2]
-    hid_c = hid[cur].T  # (n, S) views of the slot-major buffers
-    hxi_c = hxi[cur].transpose(1, 0, 2)
+    # the wall slots move with their ball
+    hw_id[:] = hw_id[:, p]
+    hw_xi[:] = hw_xi[:, p]
+    hw_ev[:] = hw_ev[p]
+    hw_n[:] = hw_n[p]
+    S, n = hp_id.shape
+    hid_c = hp_id.T  # (n, S) views of the slot-major buffers
+    hxi_c = hp_xi.transpose(1, 0, 2)
     inv = np.empty(n, np.int64)
     inv[p] = np.arange(n)
-    used = np.arange(S)[None, :] < nsl[cur][:, None]
+    used = np.arange(S)[None, :] < hp_n[:, None]
     owner, slot = np.nonzero(used)
     pid = hid_c[owner, slot]
     xi = hxi_c[owner, slot]
-    ev = hev[cur][owner, slot]
     a = inv[owner]
-    pair = pid >= 0
-    b = np.where(pair, inv[np.maximum(pid, 0)], pid)
-    swap = pair & (b < a)  # the pair's history goes to its new lower index, seen from there
+    b = inv[pid]
+    swap = b < a  # the pair's history goes to its new lower index, seen from there
     new_owner = np.where(swap, b, a)
     new_id = np.where(swap, a, b)
     xi = np.where(swap[:, None], -xi, xi)
-    o = np.lexsort((pid < 0, new_owner))  # pairs before walls, as the kernel writes them
-    new_owner, new_id, xi, ev = new_owner[o], new_id[o], xi[o], ev[o]
+    o = np.argsort(new_owner, kind="stable")
+    new_owner, new_id, xi = new_owner[o], new_id[o], xi[o]
     counts = np.bincount(new_owner, minlength=n)
     first = np.concatenate(([0], np.cumsum(counts)[:-1]))
     rank = np.arange(new_owner.size) - first[new_owner]
@@ -90,6 +93,5 @@ def permute_history(hid, hxi, hev, nsl, cur: int, p: np.ndarray) -> int:
     hid_c[:] = np.iinfo(np.int64).min
     hid_c[new_owner[keep], rank[keep]] = new_id[keep]
     hxi_c[new_owner[keep], rank[keep]] = xi[keep]
-    hev[cur][new_owner[keep], rank[keep]] = ev[keep]
-    nsl[cur] = np.minimum(counts, S)
+    hp_n[:] = np.minimum(counts, S)
     return int(np.count_nonzero(~keep))

@@ -6,26 +6,24 @@ tangential springs use them); half kick. Walls rotate at ``omega``: the shell an
 are evaluated at the rotation angle ``omega t`` of the new time, and the wall velocity at a
 contact point ``c`` is ``omega x c``.
 
-Contact history lives in per-ball slot arrays (two buffers; ``C[C_CUR]`` names the current
-one): slot ``s`` of ball ``i`` (``hid[cur, s, i]``, ``hxi[cur, s, i]``, ``hev[cur, i, s]``) holds
-the partner id (``j > i`` for a ball pair, stored on the
-lower index; negative for walls: :data:`WALL_SHELL`, :data:`WALL_END0`, :data:`WALL_END1`,
-``WALL_LIFTER0 - k`` for lifter ``k``), the tangential spring and, for walls, the running
-event record (first touch, last touch, impulse, peak force, its time and mill-frame
-angle, approach speed). Pair history is kept only when friction is on (``mu > 0`` and
-``k_t > 0``); wall slots are always kept because they carry the events. This kernel
-rewrites the current buffer in place: a ball's slots are read and written only while that
-ball is handled, so its old slots are first copied to a small scratch row and the new
-ones written over them. That halves the history's memory traffic against reading one
-buffer and writing the other (a charge of 2e5 balls: 25 % less time a step; the paper's
-1475 balls, whose arrays stay in the caches: the same within 2 %). The ids and springs are
-stored slot-major, slot ``s`` of all balls side by side: the kernel walks the balls in
-order and most hold 1-4 slots, so each slot is a dense stream in memory (ball-major, ball
-``i``'s 24 slots took 768 bytes of which it used about 100, and a charge of 2e5 balls
-spent 15-25 % more time a step); the event records, read only for wall contacts, stay
-ball-major. The threaded kernel
-(:mod:`.step_par_chunks`) still reads one buffer and writes the other, then flips
-``C[C_CUR]``; both leave the same history in the buffer ``C[C_CUR]``.
+Contact history lives in slot arrays, one buffer, rewritten in place: a ball's pair
+slots (``hp_id[s, i]``, ``hp_xi[s, i, :]``, ``hp_n[i]`` of them used) hold the partner
+``j > i`` (a pair's history is stored on its lower index) and the tangential spring; its
+wall slots (``hw_id[s, i]``, ``hw_xi[s, i, :]``, ``hw_ev[i, s, :]``, ``hw_n[i]`` used) the
+wall (:data:`WALL_SHELL`, :data:`WALL_END0`, :data:`WALL_END1`, ``WALL_LIFTER0 - k`` for
+lifter ``k``), the spring and the running event record (first touch, last touch, impulse,
+peak force, its time and mill-frame angle, approach speed, ...). Pair history is kept only
+when friction is on (``mu > 0`` and ``k_t > 0``); wall slots are always kept because they
+carry the events. A ball's slots are read and written only while that ball is handled
+(here, and in the threaded kernel's pair pass for the pair slots and its ball pass for the
+wall slots), so its old slots are first copied to a small scratch row and the new ones
+written over them: against reading one buffer and writing another, half the memory
+traffic (a charge of 2e5 balls: 25 % less time a step). The ids and springs are stored
+slot-major, slot ``s`` of all balls side by side: the kernels walk the balls in order and
+most hold 1-4 slots, so each slot is a dense stream in memory (ball-major, a ball's 24
+slots took 768 bytes of which it used about 100, and a charge of 2e5 balls spent 15-25 %
+more time a step); the event records, read only for wall contacts, are ball-major.
+``C[C_CUR]`` (the current buffer, when there were two) is kept at 0.
 
 Outputs are accumulated per load sample into the accumulator row that the caller gives
 for each step: the radial force per mill-frame bin, the contact torque, the torque-arm
@@ -179,10 +177,13 @@ def advance(
     pos_ref,
     nbr_start,
     nbr_list,
-    hid,
-    hxi,
-    hev,
-    nsl,
+    hp_id,
+    hp_xi,
+    hp_n,
+    hw_id,
+    hw_xi,
+    hw_ev,
+    hw_n,
     P,
     IP,
     C,
@@ -217,10 +218,10 @@ def advance(
         Positions at the last neighbour-list build.
     nbr_start, nbr_list : int64 arrays
         Half neighbour list (:func:`~.cells.build_neighbours`).
-    hid, hxi, hev, nsl : arrays
-        Contact-history slots ``(2, S, n)``, ``(2, S, n, 3)``, ``(2, n, S, N_EV)``, ``(2, n)``:
-        the ids and tangential springs slot-major (slot ``s`` of all balls side by side),
-        the event records ball-major (see the module).
+    hp_id, hp_xi, hp_n : (SP, n) int64, (SP, n, 3) float64, (n,) int64 arrays
+        Pair history: partner ids, tangential springs, slots used (see the module).
+    hw_id, hw_xi, hw_ev, hw_n : (SW, n) int64, (SW, n, 3), (n, SW, N_EV) float64, (n,) int64
+        Wall history: wall ids, tangential springs, event records, slots used.
     P, IP : float64 and int64 arrays
         Parameters (indices at the top of this module).
     C : int64 array
@@ -275,7 +276,8 @@ def advance(
     lift_cos, lift_sin = P[LIFT_COS], P[LIFT_SIN]
     pitch = TWO_PI / n_lift if n_lift > 0 else 0.0
     reach = R - P[LIFT_H] - 2.0 * P[LIFT_W]  # balls beyond rho > reach - r may touch a lifter
-    S = hid.shape[1]
+    SP = hp_id.shape[0]
+    SW = hw_id.shape[0]
     cap = ev_f.shape[0]
     gx, gy = P[GX], P[GY]  # the torque arm (gravity itself is set in drift)
     mu = P[MU]
@@ -292,9 +294,11 @@ def advance(
     wid_b = np.empty(WB, np.int64)
     # the current ball's history as it was before this step: its slots are rewritten in
     # place (each ball's slots are read and written only while that ball is handled)
-    sid = np.empty(S, np.int64)
-    sxi = np.empty((S, 3))
-    sev = np.empty((S, N_EV))
+    sid = np.empty(SP, np.int64)
+    sxi = np.empty((SP, 3))
+    swid = np.empty(SW, np.int64)
+    swxi = np.empty((SW, 3))
+    sev = np.empty((SW, N_EV))
     for step in range(n_steps):
         g = g0 + step + 1
         t = g * dt
@@ -316,20 +320,24 @@ def advance(
                 C[C_ERR_BALL] = -m
                 return step
             pos_ref[:, :] = pos
-        cur = C[C_CUR]
         # ---- forces (gravity set in the drift loop above)
         for i in range(n):
-            m_old = nsl[cur, i]
+            m_old = hp_n[i]
             for s_ in range(m_old):
-                w_ = hid[cur, s_, i]
-                sid[s_] = w_
-                sxi[s_, 0] = hxi[cur, s_, i, 0]
-                sxi[s_, 1] = hxi[cur, s_, i, 1]
-                sxi[s_, 2] = hxi[cur, s_, i, 2]
-                if w_ < 0:  # a wall's slot carries its event record
-                    for f in range(N_EV):
-                        sev[s_, f] = hev[cur, i, s_, f]
-            nsl[cur, i] = 0
+                sid[s_] = hp_id[s_, i]
+                sxi[s_, 0] = hp_xi[s_, i, 0]
+                sxi[s_, 1] = hp_xi[s_, i, 1]
+                sxi[s_, 2] = hp_xi[s_, i, 2]
+            w_old = hw_n[i]
+            for s_ in range(w_old):
+                swid[s_] = hw_id[s_, i]
+                swxi[s_, 0] = hw_xi[s_, i, 0]
+                swxi[s_, 1] = hw_xi[s_, i, 1]
+                swxi[s_, 2] = hw_xi[s_, i, 2]
+                for f in range(N_EV):
+                    sev[s_, f] = hw_ev[i, s_, f]
+            hp_n[i] = 0
+            hw_n[i] = 0
             xi_ = pos[i, 0]
             yi_ = pos[i, 1]
             zi_ = pos[i, 2]
@@ -422,13 +430,13 @@ def advance(
                     trq[j, 1] -= m1
                     trq[j, 2] -= m2
                 if history:
-                    sn = nsl[cur, i]
-                    if sn < S:
-                        hid[cur, sn, i] = j
-                        hxi[cur, sn, i, 0] = x0
-                        hxi[cur, sn, i, 1] = x1
-                        hxi[cur, sn, i, 2] = x2
-                        nsl[cur, i] = sn + 1
+                    sn = hp_n[i]
+                    if sn < SP:
+                        hp_id[sn, i] = j
+                        hp_xi[sn, i, 0] = x0
+                        hp_xi[sn, i, 1] = x1
+                        hp_xi[sn, i, 2] = x2
+                        hp_n[i] = sn + 1
                     else:
                         C[C_OVERFLOW] += 1
             # -- shell
@@ -510,12 +518,12 @@ def advance(
                 v1 = vel[i, 1] - ri * (w2 * n0 - w0 * n2) - om * c0
                 v2 = vel[i, 2] - ri * (w0 * n1 - w1 * n0)
                 so = -1
-                for s_ in range(m_old):
-                    if sid[s_] == wid:
+                for s_ in range(w_old):
+                    if swid[s_] == wid:
                         so = s_
                         break
                 if so >= 0:
-                    xs0, xs1, xs2 = sxi[so, 0], sxi[so, 1], sxi[so, 2]
+                    xs0, xs1, xs2 = swxi[so, 0], swxi[so, 1], swxi[so, 2]
                 else:
                     xs0 = xs1 = xs2 = 0.0
                 fn, f0, f1, f2, x0, x1, x2 = model_force(
@@ -565,60 +573,60 @@ def advance(
                     fr_k = -F0 * sf + F1 * cf  # force on the lifter . outward radial
                     ff_k = -(lift_cos * fr_k + lift_sin * (-F0 * cf - F1 * sf))  # . face normal
                 ph = PH_COMPRESS  # phase of this contact (a slot overflow counts as collision)
-                sn = nsl[cur, i]
-                if sn < S:
-                    hid[cur, sn, i] = wid
-                    hxi[cur, sn, i, 0] = x0
-                    hxi[cur, sn, i, 1] = x1
-                    hxi[cur, sn, i, 2] = x2
+                sn = hw_n[i]
+                if sn < SW:
+                    hw_id[sn, i] = wid
+                    hw_xi[sn, i, 0] = x0
+                    hw_xi[sn, i, 1] = x1
+                    hw_xi[sn, i, 2] = x2
                     vn = -(v0 * n0 + v1 * n1 + v2 * n2)  # approach speed
                     if so >= 0:
                         for f in range(N_EV):
-                            hev[cur, i, sn, f] = sev[so, f]
+                            hw_ev[i, sn, f] = sev[so, f]
                         # the collision ends when the rebound (vn <= 0) turns back to approach
-                        ph = hev[cur, i, sn, EV_PHASE]
+                        ph = hw_ev[i, sn, EV_PHASE]
                         if ph == PH_COMPRESS and vn <= 0.0:
                             ph = PH_REBOUND
                         elif ph == PH_REBOUND and vn > 0.0:
                             ph = PH_SUSTAINED
                         # a ball pressed on slowly by the charge never rebounds: its
                         # collision ends after a window of about one contact time
-                        if t - hev[cur, i, sn, EV_T_START] > coll_win * math.sqrt(mi):
+                        if t - hw_ev[i, sn, EV_T_START] > coll_win * math.sqrt(mi):
                             ph = PH_SUSTAINED
-                        hev[cur, i, sn, EV_PHASE] = ph
+                        hw_ev[i, sn, EV_PHASE] = ph
                     else:
-                        hev[cur, i, sn, EV_T_START] = t
-                        hev[cur, i, sn, EV_IMPULSE] = 0.0
-                        hev[cur, i, sn, EV_PEAK] = -1.0
-                        hev[cur, i, sn, EV_VN0] = vn
-                        hev[cur, i, sn, EV_PHASE] = PH_COMPRESS
-                        hev[cur, i, sn, EV_C_IMP] = 0.0
-                        hev[cur, i, sn, EV_C_TMOM] = 0.0
-                        hev[cur, i, sn, EV_C_PEAK] = -1.0
-                        hev[cur, i, sn, EV_LIFTER] = (
+                        hw_ev[i, sn, EV_T_START] = t
+                        hw_ev[i, sn, EV_IMPULSE] = 0.0
+                        hw_ev[i, sn, EV_PEAK] = -1.0
+                        hw_ev[i, sn, EV_VN0] = vn
+                        hw_ev[i, sn, EV_PHASE] = PH_COMPRESS
+                        hw_ev[i, sn, EV_C_IMP] = 0.0
+                        hw_ev[i, sn, EV_C_TMOM] = 0.0
+                        hw_ev[i, sn, EV_C_PEAK] = -1.0
+                        hw_ev[i, sn, EV_LIFTER] = (
                             WALL_LIFTER0 - wid if wid <= WALL_LIFTER0 else -1
                         )
-                        hev[cur, i, sn, EV_C_JR] = 0.0
-                        hev[cur, i, sn, EV_C_JF] = 0.0
-                    hev[cur, i, sn, EV_T_LAST] = t
-                    hev[cur, i, sn, EV_IMPULSE] += fn * dt
-                    if fn > hev[cur, i, sn, EV_PEAK]:
+                        hw_ev[i, sn, EV_C_JR] = 0.0
+                        hw_ev[i, sn, EV_C_JF] = 0.0
+                    hw_ev[i, sn, EV_T_LAST] = t
+                    hw_ev[i, sn, EV_IMPULSE] += fn * dt
+                    if fn > hw_ev[i, sn, EV_PEAK]:
                         theta = _wrap(lab_angle(c0, c1) - phi)
-                        hev[cur, i, sn, EV_PEAK] = fn
-                        hev[cur, i, sn, EV_T_PEAK] = t
-                        hev[cur, i, sn, EV_THETA] = theta
+                        hw_ev[i, sn, EV_PEAK] = fn
+                        hw_ev[i, sn, EV_T_PEAK] = t
+                        hw_ev[i, sn, EV_THETA] = theta
                     if ph != PH_SUSTAINED:
-                        hev[cur, i, sn, EV_C_IMP] += fn * dt
-                        hev[cur, i, sn, EV_C_TMOM] += fn * dt * t
-                        hev[cur, i, sn, EV_C_END] = t
-                        hev[cur, i, sn, EV_C_JR] += fr_k * dt
-                        hev[cur, i, sn, EV_C_JF] += ff_k * dt
-                        if fn > hev[cur, i, sn, EV_C_PEAK]:
+                        hw_ev[i, sn, EV_C_IMP] += fn * dt
+                        hw_ev[i, sn, EV_C_TMOM] += fn * dt * t
+                        hw_ev[i, sn, EV_C_END] = t
+                        hw_ev[i, sn, EV_C_JR] += fr_k * dt
+                        hw_ev[i, sn, EV_C_JF] += ff_k * dt
+                        if fn > hw_ev[i, sn, EV_C_PEAK]:
                             if theta < 0.0:
                                 theta = _wrap(lab_angle(c0, c1) - phi)
-                            hev[cur, i, sn, EV_C_PEAK] = fn
-                            hev[cur, i, sn, EV_C_THETA] = theta
-                    nsl[cur, i] = sn + 1
+                            hw_ev[i, sn, EV_C_PEAK] = fn
+                            hw_ev[i, sn, EV_C_THETA] = theta
+                    hw_n[i] = sn + 1
                 else:
                     C[C_OVERFLOW] += 1  # slot overflow: no history for this contact
                 if row >= 0:
@@ -660,13 +668,11 @@ def advance(
                                 b = n_bins - 1
                             end_acc[row, pi_, b] += fn
             # -- wall contacts of ball i that ended this step become events
-            for so in range(m_old):
-                wid = sid[so]
-                if wid >= 0:
-                    continue
+            for so in range(w_old):
+                wid = swid[so]
                 found = False
-                for s_ in range(nsl[cur, i]):
-                    if hid[cur, s_, i] == wid:
+                for s_ in range(hw_n[i]):
+                    if hw_id[s_, i] == wid:
                         found = True
                         break
                 if found:

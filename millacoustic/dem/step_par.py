@@ -9,15 +9,15 @@ chunk are in :mod:`.step_par_chunks`) and two short serial passes:
    :func:`~.cells_par.build_neighbours_par`, the same list as the serial build's, and its
    reverse list, :func:`build_reverse`);
 2. ball pairs: the half neighbour list of ball ``i`` (partners ``j > i``) is walked by the
-   chunk of ``i``, which writes ``i``'s pair history and the pair's result into
+   chunk of ``i``, which rewrites ``i``'s pair slots in place and writes the pair's result into
    ``pf[q]`` (force on ``i``, tangential-force cross product, rolling torque) and
    ``pc[q]`` (1: in contact) for list entry ``q``, and touches no other ball;
 3. per ball ``i`` of each chunk: gravity, then the pairs ``(i', i)``, ``i' < i``, in
    ascending ``i'`` (the reverse list ``rv_list[rv_start[i]:rv_start[i + 1]]`` holds their
    ``q``), then its own pairs in list order, then its wall contacts, as the serial kernel
-   does them; the wall contacts' history, and per chunk a record of each wall contact of a
-   recorded step (``wr_f``, ``wr_i``) and of each ended wall contact (``er``); then the
-   half kick and the checks of ``i``;
+   does them; its wall slots rewritten in place, and per chunk a record of each wall
+   contact of a recorded step (``wr_f``, ``wr_i``) and of each ended wall contact with its
+   event record (``er``, ``erf``); then the half kick and the checks of ``i``;
 4. (serial) the chunks' records in chunk order, which is ball order: the accumulators,
    the exact-angle buffer and the events receive the same terms in the same order as in
    the serial kernel; the torque arm is summed over the balls in index order.
@@ -44,7 +44,6 @@ from .._numba import njit_opts, njit_par
 from .cells_par import build_neighbours_par
 from .step import (
     C_CONTACTS,
-    C_CUR,
     C_ERR_BALL,
     C_ERR_STEP,
     C_ERROR,
@@ -163,10 +162,13 @@ def advance_par(
     pos_ref,
     nbr_start,
     nbr_list,
-    hid,
-    hxi,
-    hev,
-    nsl,
+    hp_id,
+    hp_xi,
+    hp_n,
+    hw_id,
+    hw_xi,
+    hw_ev,
+    hw_n,
     P,
     IP,
     C,
@@ -192,6 +194,7 @@ def advance_par(
     wr_f,
     wr_i,
     er,
+    erf,
     armb,
     model,
 ):
@@ -211,8 +214,9 @@ def advance_par(
         Reverse lists of the current neighbour list (:func:`build_reverse`), rebuilt here
         with it.
     wr_f : (REC_PER_BALL n + REC_PAD T, N_WR) float64; wr_i : (same, N_WI) int64
-    er : (REC_PER_BALL n + REC_PAD T, 3) int64
-        Scratch: wall-contact records and ended contacts (ball, old slot, wall id).
+    er : (REC_PER_BALL n + REC_PAD T, 3) int64; erf : (same, N_EV) float64
+        Scratch: wall-contact records and ended contacts (ball, old slot, wall id; their
+        event records).
     armb : (n,) float64
         Scratch: each ball's term of the torque-arm estimate.
 
@@ -277,15 +281,11 @@ def advance_par(
             for i in range(n):
                 for d in range(3):
                     pos_ref[i, d] = pos[i, d]
-        old = C[C_CUR]
-        new = 1 - old
         # ---- 2. ball pairs, on the chunk of the lower ball
         for c in prange(T):
             ovf_c[c] = chunk_pairs(
                 bounds[c],
                 bounds[c + 1],
-                old,
-                new,
                 pos,
                 vel,
                 angvel,
@@ -293,9 +293,9 @@ def advance_par(
                 mass,
                 nbr_start,
                 nbr_list,
-                hid,
-                hxi,
-                nsl,
+                hp_id,
+                hp_xi,
+                hp_n,
                 P,
                 IP,
                 pf,
@@ -309,8 +309,6 @@ def advance_par(
                 bounds[c],
                 bounds[c + 1],
                 REC_PER_BALL * bounds[c] + REC_PAD * c,
-                old,
-                new,
                 row,
                 t,
                 phi,
@@ -331,15 +329,16 @@ def advance_par(
                 rv_list,
                 pf,
                 pc,
-                hid,
-                hxi,
-                hev,
-                nsl,
+                hw_id,
+                hw_xi,
+                hw_ev,
+                hw_n,
                 P,
                 IP,
                 wr_f,
                 wr_i,
                 er,
+                erf,
                 armb,
                 model,
             )
@@ -349,7 +348,6 @@ def advance_par(
             res[c, 3] = bad_
             res[c, 4] = badi_
         # ---- 4. the chunks' records in chunk (= ball) order
-        C[C_CUR] = new
         for c in range(T):
             C[C_OVERFLOW] += res[c, 2]
             base = REC_PER_BALL * bounds[c] + REC_PAD * c
@@ -378,15 +376,12 @@ def advance_par(
                         end_acc[row, pi_, wr_i[e_, WI_K]] += wr_f[e_, WR_C]
             for e_ in range(base, base + res[c, 1]):
                 i = er[e_, 0]
-                so = er[e_, 1]
                 e = C[C_EVENTS]
                 if e < cap:
                     for q in range(N_EV):
-                        ev_f[e, q] = hev[old, i, so, q]
-                    ev_f[e, EV_T_LAST] = (
-                        hev[old, i, so, EV_T_LAST] - hev[old, i, so, EV_T_START] + dt
-                    )
-                    ev_f[e, EV_C_END] = hev[old, i, so, EV_C_END] - hev[old, i, so, EV_T_START] + dt
+                        ev_f[e, q] = erf[e_, q]
+                    ev_f[e, EV_T_LAST] = erf[e_, EV_T_LAST] - erf[e_, EV_T_START] + dt
+                    ev_f[e, EV_C_END] = erf[e_, EV_C_END] - erf[e_, EV_T_START] + dt
                     ev_i[e, 0] = i
                     ev_i[e, 1] = wall_kind(er[e_, 2])
                     C[C_EVENTS] = e + 1

@@ -103,8 +103,6 @@ N_WI = 4
 def chunk_pairs(
     lo,
     hi,
-    old,
-    new,
     pos,
     vel,
     angvel,
@@ -112,9 +110,9 @@ def chunk_pairs(
     mass,
     nbr_start,
     nbr_list,
-    hid,
-    hxi,
-    nsl,
+    hp_id,
+    hp_xi,
+    hp_n,
     P,
     IP,
     pf,
@@ -127,14 +125,22 @@ def chunk_pairs(
     (:func:`~.step_par.advance_par`)."""
     dt = P[DT]
     history = IP[HISTORY] > 0
-    S = hid.shape[1]
+    SP = hp_id.shape[0]
+    sid = np.empty(SP, np.int64)  # the ball's pair slots before this step (see step.py)
+    sxi = np.empty((SP, 3))
     mu = P[MU]
     pc0, pc1, pc2, pc3 = P[PC0], P[PC1], P[PC2], P[PC3]
     mu_roll = P[MU_ROLL]
     clamp = P[CLAMP] > 0.5
     ovf = 0
     for i in range(lo, hi):
-        nsl[new, i] = 0
+        m_old = hp_n[i]
+        for s_ in range(m_old):
+            sid[s_] = hp_id[s_, i]
+            sxi[s_, 0] = hp_xi[s_, i, 0]
+            sxi[s_, 1] = hp_xi[s_, i, 1]
+            sxi[s_, 2] = hp_xi[s_, i, 2]
+        hp_n[i] = 0
         xi_ = pos[i, 0]
         yi_ = pos[i, 1]
         zi_ = pos[i, 2]
@@ -166,12 +172,12 @@ def chunk_pairs(
             v2 = vel[i, 2] - pk[j, PK_V + 2] - (a0 * n1 - a1 * n0)
             so = -1
             if history:
-                for s_ in range(nsl[old, i]):
-                    if hid[old, s_, i] == j:
+                for s_ in range(m_old):
+                    if sid[s_] == j:
                         so = s_
                         break
             if so >= 0:
-                xs0, xs1, xs2 = hxi[old, so, i, 0], hxi[old, so, i, 1], hxi[old, so, i, 2]
+                xs0, xs1, xs2 = sxi[so, 0], sxi[so, 1], sxi[so, 2]
             else:
                 xs0 = xs1 = xs2 = 0.0
             mj = pk[j, PK_M]
@@ -211,13 +217,13 @@ def chunk_pairs(
                 pf[q, PF_M + 1] = m1
                 pf[q, PF_M + 2] = m2
             if history:
-                sn = nsl[new, i]
-                if sn < S:
-                    hid[new, sn, i] = j
-                    hxi[new, sn, i, 0] = x0
-                    hxi[new, sn, i, 1] = x1
-                    hxi[new, sn, i, 2] = x2
-                    nsl[new, i] = sn + 1
+                sn = hp_n[i]
+                if sn < SP:
+                    hp_id[sn, i] = j
+                    hp_xi[sn, i, 0] = x0
+                    hp_xi[sn, i, 1] = x1
+                    hp_xi[sn, i, 2] = x2
+                    hp_n[i] = sn + 1
                 else:
                     ovf += 1
     return ovf
@@ -228,8 +234,6 @@ def chunk_balls(
     lo,
     hi,
     e_w0,
-    old,
-    new,
     row,
     t,
     phi,
@@ -250,15 +254,16 @@ def chunk_balls(
     rv_list,
     pf,
     pc,
-    hid,
-    hxi,
-    hev,
-    nsl,
+    hw_id,
+    hw_xi,
+    hw_ev,
+    hw_n,
     P,
     IP,
     wr_f,
     wr_i,
     er,
+    erf,
     armb,
     model,
 ):
@@ -283,7 +288,10 @@ def chunk_balls(
     lift_cos, lift_sin = P[LIFT_COS], P[LIFT_SIN]
     pitch = TWO_PI / n_lift if n_lift > 0 else 0.0
     reach = R - P[LIFT_H] - 2.0 * P[LIFT_W]  # balls beyond rho > reach - r may touch a lifter
-    S = hid.shape[1]
+    SW = hw_id.shape[0]
+    swid = np.empty(SW, np.int64)  # the ball's wall slots before this step (see step.py)
+    swxi = np.empty((SW, 3))
+    sev = np.empty((SW, N_EV))
     gx, gy = P[GX], P[GY]
     mu = P[MU]
     wc0, wc1, wc2, wc3 = P[WC0], P[WC1], P[WC2], P[WC3]
@@ -302,6 +310,15 @@ def chunk_balls(
     wid_b = np.empty(16, np.int64)
     WB = 16
     for i in range(lo, hi):
+        w_old = hw_n[i]
+        for s_ in range(w_old):
+            swid[s_] = hw_id[s_, i]
+            swxi[s_, 0] = hw_xi[s_, i, 0]
+            swxi[s_, 1] = hw_xi[s_, i, 1]
+            swxi[s_, 2] = hw_xi[s_, i, 2]
+            for f in range(N_EV):
+                sev[s_, f] = hw_ev[i, s_, f]
+        hw_n[i] = 0
         xi_ = pos[i, 0]
         yi_ = pos[i, 1]
         zi_ = pos[i, 2]
@@ -416,12 +433,12 @@ def chunk_balls(
             v1 = vel[i, 1] - ri * (w2 * n0 - w0 * n2) - om * c0
             v2 = vel[i, 2] - ri * (w0 * n1 - w1 * n0)
             so = -1
-            for s_ in range(nsl[old, i]):
-                if hid[old, s_, i] == wid:
+            for s_ in range(w_old):
+                if swid[s_] == wid:
                     so = s_
                     break
             if so >= 0:
-                xs0, xs1, xs2 = hxi[old, so, i, 0], hxi[old, so, i, 1], hxi[old, so, i, 2]
+                xs0, xs1, xs2 = swxi[so, 0], swxi[so, 1], swxi[so, 2]
             else:
                 xs0 = xs1 = xs2 = 0.0
             fn, f0, f1, f2, x0, x1, x2 = model_force(
@@ -471,58 +488,58 @@ def chunk_balls(
                 fr_k = -F0 * sf + F1 * cf  # force on the lifter . outward radial
                 ff_k = -(lift_cos * fr_k + lift_sin * (-F0 * cf - F1 * sf))  # . face normal
             ph = PH_COMPRESS  # phase of this contact (a slot overflow counts as collision)
-            sn = nsl[new, i]
-            if sn < S:
-                hid[new, sn, i] = wid
-                hxi[new, sn, i, 0] = x0
-                hxi[new, sn, i, 1] = x1
-                hxi[new, sn, i, 2] = x2
+            sn = hw_n[i]
+            if sn < SW:
+                hw_id[sn, i] = wid
+                hw_xi[sn, i, 0] = x0
+                hw_xi[sn, i, 1] = x1
+                hw_xi[sn, i, 2] = x2
                 vn = -(v0 * n0 + v1 * n1 + v2 * n2)  # approach speed
                 if so >= 0:
                     for f in range(N_EV):
-                        hev[new, i, sn, f] = hev[old, i, so, f]
+                        hw_ev[i, sn, f] = sev[so, f]
                     # the collision ends when the rebound (vn <= 0) turns back to approach
-                    ph = hev[new, i, sn, EV_PHASE]
+                    ph = hw_ev[i, sn, EV_PHASE]
                     if ph == PH_COMPRESS and vn <= 0.0:
                         ph = PH_REBOUND
                     elif ph == PH_REBOUND and vn > 0.0:
                         ph = PH_SUSTAINED
                     # a ball pressed on slowly by the charge never rebounds: its
                     # collision ends after a window of about one contact time
-                    if t - hev[new, i, sn, EV_T_START] > coll_win * math.sqrt(mi):
+                    if t - hw_ev[i, sn, EV_T_START] > coll_win * math.sqrt(mi):
                         ph = PH_SUSTAINED
-                    hev[new, i, sn, EV_PHASE] = ph
+                    hw_ev[i, sn, EV_PHASE] = ph
                 else:
-                    hev[new, i, sn, EV_T_START] = t
-                    hev[new, i, sn, EV_IMPULSE] = 0.0
-                    hev[new, i, sn, EV_PEAK] = -1.0
-                    hev[new, i, sn, EV_VN0] = vn
-                    hev[new, i, sn, EV_PHASE] = PH_COMPRESS
-                    hev[new, i, sn, EV_C_IMP] = 0.0
-                    hev[new, i, sn, EV_C_TMOM] = 0.0
-                    hev[new, i, sn, EV_C_PEAK] = -1.0
-                    hev[new, i, sn, EV_LIFTER] = WALL_LIFTER0 - wid if wid <= WALL_LIFTER0 else -1
-                    hev[new, i, sn, EV_C_JR] = 0.0
-                    hev[new, i, sn, EV_C_JF] = 0.0
-                hev[new, i, sn, EV_T_LAST] = t
-                hev[new, i, sn, EV_IMPULSE] += fn * dt
-                if fn > hev[new, i, sn, EV_PEAK]:
+                    hw_ev[i, sn, EV_T_START] = t
+                    hw_ev[i, sn, EV_IMPULSE] = 0.0
+                    hw_ev[i, sn, EV_PEAK] = -1.0
+                    hw_ev[i, sn, EV_VN0] = vn
+                    hw_ev[i, sn, EV_PHASE] = PH_COMPRESS
+                    hw_ev[i, sn, EV_C_IMP] = 0.0
+                    hw_ev[i, sn, EV_C_TMOM] = 0.0
+                    hw_ev[i, sn, EV_C_PEAK] = -1.0
+                    hw_ev[i, sn, EV_LIFTER] = WALL_LIFTER0 - wid if wid <= WALL_LIFTER0 else -1
+                    hw_ev[i, sn, EV_C_JR] = 0.0
+                    hw_ev[i, sn, EV_C_JF] = 0.0
+                hw_ev[i, sn, EV_T_LAST] = t
+                hw_ev[i, sn, EV_IMPULSE] += fn * dt
+                if fn > hw_ev[i, sn, EV_PEAK]:
                     theta = _wrap(lab_angle(c0, c1) - phi)
-                    hev[new, i, sn, EV_PEAK] = fn
-                    hev[new, i, sn, EV_T_PEAK] = t
-                    hev[new, i, sn, EV_THETA] = theta
+                    hw_ev[i, sn, EV_PEAK] = fn
+                    hw_ev[i, sn, EV_T_PEAK] = t
+                    hw_ev[i, sn, EV_THETA] = theta
                 if ph != PH_SUSTAINED:
-                    hev[new, i, sn, EV_C_IMP] += fn * dt
-                    hev[new, i, sn, EV_C_TMOM] += fn * dt * t
-                    hev[new, i, sn, EV_C_END] = t
-                    hev[new, i, sn, EV_C_JR] += fr_k * dt
-                    hev[new, i, sn, EV_C_JF] += ff_k * dt
-                    if fn > hev[new, i, sn, EV_C_PEAK]:
+                    hw_ev[i, sn, EV_C_IMP] += fn * dt
+                    hw_ev[i, sn, EV_C_TMOM] += fn * dt * t
+                    hw_ev[i, sn, EV_C_END] = t
+                    hw_ev[i, sn, EV_C_JR] += fr_k * dt
+                    hw_ev[i, sn, EV_C_JF] += ff_k * dt
+                    if fn > hw_ev[i, sn, EV_C_PEAK]:
                         if theta < 0.0:
                             theta = _wrap(lab_angle(c0, c1) - phi)
-                        hev[new, i, sn, EV_C_PEAK] = fn
-                        hev[new, i, sn, EV_C_THETA] = theta
-                nsl[new, i] = sn + 1
+                        hw_ev[i, sn, EV_C_PEAK] = fn
+                        hw_ev[i, sn, EV_C_THETA] = theta
+                hw_n[i] = sn + 1
             else:
                 ovf += 1  # slot overflow: no history for this contact
             if row >= 0:
@@ -568,13 +585,11 @@ def chunk_balls(
                 else:
                     ovf += 1
         # -- wall contacts of ball i that ended this step: recorded for the events
-        for so in range(nsl[old, i]):
-            wid = hid[old, so, i]
-            if wid >= 0:
-                continue
+        for so in range(w_old):
+            wid = swid[so]
             found = False
-            for s_ in range(nsl[new, i]):
-                if hid[new, s_, i] == wid:
+            for s_ in range(hw_n[i]):
+                if hw_id[s_, i] == wid:
                     found = True
                     break
             if found:
@@ -583,6 +598,8 @@ def chunk_balls(
                 er[e_r, 0] = i
                 er[e_r, 1] = so
                 er[e_r, 2] = wid
+                for f in range(N_EV):
+                    erf[e_r, f] = sev[so, f]
                 e_r += 1
             else:
                 ovf += 1

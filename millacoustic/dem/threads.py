@@ -80,6 +80,7 @@ class ParallelBuffers:
         self.wr_f = np.zeros((rec, KP.N_WR))
         self.wr_i = np.zeros((rec, KP.N_WI), np.int64)
         self.er = np.zeros((rec, 3), np.int64)
+        self.erf = np.zeros((rec, KP.N_EV))
         self.armb = np.zeros(n)
         self._list = None  # the neighbour list the pair buffers and reverse list are for
         self._rebuilds = -1  # C[C_REBUILDS] when the reverse list was last valid
@@ -145,5 +146,6 @@ class ParallelBuffers:
             self.wr_f,
             self.wr_i,
             self.er,
+            self.erf,
             self.armb,
         )
