@@ -603,9 +603,7 @@ def advance(
                         hw_ev[i, sn, EV_C_IMP] = 0.0
                         hw_ev[i, sn, EV_C_TMOM] = 0.0
                         hw_ev[i, sn, EV_C_PEAK] = -1.0
-                        hw_ev[i, sn, EV_LIFTER] = (
-                            WALL_LIFTER0 - wid if wid <= WALL_LIFTER0 else -1
-                        )
+                        hw_ev[i, sn, EV_LIFTER] = WALL_LIFTER0 - wid if wid <= WALL_LIFTER0 else -1
                         hw_ev[i, sn, EV_C_JR] = 0.0
                         hw_ev[i, sn, EV_C_JF] = 0.0
                     hw_ev[i, sn, EV_T_LAST] = t
