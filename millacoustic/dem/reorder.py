@@ -64,16 +64,20 @@ def permute_history(hp_id, hp_xi, hp_n, hw_id, hw_xi, hw_ev, hw_n, p: np.ndarray
         Pair slots dropped because a ball would hold more than ``SP`` (counted as
         overflows).
     """
-    # the wall slots move with their ball
-    hw_id[:] = hw_id[:, p]
-    hw_xi[:] = hw_xi[:, p]
-    hw_ev[:] = hw_ev[p]
-    hw_n[:] = hw_n[p]
     S, n = hp_id.shape
-    hid_c = hp_id.T  # (n, S) views of the slot-major buffers
-    hxi_c = hp_xi.transpose(1, 0, 2)
     inv = np.empty(n, np.int64)
     inv[p] = np.arange(n)
+    # the wall slots move with their ball, each to the same slot; only the used ones are
+    # read and written (a whole-array copy would touch every page of the event records)
+    owner, slot = np.nonzero(np.arange(hw_id.shape[0])[None, :] < hw_n[:, None])
+    ids, xs, evs = hw_id[slot, owner], hw_xi[slot, owner], hw_ev[owner, slot]
+    hw_n[:] = hw_n[p]
+    new_owner = inv[owner]
+    hw_id[slot, new_owner] = ids
+    hw_xi[slot, new_owner] = xs
+    hw_ev[new_owner, slot] = evs
+    hid_c = hp_id.T  # (n, S) views of the slot-major buffers
+    hxi_c = hp_xi.transpose(1, 0, 2)
     used = np.arange(S)[None, :] < hp_n[:, None]
     owner, slot = np.nonzero(used)
     pid = hid_c[owner, slot]
