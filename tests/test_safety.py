@@ -4,6 +4,7 @@ and incomplete inputs, non-finite outputs, runs too large to start (docs/stabili
 from __future__ import annotations
 
 import errno
+import inspect
 import json
 import os
 import re
@@ -335,12 +336,13 @@ def test_the_kernel_returns_to_python_in_short_calls(monkeypatch):
     eng = E.Engine(setup.scene, setup.pos, setup.vel)
     calls = []
     orig = E._compiled
+    at = list(inspect.signature(E.K.advance.py_func).parameters).index("n_steps")
 
     def compiled(kernel, model, args):
         fn = orig(kernel, model, args)
 
         def call(*a):
-            calls.append(a[21])  # n_steps
+            calls.append(a[at])
             return fn(*a)
 
         return call
