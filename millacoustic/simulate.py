@@ -279,7 +279,7 @@ _BYTES_PER_BALL = (
 #: bytes per ball of the parallel kernel's buffers as used (pair results of about 8
 #: neighbour-list entries, the reverse list, wall-contact and event records) and of the
 #: packed partner rows
-_BYTES_PER_BALL_THREADS = 8 * (9 * 8 + 1 + 8) + 6 * (6 + 4 + 3 + K.N_EV) * 8 + 24
+_BYTES_PER_BALL_THREADS = 8 * (9 * 8 + 1 + 8) + 6 * (6 + 4 + 2 + K.N_EV) * 8 + 24
 _BYTES_PER_BALL_PACKED = 12 * 8
 #: bytes per candidate point of the random placement's lattice (coordinates, sort keys)
 _BYTES_PER_LATTICE_POINT = 80

@@ -214,9 +214,9 @@ def advance_par(
         Reverse lists of the current neighbour list (:func:`build_reverse`), rebuilt here
         with it.
     wr_f : (REC_PER_BALL n + REC_PAD T, N_WR) float64; wr_i : (same, N_WI) int64
-    er : (REC_PER_BALL n + REC_PAD T, 3) int64; erf : (same, N_EV) float64
-        Scratch: wall-contact records and ended contacts (ball, old slot, wall id; their
-        event records).
+    er : (REC_PER_BALL n + REC_PAD T, 2) int64; erf : (same, N_EV) float64
+        Scratch: wall-contact records and ended contacts (ball, wall id; their event
+        records).
     armb : (n,) float64
         Scratch: each ball's term of the torque-arm estimate.
 
@@ -383,7 +383,7 @@ def advance_par(
                     ev_f[e, EV_T_LAST] = erf[e_, EV_T_LAST] - erf[e_, EV_T_START] + dt
                     ev_f[e, EV_C_END] = erf[e_, EV_C_END] - erf[e_, EV_T_START] + dt
                     ev_i[e, 0] = i
-                    ev_i[e, 1] = wall_kind(er[e_, 2])
+                    ev_i[e, 1] = wall_kind(er[e_, 1])
                     C[C_EVENTS] = e + 1
         for c in range(T):
             if res[c, 3] != ERR_NONE:

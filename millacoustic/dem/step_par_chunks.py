@@ -596,8 +596,7 @@ def chunk_balls(
                 continue
             if e_r < e_w1:
                 er[e_r, 0] = i
-                er[e_r, 1] = so
-                er[e_r, 2] = wid
+                er[e_r, 1] = wid
                 for f in range(N_EV):
                     erf[e_r, f] = sev[so, f]
                 e_r += 1

@@ -79,7 +79,7 @@ class ParallelBuffers:
         self.rv_start = np.zeros(n + 1, np.int64)
         self.wr_f = np.zeros((rec, KP.N_WR))
         self.wr_i = np.zeros((rec, KP.N_WI), np.int64)
-        self.er = np.zeros((rec, 3), np.int64)
+        self.er = np.zeros((rec, 2), np.int64)
         self.erf = np.zeros((rec, KP.N_EV))
         self.armb = np.zeros(n)
         self._list = None  # the neighbour list the pair buffers and reverse list are for
