@@ -118,6 +118,23 @@ def wall_kind(wid):
 
 
 @numba.njit(**njit_opts)
+def emit_event(ev_f, ev_i, C, rec, ball, wid, dt):
+    """Append the ended wall contact of ``ball`` with wall ``wid`` to the event buffer
+    (``ev_f``, ``ev_i`` from ``C[C_EVENTS]``), if there is room: its running record ``rec``
+    (``N_EV``), the last touch and the collision's end made durations. (Called only for a
+    contact that ended, so the array arguments cost nothing in the ball loop.)"""
+    e = C[C_EVENTS]
+    if e < ev_f.shape[0]:
+        for q in range(N_EV):
+            ev_f[e, q] = rec[q]
+        ev_f[e, EV_T_LAST] = rec[EV_T_LAST] - rec[EV_T_START] + dt
+        ev_f[e, EV_C_END] = rec[EV_C_END] - rec[EV_T_START] + dt
+        ev_i[e, 0] = ball
+        ev_i[e, 1] = wall_kind(wid)
+        C[C_EVENTS] = e + 1
+
+
+@numba.njit(**njit_opts)
 def _wrap(a):
     """``a`` modulo 2 pi, in [0, 2 pi) (floor instead of fmod)."""
     return a - TWO_PI * math.floor(a / TWO_PI)
@@ -673,17 +690,8 @@ def advance(
                     if hw_id[s_, i] == wid:
                         found = True
                         break
-                if found:
-                    continue
-                e = C[C_EVENTS]
-                if e < cap:
-                    for q in range(N_EV):
-                        ev_f[e, q] = sev[so, q]
-                    ev_f[e, EV_T_LAST] = sev[so, EV_T_LAST] - sev[so, EV_T_START] + dt
-                    ev_f[e, EV_C_END] = sev[so, EV_C_END] - sev[so, EV_T_START] + dt
-                    ev_i[e, 0] = i
-                    ev_i[e, 1] = wall_kind(wid)
-                    C[C_EVENTS] = e + 1
+                if not found:
+                    emit_event(ev_f, ev_i, C, sev[so], i, wid, dt)
         # ---- half kick, checks, torque arm
         arm = 0.0
         for i in range(n):

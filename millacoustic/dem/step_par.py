@@ -60,14 +60,10 @@ from .step import (
     DT,
     ERR_NEIGHBOURS,
     ERR_NONE,
-    EV_C_END,
-    EV_T_LAST,
-    EV_T_START,
     LENGTH,
     LF_FACE,
     LF_MOMENT,
     LF_RADIAL,
-    N_EV,
     N_ORD,
     OMEGA,
     RADIUS,
@@ -75,7 +71,7 @@ from .step import (
     WALL_LIFTER0,
     WALL_SHELL,
     drift,
-    wall_kind,
+    emit_event,
 )
 from .step_par_chunks import (
     N_PF,
@@ -375,16 +371,7 @@ def advance_par(
                     else:
                         end_acc[row, pi_, wr_i[e_, WI_K]] += wr_f[e_, WR_C]
             for e_ in range(base, base + res[c, 1]):
-                i = er[e_, 0]
-                e = C[C_EVENTS]
-                if e < cap:
-                    for q in range(N_EV):
-                        ev_f[e, q] = erf[e_, q]
-                    ev_f[e, EV_T_LAST] = erf[e_, EV_T_LAST] - erf[e_, EV_T_START] + dt
-                    ev_f[e, EV_C_END] = erf[e_, EV_C_END] - erf[e_, EV_T_START] + dt
-                    ev_i[e, 0] = i
-                    ev_i[e, 1] = wall_kind(er[e_, 1])
-                    C[C_EVENTS] = e + 1
+                emit_event(ev_f, ev_i, C, erf[e_], er[e_, 0], er[e_, 1], dt)
         for c in range(T):
             if res[c, 3] != ERR_NONE:
                 C[C_ERROR] = res[c, 3]

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from . import step_par as KP
+from .step import N_EV
 
 #: fewest balls per thread worth a thread (below, fewer threads; results are the same)
 MIN_BALLS_PER_THREAD = 256
@@ -80,7 +81,7 @@ class ParallelBuffers:
         self.wr_f = np.zeros((rec, KP.N_WR))
         self.wr_i = np.zeros((rec, KP.N_WI), np.int64)
         self.er = np.zeros((rec, 2), np.int64)
-        self.erf = np.zeros((rec, KP.N_EV))
+        self.erf = np.zeros((rec, N_EV))
         self.armb = np.zeros(n)
         self._list = None  # the neighbour list the pair buffers and reverse list are for
         self._rebuilds = -1  # C[C_REBUILDS] when the reverse list was last valid
