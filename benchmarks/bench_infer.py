@@ -185,6 +185,16 @@ def _truth(rec: Path) -> dict[str, float]:
     }
 
 
+def _add_errors(doc: dict, truth: dict, errs: dict, zs: dict) -> None:
+    """Append one inference's (``doc``, infer's state) error of each of :data:`KEYS`
+    against ``truth`` (relative for the power) to ``errs``, and error / sigma to ``zs``."""
+    for key in KEYS:
+        e = doc[key] - truth[key]
+        errs[key].append(e / truth[key] if key == "power_w" else e)
+        u = doc[f"{key}_uncertainty"]
+        zs[key].append(e / u if u else float("nan"))
+
+
 def _light_bank_and_library(work: Path, library: Path) -> tuple[Path, Path]:
     """The lightly damped example shell: its hammer test, bank, and the library's
     simulations heard through that bank (they are reused: only the synthesis runs)."""
@@ -268,12 +278,10 @@ def virtual_experiment_rows(
             doc = docs[f"infer_{stem}_{name}"]
             truth = _truth(rec)
             inside += bool(doc["in_library"])
+            _add_errors(doc, truth, errs, zs)
             cells = []
             for key in KEYS:
                 v, u = doc[key], doc[f"{key}_uncertainty"]
-                e = v - truth[key]
-                errs[key].append(e / truth[key] if key == "power_w" else e)
-                zs[key].append(e / u if u else float("nan"))
                 cells.append(
                     f"{v:.3f} ± {u:.3f} ({truth[key]:.3f})"
                     if key == "filling"
@@ -383,12 +391,10 @@ def recording_length_rows(
 
     bank = bank or ROOT / "out" / "bank.h5"
     longest = max(lengths)
-    tag = "" if shell == "damped" else f"_{shell}"
-    _, rec_wall = _long_recordings(work, shell, longest)
+    longs, rec_wall = _long_recordings(work, shell, longest)
     jobs, truth = [], {}
-    for f, s, k in HELD_OUT:
-        stem = f"vx_f{f:.3f}_s{s:.3f}_seed{k}_{longest:g}s{tag}"
-        full = work / f"{stem}.h5"
+    for full in longs.values():
+        stem = full.stem
         truth[stem] = _truth(full)
         for sec in lengths:
             rec = full if sec == longest else work / f"{stem}_first{sec:g}s.h5"
@@ -406,11 +412,7 @@ def recording_length_rows(
         for stem, tr in truth.items():
             doc = docs[f"{stem}|{sec:g}"]
             inside += bool(doc["in_library"])
-            for key in KEYS:
-                e = doc[key] - tr[key]
-                errs[key].append(e / tr[key] if key == "power_w" else e)
-                u = doc[f"{key}_uncertainty"]
-                zs[key].append(e / u if u else float("nan"))
+            _add_errors(doc, tr, errs, zs)
         per[sec] = {k: list(map(float, v)) for k, v in errs.items()}
         cells = []
         for key in KEYS:
