@@ -1,7 +1,7 @@
 # millac — one Makefile for setup, tests, the demo pipeline and benchmarks.
 #   make demo    set up .venv and run the paper's mill end to end (out/)
 #   make test    the test suite CI runs (skips tests marked slow)
-#   make bench   speed-against-error benchmarks (docs/benchmarks.md)
+#   make bench   speed-against-error benchmarks (bench-out/benchmarks.md; docs/benchmarks.md is the record)
 PY      ?= python3
 VENV    := .venv
 BIN     := $(VENV)/bin

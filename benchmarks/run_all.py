@@ -1,14 +1,22 @@
-"""Run every benchmark and write the speed-against-error report ``docs/benchmarks.md``.
+"""Run every benchmark and write the speed-against-error report ``bench-out/benchmarks.md``.
 
 Usage::
 
-    python -m benchmarks.run_all            # everything (several minutes on 2 cores)
+    python -m benchmarks.run_all            # everything (about 1.5-2 hours on 2 cores)
     python -m benchmarks.run_all --quick    # smaller cases
     python -m benchmarks.run_all --only dem --only synth
+    python -m benchmarks.run_all --assemble-only --out docs/benchmarks.md
 
 Each ``benchmarks/bench_*.py`` module has ``main(quick) -> str`` that prints and returns a
-markdown section. Tables whose header has a wall-time column and an error column are also
-drawn as one speed-against-error figure, ``docs/benchmarks.png``.
+markdown section, written to ``bench-out/benchmarks/NAME.md`` and assembled into
+``bench-out/benchmarks.md``. Tables whose header has a wall-time column and an error column
+are also drawn as one speed-against-error figure beside it (``benchmarks.png``).
+
+The project's dated record of measurements, ``docs/benchmarks.md``, is assembled from
+``docs/benchmarks/NAME.md``: sections first written by this script and then annotated by
+hand (what was measured when, what was tried and not kept). A run never overwrites a section
+file that this script did not write (its first line, :data:`MARK`), so a run pointed at
+``docs/`` cannot lose those notes; ``--force`` overrides.
 """
 
 from __future__ import annotations
@@ -25,6 +33,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 MODULES = ("dem", "fit_tf", "synth", "compare", "pipeline", "formats", "io", "infer")
+#: first line of every section file this script writes (files without it are not overwritten)
+MARK = "<!-- written by benchmarks.run_all; hand-edited copies lack this line -->"
 
 
 def _machine() -> str:
@@ -103,11 +113,21 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller cases")
     ap.add_argument("--only", action="append", choices=MODULES, help="run only these")
-    ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks.md"))
+    ap.add_argument(
+        "--out",
+        default=str(ROOT / "bench-out" / "benchmarks.md"),
+        help="the report; its sections go to benchmarks/ beside it (default: %(default)s)",
+    )
     ap.add_argument(
         "--assemble-only",
         action="store_true",
-        help="run nothing: rebuild the report from the section files in docs/benchmarks/",
+        help="run nothing: rebuild the report from the section files beside it "
+        "(docs/benchmarks.md from docs/benchmarks/ with --out docs/benchmarks.md)",
+    )
+    ap.add_argument(
+        "--force",
+        action="store_true",
+        help="overwrite section files that this script did not write (hand-edited ones)",
     )
     args = ap.parse_args(argv)
     out = Path(args.out)
@@ -115,9 +135,20 @@ def main(argv: list[str] | None = None) -> int:
         assemble(out)
         return 0
     parts = out.parent / "benchmarks"  # one file per section: --only reruns just those
+    names = args.only or list(MODULES)
+    kept = [] if args.force else hand_edited(parts, names)
+    if kept:
+        print(
+            f"error: {', '.join(str(k) for k in kept)} not written by this script (no first "
+            "line " + repr(MARK) + "): a hand-annotated record, not overwritten. Write "
+            "elsewhere with --out DIR/benchmarks.md (the default is bench-out/), or pass "
+            "--force to replace them.",
+            file=sys.stderr,
+        )
+        return 2
     parts.mkdir(parents=True, exist_ok=True)
     now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    for name in args.only or MODULES:
+    for name in names:
         try:
             mod = importlib.import_module(f"benchmarks.bench_{name}")
         except ModuleNotFoundError as exc:
@@ -127,11 +158,31 @@ def main(argv: list[str] | None = None) -> int:
         md = mod.main(quick=args.quick)
         took = time.perf_counter() - t0
         mode = ", quick mode" if args.quick else ""
-        (parts / f"{name}.md").write_text(
-            f"{md.rstrip()}\n\n_(section ran in {took:.1f} s, {now}, on {_machine()}{mode})_\n"
+        _write_atomic(
+            parts / f"{name}.md",
+            f"{MARK}\n{md.rstrip()}\n\n_(section ran in {took:.1f} s, {now}, on "
+            f"{_machine()}{mode})_\n",
         )
     assemble(out)
     return 0
+
+
+def hand_edited(parts: Path, names) -> list[Path]:
+    """The section files among ``names`` in ``parts`` that exist and lack :data:`MARK`."""
+    found = []
+    for name in names:
+        f = parts / f"{name}.md"
+        if f.exists():
+            with f.open() as fh:
+                if fh.readline().rstrip("\n") != MARK:
+                    found.append(f)
+    return found
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
 
 
 def assemble(out: Path) -> None:
@@ -139,23 +190,34 @@ def assemble(out: Path) -> None:
     (``benchmarks/NAME.md``, in :data:`MODULES` order) and draw the speed-against-error
     figure."""
     parts = out.parent / "benchmarks"
-    sections = [(parts / f"{n}.md").read_text() for n in MODULES if (parts / f"{n}.md").exists()]
+    sections = [
+        _strip_mark((parts / f"{n}.md").read_text())
+        for n in MODULES
+        if (parts / f"{n}.md").exists()
+    ]
     body = "\n\n".join(sections)
     head = (
         "# millac benchmarks: speed against error\n\nEach section says when it was measured, "
         "and on what: machines of one kind (2 cores), whose CPU has varied (an Intel Xeon at "
         "2.0 GHz until 2026-12-16, an AMD EPYC from 2026-12-19; timings compare only within "
-        f"a section). Assembled on {_machine()}. Regenerate with `make bench`; one section "
-        "with `python -m benchmarks.run_all --only NAME`.\n\n"
+        f"a section). Assembled on {_machine()}. `make bench` measures every section anew on "
+        "your machine into `bench-out/benchmarks.md`; one section with `python -m "
+        "benchmarks.run_all --only NAME`.\n\n"
         "![speed against error](benchmarks.png)\n\n"
     )
+    out.parent.mkdir(parents=True, exist_ok=True)
     series = speed_error_points(body)
     if series:
         from millacoustic.plotting import speed_error_figure
 
         speed_error_figure(series, out.with_suffix(".png"))
-    out.write_text(head + body + "\n")
+    _write_atomic(out, head + body + "\n")
     print(f"wrote {out}")
+
+
+def _strip_mark(text: str) -> str:
+    first, _, rest = text.partition("\n")
+    return rest if first == MARK else text
 
 
 if __name__ == "__main__":
