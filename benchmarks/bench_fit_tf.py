@@ -134,7 +134,16 @@ def _pressure(sim, bank, tmp, interp):
     return schema.read_signal(out).pressure_pa[0].astype(np.float64), wall
 
 
-def between_positions(quick: bool, tmp: Path, steps=None, dur: float | None = None) -> str:
+#: angular step of the reference bank, degrees: the true response on this grid, linear
+#: between (the synthesis takes the load at its exact angles, so the reference is evaluated
+#: between its angles too; its own error against a grid twice as fine: waveform 0.1 %,
+#: envelope 0.2-0.4 %, where a 2.5 deg grid had 1.3-2.2 % and 3.3-8.1 %)
+REF_STEP_DEG = 0.3125
+
+
+def between_positions(
+    quick: bool, tmp: Path, steps=None, dur: float | None = None, ref_step: float = REF_STEP_DEG
+) -> str:
     from millacoustic.simulate import simulate
 
     dur = dur or (4.0 if quick else 8.0)
@@ -155,7 +164,7 @@ def between_positions(quick: bool, tmp: Path, steps=None, dur: float | None = No
     summary = {}
     for shell, model in EXAMPLE_SHELLS.items():
         n_ref = int(IR_LENGTH_S[shell] * FS)
-        phi_ref = np.arange(0.0, 360.0, 2.5)
+        phi_ref = np.arange(0.0, 360.0, ref_step)
         ref_bank = _write(
             tmp / f"true_{shell}.h5",
             model.impulse_response(phi_ref, FS, n_ref),
@@ -206,7 +215,8 @@ def between_positions(quick: bool, tmp: Path, steps=None, dur: float | None = No
             f"{dur:g} s of the 3D paper mill (Hertz pulses, 72 bins), microphone at 7.5 deg; "
             "hammer tests of the example shells (damped: 10 % modal damping, soft tip; light: "
             "2 %, medium tip) on the half circle at each step, mirrored, 5 hits per position "
-            "at 40 dB SNR; reference: the true response every 2.5 deg. Waveform error: "
+            f"at 40 dB SNR; reference: the true response every {ref_step:g} deg (the load at its "
+            "exact angles, linear between the reference's). Waveform error: "
             "relative L2 of the pressure inside the bank's band; envelope error: relative L2 "
             "of the 50 ms power envelope A^2 about its mean (what compare analyses); "
             "held-out angle: the bank's leave-one-angle-out error (RMS over angles).",

@@ -35,6 +35,8 @@ from millacoustic.synth import synth
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "configs" / "hosseini2011.yaml"
 FS = 25600.0
+#: the reference bank's angular step, degrees (as the bank benchmark's, bench_fit_tf)
+REF_STEP_DEG = 0.3125
 
 
 def _band(x: np.ndarray, band_hz, fs: float) -> np.ndarray:
@@ -76,7 +78,7 @@ def bank_resolution(quick: bool, tmp: Path) -> str:
         "simulation.settle_s=2",
         f"simulation.duration_s={dur}",
     )
-    ref_bank = true_bank(tmp / "true.h5", VirtualExperiment(bank_step_deg=2.5))
+    ref_bank = true_bank(tmp / "true.h5", VirtualExperiment(bank_step_deg=REF_STEP_DEG))
     ref, _ = _pressure(sim, ref_bank, tmp)
     model = ShellModel()
     cases = [
@@ -112,7 +114,8 @@ def bank_resolution(quick: bool, tmp: Path) -> str:
             "### Bank angular resolution (signal error against the true response)",
             "",
             f"{dur:g} s of the 3D paper mill (Hertz pulses), microphone at 7.5 deg, 5 hits per "
-            "position at 40 dB SNR; reference: the true response every 2.5 deg; error = "
+            f"position at 40 dB SNR; reference: the true response every {REF_STEP_DEG:g} deg (the "
+            "load at its exact angles, linear between the reference's); error = "
             "relative L2 of the pressure inside the bank's band (the waveform); envelope "
             "error = relative L2 of the 50 ms power envelope A^2 about its mean (what compare "
             "analyses).",

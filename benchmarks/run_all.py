@@ -147,8 +147,8 @@ def main(argv: list[str] | None = None) -> int:
         )
         return 2
     parts.mkdir(parents=True, exist_ok=True)
-    now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     for name in names:
+        now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
         try:
             mod = importlib.import_module(f"benchmarks.bench_{name}")
         except ModuleNotFoundError as exc:

@@ -207,3 +207,40 @@ def test_vector_fit_recovers_known_poles(rng):
     assert_allclose(fit.poles, poles, rtol=1e-6)
     assert_allclose(fit.residues, res, rtol=1e-6)
     assert_allclose(fit(s), F, rtol=0, atol=1e-9 * np.abs(F).max())
+
+
+def test_fine_grid_dispersion_ignores_classes_without_a_mode():
+    """On a 5 deg grid (72 steps, 37 classes) of the damped shell, the classes above the
+    band's highest order hold only noise and tails; their strongest poles must not anchor
+    the dispersion law. The draw is the one of the bank benchmark (its 15 deg test first),
+    whose band ends at 1355 Hz: there, before the fix, 17 such classes tilted the law to
+    beta = 0.59 (a ring: 1), the modes above order 16 were given aliases 49-70, and the
+    response halfway between the positions was off by 15-40 %."""
+    rng = np.random.default_rng(11)
+    _fit("damped", np.arange(0.0, 181.0, 15.0), rng, modal=False)  # the benchmark's order
+    model, fit = _fit("damped", np.arange(0.0, 181.0, 5.0), rng)
+    assert fit.model is not None and fit.model.grid_steps == 72
+    alpha, beta = fit.model.dispersion
+    assert 0.9 < beta < 1.15, fit.model.dispersion
+    # no pole given an alias above the grid's own orders (the band holds orders up to 17)
+    n, omega, _, _ = model.modes()
+    f_true = dict(zip(n.tolist(), (omega / (2 * np.pi)).tolist(), strict=True))
+    strong = fit.model.pole_damping < 0.3
+    assert np.all(fit.model.pole_order[strong] <= 36), np.unique(fit.model.pole_order[strong])
+    for order in (4, 12, 16):
+        got = fit.model.pole_hz[strong & (fit.model.pole_order == order)]
+        assert got.size >= 1 and np.min(np.abs(got / f_true[order] - 1)) < 0.03, (order, got)
+    e_modal, _ = _between_errors(model, fit, np.arange(2.5, 180.0, 5.0))
+    assert e_modal.max() < 0.12 and e_modal.mean() < 0.05, e_modal
+
+
+def test_dispersion_law_through_stray_anchors():
+    """Anchors on a ring's law (beta = 1) and fewer strays below it: the law is found
+    from those on it, not tilted by the strays (a first straight line through all of them
+    gave beta = 0.5, the bound, and kept the strays)."""
+    from millacoustic.tf.modal_fit import _fit_dispersion, _ring_shape
+
+    good = [(c, float(np.exp(1.5) * _ring_shape(c))) for c in range(2, 17)]
+    stray = [(c, 800.0 + 25.0 * ((7 * c) % 11)) for c in range(19, 37, 2)]
+    alpha, beta = _fit_dispersion(good + stray)
+    assert abs(beta - 1.0) < 0.02 and abs(alpha - 1.5) < 0.05, (alpha, beta)

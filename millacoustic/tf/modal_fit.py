@@ -68,6 +68,11 @@ DELAY_SCAN_S = np.arange(0.0, 0.5001e-3, 0.005e-3)
 NON_FLEXURAL_RATIO = 2.5
 #: a pole anchors the dispersion when its peak term is at least this fraction of the class
 ANCHOR_LEVEL = 0.1
+#: ... and its class at least this fraction of the strongest class (in-band peak): a class
+#: with no mode in the band holds only noise and the tails of the modes outside it, whose
+#: "strongest pole" says nothing of the dispersion (on a 5 deg grid of the example damped
+#: shell, classes 19-36 lie at 0.1-1.5 % of the strongest, those with a mode at >= 5.9 %)
+ANCHOR_CLASS_LEVEL = 0.02
 #: poles more damped than this are not modes (they and the constant are the remainder)
 MAX_MODE_DAMPING = 0.5
 #: poles are added at the predicted frequencies of the orders up to this x the band's top
@@ -173,8 +178,12 @@ def _fit_dispersion(anchors: list[tuple[int, float]]) -> tuple[float, float]:
     n = np.array([a[0] for a in anchors], float)
     lf = np.log([a[1] for a in anchors])
     lg = np.log(_ring_shape(n))
-    keep = np.ones(n.size, bool)
     alpha, beta = float(np.median(lf - lg)), 1.0
+    # start from the anchors near the ring's law through their median (not from all of
+    # them: a few stray anchors would tilt the first straight line and keep themselves)
+    keep = np.abs(lf - alpha - lg) < np.log(1.5)
+    if keep.sum() < min(3, n.size):
+        keep = np.ones(n.size, bool)
     for _ in range(3):
         if keep.sum() >= 3:
             beta, alpha = np.polyfit(lg[keep], lf[keep], 1)
@@ -191,16 +200,21 @@ def _fit_dispersion(anchors: list[tuple[int, float]]) -> tuple[float, float]:
 
 
 def _assign(f_hz: float, cands: list[tuple[int, float]], disp: tuple[float, float]):
-    """The alias whose predicted frequency is nearest to ``f_hz`` (orders 0, 1 apart)."""
+    """The alias whose predicted frequency is nearest to ``f_hz`` (orders 0, 1 apart).
+
+    A pole that no flexural alias predicts within :data:`NON_FLEXURAL_RATIO` is no mode of
+    any of them (noise, or the tail of a mode outside the band): it keeps the class's lowest
+    order, the smoothest shape that takes its values on the grid, instead of the least far
+    alias (on a 5 deg grid, a class-2 pole at 841 Hz would otherwise go to order 70).
+    """
     alpha, beta = disp
     flex = [(n, s) for n, s in cands if n >= 2]
-    other = [(n, s) for n, s in cands if n < 2]
     if flex and f_hz > 0:
         cost = [abs(np.log(f_hz) - alpha - beta * np.log(_ring_shape(n))) for n, _ in flex]
         best = int(np.argmin(cost))
-        if not other or cost[best] < np.log(NON_FLEXURAL_RATIO):
+        if cost[best] < np.log(NON_FLEXURAL_RATIO):
             return flex[best]
-    return other[0] if other else flex[0]
+    return min(cands, key=lambda a: a[0])
 
 
 def _smooth(x: np.ndarray, k: int) -> np.ndarray:
@@ -320,10 +334,12 @@ def fit_modal(
     tau = _common_delay(fit_all(0.0)[0], band_hz)
     fits, _ = fit_all(tau)
 
-    # anchors of the dispersion: the strongest in-band pole of each class c >= 2
+    # anchors of the dispersion: the strongest in-band pole of each class c >= 2 that holds
+    # a mode (not only noise: ANCHOR_CLASS_LEVEL)
     anchors = []
+    top = max(strength.values()) + 1e-300
     for c, fit in fits.items():
-        if c < 2:
+        if c < 2 or strength[c] < ANCHOR_CLASS_LEVEL * top:
             continue
         f_p = fit.poles.imag / (2 * np.pi)
         peak = np.max(np.abs(fit.residues), axis=0) / np.maximum(-fit.poles.real, 1e-300)
