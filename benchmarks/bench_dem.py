@@ -278,6 +278,17 @@ def _ns(run: dict) -> float:
     return run["ns_per_ps"]
 
 
+def host_steal_s() -> float:
+    """CPU time (s) this virtual machine's host has taken from it since boot (the steal
+    column of /proc/stat; 0 where there is none): a timing taken while it grows is slowed
+    by other guests, not by the code."""
+    try:
+        fields = Path("/proc/stat").read_text().splitlines()[0].split()
+        return int(fields[8]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return 0.0
+
+
 def scaling(quick: bool) -> str:
     """Cost per particle-step and peak memory against the ball count: the balls in a mixed
     (shuffled) order as the engine got them, renumbered by cell (the default from
@@ -289,6 +300,7 @@ def scaling(quick: bool) -> str:
     rows = []
     base = None
     procs = int(os.environ.get("BENCH_PROCS", "3"))
+    steal0, wall0 = host_steal_s(), time.perf_counter()
     for n in sizes:
         steps = 100  # the same 0.5 ms of every bed (its contacts kept)
         raw = _scaling_run(n, steps, 1, "0")
@@ -328,6 +340,10 @@ def scaling(quick: bool) -> str:
             f"peak RSS {two} threads [MB] |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
             *rows,
+            "",
+            f"While measured, the host took {host_steal_s() - steal0:.1f} s of CPU from this "
+            f"machine's {os.cpu_count()} cores over {time.perf_counter() - wall0:.0f} s "
+            "(steal time, /proc/stat): above a few seconds, other guests slowed the runs.",
             "",
         ]
     )
