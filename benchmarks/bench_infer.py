@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 import tempfile
 import time
@@ -482,8 +483,8 @@ def main(quick: bool = False, library: Path | None = None) -> str:
     """Run the benchmark; print and return a markdown report."""
     L = ["## The inverse (`millac library`, `millac infer`)", ""]
     L += [
-        "Timings on a 2-core machine shared with other work (load average 8-9 while "
-        "measured): read them as upper bounds.",
+        f"Load average when this section started: {os.getloadavg()[0]:.1f} on "
+        f"{os.cpu_count()} cores (above the core count, the timings are upper bounds).",
         "",
         "### The inversion alone: a hand-made distribution (toe -37.3°, shoulder 67.0°)",
         "",
