@@ -239,14 +239,22 @@ threads = int(os.environ.get("BENCH_THREADS", "1"))
 sort = {"auto": None, "0": False, "1": True}[os.environ.get("BENCH_SORT", "auto")]
 vel = np.zeros((n, 3))
 # the same window of every bed (steps 20 .. 20 + steps from its start, the lattice falling
-# as a block, its contacts kept), repeated from the start (BENCH_REPEATS, 5), the fastest kept
+# as a block, its contacts kept), repeated from the start at least BENCH_REPEATS (5) times
+# and until the windows add up to BENCH_SPAN (5) s of CPU: the fastest window is kept, and
+# the mean over all of them, which every size takes over the same span of the machine's
+# noise (a small bed's best 15 ms window is luckier than a large bed's best 5 s one)
 best = None
-for rep in range(int(os.environ.get("BENCH_REPEATS", "5"))):
+cpu_all = 0.0
+reps = 0
+span = float(os.environ.get("BENCH_SPAN", "5"))
+while reps < int(os.environ.get("BENCH_REPEATS", "5")) or cpu_all < span:
     eng = Engine(sc, pos, vel, threads=threads, sort=sort)
     eng.step(20)
     c0, w0 = time.process_time(), time.perf_counter()
     eng.step(steps)
     cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+    cpu_all += cpu
+    reps += 1
     if best is None or cpu < best[0]:
         best = (cpu, wall)
 cpu, wall = best
@@ -255,6 +263,7 @@ contacts = int(eng.hp_n.sum())  # pair contacts with tangential history
 print(json.dumps({"n": n, "D": D, "steps": steps, "dt": sc.dt, "cpu": cpu, "wall": wall,
                   "ps_cpu": n * steps / cpu, "ps_wall": n * steps / wall,
                   "threads": eng.threads, "sorted": eng.sort, "ns_per_ps": 1e9 * cpu / (n * steps),
+                  "ns_mean": 1e9 * cpu_all / (n * steps * reps), "windows": reps,
                   "nbr_per_ball": pairs / n, "contacts_per_ball": contacts / n,
                   "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
@@ -297,26 +306,28 @@ def scaling(quick: bool) -> str:
 
     sizes = (1000, 10000, 50000, 200000)
     two = min(2, available())
-    rows = []
-    base = None
+    steps = 100  # the same 0.5 ms of every bed (its contacts kept)
     procs = int(os.environ.get("BENCH_PROCS", "3"))
     steal0, wall0 = host_steal_s(), time.perf_counter()
+    # the sorted serial cost: rounds of one process per size, the sizes alternating, so that
+    # each round's sizes meet the same state of the machine; its ratio to the 1e3 bed is
+    # taken within each round (one process's cost of the 1e3 bed has been seen 30 % above
+    # another's, as if it depended on where the arrays were placed)
+    rounds = [{n: _scaling_run(n, steps, 1, "1") for n in sizes} for _ in range(procs)]
+    rows = []
     for n in sizes:
-        steps = 100  # the same 0.5 ms of every bed (its contacts kept)
         raw = _scaling_run(n, steps, 1, "0")
-        # the sorted serial cost in several processes, their median: one process's best
-        # can sit 30 % above another's (seen for the 1e3 bed: 114 against 154 ns, each
-        # the best of 20 repeats), as if it depended on where the arrays were placed
-        runs = sorted((_scaling_run(n, steps, 1, "1") for _ in range(procs)), key=_ns)
+        runs = sorted((rd[n] for rd in rounds), key=lambda r: r["ns_mean"])
         r = runs[len(runs) // 2]
+        ratio = np.median([rd[sizes[0]]["ns_mean"] / rd[n]["ns_mean"] for rd in rounds])
+        best = min(_ns(rd[n]) for rd in rounds)
         p = _scaling_run(n, steps, two, "1")
-        base = base or r["ps_cpu"]
         rows.append(
             f"| {n} | {r['D']:.2f} | {r['steps']} | {r['nbr_per_ball']:.1f} | "
             f"{r['contacts_per_ball']:.2f} | "
-            f"{raw['ns_per_ps']:.0f} | {r['ns_per_ps']:.0f} "
-            f"({_ns(runs[0]):.0f}-{_ns(runs[-1]):.0f}) | {r['ps_cpu']:.3g} | "
-            f"{100 * r['ps_cpu'] / base:.0f} | {p['ps_wall']:.3g} | "
+            f"{raw['ns_mean']:.0f} | {r['ns_mean']:.0f} "
+            f"({runs[0]['ns_mean']:.0f}-{runs[-1]['ns_mean']:.0f}) | {best:.0f} | "
+            f"{1e9 / r['ns_mean']:.3g} | {100 * ratio:.0f} | {p['ps_wall']:.3g} | "
             f"{p['ps_wall'] / r['ps_wall']:.2f} | {r['rss_mb']:.0f} | {p['rss_mb']:.0f} |"
         )
     return "\n".join(
@@ -327,18 +338,24 @@ def scaling(quick: bool) -> str:
             "60 mm steel balls, Hertz-Mindlin, L = 1.2 D, no lifters) holding n balls in a dense "
             "bed (a cubic lattice of pitch d - 0.1 um at rest, every lattice neighbour in "
             "contact), the balls numbered in a random order (a mixed charge), time loop only, "
-            "the same 100-step window of every bed, best of "
-            f"{os.environ.get('BENCH_REPEATS', '5')} repeats for every size. Unsorted: the balls kept in that "
-            f"order; sorted: the median of {procs} processes (their range in brackets), renumbered by cell (`dem/reorder.py`, the default from 4096 balls); "
+            "the same 100-step window of every bed, repeated at least "
+            f"{os.environ.get('BENCH_REPEATS', '5')} times and over at least "
+            f"{os.environ.get('BENCH_SPAN', '5')} s of CPU in every process; ns a particle-step "
+            "per CPU second, the mean over those windows (every size over the same span of "
+            "the machine's noise). Unsorted: the balls kept in that order; sorted: renumbered "
+            "by cell (`dem/reorder.py`, the default from 4096 balls), the median of "
+            f"{procs} rounds of one process per size, the sizes alternating (their range in "
+            "brackets; best window: the fastest single window of all rounds); % of 1e3: the "
+            "median over the rounds of the 1e3 bed's cost over this size's, in the same round; "
             f"{two} threads: sorted, per wall second. Target: 2e5 balls within 8 GB at >= 80 % "
             "of the small scene's throughput per particle.",
             "",
             "| balls | D [m] | steps | neighbours/ball | pair contacts/ball | "
-            "ns/particle-step unsorted | "
-            "ns/particle-step sorted | particle-steps per CPU s | % of 1e3 | "
+            "ns/particle-step unsorted | ns/particle-step sorted | best window [ns] | "
+            "particle-steps per CPU s | % of 1e3 | "
             f"{two} threads, particle-steps per wall s | speedup (wall) | peak RSS [MB] | "
             f"peak RSS {two} threads [MB] |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
             *rows,
             "",
             f"While measured, the host took {host_steal_s() - steal0:.1f} s of CPU from this "
