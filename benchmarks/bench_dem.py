@@ -244,7 +244,7 @@ vel = np.zeros((n, 3))
 # the mean over all of them, which every size takes over the same span of the machine's
 # noise (a small bed's best 15 ms window is luckier than a large bed's best 5 s one)
 best = None
-cpu_all = 0.0
+cpu_all = wall_all = 0.0
 reps = 0
 span = float(os.environ.get("BENCH_SPAN", "5"))
 while reps < int(os.environ.get("BENCH_REPEATS", "5")) or cpu_all < span:
@@ -254,6 +254,7 @@ while reps < int(os.environ.get("BENCH_REPEATS", "5")) or cpu_all < span:
     eng.step(steps)
     cpu, wall = time.process_time() - c0, time.perf_counter() - w0
     cpu_all += cpu
+    wall_all += wall
     reps += 1
     if best is None or cpu < best[0]:
         best = (cpu, wall)
@@ -264,6 +265,7 @@ print(json.dumps({"n": n, "D": D, "steps": steps, "dt": sc.dt, "cpu": cpu, "wall
                   "ps_cpu": n * steps / cpu, "ps_wall": n * steps / wall,
                   "threads": eng.threads, "sorted": eng.sort, "ns_per_ps": 1e9 * cpu / (n * steps),
                   "ns_mean": 1e9 * cpu_all / (n * steps * reps), "windows": reps,
+                  "ps_wall_mean": n * steps * reps / wall_all,
                   "nbr_per_ball": pairs / n, "contacts_per_ball": contacts / n,
                   "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
@@ -327,8 +329,9 @@ def scaling(quick: bool) -> str:
             f"{r['contacts_per_ball']:.2f} | "
             f"{raw['ns_mean']:.0f} | {r['ns_mean']:.0f} "
             f"({runs[0]['ns_mean']:.0f}-{runs[-1]['ns_mean']:.0f}) | {best:.0f} | "
-            f"{1e9 / r['ns_mean']:.3g} | {100 * ratio:.0f} | {p['ps_wall']:.3g} | "
-            f"{p['ps_wall'] / r['ps_wall']:.2f} | {r['rss_mb']:.0f} | {p['rss_mb']:.0f} |"
+            f"{1e9 / r['ns_mean']:.3g} | {100 * ratio:.0f} | {p['ps_wall_mean']:.3g} | "
+            f"{p['ps_wall_mean'] / r['ps_wall_mean']:.2f} | {r['rss_mb']:.0f} | "
+            f"{p['rss_mb']:.0f} |"
         )
     return "\n".join(
         [
@@ -347,7 +350,9 @@ def scaling(quick: bool) -> str:
             f"{procs} rounds of one process per size, the sizes alternating (their range in "
             "brackets; best window: the fastest single window of all rounds); % of 1e3: the "
             "median over the rounds of the 1e3 bed's cost over this size's, in the same round; "
-            f"{two} threads: sorted, per wall second. Target: 2e5 balls within 8 GB at >= 80 % "
+            f"{two} threads: sorted, per wall second, the mean over its windows (speedup: "
+            "against the serial run of the same size's median round, both in wall time). "
+            "Target: 2e5 balls within 8 GB at >= 80 % "
             "of the small scene's throughput per particle.",
             "",
             "| balls | D [m] | steps | neighbours/ball | pair contacts/ball | "
