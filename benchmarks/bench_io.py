@@ -12,6 +12,7 @@ writer (checksums, finite check, dimension scales included) and read back whole;
 
 from __future__ import annotations
 
+import os
 import sys
 import tempfile
 import time
@@ -121,8 +122,10 @@ def main(quick: bool = False) -> str:
             "",
             f"{raw / 1e6:.1f} MB of arrays ({arrays['shell/load'].shape[0]} load samples x 72 "
             f"bins, {arrays['events/t_s'].size} events, 600 snapshots of "
-            f"{arrays['snapshots/position_m'].shape[1]} balls), best of 3; the machine was "
-            "shared, so compare the rows with each other rather than with other tables.",
+            f"{arrays['snapshots/position_m'].shape[1]} balls), best of 3; load average "
+            f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores when the section started "
+            "(above the core count, compare the rows with each other rather than with other "
+            "tables).",
             "",
             *rows,
             "",
