@@ -21,8 +21,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-import scipy.signal
 
+from benchmarks.bench_fit_tf import REF_STEP_DEG, _band, _envelope
 from millacoustic import schema
 from millacoustic.analysis.analyse import analyse
 from millacoustic.config import load_config
@@ -35,22 +35,6 @@ from millacoustic.synth import synth
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "configs" / "hosseini2011.yaml"
 FS = 25600.0
-#: the reference bank's angular step, degrees (as the bank benchmark's, bench_fit_tf)
-REF_STEP_DEG = 0.3125
-
-
-def _band(x: np.ndarray, band_hz, fs: float) -> np.ndarray:
-    sos = scipy.signal.butter(
-        6, [max(band_hz[0], 20.0), min(band_hz[1], 0.45 * fs)], "bandpass", fs=fs, output="sos"
-    )
-    return scipy.signal.sosfiltfilt(sos, x, axis=-1)
-
-
-def _envelope(p: np.ndarray, frame_s: float = 0.05) -> np.ndarray:
-    """Mean power A^2 in frames of ``frame_s`` (what the comparison analyses)."""
-    n = int(frame_s * FS)
-    m = p.size // n
-    return np.mean(p[: m * n].reshape(m, n) ** 2, axis=1)
 
 
 def _sim(tmp: Path, name: str, *overrides: str) -> tuple[Path, dict]:

@@ -186,7 +186,7 @@ def _write_atomic(path: Path, text: str) -> None:
 
 
 def assemble(out: Path) -> None:
-    """Write ``out`` (docs/benchmarks.md) from the section files beside it
+    """Write ``out`` (bench-out/benchmarks.md, or the record docs/benchmarks.md) from the section files beside it
     (``benchmarks/NAME.md``, in :data:`MODULES` order) and draw the speed-against-error
     figure."""
     parts = out.parent / "benchmarks"

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
+import importlib
 import sys
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-run_all = pytest.importorskip("benchmarks.run_all")
+run_all = importlib.import_module("benchmarks.run_all")
 
 
 def test_refuses_hand_edited_section(tmp_path, capsys):
