@@ -1,15 +1,30 @@
 """The library's statistical model: the state of the charge from the features of its sound.
 
-Two stages, both scikit-learn ``GaussianProcessRegressor`` (an anisotropic RBF kernel on
-standardised inputs plus a white-noise term, which takes up the seed-to-seed scatter of the
-simulations):
+Two stages:
 
-1. **filling** from the features of the sound (:data:`FILLING_FEATURES`: the speed and the
-   shape of the heard power against the lab angle; the level too when calibrated);
-2. **toe, shoulder and power** from the state itself: emulators of the simulations' own
-   values on (filling, speed fraction), evaluated over the filling's predictive
-   distribution (Gauss-Hermite nodes), so that their uncertainty carries the filling's. The
-   speed comes from the buzzer or the periodicity, the best-measured part of the state.
+1. **filling** by a Gaussian synthetic likelihood (classical calibration): every feature of
+   :data:`FILLING_FEATURES` but the speed gets a response surface in (filling, speed
+   fraction) fitted by least squares over all the library's runs (a quadratic when there are
+   enough states, else a plane: :func:`_design`), and a covariance of the runs' residuals
+   about it (shrunk toward its diagonal). A recording's filling is then the posterior mean
+   over a grid of fillings, the speed being the measured one, under a uniform prior over the
+   library's fillings widened by :data:`MARGIN`. The covariance of a recording's features is
+   that of one library run plus the response surface's own uncertainty at that state. A
+   longer recording is not credited with less scatter: its features differ a little from
+   those of the library's shorter runs (the spread of the inverted distribution falls with
+   the recording's length), and crediting it put the demo's 30 s recording 3.3 sigma off
+   (docs/benchmarks.md).
+   Inverse regression (a Gaussian process from the features to the filling, the model
+   before 2026-12-20) pulls every estimate toward the library's mean when the features are
+   noisy (slope 0.6-0.7 of estimate against truth); the forward model pools all the runs
+   into each feature's surface and has no such pull.
+2. **toe, shoulder and power** from the state itself: scikit-learn
+   ``GaussianProcessRegressor`` emulators (an anisotropic RBF kernel on standardised
+   inputs plus a white-noise term, which takes up the seed-to-seed scatter of the
+   simulations) of the simulations' own values on (filling, speed fraction), evaluated over
+   the filling's predictive distribution (Gauss-Hermite nodes), so that their uncertainty
+   carries the filling's. The speed comes from the buzzer or the periodicity, the
+   best-measured part of the state.
 
 Every predictive standard deviation is then calibrated on the library itself: a k-fold
 cross-validation of the whole chain over the library's states gives the root-mean-square of
@@ -40,10 +55,10 @@ TARGETS = ("filling", "toe_deg", "shoulder_deg", "power_w")
 #: the features of the filling's model (those the library has; ``level_db`` only when the
 #: recording is calibrated). Chosen by leave-one-out on the demo's 3D library (25 states):
 #: with the speed, the first circular order of the heard power (its sine: the power's
-#: balance between the rising and the falling side) is the best single feature (0.038 RMS
-#: in filling); the angle by which a quarter of the turn's power is heard and the spread of
-#: the inverted distribution bring it to 0.023 (0.020 on the interior states). More
-#: features (the band ratios, the other quantiles, the level) did not lower it on 25 states.
+#: balance between the rising and the falling side) is the best single feature; the angle by
+#: which a quarter of the turn's power is heard and the spread of the inverted distribution
+#: lower the error further. More features (the band ratios, the other quantiles, the
+#: level) did not lower it on 25 states (docs/benchmarks.md).
 FILLING_FEATURES = (
     "speed_fraction",
     "modulation_sin",
@@ -53,10 +68,89 @@ FILLING_FEATURES = (
 )
 #: folds of the calibration's cross-validation (at most the number of states)
 FOLDS = 5
-#: margin of the coverage check, as a fraction of each feature's range in the library
+#: margin of the coverage check and of the filling's prior, as a fraction of each range in
+#: the library
 MARGIN = 0.25
 #: Gauss-Hermite nodes over the filling's distribution for the emulators
 NODES = 15
+#: states (runs) from which the response surfaces are quadratic rather than planes
+QUADRATIC_MIN_RUNS = 12
+#: weight of the diagonal in the shrunk residual covariance of the features
+SHRINK = 0.3
+#: nodes of the filling's posterior grid
+GRID = 401
+
+
+def _design(f, s, terms: tuple[str, ...]) -> np.ndarray:
+    """Columns of the response surface at standardised filling ``f`` and speed ``s``."""
+    f = np.atleast_1d(np.asarray(f, dtype=np.float64))
+    s = np.atleast_1d(np.asarray(s, dtype=np.float64))
+    col = {"1": np.ones_like(f), "f": f, "s": s, "fs": f * s, "ff": f * f, "ss": s * s}
+    return np.column_stack([col[t] for t in terms])
+
+
+def _terms(f: np.ndarray, s: np.ndarray) -> tuple[str, ...]:
+    """The response surface's terms that the library's design supports."""
+    nf, ns = np.unique(np.round(f, 9)).size, np.unique(np.round(s, 9)).size
+    terms = ["1"] + (["f"] if nf > 1 else []) + (["s"] if ns > 1 else [])
+    if f.size >= QUADRATIC_MIN_RUNS:
+        terms += (["fs"] if nf > 1 and ns > 1 else []) + (["ff"] if nf > 2 else [])
+        terms += ["ss"] if ns > 2 else []
+    return tuple(terms)
+
+
+class _FillingLikelihood:
+    """The filling from features by a Gaussian synthetic likelihood (module docstring, 1).
+
+    Parameters
+    ----------
+    X : ndarray, shape (n_runs, n_features)
+        The runs' features (the speed not among them).
+    filling, speed : ndarray, shape (n_runs,)
+        The runs' filling and speed fraction of critical.
+    """
+
+    def __init__(self, X, filling, speed):
+        X = np.asarray(X, dtype=np.float64)
+        f, s = np.asarray(filling, dtype=np.float64), np.asarray(speed, dtype=np.float64)
+        self.f_mu, self.f_sd = float(f.mean()), float(f.std()) or 1.0
+        self.s_mu, self.s_sd = float(s.mean()), float(s.std()) or 1.0
+        self.terms = _terms(f, s)
+        D = _design((f - self.f_mu) / self.f_sd, (s - self.s_mu) / self.s_sd, self.terms)
+        self.B = np.linalg.lstsq(D, X, rcond=None)[0]
+        R = X - D @ self.B
+        dof = f.size - np.linalg.matrix_rank(D)
+        spread = np.var(X, axis=0)
+        if dof >= 2:
+            C = R.T @ R / dof
+            C = (1.0 - SHRINK) * C + SHRINK * np.diag(np.diag(C))
+        else:  # no residual to learn from: the features' own scatter
+            C = np.diag(spread)
+        C[np.diag_indices_from(C)] = np.maximum(np.diag(C), 1e-9 * spread + 1e-30)
+        self.C_inv = np.linalg.inv(C)
+        self.logdet = float(np.linalg.slogdet(C)[1])
+        self.DtD_inv = np.linalg.pinv(D.T @ D)
+        span = float(np.ptp(f)) or 0.1
+        lo = max(float(f.min()) - MARGIN * span, 1e-3)
+        self.grid = np.linspace(lo, float(f.max()) + MARGIN * span, GRID)
+
+    def predict(self, x, speed_fraction: float) -> tuple[float, float]:
+        """Posterior mean and standard deviation of the filling (uncalibrated).
+
+        The features' covariance is that of one library run plus the response surface's
+        own uncertainty at each filling of the grid (its leverage).
+        """
+        g = (self.grid - self.f_mu) / self.f_sd
+        D = _design(g, np.full(g.size, (speed_fraction - self.s_mu) / self.s_sd), self.terms)
+        r = np.asarray(x, dtype=np.float64)[None, :] - D @ self.B
+        c = 1.0 + np.einsum("ij,jk,ik->i", D, self.DtD_inv, D)  # (grid,)
+        q = np.einsum("ij,jk,ik->i", r, self.C_inv, r) / c
+        ll = -0.5 * q - 0.5 * r.shape[1] * np.log(c)
+        w = np.exp(ll - ll.max())
+        w /= w.sum()
+        mean = float(w @ self.grid)
+        sd = math.sqrt(max(float(w @ (self.grid - mean) ** 2), 0.0))
+        return mean, max(sd, float(self.grid[1] - self.grid[0]))
 
 
 def _gp(n_features: int):
@@ -78,25 +172,30 @@ class Prediction:
 
 
 class _Chain:
-    """Filling from features, then toe/shoulder/power from (filling, speed): uncalibrated."""
+    """Filling from features, then toe/shoulder/power from (filling, speed): uncalibrated.
 
-    def __init__(self, X, S, Y):
-        self.mu = X.mean(axis=0)
-        self.sd = np.where(X.std(axis=0) > 0, X.std(axis=0), 1.0)
-        self.filling = _fit((X - self.mu) / self.sd, Y["filling"])
+    ``X`` holds the speed fraction in column ``speed_col`` (the design variable of the
+    filling's likelihood, not one of its features).
+    """
+
+    def __init__(self, X, S, Y, speed_col: int):
+        self.speed_col = speed_col
+        keep = [j for j in range(X.shape[1]) if j != speed_col]
+        self.filling = _FillingLikelihood(X[:, keep], Y["filling"], X[:, speed_col])
         st = np.column_stack([Y["filling"], S])
         self.s_mu = st.mean(axis=0)
         self.s_sd = np.where(st.std(axis=0) > 0, st.std(axis=0), 1.0)
         Z = (st - self.s_mu) / self.s_sd
         self.emulators = {t: _fit(Z, Y[t]) for t in TARGETS[1:]}
 
-    def predict(self, x, speed_fraction: float) -> dict[str, tuple[float, float]]:
-        z = ((np.asarray(x, dtype=np.float64) - self.mu) / self.sd)[None, :]
-        fm, fs = self.filling.predict(z, return_std=True)
-        out = {"filling": (float(fm[0]), float(fs[0]))}
+    def predict(self, x, speed_fraction: float):
+        x = np.asarray(x, dtype=np.float64)
+        keep = [j for j in range(x.size) if j != self.speed_col]
+        fm, fs = self.filling.predict(x[keep], float(x[self.speed_col]))
+        out = {"filling": (fm, fs)}
         nodes, weights = np.polynomial.hermite_e.hermegauss(NODES)
         weights = weights / weights.sum()
-        f = fm[0] + fs[0] * nodes
+        f = fm + fs * nodes
         zs = (np.column_stack([f, np.full(f.size, speed_fraction)]) - self.s_mu) / self.s_sd
         for t, gp in self.emulators.items():
             m, s = gp.predict(zs, return_std=True)
@@ -134,7 +233,13 @@ class LibraryModel:
         self.Y = {t: np.array([float(r.attrs[t]) for r in runs]) for t in TARGETS}
         good = np.all([np.isfinite(self.Y[t]) for t in TARGETS], axis=0)
         self._good = good
-        self.chain = _Chain(self.X[good], self.S[good], {t: v[good] for t, v in self.Y.items()})
+        self._speed_col = self.names.index("speed_fraction")
+        self.chain = _Chain(
+            self.X[good],
+            self.S[good],
+            {t: v[good] for t, v in self.Y.items()},
+            self._speed_col,
+        )
         self.scale = self._calibration()
 
     def _calibration(self) -> dict[str, float]:
@@ -148,11 +253,11 @@ class LibraryModel:
         k = min(FOLDS, n)
         idx = np.random.default_rng(0).permutation(n)
         z = {t: [] for t in TARGETS}
-        si = self.names.index("speed_fraction")
+        si = self._speed_col
         for i in range(k):
             test = idx[i::k]
             train = np.setdiff1d(idx, test)
-            c = _Chain(X[train], S[train], {t: v[train] for t, v in Y.items()})
+            c = _Chain(X[train], S[train], {t: v[train] for t, v in Y.items()}, si)
             for j in test:
                 p = c.predict(X[j], float(X[j, si]))
                 for t in TARGETS:
@@ -169,6 +274,7 @@ class LibraryModel:
         return np.array([feats[n] for n in self.names], dtype=np.float64)
 
     def predict(self, feats: dict) -> dict[str, Prediction]:
+        """The state (calibrated) from a recording's features."""
         x = self.vector(feats)
         p = self.chain.predict(x, float(feats["speed_fraction"]))
         return {t: Prediction(p[t][0], p[t][1] * self.scale[t]) for t in TARGETS}
