@@ -35,7 +35,11 @@ def _run(f, s, rng, noise=NOISE):
     return LabData(LAB, load, np.zeros(72), attrs=attrs, features=feats)
 
 
-def _library(rng, fillings=np.linspace(0.2, 0.4, 5), speeds=np.linspace(0.6, 0.8, 5)):
+FILLINGS = np.linspace(0.2, 0.4, 5)
+SPEEDS = np.linspace(0.6, 0.8, 5)
+
+
+def _library(rng, fillings=FILLINGS, speeds=SPEEDS):
     return [_run(f, s, rng) for f in fillings for s in speeds]
 
 
@@ -65,8 +69,14 @@ def test_features_that_do_not_follow_the_state_leave_the_filling_uncertain():
         r.features["modulation_sin"] = -0.3 + 0.01 * rng.standard_normal()
         r.features["power_q25_deg"] = 12.0 + rng.standard_normal()
     model = LibraryModel(runs)
-    p = model.predict({"speed_fraction": 0.7, "modulation_sin": -0.3, "power_q25_deg": 12.0,
-                       "dyn_spread_deg": 1.0})["filling"]
+    p = model.predict(
+        {
+            "speed_fraction": 0.7,
+            "modulation_sin": -0.3,
+            "power_q25_deg": 12.0,
+            "dyn_spread_deg": 1.0,
+        }
+    )["filling"]
     # a flat likelihood: about the prior over the library's 0.2..0.4 widened by a quarter
     assert 0.25 < p.value < 0.35
     assert p.sigma > 0.06
