@@ -53,17 +53,19 @@ from ..schema import LabData
 
 TARGETS = ("filling", "toe_deg", "shoulder_deg", "power_w")
 #: the features of the filling's model (those the library has; ``level_db`` only when the
-#: recording is calibrated). Chosen by leave-one-out on the demo's 3D library (25 states):
-#: with the speed, the first circular order of the heard power (its sine: the power's
-#: balance between the rising and the falling side) is the best single feature; the angle by
-#: which a quarter of the turn's power is heard and the spread of the inverted distribution
-#: lower the error further. More features (the band ratios, the other quantiles, the
-#: level) did not lower it on 25 states (docs/benchmarks.md).
+#: recording is calibrated). With the speed, the first circular order of the heard power
+#: (its sine: the power's balance between the rising and the falling side) is the best
+#: single feature; the angle by which a quarter of the turn's power is heard lowers the
+#: library's leave-one-out error from 0.034 to 0.027 in filling (the demo's library, 25
+#: states). The inverted distribution's spread (``dyn_spread_deg``) is left out: it falls
+#: with the recording's length (31.8 degrees over 8 s, 25.5 over 60 s of the same sounds),
+#: so long recordings read fuller than a library of short runs; without it the leave-one-out
+#: error also falls (0.029 to 0.027). More features (the band ratios, the other quantiles,
+#: the level) did not lower it (docs/benchmarks.md).
 FILLING_FEATURES = (
     "speed_fraction",
     "modulation_sin",
     "power_q25_deg",
-    "dyn_spread_deg",
     "level_db",
 )
 #: folds of the calibration's cross-validation (at most the number of states)
