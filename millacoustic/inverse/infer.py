@@ -4,8 +4,9 @@
    inversion of every microphone through the bank: the power of the fluctuating force
    against the lab angle (``/lab/dynamic_n2``), with its uncertainty. This is what the
    recording alone says (``inversion`` in state.json).
-2. With a library (:mod:`.library`): the Gaussian-process model (:mod:`.model`) of filling,
-   toe, shoulder and power on the features of the sound, calibrated by cross-validation,
+2. With a library (:mod:`.library`): the model (:mod:`.model`) of filling (a synthetic
+   likelihood of the sound's features), toe, shoulder and power (Gaussian-process
+   emulators of the simulations at that filling), calibrated by cross-validation,
    and the load profile ``/lab/load_n`` from the library's simulations near that state.
    ``in_library`` is false (and a warning says why) when the recording lies outside what the
    library spans; the numbers are then an extrapolation, labelled so.
