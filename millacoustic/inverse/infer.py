@@ -165,6 +165,7 @@ def infer(
             "path": str(library),
             "runs": len(runs),
             "features": model.names,
+            "surface_terms": list(model.chain.filling.terms),
             "sigma_calibration": model.scale,
         }
         toe_p, sh_p = toe_and_shoulder(inv.lab_deg, load)
