@@ -107,7 +107,8 @@ class _FillingLikelihood:
     Parameters
     ----------
     X : ndarray, shape (n_runs, n_features)
-        The runs' features (the speed not among them).
+        The runs' features (the speed not among them; with none, the filling's posterior
+        is its prior).
     filling, speed : ndarray, shape (n_runs,)
         The runs' filling and speed fraction of critical.
     """
@@ -130,7 +131,6 @@ class _FillingLikelihood:
             C = np.diag(spread)
         C[np.diag_indices_from(C)] = np.maximum(np.diag(C), 1e-9 * spread + 1e-30)
         self.C_inv = np.linalg.inv(C)
-        self.logdet = float(np.linalg.slogdet(C)[1])
         self.DtD_inv = np.linalg.pinv(D.T @ D)
         span = float(np.ptp(f)) or 0.1
         lo = max(float(f.min()) - MARGIN * span, 1e-3)
