@@ -311,8 +311,18 @@ def virtual_experiment_rows(
 
 
 #: the recording lengths of :func:`recording_length_rows`, s (the longest is simulated, the
-#: shorter ones are its beginning)
-LENGTHS_S = (10.0, 20.0, 30.0)
+#: shorter ones are its beginning; ``BENCH_INFER_LENGTHS``, e.g. "10,20,30,60" for the 60 s
+#: row of docs/benchmarks/infer.md, about 12 more minutes; 10 s is always among them)
+LENGTHS_S = tuple(
+    sorted(
+        {10.0}
+        | {
+            float(x)
+            for x in os.environ.get("BENCH_INFER_LENGTHS", "10,20,30").split(",")
+            if x.strip()
+        }
+    )
+)
 _WRITER_ATTRS = (
     "stage",
     "schema",
