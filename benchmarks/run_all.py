@@ -180,9 +180,12 @@ def hand_edited(parts: Path, names) -> list[Path]:
 
 
 def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    """Write ``text`` to ``path`` through a temporary file beside it (the project's
+    :func:`millacoustic.schema.atomic_path`, which removes it if the write fails)."""
+    from millacoustic.schema import atomic_path
+
+    with atomic_path(path, force=True, suffix=path.suffix) as tmp:
+        tmp.write_text(text)
 
 
 def assemble(out: Path) -> None:
