@@ -337,21 +337,23 @@ _WRITER_ATTRS = (
 )
 
 
-def _crop_recording(src: Path, dst: Path, seconds: float) -> None:
-    """The first ``seconds`` of a recording, every attribute kept (its provenance names
-    the longer recording as its input)."""
+def _crop_recording(src: Path, dst: Path, seconds: float, offset_s: float = 0.0) -> None:
+    """``seconds`` of a recording from ``offset_s`` on, every attribute kept (its
+    provenance names the longer recording as its input)."""
     from millacoustic import schema
 
     sig = schema.read_signal(src)
     n = int(round(seconds * sig.sample_rate_hz))
+    i0 = int(round(offset_s * sig.sample_rate_hz))
     attrs = {k: v for k, v in sig.attrs.items() if k not in _WRITER_ATTRS}
     attrs["cropped_to_s"] = float(seconds)
+    attrs["cropped_from_s"] = float(offset_s)
     schema.write_signal(
         dst,
-        sig.pressure_pa[:, :n],
+        sig.pressure_pa[:, i0 : i0 + n],
         sig.mic_theta_deg,
         sig.sample_rate_hz,
-        t0_s=sig.t0_s,
+        t0_s=sig.t0_s + i0 / sig.sample_rate_hz,
         mill_speed_rpm=sig.mill_speed_rpm,
         lifter_count=sig.lifter_count,
         stage=sig.attrs.get("stage", "recording"),
@@ -385,6 +387,12 @@ def _long_recordings(
     return paths, time.perf_counter() - t0
 
 
+def _windows(longest: float, sec: float) -> list[float]:
+    """Offsets (s) of the consecutive, non-overlapping ``sec`` windows of a recording of
+    ``longest`` s."""
+    return [float(o) for o in np.arange(0.0, longest - sec + 1e-9, sec)]
+
+
 def recording_length_rows(
     library: Path,
     work: Path,
@@ -394,10 +402,14 @@ def recording_length_rows(
 ) -> tuple[list[str], dict]:
     """The held-out experiments (:data:`HELD_OUT`) heard through ``shell`` (an example
     shell: ``bank`` and ``library`` must be that shell's), recorded for the longest of
-    ``lengths`` and inferred from their first 10, 20, ... s: mean and max abs error of each
-    target against the recording's length (the filling's error comes from the charge's
-    scatter from revolution to revolution, which a longer recording averages). The
-    simulations are kept in ``work/sims`` and reused by the other shell."""
+    ``lengths`` and cut into consecutive windows of each shorter length (six 10 s windows
+    of a 60 s recording, three of 20 s, ...), every window inferred as a recording of its
+    own: mean and max abs error of each target over the windows, against the recording's
+    length (the filling's error comes from the charge's scatter from revolution to
+    revolution, which a longer recording averages; the windows of one recording are
+    different stretches of it, so they sample that scatter). The truth of every window is
+    the whole recording's. The simulations are kept in ``work/sims`` and reused by the
+    other shell."""
     from millacoustic.tasks import Task, run_tasks
 
     bank = bank or ROOT / "out" / "bank.h5"
@@ -408,22 +420,30 @@ def recording_length_rows(
         stem = full.stem
         truth[stem] = _truth(full)
         for sec in lengths:
-            rec = full if sec == longest else work / f"{stem}_first{sec:g}s.h5"
-            if sec != longest:
-                _crop_recording(full, rec, sec)
-            out = work / f"infer_{stem}_{sec:g}s"
-            args = (str(rec), str(bank), str(library), str(out))
-            jobs.append(Task(f"{stem}|{sec:g}", _infer_one, args, {"seconds": sec}))
+            for off in _windows(longest, sec):
+                if sec == longest:
+                    rec, out = full, work / f"infer_{stem}_{sec:g}s"
+                elif off == 0.0:  # the names of the first windows, as before windows
+                    rec, out = work / f"{stem}_first{sec:g}s.h5", work / f"infer_{stem}_{sec:g}s"
+                else:
+                    rec = work / f"{stem}_from{off:g}s_{sec:g}s.h5"
+                    out = work / f"infer_{stem}_from{off:g}s_{sec:g}s"
+                if rec != full:
+                    _crop_recording(full, rec, sec, offset_s=off)
+                args = (str(rec), str(bank), str(library), str(out))
+                jobs.append(Task(f"{stem}|{sec:g}|{off:g}", _infer_one, args, {"seconds": sec}))
     docs = {r.key: r.value for r in run_tasks(jobs, progress=False) if r.ok}
     rows, per = [], {}
     for sec in lengths:
         errs = {k: [] for k in KEYS}
         zs = {k: [] for k in KEYS}
-        inside = 0
+        inside = n = 0
         for stem, tr in truth.items():
-            doc = docs[f"{stem}|{sec:g}"]
-            inside += bool(doc["in_library"])
-            _add_errors(doc, tr, errs, zs)
+            for off in _windows(longest, sec):
+                doc = docs[f"{stem}|{sec:g}|{off:g}"]
+                inside += bool(doc["in_library"])
+                n += 1
+                _add_errors(doc, tr, errs, zs)
         per[sec] = {k: list(map(float, v)) for k, v in errs.items()}
         cells = []
         for key in KEYS:
@@ -431,7 +451,10 @@ def recording_length_rows(
             z = np.sqrt(np.nanmean(np.square(zs[key])))
             fmt = "{:.1%}" if key == "power_w" else ("{:.3f}" if key == "filling" else "{:.1f}")
             cells.append(f"{fmt.format(np.mean(e))} / {fmt.format(np.max(e))} ({z:.2f})")
-        rows.append(f"| {sec:g} | " + " | ".join(cells) + f" | {inside} of {len(truth)} |")
+        within = 100 * np.mean(np.abs(errs["filling"]) <= TARGETS["filling"])
+        rows.append(
+            f"| {sec:g} | {n} | " + " | ".join(cells) + f" | {within:.0f} % | {inside} of {n} |"
+        )
     return rows, {"errors": per, "recordings_wall_s": rec_wall}
 
 
@@ -547,11 +570,13 @@ def main(quick: bool = False, library: Path | None = None) -> str:
             "### Held-out virtual experiments against the recording's length",
             "",
             f"The {len(HELD_OUT)} states above on the example shell, each recorded for "
-            f"{max(LENGTHS_S):g} s (true response, 20 dB noise, buzzer) and inferred from its "
-            "first 10, 20 and 30 s. Cells: mean / max abs error (RMS error/σ).",
+            f"{max(LENGTHS_S):g} s (true response, 20 dB noise, buzzer), cut into consecutive "
+            "windows of each shorter length, every window inferred as a recording of its own "
+            "(the truth: the whole recording's). Cells: mean / max abs error (RMS error/σ).",
             "",
-            "| recorded [s] | filling | toe [°] | shoulder [°] | power (relative) | in_library |",
-            "|---|---|---|---|---|---|",
+            "| recorded [s] | windows | filling | toe [°] | shoulder [°] | power (relative) | "
+            "filling within ±0.02 | in_library |",
+            "|---|---|---|---|---|---|---|---|",
             *rows,
             "",
             f"Recordings made in {info['recordings_wall_s']:.0f} s.",
@@ -565,8 +590,9 @@ def main(quick: bool = False, library: Path | None = None) -> str:
             "",
             "The same, heard through the lightly damped shell (its own bank and library):",
             "",
-            "| recorded [s] | filling | toe [°] | shoulder [°] | power (relative) | in_library |",
-            "|---|---|---|---|---|---|",
+            "| recorded [s] | windows | filling | toe [°] | shoulder [°] | power (relative) | "
+            "filling within ±0.02 | in_library |",
+            "|---|---|---|---|---|---|---|---|",
             *rows,
         ]
     rows = demo_rows()

@@ -23,7 +23,7 @@ from millacoustic.inverse.library import (
     run_is_complete,
     run_name,
 )
-from millacoustic.inverse.observe import profile_features
+from millacoustic.inverse.observe import envelope_features, features, observe, profile_features
 from millacoustic.shellmodel import ShellModel
 from millacoustic.synthesis.engine import synthesize
 from millacoustic.tasks import Task, run_tasks
@@ -130,7 +130,53 @@ def test_profile_quantiles_follow_the_heard_power_and_ignore_level_and_floor():
     )
 
 
-def _run_file(path, *, bank_sha="aa", obs=None, features=None):
+def test_envelope_phase_points_at_the_loud_span_whatever_level_and_floor():
+    lab = (np.arange(72) + 0.5) * 5.0
+    y = np.where((wrap_deg(lab) > -60) & (wrap_deg(lab) < 90), 1.0, 0.0)
+    env = np.stack([np.roll(y, 6), y])[None]  # the top band loud from -60 to 90 degrees
+    f = envelope_features(lab, env)
+    assert f["envelope_phase_top_deg"] == pytest.approx(15.0, abs=0.5)
+    assert f["envelope_phase_second_deg"] == pytest.approx(45.0, abs=0.5)
+    g = envelope_features(lab, 30.0 * env + 4.0)
+    for k, v in f.items():
+        assert g[k] == pytest.approx(v, abs=1e-9), k
+    assert set(envelope_features(lab, env[:, 1:])) == {"envelope_phase_top_deg"}
+
+
+def test_the_compressed_envelope_weighs_every_impact_nearly_alike(tmp_path, rng):
+    """Twenty soft clicks a turn heard from -57 to -33 degrees, one click with ten times
+    their energy at 45: the band power points at the hard click, the compressed envelope to
+    the side of the many soft ones. With the power's weighting (exponent 1) the envelope
+    would point where the power does."""
+    rpm, secs, mic = 60.0, 12.0, 7.5
+    n = int(secs * FS)
+    p = 0.03 * rng.standard_normal(n)  # a background 30 dB under the soft clicks
+    burst_t = np.arange(int(0.005 * FS)) / FS
+    burst = np.sin(2 * np.pi * 2200.0 * burst_t) * np.exp(-burst_t / 0.0012)
+
+    def click(at_lab_deg, amp):
+        for rev in range(int(secs) - 1):
+            t_hit = (rev * 360.0 + (at_lab_deg - mic) % 360.0) / (rpm * 6.0)
+            k = int(t_hit * FS)
+            p[k : k + burst.size] += amp * burst
+
+    for a in np.linspace(-57.0, -33.0, 20):
+        click(a, 1.0)
+    click(45.0, math.sqrt(10.0 * 20.0))  # ten times the soft clicks' energy
+    rec = tmp_path / "clicks.h5"
+    schema.write_signal(rec, p, [mic], FS, t0_s=0.0, mill_speed_rpm=rpm, lifter_count=12)
+    obs = observe(rec, _bank(0.10), known_speed_rpm=rpm)
+    f = features(obs, critical_speed_rpm=rpm / 0.7)
+    top = obs.inversion.observed_pa2[0, -1]
+    power_phase = math.degrees(
+        np.angle(np.sum(top * np.exp(1j * np.radians(obs.inversion.lab_deg))))
+    )
+    assert power_phase > 20.0  # the power follows the hard click
+    assert -45.0 < f["envelope_phase_top_deg"] < -10.0  # the envelope the soft ones
+    assert obs.envelope.shape == (1, obs.inversion.bands_hz.shape[0], 72)
+
+
+def _run_file(path, *, bank_sha="aa", obs=None, features=None, envelope=True):
     lab = (np.arange(72) + 0.5) * 5.0
     data = {
         schema.LAB_ANGLE.path: lab,
@@ -140,6 +186,10 @@ def _run_file(path, *, bank_sha="aa", obs=None, features=None):
     if obs is not None:
         data[schema.OBS_POWER.path] = obs
         data[schema.OBS_BANDS.path] = np.array([[200.0, 400.0]])
+    if envelope is True:  # a flat envelope (its phase is undefined)
+        data[schema.OBS_ENVELOPE.path] = np.ones((1, 1, 72))
+    elif envelope is not False:
+        data[schema.OBS_ENVELOPE.path] = envelope
     attrs = {
         "filling": 0.3,
         "speed_fraction_critical": 0.7,
@@ -161,17 +211,28 @@ def test_a_run_heard_through_another_bank_is_not_finished(tmp_path):
     assert not run_is_complete(p, "bb")
 
 
+def test_a_run_without_the_compressed_envelope_is_not_finished(tmp_path):
+    """A run of an earlier millac lacks /observation/envelope: a rerun of the library
+    redoes it (from the kept simulation) rather than training on fewer features."""
+    p = tmp_path / run_name(0.3, 0.7, 0)
+    _run_file(p, envelope=False)
+    assert schema.read_lab(p).envelope is None
+    assert not run_is_complete(p) and not run_is_complete(p, "aa")
+
+
 def test_features_are_recomputed_from_a_runs_stored_observation(tmp_path):
     lab = (np.arange(72) + 0.5) * 5.0
     y = np.where((wrap_deg(lab) > -60) & (wrap_deg(lab) < 90), 1.0, 0.0)
     for k in range(3):
-        _run_file(tmp_path / run_name(0.3, 0.6 + 0.1 * k, 0), obs=y[None, None, :])
+        env = np.stack([0.5 + 0 * y, 2.0 + y])[None]  # two bands: the top one loud at 15 deg
+        _run_file(tmp_path / run_name(0.3, 0.6 + 0.1 * k, 0), obs=y[None, None, :], envelope=env)
     _run_file(tmp_path / run_name(0.4, 0.7, 0))  # an old run without its observation
     runs = load_runs(tmp_path)
     new = [r for r in runs if r.observed_pa2 is not None]
     assert len(new) == 3
     for r in new:  # today's features, the stale threshold feature gone, speed as stored
         assert r.features["power_q50_deg"] == pytest.approx(15.0, abs=0.5)
+        assert r.features["envelope_phase_top_deg"] == pytest.approx(15.0, abs=0.5)
         assert "dyn_end_deg" not in r.features and r.features["speed_fraction"] == 0.7
     old = [r for r in runs if r.observed_pa2 is None][0]
     assert old.features == {"speed_fraction": 0.7, "dyn_end_deg": 3.0}

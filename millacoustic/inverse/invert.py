@@ -150,14 +150,25 @@ def band_power_frames(
 
     Bands are cut by FFT masks over the whole record (zero phase, exact edges).
     """
+    return band_mean_squares(pressure, sample_rate_hz, bands_hz, (frame_len,))[0]
+
+
+def band_mean_squares(
+    pressure: np.ndarray, sample_rate_hz: float, bands_hz: np.ndarray, frame_lens
+) -> list[np.ndarray]:
+    """:func:`band_power_frames` on frames of each of ``frame_lens`` samples, the bands
+    cut once: a list of (n_bands, n_frames) arrays, Pa^2."""
     p = np.asarray(pressure, dtype=np.float64)
-    n_frames = p.size // frame_len
+    lens = [int(n) for n in frame_lens]
+    if any(n < 1 for n in lens):
+        raise ParameterError(f"frame lengths {lens} must be positive numbers of samples")
     X = spfft.rfft(p)
     f = spfft.rfftfreq(p.size, 1.0 / sample_rate_hz)
-    out = np.empty((bands_hz.shape[0], n_frames))
+    out = [np.empty((bands_hz.shape[0], p.size // n)) for n in lens]
     for b, (lo, hi) in enumerate(bands_hz):
-        y = spfft.irfft(np.where((f >= lo) & (f < hi), X, 0.0), p.size)
-        out[b] = np.mean(y[: n_frames * frame_len].reshape(n_frames, frame_len) ** 2, axis=1)
+        y2 = spfft.irfft(np.where((f >= lo) & (f < hi), X, 0.0), p.size) ** 2
+        for n, o in zip(lens, out, strict=True):
+            o[b] = np.mean(y2[: o.shape[1] * n].reshape(o.shape[1], n), axis=1)
     return out
 
 

@@ -70,6 +70,9 @@ def run_is_complete(path: Path, bank_sha256: str | None = None) -> bool:
     if bank_sha256 is not None and run.attrs.get("bank_sha256", bank_sha256) != bank_sha256:
         log.info("%s was heard through another bank; it is rebuilt", path)
         return False
+    if run.envelope is None:
+        log.info("%s lacks the compressed envelope (an earlier millac's run); it is rebuilt", path)
+        return False
     return True
 
 
@@ -100,12 +103,14 @@ def run_features(run: schema.LabData) -> dict:
     that need the sound itself (speed, the inverted distribution, the level) are taken as
     stored.
     """
-    from .observe import STORED_FEATURES, profile_features
+    from .observe import STORED_FEATURES, envelope_features, profile_features
 
     if run.observed_pa2 is None:
         return dict(run.features)
     f = {k: run.features[k] for k in STORED_FEATURES if k in run.features}
     f.update(profile_features(run.angle_deg, run.observed_pa2, run.bands_hz))
+    if run.envelope is not None:
+        f.update(envelope_features(run.angle_deg, run.envelope))
     return f
 
 
@@ -189,6 +194,7 @@ def library_run(
             schema.LAB_DYNAMIC_UNC.path: obs.inversion.dynamic_sigma_n2,
             schema.OBS_POWER.path: obs.inversion.observed_pa2,
             schema.OBS_BANDS.path: obs.inversion.bands_hz,
+            schema.OBS_ENVELOPE.path: obs.envelope,
         },
         attrs={
             **state,

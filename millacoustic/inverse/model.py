@@ -53,19 +53,23 @@ from ..schema import LabData
 
 TARGETS = ("filling", "toe_deg", "shoulder_deg", "power_w")
 #: the features of the filling's model (those the library has; ``level_db`` only when the
-#: recording is calibrated). With the speed, the first circular order of the heard power
-#: (its sine: the power's balance between the rising and the falling side) is the best
-#: single feature; the angle by which a quarter of the turn's power is heard lowers the
-#: library's leave-one-out error from 0.034 to 0.027 in filling (the demo's library, 25
-#: states). The inverted distribution's spread (``dyn_spread_deg``) is left out: it falls
+#: recording is calibrated). With the speed: the first circular order of the heard power
+#: (its sine: the power's balance between the rising and the falling side), the angle by
+#: which a quarter of the turn's power is heard, and the lab angle of the compressed
+#: envelope's first order in the two highest bands (:func:`.observe.envelope_features`:
+#: where the band power is decided by a few hard impacts, the compressed envelope counts
+#: every impact nearly alike). On the demo's library (25 states) the envelope's angles lower
+#: the filling's leave-one-out error from 0.027 to 0.018 (RMS) and its worst case from 0.069
+#: to 0.035. The inverted distribution's spread (``dyn_spread_deg``) is left out: it falls
 #: with the recording's length (31.8 degrees over 8 s, 25.5 over 60 s of the same sounds),
-#: so long recordings read fuller than a library of short runs; without it the leave-one-out
-#: error also falls (0.029 to 0.027). More features (the band ratios, the other quantiles,
-#: the level) did not lower it (docs/benchmarks.md).
+#: so long recordings read fuller than a library of short runs. More features (the band
+#: ratios, the other quantiles) did not lower the error (docs/benchmarks.md).
 FILLING_FEATURES = (
     "speed_fraction",
     "modulation_sin",
     "power_q25_deg",
+    "envelope_phase_top_deg",
+    "envelope_phase_second_deg",
     "level_db",
 )
 #: folds of the calibration's cross-validation (at most the number of states)

@@ -3,19 +3,22 @@
 :func:`observe` reads every microphone of a recording (a signal file, a recording in that
 layout, or a WAV, as ``compare`` takes them), finds the rotation (the buzzer when there is
 one, else the stated speed unless the power's periodicity contradicts it:
-:func:`choose_rotation`), removes the buzzer tone, cuts the sound into octave bands within the bank's band, and hands
-the band powers against the microphones' lab angles to :func:`.invert.invert`.
+:func:`choose_rotation`), removes the buzzer tone, cuts the sound into octave bands within
+the bank's band, and hands the band powers against the microphones' lab angles to
+:func:`.invert.invert`. It also averages the compressed band envelope (the band power on
+2 ms frames, to the power 0.1) against the lab angle.
 
 :func:`features` turns an :class:`Observation` into the numbers the library's model is
 trained on. Without a calibrated level only shapes and ratios count: the speed as a fraction
 of the critical speed, the shape of the inverted force power against the lab angle (its
-circular mean and spread), and, from the revolution-averaged band power against the lab
-angle (:func:`profile_features`): the band-level ratios, the modulation of the power over a
-turn (its first order against the lab angle), the ratio of its second order to its first,
-and the lab angles by which 10, 25, 50, 75 and 90 % of a turn's power has been heard. With
-``calibrated`` the overall level is a feature too. Threshold crossings (the 10 % ends of a
-profile) are not features: on a few turns of sound they jump by tens of degrees from seed to
-seed, where the cumulative quantiles move by a few.
+circular mean and spread), from the revolution-averaged band power against the lab angle
+(:func:`profile_features`) the band-level ratios, the modulation of the power over a turn
+(its first order against the lab angle), the ratio of its second order to its first and the
+lab angles by which 10, 25, 50, 75 and 90 % of a turn's power has been heard, and from the
+compressed envelope (:func:`envelope_features`) the lab angle of its first circular order in
+the two highest bands. With ``calibrated`` the overall level is a feature too. Threshold
+crossings (the 10 % ends of a profile) are not features: on a few turns of sound they jump
+by tens of degrees from seed to seed, where the cumulative quantiles move by a few.
 """
 
 from __future__ import annotations
@@ -33,7 +36,15 @@ from ..analysis.buzzer import notch_buzzer
 from ..analysis.charge import circular_stats, smooth_circular, toe_and_shoulder, wrap_deg
 from ..compare import analyse_record, load_record
 from ..errors import ParameterError
-from .invert import N_LAB, Inversion, band_power_frames, invert, kernel_table, octave_bands
+from .invert import (
+    N_LAB,
+    Inversion,
+    band_mean_squares,
+    invert,
+    kernel_table,
+    octave_bands,
+    sync_bins,
+)
 
 log = logging.getLogger("millac")
 
@@ -41,6 +52,10 @@ log = logging.getLogger("millac")
 FRAME_DEG = 2.5
 #: reference pressure of the levels, Pa
 P_REF_PA = 20e-6
+#: frame of the compressed band envelope, s: about one impact's ring in the upper bands
+ENVELOPE_FRAME_S = 0.002
+#: exponent of the compression of the envelope frames' band power
+ENVELOPE_EXPONENT = 0.1
 
 
 @dataclass
@@ -57,6 +72,10 @@ class Observation:
     overall_level_db: float  #: of the first microphone (buzzer notched), dB re 20 uPa
     calibrated: bool
     notes: list[str] = field(default_factory=list)
+    #: (n_mics, n_bands, n_lab) revolution-synchronous mean of the compressed band envelope
+    #: (the band power on :data:`ENVELOPE_FRAME_S` frames to the power
+    #: :data:`ENVELOPE_EXPONENT`) against the lab angle; None if not computed
+    envelope: np.ndarray | None = None
 
 
 def _n_mics(path: Path) -> int:
@@ -220,24 +239,26 @@ def observe(
     bands = octave_bands(bank.band_hz, fs)
     kernels = kernel_table(model, bands, n_lab, speed_rpm=speed)
     frame_len = max(8, int(round(FRAME_DEG / (speed * 6.0) * fs)))
-    frames, angles, revs = [], [], []
+    env_len = max(1, int(round(ENVELOPE_FRAME_S * fs)))
+    frames, angles, revs, envelopes = [], [], [], []
     level_db = math.nan
     for rec in recs:
         p = np.asarray(rec.pressure_pa, dtype=np.float64)
         if rec.buzzer_hz is not None and known_speed_rpm is None:
             p = notch_buzzer(p, fs, freq_hz=rec.buzzer_hz, duration_s=rec.buzzer_duration_s)
-        P = band_power_frames(p, fs, bands, frame_len)
+        P, E = band_mean_squares(p, fs, bands, (frame_len, env_len))
         t = rec.t0_s + (np.arange(P.shape[1]) + 0.5) * frame_len / fs
+        t_env = rec.t0_s + (np.arange(E.shape[1]) + 0.5) * env_len / fs
         if ref == "buzzer":
             # the buzzer's mark is a lab angle: microphone m is (theta_m - theta_0) ahead
-            ang = lab_angle_deg(
-                t,
-                theta0_deg=r0.buzzer_mark_deg + rec.mic_theta_deg - r0.mic_theta_deg,
-                t_ref_s=r0.t0_s + a0.buzzer.phase_s,
-                period_s=period,
-            )
+            theta0 = r0.buzzer_mark_deg + rec.mic_theta_deg - r0.mic_theta_deg
+            t_ref = r0.t0_s + a0.buzzer.phase_s
         else:
-            ang = lab_angle_deg(t, theta0_deg=rec.mic_theta_deg, t_ref_s=0.0, period_s=period)
+            theta0, t_ref = rec.mic_theta_deg, 0.0
+        ang = lab_angle_deg(t, theta0_deg=theta0, t_ref_s=t_ref, period_s=period)
+        ang_env = lab_angle_deg(t_env, theta0_deg=theta0, t_ref_s=t_ref, period_s=period)
+        rev_env = np.floor((t_env - t_env[0]) / period) if t_env.size else t_env
+        envelopes.append(sync_bins(E**ENVELOPE_EXPONENT, ang_env, rev_env, n_lab)[0])
         if math.isnan(level_db):
             level_db = 10.0 * math.log10(max(float(np.mean(p**2)), 1e-30) / P_REF_PA**2)
         frames.append(P)
@@ -259,6 +280,7 @@ def observe(
         overall_level_db=level_db,
         calibrated=bool(calibrated),
         notes=notes + (list(a0.notes) if a0 is not None else []),
+        envelope=np.stack(envelopes),
     )
 
 
@@ -344,6 +366,36 @@ def profile_features(lab_deg: np.ndarray, observed_pa2: np.ndarray, bands_hz) ->
     return f
 
 
+def envelope_features(lab_deg: np.ndarray, envelope: np.ndarray) -> dict[str, float]:
+    """The lab angle of the compressed envelope's first circular order, per band.
+
+    Parameters
+    ----------
+    lab_deg : ndarray, shape (n,)
+        Uniform lab-bin centres, degrees.
+    envelope : ndarray, shape (n_mics, n_bands, n)
+        :attr:`Observation.envelope` (bands in ascending frequency).
+
+    Returns
+    -------
+    dict
+        ``envelope_phase_top_deg`` (the highest band) and ``envelope_phase_second_deg``
+        (the one below it, when there is one): the argument of sum_k m_k exp(i beta_k) of
+        the band's profile m against the lab angle beta, degrees in (-180, 180]. Where the
+        band power averages every impact by its energy, the envelope's compression (power
+        to the 0.1 on 2 ms frames) weighs each impact nearly alike, so a few hard impacts do
+        not decide where the sound comes from; the angle of the first order depends neither
+        on the level nor on a background that does not depend on the angle.
+    """
+    y = np.asarray(envelope, dtype=np.float64).mean(axis=0)  # (n_bands, n)
+    e = np.exp(1j * np.radians(np.asarray(lab_deg, dtype=np.float64)))
+    f: dict[str, float] = {}
+    for name, b in (("top", -1), ("second", -2)):
+        if y.shape[0] >= -b:
+            f[f"envelope_phase_{name}_deg"] = float(np.degrees(np.angle(np.sum(y[b] * e))))
+    return f
+
+
 def features(obs: Observation, critical_speed_rpm: float) -> dict[str, float]:
     """The features of :func:`observe`'s result (see the module docstring)."""
     inv = obs.inversion
@@ -354,6 +406,8 @@ def features(obs: Observation, critical_speed_rpm: float) -> dict[str, float]:
         "dyn_spread_deg": s["dynamic_spread_deg"],
     }
     f.update(profile_features(inv.lab_deg, inv.observed_pa2, inv.bands_hz))
+    if obs.envelope is not None:
+        f.update(envelope_features(inv.lab_deg, obs.envelope))
     if obs.calibrated:
         f["level_db"] = obs.overall_level_db
     return f

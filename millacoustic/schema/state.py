@@ -39,6 +39,16 @@ OBS_POWER = DatasetSpec(
     "observation/power_pa2", "Pa^2", 3, "f", (), "band power per (mic, band, lab bin)"
 )
 OBS_BANDS = DatasetSpec("observation/bands_hz", "Hz", 2, "f", (), "band edges (n_bands, 2)")
+#: the revolution-synchronous mean of the compressed band envelope (the band power on 2 ms
+#: frames to the power 0.1) per (mic, band, lab bin): the unit is Pa^0.2
+OBS_ENVELOPE = DatasetSpec(
+    "observation/envelope",
+    "Pa^0.2",
+    3,
+    "f",
+    (),
+    "compressed band envelope per (mic, band, lab bin)",
+)
 STATE = _specs(LAB_ANGLE, LAB_LOAD, LAB_LOAD_UNC, LAB_DYNAMIC)
 LIBRARY_RUN = _specs(LAB_ANGLE, LAB_LOAD, LAB_DYNAMIC)
 #: root attributes of a library run: its parameters and the simulation's own values
@@ -74,7 +84,7 @@ def write_lab(
         for spec in (LAB_ANGLE, LAB_LOAD, LAB_LOAD_UNC, LAB_DYNAMIC, LAB_DYNAMIC_UNC):
             if spec.path in lab:
                 write_dataset(f, spec, np.asarray(lab[spec.path], dtype=np.float64))
-        for spec in (OBS_POWER, OBS_BANDS):
+        for spec in (OBS_POWER, OBS_BANDS, OBS_ENVELOPE):
             if spec.path in lab:
                 write_dataset(f, spec, np.asarray(lab[spec.path], dtype=np.float64))
 
@@ -93,6 +103,9 @@ class LabData:
     observed_pa2: np.ndarray | None = None
     #: (n_bands, 2) its band edges, Hz
     bands_hz: np.ndarray | None = None
+    #: (n_mics, n_bands, n) revolution-averaged compressed band envelope (library runs; or
+    #: None: a run of a millac before 2026-12-20)
+    envelope: np.ndarray | None = None
 
 
 def read_lab(path: str | os.PathLike, *, stage: str = STAGE_LIBRARY) -> LabData:
@@ -115,6 +128,7 @@ def read_lab(path: str | os.PathLike, *, stage: str = STAGE_LIBRARY) -> LabData:
         unc = np.asarray(f[LAB_LOAD_UNC.path]) if LAB_LOAD_UNC.path in f else None
         obs = np.asarray(f[OBS_POWER.path], np.float64) if OBS_POWER.path in f else None
         bands = np.asarray(f[OBS_BANDS.path], np.float64) if OBS_BANDS.path in f else None
+        env = np.asarray(f[OBS_ENVELOPE.path], np.float64) if OBS_ENVELOPE.path in f else None
         attrs = {}
         for k, v in f.attrs.items():
             s = _attr_str(v) if isinstance(v, (str, bytes)) else None
@@ -129,6 +143,16 @@ def read_lab(path: str | os.PathLike, *, stage: str = STAGE_LIBRARY) -> LabData:
             f"/{OBS_POWER.path} must have shape (n_mics, n_bands, {n}) with "
             f"/{OBS_BANDS.path} beside it",
         )
+    if env is not None and (env.ndim != 3 or env.shape[2] != n):
+        raise _fail(path, f"/{OBS_ENVELOPE.path} must have shape (n_mics, n_bands, {n})")
     return LabData(
-        d[LAB_ANGLE.path], d[LAB_LOAD.path], d[LAB_DYNAMIC.path], unc, attrs, feats, obs, bands
+        d[LAB_ANGLE.path],
+        d[LAB_LOAD.path],
+        d[LAB_DYNAMIC.path],
+        unc,
+        attrs,
+        feats,
+        obs,
+        bands,
+        env,
     )
