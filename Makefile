@@ -62,14 +62,16 @@ $(OUT)/report.md: $(OUT)/compare/compare.json
 	@echo "report: $(OUT)/report.md"
 
 # The inverse: a library of 25 short 3D states of the mill (filling x speed; 3D because the
-# 2D slice's shoulder and power differ from the full mill's by 6 deg and 16 %), heard through
-# the demo's bank, then the demo's recording through infer (docs/infer.md). A rerun of the
-# library skips its finished runs; the simulations are kept in $(OUT)/library/sims.
+# 2D slice's shoulder and power differ from the full mill's by 6 deg and 16 %), two seeds
+# each (a third less filling error than one on 20-60 s recordings, for twice the build:
+# about 16 minutes on 2 idle cores), heard through the demo's bank, then the demo's
+# recording through infer (docs/infer.md). A rerun of the library skips its finished runs;
+# the simulations are kept in $(OUT)/library/sims.
 LIBRARY_SET ?= --set simulation.dimensions=3 --set simulation.dt_s=1e-4 \
 	--set simulation.duration_s=8 --set simulation.settle_s=3
 $(OUT)/library/library.json: $(CONFIG) $(OUT)/bank.h5
 	$(RUN) library $(CONFIG) -o $(OUT)/library --bank $(OUT)/bank.h5 \
-	    --filling 0.2:0.4:5 --speed-fraction 0.6:0.8:5 --seeds 1 $(LIBRARY_SET) \
+	    --filling 0.2:0.4:5 --speed-fraction 0.6:0.8:5 --seeds 2 $(LIBRARY_SET) \
 	    --sims $(OUT)/library/sims
 
 $(OUT)/infer/state.json: $(DATA)/measured.h5 $(OUT)/bank.h5 $(OUT)/library/library.json

@@ -4,7 +4,7 @@ synthetic library whose features are known functions of the state plus noise."""
 import numpy as np
 import pytest
 
-from millacoustic.inverse.model import LibraryModel
+from millacoustic.inverse.model import LibraryModel, _folds
 from millacoustic.schema import LabData
 
 LAB = np.arange(72) * 5.0 + 2.5
@@ -102,3 +102,19 @@ def test_an_edge_state_is_not_pulled_inward(f):
     # read as inner states (a slope of 0.7 would read 0.03 inward); what remains is the
     # response surfaces' own error at the edge, within the reported uncertainty
     assert abs(bias) < min(0.02, np.mean([p.sigma for p in ps]))
+
+
+def test_the_calibration_folds_hold_out_every_seed_of_a_state_together():
+    """With several seeds per state, a fold that held out one seed and trained on its twin
+    would judge the model on a state it has seen; the folds split states, not runs."""
+    rng = np.random.default_rng(5)
+    runs = [_run(f, s, rng) for f in FILLINGS for s in SPEEDS for _ in range(2)]
+    F = np.array([r.attrs["filling"] for r in runs])
+    S = np.array([r.attrs["speed_fraction_critical"] for r in runs])
+    folds = _folds(F, S, 5)
+    assert sorted(np.concatenate(folds)) == list(range(len(runs)))
+    for test in folds:
+        train = np.setdiff1d(np.arange(len(runs)), test)
+        seen = set(zip(F[train], S[train], strict=True))
+        assert not any((F[j], S[j]) in seen for j in test)
+    assert 9 <= min(map(len, folds)) and max(map(len, folds)) <= 11

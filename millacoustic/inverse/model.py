@@ -217,6 +217,18 @@ def _fit(Z, y):
         return _gp(Z.shape[1]).fit(Z, y)
 
 
+def _folds(filling, speed, k: int) -> list[np.ndarray]:
+    """Run indices of the calibration's ``k`` folds (fewer when there are fewer states):
+    the states (filling, speed), shuffled, dealt into folds, each fold holding every seed
+    of its states (a seed's twin in training would vouch for it)."""
+    st = np.round(np.column_stack([filling, speed]), 9)
+    states, which = np.unique(st, axis=0, return_inverse=True)
+    which = np.ravel(which)
+    k = min(k, states.shape[0])
+    order = np.random.default_rng(0).permutation(states.shape[0])
+    return [np.flatnonzero(np.isin(which, order[i::k])) for i in range(k)]
+
+
 class LibraryModel:
     """The two-stage model (module docstring) of :data:`TARGETS` on a library's runs."""
 
@@ -249,20 +261,17 @@ class LibraryModel:
         self.scale = self._calibration()
 
     def _calibration(self) -> dict[str, float]:
-        """RMS of error / sigma per target over a k-fold cross-validation of the chain
-        (1 if too few states)."""
+        """RMS of error / sigma per target over a k-fold cross-validation of the chain,
+        grouped by state (:func:`_folds`; 1 if too few runs)."""
         X, S = self.X[self._good], self.S[self._good]
         Y = {t: v[self._good] for t, v in self.Y.items()}
         n = S.size
-        if n < 6:
+        if n < 6 or np.unique(np.column_stack([Y["filling"], S]), axis=0).shape[0] < 2:
             return {t: 1.0 for t in TARGETS}
-        k = min(FOLDS, n)
-        idx = np.random.default_rng(0).permutation(n)
         z = {t: [] for t in TARGETS}
         si = self._speed_col
-        for i in range(k):
-            test = idx[i::k]
-            train = np.setdiff1d(idx, test)
+        for test in _folds(Y["filling"], S, FOLDS):
+            train = np.setdiff1d(np.arange(n), test)
             c = _Chain(X[train], S[train], {t: v[train] for t, v in Y.items()}, si)
             for j in test:
                 p = c.predict(X[j], float(X[j, si]))
