@@ -416,6 +416,34 @@ def test_a_recording_outside_the_library_says_so(tiny_library, tmp_path):
     assert (tmp_path / "inf" / "state.png").stat().st_size > 5000
 
 
+@pytest.mark.slow  # on the tiny library's LocalCluster
+def test_a_library_of_runs_without_the_envelope_is_said_to_be_stale(tiny_library, tmp_path):
+    import shutil
+
+    import h5py
+
+    from millacoustic.inverse.infer import infer
+    from millacoustic.synth import synth
+
+    d, bank, _, _ = tiny_library
+    lib = tmp_path / "lib"
+    shutil.copytree(d / "lib", lib)
+    for run in lib.glob("run_*.h5"):  # as an earlier millac wrote them
+        with h5py.File(run, "r+") as f:
+            del f[schema.OBS_ENVELOPE.path]
+    sim = sorted((d / "sims").glob("*.sim.h5"))[0]
+    synth(sim, bank, tmp_path / "rec.h5", pulse="hertz", quasi_static="remove")
+    mill = tmp_path / "mill.yaml"
+    mill.write_text(PAPER.read_text())
+    doc = infer(tmp_path / "rec.h5", bank=bank, mill=mill, outdir=tmp_path / "inf", library=lib)
+    assert any("lack the compressed envelope" in w for w in doc["warnings"])
+    assert np.isfinite(doc["filling"])
+    fresh = infer(
+        tmp_path / "rec.h5", bank=bank, mill=mill, outdir=tmp_path / "inf2", library=d / "lib"
+    )
+    assert not any("lack the compressed envelope" in w for w in fresh["warnings"])
+
+
 def test_the_stated_speed_stands_unless_the_periodicity_contradicts_it():
     from millacoustic.inverse.observe import choose_rotation
 

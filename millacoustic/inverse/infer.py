@@ -144,6 +144,16 @@ def infer(
                 )
                 log.warning("%s", msg)
                 warnings_.append(msg)
+        stale = sum(r.envelope is None for r in runs)
+        if stale:
+            msg = (
+                f"{stale} of the {len(runs)} runs of the library {library} lack the compressed "
+                "envelope (made by a millac before 2026-12-20), so the filling is estimated "
+                "without its strongest features; rerun the same `millac library` command to "
+                "redo them (from the kept simulations with --sims)"
+            )
+            log.warning("%s", msg)
+            warnings_.append(msg)
         model = LibraryModel(runs, calibrated_levels=obs.calibrated)
         pred = model.predict(feats)
         for k in STATE_KEYS[1:]:
