@@ -63,7 +63,7 @@ $(OUT)/report.md: $(OUT)/compare/compare.json
 
 # The inverse: a library of 25 short 3D states of the mill (filling x speed; 3D because the
 # 2D slice's shoulder and power differ from the full mill's by 6 deg and 16 %), two seeds
-# each (a third less filling error than one on 20-60 s recordings, for twice the build:
+# each (20-30 % less filling error than one on 20-60 s recordings, for twice the build:
 # 15.5 minutes on 2 idle cores), heard through the demo's bank, then the demo's
 # recording through infer (docs/infer.md). A rerun of the library skips its finished runs;
 # the simulations are kept in $(OUT)/library/sims.

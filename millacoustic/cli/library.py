@@ -31,7 +31,11 @@ from . import CONTEXT, _echo_summary, _progress, cluster_opts, force_opt, main, 
     help="Speeds as fractions of the critical speed, A:B:N.",
 )
 @click.option(
-    "--seeds", type=click.IntRange(min=1), default=1, show_default=True, help="Seeds per state."
+    "--seeds",
+    type=click.IntRange(min=1),
+    default=2,
+    show_default=True,
+    help="Seeds per state (two: 20-30 % less filling error than one on 20-60 s recordings).",
 )
 @click.option(
     "--set",
