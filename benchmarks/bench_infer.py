@@ -531,7 +531,8 @@ def main(quick: bool = False, library: Path | None = None) -> str:
         rows, info = held_out_rows(lib)
         L += [
             "",
-            f"### The library's model, each of its {info['n']} states held out",
+            f"### The library's model, each of its {info['states']} states held out "
+            f"({info['n']} runs)",
             "",
             "| quantity | median abs error | max abs error | target | within target | "
             "RMS error/σ | median abs error/σ |",
