@@ -194,10 +194,12 @@ class _Chain:
         Z = (st - self.s_mu) / self.s_sd
         self.emulators = {t: _fit(Z, Y[t]) for t in TARGETS[1:]}
 
-    def predict(self, x, speed_fraction: float):
+    def predict(self, x):
+        """The state from the feature vector ``x`` (its speed fraction in ``speed_col``)."""
         x = np.asarray(x, dtype=np.float64)
+        speed_fraction = float(x[self.speed_col])
         keep = [j for j in range(x.size) if j != self.speed_col]
-        fm, fs = self.filling.predict(x[keep], float(x[self.speed_col]))
+        fm, fs = self.filling.predict(x[keep], speed_fraction)
         out = {"filling": (fm, fs)}
         nodes, weights = np.polynomial.hermite_e.hermegauss(NODES)
         weights = weights / weights.sum()
@@ -266,15 +268,16 @@ class LibraryModel:
         X, S = self.X[self._good], self.S[self._good]
         Y = {t: v[self._good] for t, v in self.Y.items()}
         n = S.size
-        if n < 6 or np.unique(np.column_stack([Y["filling"], S]), axis=0).shape[0] < 2:
+        folds = _folds(Y["filling"], S, FOLDS)
+        if n < 6 or len(folds) < 2:
             return {t: 1.0 for t in TARGETS}
         z = {t: [] for t in TARGETS}
         si = self._speed_col
-        for test in _folds(Y["filling"], S, FOLDS):
+        for test in folds:
             train = np.setdiff1d(np.arange(n), test)
             c = _Chain(X[train], S[train], {t: v[train] for t, v in Y.items()}, si)
             for j in test:
-                p = c.predict(X[j], float(X[j, si]))
+                p = c.predict(X[j])
                 for t in TARGETS:
                     z[t].append((Y[t][j] - p[t][0]) / max(p[t][1], 1e-12))
         return {t: float(np.clip(np.sqrt(np.mean(np.square(z[t]))), 0.5, 10.0)) for t in TARGETS}
@@ -291,7 +294,7 @@ class LibraryModel:
     def predict(self, feats: dict) -> dict[str, Prediction]:
         """The state (calibrated) from a recording's features."""
         x = self.vector(feats)
-        p = self.chain.predict(x, float(feats["speed_fraction"]))
+        p = self.chain.predict(x)
         return {t: Prediction(p[t][0], p[t][1] * self.scale[t]) for t in TARGETS}
 
     def coverage(self, feats: dict, filling: float) -> list[str]:
