@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import replace
 from pathlib import Path
 
@@ -168,13 +169,18 @@ def test_adaptive_runs_switch_kernels_and_stay_identical(rng, small_ok, monkeypa
     vel = rng.normal(0, 0.3, (n, 3))
     out = []
     for threads, adaptive in ((1, False), (TWO, True)):
-        eng = Engine(sc, pos, vel=vel, threads=threads, adaptive=adaptive)
+        # a scripted clock: every kernel call takes 0.5 s, whatever the machine's load,
+        # so the kernels' measured speeds, and so the choice, are the same on every run
+        clock = itertools.count(0.0, 0.5).__next__
+        eng = Engine(sc, pos, vel=vel, threads=threads, adaptive=adaptive, clock=clock)
         eng.steps_per_call = 37
         eng.step(800)
         out.append((eng, eng.take_events()))
     (a, (fa, ia)), (b, (fb, ib)) = out
     if TWO > 1:
-        assert 0.2 < b.thread_steps_fraction() < 0.8
+        # both kernels ran (the serial one on its probes), a share fixed by the script
+        assert b._par.steps[True] > 0 and b._par.steps[False] > 0
+        assert 0.0 < b.thread_steps_fraction() < 1.0
     assert a.C[1] > 4 and fa.shape[0] > 0
     for u, v in ((a.pos, b.pos), (a.vel, b.vel), (a.angvel, b.angvel), (fa, fb), (ia, ib)):
         assert_array_equal(u, v)
@@ -200,3 +206,29 @@ def test_neighbour_list_is_the_brute_force_pair_set(rng, dims):
     assert m == len(want) == len(got) and got == want
     assert m > n // 2  # a test with pairs in it
     assert build_neighbours(pos, radius, R, length, dims, 0.013, skin, start, lst[:10]) == -m
+
+
+@pytest.mark.parametrize("threads_faster", [True, False])
+def test_adaptive_choice_follows_the_faster_kernel_with_a_fake_clock(threads_faster):
+    # the choice as designed, from injected timings: each kernel is tried once, then the
+    # faster one runs and the other every PROBE_EVERY-th call; a change of speed switches
+    # the choice at the next call
+    P = TH.PROBE_EVERY
+    pb = TH.ParallelBuffers(300, 2, np.zeros(64, np.int64), adaptive=True)
+    C = np.zeros(KP.C_REBUILDS + 1, np.int64)
+    fast, slow = 1000.0, 250.0  # steps per (fake) second
+    speed = {True: fast if threads_faster else slow, False: slow if threads_faster else fast}
+    chosen = []
+    for _ in range(4 * P):
+        on = pb.choose()
+        chosen.append(on)
+        pb.measured(on, 100, 100 / speed[on], C, 10)
+    assert set(chosen[:2]) == {True, False}
+    want = [threads_faster != ((i + 1) % P == 0) for i in range(2, len(chosen))]
+    assert chosen[2:] == want
+    assert pb.steps[not threads_faster] == 100 * (1 + sum(w != threads_faster for w in want))
+    # the slower kernel becomes ten times the faster: the next call switches to it
+    pb.measured(not threads_faster, 100, 100 / (10 * fast), C, 10)
+    nxt = pb.choose()
+    assert nxt == ((not threads_faster) != (pb.calls % P == 0))
+    assert pb.calls % P != 0  # the switch seen was a choice, not a probe

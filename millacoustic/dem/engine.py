@@ -228,6 +228,10 @@ class Engine:
         for scenes of :data:`.reorder.SORT_MIN_BALLS` balls or more. The state arrays
         (``pos``, ``vel``, ...) are then in the engine's order: :meth:`in_ball_order`
         gives them in the scene's; event ball ids are the scene's.
+    clock : callable, optional
+        Wall clock in seconds (default :func:`time.perf_counter`) that times each kernel
+        call for the steps per call and the adaptive choice of kernel; the tests inject a
+        scripted one so that no result depends on the machine's load.
     """
 
     def __init__(
@@ -239,8 +243,10 @@ class Engine:
         threads: int = 1,
         adaptive: bool = False,
         sort: bool | None = None,
+        clock=time.perf_counter,
     ):
         n = scene.n
+        self._clock = clock
         self.scene = scene
         self.pos = _as3(pos, n, "pos")
         self.vel = _as3(vel, n, "vel") if vel is not None else np.zeros((n, 3))
@@ -366,7 +372,7 @@ class Engine:
         if self.sort and self.C[K.C_REBUILDS] - self._sorted_at >= RO.SORT_EVERY_REBUILDS:
             self._reorder()
             self._build()
-        t_call = time.perf_counter()
+        t_call = self._clock()
         args = (
             self.pos,
             self.vel,
@@ -419,7 +425,7 @@ class Engine:
                 accumulate_orders(self._cb_r, self._cb_f, nc, ord_acc)
             self.C[K.C_CONTACTS] = 0
         self.g += done
-        wall = time.perf_counter() - t_call
+        wall = self._clock() - t_call
         self._adapt(done, wall)
         if self._par is not None:
             self._par.measured(on_threads, done, wall, self.C, self.steps_per_call)
