@@ -81,6 +81,9 @@ CONTACT_REQUIRED = {
     "hertz_mindlin": ("youngs_modulus_pa", "poisson_ratio", "restitution"),
 }
 
+#: lifter cross-sections (``mill.lifters.profile``), millacoustic.dem.geometry.PROFILES
+LIFTER_PROFILES = ("rectangular", "round", "trapezoid")
+
 SPEC: dict[str, dict[str, Key]] = {
     "mill": {
         "diameter_m": Key(float, _REQ, 0.05, 20.0, help="inner shell diameter"),
@@ -96,6 +99,8 @@ SPEC: dict[str, dict[str, Key]] = {
         "thickness_m": Key(float, 0.012, 0.0, 10.0, lo_open=True),
         "angle_deg": Key(float, 90.0, 10.0, 170.0, help="face angle to the local tangent"),
         "offset_deg": Key(float, 0.0, -360.0, 360.0, help="mill-frame theta of the first lifter"),
+        "profile": Key(str, "rectangular", choices=LIFTER_PROFILES, help="lifter cross-section"),
+        "top_radius_m": Key(float, 0.0, 0.0, 10.0, help="radius of the rounded top edges"),
     },
     "charge": {
         "filling": Key(float, None, 0.0, 0.6, lo_open=True, help="bulk volume fraction"),
@@ -187,6 +192,8 @@ class Lifters:
     thickness_m: float = 0.012
     angle_deg: float = 90.0
     offset_deg: float = 0.0
+    profile: str = "rectangular"
+    top_radius_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -492,6 +499,55 @@ def _points(source: str, where: str, value, dims: int) -> tuple:
     return pts
 
 
+def _check_profile(source: str, lift: dict, pitch: float) -> None:
+    """The lifter profile's own ranges: a round bar has no faces or edges, a trapezoid's
+    faces widen it towards the shell (angle at most 90) and must fit the pitch, a rounded
+    edge must fit the top."""
+    prof, ang, top = lift["profile"], lift["angle_deg"], lift["top_radius_m"]
+    h, w = lift["height_m"], lift["thickness_m"]
+    key = f"{source}: mill.lifters"
+    if prof == "round":
+        if ang != 90.0:
+            raise ConfigError(
+                f"{key}.angle_deg = {ang}: a round bar has no face angle; "
+                "remove the key or give 90 (or use profile: trapezoid)"
+            )
+        if top != 0.0:
+            raise ConfigError(
+                f"{key}.top_radius_m = {top}: a round bar is round already (its radius is "
+                "height_m / 2); remove the key or give 0"
+            )
+        if h >= pitch:
+            raise ConfigError(
+                f"{key}.height_m = {h} (the round bar's diameter) is wider than the lifter "
+                f"pitch {pitch:.4g} m"
+            )
+        return
+    sin_a = math.sin(math.radians(ang))
+    if prof == "trapezoid":
+        if not 15.0 <= ang <= 90.0:
+            raise ConfigError(
+                f"{key}.angle_deg = {ang}: a trapezoid's face angle to the tangent must be "
+                "in [15, 90] deg (90: a radial bar)"
+            )
+        base = w + 2.0 * h * math.cos(math.radians(ang)) / sin_a
+        if base >= pitch:
+            raise ConfigError(
+                f"{key}: the trapezoid's foot, {base:.4g} m wide (thickness_m = {w} at the "
+                f"top, angle_deg = {ang}), is wider than the lifter pitch {pitch:.4g} m; "
+                "raise angle_deg or lower height_m"
+            )
+        top_max = 0.5 * w * sin_a / (1.0 - math.cos(math.radians(ang)))
+    else:
+        top_max = 0.5 * w
+    top_max = min(top_max, h / sin_a if prof == "rectangular" else h)
+    if top > top_max:
+        raise ConfigError(
+            f"{key}.top_radius_m = {top} does not fit the lifter's top "
+            f"(thickness_m = {w}, height_m = {h}, angle_deg = {ang}); allowed [0, {top_max:.4g}] m"
+        )
+
+
 def from_dict(data: Mapping[str, Any], *, source: str = "<config>", text: str = "") -> Config:
     """Validate a parsed configuration mapping; see the module docstring for the rules."""
     if not isinstance(data, Mapping):
@@ -561,6 +617,7 @@ def from_dict(data: Mapping[str, Any], *, source: str = "<config>", text: str = 
                 f"{source}: mill.lifters.thickness_m = {lift['thickness_m']} is "
                 f"wider than the lifter pitch {pitch:.4g} m"
             )
+        _check_profile(source, lift, pitch)
     mic = mics["theta_deg"]
     try:
         mic = tuple(float(x) for x in mic)

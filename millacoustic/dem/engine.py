@@ -19,7 +19,7 @@ from . import step as K
 from . import threads as TH
 from .cells import build_neighbours
 from .contact import MODELS
-from .geometry import lab_angle, lifter_gap
+from .geometry import PROFILES, lab_angle, lifter_gap
 from .orders import accumulate_orders
 
 #: contact-history slots per ball: ball pairs (stored on the lower index) and walls (the
@@ -79,6 +79,10 @@ class Scene:
         Time step, s.
     lifters : tuple
         ``(count, height_m, thickness_m, angle_deg, offset_deg)``.
+    lifter_profile : str
+        ``rectangular``, ``round`` or ``trapezoid`` (:mod:`.geometry`).
+    lifter_top_radius : float
+        Radius of the lifters' rounded top edges, m (0: sharp).
     n_bins : int
         Mill-frame bins of the load field.
     shell_orders : int
@@ -117,6 +121,8 @@ class Scene:
     coeffs_pair: tuple = ()
     coeffs_wall: tuple = ()
     mu_roll: float = 0.0
+    lifter_profile: str = "rectangular"
+    lifter_top_radius: float = 0.0
 
     @property
     def n(self) -> int:
@@ -147,7 +153,13 @@ class Scene:
         # angular half-width (rad) of a bar seen from the axis, with a 25 % margin; the
         # kernel adds the ball's own angular radius and skips lifters further away
         inner = self.R - h - 2.0 * w
+        P[K.LIFT_PROFILE] = self._profile_id()
+        P[K.LIFT_TOP_R] = self.lifter_top_radius
         lean = h * abs(math.cos(math.radians(ang))) / math.sin(math.radians(ang))
+        if self.lifter_profile == "round":
+            lean, w = 0.0, h
+        elif self.lifter_profile == "trapezoid":
+            lean = 2.0 * lean  # both faces widen the foot
         P[K.LIFT_REACH] = 1.25 * (w + lean) / max(inner, 1e-9)
         lin = (self.k_n, self.k_t, self.zeta_n, self.zeta_t)
         P[K.PC0 : K.PC3 + 1] = self.coeffs_pair or lin
@@ -178,6 +190,14 @@ class Scene:
         IP[K.MODEL] = MODELS[self.model]
         return P, IP
 
+    def _profile_id(self) -> int:
+        if self.lifter_profile not in PROFILES:
+            raise ParameterError(
+                f"lifter profile {self.lifter_profile!r} is not known; "
+                f"allowed: {', '.join(PROFILES)}"
+            )
+        return PROFILES[self.lifter_profile]
+
     @property
     def skin_m(self) -> float:
         """Verlet skin, m: 0.4 of the mean radius unless given."""
@@ -198,8 +218,10 @@ class Scene:
         xm = p[0] * math.cos(phi) + p[1] * math.sin(phi)
         ym = -p[0] * math.sin(phi) + p[1] * math.cos(phi)
         ca, sa = math.cos(math.radians(ang)), math.sin(math.radians(ang))
+        prof, top = self._profile_id(), self.lifter_top_radius
         return min(
-            lifter_gap(xm, ym, r, self.R, s, c, ca, sa, h, w)[0] for s, c in self.lifter_sincos()
+            lifter_gap(xm, ym, r, self.R, s, c, ca, sa, h, w, prof, top)[0]
+            for s, c in self.lifter_sincos()
         )
 
 

@@ -142,6 +142,8 @@ def build(cfg: Config, rng: np.random.Generator) -> Setup:
         clamp=co.clamp_normal_force,
         dt=dt,
         lifters=(lf.count, lf.height_m, lf.thickness_m, lf.angle_deg, lf.offset_deg),
+        lifter_profile=lf.profile,
+        lifter_top_radius=lf.top_radius_m,
         n_bins=cfg.output.shell_bins,
         shell_orders=shell_orders(cfg.output.shell_orders, cfg.output.shell_bins),
         model=co.model,

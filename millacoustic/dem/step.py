@@ -71,7 +71,9 @@ COLL_WIN = 21  # longest collision of a ball of unit mass, s / sqrt(kg) (see the
 # contact-model coefficients (c0..c3 of contact.model_force) of ball pairs and of walls,
 # and the rolling-resistance coefficient
 PC0, PC1, PC2, PC3, WC0, WC1, WC2, WC3, MU_ROLL = 22, 23, 24, 25, 26, 27, 28, 29, 30
-N_P = 31
+# the lifter profile (geometry.PROFILES) and the radius of its rounded top edges
+LIFT_PROFILE, LIFT_TOP_R = 31, 32
+N_P = 33
 # ---- indices into the integer parameter vector IP
 DIMS, N_LIFT, N_BINS, HISTORY, N_ORD = 0, 1, 2, 3, 4
 MODEL = 5  # contact model id (contact.MODELS)
@@ -494,6 +496,8 @@ def advance(
                         P[LIFT_SIN],
                         P[LIFT_H],
                         P[LIFT_W],
+                        P[LIFT_PROFILE],
+                        P[LIFT_TOP_R],
                     )
                     if gap < 0.0:
                         n0 = m0 * cphi - m1 * sphi

@@ -51,8 +51,10 @@ from .step import (
     LIFT_COS,
     LIFT_H,
     LIFT_OFFSET,
+    LIFT_PROFILE,
     LIFT_REACH,
     LIFT_SIN,
+    LIFT_TOP_R,
     LIFT_W,
     MU,
     MU_ROLL,
@@ -392,6 +394,8 @@ def chunk_balls(
                     P[LIFT_SIN],
                     P[LIFT_H],
                     P[LIFT_W],
+                    P[LIFT_PROFILE],
+                    P[LIFT_TOP_R],
                 )
                 if gap < 0.0:
                     n0 = m0 * cphi - m1 * sphi

@@ -19,8 +19,8 @@ initial positions, radii and masses as millac's own run (:func:`millacoustic.dem
   ``E / (4 (2 - nu)(1 + nu))`` are millac's mixed ball-wall ``E*`` and ``G*``.
 * **Integrator**: ``fix nve/sphere`` (velocity Verlet), ``fix gravity``.
 
-Only the 3D mill with radial lifters (``angle_deg: 90``) is written; the other cases are
-refused with the reason.
+Only the 3D mill with sharp radial bars (``angle_deg: 90``, ``profile: rectangular``,
+``top_radius_m: 0``) is written; the other cases are refused with the reason.
 """
 
 from __future__ import annotations
@@ -103,6 +103,12 @@ def check_supported(setup: Setup, cfg: Config) -> None:
         raise ConfigError(
             f"{src}: mill.lifters.angle_deg = {lf.angle_deg}: --engine lammps writes radial "
             "lifters only (allowed 90)"
+        )
+    if lf.count > 0 and (lf.profile != "rectangular" or lf.top_radius_m > 0):
+        raise ConfigError(
+            f"{src}: mill.lifters.profile = {lf.profile} (top_radius_m = {lf.top_radius_m}): "
+            "--engine lammps writes sharp rectangular bars only (profile: rectangular, "
+            "top_radius_m: 0)"
         )
 
 
