@@ -30,10 +30,10 @@ from .config import Config
 from .dem import step as K
 from .dem.engine import PAIR_SLOTS, WALL_SLOTS, Engine
 from .dem.recorder import H5Recorder, MemoryRecorder
-from .dem.scene import Setup, auto_load_rate, build
+from .dem.scene import Setup, auto_load_rate, build, contact_setup
 from .dem.threads import layer as _layer
 from .dem.threads import resolve as resolve_threads
-from .dem.timestep import choose_dt, contact_scales
+from .dem.timestep import choose_dt
 
 log = logging.getLogger("millac")
 
@@ -297,15 +297,7 @@ def estimate(cfg: Config, *, trajectories: bool = False, threads: int = 1) -> li
     r_min = 0.5 * ch.ball_diameter_m * max(1e-3, 1.0 - 3.0 * ch.ball_diameter_spread)
     r_max = 0.5 * ch.ball_diameter_m * (1.0 + 3.0 * ch.ball_diameter_spread)
     mass = ch.ball_density_kg_m3 * 4.0 / 3.0 * math.pi * r_min**3
-    co = cfg.contact
-    scales = contact_scales(
-        co.normal_stiffness_n_m,
-        co.tangential_stiffness_n_m,
-        co.normal_damping_ratio,
-        co.tangential_damping_ratio,
-        mass,
-        co.friction,
-    )
+    _, _, scales = contact_setup(cfg, r_min, mass)  # the run's own model and time step
     try:
         dt = choose_dt(scales, sim.dt_s, sim.dt_fraction)
     except Exception:  # an unstable explicit dt: build() says so, with the limit

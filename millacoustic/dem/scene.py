@@ -61,13 +61,22 @@ def shell_orders(value, shell_bins: int) -> int:
 
 def max_impact_speed(cfg: Config) -> float:
     """Highest expected impact speed, m/s: ``contact.max_impact_speed_m_s``, or for ``auto``
-    a ball thrown at the tip speed ``omega R`` that falls across the diameter, against
-    the shell coming the other way: ``omega R + sqrt((omega R)^2 + 2 g D)``."""
+    a ball thrown at ``v0`` that falls across the diameter, against the shell coming the
+    other way at the tip speed ``omega R``: ``omega R + sqrt(v0^2 + 2 g D)``, with ``v0``
+    the larger of the tip speed and the fastest initial velocity the scene gives
+    (``charge.velocities_m_s``), and twice that when two balls are given opposite ones."""
     v = cfg.contact.max_impact_speed_m_s
     if v != "auto":
         return float(v)
     tip = cfg.omega_rad_s * cfg.mill.radius_m
-    return tip + math.sqrt(tip * tip + 2.0 * cfg.mill.gravity_m_s2 * cfg.mill.diameter_m)
+    v0 = tip
+    vel = cfg.charge.velocities_m_s
+    if vel is not None and len(vel):
+        va = np.asarray(vel, dtype=np.float64)
+        v0 = max(v0, float(np.max(np.linalg.norm(va, axis=1))))
+        if len(va) > 1:  # a head-on pair closes at up to the spread of the velocities
+            v0 = max(v0, float(np.max(np.linalg.norm(va.max(0) - va.min(0)))))
+    return tip + math.sqrt(v0 * v0 + 2.0 * cfg.mill.gravity_m_s2 * cfg.mill.diameter_m)
 
 
 def hertz_coefficients(cfg: Config) -> tuple[tuple, tuple]:
@@ -83,6 +92,36 @@ def hertz_coefficients(cfg: Config) -> tuple[tuple, tuple]:
         g,
         g,
     )
+
+
+def contact_setup(cfg: Config, r_min: float, m_min: float) -> tuple[tuple, tuple, ContactScales]:
+    """The contact model's coefficients of ball pairs and of walls (empty for ``linear``)
+    and its contact scales (:mod:`.timestep`) for the smallest ball, radius ``r_min`` (m)
+    and mass ``m_min`` (kg): what :func:`build` and the up-front estimate both use."""
+    co = cfg.contact
+    if co.model == "hertz_mindlin":
+        coeffs_pair, coeffs_wall = hertz_coefficients(cfg)
+        scales = hertz_scales(
+            coeffs_pair,
+            coeffs_wall,
+            m_min,
+            r_min,
+            max_impact_speed(cfg),
+            co.friction,
+            rayleigh_time(
+                r_min, cfg.charge.ball_density_kg_m3, co.youngs_modulus_pa, co.poisson_ratio
+            ),
+        )
+        return coeffs_pair, coeffs_wall, scales
+    scales = contact_scales(
+        co.normal_stiffness_n_m,
+        co.tangential_stiffness_n_m,
+        co.normal_damping_ratio,
+        co.tangential_damping_ratio,
+        m_min,
+        co.friction,
+    )
+    return (), (), scales
 
 
 def build(cfg: Config, rng: np.random.Generator) -> Setup:
@@ -102,28 +141,7 @@ def build(cfg: Config, rng: np.random.Generator) -> Setup:
     R = m.radius_m
     radius = ball_radii(n, ch.ball_diameter_m, ch.ball_diameter_spread, rng)
     mass = ch.ball_density_kg_m3 * 4.0 / 3.0 * math.pi * radius**3  # spheres, also in 2D
-    coeffs_pair = coeffs_wall = ()
-    if co.model == "hertz_mindlin":
-        coeffs_pair, coeffs_wall = hertz_coefficients(cfg)
-        r_min = float(radius.min())
-        scales = hertz_scales(
-            coeffs_pair,
-            coeffs_wall,
-            float(mass.min()),
-            r_min,
-            max_impact_speed(cfg),
-            co.friction,
-            rayleigh_time(r_min, ch.ball_density_kg_m3, co.youngs_modulus_pa, co.poisson_ratio),
-        )
-    else:
-        scales = contact_scales(
-            co.normal_stiffness_n_m,
-            co.tangential_stiffness_n_m,
-            co.normal_damping_ratio,
-            co.tangential_damping_ratio,
-            float(mass.min()),
-            co.friction,
-        )
+    coeffs_pair, coeffs_wall, scales = contact_setup(cfg, float(radius.min()), float(mass.min()))
     dt = choose_dt(scales, sim.dt_s, sim.dt_fraction)
     lf = m.lifters
     scene = Scene(
