@@ -64,6 +64,47 @@ def speed_error_figure(series: dict, path: str | Path):
     return _save(fig, path)
 
 
+def lifter_orders_figure(rows: list[dict], path: str | Path):
+    """Order levels against the mill speed, one panel per order and signal, one line per
+    lifter profile and height (``benchmarks/bench_lifters.py``).
+
+    Parameters
+    ----------
+    rows : list of dict
+        ``profile``, ``height_mm``, ``fraction_critical`` and ``dem_K``, ``sound_K`` (dB
+        above the floor) for the orders K = 12, 24, 36.
+    path : path-like
+        PNG to write.
+    """
+    orders = (12, 24, 36)
+    fig, axes = new_figure(2, 3, size=(9.0, 5.0), squeeze=False, sharex=True, sharey="row")
+    keys = list(dict.fromkeys((r["profile"], r["height_mm"]) for r in rows))
+    one_height = len({kk[1] for kk in keys}) == 1
+    for i, where in enumerate(("dem", "sound")):
+        for j, k in enumerate(orders):
+            ax = axes[i][j]
+            for prof, h in keys:
+                rs = sorted(
+                    (r for r in rows if (r["profile"], r["height_mm"]) == (prof, h)),
+                    key=lambda r: r["fraction_critical"],
+                )
+                ax.plot(
+                    [100 * r["fraction_critical"] for r in rs],
+                    [r[f"{where}_{k}"] for r in rs],
+                    "o-",
+                    ms=3,
+                    label=prof if one_height else f"{prof}, {h:.0f} mm",
+                )
+            name = "DEM shell force" if where == "dem" else "sound"
+            ax.set_title(f"{name}: order {k}", fontsize=9)
+            ax.grid(alpha=0.3)
+            if i == 1:
+                ax.set_xlabel("speed [% of critical]")
+        axes[i][0].set_ylabel("dB above the floor")
+    axes[0][0].legend(fontsize=6, loc="best")
+    return _save(fig, path)
+
+
 # ============================================================ report
 def charge_figure(
     position_m,

@@ -1,0 +1,173 @@
+"""What the lifter's profile does to the sound: orders 12, 24 and 36 of the acoustic power
+against profile x height x speed, two seeds each, in the DEM's shell force and in the
+synthesised sound (docs/dem.md, "Lifter profiles").
+
+The 2D paper mill (223 balls, 12 lifters) with each profile; the shell force is the sum of
+the radial load over the shell (``/shell/load``), the sound ``synth``'s pressure at the
+config's microphone through the example shell's true response (``--quasi-static
+remove``); both read by :func:`millacoustic.analysis.lifter_orders.order_shares`. The
+default grid takes a few minutes; ``MILLAC_BENCH_LIFTERS=full`` runs heights 25, 50 and
+75 mm and longer records.
+
+Run: ``python -m benchmarks.bench_lifters [--quick]``.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "configs" / "hosseini2011.yaml"
+ORDERS = (12, 24, 36)
+#: the profiles compared, as config overrides (height filled in per run)
+PROFILES = {
+    "plate 12 mm (demo)": lambda h: ["mill.lifters.thickness_m=0.012"],
+    "square bar": lambda h: [f"mill.lifters.thickness_m={h:g}"],
+    "round bar": lambda h: ["mill.lifters.profile=round"],
+    "trapezoid 60 deg": lambda h: [
+        "mill.lifters.profile=trapezoid",
+        "mill.lifters.angle_deg=60",
+        f"mill.lifters.thickness_m={h / 2:g}",
+    ],
+}
+FIGURE = ROOT / "docs" / "img" / "lifter_orders.png"
+
+
+def _grid(quick: bool) -> dict:
+    full = os.environ.get("MILLAC_BENCH_LIFTERS", "") == "full"
+    if full:
+        return dict(heights=(0.025, 0.05, 0.075), fracs=(0.6, 0.7, 0.8), settle=2.0, dur=20.0)
+    if quick:
+        return dict(heights=(0.05,), fracs=(0.7,), settle=1.0, dur=6.0)
+    return dict(heights=(0.05,), fracs=(0.6, 0.7, 0.8), settle=1.5, dur=10.0)
+
+
+def run_case(profile: str, height: float, frac: float, seed: int, settle: float, dur: float,
+             tmp: Path, bank: Path | None) -> dict:  # fmt: skip
+    """One 2D run: order shares and levels of the shell force (and of the sound, with a
+    bank), CPU seconds."""
+    from millacoustic import schema
+    from millacoustic.analysis.lifter_orders import order_shares
+    from millacoustic.config import critical_speed_rpm, load_config
+    from millacoustic.simulate import simulate
+    from millacoustic.synth import synth
+
+    rpm = frac * critical_speed_rpm(1.524, 0.0506)
+    cfg = load_config(
+        PAPER,
+        [
+            f"mill.speed_rpm={rpm:.6g}",
+            f"mill.lifters.height_m={height:g}",
+            *PROFILES[profile](height),
+            f"simulation.settle_s={settle:g}",
+            f"simulation.duration_s={dur:g}",
+            f"simulation.seed={seed}",
+            "output.snapshot_rate_hz=0",
+        ],
+    )
+    sim = tmp / "sim.h5"
+    c0 = time.process_time()
+    simulate(cfg, sim, progress=False, force=True)
+    cpu = time.process_time() - c0
+    with h5py.File(sim) as f:
+        ds = f["shell/load"]
+        force = ds[...].astype(np.float64).sum(axis=1)
+        fs = float(ds.attrs["sample_rate_hz"])
+    f_mill = rpm / 60.0
+    out = {"dem": order_shares(force, fs, f_mill, ORDERS), "cpu_s": cpu}
+    if bank is not None:
+        sig = tmp / "signal.h5"
+        synth(sim, bank, sig, quasi_static="remove", force=True)
+        s = schema.read_signal(sig)
+        p = np.asarray(s.pressure_pa[0], dtype=np.float64)
+        out["sound"] = order_shares(p, float(s.sample_rate_hz), f_mill, ORDERS)
+    return out
+
+
+def _mean(runs: list[dict], where: str, what: str, k: int) -> float:
+    return float(np.mean([r[where][what][k] for r in runs]))
+
+
+def main(quick: bool = False) -> str:
+    """Run the grid, print and return the markdown section; draw the figure."""
+    from .bench_synth import true_bank_file
+
+    g = _grid(quick)
+    rows, fig_rows = [], []
+    c_all = time.process_time()
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        bank = true_bank_file(tmp / "true_bank.h5")
+        for h in g["heights"]:
+            for frac in g["fracs"]:
+                for prof in PROFILES:
+                    runs = [
+                        run_case(prof, h, frac, seed, g["settle"], g["dur"], tmp, bank)
+                        for seed in (0, 1)
+                    ]
+                    cells = []
+                    for where in ("dem", "sound"):
+                        for k in ORDERS:
+                            lv = [r[where]["level_db"][k] for r in runs]
+                            cells.append(f"{np.mean(lv):.1f} ({min(lv):.1f}-{max(lv):.1f})")
+                    share12 = [r["dem"]["share"][12] for r in runs]
+                    rows.append(
+                        f"| {prof} | {1e3 * h:.0f} | {100 * frac:.0f} | "
+                        + " | ".join(cells)
+                        + f" | {100 * np.mean(share12):.1f} | "
+                        f"{np.mean([r['cpu_s'] for r in runs]):.1f} |"
+                    )
+                    fig_rows.append(
+                        {
+                            "profile": prof,
+                            "height_mm": 1e3 * h,
+                            "fraction_critical": frac,
+                            **{
+                                f"{w}_{k}": _mean(runs, w, "level_db", k)
+                                for w in ("dem", "sound")
+                                for k in ORDERS
+                            },
+                        }
+                    )
+    cpu = time.process_time() - c_all
+    try:
+        from millacoustic.plotting import lifter_orders_figure
+
+        FIGURE.parent.mkdir(parents=True, exist_ok=True)
+        lifter_orders_figure(fig_rows, FIGURE)
+        fig_note = f"Figure: `{FIGURE.relative_to(ROOT)}`."
+    except OSError as exc:  # a read-only checkout still prints the table
+        fig_note = f"(figure not written: {exc})"
+    md = "\n".join(
+        [
+            "## Lifter profiles and the mill orders",
+            "",
+            f"2D paper mill, 12 lifters, {g['settle']:g} s settling + {g['dur']:g} s "
+            "recorded, seeds 0 and 1 (mean and range). Order levels: dB of power above the "
+            "floor (median over orders 3-30) of the acoustic power envelope (high-passed at "
+            "100 Hz, 5 ms frames); DEM: the radial shell force summed over the shell; "
+            "sound: synth's pressure through the example shell's true response. "
+            "Order-12 share: the order 11.5-12.5 part of the DEM force's envelope power "
+            f"over orders 0.5-60. Whole grid {cpu:.0f} s of CPU. {fig_note}",
+            "",
+            "| profile | height [mm] | speed [% crit.] | DEM o12 [dB] | DEM o24 [dB] | "
+            "DEM o36 [dB] | sound o12 [dB] | sound o24 [dB] | sound o36 [dB] | "
+            "o12 share [%] | CPU per run [s] |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
+            *rows,
+            "",
+        ]
+    )
+    print(md)
+    return md
+
+
+if __name__ == "__main__":
+    main(quick="--quick" in sys.argv[1:])
