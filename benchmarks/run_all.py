@@ -32,7 +32,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-MODULES = ("dem", "fit_tf", "synth", "compare", "pipeline", "formats", "io", "infer")
+MODULES = ("dem", "lifters", "fit_tf", "synth", "compare", "pipeline", "formats", "io", "infer")
 #: first line of every section file this script writes (files without it are not overwritten)
 MARK = "<!-- written by benchmarks.run_all; hand-edited copies lack this line -->"
 
