@@ -580,6 +580,26 @@ def hertz_sound(quick: bool) -> str:
 
 
 # ---------------------------------------------------------------- against LAMMPS
+def _lammps_plain_runs(cfg, steps: int) -> dict:
+    """CPU seconds of ``steps`` LAMMPS steps of the scene of ``cfg`` as a plain run in this
+    process: millac's input (region walls) and the fast path (:mod:`.lammps_fast_path`)."""
+    from millacoustic.dem.scene import build
+    from millacoustic.engines.lammps.writer import data_text, input_text
+
+    from .lammps_fast_path import cpu_per_run, fast_path_texts
+
+    setup = build(cfg, np.random.default_rng(cfg.simulation.seed))
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        fi, fd = fast_path_texts(setup, cfg)
+        out["rows of frozen spheres"] = cpu_per_run(fi, {"fast.data": fd}, steps, tmp)
+        out["region walls"] = cpu_per_run(
+            input_text(setup, cfg, "balls.data"), {"balls.data": data_text(setup)}, steps, tmp
+        )
+    return out
+
+
 def lammps_vs_millac(quick: bool) -> str:
     """millac's time loop against LAMMPS (pair granular, the same scene) on the 3D paper
     mill at dt = 1e-4 s: CPU seconds per particle-step, one process each, and LAMMPS on
@@ -593,16 +613,14 @@ def lammps_vs_millac(quick: bool) -> str:
     if not available():
         return "### millac against LAMMPS\n\nLAMMPS is not installed (pip install 'millacoustic[lammps]').\n"
     dur = 0.2 if quick else 0.5
-    cfg = load_config(
-        PAPER,
-        [
-            "simulation.dimensions=3",
-            "simulation.dt_s=0.0001",
-            f"simulation.settle_s={dur}",
-            f"simulation.duration_s={dur}",
-            "output.snapshot_rate_hz=0",
-        ],
-    )
+    overrides = [
+        "simulation.dimensions=3",
+        "simulation.dt_s=0.0001",
+        f"simulation.settle_s={dur}",
+        f"simulation.duration_s={dur}",
+        "output.snapshot_rate_hz=0",
+    ]
+    cfg = load_config(PAPER, overrides)
     run_in_memory(cfg)  # compile
     c0 = time.process_time()
     s, _ = run_in_memory(cfg)
@@ -611,6 +629,24 @@ def lammps_vs_millac(quick: bool) -> str:
         f"| millac | 1 | {s['n_steps']} | {s['wall_time_s']:.1f} | {cpu_m:.1f} | "
         f"{s['n_steps'] * s['balls'] / cpu_m:.3g} | {s['mean_power_arm_w']:.0f} |"
     ]
+    # the same scene with round bars in millac, against LAMMPS's fast path (each lifter a
+    # row of frozen spheres turned by fix move) and its region walls, plain runs
+    cfg_round = load_config(PAPER, [*overrides, "mill.lifters.profile=round"])
+    run_in_memory(cfg_round)  # compile
+    c0 = time.process_time()
+    s_r, _ = run_in_memory(cfg_round)
+    cpu_round = time.process_time() - c0
+    rows.append(
+        f"| millac, round bars | 1 | {s_r['n_steps']} | {s_r['wall_time_s']:.1f} | "
+        f"{cpu_round:.1f} | {s_r['n_steps'] * s_r['balls'] / cpu_round:.3g} | "
+        f"{s_r['mean_power_arm_w']:.0f} |"
+    )
+    plain = _lammps_plain_runs(cfg, int(s["n_steps"]))
+    for name, cpu in plain.items():
+        rows.append(
+            f"| LAMMPS, {name}, plain run | 1 | {s['n_steps']} | | {cpu:.1f} | "
+            f"{s['n_steps'] * s['balls'] / cpu:.3g} | |"
+        )
     cpu_l1 = None
     for procs in (1, 2):
         ch0 = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -631,7 +667,15 @@ def lammps_vs_millac(quick: bool) -> str:
             "initial state. LAMMPS: pair granular, the shell, end walls and each lifter bar as a "
             "turning region wall (`fix wall/gran/region`), sampled at the load rate through the "
             "Python package (CPU of the LAMMPS processes, start-up included). "
-            f"Per core, millac is {cpu_l1 / cpu_m:.1f}x faster (target 3x).",
+            f"Per core, millac is {cpu_l1 / cpu_m:.1f}x faster than that input (target 3x). "
+            "LAMMPS's fast path for lifters is a row of frozen spheres per lifter turned by "
+            "`fix move rotate` (ordinary pair contacts; here spheres of the bar's height, "
+            "half a diameter apart, a round bar): as plain `run N` in one process, no "
+            "sampling, against millac's run of the same scene with round bars, millac is "
+            f"{plain['rows of frozen spheres'] / cpu_round:.1f}x faster per core than the "
+            f"fast path and {plain['region walls'] / cpu_m:.1f}x than the region walls "
+            "(the headline to quote is the one against the fast path, the peer's best "
+            "input).",
             "",
             "| engine | processes | steps | wall [s] | CPU [s] | particle-steps per CPU s | "
             "power, torque arm [W] |",
