@@ -94,3 +94,27 @@ def test_reference_scene_same_power_and_charge_in_both_engines():
     p_m, p_l = s["mean_power_arm_w"], float(np.mean(lmp["arm"]) * om)
     assert abs(p_l / p_m - 1) < 0.03, (p_m, p_l)
     assert abs(_com_deg(lmp["snap_pos"]) - _com_deg(arr["snap_pos"])) < 3.0
+
+
+def test_round_bar_holds_a_ball_at_its_static_overlap_in_lammps(tmp_path):
+    """A ball laid on top of the round bar at the bottom of a still mill settles there with
+    the static overlap m g / k_n in LAMMPS (the bar is a cylinder of diameter height_m
+    touching the shell); without the bar it would fall 40 mm onto the shell."""
+    d = yaml.safe_load(yaml.safe_dump(SMALL))
+    d["mill"]["speed_rpm"] = 0.0
+    d["mill"]["lifters"]["profile"] = "round"
+    r, h, R = 0.0253, 0.04, 0.3
+    m = 490 * 4 / 3 * np.pi * r**3
+    delta = m * 9.81 / 1e4
+    d["charge"] = {
+        "positions_m": [[0.0, -R + h + r + 1e-6, 0.05]],  # just clear of the bar
+        "ball_diameter_m": 2 * r,
+        "ball_density_kg_m3": 490,
+    }
+    d["simulation"].update({"settle_s": 0.1, "duration_s": 0.2})
+    cfg = tmp_path / "round.yaml"
+    cfg.write_text(yaml.safe_dump(d))
+    lmp = run_lammps(load_config(cfg))
+    y = lmp["snap_pos"][:, 0, 1]
+    np.testing.assert_allclose(y, -R + h + r - delta, atol=2e-6)
+    np.testing.assert_allclose(lmp["snap_pos"][:, 0, 0], 0.0, atol=1e-9)

@@ -110,3 +110,25 @@ def test_unsupported_scenes_are_refused(extra, match):
     st = build(cfg, np.random.default_rng(0))
     with pytest.raises(ConfigError, match=match):
         input_text(st, cfg)
+
+
+def test_round_bars_are_turning_cylinders_touching_the_shell():
+    cfg, st = _setup(["mill.lifters.profile=round"])
+    txt = input_text(st, cfg)
+    assert len(re.findall(r"^region l\d+ cylinder z 0 ", txt, re.M)) == 12
+    # diameter 0.05 m, its centre 0.025 m inside the shell of radius 0.762 m
+    assert "region l0 cylinder z 0 -0.737 0.025 -0.03048 0.33528 side out" in txt
+    assert "block" not in txt
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [
+        ["mill.lifters.profile=trapezoid", "mill.lifters.angle_deg=70"],
+        ["mill.lifters.top_radius_m=0.004"],
+    ],
+)
+def test_trapezoids_and_rounded_tops_are_refused_for_lammps(extra):
+    cfg, st = _setup(extra)
+    with pytest.raises(ConfigError, match="mill.lifters.profile = .*rectangular or round"):
+        input_text(st, cfg)

@@ -13,14 +13,15 @@ initial positions, radii and masses as millac's own run (:func:`millacoustic.dem
   (a spring-dashpot-slider, not millac's constant torque).
 * **Walls**: three rotating regions, each a ``fix wall/gran/region`` with its own contact
   record (``contacts``): the shell (an open cylinder), the end walls (its caps) and each
-  lifter bar (a block, ``side out``), all turning at ``omega`` about the axis
+  lifter (a block, ``side out``; a round bar a cylinder), all turning at ``omega`` about the axis
   (``rotate v_phi``); the wall's velocity at a contact is that of the turning region.
   The walls' material is given so that LAMMPS's wall moduli ``E / (2 (1 - nu^2))`` and
   ``E / (4 (2 - nu)(1 + nu))`` are millac's mixed ball-wall ``E*`` and ``G*``.
 * **Integrator**: ``fix nve/sphere`` (velocity Verlet), ``fix gravity``.
 
 Only the 3D mill with sharp radial bars (``angle_deg: 90``, ``profile: rectangular``,
-``top_radius_m: 0``) is written; the other cases are refused with the reason.
+``top_radius_m: 0``) or round bars (``profile: round``) is written; the other cases are
+refused with the reason.
 """
 
 from __future__ import annotations
@@ -99,16 +100,16 @@ def check_supported(setup: Setup, cfg: Config) -> None:
             "(--set simulation.dimensions=3)"
         )
     lf = cfg.mill.lifters
+    if lf.count > 0 and (lf.profile == "trapezoid" or lf.top_radius_m > 0):
+        raise ConfigError(
+            f"{src}: mill.lifters.profile = {lf.profile} (top_radius_m = {lf.top_radius_m}): "
+            "--engine lammps writes sharp rectangular bars and round bars only (profile: "
+            "rectangular or round, top_radius_m: 0)"
+        )
     if lf.count > 0 and abs(lf.angle_deg - 90.0) > 1e-9:
         raise ConfigError(
             f"{src}: mill.lifters.angle_deg = {lf.angle_deg}: --engine lammps writes radial "
             "lifters only (allowed 90)"
-        )
-    if lf.count > 0 and (lf.profile != "rectangular" or lf.top_radius_m > 0):
-        raise ConfigError(
-            f"{src}: mill.lifters.profile = {lf.profile} (top_radius_m = {lf.top_radius_m}): "
-            "--engine lammps writes sharp rectangular bars only (profile: rectangular, "
-            "top_radius_m: 0)"
         )
 
 
@@ -188,11 +189,13 @@ def input_text(setup: Setup, cfg: Config, data_file: str = "balls.data") -> str:
             # the bar at the bottom (lab angle 0), turned to its place: foot one
             # thickness below the shell, top at height h above it; one fix per bar (a
             # union of turning regions gives its walls no velocity)
-            out.append(
-                f"region l{k} block {-0.5 * w:.12g} {0.5 * w:.12g} {-R - w:.12g} "
-                f"{-R + h:.12g} {-0.1 * L:.12g} {1.1 * L:.12g} side out units box "
-                f"rotate v_ph{k} 0 0 0 0 0 1"
-            )
+            if sc.lifter_profile == "round":  # a bar of diameter h touching the shell
+                shape = f"cylinder z 0 {-R + 0.5 * h:.12g} {0.5 * h:.12g} "
+                shape += f"{-0.1 * L:.12g} {1.1 * L:.12g}"
+            else:
+                shape = f"block {-0.5 * w:.12g} {0.5 * w:.12g} {-R - w:.12g} {-R + h:.12g} "
+                shape += f"{-0.1 * L:.12g} {1.1 * L:.12g}"
+            out.append(f"region l{k} {shape} side out units box rotate v_ph{k} 0 0 0 0 0 1")
             out.append(f"fix l{k} all wall/gran/region granular {wall} region l{k} contacts")
             fx.append(f"l{k}")
         # the bars' contact records summed into one (flag, force, point, radius), as the
