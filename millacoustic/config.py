@@ -52,10 +52,18 @@ def critical_speed_rpm(
     return 60.0 / (2.0 * math.pi) * math.sqrt(2.0 * gravity_m_s2 / (diameter_m - ball_diameter_m))
 
 
-# ------------------------------------------------------------------ key specifications
+# ------------------------------------------------------------------ the keys
+# Each key is declared once, as a field of its section's dataclass (``key(...)``): type,
+# default, unit, allowed range and meaning. ``SPEC`` (validation), the dataclasses' defaults,
+# ``millac simulate --keys`` and the table of docs/schema.md are all derived from it.
+_REQ = dataclasses.MISSING
+#: field metadata: the key's declaration, and a nested section's class
+_KEY, _SECTION = "millac_key", "millac_section"
+
+
 @dataclass(frozen=True)
 class Key:
-    """One configuration key: type, default, allowed range and help."""
+    """One configuration key: type, default, unit, allowed range and meaning."""
 
     type: type | tuple  # float, int, bool, str, list
     default: Any = dataclasses.MISSING
@@ -65,9 +73,77 @@ class Key:
     choices: tuple | None = None
     auto: bool = False  # the string "auto" is allowed
     help: str = ""
+    unit: str = ""
+
+    @property
+    def required(self) -> bool:
+        return self.default is _REQ
+
+    def range_text(self) -> str:
+        """The allowed values, as error messages and the docs write them: ``(0, 20]``."""
+        if self.choices is not None:
+            text = ", ".join(_text(c) for c in self.choices)
+        elif self.lo is not None or self.hi is not None:
+            lo = "-inf" if self.lo is None else _text(self.lo)
+            hi = "inf" if self.hi is None else _text(self.hi)
+            text = f"{'(' if self.lo_open else '['}{lo}, {hi}]"
+        else:
+            text = {bool: "true, false", list: "list", dict: "section"}.get(self.type, "")
+        return f"{text} or auto" if self.auto else text
+
+    def default_text(self) -> str:
+        """``required``, ``none`` (unset: see the key's meaning) or the value."""
+        if self.required:
+            return "required"
+        if self.default is None:
+            return "none"
+        if isinstance(self.default, tuple):
+            return "[" + ", ".join(_text(v) for v in self.default) + "]"
+        return _text(self.default)
 
 
-_REQ = dataclasses.MISSING
+def _text(v: Any) -> str:
+    if isinstance(v, bool):
+        return str(v).lower()
+    if isinstance(v, float):
+        return f"{v:g}"
+    return str(v)
+
+
+def key(
+    type_: type,
+    default: Any = _REQ,
+    lo: float | None = None,
+    hi: float | None = None,
+    *,
+    unit: str = "",
+    help: str = "",
+    lo_open: bool = False,
+    choices: tuple | None = None,
+    auto: bool = False,
+) -> Any:
+    """A dataclass field that declares one configuration key (the only place it is)."""
+    k = Key(type_, default, lo, hi, lo_open, choices, auto, help, unit)
+    if default is _REQ:
+        return field(metadata={_KEY: k})
+    return field(default=default, metadata={_KEY: k})
+
+
+def _subsection(cls: type, help: str) -> Any:
+    """A dataclass field holding a nested section (``mill.lifters``), all its keys optional."""
+    return field(default_factory=cls, metadata={_SECTION: cls, _KEY: Key(dict, None, help=help)})
+
+
+def _keys(cls: type) -> dict[str, Key]:
+    """The declared keys of a section's dataclass, in order; every field must declare one."""
+    out = {}
+    for f in dataclasses.fields(cls):
+        if _KEY not in f.metadata:
+            raise TypeError(f"{cls.__name__}.{f.name}: declare configuration keys with key()")
+        out[f.name] = f.metadata[_KEY]
+    return out
+
+
 #: contact models (``contact.model``), millacoustic.dem.contact.MODELS
 CONTACT_MODELS = ("linear", "hertz_mindlin")
 #: keys each contact model requires
@@ -81,201 +157,190 @@ CONTACT_REQUIRED = {
     "hertz_mindlin": ("youngs_modulus_pa", "poisson_ratio", "restitution"),
 }
 
-SPEC: dict[str, dict[str, Key]] = {
-    "mill": {
-        "diameter_m": Key(float, _REQ, 0.05, 20.0, help="inner shell diameter"),
-        "length_m": Key(float, _REQ, 0.0, 20.0, lo_open=True, help="inner length"),
-        "speed_rpm": Key(float, None, 0.0, 600.0, help="mill speed"),
-        "speed_fraction_critical": Key(float, None, 0.0, 3.0, help="speed / critical speed"),
-        "gravity_m_s2": Key(float, 9.81, 0.0, 1000.0, lo_open=True),
-        "lifters": Key(dict, None),
-    },
-    "lifters": {
-        "count": Key(int, 0, 0, 360),
-        "height_m": Key(float, 0.05, 0.0, 10.0, lo_open=True),
-        "thickness_m": Key(float, 0.012, 0.0, 10.0, lo_open=True),
-        "angle_deg": Key(float, 90.0, 10.0, 170.0, help="face angle to the local tangent"),
-        "offset_deg": Key(float, 0.0, -360.0, 360.0, help="mill-frame theta of the first lifter"),
-    },
-    "charge": {
-        "filling": Key(float, None, 0.0, 0.6, lo_open=True, help="bulk volume fraction"),
-        "count": Key(int, None, 1, 1_000_000),
-        "positions_m": Key(list, None),
-        "ball_diameter_m": Key(float, _REQ, 0.0, 1.0, lo_open=True),
-        "ball_diameter_spread": Key(float, 0.0, 0.0, 0.3),
-        "ball_density_kg_m3": Key(float, _REQ, 1.0, 30000.0),
-        "porosity": Key(float, "auto", 0.05, 0.8, auto=True, help="bulk voids fraction"),
-        "velocities_m_s": Key(list, None, help="initial velocities with positions_m"),
-    },
-    "contact": {
-        # the four linear keys are required for model: linear (checked in from_dict)
-        "normal_stiffness_n_m": Key(float, None, 0.0, 1e12, lo_open=True),
-        "tangential_stiffness_n_m": Key(float, None, 0.0, 1e12),
-        "normal_damping_ratio": Key(float, None, 0.0, 20.0),
-        "tangential_damping_ratio": Key(float, None, 0.0, 20.0),
-        "friction": Key(float, _REQ, 0.0, 10.0),
-        "clamp_normal_force": Key(bool, True),
-        "model": Key(str, "linear", choices=CONTACT_MODELS, help="contact model"),
-        # hertz_mindlin: from material properties (required for that model)
-        "youngs_modulus_pa": Key(float, None, 1e3, 1e13, help="balls' Young's modulus"),
-        "poisson_ratio": Key(float, None, -1.0, 0.5, help="balls' Poisson ratio"),
-        "restitution": Key(float, None, 0.0, 1.0, lo_open=True, help="coefficient of restitution"),
-        "wall_youngs_modulus_pa": Key(float, None, 1e3, 1e13, help="shell and lifters (balls')"),
-        "wall_poisson_ratio": Key(float, None, -1.0, 0.5, help="shell and lifters (balls')"),
-        "max_impact_speed_m_s": Key(
-            float, "auto", 0.0, 1e3, lo_open=True, auto=True, help="for the Hertz auto dt"
-        ),
-        "rolling_friction": Key(float, 0.0, 0.0, 1.0, help="rolling resistance (cdt); 0: none"),
-    },
-    "simulation": {
-        "dimensions": Key(int, 2, choices=(2, 3)),
-        "duration_s": Key(float, _REQ, 0.0, 1e5, lo_open=True),
-        "settle_s": Key(float, 5.0, 0.0, 1e5),
-        "dt_s": Key(float, "auto", 0.0, 1.0, lo_open=True, auto=True),
-        "dt_fraction": Key(
-            float,
-            0.01,
-            0.0,
-            0.2,
-            lo_open=True,
-            help="auto dt as a fraction of the shortest contact period",
-        ),
-        "seed": Key(int, 0, 0, 2**63 - 1),
-        "slice_scale": Key(
-            float,
-            "auto",
-            0.0,
-            1e6,
-            lo_open=True,
-            auto=True,
-            help="2D: slices the mill's length holds (auto: from filling; 1 for count or "
-            "positions_m)",
-        ),
-    },
-    "output": {
-        "shell_bins": Key(int, 72, 1, 36000),
-        "load_rate_hz": Key(float, "auto", 0.0, 1e7, lo_open=True, auto=True),
-        "snapshot_rate_hz": Key(float, 20.0, 0.0, 1e6),
-        "shell_orders": Key(
-            int,
-            "auto",
-            0,
-            4096,
-            auto=True,
-            help="circumferential orders of the exact-angle shell load (0 = off)",
-        ),
-    },
-    "microphones": {
-        "theta_deg": Key(list, [7.5]),
-    },
-    "materials": {
-        "ball_youngs_modulus_pa": Key(float, 12e9, 1e3, 1e13, help="birch wood along the grain"),
-        "ball_poisson_ratio": Key(float, 0.3, -1.0, 0.5),
-        "shell_youngs_modulus_pa": Key(float, 200e9, 1e3, 1e13, help="steel"),
-        "shell_poisson_ratio": Key(float, 0.29, -1.0, 0.5),
-    },
-}
-SECTIONS_REQUIRED = ("mill", "charge", "contact", "simulation")
-SECTIONS = ("mill", "charge", "contact", "simulation", "output", "microphones", "materials")
 
-
-# ------------------------------------------------------------------ the dataclasses
-@dataclass(frozen=True)
+# ------------------------------------------------------------------ the sections
+@dataclass(frozen=True, kw_only=True)
 class Lifters:
-    count: int = 0
-    height_m: float = 0.05
-    thickness_m: float = 0.012
-    angle_deg: float = 90.0
-    offset_deg: float = 0.0
+    """``mill.lifters``: bars on the shell, evenly spaced."""
+
+    count: int = key(int, 0, 0, 360, help="lifter bars (0: a smooth shell)")
+    height_m: float = key(float, 0.05, 0.0, 10.0, lo_open=True, unit="m", help="radial height")
+    thickness_m: float = key(
+        float, 0.012, 0.0, 10.0, lo_open=True, unit="m", help="thickness along the shell"
+    )
+    angle_deg: float = key(
+        float, 90.0, 10.0, 170.0, unit="deg", help="face angle to the local tangent"
+    )
+    offset_deg: float = key(
+        float, 0.0, -360.0, 360.0, unit="deg", help="mill-frame theta of the first lifter"
+    )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Mill:
-    diameter_m: float
-    length_m: float
-    speed_rpm: float | None
-    speed_fraction_critical: float | None
-    gravity_m_s2: float
-    lifters: Lifters
+    """``mill``: the drum."""
+
+    diameter_m: float = key(float, _REQ, 0.05, 20.0, unit="m", help="inner shell diameter")
+    length_m: float = key(float, _REQ, 0.0, 20.0, lo_open=True, unit="m", help="inner length")
+    speed_rpm: float | None = key(
+        float, None, 0.0, 600.0, unit="rpm", help="mill speed (or speed_fraction_critical)"
+    )
+    speed_fraction_critical: float | None = key(
+        float, None, 0.0, 3.0, help="speed / critical speed (or speed_rpm)"
+    )
+    gravity_m_s2: float = key(
+        float, 9.81, 0.0, 1000.0, lo_open=True, unit="m/s^2", help="gravitational acceleration"
+    )
+    lifters: Lifters = _subsection(Lifters, "the lifters (below)")
 
     @property
     def radius_m(self) -> float:
         return 0.5 * self.diameter_m
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Charge:
-    filling: float | None
-    count: int | None
-    positions_m: tuple | None
-    ball_diameter_m: float
-    ball_diameter_spread: float
-    ball_density_kg_m3: float
-    porosity: float | str
-    velocities_m_s: tuple | None = None
+    """``charge``: the balls; exactly one of ``filling``, ``count`` and ``positions_m``."""
+
+    filling: float | None = key(
+        float, None, 0.0, 0.6, lo_open=True, help="bulk volume fraction of the mill at rest"
+    )
+    count: int | None = key(int, None, 1, 1_000_000, help="number of balls")
+    positions_m: tuple | None = key(list, None, unit="m", help="ball centres, lab frame")
+    ball_diameter_m: float = key(float, _REQ, 0.0, 1.0, lo_open=True, unit="m", help="diameter")
+    ball_diameter_spread: float = key(
+        float, 0.0, 0.0, 0.3, help="relative standard deviation of the diameter"
+    )
+    ball_density_kg_m3: float = key(
+        float, _REQ, 1.0, 30000.0, unit="kg/m^3", help="density of the balls' material"
+    )
+    porosity: float | str = key(
+        float, "auto", 0.05, 0.8, auto=True, help="bulk voids fraction (auto: 0.40 3D, 0.18 2D)"
+    )
+    velocities_m_s: tuple | None = key(
+        list, None, unit="m/s", help="initial velocities with positions_m"
+    )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Contact:
-    normal_stiffness_n_m: float | None
-    tangential_stiffness_n_m: float | None
-    normal_damping_ratio: float | None
-    tangential_damping_ratio: float | None
-    friction: float
-    clamp_normal_force: bool
-    model: str = "linear"
-    youngs_modulus_pa: float | None = None
-    poisson_ratio: float | None = None
-    restitution: float | None = None
-    wall_youngs_modulus_pa: float | None = None
-    wall_poisson_ratio: float | None = None
-    max_impact_speed_m_s: float | str = "auto"
-    rolling_friction: float = 0.0
+    """``contact``: the contact law (the four linear keys are required for ``model: linear``,
+    the three material keys for ``hertz_mindlin``; checked in :func:`from_dict`)."""
+
+    normal_stiffness_n_m: float | None = key(
+        float, None, 0.0, 1e12, lo_open=True, unit="N/m", help="k_n (linear)"
+    )
+    tangential_stiffness_n_m: float | None = key(
+        float, None, 0.0, 1e12, unit="N/m", help="k_t (linear)"
+    )
+    normal_damping_ratio: float | None = key(float, None, 0.0, 20.0, help="normal (linear)")
+    tangential_damping_ratio: float | None = key(float, None, 0.0, 20.0, help="tangential (linear)")
+    friction: float = key(float, _REQ, 0.0, 10.0, help="Coulomb friction coefficient")
+    clamp_normal_force: bool = key(bool, True, help="no attractive normal (dashpot) force")
+    model: str = key(str, "linear", choices=CONTACT_MODELS, help="contact model")
+    youngs_modulus_pa: float | None = key(
+        float, None, 1e3, 1e13, unit="Pa", help="balls' Young's modulus (hertz_mindlin)"
+    )
+    poisson_ratio: float | None = key(
+        float, None, -1.0, 0.5, help="balls' Poisson ratio (hertz_mindlin)"
+    )
+    restitution: float | None = key(
+        float, None, 0.0, 1.0, lo_open=True, help="coefficient of restitution (hertz_mindlin)"
+    )
+    wall_youngs_modulus_pa: float | None = key(
+        float, None, 1e3, 1e13, unit="Pa", help="shell and lifters (none: the balls')"
+    )
+    wall_poisson_ratio: float | None = key(
+        float, None, -1.0, 0.5, help="shell and lifters (none: the balls')"
+    )
+    max_impact_speed_m_s: float | str = key(
+        float, "auto", 0.0, 1e3, lo_open=True, auto=True, unit="m/s", help="for the Hertz auto dt"
+    )
+    rolling_friction: float = key(float, 0.0, 0.0, 1.0, help="rolling resistance (0: none)")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Simulation:
-    dimensions: int
-    duration_s: float
-    settle_s: float
-    dt_s: float | str
-    dt_fraction: float
-    seed: int
-    slice_scale: float | str = "auto"
+    """``simulation``: the run."""
+
+    dimensions: int = key(int, 2, choices=(2, 3), help="2: a slice of the mill; 3: all of it")
+    duration_s: float = key(
+        float, _REQ, 0.0, 1e5, lo_open=True, unit="s", help="recorded time, after settling"
+    )
+    settle_s: float = key(float, 5.0, 0.0, 1e5, unit="s", help="settling time, not recorded")
+    dt_s: float | str = key(
+        float, "auto", 0.0, 1.0, lo_open=True, auto=True, unit="s", help="time step"
+    )
+    dt_fraction: float = key(
+        float, 0.01, 0.0, 0.2, lo_open=True, help="auto dt / the shortest contact period"
+    )
+    seed: int = key(int, 0, 0, 2**63 - 1, help="seed of the random placement")
+    slice_scale: float | str = key(
+        float,
+        "auto",
+        0.0,
+        1e6,
+        lo_open=True,
+        auto=True,
+        help="2D: slices the length holds (auto: from filling; 1 for count or positions_m)",
+    )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Output:
-    shell_bins: int = 72
-    load_rate_hz: float | str = "auto"
-    snapshot_rate_hz: float = 20.0
-    shell_orders: int | str = "auto"
+    """``output``: what sim.h5 records."""
+
+    shell_bins: int = key(int, 72, 1, 36000, help="mill-frame theta bins of /shell/load")
+    load_rate_hz: float | str = key(
+        float, "auto", 0.0, 1e7, lo_open=True, auto=True, unit="Hz", help="load-field rate"
+    )
+    snapshot_rate_hz: float = key(float, 20.0, 0.0, 1e6, unit="Hz", help="snapshots (0: none)")
+    shell_orders: int | str = key(
+        int,
+        "auto",
+        0,
+        4096,
+        auto=True,
+        help="orders of the exact-angle shell load (auto: shell_bins / 2; 0: off)",
+    )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Microphones:
-    theta_deg: tuple = (7.5,)
+    """``microphones``: where synth hears the shell."""
+
+    theta_deg: tuple = key(list, (7.5,), unit="deg", help="mill-frame microphone angles")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Materials:
-    ball_youngs_modulus_pa: float = 12e9
-    ball_poisson_ratio: float = 0.3
-    shell_youngs_modulus_pa: float = 200e9
-    shell_poisson_ratio: float = 0.29
+    """``materials``: for ``synth --pulse hertz`` only."""
+
+    ball_youngs_modulus_pa: float = key(
+        float, 12e9, 1e3, 1e13, unit="Pa", help="balls (birch along the grain)"
+    )
+    ball_poisson_ratio: float = key(float, 0.3, -1.0, 0.5, help="balls")
+    shell_youngs_modulus_pa: float = key(float, 200e9, 1e3, 1e13, unit="Pa", help="shell (steel)")
+    shell_poisson_ratio: float = key(float, 0.29, -1.0, 0.5, help="shell")
+
+
+def _section_field(cls: type, *, required: bool = False) -> Any:
+    if required:
+        return field(metadata={_SECTION: cls})
+    return field(default_factory=cls, metadata={_SECTION: cls})
 
 
 @dataclass(frozen=True)
 class Config:
     """A validated simulate configuration. ``text`` is the YAML it came from (provenance)."""
 
-    mill: Mill
-    charge: Charge
-    contact: Contact
-    simulation: Simulation
-    output: Output = field(default_factory=Output)
-    microphones: Microphones = field(default_factory=Microphones)
-    materials: Materials = field(default_factory=Materials)
+    mill: Mill = _section_field(Mill, required=True)
+    charge: Charge = _section_field(Charge, required=True)
+    contact: Contact = _section_field(Contact, required=True)
+    simulation: Simulation = _section_field(Simulation, required=True)
+    output: Output = _section_field(Output)
+    microphones: Microphones = _section_field(Microphones)
+    materials: Materials = _section_field(Materials)
     source: str = "<config>"
     text: str = ""
 
@@ -321,6 +386,83 @@ class Config:
             return max(1, round(solid / (4.0 / 3.0 * math.pi * r**3)))
         solid = c.filling * math.pi * R**2 * (1.0 - self.porosity)
         return max(1, round(solid / (math.pi * r**2)))
+
+
+def _derive_spec() -> tuple[dict[str, dict[str, Key]], dict[str, Key], tuple, tuple]:
+    spec: dict[str, dict[str, Key]] = {}
+    paths: dict[str, Key] = {}
+    sections, required = [], []
+    for f in dataclasses.fields(Config):
+        if _SECTION not in f.metadata:
+            continue
+        sections.append(f.name)
+        if f.default_factory is dataclasses.MISSING:
+            required.append(f.name)
+        todo = [(f.name, f.name, f.metadata[_SECTION])]
+        while todo:
+            name, path, cls = todo.pop(0)
+            spec[name] = _keys(cls)
+            for g in dataclasses.fields(cls):
+                if _SECTION in g.metadata:
+                    todo.append((g.name, f"{path}.{g.name}", g.metadata[_SECTION]))
+                else:
+                    paths[f"{path}.{g.name}"] = g.metadata[_KEY]
+    return spec, paths, tuple(sections), tuple(required)
+
+
+#: the keys of each section (``SPEC["lifters"]``: ``mill.lifters``), from the dataclasses
+SPEC: dict[str, dict[str, Key]]
+#: every key by its dotted name (``"mill.lifters.count"``), in the order of the dataclasses
+KEYS: dict[str, Key]
+SPEC, KEYS, SECTIONS, SECTIONS_REQUIRED = _derive_spec()
+
+
+def default(name: str) -> Any:
+    """The default of the key ``name`` (``"output.shell_bins"``), for functions that share it."""
+    try:
+        k = KEYS[name]
+    except KeyError:
+        raise ConfigError(f"unknown key {name!r}{_nearest(name, list(KEYS))}") from None
+    if k.required:
+        raise ConfigError(f"key {name!r} is required and has no default")
+    return k.default
+
+
+# ------------------------------------------------------------------ the keys as text
+#: the markers around the generated table in docs/schema.md
+TABLE_BEGIN = (
+    "<!-- the configuration keys: generated from millacoustic/config.py by "
+    "`python -m millacoustic.config docs/schema.md`; do not edit by hand -->"
+)
+TABLE_END = "<!-- end of the generated configuration keys -->"
+
+
+def config_table() -> str:
+    """Every key as a row of the markdown table in docs/schema.md: name, default, unit,
+    allowed values, meaning."""
+    rows = ["| key | default | unit | allowed | meaning |", "|---|---|---|---|---|"]
+    for name, k in KEYS.items():
+        rows.append(f"| `{name}` | {k.default_text()} | {k.unit} | {k.range_text()} | {k.help} |")
+    return "\n".join(rows) + "\n"
+
+
+def with_config_table(text: str, source: str = "docs/schema.md") -> str:
+    """``text`` with the part between :data:`TABLE_BEGIN` and :data:`TABLE_END` replaced
+    by :func:`config_table`."""
+    try:
+        head, rest = text.split(TABLE_BEGIN + "\n", 1)
+        _, tail = rest.split(TABLE_END, 1)
+    except ValueError:
+        raise ConfigError(f"{source}: the markers of the configuration table are missing") from None
+    return f"{head}{TABLE_BEGIN}\n{config_table()}{TABLE_END}{tail}"
+
+
+def keys_text() -> str:
+    """Every key on one line (``millac simulate --keys``): name, default, unit, allowed, meaning."""
+    lines = [f"{'key':<34} {'default':<9} {'unit':<7} {'allowed':<19} meaning"]
+    for name, k in KEYS.items():
+        lines.append(f"{name:<34} {k.default_text():<9} {k.unit:<7} {k.range_text():<19} {k.help}")
+    return "\n".join(lines)
 
 
 def slice_scale(cfg: Config, n_balls_2d: int, ball_volume_m3: float) -> float:
@@ -452,8 +594,7 @@ def _check_value(source: str, where: str, key: Key, value: Any) -> Any:
     lo_bad = key.lo is not None and (value <= key.lo if key.lo_open else value < key.lo)
     hi_bad = key.hi is not None and value > key.hi
     if lo_bad or hi_bad:
-        lb = "(" if key.lo_open else "["
-        raise ConfigError(f"{loc} = {value!r} is out of range; allowed {lb}{key.lo:g}, {key.hi:g}]")
+        raise ConfigError(f"{loc} = {value!r} is out of range; allowed {key.range_text()}")
     return value
 
 
@@ -744,3 +885,11 @@ def read_text_file(p: Path, what: str) -> str:
         raise ConfigError(
             f"{p}: is not UTF-8 text (byte {exc.start}); expected a YAML {what}"
         ) from None
+
+
+if __name__ == "__main__":  # python -m millacoustic.config docs/schema.md
+    import sys
+
+    for arg in sys.argv[1:] or ["docs/schema.md"]:
+        doc = Path(arg)
+        doc.write_text(with_config_table(doc.read_text(), arg))

@@ -186,3 +186,94 @@ def test_config_is_frozen():
     cfg = load_config(PAPER)
     with pytest.raises(AttributeError):
         cfg.mill.diameter_m = 2.0  # type: ignore[misc]
+
+
+# ------------------------------------------------------------------ one declaration per key
+DOCS_SCHEMA = Path(__file__).resolve().parents[1] / "docs" / "schema.md"
+
+
+def test_docs_schema_config_table_is_the_generated_one():
+    from millacoustic.config import with_config_table
+
+    text = DOCS_SCHEMA.read_text()
+    assert with_config_table(text) == text, (
+        "docs/schema.md's configuration table differs from millacoustic/config.py; "
+        "regenerate it: python -m millacoustic.config docs/schema.md"
+    )
+
+
+def test_the_table_and_the_keys_listing_carry_each_declaration():
+    from millacoustic.config import KEYS, config_table, keys_text
+
+    table, listing = config_table(), keys_text()
+    assert "| `mill.lifters.height_m` | 0.05 | m | (0, 10] | radial height |" in table
+    assert "| `contact.model` | linear |  | linear, hertz_mindlin | contact model |" in table
+    assert "| `charge.ball_diameter_m` | required | m | (0, 1] |" in table
+    assert "| `output.load_rate_hz` | auto | Hz | (0, 1e+07] or auto |" in table
+    for name in KEYS:
+        assert f"`{name}`" in table and name in listing
+
+
+def test_a_section_field_without_a_key_declaration_is_refused():
+    import dataclasses
+
+    from millacoustic.config import _keys, key
+
+    @dataclasses.dataclass(frozen=True, kw_only=True)
+    class Section:
+        declared: float = key(float, 1.0, 0.0, 2.0)
+        undeclared: float = 3.0
+
+    with pytest.raises(TypeError, match=r"Section.undeclared: declare configuration keys"):
+        _keys(Section)
+
+
+def test_missing_keys_take_the_dataclass_defaults(paper):
+    from millacoustic.config import Contact, Lifters, Materials, Microphones, Output
+
+    for sec in ("output", "microphones", "materials"):
+        paper.pop(sec, None)
+    paper["contact"] = {k: v for k, v in paper["contact"].items() if k != "clamp_normal_force"}
+    paper["mill"]["lifters"] = {"count": 12}
+    cfg = from_dict(paper)
+    assert cfg.output == Output() and cfg.output.shell_bins == 72
+    assert cfg.microphones == Microphones() and cfg.microphones.theta_deg == (7.5,)
+    assert cfg.materials == Materials()
+    assert cfg.mill.lifters == Lifters(count=12)
+    assert cfg.contact.clamp_normal_force is Contact.clamp_normal_force is True
+
+
+#: the unit of each name suffix (docs/schema.md: the unit in every name's suffix)
+SUFFIX_UNITS = {
+    "_m": "m",
+    "_s": "s",
+    "_deg": "deg",
+    "_rpm": "rpm",
+    "_hz": "Hz",
+    "_pa": "Pa",
+    "_n_m": "N/m",
+    "_m_s": "m/s",
+    "_m_s2": "m/s^2",
+    "_kg_m3": "kg/m^3",
+}
+
+
+def test_each_keys_unit_is_the_one_its_name_says():
+    from millacoustic.config import KEYS
+
+    for name, k in KEYS.items():
+        suffix = max((s for s in SUFFIX_UNITS if name.endswith(s)), key=len, default=None)
+        want = SUFFIX_UNITS[suffix] if suffix else ""
+        assert k.unit == want, f"{name}: unit {k.unit!r}, its name says {want!r}"
+        assert k.help, f"{name}: no meaning declared"
+
+
+def test_default_of_a_key():
+    from millacoustic.config import default
+
+    assert default("output.shell_bins") == 72
+    assert default("mill.lifters.angle_deg") == 90.0
+    with pytest.raises(ConfigError, match="did you mean 'output.shell_bins'"):
+        default("output.shell_bin")
+    with pytest.raises(ConfigError, match="required"):
+        default("mill.diameter_m")

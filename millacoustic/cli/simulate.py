@@ -20,6 +20,15 @@ from . import (
 )
 
 
+def _print_keys(ctx: click.Context, _param, value: bool) -> None:
+    if not value or ctx.resilient_parsing:
+        return
+    from ..config import keys_text
+
+    click.echo(keys_text())
+    ctx.exit()
+
+
 @main.command(context_settings=CONTEXT)
 @click.argument("config", type=click.Path(path_type=Path))
 @output_opt
@@ -28,7 +37,15 @@ from . import (
     "overrides",
     multiple=True,
     metavar="SECTION.KEY=VALUE",
-    help="Override a config value (repeatable), e.g. --set mill.speed_rpm=20.",
+    help="Override a config value (repeatable), e.g. --set mill.speed_rpm=20; the keys: --keys.",
+)
+@click.option(
+    "--keys",
+    is_flag=True,
+    expose_value=False,
+    is_eager=True,
+    callback=_print_keys,
+    help="List the configuration keys (default, unit, allowed values, meaning) and exit.",
 )
 @click.option(
     "--trajectories",
