@@ -37,7 +37,7 @@ from millacoustic.dem.engine import Engine
 from millacoustic.dem.scene import build
 cfg = load_config(sys.argv[1], ["simulation.dimensions=3", "simulation.dt_s=0.0001"])
 st = build(cfg, np.random.default_rng(0))
-eng = Engine(st.scene, st.pos, st.vel)
+eng = Engine(st.scene, st.pos, st.vel, threads=1)
 w0, c0 = time.perf_counter(), time.process_time()
 eng.step(2000)
 cold_wall, cold_cpu = time.perf_counter() - w0, time.process_time() - c0
@@ -380,7 +380,7 @@ from millacoustic.dem.scene import build
 from millacoustic.dem.threads import layer
 cfg = load_config(sys.argv[1], ["simulation.dimensions=3", "simulation.dt_s=0.0001"])
 st = build(cfg, np.random.default_rng(0))
-warm = Engine(st.scene, st.pos, st.vel)
+warm = Engine(st.scene, st.pos, st.vel, threads=1)
 warm.step(5000)
 out = {}
 for rep in range(3):

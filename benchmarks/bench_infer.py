@@ -499,6 +499,7 @@ def build_time_rows(quick: bool) -> list[str]:
                     bank=bank,
                     fillings=fills,
                     speed_fractions=speeds,
+                    seeds=1,
                     overrides=over,
                     workers=workers,
                     progress=False,

@@ -400,7 +400,7 @@ def bench_dem_recording(quick: bool) -> list[str]:
             ["simulation.dimensions=3", "simulation.dt_s=0.0001", f"output.shell_orders={orders}"],
         )
         st = build(cfg, np.random.default_rng(0))
-        eng = Engine(st.scene, st.pos, st.vel)
+        eng = Engine(st.scene, st.pos, st.vel, threads=1)
         eng.step(2000 if quick else 10000)
         engines[name] = eng
     n = 500 if quick else 2500

@@ -210,7 +210,9 @@ class Comparison:
 
 
 # ============================================================================ stages
-def simulate(config, *, set=(), output=None, force: bool = False, progress: bool = False):
+def simulate(
+    config, *, set=(), output=None, force: bool = False, progress: bool = False, **options
+):
     """Run the DEM (``millac simulate``) and return the :class:`Simulation`.
 
     Parameters
@@ -222,6 +224,9 @@ def simulate(config, *, set=(), output=None, force: bool = False, progress: bool
         ``section.key=value`` overrides, as ``--set``.
     output : path, optional
         Where to write sim.h5 [a file of this session, removed at exit].
+    **options
+        As :func:`millacoustic.simulate.simulate` (``threads``, ``trajectories``,
+        ``max_memory_gb``, ...), with its defaults.
     """
     from . import config as cfgmod
     from .configs import example_names, example_text
@@ -239,7 +244,7 @@ def simulate(config, *, set=(), output=None, force: bool = False, progress: bool
     else:
         cfg = cfgmod.load_config(config, list(set))
     out = Path(output) if output is not None else _session_path("sim.h5")
-    run(cfg, out, force=force, progress=progress)
+    run(cfg, out, force=force, progress=progress, **options)
     return Simulation.from_file(out)
 
 

@@ -28,6 +28,7 @@ from .analysis import Analysis, analyse
 from .analysis.pair import PairComparison, compare_pair
 from .analysis.power import normalise_max, normalise_robust
 from .compare_inputs import InputOptions, Record, load_record, resolve_options
+from .defaults import SEARCH_WINDOW, SPEED_TOLERANCE
 from .errors import ParameterError
 from .outfolder import check_folder, staged_folder
 
@@ -283,8 +284,8 @@ def compare(
     options_a: InputOptions | None = None,
     options_b: InputOptions | None = None,
     n_orders: int | None = None,
-    search_window: float = 0.15,
-    speed_tolerance: float = 0.05,
+    search_window: float = SEARCH_WINDOW,
+    speed_tolerance: float = SPEED_TOLERANCE,
     figures: bool = True,
     figure_format: str = "png",
     allow_incomplete: bool = False,

@@ -299,13 +299,14 @@ def _charge_truth(sim: Path) -> dict:
 
 
 def make_example_data(
-    folder: str | Path = ROOT / "data",
+    folder: str | Path = Path("data"),
     *,
     force: bool = False,
     progress: bool = False,
     only: str | None = None,
 ) -> dict:
-    """Write ``hammer.h5`` and ``measured.h5`` (or ``only`` one) into ``folder``.
+    """Write ``hammer.h5`` and ``measured.h5`` (or ``only`` one) into ``folder`` (default:
+    ``data`` in the working folder, as ``millac example-data``).
 
     Existing files are kept unless ``force``.
     """

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import scipy.fft
 
+from .defaults import REGULARISATION, SYMMETRY
 from .errors import ParameterError
 from .schema import HammerData, read_hammer, write_bank
 from .tf import deconv
@@ -143,8 +144,8 @@ def fit_bank(
     data: HammerData,
     *,
     ir_length_s: float | None = None,
-    regularisation: str = "auto",
-    symmetric: bool | str = True,
+    regularisation: str = REGULARISATION,
+    symmetric: bool | str = SYMMETRY,
     gate: GateSettings | None = None,
     modal: bool = True,
 ) -> BankFit:
@@ -166,7 +167,8 @@ def fit_bank(
     symmetric : bool or {"auto", "on", "off"}
         Apply ``G(phi) = G(360 - phi)`` (True, "on"), fit the full circle (False, "off"),
         or test whether the mirrored pairs agree within the hit-to-hit scatter and apply it
-        if they do ("auto", :mod:`millacoustic.tf.symmetry`).
+        if they do ("auto", :mod:`millacoustic.tf.symmetry`; the default, as ``millac
+        fit-tf``).
     gate : GateSettings, optional
     modal : bool
         Also identify the modal model (:mod:`millacoustic.tf.modal_fit`) when the bank's
@@ -489,10 +491,10 @@ def fit_tf(
     *,
     force: bool = False,
     ir_length_s: float | None = None,
-    regularisation: str = "auto",
+    regularisation: str = REGULARISATION,
     plot: Path | None = None,
     allow_incomplete: bool = False,
-    symmetry: str = "auto",
+    symmetry: str = SYMMETRY,
 ) -> dict:
     """The ``fit-tf`` stage: hammer test -> ``bank.h5`` (and a quality plot on request).
 

@@ -89,15 +89,15 @@ def run_series(
     force: bool = False,
     only: list[str] | None = None,
     scheduler: str | None = None,
-    workers: int | None = 0,
+    workers: int | None = None,
     progress: bool = False,
 ) -> dict:
     """Run every series of ``path``; write series.md, series.json and series.png in ``outdir``.
 
     Every configuration is validated before the first run, so a bad value fails at once.
-    The runs are tasks (:func:`millacoustic.tasks.run_tasks`): in this process by default
-    (``workers = 0``), on a LocalCluster of ``workers`` processes (``None``: one per core,
-    the command line's default) or on a running ``scheduler``.
+    The runs are tasks (:func:`millacoustic.tasks.run_tasks`): on a LocalCluster of
+    ``workers`` processes (``None``, the default: one per core), in this process
+    (``workers = 0``) or on a running ``scheduler``.
 
     Returns
     -------

@@ -27,6 +27,7 @@ import numpy as np
 from . import limits
 from . import schema as S
 from .config import Config
+from .defaults import THREADS
 from .dem import step as K
 from .dem.engine import PAIR_SLOTS, WALL_SLOTS, Engine
 from .dem.recorder import H5Recorder, MemoryRecorder
@@ -65,7 +66,7 @@ def run(
     trajectories: bool = False,
     setup: Setup | None = None,
     status: dict | None = None,
-    threads: int = 1,
+    threads: int = THREADS,
 ) -> dict:
     """Simulate ``cfg``, passing outputs to ``recorder``; return the summary dict.
 
@@ -285,7 +286,7 @@ _BYTES_PER_BALL_PACKED = 12 * 8
 _BYTES_PER_LATTICE_POINT = 80
 
 
-def estimate(cfg: Config, *, trajectories: bool = False, threads: int = 1) -> limits.Estimate:
+def estimate(cfg: Config, *, trajectories: bool = False, threads: int = THREADS) -> limits.Estimate:
     """Memory, time and output size of ``simulate(cfg)``, before anything is allocated.
 
     Memory: the engine's state per ball and, for a random start, the placement lattice;
@@ -353,7 +354,7 @@ def simulate(
     max_memory_gb: float | None = None,
     max_hours: float | None = None,
     no_limits: bool = False,
-    threads: int = 1,
+    threads: int = THREADS,
 ) -> dict:
     """Run the DEM for ``cfg`` and write ``output`` (sim.h5, layout in docs/schema.md).
 

@@ -163,7 +163,7 @@ def test_series_runs_and_validates_every_config_first(tmp_path, tiny_config):
             }
         )
     )
-    s = run_series(p, tmp_path / "out")
+    s = run_series(p, tmp_path / "out", workers=0)
     assert s["runs"] == 2
     doc = json.loads((tmp_path / "out" / "series.json").read_text())
     assert [r["value"] for r in doc["runs"]] == [0.5, 0.8]
@@ -180,7 +180,7 @@ def test_series_runs_and_validates_every_config_first(tmp_path, tiny_config):
         )
     )
     with pytest.raises(ConfigError, match="mill.speed_fraction_critical = 9.0 is out of range"):
-        run_series(p, tmp_path / "out2")
+        run_series(p, tmp_path / "out2", workers=0)
     assert not (tmp_path / "out2" / "series.json").exists()
 
 

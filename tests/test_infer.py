@@ -337,6 +337,7 @@ def test_a_deleted_or_broken_run_is_rebuilt_and_the_others_are_not(tiny_library)
         bank=bank,
         fillings=[0.25, 0.35],
         speed_fractions=[0.6, 0.8],
+        seeds=1,
         overrides=over,
         workers=0,
         progress=False,
@@ -361,7 +362,7 @@ def test_another_bank_rebuilds_every_run_from_the_kept_simulations(tiny_library,
     for p in (d / "lib").glob("run_*.h5"):  # the first bank's runs, in the second's folder
         lib2.mkdir(exist_ok=True)
         (lib2 / p.name).write_bytes(p.read_bytes())
-    kw = dict(fillings=[0.25, 0.35], speed_fractions=[0.6, 0.8], overrides=over, workers=0)
+    kw = dict(fillings=[0.25, 0.35], speed_fractions=[0.6, 0.8], seeds=1, overrides=over, workers=0)
     s = build_library(PAPER, lib2, bank=bank2, progress=False, sims=d / "sims", **kw)
     assert s["built"] == 4 and s["skipped"] == 0  # heard through another bank: rebuilt
     assert {p: p.stat().st_mtime_ns for p in (d / "sims").glob("*.sim.h5")} == sims

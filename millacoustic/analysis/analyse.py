@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..defaults import SEARCH_WINDOW
 from ..errors import ParameterError
 from . import acoustics, orders
 from .buzzer import BuzzerPasses, detect_buzzer, notch_buzzer
@@ -15,8 +16,6 @@ from .power import PowerEnvelope, power_envelope
 
 log = logging.getLogger("millac")
 
-#: relative half-width of the search window around the nominal mill frequency
-SEARCH_WINDOW = 0.15
 #: the autocorrelation period must agree with the comb's within this (relative), or within
 #: five of the comb's standard uncertainties where that is wider
 ACF_TOLERANCE = 0.01

@@ -21,13 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..defaults import CALIBRATOR_DB, CALIBRATOR_HZ
 from ..errors import ParameterError
 from .acoustics import P_REF_PA
 from .wavio import read_wav
 
-#: the calibrator's usual level (dB re 20 uPa) and frequency (Hz)
-CALIBRATOR_DB = 94.0
-CALIBRATOR_HZ = 1000.0
 #: half-width of the tone band, as a fraction of the tone's frequency
 BAND_FRACTION = 0.1
 #: share of the record kept, centred (the ends are handling noise)

@@ -39,11 +39,9 @@ from fractions import Fraction
 
 import numpy as np
 
+from ..defaults import SPEED_TOLERANCE
 from .orders import SNR_USE, Spectrum
 
-#: relative disagreement between the estimated mill frequency and the stated speed beyond
-#: which the estimate is not trusted (a mill's speed is known to about 1 %)
-SPEED_TOLERANCE = 0.05
 #: candidate fundamentals of the power, as multiples of the comb's frequency, highest first
 #: (looked for on the orders j / 6 of the comb's frequency, or j / 2 for records of fewer
 #: than 12 revolutions; none below 4)

@@ -48,6 +48,7 @@ from scipy import ndimage, optimize
 from scipy import signal as sps
 
 from .._numba import njit_opts
+from ..defaults import SEARCH_WINDOW
 from ..errors import ParameterError
 
 #: a harmonic "stands out" when its periodogram exceeds the floor by this factor
@@ -299,7 +300,7 @@ def comb_fit(
     *,
     nominal_hz: float,
     n_orders: int,
-    window: float = 0.15,
+    window: float = SEARCH_WINDOW,
     rng: np.random.Generator | None = None,
     n_surrogates: int = 64,
 ) -> CombFit:
@@ -730,7 +731,7 @@ def acf_period(
     rate_hz: float,
     *,
     nominal_hz: float,
-    window: float = 0.15,
+    window: float = SEARCH_WINDOW,
     period_hint_s: float | None = None,
 ) -> AcfPeriod:
     """Period from the autocorrelation of the envelope, all multiples at once.

@@ -6,9 +6,10 @@ from pathlib import Path
 
 import click
 
+from .. import defaults
 from . import CONTEXT, _echo_summary, allow_incomplete_opt, force_opt, log, main
 
-#: per-input options: (name, type, help); each becomes --a-NAME and --b-NAME
+#: per-input options: (name, type, help[, default]); each becomes --a-NAME and --b-NAME
 PER_INPUT = (
     ("mic", int, "Microphone of {X}: row of /signal/pressure_pa or WAV channel [--mic, else 0]."),
     ("speed-rpm", float, "Mill speed of {X}, rpm (required for a WAV; overrides a file's)."),
@@ -26,19 +27,20 @@ PER_INPUT = (
         click.Path(path_type=Path),
         "Calibration of WAV {X}: a WAV of a calibrator tone recorded through the same chain.",
     ),
-    ("calibrator-db", float, "Level of {X}'s calibrator, dB re 20 uPa [94]."),
-    ("calibrator-hz", float, "Frequency of {X}'s calibrator tone, Hz [1000]."),
+    ("calibrator-db", float, "Level of {X}'s calibrator, dB re 20 uPa.", defaults.CALIBRATOR_DB),
+    ("calibrator-hz", float, "Frequency of {X}'s calibrator tone, Hz.", defaults.CALIBRATOR_HZ),
 )
 
 
 def _per_input_options(f):
     for side in ("b", "a"):
-        for name, typ, text in reversed(PER_INPUT):
+        for name, typ, text, *default in reversed(PER_INPUT):
             f = click.option(
                 f"--{side}-{name}",
                 f"{side}_{name.replace('-', '_')}",
                 type=typ,
-                default=None,
+                default=default[0] if default else None,
+                show_default=bool(default),
                 help=text.format(X=side.upper()),
             )(f)
     return f
@@ -47,11 +49,7 @@ def _per_input_options(f):
 def _options(side: str, kw: dict):
     from ..compare_inputs import InputOptions
 
-    v = {n.replace("-", "_"): kw.pop(f"{side}_{n.replace('-', '_')}") for n, _, _ in PER_INPUT}
-    v["speed_rpm"] = v.pop("speed_rpm")
-    for k, d in (("calibrator_db", 94.0), ("calibrator_hz", 1000.0)):
-        if v[k] is None:
-            v[k] = d
+    v = {n.replace("-", "_"): kw.pop(f"{side}_{n.replace('-', '_')}") for n, *_ in PER_INPUT}
     return InputOptions(**v)
 
 
@@ -100,7 +98,7 @@ def _options(side: str, kw: dict):
 @click.option(
     "--search-window",
     type=float,
-    default=0.15,
+    default=defaults.SEARCH_WINDOW,
     show_default=True,
     help="Search the mill frequency within nominal x (1 +- this).",
 )
@@ -115,7 +113,7 @@ def _options(side: str, kw: dict):
 @click.option(
     "--speed-tolerance",
     type=float,
-    default=0.05,
+    default=defaults.SPEED_TOLERANCE,
     show_default=True,
     help="No period is reported when it differs from the stated speed by more (0.05 = 5 %).",
 )

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import click
 
+from .. import defaults
 from . import CONTEXT, _echo_summary, allow_incomplete_opt, force_opt, log, main, output_opt
 
 
@@ -21,14 +22,14 @@ from . import CONTEXT, _echo_summary, allow_incomplete_opt, force_opt, log, main
 @click.option(
     "--regularisation",
     type=click.Choice(["auto", "fixed", "none"]),
-    default="auto",
+    default=defaults.REGULARISATION,
     show_default=True,
     help="Deconvolution regularisation.",
 )
 @click.option(
     "--symmetry",
     type=click.Choice(["auto", "on", "off"]),
-    default="auto",
+    default=defaults.SYMMETRY,
     show_default=True,
     help="Mirror symmetry G(phi) = G(360 - phi): auto tests it on the mirrored pairs "
     "against the hit-to-hit scatter and applies it if they agree; off fits the full circle.",

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import click
 
+from ..config import Output
 from . import CONTEXT, _echo_summary, force_opt, log, main, output_opt
 
 
@@ -58,7 +59,13 @@ KIND_CHOICE = click.Choice(
 @click.option(
     "--dt-s", type=float, default=None, help="lammps: the time step (if the dump has no TIME)."
 )
-@click.option("--shell-bins", type=int, default=72, show_default=True, help="lammps: theta bins.")
+@click.option(
+    "--shell-bins",
+    type=int,
+    default=Output.shell_bins,
+    show_default=True,
+    help="lammps: theta bins (as output.shell_bins).",
+)
 @click.option("--wall-fix", default=None, help="lammps: ID of the wall fix [the only one].")
 @click.option(
     "--snapshot-every", type=int, default=1, show_default=True, help="lammps: frames per snapshot."

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import click
 
+from .. import defaults
 from . import CONTEXT, _echo_summary, _progress, cluster_opts, force_opt, main, progress_opt
 
 
@@ -22,18 +23,21 @@ from . import CONTEXT, _echo_summary, _progress, cluster_opts, force_opt, main, 
     "--bank", required=True, type=click.Path(path_type=Path), help="bank.h5 of the shell."
 )
 @click.option(
-    "--filling", default="0.2:0.4:5", show_default=True, help="Fillings A:B:N (N values, A..B)."
+    "--filling",
+    default=defaults.FILLINGS,
+    show_default=True,
+    help="Fillings A:B:N (N values, A..B).",
 )
 @click.option(
     "--speed-fraction",
-    default="0.6:0.8:5",
+    default=defaults.SPEED_FRACTIONS,
     show_default=True,
     help="Speeds as fractions of the critical speed, A:B:N.",
 )
 @click.option(
     "--seeds",
     type=click.IntRange(min=1),
-    default=2,
+    default=defaults.SEEDS,
     show_default=True,
     help="Seeds per state (two: 20-30 % less filling error than one on 20-60 s recordings).",
 )

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import click
 
+from .. import defaults
 from . import (
     CONTEXT,
     _echo_summary,
@@ -79,7 +80,7 @@ def _print_keys(ctx: click.Context, _param, value: bool) -> None:
 @click.option(
     "--threads",
     type=click.IntRange(0, None),
-    default=0,
+    default=defaults.THREADS,
     show_default=True,
     help="Threads of the DEM time loop. 0: all cores (NUMBA_NUM_THREADS), each stretch of "
     "steps on the threads or on one, whichever ran faster when last tried (a machine "

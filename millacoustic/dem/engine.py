@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
+from ..defaults import THREADS
 from ..errors import ParameterError, SimulationError
 from . import reorder as RO
 from . import step as K
@@ -217,9 +218,10 @@ class Engine:
         Threads of the time-step kernel: 1 the serial :func:`~.step.advance`, more the
         parallel :func:`~.step_par.advance_par` (bit-identical results); 0: all cores
         (:func:`.threads.resolve`); fewer for a small scene (:func:`.threads.for_balls`;
-        the count used is ``self.threads``).
-    adaptive : bool
-        With ``threads > 1``: run each kernel call on the threads or serially, whichever
+        the count used is ``self.threads``). Default :data:`millacoustic.defaults.THREADS`,
+        as ``millac simulate``.
+    adaptive : bool, optional
+        Default: ``threads == 0``. With ``threads > 1``: run each kernel call on the threads or serially, whichever
         was faster when last measured (:class:`.threads.ParallelBuffers`); for a machine
         shared with other jobs, where a thread may wait for a core. The results are the
         same either way.
@@ -240,8 +242,8 @@ class Engine:
         pos,
         vel=None,
         angvel=None,
-        threads: int = 1,
-        adaptive: bool = False,
+        threads: int = THREADS,
+        adaptive: bool | None = None,
         sort: bool | None = None,
         clock=time.perf_counter,
     ):
@@ -302,6 +304,7 @@ class Engine:
         self._dummy_lift = np.zeros((1, 2, n_lift, 3))
         self._dummy_end = np.zeros((1, 2, scene.n_bins))
         self.threads = TH.for_balls(threads, n)
+        adaptive = threads == 0 if adaptive is None else adaptive
         self._par = None
         if self.threads > 1:
             self._par = TH.ParallelBuffers(n, self.threads, self.nbr_list, adaptive=adaptive)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config import Output
 from ..errors import ParameterError
 from ..schema import STAGE_RECORDING, check_output, write_bank, write_hammer, write_signal
 from . import KINDS, load_hammer, load_recording_channels
@@ -34,7 +35,7 @@ def import_file(
     phase_deg: float = 0.0,
     lifters: int | None = None,
     dt_s: float | None = None,
-    shell_bins: int = 72,
+    shell_bins: int = Output.shell_bins,
     wall_fix: str | None = None,
     snapshot_every: int = 1,
     # hammer tests

@@ -53,6 +53,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config import Output
 from ..errors import SchemaError
 from ..schema import (
     BALLS_MASS,
@@ -283,7 +284,7 @@ def convert_dump(
     geometry: MillGeometry,
     *,
     dt_s: float | None = None,
-    n_bins: int = 72,
+    n_bins: int = Output.shell_bins,
     wall_fix: str | None = None,
 ) -> DumpSim:
     """The load field, torque, events and snapshots of a dump (see the module docstring).
@@ -431,7 +432,7 @@ def import_lammps(
     geometry: MillGeometry,
     *,
     dt_s: float | None = None,
-    n_bins: int = 72,
+    n_bins: int = Output.shell_bins,
     wall_fix: str | None = None,
     snapshot_every: int = 1,
     force: bool = False,

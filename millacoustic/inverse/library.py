@@ -26,6 +26,7 @@ import numpy as np
 
 from .. import schema
 from ..config import load_config
+from ..defaults import FILLINGS, SEEDS, SPEED_FRACTIONS
 from ..errors import ParameterError, SchemaError
 from ..tasks import Task, failures_line, run_tasks
 
@@ -214,9 +215,9 @@ def build_library(
     outdir: str | Path,
     *,
     bank: str | Path,
-    fillings: list[float],
-    speed_fractions: list[float],
-    seeds: int = 1,
+    fillings: list[float] | str = FILLINGS,
+    speed_fractions: list[float] | str = SPEED_FRACTIONS,
+    seeds: int = SEEDS,
     overrides: list[str] | None = None,
     scheduler: str | None = None,
     workers: int | None = None,
@@ -226,6 +227,8 @@ def build_library(
 ) -> dict:
     """Build (or complete) the library in ``outdir``.
 
+    ``fillings`` (bulk volume fractions) and ``speed_fractions`` (of the critical speed)
+    are lists or ``"A:B:N"`` ranges (:func:`parse_range`); ``seeds`` DEM runs per state.
     ``sims``: a folder where the simulations are kept and from which they are reused
     (:func:`library_run`); a run heard through another bank than ``bank`` is rebuilt.
 
@@ -238,6 +241,10 @@ def build_library(
         Summary: runs planned, built, skipped, failed (with their parameters), wall time.
     """
     overrides = list(overrides or [])
+    if isinstance(fillings, str):
+        fillings = parse_range(fillings, "fillings")
+    if isinstance(speed_fractions, str):
+        speed_fractions = parse_range(speed_fractions, "speed_fractions")
     if seeds < 1:
         raise ParameterError(f"seeds={seeds} must be >= 1")
     schema.read_bank(bank)
