@@ -1,8 +1,11 @@
 """The ``simulate`` configuration: YAML -> validated, frozen dataclasses.
 
-Keys are exactly those of ``docs/schema.md`` (plus a few documented extensions).
-Unknown keys are errors that suggest the nearest known key; values outside their physical
-range are errors that name the key, the value and the allowed range.
+Each key is declared once, as a field of its section's dataclass (:func:`key`: type,
+default, unit, allowed range, meaning); the validation (:data:`SPEC`), the dataclasses'
+defaults, ``millac simulate --keys`` and the table of ``docs/schema.md``
+(:func:`config_table`) are derived from that declaration. Unknown keys are errors that
+suggest the nearest known key; values outside their physical range are errors that name
+the key, the value and the allowed range.
 
 Critical speed
 --------------

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import click
 
+from .. import limits
 from .._version import __version__
 from ..errors import MillacError, Terminated
 
@@ -179,8 +180,8 @@ max_memory_opt = click.option(
     "--max-memory-gb",
     type=float,
     default=None,
-    help="Refuse a run whose estimated memory exceeds this [default: 80 % of the memory "
-    "available now].",
+    help="Refuse a run whose estimated memory exceeds this [default: "
+    f"{100 * limits.MEMORY_FRACTION:g} % of the memory available now].",
 )
 no_limits_opt = click.option(
     "--no-limits",

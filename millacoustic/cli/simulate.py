@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from .. import defaults
+from .. import defaults, limits
 from . import (
     CONTEXT,
     _echo_summary,
@@ -59,7 +59,7 @@ def _print_keys(ctx: click.Context, _param, value: bool) -> None:
     "--max-hours",
     type=float,
     default=None,
-    help="Refuse a run whose estimated wall time exceeds this [default: 24].",
+    help=f"Refuse a run whose estimated wall time exceeds this [default: {limits.MAX_HOURS:g}].",
 )
 @no_limits_opt
 @click.option(
