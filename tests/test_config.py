@@ -277,3 +277,17 @@ def test_default_of_a_key():
         default("output.shell_bin")
     with pytest.raises(ConfigError, match="required"):
         default("mill.diameter_m")
+
+
+def test_the_dem_scenes_defaults_are_the_configurations():
+    import dataclasses
+
+    from millacoustic.config import default
+    from millacoustic.dem.engine import Scene
+
+    d = {f.name: f.default for f in dataclasses.fields(Scene)}
+    lifters = ("count", "height_m", "thickness_m", "angle_deg", "offset_deg")
+    assert d["lifters"] == tuple(default(f"mill.lifters.{k}") for k in lifters)
+    assert d["n_bins"] == default("output.shell_bins")
+    assert d["model"] == default("contact.model")
+    assert d["mu_roll"] == default("contact.rolling_friction")

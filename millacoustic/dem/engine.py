@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
+from ..config import Contact, Output
+from ..config import Lifters as L
 from ..defaults import THREADS
 from ..errors import ParameterError, SimulationError
 from . import reorder as RO
@@ -110,14 +112,15 @@ class Scene:
     mu: float
     clamp: bool
     dt: float
-    lifters: tuple = (0, 0.05, 0.012, 90.0, 0.0)
-    n_bins: int = 72
+    # the defaults of a scene are the configuration's (millacoustic.config)
+    lifters: tuple = (L.count, L.height_m, L.thickness_m, L.angle_deg, L.offset_deg)
+    n_bins: int = Output.shell_bins
     skin: float = field(default=-1.0)
     shell_orders: int = 0
-    model: str = "linear"
+    model: str = Contact.model
     coeffs_pair: tuple = ()
     coeffs_wall: tuple = ()
-    mu_roll: float = 0.0
+    mu_roll: float = Contact.rolling_friction
 
     @property
     def n(self) -> int:
