@@ -123,7 +123,7 @@ def dt_table(quick: bool) -> str:
             ],
         )
         t0 = time.perf_counter()
-        s, _ = run_in_memory(cfg)
+        s, _ = run_in_memory(cfg, threads=1)
         res[f] = (dt, err, s["mean_power_w"], time.perf_counter() - t0)
     p_ref = res[0.25][2]
     rows = [
@@ -156,7 +156,7 @@ def full_paper_3d() -> str:
     )
     t0 = time.perf_counter()
     c0 = time.process_time()
-    s, arr = run_in_memory(cfg)
+    s, arr = run_in_memory(cfg, threads=1)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     return "\n".join(
         [
@@ -451,7 +451,7 @@ def hertz_vs_linear(quick: bool) -> str:
             cfg = load_config(PAPER, [*base, *extra])
             out = Path(tmp) / "sim.h5"
             c0 = time.process_time()
-            s = simulate(cfg, out, force=True, progress=False)
+            s = simulate(cfg, out, force=True, progress=False, threads=1)
             cpu = time.process_time() - c0
             toe, sh = toe_and_shoulder(*lab_load_profile(out))
             rows.append(
@@ -526,7 +526,7 @@ def hertz_sound(quick: bool) -> str:
             cfg = load_config(PAPER, [*base, *extra])
             sim = tmp / f"{len(dem_rows)}.h5"
             c0 = time.process_time()
-            s = simulate(cfg, sim, progress=False)
+            s = simulate(cfg, sim, progress=False, threads=1)
             cpu = time.process_time() - c0
             toe, sh = toe_and_shoulder(*lab_load_profile(sim))
             ev = schema.read_sim_events(sim).fields
@@ -603,9 +603,9 @@ def lammps_vs_millac(quick: bool) -> str:
             "output.snapshot_rate_hz=0",
         ],
     )
-    run_in_memory(cfg)  # compile
+    run_in_memory(cfg, threads=1)  # compile
     c0 = time.process_time()
-    s, _ = run_in_memory(cfg)
+    s, _ = run_in_memory(cfg, threads=1)
     cpu_m = time.process_time() - c0
     rows = [
         f"| millac | 1 | {s['n_steps']} | {s['wall_time_s']:.1f} | {cpu_m:.1f} | "

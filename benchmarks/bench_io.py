@@ -49,7 +49,7 @@ def demo_arrays(quick: bool) -> dict:
             f"simulation.duration_s={rec}",
         ],
     )
-    summary, a = run_in_memory(cfg)
+    summary, a = run_in_memory(cfg, threads=1)
     reps = int(np.ceil(DEMO_S / rec))
     n = int(round(DEMO_S * summary["load_rate_hz"]))
     out = {

@@ -40,7 +40,7 @@ FS = 25600.0
 def _sim(tmp: Path, name: str, *overrides: str) -> tuple[Path, dict]:
     cfg = load_config(PAPER, ["output.snapshot_rate_hz=0", *overrides])
     path = tmp / f"{name}.h5"
-    s = simulate(cfg, path, progress=False)
+    s = simulate(cfg, path, progress=False, threads=1)
     return path, s
 
 

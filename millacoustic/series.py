@@ -66,7 +66,7 @@ def _series_run(base: str, overrides: list[str], name: str, key: str, value) -> 
         cfg.ball_count,
         cfg.simulation.dimensions,
     )
-    s, _ = run_in_memory(cfg)
+    s, _ = run_in_memory(cfg, threads=1)  # one thread a run: the runs share the cores
     return {
         "series": name,
         "key": key,

@@ -259,12 +259,16 @@ def _events(eng: Engine, t0: float, scale: float) -> dict:
 
 
 def run_in_memory(
-    cfg: Config, *, trajectories: bool = False, setup: Setup | None = None
+    cfg: Config,
+    *,
+    trajectories: bool = False,
+    setup: Setup | None = None,
+    threads: int = THREADS,
 ) -> tuple[dict, dict]:
     """Run :func:`run` without a file; return ``(summary, arrays)`` (see
     :meth:`~millacoustic.dem.recorder.MemoryRecorder.arrays`)."""
     rec = MemoryRecorder()
-    summary = run(cfg, rec, trajectories=trajectories, setup=setup)
+    summary = run(cfg, rec, trajectories=trajectories, setup=setup, threads=threads)
     return summary, rec.arrays()
 
 

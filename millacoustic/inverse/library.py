@@ -158,9 +158,10 @@ def library_run(
     out_p = Path(out)
     bk = schema.read_bank(bank)
     with tempfile.TemporaryDirectory(dir=out_p.parent, prefix=".run-") as tmp:
+        # one thread a run: the runs of the library share the cores (tasks)
         if sims is None:
             sim = Path(tmp) / "sim.h5"
-            power_w = simulate(cfg, sim, progress=False)["mean_power_w"]
+            power_w = simulate(cfg, sim, progress=False, threads=1)["mean_power_w"]
         else:
             sim = Path(sims) / (out_p.stem + ".sim.h5")
             power_w = reusable_sim(sim, cfg.text)
@@ -168,7 +169,7 @@ def library_run(
                 log.info("%s: the simulation %s is reused", out_p.name, sim)
             else:
                 sim.parent.mkdir(parents=True, exist_ok=True)
-                power_w = simulate(cfg, sim, progress=False, force=True)["mean_power_w"]
+                power_w = simulate(cfg, sim, progress=False, force=True, threads=1)["mean_power_w"]
         synth(sim, Path(bank), Path(tmp) / "signal.h5", pulse="hertz", quasi_static="remove")
         obs = observe(Path(tmp) / "signal.h5", bk, known_speed_rpm=cfg.speed_rpm)
         lab, load = lab_load_profile(sim)
