@@ -17,8 +17,8 @@ import numpy as np
 from millacoustic import schema
 from millacoustic.analysis import analyse
 from millacoustic.analysis.pair import compare_pair
+from millacoustic.analysis.stage import compare
 from millacoustic.analysis.synthetic import mill_like_pressure
-from millacoustic.compare import compare
 
 log = logging.getLogger("millac")
 

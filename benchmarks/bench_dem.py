@@ -100,8 +100,8 @@ def dt_table(quick: bool) -> str:
     from millacoustic.config import load_config
     from millacoustic.dem.analytic import restitution
     from millacoustic.dem.probe import M_BALL, head_on_collision
+    from millacoustic.dem.stage import run_in_memory
     from millacoustic.dem.timestep import choose_dt, contact_scales
-    from millacoustic.simulate import run_in_memory
 
     dt_auto = choose_dt(contact_scales(1e4, 2e4, 0.3, 0.4, M_BALL), "auto", 0.01)
     e0 = restitution(0.3, True)
@@ -149,7 +149,7 @@ def dt_table(quick: bool) -> str:
 
 def full_paper_3d() -> str:
     from millacoustic.config import load_config
-    from millacoustic.simulate import run_in_memory
+    from millacoustic.dem.stage import run_in_memory
 
     cfg = load_config(
         PAPER, ["simulation.dimensions=3", "simulation.dt_s=0.0001", "output.snapshot_rate_hz=0"]
@@ -435,8 +435,8 @@ def hertz_vs_linear(quick: bool) -> str:
     """The 2D paper mill with the paper's linear springs and with Hertz-Mindlin contacts of
     birch on birch and birch on steel (restitution 0.5): power, toe, shoulder, dt, wall."""
     from millacoustic.config import load_config
+    from millacoustic.dem.stage import simulate
     from millacoustic.report import lab_load_profile, toe_and_shoulder
-    from millacoustic.simulate import simulate
 
     settle, dur = (0.3, 0.3) if quick else (2.0, 2.0)
     base = [
@@ -503,9 +503,9 @@ def hertz_sound(quick: bool) -> str:
 
     from millacoustic import schema
     from millacoustic.config import load_config
+    from millacoustic.dem.stage import simulate
     from millacoustic.report import lab_load_profile, toe_and_shoulder
-    from millacoustic.simulate import simulate
-    from millacoustic.synth import synth
+    from millacoustic.synthesis.stage import synth
 
     from .bench_synth import FS, true_bank_file
 
@@ -587,8 +587,8 @@ def lammps_vs_millac(quick: bool) -> str:
     import resource
 
     from millacoustic.config import load_config
+    from millacoustic.dem.stage import run_in_memory
     from millacoustic.engines.lammps import available, run_lammps
-    from millacoustic.simulate import run_in_memory
 
     if not available():
         return "### millac against LAMMPS\n\nLAMMPS is not installed (pip install 'millacoustic[lammps]').\n"

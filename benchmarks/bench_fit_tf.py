@@ -1,7 +1,7 @@
 """Benchmark of ``fit-tf``: wall time of a full hammer test, and error against wall time
 for the regularisation choices at 50, 30 and 20 dB SNR.
 
-The hammer tests come from the shell model (:mod:`millacoustic.shellmodel`): 24 angles
+The hammer tests come from the shell model (:mod:`millacoustic.lab.shellmodel`): 24 angles
 x 5 hits x 0.5 s at 25.6 kHz, soft tip. Error: relative L2 error of the frequency
 response inside the valid band (:func:`millacoustic.tf.quality.band_error`), max and
 mean over the angles; "above 2 x band" is the largest ``|H|`` above twice the band's
@@ -27,8 +27,7 @@ import scipy.signal
 
 from millacoustic import schema
 from millacoustic.config import load_config
-from millacoustic.fit_tf import fit_bank, modal_data
-from millacoustic.shellmodel import (
+from millacoustic.lab.shellmodel import (
     EXAMPLE_SHELLS,
     EXAMPLE_TIPS,
     ShellModel,
@@ -36,6 +35,7 @@ from millacoustic.shellmodel import (
 )
 from millacoustic.tf.modal_fit import overall
 from millacoustic.tf.quality import band_error
+from millacoustic.tf.stage import fit_bank, modal_data
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -125,7 +125,7 @@ def _write(path, ir, phi, band, model=None, **attrs):
 
 
 def _pressure(sim, bank, tmp, interp):
-    from millacoustic.synth import synth
+    from millacoustic.synthesis.stage import synth
 
     out = tmp / "signal.h5"
     t0 = time.perf_counter()
@@ -144,7 +144,7 @@ REF_STEP_DEG = 0.3125
 def between_positions(
     quick: bool, tmp: Path, steps=None, dur: float | None = None, ref_step: float = REF_STEP_DEG
 ) -> str:
-    from millacoustic.simulate import simulate
+    from millacoustic.dem.stage import simulate
 
     dur = dur or (4.0 if quick else 8.0)
     cfg = load_config(

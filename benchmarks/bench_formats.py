@@ -26,7 +26,7 @@ import numpy as np
 import scipy.io
 
 from millacoustic.formats.convert import import_file
-from millacoustic.shellmodel import ShellModel, simulate_hammer_test
+from millacoustic.lab.shellmodel import ShellModel, simulate_hammer_test
 
 # the UFF58 writers the reader tests use (tests/io_helpers.py)
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))

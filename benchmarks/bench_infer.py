@@ -148,8 +148,8 @@ def _held_out_recording(
     shell), heard through the shell model's true response, 20 dB noise, the buzzer;
     ``seconds`` recorded after 3 s of settling."""
     from millacoustic.config import load_config
-    from millacoustic.experiment import VirtualExperiment, make_measured_recording
-    from millacoustic.shellmodel import EXAMPLE_SHELLS
+    from millacoustic.lab.experiment import VirtualExperiment, make_measured_recording
+    from millacoustic.lab.shellmodel import EXAMPLE_SHELLS
 
     cfg = load_config(ROOT / "configs" / "hosseini2011.yaml")
     rpm = round(speed_fraction * cfg.critical_speed_rpm, 3)
@@ -199,9 +199,9 @@ def _add_errors(doc: dict, truth: dict, errs: dict, zs: dict) -> None:
 def _light_bank_and_library(work: Path, library: Path) -> tuple[Path, Path]:
     """The lightly damped example shell: its hammer test, bank, and the library's
     simulations heard through that bank (they are reused: only the synthesis runs)."""
-    from millacoustic.fit_tf import fit_tf
     from millacoustic.inverse.library import build_library
-    from millacoustic.shellmodel import write_example_hammer
+    from millacoustic.lab.shellmodel import write_example_hammer
+    from millacoustic.tf.stage import fit_tf
 
     hammer, bank = work / "hammer_light.h5", work / "bank_light.h5"
     if not bank.exists():

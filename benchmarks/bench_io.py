@@ -23,8 +23,8 @@ import numpy as np
 
 from millacoustic import schema
 from millacoustic.config import load_config
+from millacoustic.dem.stage import run_in_memory
 from millacoustic.schema import _layout
-from millacoustic.simulate import run_in_memory
 
 ROOT = Path(__file__).resolve().parents[1]
 DEMO_S = 30.0

@@ -26,11 +26,11 @@ from benchmarks.bench_fit_tf import REF_STEP_DEG, _band, _envelope
 from millacoustic import schema
 from millacoustic.analysis.analyse import analyse
 from millacoustic.config import load_config
-from millacoustic.experiment import VirtualExperiment, true_bank
-from millacoustic.fit_tf import fit_bank
-from millacoustic.shellmodel import ShellModel, simulate_hammer_test
-from millacoustic.simulate import simulate
-from millacoustic.synth import synth
+from millacoustic.dem.stage import simulate
+from millacoustic.lab.experiment import VirtualExperiment, true_bank
+from millacoustic.lab.shellmodel import ShellModel, simulate_hammer_test
+from millacoustic.synthesis.stage import synth
+from millacoustic.tf.stage import fit_bank
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "configs" / "hosseini2011.yaml"

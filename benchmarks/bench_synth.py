@@ -31,8 +31,7 @@ import scipy.signal
 
 from millacoustic import bankmodels, schema
 from millacoustic.bankmodels.base import BankModel
-from millacoustic.shellmodel import ShellModel
-from millacoustic.synth import synth
+from millacoustic.lab.shellmodel import ShellModel
 from millacoustic.synthesis.engine import (
     bank_kernels,
     run_to_array,
@@ -48,6 +47,7 @@ from millacoustic.synthesis.pulses import (
     hertz_contact_time_s,
     nearest_bin,
 )
+from millacoustic.synthesis.stage import synth
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from naive_synth import naive_synth  # noqa: E402
@@ -424,7 +424,7 @@ def bench_dem_recording(quick: bool) -> list[str]:
 def bench_pulse_scene(quick: bool, tmp: Path) -> list[str]:
     """The pulse models on one scene: a 2D paper-mill run through the true shell response."""
     from millacoustic.config import load_config
-    from millacoustic.simulate import simulate
+    from millacoustic.dem.stage import simulate
 
     paper = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
     dur = 1.0 if quick else 3.0

@@ -30,9 +30,18 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from . import _API
-
-__all__ = list(_API)  # the package's lazy face lists them (millacoustic/__init__.py)
+__all__ = [
+    "Bank",
+    "Comparison",
+    "Signal",
+    "Simulation",
+    "compare",
+    "fit_tf",
+    "plot_bank",
+    "plot_comparison",
+    "simulate",
+    "synth",
+]
 
 _SESSION: Path | None = None
 
@@ -225,7 +234,7 @@ def simulate(config, *, set=(), output=None, force: bool = False, progress: bool
     """
     from . import config as cfgmod
     from .configs import example_names, example_text
-    from .simulate import simulate as run
+    from .dem.stage import simulate as run
 
     if isinstance(config, dict):
         data = cfgmod.apply_overrides(json.loads(json.dumps(config)), list(set))
@@ -247,11 +256,11 @@ def fit_tf(hammer, *, output=None, force: bool = False, **options) -> Bank:
     """Fit the bank (``millac fit-tf``) of a hammer test and return the :class:`Bank`.
 
     ``hammer`` is a path (hammer.h5, a manifest, .uff, .tdms, .mat) or a
-    :class:`~millacoustic.schema.HammerData`; ``options`` as :func:`millacoustic.fit_tf.fit_tf`
+    :class:`~millacoustic.schema.HammerData`; ``options`` as :func:`millacoustic.tf.stage.fit_tf`
     (``ir_length_s``, ``regularisation``).
     """
-    from .fit_tf import fit_tf as run
     from .schema import HammerData, write_hammer
+    from .tf.stage import fit_tf as run
 
     if isinstance(hammer, HammerData):
         p = _session_path("hammer.h5")
@@ -266,9 +275,9 @@ def synth(sim, bank, *, output=None, force: bool = False, **options) -> Signal:
     """Synthesise the on-shell pressure (``millac synth``) and return the :class:`Signal`.
 
     ``sim`` and ``bank`` are paths or :class:`Simulation` / :class:`Bank`; ``options`` as
-    :func:`millacoustic.synth.synth` (``mic_theta_deg``, ``pulse``, ``quasi_static``, ...).
+    :func:`millacoustic.synthesis.stage.synth` (``mic_theta_deg``, ``pulse``, ``quasi_static``, ...).
     """
-    from .synth import synth as run
+    from .synthesis.stage import synth as run
 
     out = Path(output) if output is not None else _session_path("signal.h5")
     run(_path(sim), _path(bank), out, force=force, **options)
@@ -281,7 +290,7 @@ def compare(a, b, *, output=None, force: bool = False, figures: bool = False, **
     ``a`` and ``b`` are paths (signal files, WAV, .tdms, .mat) or :class:`Signal`; the
     figures are not written unless ``figures`` (draw them with :func:`plot_comparison`).
     """
-    from .compare import compare as run
+    from .analysis.stage import compare as run
 
     out = Path(output) if output is not None else _session_path("compare")
     run(_path(a), _path(b), out, force=force, figures=figures, **options)

@@ -55,7 +55,7 @@ def load_series(path: str | Path) -> tuple[Path, list[str], dict[str, tuple[str,
 
 def _series_run(base: str, overrides: list[str], name: str, key: str, value) -> dict:
     """One run of a series (a task): the row of the table."""
-    from .simulate import run_in_memory
+    from .dem.stage import run_in_memory
 
     cfg = load_config(base, [*overrides, f"{key}={json.dumps(value)}"])
     log.info(

@@ -41,14 +41,35 @@ def test_docs_api_example_runs_and_leaves_matplotlib_alone(tmp_path):
     assert (tmp_path / "orders.svg").read_text().lstrip().startswith("<?xml")
 
 
-def test_stage_names_are_functions_and_modules():
+def test_stage_names_are_plain_functions_with_signatures():
+    import inspect
+
     import millacoustic as mc
-    from millacoustic.fit_tf import fit_bank
+    from millacoustic import api
 
-    assert callable(mc.fit_tf) and callable(mc.simulate)
-    assert mc.fit_tf.fit_bank is fit_bank  # the module stays reachable
-    from millacoustic import synth
-
-    assert callable(synth) and hasattr(synth, "synth")
+    for name in ("simulate", "fit_tf", "synth", "compare", "plot_bank", "plot_comparison"):
+        f = getattr(mc, name)
+        assert inspect.isfunction(f), (name, type(f))
+        assert f is getattr(api, name)
+        assert "output" in inspect.signature(f).parameters or name.startswith("plot")
+    assert set(mc.__all__) == set(api.__all__) | {"__version__"}
     with pytest.raises(AttributeError):
         mc.no_such_thing  # noqa: B018
+
+
+def test_importing_millacoustic_changes_no_import_state():
+    # in a fresh interpreter: sys.meta_path and sys.path_hooks are what they were before
+    code = (
+        "import sys\n"
+        "before = (list(sys.meta_path), list(sys.path_hooks))\n"
+        "import millacoustic, millacoustic.cli\n"
+        "import millacoustic.dem.stage, millacoustic.tf.stage, millacoustic.synthesis.stage\n"
+        "import millacoustic.analysis.stage\n"
+        "assert (list(sys.meta_path), list(sys.path_hooks)) == before, sys.meta_path\n"
+        "import inspect, types\n"
+        "assert isinstance(millacoustic.synth, types.FunctionType)\n"
+        "print(inspect.signature(millacoustic.synth))\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "(sim, bank" in r.stdout

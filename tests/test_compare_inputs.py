@@ -11,12 +11,12 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.io import wavfile
 
-from millacoustic import compare as compare_mod
 from millacoustic import schema
 from millacoustic.analysis import add_buzzer, analyse
+from millacoustic.analysis import stage as compare_mod
 from millacoustic.analysis.calibration import pa_per_full_scale
+from millacoustic.analysis.stage import FIGURES, InputOptions, compare
 from millacoustic.analysis.synthetic import mill_like_pressure
-from millacoustic.compare import FIGURES, InputOptions, compare
 from millacoustic.errors import OutputExistsError, ParameterError, SchemaError
 
 FS = 2000.0

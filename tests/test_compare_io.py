@@ -13,9 +13,9 @@ from scipy.io import wavfile
 
 from millacoustic import schema
 from millacoustic.analysis import add_buzzer
+from millacoustic.analysis.stage import FIGURES, compare
 from millacoustic.analysis.synthetic import mill_like_pressure
 from millacoustic.cli import main
-from millacoustic.compare import FIGURES, compare
 from millacoustic.errors import OutputExistsError, ParameterError, SchemaError
 
 FS = 4000.0

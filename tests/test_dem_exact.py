@@ -13,7 +13,7 @@ from millacoustic import schema
 from millacoustic.config import load_config
 from millacoustic.dem import step as K
 from millacoustic.dem.engine import Engine, Scene
-from millacoustic.simulate import run_in_memory, simulate
+from millacoustic.dem.stage import run_in_memory, simulate
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
 R_BALL, RHO = 0.02, 490.0

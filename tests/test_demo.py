@@ -16,7 +16,11 @@ from numpy.testing import assert_allclose
 from millacoustic import schema
 from millacoustic.cli import main
 from millacoustic.errors import ConfigError
-from millacoustic.experiment import VirtualExperiment, buzzer_pass_times, make_measured_recording
+from millacoustic.lab.experiment import (
+    VirtualExperiment,
+    buzzer_pass_times,
+    make_measured_recording,
+)
 from millacoustic.report import is_paper_mill, lab_load_profile, toe_and_shoulder, write_report
 from millacoustic.series import load_series, run_series
 

@@ -12,15 +12,15 @@ import pytest
 from numpy.testing import assert_allclose
 
 from millacoustic.errors import ParameterError
-from millacoustic.fit_tf import fit_bank
-from millacoustic.schema import HammerData
-from millacoustic.shellmodel import (
+from millacoustic.lab.shellmodel import (
     ShellModel,
     convolve_response,
     half_sine_pulse,
     simulate_hammer_test,
 )
+from millacoustic.schema import HammerData
 from millacoustic.tf.quality import band_error
+from millacoustic.tf.stage import fit_bank
 
 FS = 25600.0
 N = 12800
@@ -195,8 +195,8 @@ def test_unit_impulse_force_returns_the_response():
 
 
 def _fade(n):
-    from millacoustic.fit_tf import FADE_FRACTION, FADE_MIN_S
     from millacoustic.tf.bank import fade_out
+    from millacoustic.tf.stage import FADE_FRACTION, FADE_MIN_S
 
     return fade_out(n, max(int(FADE_FRACTION * n), int(FADE_MIN_S * FS)))[None, :]
 

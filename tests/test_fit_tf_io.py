@@ -17,12 +17,12 @@ from numpy.testing import assert_allclose
 
 from millacoustic.cli import main
 from millacoustic.errors import ConfigError, SchemaError
-from millacoustic.fit_tf import fit_bank, fit_tf, interpolate_bank
+from millacoustic.lab.shellmodel import ShellModel, simulate_hammer_test, write_example_hammer
 from millacoustic.schema import read_bank, read_hammer, sha256_file, write_hammer
-from millacoustic.shellmodel import ShellModel, simulate_hammer_test, write_example_hammer
 from millacoustic.tf.deconv import solve
 from millacoustic.tf.gating import gate_hits
 from millacoustic.tf.manifest import read_manifest
+from millacoustic.tf.stage import fit_bank, fit_tf, interpolate_bank
 
 FS = 25600.0
 MODEL = ShellModel()

@@ -18,11 +18,11 @@ from io_helpers import write_uff58_frf, write_uff58_time
 from numpy.testing import assert_allclose
 
 from millacoustic.cli import main
-from millacoustic.fit_tf import fit_bank, fit_tf, load_hammer
 from millacoustic.formats.hits import HitSettings, split_hits
 from millacoustic.formats.lammps import MillGeometry, convert_dump, read_dump
+from millacoustic.lab.shellmodel import ShellModel, simulate_hammer_test
 from millacoustic.schema import read_bank, read_hammer, read_sim_events, read_sim_meta
-from millacoustic.shellmodel import ShellModel, simulate_hammer_test
+from millacoustic.tf.stage import fit_bank, fit_tf, load_hammer
 
 DATA = Path(__file__).parent / "data" / "lammps"
 DUMP = DATA / "drum.dump.gz"
@@ -317,7 +317,7 @@ def test_mat_hammer_and_recording_written_by_scipy(tmp_path, hammer):
 
 
 def test_compare_reads_mat_and_tdms_recordings(tmp_path):
-    from millacoustic.compare import load_record
+    from millacoustic.analysis.stage import load_record
 
     fs = 4000.0
     t = np.arange(int(20 * fs)) / fs

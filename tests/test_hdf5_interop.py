@@ -14,7 +14,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from millacoustic import schema
 from millacoustic.config import load_config
-from millacoustic.simulate import simulate
+from millacoustic.dem.stage import simulate
 
 xr = pytest.importorskip("xarray")
 pytest.importorskip("h5netcdf")

@@ -24,7 +24,7 @@ from millacoustic.inverse.library import (
     run_name,
 )
 from millacoustic.inverse.observe import envelope_features, features, observe, profile_features
-from millacoustic.shellmodel import ShellModel
+from millacoustic.lab.shellmodel import ShellModel
 from millacoustic.synthesis.engine import synthesize
 from millacoustic.tasks import Task, run_tasks
 
@@ -380,8 +380,8 @@ def test_another_bank_rebuilds_every_run_from_the_kept_simulations(tiny_library,
 def test_a_recording_outside_the_library_says_so(tiny_library, tmp_path):
     d, bank, over, _ = tiny_library
     from millacoustic.config import load_config
-    from millacoustic.simulate import simulate
-    from millacoustic.synth import synth
+    from millacoustic.dem.stage import simulate
+    from millacoustic.synthesis.stage import synth
 
     cfg = load_config(PAPER, [*over, "mill.speed_fraction_critical=0.95", "charge.filling=0.3"])
     simulate(cfg, tmp_path / "sim.h5", progress=False)
@@ -423,7 +423,7 @@ def test_a_library_of_runs_without_the_envelope_is_said_to_be_stale(tiny_library
     import h5py
 
     from millacoustic.inverse.infer import infer
-    from millacoustic.synth import synth
+    from millacoustic.synthesis.stage import synth
 
     d, bank, _, _ = tiny_library
     lib = tmp_path / "lib"

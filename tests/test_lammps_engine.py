@@ -10,9 +10,9 @@ from click.testing import CliRunner
 
 from millacoustic.cli import main
 from millacoustic.config import load_config
+from millacoustic.dem.stage import run_in_memory
 from millacoustic.engines.lammps import available, run_lammps
 from millacoustic.schema import read_sim_events, read_sim_meta
-from millacoustic.simulate import run_in_memory
 
 pytestmark = pytest.mark.skipif(
     not available(), reason="LAMMPS is not installed: pip install 'millacoustic[lammps]'"

@@ -9,9 +9,9 @@ import yaml
 from numpy.testing import assert_allclose
 
 from millacoustic.errors import ConfigError
-from millacoustic.fit_tf import fit_bank
-from millacoustic.shellmodel import ShellModel, simulate_hammer_test
+from millacoustic.lab.shellmodel import ShellModel, simulate_hammer_test
 from millacoustic.tf.manifest import rate_from_time_column, read_manifest
+from millacoustic.tf.stage import fit_bank
 
 FS = 25600.0
 S_F, S_P = 2.25, 50.0  # mV/N, mV/Pa

@@ -10,16 +10,16 @@ from numpy.testing import assert_allclose
 
 from millacoustic import bankmodels, schema
 from millacoustic.errors import SchemaError
-from millacoustic.fit_tf import fit_bank, fit_tf, modal_data
-from millacoustic.shellmodel import (
+from millacoustic.lab.shellmodel import (
     EXAMPLE_SHELLS,
     EXAMPLE_TIPS,
     ShellModel,
     simulate_hammer_test,
 )
-from millacoustic.synth import synth
+from millacoustic.synthesis.stage import synth
 from millacoustic.tf.modal_fit import grid_steps
 from millacoustic.tf.quality import band_error
+from millacoustic.tf.stage import fit_bank, fit_tf, modal_data
 from millacoustic.tf.vecfit import vector_fit
 
 FS = 25600.0

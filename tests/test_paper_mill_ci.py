@@ -9,7 +9,7 @@ import numpy as np
 from numpy.testing import assert_allclose
 
 from millacoustic.config import load_config
-from millacoustic.simulate import run, run_in_memory
+from millacoustic.dem.stage import run, run_in_memory
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
 #: long-run mean power, docs/dem.md: 3D 5 s settling + 30 s (358.6 W); 2D 5 s + 30 s,

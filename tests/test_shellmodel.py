@@ -10,8 +10,7 @@ from naive_tf import convolve, modal_velocity_response
 from numpy.testing import assert_allclose
 
 from millacoustic.errors import ParameterError
-from millacoustic.schema import read_hammer
-from millacoustic.shellmodel import (
+from millacoustic.lab.shellmodel import (
     TIPS,
     ShellModel,
     convolve_response,
@@ -19,6 +18,7 @@ from millacoustic.shellmodel import (
     simulate_hammer_test,
     write_example_hammer,
 )
+from millacoustic.schema import read_hammer
 
 FS = 25600.0
 
@@ -130,7 +130,7 @@ def test_response_is_local_around_the_hit():
     monotonically over the first 150 degrees (the periodicity of the mill's sound needs it)."""
     import scipy.signal
 
-    from millacoustic.shellmodel import ShellModel
+    from millacoustic.lab.shellmodel import ShellModel
 
     fs = 25600.0
     phi = np.arange(0.0, 181.0, 30.0)
@@ -145,7 +145,7 @@ def test_response_is_local_around_the_hit():
 def test_split_pairs_make_the_shell_asymmetric_and_light_shell_rings_longer():
     """pair_split = 0 is the symmetric ring; a split makes G(phi) != G(360 - phi); the light
     example shell decays slower than the damped one."""
-    from millacoustic.shellmodel import EXAMPLE_SHELLS
+    from millacoustic.lab.shellmodel import EXAMPLE_SHELLS
 
     fs = 25600.0
     phi = np.array([40.0, 320.0])

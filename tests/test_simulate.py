@@ -15,8 +15,8 @@ from millacoustic import schema
 from millacoustic.cli import main
 from millacoustic.config import load_config
 from millacoustic.dem.engine import Engine
+from millacoustic.dem.stage import run, run_in_memory, simulate
 from millacoustic.errors import ConfigError, OutputExistsError, SimulationError
-from millacoustic.simulate import run, run_in_memory, simulate
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
 TINY = [

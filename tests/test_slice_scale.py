@@ -15,8 +15,8 @@ from test_synth_files import make_bank, make_sim
 from millacoustic import schema
 from millacoustic.config import load_config, slice_scale
 from millacoustic.errors import ConfigError
-from millacoustic.synth import synth
 from millacoustic.synthesis.slices import OrderSliceCombiner, SliceCombiner
+from millacoustic.synthesis.stage import synth
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
 BALL_V = 4.0 / 3.0 * math.pi * 0.0253**3

@@ -17,11 +17,11 @@ from test_synth_files import make_bank, make_sim
 from millacoustic import bankmodels, schema
 from millacoustic.bankmodels.base import BankModel
 from millacoustic.config import load_config
+from millacoustic.dem.stage import simulate
 from millacoustic.errors import SchemaError
-from millacoustic.simulate import simulate
-from millacoustic.synth import synth
 from millacoustic.synthesis.engine import synthesize_exact
 from millacoustic.synthesis.orders import bank_orders, order_vectors, order_weights
+from millacoustic.synthesis.stage import synth
 
 FS = 8000.0
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"

@@ -16,8 +16,8 @@ from numpy.testing import assert_allclose
 from millacoustic import schema
 from millacoustic.cli import main
 from millacoustic.errors import MillacError, OutputExistsError, ParameterError, SchemaError
-from millacoustic.synth import synth
 from millacoustic.synthesis.pulses import effective_modulus_pa, hertz_contact_time_s
+from millacoustic.synthesis.stage import synth
 
 FS_BANK = 8000.0
 FS_LOAD = 800.0

@@ -45,7 +45,7 @@ def _per_input_options(f):
 
 
 def _options(side: str, kw: dict):
-    from ..compare_inputs import InputOptions
+    from ..analysis.inputs import InputOptions
 
     v = {n.replace("-", "_"): kw.pop(f"{side}_{n.replace('-', '_')}") for n, _, _ in PER_INPUT}
     v["speed_rpm"] = v.pop("speed_rpm")
@@ -156,7 +156,7 @@ def compare(
       millac compare signal.h5 lab.h5 -o out/lab --b-buzzer-hz 3000 --b-buzzer-mark-deg 90 \\
           --b-mic 1 --force
     """
-    from ..compare import compare as run
+    from ..analysis.stage import compare as run
 
     opts = {side: _options(side, per_input) for side in ("a", "b")}
     summary = run(

@@ -28,7 +28,7 @@ def example_data(ctx, folder: Path, only: str | None, force: bool, progress: boo
       millac example-data data/
       millac example-data data/ --only hammer --force
     """
-    from ..experiment import make_example_data
+    from ..lab.experiment import make_example_data
 
     _echo_summary(
         make_example_data(folder, force=force, progress=_progress(ctx, progress), only=only), ctx

@@ -63,7 +63,7 @@ def fit_tf(
       millac fit-tf tests.yaml -o bank.h5 --plot bank.png --force
       millac fit-tf hammer.h5 -o bank.h5 --symmetry off
     """
-    from ..fit_tf import fit_tf as run
+    from ..tf.stage import fit_tf as run
 
     summary = run(
         hammer,

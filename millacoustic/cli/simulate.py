@@ -104,7 +104,7 @@ def simulate(
           --set simulation.dimensions=3 --set simulation.dt_s=1e-4
     """
     from ..config import load_config
-    from ..simulate import simulate as run
+    from ..dem.stage import simulate as run
 
     cfg = load_config(config, overrides)
     log.info(

@@ -118,7 +118,7 @@ def synth(
       millac synth sim.h5 bank.h5 -o lin.h5 --interp linear
       millac synth sim.h5 bank.h5 -o binned.h5 --angles binned
     """
-    from ..synth import synth as run
+    from ..synthesis.stage import synth as run
 
     summary = run(
         sim,

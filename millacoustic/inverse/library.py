@@ -4,8 +4,8 @@ through the user's bank, as the training set of :mod:`.model`.
 Each run is one task (:func:`millacoustic.tasks.run_tasks`: a dask LocalCluster over this
 machine's cores, or a running scheduler) and one stage file, ``run_filling{F}_speed{S}_seed{K}.h5``
 (stage ``library``; docs/schema.md): the DEM in a temporary folder
-(:func:`millacoustic.simulate.simulate`), the sound through the bank with Hertz pulses and the
-quasi-static load removed (:func:`millacoustic.synth.synth`, as the demo's virtual
+(:func:`millacoustic.dem.stage.simulate`), the sound through the bank with Hertz pulses and the
+quasi-static load removed (:func:`millacoustic.synthesis.stage.synth`, as the demo's virtual
 experiment), the inversion and features of that sound (:func:`.observe.observe`), and the
 simulation's own truth: the revolution-averaged lab load profile, its toe and shoulder
 (:mod:`millacoustic.analysis.charge`) and the mean power draw. A run file is written under a
@@ -138,9 +138,9 @@ def library_run(
         The run's state (filling, speed, seed, power_w, toe_deg, shoulder_deg, wall_s).
     """
     from ..analysis.charge import toe_and_shoulder
+    from ..dem.stage import simulate
     from ..report import lab_load_profile
-    from ..simulate import simulate
-    from ..synth import synth
+    from ..synthesis.stage import synth
     from .observe import features, observe
 
     t_wall = time.perf_counter()

@@ -34,7 +34,7 @@ from .. import bankmodels, schema
 from ..analysis.acoustics import lab_angle_deg
 from ..analysis.buzzer import notch_buzzer
 from ..analysis.charge import circular_stats, smooth_circular, toe_and_shoulder, wrap_deg
-from ..compare import analyse_record, load_record
+from ..analysis.stage import analyse_record, load_record
 from ..errors import ParameterError
 from .invert import (
     N_LAB,

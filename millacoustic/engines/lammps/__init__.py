@@ -21,8 +21,8 @@ import numpy as np
 
 from ...config import Config
 from ...dem.scene import Setup, build
+from ...dem.stage import _sample_of_step, _steps_before
 from ...errors import ParameterError, SimulationError
-from ...simulate import _sample_of_step, _steps_before
 
 
 def available() -> bool:

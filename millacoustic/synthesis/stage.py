@@ -19,15 +19,15 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from . import bankmodels, limits, schema
-from .config import SPEC, _section
-from .errors import ConfigError, ParameterError, SchemaError
-from .synthesis import channels
-from .synthesis.convolve import fft_length, highpass_gain
-from .synthesis.engine import bank_kernels, run_blocks
-from .synthesis.orders import bank_orders, order_vectors, order_weights, orders_needed
-from .synthesis.project import bank_weights, projector
-from .synthesis.pulses import (
+from .. import bankmodels, limits, schema
+from ..config import SPEC, _section
+from ..errors import ConfigError, ParameterError, SchemaError
+from . import channels
+from .convolve import fft_length, highpass_gain
+from .engine import bank_kernels, run_blocks
+from .orders import bank_orders, order_vectors, order_weights, orders_needed
+from .project import bank_weights, projector
+from .pulses import (
     Collisions,
     PulseSource,
     default_max_contact_s,
@@ -35,9 +35,9 @@ from .synthesis.pulses import (
     hertz_contact_time_s,
     nearest_bin,
 )
-from .synthesis.resample import BlockResampler, rational_ratio, resampled_length
-from .synthesis.slices import OrderSliceCombiner, SliceCombiner, read_slice_scale
-from .synthesis.wav import write_wav
+from .resample import BlockResampler, rational_ratio, resampled_length
+from .slices import OrderSliceCombiner, SliceCombiner, read_slice_scale
+from .wav import write_wav
 
 log = logging.getLogger("millac")
 
@@ -303,7 +303,7 @@ def synth(
                 n_fft=n_fft,
             )
         if wav is not None and wav_format == "float32":
-            from .formats.wavfloat import write_wav_float32
+            from ..formats.wavfloat import write_wav_float32
 
             write_wav_float32(wav, lambda k0, k1: ds[0, k0:k1], n_out, fs, force=force)
             extra.update(wav=str(wav), wav_format="float32 Pa")

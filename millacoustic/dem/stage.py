@@ -24,16 +24,16 @@ from pathlib import Path
 
 import numpy as np
 
-from . import limits
-from . import schema as S
-from .config import Config
-from .dem import step as K
-from .dem.engine import PAIR_SLOTS, WALL_SLOTS, Engine
-from .dem.recorder import H5Recorder, MemoryRecorder
-from .dem.scene import Setup, auto_load_rate, build
-from .dem.threads import layer as _layer
-from .dem.threads import resolve as resolve_threads
-from .dem.timestep import choose_dt, contact_scales
+from .. import limits
+from .. import schema as S
+from ..config import Config
+from . import step as K
+from .engine import PAIR_SLOTS, WALL_SLOTS, Engine
+from .recorder import H5Recorder, MemoryRecorder
+from .scene import Setup, auto_load_rate, build
+from .threads import layer as _layer
+from .threads import resolve as resolve_threads
+from .timestep import choose_dt, contact_scales
 
 log = logging.getLogger("millac")
 

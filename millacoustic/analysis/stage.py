@@ -22,14 +22,14 @@ from pathlib import Path
 
 import numpy as np
 
-from . import schema
-from ._version import __version__
-from .analysis import Analysis, analyse
-from .analysis.pair import PairComparison, compare_pair
-from .analysis.power import normalise_max, normalise_robust
-from .compare_inputs import InputOptions, Record, load_record, resolve_options
-from .errors import ParameterError
-from .outfolder import check_folder, staged_folder
+from .. import schema
+from .._version import __version__
+from ..analysis.inputs import InputOptions, Record, load_record, resolve_options
+from ..errors import ParameterError
+from ..outfolder import check_folder, staged_folder
+from . import Analysis, analyse
+from .pair import PairComparison, compare_pair
+from .power import normalise_max, normalise_robust
 
 log = logging.getLogger("millac")
 
@@ -199,7 +199,7 @@ def _write_h5(
 
 
 def _write_figures(outdir: Path, recs, res, *, force: bool, fmt: str = "png") -> dict[str, Path]:
-    from . import plotting
+    from .. import plotting
 
     keys = schema.COMPARE_JSON_NAMES
     lab = {k: f"{k}: {recs[k].name}" for k in keys}
@@ -311,7 +311,7 @@ def compare(
         Buzzer of the one input that is a recording (the other a simulation); otherwise
         give it per input.
     options_a, options_b : InputOptions, optional
-        Per-input options (:class:`millacoustic.compare_inputs.InputOptions`).
+        Per-input options (:class:`millacoustic.analysis.inputs.InputOptions`).
     n_orders : int, optional
         Harmonics in the comb, table and order spectrum [``max(16, 2 * lifters)``].
     search_window : float
@@ -375,7 +375,7 @@ def compare(
     if incomplete:
         doc["incomplete_inputs"] = incomplete
     schema.validate_compare_json(doc, json_path)
-    from .formats.table import compare_records, write_csv
+    from ..formats.table import compare_records, write_csv
 
     with staged_folder(outdir, own, marker=JSON_NAME, force=force) as stage:
         _write_h5(stage / H5_NAME, recs, res, pair, force=True, allow_incomplete=allow_incomplete)

@@ -15,14 +15,14 @@ from pathlib import Path
 import numpy as np
 import scipy.fft
 
-from .errors import ParameterError
-from .schema import HammerData, read_hammer, write_bank
-from .tf import deconv
-from .tf.bank import bank_angles, choose_length, fade_out, interpolate_bank, unique_angles
-from .tf.gating import GateSettings, gate_hits
-from .tf.modal_fit import ModalFit, fit_modal, loo_angle_errors, overall
-from .tf.quality import band_mask, snr_db, valid_band
-from .tf.symmetry import SymmetryTest, symmetry_test
+from ..errors import ParameterError
+from ..schema import HammerData, read_hammer, write_bank
+from . import deconv
+from .bank import bank_angles, choose_length, fade_out, interpolate_bank, unique_angles
+from .gating import GateSettings, gate_hits
+from .modal_fit import ModalFit, fit_modal, loo_angle_errors, overall
+from .quality import band_mask, snr_db, valid_band
+from .symmetry import SymmetryTest, symmetry_test
 
 __all__ = ["BankFit", "fit_bank", "fit_tf", "interpolate_bank"]
 
@@ -384,7 +384,7 @@ def fit_bank(
         loo_modal, loo_lin = loo_angle_errors(model, ir, phi_bank, fs, band, symmetric=symmetric)
         quality["loo_angle_error_modal"] = loo_modal
     else:
-        from .tf.modal_fit import mirror_fold
+        from .modal_fit import mirror_fold
 
         loo_modal = None
         loo_lin = _loo_linear(
@@ -430,7 +430,7 @@ def fit_bank(
 
 def _loo_linear(ir, phi_bank, fs, band, key) -> np.ndarray:
     """Leave-one-angle-out error of linear interpolation (with the mirror left out too)."""
-    from .tf.quality import band_error
+    from .quality import band_error
 
     key = np.round(key, 6)
     out = np.full(phi_bank.size, np.nan)
@@ -444,7 +444,7 @@ def _loo_linear(ir, phi_bank, fs, band, key) -> np.ndarray:
 
 def modal_data(model: ModalFit | None):
     """The :class:`~millacoustic.schema.ModalData` written to ``/model`` (None: none)."""
-    from .schema import ModalData
+    from ..schema import ModalData
 
     if model is None:
         return None
@@ -471,13 +471,13 @@ def load_hammer(path: str | Path) -> HammerData:
     (by the suffix) a ``.uff``/``.unv``, ``.tdms`` or ``.mat`` file (:mod:`millacoustic.formats`)."""
     p = Path(path)
     if p.suffix.lower() in (".yaml", ".yml"):
-        from .tf.manifest import read_manifest
+        from .manifest import read_manifest
 
         return read_manifest(p)
-    from .formats import HAMMER_SUFFIXES
+    from ..formats import HAMMER_SUFFIXES
 
     if p.suffix.lower() in HAMMER_SUFFIXES:
-        from .formats import load_hammer as load_other
+        from ..formats import load_hammer as load_other
 
         return load_other(p)
     return read_hammer(p)
@@ -516,7 +516,7 @@ def fit_tf(
     dict
         The summary printed by the command line.
     """
-    from .schema import atomic_path, check_output, incomplete_inputs
+    from ..schema import atomic_path, check_output, incomplete_inputs
 
     check_output(output, force)
     if plot is not None:
@@ -540,7 +540,7 @@ def fit_tf(
         model=modal_data(fit.model),
     )
     if plot is not None:
-        from .plotting import plot_bank
+        from ..plotting import plot_bank
 
         with atomic_path(plot, force=force, suffix=Path(plot).suffix or ".png") as tmp_plot:
             plot_bank(

@@ -28,10 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import schema
-from .analysis.calibration import CALIBRATOR_DB, CALIBRATOR_HZ, pa_per_full_scale
-from .analysis.wavio import read_wav
-from .errors import ParameterError, SchemaError
+from .. import schema
+from ..errors import ParameterError, SchemaError
+from .calibration import CALIBRATOR_DB, CALIBRATOR_HZ, pa_per_full_scale
+from .wavio import read_wav
 
 log = logging.getLogger("millac")
 
@@ -348,7 +348,7 @@ def _load_wav(p: Path, o: InputOptions, key: str, mic: int) -> Record:
 def _load_other(p: Path, o: InputOptions, key: str, mic: int) -> Record:
     """A ``.tdms`` or ``.mat`` recording (:mod:`millacoustic.formats`), in Pa: channel
     ``mic`` of the file's channels, in order; mill speed and lifters as for WAV."""
-    from .formats import load_recording_channels
+    from ..formats import load_recording_channels
 
     missing = [
         f"--{key}-{n}" for n, v in (("speed-rpm", o.speed_rpm), ("lifters", o.lifters)) if v is None

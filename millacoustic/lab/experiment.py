@@ -4,7 +4,7 @@ Two files stand in for a lab's measurements, and are labelled **synthetic** ever
 
 ``hammer.h5``
     An impact-hammer test of the paper's shell by the thin-ring modal model
-    (:func:`millacoustic.shellmodel.write_example_hammer`): known true response, noise, a
+    (:func:`millacoustic.lab.shellmodel.write_example_hammer`): known true response, noise, a
     double hit and a clipped hit.
 ``measured.h5``
     A "measured" mill recording from an independent *virtual experiment*
@@ -22,19 +22,21 @@ from __future__ import annotations
 
 import logging
 import math
+import shutil
 import tempfile
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from . import schema
-from .config import load_config
+from .. import schema
+from ..config import load_config
 
 log = logging.getLogger("millac")
 
-ROOT = Path(__file__).resolve().parents[1]
-PAPER_CONFIG = ROOT / "configs" / "hosseini2011.yaml"
+#: the paper's mill, installed with the package (:mod:`millacoustic.configs`)
+PAPER_CONFIG = Path(str(resources.files("millacoustic.configs").joinpath("hosseini2011.yaml")))
 
 
 @dataclass(frozen=True)
@@ -113,7 +115,7 @@ def buzzer_pass_times(
 def true_bank(path: Path, vx: VirtualExperiment, *, force: bool = False, shell=None) -> Path:
     """Write the shell model's true response as a bank file (for the virtual experiment).
 
-    ``shell``: a :class:`~millacoustic.shellmodel.ShellModel` [default: the demo's shell].
+    ``shell``: a :class:`~millacoustic.lab.shellmodel.ShellModel` [default: the demo's shell].
     """
     from .shellmodel import ShellModel
 
@@ -138,7 +140,7 @@ def true_bank(path: Path, vx: VirtualExperiment, *, force: bool = False, shell=N
         vx.sample_rate_hz,
         quality=quality,
         force=force,
-        attrs={"true_response": True, "source": "millacoustic.shellmodel.ShellModel()"},
+        attrs={"true_response": True, "source": "millacoustic.lab.shellmodel.ShellModel()"},
     )
     return path
 
@@ -182,10 +184,10 @@ def make_measured_recording(
     dict
         Summary: true and nominal speed, simulation wall time, signal RMS, buzzer passes.
     """
-    from .analysis.buzzer import add_buzzer
-    from .inverse.library import reusable_sim
-    from .simulate import simulate
-    from .synth import synth
+    from ..analysis.buzzer import add_buzzer
+    from ..dem.stage import simulate
+    from ..inverse.library import reusable_sim
+    from ..synthesis.stage import synth
 
     vx = vx or VirtualExperiment()
     out = schema.check_output(path, force)
@@ -291,15 +293,15 @@ def make_measured_recording(
 
 def _charge_truth(sim: Path) -> dict:
     """The virtual experiment's own toe and shoulder (what ``millac infer`` estimates)."""
-    from .analysis.charge import toe_and_shoulder
-    from .report import lab_load_profile
+    from ..analysis.charge import toe_and_shoulder
+    from ..report import lab_load_profile
 
     toe, shoulder = toe_and_shoulder(*lab_load_profile(sim))
     return {"true_toe_deg": float(toe), "true_shoulder_deg": float(shoulder)}
 
 
 def make_example_data(
-    folder: str | Path = ROOT / "data",
+    folder: str | Path = "data",
     *,
     force: bool = False,
     progress: bool = False,
@@ -307,18 +309,43 @@ def make_example_data(
 ) -> dict:
     """Write ``hammer.h5`` and ``measured.h5`` (or ``only`` one) into ``folder``.
 
-    Existing files are kept unless ``force``.
+    Existing files are kept unless ``force``. If a file fails, the files this call
+    created are removed, and so is ``folder`` if this call created it: a failed run
+    leaves no half-made example folder behind.
     """
     from .shellmodel import write_example_hammer
 
     folder = Path(folder)
+    created = _first_missing(folder)
     folder.mkdir(parents=True, exist_ok=True)
     done = {}
-    hammer = folder / "hammer.h5"
-    if only in (None, "hammer") and (force or not hammer.exists()):
-        write_example_hammer(hammer, force=force)
-        done["hammer"] = str(hammer)
-    measured = folder / "measured.h5"
-    if only in (None, "measured") and (force or not measured.exists()):
-        done["measured"] = make_measured_recording(measured, force=force, progress=progress)
+    new: list[Path] = []
+    try:
+        hammer = folder / "hammer.h5"
+        if only in (None, "hammer") and (force or not hammer.exists()):
+            if not hammer.exists():
+                new.append(hammer)
+            write_example_hammer(hammer, force=force)
+            done["hammer"] = str(hammer)
+        measured = folder / "measured.h5"
+        if only in (None, "measured") and (force or not measured.exists()):
+            if not measured.exists():
+                new.append(measured)
+            done["measured"] = make_measured_recording(measured, force=force, progress=progress)
+    except BaseException:
+        for p in new:
+            p.unlink(missing_ok=True)
+        if created is not None:
+            shutil.rmtree(created, ignore_errors=True)
+        raise
     return done
+
+
+def _first_missing(folder: Path) -> Path | None:
+    """The outermost of ``folder`` and its parents that does not exist yet (None: all do)."""
+    missing = None
+    for p in (folder, *folder.parents):
+        if p.exists():
+            break
+        missing = p
+    return missing

@@ -40,8 +40,8 @@ import numpy as np
 import scipy.fft
 import scipy.signal
 
-from .errors import ParameterError
-from .schema import HammerData, write_hammer
+from ..errors import ParameterError
+from ..schema import HammerData, write_hammer
 
 
 @dataclass(frozen=True)
@@ -390,7 +390,7 @@ def simulate_hammer_test(
         force[i] += peaks[i] * rng.uniform(0.02, 0.05)
         pressure[i] += np.max(np.abs(pressure[i])) * rng.uniform(0.05, 0.1)
     attrs = {
-        "generator": "millacoustic.shellmodel.simulate_hammer_test",
+        "generator": "millacoustic.lab.shellmodel.simulate_hammer_test",
         "tip": tip,
         "snr_db": float(snr_db),
         "force_snr_db": float(force_snr_db),
@@ -473,10 +473,10 @@ def write_example_hammer(
     return Path(path)
 
 
-if __name__ == "__main__":  # python -m millacoustic.shellmodel data/hammer.h5 [--force]
+if __name__ == "__main__":  # python -m millacoustic.lab.shellmodel data/hammer.h5 [--force]
     import sys
 
     args = [a for a in sys.argv[1:] if a != "--force"]
     if len(args) != 1:
-        raise SystemExit("usage: python -m millacoustic.shellmodel OUTPUT.h5 [--force]")
+        raise SystemExit("usage: python -m millacoustic.lab.shellmodel OUTPUT.h5 [--force]")
     sys.stdout.write(f"{write_example_hammer(args[0], force='--force' in sys.argv[1:])}\n")
