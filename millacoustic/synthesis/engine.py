@@ -1,4 +1,6 @@
-"""The block loop of Eq. 17 and :func:`synthesize`, its array-level entry point.
+"""The block loop of Eq. 17 and its one composition, :func:`stream`, which both the stage
+(:func:`millacoustic.synthesis.stage.synth`, into the file) and the array-level entry points
+:func:`synthesize` and :func:`synthesize_exact` (into memory) run.
 
 For microphone ``m`` (docs/schema.md, default path)::
 
@@ -15,13 +17,14 @@ result. The output has the load field's length (at the bank's rate) and start ti
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import ParameterError
 from .convolve import OverlapAdd, highpass_kernels
 from .project import bank_weights, projector
-from .resample import BlockResampler, rational_ratio
+from .resample import BlockResampler, rational_ratio, resampled_length
 
 #: ``source(k0, k1) -> ndarray (n_mics n_angles, k1 - k0)``: projected force, bank's rate, N
 Source = Callable[[int, int], np.ndarray]
@@ -127,6 +130,106 @@ def run_to_array(
     return out
 
 
+@dataclass(frozen=True)
+class Plan:
+    """What Eq. 17 needs besides the force: the projection on the bank's angles (or
+    circumferential orders), the responses and the quasi-static filter.
+
+    Attributes
+    ----------
+    project : callable
+        ``project(rows) -> (n_mics n_angles, m)``: force rows (m, n_cols), N, onto the
+        kernels' angles, time-last (:func:`.project.projector`).
+    ir : ndarray, shape (n_angles, n_taps)
+        Bank impulse responses at those angles (or orders), Pa/(N s).
+    bank_rate_hz : float
+        Sample rate of ``ir`` and of the output, Hz.
+    n_mics : int
+    highpass_hz : float or None
+        The zero-phase quasi-static high-pass (:func:`bank_kernels`); None: the exact
+        docs/schema.md formula.
+    n_fft : int or None
+        FFT block length; the result does not depend on it (to rounding).
+    """
+
+    project: Callable[[np.ndarray], np.ndarray]
+    ir: np.ndarray
+    bank_rate_hz: float
+    n_mics: int
+    highpass_hz: float | None = None
+    n_fft: int | None = None
+
+
+def run_plan(plan: Plan, source: Source, n_out: int, sink: Sink) -> None:
+    """:func:`run_blocks` of ``source`` (already projected, at the bank's rate) through
+    ``plan``'s kernels into ``sink``."""
+    kernels, delay = bank_kernels(plan.ir, plan.bank_rate_hz, plan.highpass_hz)
+    run_blocks(source, n_out, plan.n_mics, kernels, delay, sink, n_fft=plan.n_fft)
+
+
+def stream(
+    plan: Plan,
+    rows,
+    read: Callable[[object, int, int], np.ndarray],
+    ratio: tuple[int, int],
+    sink: Sink,
+    *,
+    add: Source | None = None,
+    n_out: int | None = None,
+) -> int:
+    """Eq. 17 of a force sampled at the load's rate, streamed into ``sink``.
+
+    The rows are projected at the load's rate, the projected columns resampled to the
+    bank's rate block by block (:class:`.resample.BlockResampler`; both steps are linear,
+    so their order does not change the result) and convolved with the kernels.
+
+    Parameters
+    ----------
+    plan : Plan
+    rows : array-like, shape (n_samples, ...)
+        The force at the load's rate (an array or an open HDF5 dataset); only its length
+        and ``read`` touch it.
+    read : callable
+        ``read(rows, lo, hi) -> ndarray (hi - lo, n_cols)`` float64, N: rows ``lo..hi``
+        as ``plan.project`` takes them.
+    ratio : (int, int)
+        ``(up, down)``: bank rate / load rate (:func:`.resample.rational_ratio`).
+    sink : Sink
+        Receives the output, (n_mics, m) Pa blocks in order.
+    add : Source, optional
+        A source added after the resampling (pulses at the bank's rate, already projected).
+    n_out : int, optional
+        Output samples [default: all, ``ceil(n_samples up / down)``].
+
+    Returns
+    -------
+    int
+        Output samples written.
+    """
+    rs = BlockResampler(rows, *ratio, read=lambda a, lo, hi: plan.project(read(a, lo, hi)), axis=-1)
+    source = rs.block
+    if add is not None:
+
+        def source(k0: int, k1: int) -> np.ndarray:
+            return rs.block(k0, k1) + add(k0, k1)
+
+    n_out = rs.n_out if n_out is None else n_out
+    run_plan(plan, source, n_out, sink)
+    return n_out
+
+
+def stream_to_array(plan: Plan, rows, read, ratio: tuple[int, int]) -> np.ndarray:
+    """:func:`stream` into memory: the output, (n_mics, n_out) float64, Pa."""
+    up, down = ratio
+    out = np.zeros((plan.n_mics, resampled_length(len(rows), up, down)))
+
+    def sink(i0: int, y: np.ndarray) -> None:
+        out[:, i0 : i0 + y.shape[1]] = y
+
+    stream(plan, rows, read, ratio, sink)
+    return out
+
+
 def synthesize(
     load: np.ndarray,
     bin_deg: np.ndarray,
@@ -186,18 +289,9 @@ def synthesize(
         raise ParameterError(
             f"bin_deg has {weights.shape[1]} entries for {x.shape[1]} load columns"
         )
-    up, down = rational_ratio(load_rate_hz, bank_rate_hz)
-    project = projector(weights)
-    # project at the load's rate, then resample the (fewer) projected columns
-    rs = BlockResampler(
-        x,
-        up,
-        down,
-        read=lambda a, lo, hi: project(np.asarray(a[lo:hi], dtype=np.float64)),
-        axis=-1,
-    )
-    kernels, delay = bank_kernels(ir, bank_rate_hz, highpass_hz)
-    return run_to_array(rs.block, rs.n_out, mics.size, kernels, delay, n_fft=n_fft)
+    plan = Plan(projector(weights), ir, bank_rate_hz, mics.size, highpass_hz, n_fft)
+    ratio = rational_ratio(load_rate_hz, bank_rate_hz)
+    return stream_to_array(plan, x, lambda a, lo, hi: np.asarray(a[lo:hi], np.float64), ratio)
 
 
 def synthesize_exact(
@@ -244,9 +338,6 @@ def synthesize_exact(
     mics = np.atleast_1d(np.asarray(mic_theta_deg, dtype=np.float64))
     fs = float(model.sample_rate_hz)
     ir, _ = bank_orders(model, n_max)
-    project = projector(order_weights(n_max, mics))
+    plan = Plan(projector(order_weights(n_max, mics)), ir, fs, mics.size, highpass_hz, n_fft)
     flat = x.reshape(x.shape[0], -1)
-    up, down = rational_ratio(load_rate_hz, fs)
-    rs = BlockResampler(flat, up, down, read=lambda a, lo, hi: project(a[lo:hi]), axis=-1)
-    kernels, delay = bank_kernels(ir, fs, highpass_hz)
-    return run_to_array(rs.block, rs.n_out, mics.size, kernels, delay, n_fft=n_fft)
+    return stream_to_array(plan, flat, lambda a, lo, hi: a[lo:hi], rational_ratio(load_rate_hz, fs))

@@ -24,7 +24,7 @@ from ..config import SPEC, _section
 from ..errors import ConfigError, ParameterError, SchemaError
 from . import channels
 from .convolve import fft_length, highpass_gain
-from .engine import bank_kernels, run_blocks
+from .engine import Plan, run_plan, stream
 from .orders import bank_orders, order_vectors, order_weights, orders_needed
 from .project import bank_weights, projector
 from .pulses import (
@@ -35,7 +35,7 @@ from .pulses import (
     hertz_contact_time_s,
     nearest_bin,
 )
-from .resample import BlockResampler, rational_ratio, resampled_length
+from .resample import rational_ratio, resampled_length
 from .slices import OrderSliceCombiner, SliceCombiner, read_slice_scale
 from .wav import write_wav
 
@@ -180,7 +180,7 @@ def synth(
         extra.update(shell_orders=n_max, bank_order_energy_left_out=left)
 
     hp, qs_attrs = _highpass_hz(bk, quasi_static, bank, meta)
-    kernels, delay = bank_kernels(ir, fs, hp)
+    plan = Plan(project, ir, fs, len(mics), hp, n_fft)
 
     up, down = rational_ratio(meta.sample_rate_hz, fs)
     n_out = resampled_length(meta.n_samples, up, down)
@@ -239,24 +239,11 @@ def synth(
             stats.add(y)
 
         if exact is not None:
-            _run_exact(
-                sim,
-                exact,
-                pulse,
-                project,
-                (up, down),
-                n_out,
-                len(mics),
-                kernels,
-                delay,
-                sink,
-                n_fft,
-                t0_out,
-                fs,
-                extra,
-                config_text,
-                (meta, slice_scale),
-            )
+            run = _ExactRun(
+                sim, exact, pulse, extra["shell_orders"], (up, down), n_out, t0_out,
+                config_text, meta, slice_scale,
+            )  # fmt: skip
+            extra.update(_run_exact(plan, run, sink))
         elif pulse == "load":
             with schema.open_sim_load(sim) as load_ds:
                 comb = None
@@ -272,10 +259,9 @@ def synth(
 
                 def read(a, lo, hi):
                     rows = schema.read_load_rows(a, lo, hi, sim)
-                    return project(rows if comb is None else comb(rows, lo))
+                    return rows if comb is None else comb(rows, lo)
 
-                rs = BlockResampler(load_ds, up, down, read=read, axis=-1)
-                run_blocks(rs.block, n_out, len(mics), kernels, delay, sink, n_fft=n_fft)
+                stream(plan, load_ds, read, (up, down), sink, n_out=n_out)
         else:
             col, counts = _collisions(sim, pulse, meta.bin_deg, max_contact_s, config_text)
             if slice_scale != 1.0:  # impacts of independent slices: amplitude x sqrt(s)
@@ -293,15 +279,7 @@ def synth(
                     meta.t0_s + n_out / fs,
                 )
             src = PulseSource(col, meta.bin_deg.size, fs, t0_out, n_out)
-            run_blocks(
-                lambda k0, k1: project(src.block(k0, k1)),
-                n_out,
-                len(mics),
-                kernels,
-                delay,
-                sink,
-                n_fft=n_fft,
-            )
+            run_plan(plan, lambda k0, k1: project(src.block(k0, k1)), n_out, sink)
         if wav is not None and wav_format == "float32":
             from ..formats.wavfloat import write_wav_float32
 
@@ -497,30 +475,35 @@ def _ball_properties(ev: schema.SimEvents, keep: np.ndarray) -> tuple[np.ndarray
     return np.full(n, ev.mass_kg.mean()), np.full(n, ev.radius_m.mean())
 
 
-def _run_exact(
-    sim,
-    exact,
-    pulse,
-    project,
-    ratio,
-    n_out,
-    n_mics,
-    kernels,
-    delay,
-    sink,
-    n_fft,
-    t0_out,
-    fs,
-    extra,
-    config_text,
-    slices,
-) -> None:
-    """The exact-angle synthesis (:mod:`.synthesis.channels`) into ``sink``; ``slices`` is
-    ``(meta, slice_scale)``: a 2D slice's fluctuation combines like independent slices
-    (:class:`.synthesis.slices.OrderSliceCombiner`)."""
-    n_max = extra["shell_orders"]  # the orders synthesised (>= those recorded)
-    names = channels.slow_and_total(exact, pulse)
-    meta, slice_scale = slices
+@dataclasses.dataclass(frozen=True)
+class _ExactRun:
+    """The exact-angle synthesis' inputs beside its :class:`.engine.Plan`."""
+
+    sim: Path
+    exact: schema.SimExact
+    pulse: str
+    n_orders: int  #: the orders synthesised (>= those recorded)
+    ratio: tuple[int, int]  #: (up, down), bank rate / load rate
+    n_out: int
+    t0_out: float  #: time of output sample 0, s
+    config_text: str | None
+    meta: schema.SimMeta
+    slice_scale: float  #: a 2D slice's fluctuation combines like independent slices
+
+
+def _run_exact(plan: Plan, run: _ExactRun, sink) -> dict:
+    """The exact-angle synthesis (:mod:`.synthesis.channels`) into ``sink``; a 2D slice's
+    fluctuation combines like independent slices (:class:`.synthesis.slices.OrderSliceCombiner`).
+    Returns the collision counts for the summary (none with ``pulse = "load"``)."""
+    sim, exact, n_max, meta, slice_scale = (
+        run.sim,
+        run.exact,
+        run.n_orders,
+        run.meta,
+        run.slice_scale,
+    )
+    names = channels.slow_and_total(exact, run.pulse)
+    counts: dict = {}
     with schema.open_sim_datasets(sim, names) as dsets:
         read = channels.order_reader(dsets, names, n_max, exact.lifter_theta_deg, sim)
         if slice_scale != 1.0:
@@ -538,30 +521,27 @@ def _run_exact(
             def read(lo: int, hi: int) -> np.ndarray:
                 return comb(read_raw(lo, hi), lo)
 
-        rs = BlockResampler(
-            dsets[names[0]], *ratio, read=lambda _a, lo, hi: project(read(lo, hi)), axis=-1
-        )
-        source = rs.block
-        if pulse != "load":
+        add = None
+        if run.pulse != "load":
             ev = schema.read_sim_collisions(sim)
             col = channels.collisions(ev, exact.lifter_theta_deg)
             if slice_scale != 1.0:  # impacts of independent slices: amplitude x sqrt(s)
                 col["impulse_n_s"] = col["impulse_n_s"] / math.sqrt(slice_scale)
             contact = None
-            if pulse == "hertz":
-                contact = _hertz_contact_s(sim, config_text, col["used"])
+            if run.pulse == "hertz":
+                contact = _hertz_contact_s(sim, run.config_text, col["used"])
             pulses = PulseSource(
                 Collisions(
                     col["t_s"], np.zeros(col["t_s"].size, np.int64), col["impulse_n_s"], contact
                 ),
                 2 * (n_max + 1),
-                fs,
-                t0_out,
-                n_out,
+                plan.bank_rate_hz,
+                run.t0_out,
+                run.n_out,
                 weights=order_vectors(col["theta_deg"], n_max),
             )
             total = float(np.sum(ev["impulse_n_s"]))
-            extra.update(
+            counts.update(
                 events_collisions_shell=int(
                     np.count_nonzero(col["used"] & (ev["kind"] == schema.EVENT_KIND_SHELL))
                 ),
@@ -576,10 +556,14 @@ def _run_exact(
                 else 0.0,
             )
 
-            def source(k0: int, k1: int) -> np.ndarray:
-                return rs.block(k0, k1) + project(pulses.block(k0, k1))
+            def add(k0: int, k1: int) -> np.ndarray:
+                return plan.project(pulses.block(k0, k1))
 
-        run_blocks(source, n_out, n_mics, kernels, delay, sink, n_fft=n_fft)
+        stream(
+            plan, dsets[names[0]], lambda _a, lo, hi: read(lo, hi), run.ratio, sink,
+            add=add, n_out=run.n_out,
+        )  # fmt: skip
+    return counts
 
 
 def _hertz_contact_s(sim, config_text, used: np.ndarray, ev=None) -> np.ndarray:
