@@ -14,6 +14,7 @@ from click.testing import CliRunner
 from numpy.testing import assert_allclose
 
 from millacoustic import schema
+from millacoustic.analysis.charge import lab_load_profile, toe_and_shoulder
 from millacoustic.cli import main
 from millacoustic.errors import ConfigError
 from millacoustic.lab.experiment import (
@@ -21,7 +22,7 @@ from millacoustic.lab.experiment import (
     buzzer_pass_times,
     make_measured_recording,
 )
-from millacoustic.report import is_paper_mill, lab_load_profile, toe_and_shoulder, write_report
+from millacoustic.report import is_paper_mill, write_report
 from millacoustic.series import load_series, run_series
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"

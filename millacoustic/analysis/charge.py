@@ -16,9 +16,11 @@ result is not quantised to the bin width. A mill-frame bin at theta is at lab an
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
+from .. import schema
 from ..errors import ParameterError
 
 #: width of the circular moving average before the 10 % crossings, degrees
@@ -80,6 +82,34 @@ def lab_profile(
     acc = np.bincount(idx.ravel(), weights=x.ravel(), minlength=n_lab_bins)
     centres = (np.arange(n_lab_bins) + 0.5) * 360.0 / n_lab_bins
     return centres, acc / max(x.shape[0], 1)
+
+
+def lab_load_profile(sim: str | Path, n_lab_bins: int = 72, max_samples: int = 200_000):
+    """Mean radial shell load (N) against lab angle (degrees from the bottom, CCW) of a
+    ``sim.h5``: :func:`lab_profile` of its ``/shell/load``, every ``step``-th sample so that
+    at most ``max_samples`` are read.
+
+    A mill-frame bin at theta is at lab angle ``theta + omega t`` at time t.
+
+    Returns
+    -------
+    lab_deg : ndarray (n_lab_bins,)
+        Lab-bin centres, degrees.
+    load_n : ndarray (n_lab_bins,)
+        Mean radial load per lab bin, N (summed over the mill-frame bins that fall in it).
+    """
+    meta = schema.read_sim_meta(sim)
+    step = max(1, meta.n_samples // max_samples)
+    with schema.open_sim_load(sim) as ds:
+        load = np.asarray(ds[::step], dtype=np.float64)
+    return lab_profile(
+        load,
+        meta.bin_deg,
+        t0_s=meta.t0_s,
+        sample_rate_hz=meta.sample_rate_hz / step,
+        speed_rpm=meta.mill_speed_rpm,
+        n_lab_bins=n_lab_bins,
+    )
 
 
 def smooth_circular(values: np.ndarray, step_deg: float, width_deg: float = SMOOTH_DEG):

@@ -137,9 +137,8 @@ def library_run(
     dict
         The run's state (filling, speed, seed, power_w, toe_deg, shoulder_deg, wall_s).
     """
-    from ..analysis.charge import toe_and_shoulder
+    from ..analysis.charge import lab_load_profile, toe_and_shoulder
     from ..dem.stage import simulate
-    from ..report import lab_load_profile
     from ..synthesis.stage import synth
     from .observe import features, observe
 

@@ -293,8 +293,7 @@ def make_measured_recording(
 
 def _charge_truth(sim: Path) -> dict:
     """The virtual experiment's own toe and shoulder (what ``millac infer`` estimates)."""
-    from ..analysis.charge import toe_and_shoulder
-    from ..report import lab_load_profile
+    from ..analysis.charge import lab_load_profile, toe_and_shoulder
 
     toe, shoulder = toe_and_shoulder(*lab_load_profile(sim))
     return {"true_toe_deg": float(toe), "true_shoulder_deg": float(shoulder)}

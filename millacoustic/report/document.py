@@ -25,10 +25,9 @@ import h5py
 import numpy as np
 import yaml
 
-from . import schema
-from .analysis.charge import lab_profile
-from .analysis.charge import toe_and_shoulder as _charge_toe_and_shoulder
-from .errors import SchemaError
+from .. import schema
+from ..analysis.charge import lab_load_profile, toe_and_shoulder
+from ..errors import SchemaError
 
 PAPER_SIM_PERIOD_S = 2.44
 PAPER_MEASURED_PERIOD_S = 2.50
@@ -57,46 +56,6 @@ def is_paper_mill(cfg: dict) -> bool:
         except (TypeError, ValueError):
             return False
     return True
-
-
-def lab_load_profile(sim: str | Path, n_lab_bins: int = 72, max_samples: int = 200_000):
-    """Mean radial shell load (N) against lab angle (degrees from the bottom, CCW).
-
-    A mill-frame bin at theta is at lab angle ``theta + omega t`` at time t.
-
-    Returns
-    -------
-    lab_deg : ndarray (n_lab_bins,)
-        Lab-bin centres, degrees.
-    load_n : ndarray (n_lab_bins,)
-        Mean radial load per lab bin, N (summed over the mill-frame bins that fall in it).
-    """
-    meta = schema.read_sim_meta(sim)
-    with h5py.File(sim, "r") as f:
-        ds = f[schema.SHELL_LOAD.path]
-        step = max(1, meta.n_samples // max_samples)
-        load = np.asarray(ds[::step], dtype=np.float64)
-    return lab_profile(
-        load,
-        meta.bin_deg,
-        t0_s=meta.t0_s,
-        sample_rate_hz=meta.sample_rate_hz / step,
-        speed_rpm=meta.mill_speed_rpm,
-        n_lab_bins=n_lab_bins,
-    )
-
-
-def toe_and_shoulder(lab_deg: np.ndarray, load_n: np.ndarray, level: float = 0.1):
-    """Toe and shoulder of the lab load profile: a wrapper around
-    :func:`millacoustic.analysis.charge.toe_and_shoulder` (the one definition that infer
-    uses too: smoothed over 10 degrees, 10 % of the peak).
-
-    Returns
-    -------
-    (toe_deg, shoulder_deg) : tuple of float
-        Lab angles, degrees in (-180, 180]; NaN when the shell carries no load.
-    """
-    return _charge_toe_and_shoulder(lab_deg, load_n, level=level)
 
 
 def _forces_note(attrs: dict) -> list[str]:
@@ -222,7 +181,7 @@ def write_report(
     SchemaError
         If a stage file is missing or malformed, or compare.json is missing.
     """
-    from .plotting import charge_figure
+    from ..plotting import charge_figure
 
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
@@ -437,7 +396,7 @@ def write_report(
     if bank_png.exists():
         L += [f"![bank]({rel(bank_png)})", ""]
     if infer_dir is not None and (Path(infer_dir) / "state.json").exists():
-        from .inverse.infer import report_section
+        from .infer import infer_section
 
         truth = {
             "speed_rpm": rec_attrs.get("true_speed_rpm"),
@@ -447,7 +406,7 @@ def write_report(
             "power_w": rec_attrs.get("mean_power_w"),
         }
         truth = {k: float(v) for k, v in truth.items() if v is not None} if synthetic else None
-        L += report_section(infer_dir, truth=truth, rel=rel)
+        L += infer_section(infer_dir, truth=truth, rel=rel)
     rows = _timings(timings)
     if rows:
         L += ["## Wall time of each stage", "", "| stage | wall time [s] |", "|---|---|"]
