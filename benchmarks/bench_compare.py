@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -18,7 +19,9 @@ from millacoustic import schema
 from millacoustic.analysis import analyse
 from millacoustic.analysis.pair import compare_pair
 from millacoustic.analysis.stage import compare
-from millacoustic.analysis.synthetic import mill_like_pressure
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from synthetic import mill_like_pressure  # noqa: E402  (the tests' synthetic records)
 
 log = logging.getLogger("millac")
 

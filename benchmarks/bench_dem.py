@@ -99,7 +99,10 @@ def throughput() -> str:
 def dt_table(quick: bool) -> str:
     from millacoustic.config import load_config
     from millacoustic.dem.analytic import restitution
-    from millacoustic.dem.probe import M_BALL, head_on_collision
+
+    sys.path.insert(0, str(ROOT / "tests"))  # the collision harness of the tests
+    from dem_probe import M_BALL, head_on_collision
+
     from millacoustic.dem.stage import run_in_memory
     from millacoustic.dem.timestep import choose_dt, contact_scales
 
@@ -434,9 +437,9 @@ HERTZ_SET = [
 def hertz_vs_linear(quick: bool) -> str:
     """The 2D paper mill with the paper's linear springs and with Hertz-Mindlin contacts of
     birch on birch and birch on steel (restitution 0.5): power, toe, shoulder, dt, wall."""
+    from millacoustic.analysis.charge import lab_load_profile, toe_and_shoulder
     from millacoustic.config import load_config
     from millacoustic.dem.stage import simulate
-    from millacoustic.report import lab_load_profile, toe_and_shoulder
 
     settle, dur = (0.3, 0.3) if quick else (2.0, 2.0)
     base = [
@@ -502,9 +505,9 @@ def hertz_sound(quick: bool) -> str:
     import scipy.signal
 
     from millacoustic import schema
+    from millacoustic.analysis.charge import lab_load_profile, toe_and_shoulder
     from millacoustic.config import load_config
     from millacoustic.dem.stage import simulate
-    from millacoustic.report import lab_load_profile, toe_and_shoulder
     from millacoustic.synthesis.stage import synth
 
     from .bench_synth import FS, true_bank_file

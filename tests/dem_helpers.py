@@ -1,7 +1,7 @@
-"""Small scenes for the DEM tests (re-exported from millacoustic.dem.probe)."""
+"""Small scenes for the DEM tests (re-exported from dem_probe.py)."""
 
-from millacoustic.dem.probe import M_BALL, R_BALL, scene
-from millacoustic.dem.probe import head_on_collision as collide
+from dem_probe import M_BALL, R_BALL, scene
+from dem_probe import head_on_collision as collide
 
 __all__ = ["M_BALL", "R_BALL", "collide", "scene", "turning_drum"]
 

@@ -1,5 +1,5 @@
 """Measurement harness on small scenes: a head-on collision, as in the contact tests and
-the dt benchmark (restitution and contact time against :mod:`.analytic`)."""
+the dt benchmark (restitution and contact time against :mod:`millacoustic.dem.analytic`)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from .engine import Engine, Scene
+from millacoustic.dem.engine import Engine, Scene
 
 #: the paper's birch ball: radius (m) and mass (kg)
 R_BALL = 0.0253
@@ -142,8 +142,8 @@ def hertz_head_on_collision(
         Restitution, contact time (s; from the interpolated crossings of the overlap and,
         clamped, of the unclamped Hertz force) and the auto time step used.
     """
-    from .contact_hertz import damping_for_restitution, effective_moduli
-    from .timestep import choose_dt, hertz_scales
+    from millacoustic.dem.contact_hertz import damping_for_restitution, effective_moduli
+    from millacoustic.dem.timestep import choose_dt, hertz_scales
 
     e_star, g_star = effective_moduli(youngs, poisson, youngs, poisson)
     g = damping_for_restitution(restitution, clamp)

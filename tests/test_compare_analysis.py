@@ -9,10 +9,10 @@ from hypothesis import strategies as st
 from naive_compare import naive_comb_argmax, naive_dtft, naive_frame_power
 from numpy.testing import assert_allclose
 from scipy import signal as sps
+from synthetic import mill_like_pressure
 
 from millacoustic.analysis import analyse, orders
 from millacoustic.analysis.power import frame_power, normalise_max, normalise_robust
-from millacoustic.analysis.synthetic import mill_like_pressure
 from millacoustic.errors import ParameterError
 
 FS = 4000.0  # the envelope is what matters; a low rate keeps the tests fast

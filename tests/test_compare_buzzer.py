@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from naive_compare import naive_buzzer
 from numpy.testing import assert_allclose
+from synthetic import mill_like_pressure
 
 from millacoustic.analysis import add_buzzer, analyse, detect_buzzer, notch_buzzer
-from millacoustic.analysis.synthetic import mill_like_pressure
 from millacoustic.errors import ParameterError
 
 FS = 4000.0

@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 from scipy.io import wavfile
+from synthetic import mill_like_pressure
 
 from millacoustic import schema
 from millacoustic.analysis import add_buzzer, analyse
 from millacoustic.analysis import stage as compare_mod
 from millacoustic.analysis.calibration import pa_per_full_scale
 from millacoustic.analysis.stage import FIGURES, InputOptions, compare
-from millacoustic.analysis.synthetic import mill_like_pressure
 from millacoustic.errors import OutputExistsError, ParameterError, SchemaError
 
 FS = 2000.0

@@ -10,11 +10,11 @@ import pytest
 from click.testing import CliRunner
 from numpy.testing import assert_allclose
 from scipy.io import wavfile
+from synthetic import mill_like_pressure
 
 from millacoustic import schema
 from millacoustic.analysis import add_buzzer
 from millacoustic.analysis.stage import FIGURES, compare
-from millacoustic.analysis.synthetic import mill_like_pressure
 from millacoustic.cli import main
 from millacoustic.errors import OutputExistsError, ParameterError, SchemaError
 

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import yaml
 from dem_helpers import M_BALL, R_BALL
+from dem_probe import hertz_head_on_collision
 from numpy.testing import assert_allclose
 
 from millacoustic.config import from_dict
@@ -22,7 +23,6 @@ from millacoustic.dem.contact_hertz import (
     restitution_of_damping,
 )
 from millacoustic.dem.engine import Engine, Scene
-from millacoustic.dem.probe import hertz_head_on_collision
 from millacoustic.dem.scene import build, max_impact_speed
 from millacoustic.dem.timestep import (
     choose_dt,

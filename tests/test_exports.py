@@ -15,9 +15,9 @@ import pytest
 import scipy.io.wavfile
 from click.testing import CliRunner
 from numpy.testing import assert_allclose
+from synthetic import mill_like_pressure
 
 from millacoustic import schema
-from millacoustic.analysis.synthetic import mill_like_pressure
 from millacoustic.cli import main
 from millacoustic.configs import example_names, example_text
 from millacoustic.formats.table import compare_records, csv_text, flatten

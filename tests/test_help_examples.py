@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 from scipy.io import wavfile
+from synthetic import mill_like_pressure
 
 from millacoustic import schema
 from millacoustic.analysis import add_buzzer
-from millacoustic.analysis.synthetic import mill_like_pressure
 from millacoustic.cli import main
 
 

@@ -131,3 +131,48 @@ def test_installed_wheel_runs_a_tiny_simulate(wheel, tmp_path):
     )  # fmt: skip
     assert r.returncode == 0, r.stderr[-2000:]
     assert (work / "sim.h5").stat().st_size > 0
+
+
+def _py(venv, code: str, *, cwd):
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH",)}
+    return subprocess.run(
+        [str(venv / "bin" / "python"), "-c", code],
+        cwd=cwd, capture_output=True, text=True, timeout=600, env=env,
+    )  # fmt: skip
+
+
+@pytest.mark.slow
+def test_installed_wheel_makes_the_example_data_and_runs_the_pipeline(wheel, tmp_path):
+    """From the wheel alone: example-data (the lab's config is package data, not a path into
+    a checkout), then simulate, fit-tf, synth and compare on a short 2D run."""
+    venv = _fresh_venv(tmp_path, wheel[0])
+    work = tmp_path / "work"
+    work.mkdir()
+    r = _run(venv, "-q", "example-data", "ex", "--only", "hammer", cwd=work)
+    assert r.returncode == 0, r.stderr[-2000:]
+    # the measured half of `example-data ex`, shortened: the paper's config found in the
+    # installed package, 40 balls in 2D for 6 s
+    r = _py(
+        venv,
+        "from millacoustic.lab.experiment import PAPER_CONFIG, VirtualExperiment, "
+        "make_measured_recording\n"
+        "import millacoustic, pathlib\n"
+        "assert pathlib.Path(millacoustic.__file__).parent in PAPER_CONFIG.parents, PAPER_CONFIG\n"
+        "vx = VirtualExperiment(dimensions=2, duration_s=6.0, settle_s=1.0, dt_s=1e-4)\n"
+        "make_measured_recording('ex/measured.h5', vx=vx, overrides=['charge.count=40'])\n",
+        cwd=work,
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert _run(venv, "init-config", "mill.yaml", cwd=work).returncode == 0
+    steps = [
+        ["simulate", "mill.yaml", "-o", "sim.h5", "--set", "charge.count=40",
+         "--set", "simulation.dimensions=2", "--set", "simulation.duration_s=6",
+         "--set", "simulation.settle_s=1"],
+        ["fit-tf", "ex/hammer.h5", "-o", "bank.h5"],
+        ["synth", "sim.h5", "bank.h5", "-o", "signal.h5", "--quasi-static", "remove"],
+        ["compare", "signal.h5", "ex/measured.h5", "-o", "compare"],
+    ]  # fmt: skip
+    for argv in steps:
+        r = _run(venv, "-q", *argv, cwd=work)
+        assert r.returncode == 0, (argv, r.stderr[-2000:])
+    assert (work / "compare" / "compare.json").exists()

@@ -93,7 +93,7 @@ _WRITER = """
 import sys, time
 import numpy as np
 from millacoustic import schema
-from millacoustic.cli import _terminate_as_interrupt
+from millacoustic.cli.common import _terminate_as_interrupt
 with _terminate_as_interrupt():
     try:
         with schema.stage_writer(sys.argv[1], "simulate", keep_partial={keep}) as f:

@@ -1,7 +1,8 @@
 """The ``millac`` command line: thin click commands that delegate to library functions.
 
 One module per command (``cli/simulate.py`` holds ``millac simulate``, and so on); this
-module holds the group, its error handling and the options they share.
+module holds the group, its error handling and the options they share, and
+``cli/__init__.py`` imports the command modules so that they register on :func:`main`.
 
 No numerics and no h5py here: each command parses its options, calls one function of the
 library and prints its one-paragraph summary. Errors derived from
@@ -209,23 +210,3 @@ progress_opt = click.option(
     default=None,
     help="Show a progress bar [default: when stderr is a terminal].",
 )
-
-
-# The commands register themselves on ``main`` when their modules are imported.
-from . import (  # noqa: E402, F401
-    compare,
-    example_data,
-    export,
-    fit_tf,
-    import_,
-    infer,
-    init_config,
-    library,
-    report,
-    series,
-    simulate,
-    synth,
-)
-
-if __name__ == "__main__":  # pragma: no cover
-    main()

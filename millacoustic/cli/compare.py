@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from . import CONTEXT, _echo_summary, allow_incomplete_opt, force_opt, log, main
+from .common import CONTEXT, _echo_summary, allow_incomplete_opt, force_opt, log, main
 
 #: per-input options: (name, type, help); each becomes --a-NAME and --b-NAME
 PER_INPUT = (

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from . import CONTEXT, _echo_summary, _progress, force_opt, main, progress_opt
+from .common import CONTEXT, _echo_summary, _progress, force_opt, main, progress_opt
 
 
 @main.command("example-data", context_settings=CONTEXT)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from . import CONTEXT, _echo_summary, force_opt, log, main
+from .common import CONTEXT, _echo_summary, force_opt, log, main
 
 
 @main.command("export-vtk", context_settings=CONTEXT)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from . import CONTEXT, _echo_summary, allow_incomplete_opt, force_opt, log, main, output_opt
+from .common import CONTEXT, _echo_summary, allow_incomplete_opt, force_opt, log, main, output_opt
 
 
 @main.command("fit-tf", context_settings=CONTEXT)

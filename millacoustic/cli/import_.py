@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from . import CONTEXT, _echo_summary, force_opt, log, main, output_opt
+from .common import CONTEXT, _echo_summary, force_opt, log, main, output_opt
 
 
 def _kinds_help() -> str:

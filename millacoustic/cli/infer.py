@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from . import CONTEXT, force_opt, main
+from .common import CONTEXT, force_opt, main
 
 
 @main.command(context_settings=CONTEXT)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from . import CONTEXT, force_opt, log, main
+from .common import CONTEXT, force_opt, log, main
 
 
 @main.command("init-config", context_settings=CONTEXT)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from . import CONTEXT, allow_incomplete_opt, force_opt, main
+from .common import CONTEXT, allow_incomplete_opt, force_opt, main
 
 
 @main.command(context_settings=CONTEXT)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from . import (
+from .common import (
     CONTEXT,
     _echo_summary,
     _progress,
