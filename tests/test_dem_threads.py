@@ -14,6 +14,7 @@ from dem_helpers import R_BALL, scene, turning_drum
 from numpy.testing import assert_array_equal
 
 from millacoustic.cli import main
+from millacoustic.dem import step_layout as L
 from millacoustic.dem import step_par as KP
 from millacoustic.dem import threads as TH
 from millacoustic.dem.engine import Engine
@@ -92,7 +93,7 @@ def test_threads_option_reaches_the_kernel_and_the_file(tmp_path, small_ok, monk
             return fn
 
         def counting(*a):
-            calls.append(a[-11].shape[0] - 1)  # the chunks (bounds; the model comes last)
+            calls.append(a[-6].shape[0] - 1)  # the ranges (bounds; the model comes last)
             return fn(*a)
 
         return counting
@@ -215,7 +216,7 @@ def test_adaptive_choice_follows_the_faster_kernel_with_a_fake_clock(threads_fas
     # the choice at the next call
     P = TH.PROBE_EVERY
     pb = TH.ParallelBuffers(300, 2, np.zeros(64, np.int64), adaptive=True)
-    C = np.zeros(KP.C_REBUILDS + 1, np.int64)
+    C = np.zeros(L.C_REBUILDS + 1, np.int64)
     fast, slow = 1000.0, 250.0  # steps per (fake) second
     speed = {True: fast if threads_faster else slow, False: slow if threads_faster else fast}
     chosen = []

@@ -302,6 +302,7 @@ class Engine:
         self._dummy_lift = np.zeros((1, 2, n_lift, 3))
         self._dummy_end = np.zeros((1, 2, scene.n_bins))
         self.threads = TH.for_balls(threads, n)
+        self._rec = TH.record_buffers(n, self.threads)  # the kernels' records (step.advance)
         self._par = None
         if self.threads > 1:
             self._par = TH.ParallelBuffers(n, self.threads, self.nbr_list, adaptive=adaptive)
@@ -411,6 +412,7 @@ class Engine:
             lift_acc,
             end_acc,
             self._pk,
+            *self._rec,
         )
         model = int(self.IP[K.MODEL])
         if on_threads:

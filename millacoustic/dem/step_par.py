@@ -1,35 +1,27 @@
 """The parallel time-step kernel: :func:`~.step.advance` on ``T`` threads, bit for bit.
 
-The balls are split into ``T`` contiguous chunks by index (``bounds``); each step runs three
-parallel loops over the chunks (numba ``prange``, one chunk per thread; the passes of one
-chunk are in :mod:`.step_par_chunks`) and two short serial passes:
+The balls are split into ``T`` contiguous ranges by index (``bounds``, about equal work);
+each step calls the passes of :mod:`.step` per range inside ``prange`` (one range per
+thread), as :func:`~.cells_par.build_neighbours_par` calls the serial neighbour scan:
 
-1. half kick and drift of each chunk's balls, and whether one has moved more than
-   ``skin / 2`` (then the neighbour list is rebuilt on the chunks,
+1. :func:`~.step.drift` of each range, and whether a ball has moved more than
+   ``skin / 2`` (then the neighbour list is rebuilt on the ranges,
    :func:`~.cells_par.build_neighbours_par`, the same list as the serial build's, and its
    reverse list, :func:`build_reverse`);
-2. ball pairs: the half neighbour list of ball ``i`` (partners ``j > i``) is walked by the
-   chunk of ``i``, which rewrites ``i``'s pair slots in place and writes the pair's result into
-   ``pf[q]`` (force on ``i``, tangential-force cross product, rolling torque) and
-   ``pc[q]`` (1: in contact) for list entry ``q``, and touches no other ball;
-3. per ball ``i`` of each chunk: gravity, then the pairs ``(i', i)``, ``i' < i``, in
-   ascending ``i'`` (the reverse list ``rv_list[rv_start[i]:rv_start[i + 1]]`` holds their
-   ``q``), then its own pairs in list order, then its wall contacts, as the serial kernel
-   does them; its wall slots rewritten in place, and per chunk a record of each wall
-   contact of a recorded step (``wr_f``, ``wr_i``) and of each ended wall contact with its
-   event record (``er``, ``erf``); then the half kick and the checks of ``i``;
-4. (serial) the chunks' records in chunk order, which is ball order: the accumulators,
-   the exact-angle buffer and the events receive the same terms in the same order as in
-   the serial kernel; the torque arm is summed over the balls in index order.
+2. :func:`~.step_pairs.pair_pass` of each range into the pair buffer (``pf``, ``pc``: the
+   pair ``(i, j)`` is handled by the range of ``i``, which touches no other ball);
+3. :func:`~.step_walls.wall_pass` of each range: per ball the pair forces from the buffer
+   in the serial pass's order, its wall contacts, the half kick and the checks; records
+   of the wall contacts and of the ended ones in the range's region of the record buffers
+   (range ``c`` from row ``REC_PER_BALL * bounds[c] + REC_PAD * c``);
+4. (serial) :func:`~.step_records.apply_records` of the ranges in range order, which is
+   ball order, and :func:`~.step_records.close_step`: the accumulators, the exact-angle
+   buffer and the events receive the same terms in the same order as serially.
 
 Every floating-point sum is thus formed in the serial kernel's order, whatever ``T``: the
 results are bit-identical to :func:`~.step.advance` and across thread counts (tested in
 ``tests/test_dem_threads.py``). The price is the pair buffer (``pf``: 9 floats per
 neighbour-list entry) and the reverse list, built at each neighbour-list rebuild.
-
-Chunk regions of the record buffers: chunk ``c`` writes rows from
-``REC_PER_BALL * bounds[c] + REC_PAD * c``, at most ``REC_PER_BALL * (its balls) +
-REC_PAD`` of them (a ball touches at most the shell, three lifters and two end walls).
 """
 
 from __future__ import annotations
@@ -41,59 +33,11 @@ import numpy as np
 from numba import literally, prange
 
 from .._numba import njit_opts, njit_par
+from . import step_layout as L
 from .cells_par import build_neighbours_par
-from .step import (
-    C_CONTACTS,
-    C_ERR_BALL,
-    C_ERR_STEP,
-    C_ERROR,
-    C_EVENTS,
-    C_NBR,
-    C_OVERFLOW,
-    C_REBUILDS,
-    CB_COS,
-    CB_F,
-    CB_SIN,
-    CB_SUST,
-    CELL,
-    DIMS,
-    DT,
-    ERR_NEIGHBOURS,
-    ERR_NONE,
-    LENGTH,
-    LF_FACE,
-    LF_MOMENT,
-    LF_RADIAL,
-    N_ORD,
-    OMEGA,
-    RADIUS,
-    SKIN,
-    WALL_LIFTER0,
-    WALL_SHELL,
-    drift,
-    emit_event,
-)
-from .step_par_chunks import (
-    N_PF,
-    N_WI,
-    N_WR,
-    REC_PAD,
-    REC_PER_BALL,
-    WI_BIN,
-    WI_K,
-    WI_PH,
-    WI_WID,
-    WR_A,
-    WR_B,
-    WR_C,
-    WR_D,
-    WR_FR,
-    WR_TQ,
-    chunk_balls,
-    chunk_pairs,
-)
+from .step import apply_records, close_step, drift, pair_pass, wall_pass
 
-__all__ = ["N_PF", "N_WI", "N_WR", "REC_PAD", "REC_PER_BALL", "advance_par", "build_reverse"]
+__all__ = ["advance_par", "build_reverse"]
 
 
 @numba.njit(**njit_opts)
@@ -182,39 +126,34 @@ def advance_par(
     lift_acc,
     end_acc,
     pk,
-    bounds,
-    pf,
-    pc,
-    rv_start,
-    rv_list,
     wr_f,
     wr_i,
     er,
     erf,
     armb,
+    bounds,
+    pf,
+    pc,
+    rv_start,
+    rv_list,
     model,
 ):
-    """:func:`~.step.advance` on ``len(bounds) - 1`` chunks in parallel (see the module);
+    """:func:`~.step.advance` on ``len(bounds) - 1`` ranges in parallel (see the module);
     ``model`` the contact model, a literal as in :func:`~.step.advance`.
 
     Parameters
     ----------
-    pos ... pk
-        As :func:`~.step.advance`.
+    pos ... armb
+        As :func:`~.step.advance`; the record buffers need ``REC_PER_BALL n + REC_PAD T``
+        rows.
     bounds : (T + 1,) int64 array
-        Chunk ``c`` holds balls ``bounds[c] .. bounds[c + 1] - 1``; ``bounds[0] = 0``,
+        Range ``c`` holds balls ``bounds[c] .. bounds[c + 1] - 1``; ``bounds[0] = 0``,
         ``bounds[T] = n``.
     pf : (len(nbr_list), N_PF) float64; pc : (len(nbr_list),) int8
         Scratch: pair results per neighbour-list entry.
     rv_start, rv_list : int64 arrays
         Reverse lists of the current neighbour list (:func:`build_reverse`), rebuilt here
         with it.
-    wr_f : (REC_PER_BALL n + REC_PAD T, N_WR) float64; wr_i : (same, N_WI) int64
-    er : (REC_PER_BALL n + REC_PAD T, 2) int64; erf : (same, N_EV) float64
-        Scratch: wall-contact records and ended contacts (ball, wall id; their event
-        records).
-    armb : (n,) float64
-        Scratch: each ball's term of the torque-arm estimate.
 
     Returns
     -------
@@ -224,16 +163,10 @@ def advance_par(
     literally(model)  # one compiled kernel per contact model
     n = pos.shape[0]
     T = bounds.shape[0] - 1
-    dt = P[DT]
-    R = P[RADIUS]
-    L = P[LENGTH]
-    om = P[OMEGA]
-    dims = IP[DIMS]
-    n_ord = IP[N_ORD]
-    cap = ev_f.shape[0]
+    dt = P[L.DT]
+    om = P[L.OMEGA]
     moved_c = np.zeros(T, np.bool_)
-    ovf_c = np.zeros(T, np.int64)
-    res = np.zeros((T, 5), np.int64)  # per chunk: the returns of _balls
+    res = np.zeros((T, 5), np.int64)  # per range: n_wall, n_ended, overflows, error, ball
     for step in range(n_steps):
         g = g0 + step + 1
         t = g * dt
@@ -259,34 +192,41 @@ def advance_par(
                 P,
                 pk,
             )
-        moved = False
-        for c in range(T):
-            moved |= moved_c[c]
-        if moved:
+        if np.any(moved_c):
             m = build_neighbours_par(
-                pos, radius, R, L, dims, P[CELL], P[SKIN], nbr_start, nbr_list, bounds
+                pos,
+                radius,
+                P[L.RADIUS],
+                P[L.LENGTH],
+                IP[L.DIMS],
+                P[L.CELL],
+                P[L.SKIN],
+                nbr_start,
+                nbr_list,
+                bounds,
             )
-            C[C_REBUILDS] += 1
-            C[C_NBR] = m
+            C[L.C_REBUILDS] += 1
+            C[L.C_NBR] = m
             if m < 0:
-                C[C_ERROR] = ERR_NEIGHBOURS
-                C[C_ERR_STEP] = g
-                C[C_ERR_BALL] = -m
+                C[L.C_ERROR] = L.ERR_NEIGHBOURS
+                C[L.C_ERR_STEP] = g
+                C[L.C_ERR_BALL] = -m
                 return step
             build_reverse(nbr_start, nbr_list, n, rv_start, rv_list, bounds)
             for i in range(n):
                 for d in range(3):
                     pos_ref[i, d] = pos[i, d]
-        # ---- 2. ball pairs, on the chunk of the lower ball
+        # ---- 2. ball pairs, on the range of the lower ball, into the pair buffer
         for c in prange(T):
-            ovf_c[c] = chunk_pairs(
+            res[c, 2] = pair_pass(
                 bounds[c],
                 bounds[c + 1],
                 pos,
                 vel,
                 angvel,
+                frc,
+                trq,
                 radius,
-                mass,
                 nbr_start,
                 nbr_list,
                 hp_id,
@@ -298,13 +238,14 @@ def advance_par(
                 pc,
                 pk,
                 model,
+                False,
             )
         # ---- 3. per ball: the pair sums in serial order, walls, half kick, checks
         for c in prange(T):
-            nw_, ne_, ov_, bad_, badi_ = chunk_balls(
+            nw_, ne_, ov_, bad_, badi_ = wall_pass(
                 bounds[c],
                 bounds[c + 1],
-                REC_PER_BALL * bounds[c] + REC_PAD * c,
+                L.REC_PER_BALL * bounds[c] + L.REC_PAD * c,
                 row,
                 t,
                 phi,
@@ -337,55 +278,43 @@ def advance_par(
                 erf,
                 armb,
                 model,
+                False,
             )
             res[c, 0] = nw_
             res[c, 1] = ne_
-            res[c, 2] = ov_ + ovf_c[c]
+            res[c, 2] += ov_
             res[c, 3] = bad_
             res[c, 4] = badi_
-        # ---- 4. the chunks' records in chunk (= ball) order
+        # ---- 4. the ranges' records in range (= ball) order
         for c in range(T):
-            C[C_OVERFLOW] += res[c, 2]
-            base = REC_PER_BALL * bounds[c] + REC_PAD * c
-            for e_ in range(base, base + res[c, 0]):
-                wid = wr_i[e_, WI_WID]
-                tq_acc[row] += wr_f[e_, WR_TQ]
-                b = wr_i[e_, WI_BIN]
-                if b >= 0:
-                    load_acc[row, b] += wr_f[e_, WR_FR]
-                if n_ord > 0:
-                    pi_ = wr_i[e_, WI_PH]
-                    if wid == WALL_SHELL:
-                        e = C[C_CONTACTS]
-                        cb_r[e] = row
-                        cb_f[e, CB_COS] = wr_f[e_, WR_A]
-                        cb_f[e, CB_SIN] = wr_f[e_, WR_B]
-                        cb_f[e, CB_F] = wr_f[e_, WR_C]
-                        cb_f[e, CB_SUST] = wr_f[e_, WR_D]
-                        C[C_CONTACTS] = e + 1
-                    elif wid <= WALL_LIFTER0:
-                        k = wr_i[e_, WI_K]
-                        lift_acc[row, pi_, k, LF_RADIAL] += wr_f[e_, WR_A]
-                        lift_acc[row, pi_, k, LF_FACE] += wr_f[e_, WR_B]
-                        lift_acc[row, pi_, k, LF_MOMENT] += wr_f[e_, WR_C]
-                    else:
-                        end_acc[row, pi_, wr_i[e_, WI_K]] += wr_f[e_, WR_C]
-            for e_ in range(base, base + res[c, 1]):
-                emit_event(ev_f, ev_i, C, erf[e_], er[e_, 0], er[e_, 1], dt)
+            C[L.C_OVERFLOW] += res[c, 2]
+            apply_records(
+                L.REC_PER_BALL * bounds[c] + L.REC_PAD * c,
+                res[c, 0],
+                res[c, 1],
+                row,
+                wr_f,
+                wr_i,
+                er,
+                erf,
+                C,
+                IP,
+                dt,
+                load_acc,
+                tq_acc,
+                cb_r,
+                cb_f,
+                lift_acc,
+                end_acc,
+                ev_f,
+                ev_i,
+            )
         for c in range(T):
-            if res[c, 3] != ERR_NONE:
-                C[C_ERROR] = res[c, 3]
-                C[C_ERR_STEP] = g
-                C[C_ERR_BALL] = res[c, 4]
+            if res[c, 3] != L.ERR_NONE:
+                C[L.C_ERROR] = res[c, 3]
+                C[L.C_ERR_STEP] = g
+                C[L.C_ERR_BALL] = res[c, 4]
                 return step + 1
-        if row >= 0:
-            arm = 0.0
-            for i in range(n):
-                arm -= armb[i]
-            arm_acc[row] += arm
-            cnt[row] += 1
-        if C[C_EVENTS] > cap - 4 * n - 16:
-            return step + 1
-        if n_ord > 0 and row >= 0 and C[C_CONTACTS] > cb_r.shape[0] - n:
+        if close_step(row, armb, arm_acc, cnt, C, IP, ev_f.shape[0], cb_r.shape[0]):
             return step + 1
     return n_steps

@@ -12,8 +12,8 @@ import numba
 import numpy as np
 
 from ..errors import ParameterError
+from . import step_layout as L
 from . import step_par as KP
-from .step import N_EV
 
 #: fewest balls per thread worth a thread (below, fewer threads; results are the same)
 MIN_BALLS_PER_THREAD = 256
@@ -55,8 +55,22 @@ def layer() -> str:
         return "serial"
 
 
+def record_buffers(n: int, threads: int) -> tuple:
+    """The record buffers of both kernels for ``n`` balls on up to ``threads`` ranges:
+    ``(wr_f, wr_i, er, erf, armb)`` (:func:`~.step.advance`)."""
+    rec = L.REC_PER_BALL * n + L.REC_PAD * max(1, int(threads))
+    return (
+        np.zeros((rec, L.N_WR)),
+        np.zeros((rec, L.N_WI), np.int64),
+        np.zeros((rec, 2), np.int64),
+        np.zeros((rec, L.N_EV)),
+        np.zeros(n),
+    )
+
+
 class ParallelBuffers:
-    """Scratch arrays of :func:`~.step_par.advance_par` for ``n`` balls on ``threads``.
+    """Scratch arrays of :func:`~.step_par.advance_par` for ``n`` balls on ``threads``
+    (beyond the :func:`record_buffers` that both kernels use).
 
     Parameters
     ----------
@@ -75,14 +89,8 @@ class ParallelBuffers:
     def __init__(self, n: int, threads: int, nbr_list: np.ndarray, adaptive: bool = False):
         self.threads = int(threads)
         self.n = int(n)
-        rec = KP.REC_PER_BALL * n + KP.REC_PAD * self.threads
         self.bounds = np.zeros(self.threads + 1, np.int64)
         self.rv_start = np.zeros(n + 1, np.int64)
-        self.wr_f = np.zeros((rec, KP.N_WR))
-        self.wr_i = np.zeros((rec, KP.N_WI), np.int64)
-        self.er = np.zeros((rec, 2), np.int64)
-        self.erf = np.zeros((rec, N_EV))
-        self.armb = np.zeros(n)
         self._list = None  # the neighbour list the pair buffers and reverse list are for
         self._rebuilds = -1  # C[C_REBUILDS] when the reverse list was last valid
         self._size(nbr_list)
@@ -94,7 +102,7 @@ class ParallelBuffers:
 
     def _size(self, nbr_list: np.ndarray) -> None:
         cap = nbr_list.shape[0]
-        self.pf = np.zeros((cap, KP.N_PF))
+        self.pf = np.zeros((cap, L.N_PF))
         self.pc = np.zeros(cap, np.int8)
         self.rv_list = np.zeros(cap, np.int64)
 
@@ -126,27 +134,16 @@ class ParallelBuffers:
         if done > 0:
             self.speed[on_threads] = done / max(wall_s, 1e-9)
         if on_threads:
-            self._rebuilds = int(C[KP.C_REBUILDS])
+            self._rebuilds = int(C[L.C_REBUILDS])
 
     def kernel(self, nbr_start: np.ndarray, nbr_list: np.ndarray, C: np.ndarray) -> tuple:
         """``(advance_par, extra arguments)`` for the current neighbour list (rebuilt by
         the serial kernel since the last parallel call: the reverse list is rebuilt)."""
-        if self._list is not nbr_list or self._rebuilds != int(C[KP.C_REBUILDS]):
+        if self._list is not nbr_list or self._rebuilds != int(C[L.C_REBUILDS]):
             if self.pf.shape[0] != nbr_list.shape[0]:
                 self._size(nbr_list)
             KP.build_reverse(nbr_start, nbr_list, self.n, self.rv_start, self.rv_list, self.bounds)
             self._list = nbr_list
-            self._rebuilds = int(C[KP.C_REBUILDS])
+            self._rebuilds = int(C[L.C_REBUILDS])
         numba.set_num_threads(self.threads)
-        return KP.advance_par, (
-            self.bounds,
-            self.pf,
-            self.pc,
-            self.rv_start,
-            self.rv_list,
-            self.wr_f,
-            self.wr_i,
-            self.er,
-            self.erf,
-            self.armb,
-        )
+        return KP.advance_par, (self.bounds, self.pf, self.pc, self.rv_start, self.rv_list)
