@@ -28,7 +28,7 @@ import scipy.io
 from millacoustic.formats.convert import import_file
 from millacoustic.shellmodel import ShellModel, simulate_hammer_test
 
-# the UFF58 writers the reader tests use (tests/io_helpers.py)
+# the writers of other tools' files that the reader tests use (tests/formats_gen.py)
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 log = logging.getLogger("millac")
@@ -79,13 +79,13 @@ def hammer_records(rng):
 
 def write_uff(path, recs):
     """The hammer records as UFF58 time records (the tests' writer)."""
-    from io_helpers import write_uff58_time
+    from formats_gen import write_uff58_time
 
     write_uff58_time(path, recs, FS)
 
 
 def write_uff_frf(path, n_lines: int):
-    from io_helpers import write_uff58_frf
+    from formats_gen import write_uff58_frf
 
     h = ShellModel().impulse_response(np.array(PHIS), FS, 2 * (n_lines - 1))
     H = np.fft.rfft(h, axis=1) / FS

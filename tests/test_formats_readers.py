@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import scipy.io
 from click.testing import CliRunner
-from io_helpers import write_uff58_frf, write_uff58_time
+from formats_gen import dump_frame, write_uff58_frf, write_uff58_time
 from numpy.testing import assert_allclose
 
 from millacoustic.cli import main
@@ -90,17 +90,15 @@ def test_lammps_dump_written_by_lammps_becomes_a_sim_file(tmp_path):
 
 
 def test_liggghts_store_force_dump_with_time(tmp_path):
-    # LIGGGHTS' store_force: f_force_w[1..3] only (no contact point), ITEM: TIME present
-    frames = []
-    for k in range(4):
-        frames.append(
-            f"ITEM: TIMESTEP\n{1000 * k}\nITEM: TIME\n{1e-3 * k}\nITEM: NUMBER OF ATOMS\n2\n"
-            "ITEM: BOX BOUNDS ff ff ff\n-1 1\n-1 1\n0 1\n"
-            "ITEM: ATOMS id type x y z radius f_force_w[1] f_force_w[2] f_force_w[3]\n"
-            # atom 2 listed first: rows are sorted by id
-            "2 1 0.0 0.5 0.5 0.01 0 0 0\n"
-            "1 1 0.0 -0.99 0.5 0.01 0 2.0 0\n"
-        )
+    # store_force's f_force_w[1..3] only (no contact point), with ITEM: UNITS and ITEM: TIME
+    # before ITEM: TIMESTEP, the order in which LAMMPS writes them (dump_modify units yes
+    # time yes)
+    cols = "id type x y z radius f_force_w[1] f_force_w[2] f_force_w[3]".split()
+    # atom 2 listed first: rows are sorted by id
+    rows = np.array(
+        [[2, 1, 0.0, 0.5, 0.5, 0.01, 0, 0, 0], [1, 1, 0.0, -0.99, 0.5, 0.01, 0, 2.0, 0]]
+    )
+    frames = [dump_frame(1000 * k, cols, rows, time_s=1e-3 * k, units="si") for k in range(4)]
     p = tmp_path / "w.dump"
     p.write_text("".join(frames))
     fr = read_dump(p)

@@ -59,7 +59,11 @@ KIND_CHOICE = click.Choice(
     "--dt-s", type=float, default=None, help="lammps: the time step (if the dump has no TIME)."
 )
 @click.option("--shell-bins", type=int, default=72, show_default=True, help="lammps: theta bins.")
-@click.option("--wall-fix", default=None, help="lammps: ID of the wall fix [the only one].")
+@click.option(
+    "--wall-fix",
+    default=None,
+    help="lammps: ID of the shell's wall fix, where the dump holds several [the only one].",
+)
 @click.option(
     "--snapshot-every", type=int, default=1, show_default=True, help="lammps: frames per snapshot."
 )
@@ -71,7 +75,7 @@ KIND_CHOICE = click.Choice(
     "--phi",
     "phi",
     multiple=True,
-    help="Hammer, FRF: KEY=DEG, the angle of a UFF node or TDMS group (repeatable).",
+    help="Hammer, FRF: KEY=DEG, the angle of a UFF hit node or TDMS group (repeatable).",
 )
 @click.option(
     "--pretrigger-s", type=float, default=0.02, show_default=True, help="Hammer: pre-trigger."
@@ -84,6 +88,18 @@ KIND_CHOICE = click.Choice(
 )
 @click.option(
     "--pressure-mv-per-pa", type=float, default=None, help="Hammer: mic sensitivity (volt data)."
+)
+@click.option(
+    "--mic-mv-per-pa",
+    type=float,
+    multiple=True,
+    help="Recordings: mic sensitivity for volt data (one for all, or one per --channel).",
+)
+@click.option(
+    "--response-node",
+    type=int,
+    default=None,
+    help="uff, uff-frf: the microphone's node where the file holds several.",
 )
 @click.option("--sample-rate-hz", type=float, default=None, help=".mat: sample rate [variable fs].")
 @click.option(
@@ -113,10 +129,12 @@ def import_(ctx, kind: str, inputs, output: Path, phi, force: bool, **opts) -> N
     \b
     Examples:
       millac import lammps drum.dump.gz -o sim.h5 --mill-speed-rpm 30 --mill-diameter-m 0.2 --axis -z --dt-s 1e-5
+      millac import lammps dump*.liggghts -o sim.h5 --mill-speed-rpm 30 --mill-diameter-m 0.2 --dt-s 1e-5 --wall-fix shell
       millac import uff hammer.uff -o hammer.h5 --phi 1=0 --phi 2=15
       millac import uff-frf frf.uff -o bank.h5 --band-hz 50 5000
       millac import tdms-hammer hammer.tdms -o hammer.h5 --force-channel Force --pressure-channel Mic
       millac import mat-recording mill.mat -o rec.h5 --channel mic1 --mill-speed-rpm 24 --lifters 12
+      millac import tdms-recording mill.tdms -o rec.h5 --channel mic1 --mic-mv-per-pa 50 --mill-speed-rpm 24 --lifters 12
     """
     from ..formats.convert import import_file
 

@@ -30,7 +30,7 @@ from pathlib import Path
 from ..errors import ParameterError
 from ..schema import HammerData
 from .hits import HitSettings
-from .records import Channel, hammer_from_records
+from .records import Channel, hammer_from_records, to_si
 
 KINDS = {
     "lammps": "LAMMPS/LIGGGHTS dump custom (text, .gz) -> sim.h5",
@@ -66,17 +66,27 @@ def load_hammer(
     force_mv_per_n: float | None = None,
     pressure_mv_per_pa: float | None = None,
     sample_rate_hz: float | None = None,
+    response_node: int | None = None,
 ) -> HammerData:
     """A hammer test from a ``.uff``/``.unv``, ``.tdms`` or ``.mat`` file, by its suffix.
 
-    ``phi_map`` maps UFF nodes (int) or TDMS groups (str) to phi (deg).
+    ``phi_map`` maps UFF nodes (int) or TDMS groups (str) to phi (deg); ``response_node``
+    picks the microphone of a UFF file with several. A TDMS channel without a unit is
+    taken as N or Pa with a warning; ``.mat`` variables are N and Pa, or volts when a
+    sensitivity is given.
     """
     p = Path(path)
     suf = p.suffix.lower()
+    unitless = "si"
+    if response_node is not None and suf not in (".uff", ".unv"):
+        raise ParameterError(
+            f"{p}: --response-node picks a UFF microphone; a {suf} file's channels are "
+            "chosen with --pressure-channel"
+        )
     if suf in (".uff", ".unv"):
         from .uff import read_uff_hammer
 
-        recs = read_uff_hammer(p, phi_by_node=phi_map)
+        recs = read_uff_hammer(p, phi_by_node=phi_map, response_node=response_node)
     elif suf == ".tdms":
         from .tdms import read_tdms_hammer
 
@@ -86,6 +96,7 @@ def load_hammer(
             pressure_channel=pressure_channel or "pressure",
             phi_by_group=phi_map,
         )
+        unitless = "warn"
     elif suf == ".mat":
         from .matlab import read_mat_hammer
 
@@ -106,24 +117,38 @@ def load_hammer(
         hits=hits,
         force_mv_per_n=force_mv_per_n,
         pressure_mv_per_pa=pressure_mv_per_pa,
+        unitless=unitless,
     )
 
 
 def load_recording_channels(
-    path: str | os.PathLike, channels=(), *, sample_rate_hz: float | None = None
+    path: str | os.PathLike,
+    channels=(),
+    *,
+    sample_rate_hz: float | None = None,
+    mic_mv_per_pa=(),
 ) -> list[Channel]:
     """Microphone channels (Pa) of a ``.tdms`` or ``.mat`` recording, selected by name
-    (all channels if none is named), by the file's suffix."""
+    (all channels if none is named), by the file's suffix.
+
+    ``mic_mv_per_pa`` (mV/Pa): one sensitivity for every channel, or one per channel, for
+    channels in volts (a ``.mat`` variable is in Pa unless a sensitivity is given; a TDMS
+    channel without a unit is taken as Pa with a warning).
+    """
     p = Path(path)
     suf = p.suffix.lower()
     if suf == ".tdms":
         from .tdms import read_tdms_channels
 
         out = read_tdms_channels(p, list(channels))
+        unitless = "warn"
     elif suf == ".mat":
         from .matlab import read_mat_channels
 
         out = read_mat_channels(p, list(channels), fs=sample_rate_hz)
+        for c in out:
+            c.unit = ""
+        unitless = "si"
     else:
         raise ParameterError(
             f"{p}: suffix {suf!r} is not a recording format here; expected one of "
@@ -135,11 +160,14 @@ def load_recording_channels(
     n = {c.data.size for c in out}
     if len(n) > 1:
         raise ParameterError(f"{p}: the channels have different lengths {sorted(n)}")
-    for c in out:
-        u = c.unit.strip().lower()
-        if u not in ("", "pa"):
-            raise ParameterError(
-                f"{p}: channel {c.name!r} has unit {c.unit!r}; a recording is in Pa "
-                "(convert volts with the microphone's sensitivity first)"
-            )
+    sens = [float(x) for x in mic_mv_per_pa]
+    if len(sens) not in (0, 1, len(out)):
+        raise ParameterError(
+            f"{p}: {len(sens)} --mic-mv-per-pa for {len(out)} channels "
+            f"({[c.name for c in out]}); give one for all or one per channel"
+        )
+    for k, c in enumerate(out):
+        s = sens[k] if len(sens) == len(out) else (sens[0] if sens else None)
+        c.data = to_si(c, "pressure", s, str(p), unitless=unitless, option="--mic-mv-per-pa")
+        c.unit = "Pa"
     return out

@@ -12,6 +12,63 @@ from ..schema import STAGE_RECORDING, check_output, write_bank, write_hammer, wr
 from . import KINDS, load_hammer, load_recording_channels
 from .hits import HitSettings
 
+_HAMMER = ("uff", "tdms-hammer", "mat-hammer")
+_RECORDING = ("tdms-recording", "mat-recording")
+#: the kinds each option of :func:`import_file` applies to (an option given for another
+#: kind is refused, not ignored)
+APPLIES = {
+    "mill_speed_rpm": ("lammps", *_RECORDING),
+    "mill_diameter_m": ("lammps",),
+    "axis": ("lammps",),
+    "up": ("lammps",),
+    "center_m": ("lammps",),
+    "phase_deg": ("lammps",),
+    "lifters": ("lammps", *_RECORDING),
+    "dt_s": ("lammps",),
+    "shell_bins": ("lammps",),
+    "wall_fix": ("lammps",),
+    "snapshot_every": ("lammps",),
+    "force_channel": ("tdms-hammer", "mat-hammer"),
+    "pressure_channel": ("tdms-hammer", "mat-hammer"),
+    "phi_map": (*_HAMMER, "uff-frf"),
+    "pretrigger_s": _HAMMER,
+    "hit_length_s": _HAMMER,
+    "trigger_snr": _HAMMER,
+    "force_mv_per_n": _HAMMER,
+    "pressure_mv_per_pa": _HAMMER,
+    "sample_rate_hz": ("mat-hammer", "mat-recording"),
+    "response_node": ("uff", "uff-frf"),
+    "band_hz": ("uff-frf",),
+    "channels": _RECORDING,
+    "mic_theta_deg": _RECORDING,
+    "mic_mv_per_pa": _RECORDING,
+}
+#: the command-line spelling of an option of :func:`import_file`
+OPTION = {"phi_map": "--phi", "channels": "--channel"}
+
+
+def _check_applies(kind: str, given: dict) -> None:
+    import inspect
+
+    defaults = {
+        k: v.default for k, v in inspect.signature(import_file).parameters.items() if k in APPLIES
+    }
+    wrong = []
+    for k, v in given.items():
+        d = defaults[k]
+        same = (v is None and d is None) or (
+            v is not None and d is not None and np.array_equal(np.asarray(v), np.asarray(d))
+        )
+        empty = v is not None and not isinstance(v, (int, float, str)) and len(v) == 0
+        if not (same or empty) and kind not in APPLIES[k]:
+            wrong.append(OPTION.get(k, "--" + k.replace("_", "-")))
+    if wrong:
+        raise ParameterError(
+            f"import {kind} does not take {', '.join(wrong)}: "
+            f"{'it does' if len(wrong) == 1 else 'they do'} nothing for this kind "
+            "(millac import --help says which options go with which kind)"
+        )
+
 
 def _one(kind: str, inputs) -> Path:
     if len(inputs) != 1:
@@ -47,11 +104,13 @@ def import_file(
     force_mv_per_n: float | None = None,
     pressure_mv_per_pa: float | None = None,
     sample_rate_hz: float | None = None,
+    response_node: int | None = None,
     # FRFs
     band_hz: tuple[float, float] | None = None,
     # recordings
     channels=(),
     mic_theta_deg=(),
+    mic_mv_per_pa=(),
 ) -> dict:
     """Convert ``inputs`` of ``kind`` (one of :data:`KINDS`) to ``output``.
 
@@ -62,6 +121,7 @@ def import_file(
     """
     if kind not in KINDS:
         raise ParameterError(f"kind {kind!r} is not one of {list(KINDS)}")
+    _check_applies(kind, {k: v for k, v in locals().items() if k in APPLIES})
     check_output(output, force)
     if kind == "lammps":
         from .lammps import MillGeometry, import_lammps
@@ -100,7 +160,7 @@ def import_file(
     if kind == "uff-frf":
         from .uff import read_uff_frf_bank
 
-        b = read_uff_frf_bank(p, phi_by_node=phi_map, band_hz=band_hz)
+        b = read_uff_frf_bank(p, phi_by_node=phi_map, band_hz=band_hz, response_node=response_node)
         write_bank(
             output,
             b["ir"],
@@ -120,7 +180,9 @@ def import_file(
             "ir_length_s": b["ir"].shape[1] / b["sample_rate_hz"],
         }
     if kind.endswith("-recording"):
-        chans = load_recording_channels(p, channels, sample_rate_hz=sample_rate_hz)
+        chans = load_recording_channels(
+            p, channels, sample_rate_hz=sample_rate_hz, mic_mv_per_pa=mic_mv_per_pa
+        )
         missing = [
             o
             for o, v in (("--mill-speed-rpm", mill_speed_rpm), ("--lifters", lifters))
@@ -168,6 +230,7 @@ def import_file(
         force_mv_per_n=force_mv_per_n,
         pressure_mv_per_pa=pressure_mv_per_pa,
         sample_rate_hz=sample_rate_hz,
+        response_node=response_node,
     )
     write_hammer(
         output,

@@ -48,6 +48,7 @@ import io
 import itertools
 import logging
 import os
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -116,16 +117,51 @@ def read_dump(path: str | os.PathLike) -> DumpFrames:
     """Read a LAMMPS/LIGGGHTS ``dump custom`` text file (or ``.gz``).
 
     Every frame must hold the same atoms and columns (``dump_modify sort id`` is not
-    needed: rows are sorted by ``id``).
+    needed: rows are sorted by ``id``). The header items may come in LAMMPS' order with
+    ``dump_modify units yes time yes`` (``UNITS``, ``TIME``, then ``TIMESTEP``) or with
+    ``TIME`` after ``TIMESTEP``; ``ITEM: UNITS`` must be ``si``.
 
     Raises
     ------
     SchemaError
-        Not a dump, frames that differ in atoms or columns, non-numeric values.
+        Not a text dump (binary, not gzip despite ``.gz``, cut off), frames that differ in
+        atoms or columns, non-numeric values, units other than SI.
     """
     p = Path(path)
     if not p.exists():
         raise SchemaError(f"{p}: no such file (expected a LAMMPS dump)")
+    if p.stat().st_size == 0:
+        raise SchemaError(f"{p}: is empty (expected a LAMMPS text dump)")
+    try:
+        return _read_dump(p)
+    except gzip.BadGzipFile:
+        raise SchemaError(
+            f"{p}: is not gzip-compressed although its name ends in .gz (rename it)"
+        ) from None
+    except (EOFError, zlib.error):
+        raise SchemaError(
+            f"{p}: the compressed file is cut off or damaged (a truncated copy? copy it again "
+            "or check it with gzip -t)"
+        ) from None
+    except UnicodeDecodeError:
+        raise SchemaError(
+            f"{p}: is not a text dump (binary data); LAMMPS binary dumps are not read: "
+            "write 'dump custom' as text (or .gz), or convert with LAMMPS' tools/binary2txt"
+        ) from None
+
+
+def _value(fh, p: Path, item: str, kind=int):
+    line = fh.readline()
+    try:
+        return kind(line)
+    except ValueError:
+        raise SchemaError(
+            f"{p}: ITEM: {item} is followed by {line.strip()[:40]!r}, not a number "
+            "(a damaged or cut-off dump?)"
+        ) from None
+
+
+def _read_dump(p: Path) -> DumpFrames:
     steps, times, frames, box = [], [], [], []
     columns: list[str] | None = None
     ids = None
@@ -134,16 +170,22 @@ def read_dump(path: str | os.PathLike) -> DumpFrames:
         if not line.startswith("ITEM:"):
             raise SchemaError(f"{p}: does not start with 'ITEM:'; expected a LAMMPS text dump")
         n_atoms = None
-        time_now = None
+        time_now = None  # the TIME item of the frame being read, before or after TIMESTEP
         while line:
             item = line[5:].strip()
             if item.startswith("TIMESTEP"):
-                steps.append(int(fh.readline()))
-                time_now = None
+                steps.append(_value(fh, p, item))
             elif item.startswith("TIME"):
-                time_now = float(fh.readline())
+                time_now = _value(fh, p, item, float)
+            elif item.startswith("UNITS"):
+                units = fh.readline().strip()
+                if units.lower() != "si":
+                    raise SchemaError(
+                        f"{p}: the dump is in LAMMPS units {units!r}; the reader needs "
+                        "'units si' (m, kg, s, N)"
+                    )
             elif item.startswith("NUMBER OF ATOMS"):
-                n_atoms = int(fh.readline())
+                n_atoms = _value(fh, p, item)
             elif item.startswith("BOX BOUNDS"):
                 b = [fh.readline().split() for _ in range(3)]
                 if not box:
@@ -158,6 +200,11 @@ def read_dump(path: str | os.PathLike) -> DumpFrames:
                     )
                 if n_atoms is None:
                     raise SchemaError(f"{p}: ITEM: ATOMS before ITEM: NUMBER OF ATOMS")
+                if len(steps) != len(frames) + 1:
+                    raise SchemaError(
+                        f"{p}: frame {len(frames)} has {len(steps) - len(frames)} ITEM: "
+                        "TIMESTEP; expected one per frame"
+                    )
                 try:
                     a = np.loadtxt(itertools.islice(fh, n_atoms), ndmin=2, dtype=np.float64)
                 except ValueError as exc:
@@ -182,13 +229,14 @@ def read_dump(path: str | os.PathLike) -> DumpFrames:
                     )
                 frames.append(a)
                 times.append(time_now)
+                time_now = None
             line = fh.readline()
     if not frames:
         raise SchemaError(f"{p}: holds no ITEM: ATOMS frame")
+    if len(steps) != len(frames):
+        raise SchemaError(f"{p}: its last frame has a header but no atoms (a truncated dump?)")
     t = None if any(x is None for x in times) else np.asarray(times, np.float64)
-    return DumpFrames(
-        np.asarray(steps[: len(frames)]), t, ids, list(columns), np.stack(frames), str(p), box
-    )
+    return DumpFrames(np.asarray(steps), t, ids, list(columns), np.stack(frames), str(p), box)
 
 
 @dataclass(frozen=True)
@@ -228,30 +276,122 @@ class MillGeometry:
         return o
 
 
-def _wall_columns(frames: DumpFrames, wall_fix: str | None) -> tuple[list[str], list[str] | None]:
-    """(force x, y, z column names, contact point x, y, z names or None)."""
-    cols = frames.columns
-    cands = (
-        [wall_fix]
-        if wall_fix
-        else sorted({c[2:].split("[")[0] for c in cols if c.startswith(("f_", "c_"))})
+#: the share of the wall force on atoms pushed mostly along the axis above which a dump's
+#: wall force is taken to hold another wall's (the end walls) and is refused
+AXIAL_SHARE_MAX = 0.05
+WALL_DOC = (
+    "LAMMPS: f_ID[1] ... f_ID[8] of 'fix ID all wall/gran/region ... contacts'; LIGGGHTS: "
+    "f_force_ID[1..3] of 'fix ID all wall/gran ... store_force yes', one fix per mesh "
+    "(docs/formats.md)"
+)
+
+
+def _vectors(cols: list[str]) -> dict[str, int]:
+    """Per-atom vectors of fixes among the columns: ``f_NAME[1..n]`` -> n."""
+    out: dict[str, int] = {}
+    for c in cols:
+        if c.startswith("f_") and c.endswith("]") and "[" in c:
+            name, _, k = c[2:-1].partition("[")
+            if k.isdigit():
+                out[name] = max(out.get(name, 0), int(k))
+    return {n: k for n, k in out.items() if all(f"f_{n}[{i}]" in cols for i in range(1, k + 1))}
+
+
+def _is_contacts(frames: DumpFrames, name: str) -> bool:
+    """Whether ``f_NAME[1..8]`` looks like wall/gran/region's contacts array: a contact
+    flag of 0 or 1, no force without contact, the atom's radius in column 8."""
+    flag = frames.col(f"f_{name}[1]")
+    if not np.all((flag == 0) | (flag == 1)):
+        return False
+    f = np.stack([frames.col(f"f_{name}[{k}]") for k in (2, 3, 4)], axis=-1)
+    if np.any(f[flag == 0] != 0):
+        return False
+    rad = frames.col("radius") if frames.has("radius") else None
+    if rad is None and frames.has("diameter"):
+        rad = frames.col("diameter") / 2
+    if rad is not None and np.any(flag == 1):
+        r8 = frames.col(f"f_{name}[8]")[flag == 1]
+        if not np.allclose(r8, rad[flag == 1], rtol=1e-4, atol=0.0):
+            return False
+    return True
+
+
+def _wall_columns(
+    frames: DumpFrames, wall_fix: str | None
+) -> tuple[str, list[str], list[str] | None]:
+    """(fix ID, force x, y, z column names, contact point x, y, z names or None).
+
+    Without ``wall_fix``, the dump's wall fixes are those whose columns identify them:
+    an 8-vector that is wall/gran/region's contacts array (:func:`_is_contacts`) or a
+    LIGGGHTS ``store_force`` vector ``f_force_ID[1..3]``. None or several: refused (no
+    guessing among several, no other per-atom vector taken as a wall force).
+    """
+    vec = _vectors(frames.columns)
+    where = frames.path
+    if wall_fix:
+        fid = wall_fix[6:] if wall_fix.startswith("force_") else wall_fix
+        if vec.get(fid, 0) >= 8:
+            if not _is_contacts(frames, fid):
+                raise SchemaError(
+                    f"{where}: f_{fid}[1..8] is not a wall/gran/region contacts array (its "
+                    "column 1 is not a 0/1 contact flag, or a force is set without contact)"
+                )
+            n8 = [f"f_{fid}[{k}]" for k in range(1, 9)]
+            return fid, n8[1:4], n8[4:7]
+        for name in (f"force_{fid}", fid):
+            if vec.get(name, 0) >= 3:
+                return fid, [f"f_{name}[{k}]" for k in range(1, 4)], None
+        raise SchemaError(
+            f"{where}: no columns of wall fix {wall_fix!r}; the dump's per-atom fix vectors "
+            f"are {sorted(f'f_{n}[1..{k}]' for n, k in vec.items()) or 'none'} ({WALL_DOC})"
+        )
+    walls = {n: "contacts" for n, k in vec.items() if k == 8 and _is_contacts(frames, n)}
+    walls.update(
+        {n[6:]: "store_force" for n, k in vec.items() if n.startswith("force_") and k == 3}
     )
-    for fid in cands:
-        for pre in ("f_", "c_"):
-            n8 = [f"{pre}{fid}[{k}]" for k in range(1, 9)]
-            if all(c in cols for c in n8):
-                return n8[1:4], n8[4:7]
-        for name in (fid, f"force_{fid}"):
-            n3 = [f"f_{name}[{k}]" for k in range(1, 4)]
-            if all(c in cols for c in n3):
-                return n3, None
+    if len(walls) == 1:
+        fid, how = walls.popitem()
+        return _wall_columns(frames, fid)
+    if len(walls) > 1:
+        listed = ", ".join(
+            f"{n} (f_{n}[1..8])" if h == "contacts" else f"{n} (f_force_{n}[1..3])"
+            for n, h in sorted(walls.items())
+        )
+        raise SchemaError(
+            f"{where}: the dump holds the forces of {len(walls)} wall fixes: {listed}; name "
+            "the shell's with --wall-fix ID"
+        )
+    others = sorted(f"f_{n}[1..{k}]" for n, k in vec.items())
     raise SchemaError(
-        f"{frames.path}: no wall-force columns"
-        + (f" of fix {wall_fix!r}" if wall_fix else "")
-        + f" among {cols}; dump f_ID[1] ... f_ID[8] of 'fix ID all wall/gran/region ... "
-        "contacts' (LAMMPS) or f_force_ID[1..3] of 'store_force yes' (LIGGGHTS): "
-        "docs/formats.md"
+        f"{where}: no wall-force columns that the reader can identify"
+        + (
+            f" (per-atom vectors {others} are not a wall fix's force by their names or "
+            "values; if one is the shell's force on each atom, name its fix with --wall-fix)"
+            if others
+            else f" among {frames.columns}"
+        )
+        + f"; dump {WALL_DOC}"
     )
+
+
+def _check_one_wall(f_lab: np.ndarray, fid: str, where: str) -> None:
+    """Refuse a wall force that holds the end walls' (or a wrong axis): contacts pushed
+    mostly along the axis carry more than :data:`AXIAL_SHARE_MAX` of the force."""
+    mag = np.linalg.norm(f_lab, axis=-1)
+    total = float(mag.sum())
+    if total == 0:
+        return
+    axial = np.abs(f_lab[..., 2]) > np.hypot(f_lab[..., 0], f_lab[..., 1])
+    share = float(mag[axial].sum()) / total
+    if share > AXIAL_SHARE_MAX:
+        raise SchemaError(
+            f"{where}: {share:.0%} of the force of wall fix {fid!r} is on atoms pushed along "
+            f"the mill's axis ({int(axial.sum())} atom-frames): it holds end walls as well as "
+            "the shell (LIGGGHTS' store_force sums every mesh of one fix wall/gran, which "
+            "would add the end walls' force to the shell's and raise the power), or --axis "
+            "is not the mill's axis. Write one fix wall/gran per mesh (docs/formats.md) and "
+            "name the shell's with --wall-fix"
+        )
 
 
 def _position_columns(frames: DumpFrames) -> list[str]:
@@ -304,7 +444,9 @@ def convert_dump(
         t = frames.time_s
     elif dt_s is None or not (np.isfinite(dt_s) and dt_s > 0):
         raise SchemaError(
-            f"{where}: the dump has no ITEM: TIME; give the LAMMPS time step (--dt-s, s)"
+            f"{where}: the dump has no ITEM: TIME (LIGGGHTS never writes it; LAMMPS does with "
+            "'dump_modify ID time yes'): give the run's time step with --dt-s (the value of "
+            "the input's timestep command, s)"
         )
     else:
         t = frames.timestep * float(dt_s)
@@ -324,8 +466,9 @@ def convert_dump(
     pos = (
         frames.data[:, :, [frames.columns.index(c) for c in _position_columns(frames)]] - o
     ) @ E.T
-    fcols, ccols = _wall_columns(frames, wall_fix)
+    fid, fcols, ccols = _wall_columns(frames, wall_fix)
     f_atom = frames.data[:, :, [frames.columns.index(c) for c in fcols]] @ E.T  # wall on atom
+    _check_one_wall(f_atom, fid, where)
     R = geometry.diameter_m / 2
     if ccols is not None:
         cp = (frames.data[:, :, [frames.columns.index(c) for c in ccols]] - o) @ E.T
@@ -384,6 +527,7 @@ def convert_dump(
             "wall_time_s": 0.0,
             "mill_diameter_m": float(geometry.diameter_m),
             "source": "lammps dump",
+            "wall_fix": fid,
             "source_file": str(where),
             "load_sampling": "instantaneous, one sample per dump frame",
             "sample_rate_hz": fs,
@@ -425,6 +569,22 @@ def write_dump_sim(
             write_dataset(f, EVENT_BALL, sim.event_ball)
 
 
+def _expand(inputs) -> list[Path]:
+    out = []
+    for x in inputs:
+        p = Path(x)
+        if not p.exists() and any(c in str(x) for c in "*?["):
+            hits = sorted(p.parent.glob(p.name))
+            if not hits:
+                raise SchemaError(f"{x}: no file matches this pattern")
+            out += hits
+        else:
+            out.append(p)
+    if not out:
+        raise SchemaError("no dump file given")
+    return out
+
+
 def import_lammps(
     inputs,
     output: str | os.PathLike,
@@ -436,14 +596,27 @@ def import_lammps(
     snapshot_every: int = 1,
     force: bool = False,
 ) -> dict:
-    """Dump file(s) -> ``sim.h5``; several files are frames of one run, in time order."""
-    paths = [Path(p) for p in inputs]
-    parts = [read_dump(p) for p in paths]
+    """Dump file(s) -> ``sim.h5``; several files are frames of one run.
+
+    Several files (a restart's, or LIGGGHTS' one file per timestep, ``dump*.liggghts``)
+    are put in timestep order, whatever the order given (a shell expands ``dump*`` as
+    dump0, dump1000, dump10000, dump2000 ...); a frame repeated at a restart is kept once.
+    An input with ``*``, ``?`` or ``[`` that is no file is expanded here (a quoted glob).
+    Files that overlap in time are refused.
+    """
+    paths = _expand(inputs)
+    parts = sorted((read_dump(p) for p in paths), key=lambda q: int(q.timestep[0]))
     fr = parts[0]
     if len(parts) > 1:
         for q in parts[1:]:
             if q.columns != fr.columns or q.ids.shape != fr.ids.shape or np.any(q.ids != fr.ids):
                 raise SchemaError(f"{q.path}: other atoms or columns than {fr.path}")
+        for a, b in itertools.pairwise(parts):
+            if b.timestep[0] < a.timestep[-1]:
+                raise SchemaError(
+                    f"{b.path}: starts at timestep {int(b.timestep[0])}, before {a.path} ends "
+                    f"({int(a.timestep[-1])}): the files overlap; give the files of one run"
+                )
         ts = np.concatenate([q.timestep for q in parts])
         keep = np.concatenate([[True], np.diff(ts) > 0])  # a restart repeats its first frame
         tt = None
@@ -455,7 +628,7 @@ def import_lammps(
             fr.ids,
             fr.columns,
             np.concatenate([q.data for q in parts])[keep],
-            fr.path,
+            f"{fr.path} ... {parts[-1].path} ({len(parts)} files)",
             fr.box,
         )
     sim = convert_dump(fr, geometry, dt_s=dt_s, n_bins=n_bins, wall_fix=wall_fix)

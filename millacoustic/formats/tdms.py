@@ -2,7 +2,9 @@
 
 A TDMS file holds groups of channels. Each channel's sample rate comes from its NI
 waveform property ``wf_increment`` (s per sample) and its unit from ``unit_string``
-(``N``, ``Pa``, or ``V`` with a sensitivity).
+(``N``, ``Pa``, their long names ``Newtons``, ``Pascals``, or ``V`` with a sensitivity;
+a channel without a unit is taken as N or Pa with a warning). npTDMS's warnings (a
+truncated file) are logged once, with the file's name.
 
 Hammer tests (:func:`read_tdms_hammer`): one group per hit position, holding a force and a
 pressure channel (selected by name, ``force`` and ``pressure`` by default), one
@@ -14,6 +16,8 @@ from the group property ``phi_deg`` (or ``phi_by_group``). Mill recordings
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import os
 from pathlib import Path
 
@@ -21,6 +25,8 @@ import numpy as np
 
 from ..errors import ParameterError, SchemaError
 from .records import Channel
+
+log = logging.getLogger("millac")
 
 
 def _require():
@@ -33,14 +39,58 @@ def _require():
     return nptdms
 
 
+class _Collect(logging.Handler):
+    def __init__(self):
+        super().__init__(logging.WARNING)
+        self.messages: list[str] = []
+
+    def emit(self, record):
+        self.messages.append(record.getMessage())
+
+
+@contextlib.contextmanager
+def _nptdms_warnings(path: Path):
+    """npTDMS's warnings, once, through millac's log with the file's name: npTDMS gives
+    each of its loggers its own console handler and lets them propagate too, so that
+    every warning would print twice (once in npTDMS's format, once in ours)."""
+    from nptdms.log import log_manager
+
+    loggers = list(log_manager.loggers.values())
+    saved = [(lg, list(lg.handlers), lg.propagate) for lg in loggers]
+    grab = _Collect()
+    for lg in loggers:
+        for h in list(lg.handlers):
+            lg.removeHandler(h)
+        lg.addHandler(grab)
+        lg.propagate = False
+    try:
+        yield
+    finally:
+        for lg, handlers, prop in saved:
+            lg.removeHandler(grab)
+            for h in handlers:
+                lg.addHandler(h)
+            lg.propagate = prop
+        for m in dict.fromkeys(grab.messages):
+            log.warning("%s: npTDMS: %s (a truncated or damaged file?)", path, m)
+
+
 def _open(path: Path):
     nptdms = _require()
     if not path.exists():
         raise SchemaError(f"{path}: no such file (expected a TDMS file)")
+    if path.stat().st_size == 0:
+        raise SchemaError(f"{path}: is empty (expected a TDMS file)")
     try:
-        return nptdms.TdmsFile.read(path)
+        with _nptdms_warnings(path):
+            f = nptdms.TdmsFile.read(path)
     except Exception as exc:  # npTDMS raises ValueError, KeyError, struct.error ...
-        raise SchemaError(f"{path}: cannot be read as TDMS ({type(exc).__name__}: {exc})") from None
+        raise SchemaError(
+            f"{path}: is not a TDMS file or is damaged ({type(exc).__name__}: {exc})"
+        ) from None
+    if not any(True for g in f.groups() for _ in g.channels()):
+        raise SchemaError(f"{path}: holds no channel (an empty TDMS file?)")
+    return f
 
 
 def _channel(path: Path, group, ch) -> Channel:
@@ -109,7 +159,7 @@ def read_tdms_hammer(
             phi = float(g.properties["phi_deg"])
         else:
             raise ParameterError(
-                f"{p}: group {g.name!r} has no phi_deg property; give --group-phi {g.name}=ANGLE"
+                f"{p}: group {g.name!r} has no phi_deg property; give --phi {g.name}=DEG"
             )
         recs.append((phi, _channel(p, g, g[force_channel]), _channel(p, g, g[pressure_channel])))
     if not recs:
