@@ -4,7 +4,8 @@ Variables are selected by name; a field of a struct is named ``struct.field``, a
 of a struct array (or a cell array of structs), ``s(i).field`` in MATLAB, gives one record
 per element. Where the default names (``force``, ``pressure``, ``phi_deg``, ``fs``) are
 not variables of the file but the fields of one struct (or struct array), that struct is
-read. The sample rate is a scalar variable (``fs`` by default; ``sample_rate_hz`` and
+read (and ``phi_deg`` of the struct that ``force`` is a field of, where the file has no
+variable ``phi_deg``). The sample rate is a scalar variable (``fs`` by default; ``sample_rate_hz`` and
 ``Fs`` are tried too) or given.
 
 Hammer tests (:func:`read_mat_hammer`): a force and a pressure variable (``force`` and
@@ -44,7 +45,8 @@ def _load(path: Path) -> dict:
         raise SchemaError(
             f"{path}: a MATLAB v7.3 file (HDF5); save it with save(..., '-v7') or read it with h5py"
         ) from None
-    except (MatReadError, ValueError, OSError, TypeError, EOFError, KeyError) as exc:
+    except (MatReadError, ValueError, OSError, TypeError, EOFError, KeyError, IndexError) as exc:
+        # scipy's parser meets a damaged or foreign file with any of these
         raise SchemaError(
             f"{path}: is not a MATLAB .mat file or is cut off ({type(exc).__name__}: {exc}); "
             "save it from MATLAB with save(FILE, ..., '-v7')"
@@ -208,8 +210,13 @@ def read_mat_hammer(
     doc = _load(p)
     pre = _struct_prefix(doc, [force_var, pressure_var])
     force_var, pressure_var = pre + force_var, pre + pressure_var
-    if pre and phi_var.split(".")[0] not in doc:
-        phi_var = pre + phi_var
+    host = force_var.rpartition(".")[0]  # the struct the force is a field of, if any
+    if host and phi_var.split(".")[0] not in doc:
+        try:
+            if phi_var in _fields(_get(doc, host, p)):
+                phi_var = f"{host}.{phi_var}"
+        except ParameterError:
+            pass
     rate = _rate(doc, p, rate_var, fs, prefix=pre)
     f = np.atleast_2d(_numeric(_get(doc, force_var, p), force_var, p))
     pr = np.atleast_2d(_numeric(_get(doc, pressure_var, p), pressure_var, p))
