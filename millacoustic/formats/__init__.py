@@ -44,6 +44,8 @@ KINDS = {
 #: suffixes a stage accepts for a hammer test, and for a recording
 HAMMER_SUFFIXES = (".uff", ".unv", ".tdms", ".mat")
 RECORDING_SUFFIXES = (".tdms", ".mat")
+#: how a microphone's sensitivity is given (compare reads recordings in Pa only)
+MIC_OPTION = "--mic-mv-per-pa (of millac import tdms-recording / mat-recording)"
 
 __all__ = [
     "HAMMER_SUFFIXES",
@@ -168,6 +170,6 @@ def load_recording_channels(
         )
     for k, c in enumerate(out):
         s = sens[k] if len(sens) == len(out) else (sens[0] if sens else None)
-        c.data = to_si(c, "pressure", s, str(p), unitless=unitless, option="--mic-mv-per-pa")
+        c.data = to_si(c, "pressure", s, str(p), unitless=unitless, option=MIC_OPTION)
         c.unit = "Pa"
     return out
