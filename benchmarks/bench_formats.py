@@ -94,19 +94,9 @@ def write_uff_frf(path, n_lines: int):
 
 
 def write_tdms(path, recs):
-    from nptdms import ChannelObject, GroupObject, TdmsWriter
+    from formats_gen import write_tdms_hammer
 
-    with TdmsWriter(path) as w:
-        for phi, f, p in recs:
-            g = f"p{int(phi)}"
-            props = {"wf_increment": 1 / FS}
-            w.write_segment(
-                [
-                    GroupObject(g, properties={"phi_deg": phi}),
-                    ChannelObject(g, "force", f, properties=props),
-                    ChannelObject(g, "pressure", p, properties=props),
-                ]
-            )
+    write_tdms_hammer(path, recs, FS)
 
 
 def main(quick: bool = False) -> str:

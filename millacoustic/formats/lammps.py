@@ -11,7 +11,8 @@ A ``dump custom`` file is a sequence of frames, each::
     ITEM: ATOMS id type radius mass x y z vx vy vz fx fy fz f_shell[1] ... f_shell[8]
     1 1 0.01 0.010472 ...
 
-(``ITEM: TIME`` appears too with ``dump_modify time yes``; ``.gz`` files are read as well).
+(``ITEM: UNITS`` and ``ITEM: TIME`` come before ``ITEM: TIMESTEP`` with ``dump_modify
+units yes time yes``; units must be ``si``; ``.gz`` files are read as well).
 What the reader takes from the columns:
 
 * ``id``, positions ``x y z`` (or unwrapped ``xu yu zu``): required, SI units (``units si``);
@@ -19,7 +20,11 @@ What the reader takes from the columns:
   ``fix wall/gran/region ... contacts`` (LAMMPS: contact flag, force x y z, contact point
   x y z, radius), named ``f_ID[1]`` ... ``f_ID[8]`` for the fix ``ID`` (``wall_fix``), or
   LIGGGHTS' ``store_force yes`` force (``f_force_ID[1..3]``), whose contact point is taken
-  where the line from the axis through the atom's centre meets the shell;
+  where the line from the axis through the atom's centre meets the shell. A wall fix is
+  known by its columns only (:func:`_wall_columns`): two dumped wall fixes are refused
+  unless ``wall_fix`` names the shell's, no other per-atom vector is taken for a wall
+  force, and a wall force that pushes atoms along the axis (the end walls summed in, as
+  one LIGGGHTS ``fix wall/gran`` for all meshes stores it) is refused;
 * ``radius`` (or ``diameter``) and ``mass``: ``/balls``; velocities ``vx vy vz``: the
   approach speed of ``/events``.
 
