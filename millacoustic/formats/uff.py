@@ -175,7 +175,8 @@ def _one_response(sets: list[dict], response_node: int | None, what: str, where:
     if len(nodes) > 1:
         raise ParameterError(
             f"{where}: the {what}s are of {len(nodes)} microphones (response nodes {nodes}); "
-            f"a bank is of one: choose it with {RESPONSE_OPTION} NODE"
+            f"a bank is of one: choose it with {RESPONSE_OPTION} NODE (millac import uff or "
+            "uff-frf)"
         )
     return sets
 
