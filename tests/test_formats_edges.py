@@ -128,9 +128,10 @@ def test_uff_two_microphones_are_refused_or_chosen(tmp_path):
     assert_allclose(m2.pressure_pa, 2 * m1.pressure_pa)  # the second mic's records
 
 
+@pytest.mark.parametrize("binary", [1, 0])
 @pytest.mark.parametrize("fraction", [0.3, 0.55, 0.9, 0.999])
-def test_a_truncated_uff_file_is_refused(tmp_path, fraction):
-    p = write_uff58_time(tmp_path / "h.uff", records(3), FS)
+def test_a_truncated_uff_file_is_refused(tmp_path, fraction, binary):
+    p = write_uff58_time(tmp_path / "h.uff", records(3), FS, binary=binary)
     t = truncate(p, tmp_path / "cut.uff", fraction)
     refused(t, "import", "uff", t, "-o", tmp_path / "o.h5", expect="cut off")
 
@@ -359,6 +360,25 @@ def test_nptdms_warnings_are_logged_once(tmp_path, caplog, capfd):
     assert "[nptdms" not in capfd.readouterr().err  # npTDMS's own console handler was quiet
 
 
+NPTDMS_DATA = Path(__import__("nptdms").__file__).parent / "test" / "data"
+
+
+@pytest.mark.skipif(not NPTDMS_DATA.is_dir(), reason="npTDMS installed without its test data")
+def test_nptdms_own_sample_files(tmp_path, caplog):
+    """npTDMS's own files: a digital input line (uint8, no unit) is not taken as pascals
+    without a word; channels in 'Volts' need a sensitivity."""
+    d = NPTDMS_DATA / "Digital_Input.tdms"
+    if d.is_file():
+        g = "07/09/2012 06:58:23 PM - Digital Input - All Data"
+        with caplog.at_level(logging.WARNING, logger="millac"):
+            load_recording_channels(d, [f"{g}/Dev1_port3_line7 - line 0"])
+        assert any("has no unit" in r.getMessage() for r in caplog.records)
+    r = NPTDMS_DATA / "raw1.tdms"
+    if r.is_file():
+        refused(r, "import", "tdms-recording", r, "-o", tmp_path / "o.h5", "--mill-speed-rpm",
+                24, "--lifters", 12, expect="'Volts'.*--mic-mv-per-pa")  # fmt: skip
+
+
 def test_damaged_tdms_files_are_one_line_errors(tmp_path):
     for kind, p in bad_files(tmp_path, ".tdms").items():
         want = "is empty" if kind == "empty" else "not a TDMS file|holds no channel"
@@ -402,6 +422,12 @@ def test_damaged_or_odd_mat_files_are_one_line_errors(tmp_path):
         refused(p, "import", "mat-hammer", p, "-o", tmp_path / "o.h5", expect=want)
         refused(p, "import", "mat-recording", p, "-o", tmp_path / "o.h5", "--mill-speed-rpm",
                 24, "--lifters", 12, expect=want)  # fmt: skip
+    m = tmp_path / "m.mat"
+    scipy.io.savemat(m, {"force": np.ones((2, 4000)), "pressure": np.ones((2, 4000)),
+                         "phi_deg": [0.0, 90.0], "fs": FS})  # fmt: skip
+    for fraction in (0.1, 0.5, 0.95):
+        t = truncate(m, tmp_path / "cut.mat", fraction)
+        refused(t, "import", "mat-hammer", t, "-o", tmp_path / "o.h5", expect="cut off")
     c = tmp_path / "complex.mat"
     scipy.io.savemat(c, {"mic": np.ones(100) * (1 + 1j), "fs": 1000.0})
     refused(c, "import", "mat-recording", c, "-o", tmp_path / "o.h5", "--mill-speed-rpm", 24,
