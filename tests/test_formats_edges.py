@@ -414,6 +414,13 @@ def test_a_struct_array_mat_is_read(tmp_path):
     assert_allclose(b.pressure_pa, a.pressure_pa)
     ok("import", "mat-hammer", tmp_path / "s.mat", "-o", tmp_path / "s.h5",
        "--force-channel", "test.force", "--pressure-channel", "test.pressure")  # fmt: skip
+    # a recording saved as a struct: rec.mic1, rec.mic2, rec.fs
+    x = np.random.default_rng(5).standard_normal(1000)
+    scipy.io.savemat(tmp_path / "rec.mat", {"rec": {"mic1": x, "mic2": 2 * x, "fs": 2000.0}})
+    chans = load_recording_channels(tmp_path / "rec.mat")
+    assert [c.name for c in chans] == ["rec.mic1", "rec.mic2"]
+    assert chans[0].sample_rate_hz == 2000.0
+    assert_allclose(chans[1].data, 2 * x)
 
 
 def test_damaged_or_odd_mat_files_are_one_line_errors(tmp_path):

@@ -164,20 +164,25 @@ def list_variables(path: str | os.PathLike) -> list[str]:
 def read_mat_channels(
     path: str | os.PathLike, names, *, rate_var: str | None = None, fs: float | None = None
 ) -> list[Channel]:
-    """1-D variables selected by name (all 1-D numeric variables if ``names`` is empty)."""
+    """1-D variables selected by name (all 1-D numeric variables if ``names`` is empty, or
+    the 1-D fields of the file's one struct where it has no such variable)."""
     p = Path(path)
     doc = _load(p)
-    rate = _rate(doc, p, rate_var, fs)
+
+    def is_record(v) -> bool:
+        return isinstance(v, np.ndarray) and v.ndim == 1 and v.dtype.kind in "fiu" and v.size > 1
+
+    names = list(names)
     if not names:
-        names = [
-            k
-            for k, v in doc.items()
-            if not k.startswith("__")
-            and isinstance(v, np.ndarray)
-            and v.ndim == 1
-            and v.dtype.kind in "fiu"
-            and v.size > 1
-        ]
+        names = [k for k, v in doc.items() if not k.startswith("__") and is_record(v)]
+    if not names:  # the records may be the fields of one struct: rec.mic1, rec.mic2, rec.fs
+        hosts = [k for k, v in doc.items() if not k.startswith("__") and _is_struct(v)]
+        hosts = [k for k in hosts if not isinstance(doc[k], np.ndarray)]
+        if len(hosts) == 1:
+            v = doc[hosts[0]]
+            names = [f"{hosts[0]}.{n}" for n in _fields(v) if is_record(getattr(v, n))]
+    prefix = names[0].rpartition(".")[0] + "." if names and "." in names[0] else ""
+    rate = _rate(doc, p, rate_var, fs, prefix=prefix)
     out = []
     for n in names:
         a = _numeric(_get(doc, n, p), n, p).squeeze()
