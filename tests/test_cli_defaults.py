@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import os
+from pathlib import Path
 
 import click
 import pytest
@@ -19,17 +21,17 @@ from millacoustic.cli import main
 
 #: the library function each command calls
 DELEGATES = {
-    "simulate": "millacoustic.simulate:simulate",
-    "fit-tf": "millacoustic.fit_tf:fit_tf",
-    "synth": "millacoustic.synth:synth",
-    "compare": "millacoustic.compare:compare",
+    "simulate": "millacoustic.dem.stage:simulate",
+    "fit-tf": "millacoustic.tf.stage:fit_tf",
+    "synth": "millacoustic.synthesis.stage:synth",
+    "compare": "millacoustic.analysis.stage:compare",
     "library": "millacoustic.inverse.library:build_library",
     "infer": "millacoustic.inverse.infer:infer",
     "report": "millacoustic.report:write_report",
     "export-vtk": "millacoustic.formats.vtk:export_vtk",
     "import": "millacoustic.formats.convert:import_file",
     "series": "millacoustic.series:run_series",
-    "example-data": "millacoustic.experiment:make_example_data",
+    "example-data": "millacoustic.lab.experiment:make_example_data",
     "init-config": "millacoustic.initconfig:write_example",
 }
 #: options that reach another function or another parameter name:
@@ -43,7 +45,7 @@ ROUTES = {
     ("import", "phi"): "millacoustic.formats.convert:import_file:phi_map",
 }
 #: compare's per-input options --a-NAME and --b-NAME are the fields of InputOptions
-PER_INPUT = {"compare": ("millacoustic.compare_inputs:InputOptions", ("a_", "b_"))}
+PER_INPUT = {"compare": ("millacoustic.analysis.inputs:InputOptions", ("a_", "b_"))}
 #: options with no library counterpart, and why ("*": every command)
 CLI_ONLY = {
     ("*", "progress"): "unset: a bar when stderr is a terminal, which only the CLI can tell",
@@ -67,7 +69,14 @@ def _empty(v) -> bool:
 
 
 def _same(a, b) -> bool:
-    """Equal, or both 'nothing' (an unrepeated option gives (), the function takes None)."""
+    """Equal, or both 'nothing' (an unrepeated option gives (), the function takes None);
+    paths as paths (a path argument's default is a Path, the function's may be a str)."""
+    if isinstance(a, os.PathLike) or isinstance(b, os.PathLike):
+        return (
+            isinstance(a, (str, os.PathLike))
+            and isinstance(b, (str, os.PathLike))
+            and (Path(a) == Path(b))
+        )
     return (
         (_empty(a) and _empty(b))
         or (type(a) is type(b) or {type(a), type(b)} <= {int, float})

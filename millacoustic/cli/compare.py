@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from .. import defaults
-from . import CONTEXT, _echo_summary, allow_incomplete_opt, force_opt, log, main
+from .common import CONTEXT, _echo_summary, allow_incomplete_opt, force_opt, log, main
 
 #: per-input options: (name, type, help[, default]); each becomes --a-NAME and --b-NAME
 PER_INPUT = (
@@ -47,7 +47,7 @@ def _per_input_options(f):
 
 
 def _options(side: str, kw: dict):
-    from ..compare_inputs import InputOptions
+    from ..analysis.inputs import InputOptions
 
     v = {n.replace("-", "_"): kw.pop(f"{side}_{n.replace('-', '_')}") for n, *_ in PER_INPUT}
     return InputOptions(**v)
@@ -154,7 +154,7 @@ def compare(
       millac compare signal.h5 lab.h5 -o out/lab --b-buzzer-hz 3000 --b-buzzer-mark-deg 90 \\
           --b-mic 1 --force
     """
-    from ..compare import compare as run
+    from ..analysis.stage import compare as run
 
     opts = {side: _options(side, per_input) for side in ("a", "b")}
     summary = run(

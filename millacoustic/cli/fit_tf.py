@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from .. import defaults
-from . import CONTEXT, _echo_summary, allow_incomplete_opt, force_opt, log, main, output_opt
+from .common import CONTEXT, _echo_summary, allow_incomplete_opt, force_opt, log, main, output_opt
 
 
 @main.command("fit-tf", context_settings=CONTEXT)
@@ -64,7 +64,7 @@ def fit_tf(
       millac fit-tf tests.yaml -o bank.h5 --plot bank.png --force
       millac fit-tf hammer.h5 -o bank.h5 --symmetry off
     """
-    from ..fit_tf import fit_tf as run
+    from ..tf.stage import fit_tf as run
 
     summary = run(
         hammer,

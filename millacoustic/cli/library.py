@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from .. import defaults
-from . import CONTEXT, _echo_summary, _progress, cluster_opts, force_opt, main, progress_opt
+from .common import CONTEXT, _echo_summary, _progress, cluster_opts, force_opt, main, progress_opt
 
 
 @main.command(context_settings=CONTEXT)
