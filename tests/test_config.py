@@ -291,3 +291,17 @@ def test_the_dem_scenes_defaults_are_the_configurations():
     assert d["n_bins"] == default("output.shell_bins")
     assert d["model"] == default("contact.model")
     assert d["mu_roll"] == default("contact.rolling_friction")
+
+
+def test_simulate_keys_prints_every_key_without_a_config():
+    from click.testing import CliRunner
+
+    from millacoustic.cli import main
+    from millacoustic.config import KEYS
+
+    r = CliRunner().invoke(main, ["simulate", "--keys"])
+    assert r.exit_code == 0, r.output
+    lines = r.output.splitlines()
+    assert len(lines) == 1 + len(KEYS)
+    assert lines[1].split()[:4] == ["mill.diameter_m", "required", "m", "[0.05,"]
+    assert any(ln.split()[:3] == ["output.shell_bins", "72", "[1,"] for ln in lines)
