@@ -42,6 +42,7 @@ def write_uff58_time(
     order=None,
     mic_nodes=(MIC_NODE,),
     binary: int = 1,
+    by_load_case: bool = False,
 ) -> Path:
     """Write ``records`` [(phi_deg, force_n, pressure_pa), ...] as UFF58 time records
     (pyuff), as an analyser writes a roving-hammer test: per position a force record
@@ -50,13 +51,16 @@ def write_uff58_time(
     ``ref_node`` = the point hit). The forces come first in position order, then the
     pressures in the order of ``order`` (a permutation of the positions; position order
     if None): the file order alone pairs them wrongly when ``order`` is shuffled. The
-    second microphone's pressure is the first's times 2."""
+    second microphone's pressure is the first's times 2. With ``by_load_case`` the
+    pressure records carry no reference (``ref_node = ref_dir = 0``) and each position is
+    its own load case (``load_case_id`` = position index + 1), as some analysers export
+    time data."""
     import pyuff
 
     u = pyuff.UFF(str(path))
     order = range(len(records)) if order is None else order
     x = None
-    for phi, f, _ in records:
+    for i, (phi, f, _) in enumerate(records):
         x = np.arange(f.size) / fs
         u.write_sets(
             _uff58(
@@ -64,6 +68,7 @@ def write_uff58_time(
                 func_type=1,
                 rsp_node=int(phi),
                 ref_node=int(phi),
+                load_case_id=i + 1 if by_load_case else 0,
                 id1="hammer",
                 num_pts=x.size,
                 abscissa_min=0.0,
@@ -79,12 +84,14 @@ def write_uff58_time(
     for m, node in enumerate(mic_nodes):
         for k in order:
             phi, _, p = records[k]
+            # without a reference the load case names the hit
+            ref = dict(ref_node=0, ref_dir=0, load_case_id=k + 1) if by_load_case else {}
             u.write_sets(
                 _uff58(
+                    **({"ref_node": int(phi)} | ref),
                     binary=binary,
                     func_type=1,
                     rsp_node=int(node),
-                    ref_node=int(phi),
                     id1=f"mic{m + 1}",
                     num_pts=p.size,
                     abscissa_min=0.0,

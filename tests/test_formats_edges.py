@@ -98,6 +98,15 @@ def test_uff_pressures_in_another_order_pair_by_node(tmp_path):
         assert abs(f_peak - (200 + 100 * PHIS.index(phi))) < 20
 
 
+def test_uff_pressures_without_reference_pair_by_load_case(tmp_path):
+    recs = records()
+    write_uff58_time(tmp_path / "a.uff", recs, FS)
+    write_uff58_time(tmp_path / "lc.uff", recs, FS, order=[3, 1, 0, 2], by_load_case=True)
+    a, b = load_hammer(tmp_path / "a.uff"), load_hammer(tmp_path / "lc.uff")
+    assert_allclose(b.pressure_pa, a.pressure_pa)
+    assert b.phi_deg.tolist() == a.phi_deg.tolist()
+
+
 def test_uff_records_that_cannot_be_paired_are_refused(tmp_path):
     import pyuff
     from formats_gen import _uff58
@@ -471,3 +480,27 @@ def test_an_option_for_another_kind_is_refused():
     assert r.exit_code == 2 and "does not take --mic-mv-per-pa" in r.output
     r = cli("import", "tdms-hammer", "x.tdms", "-o", "o.h5", "--wall-fix", "shell")
     assert r.exit_code == 2 and "does not take --wall-fix" in r.output
+
+
+KIND_SUFFIX = {
+    "lammps": ".dump",
+    "uff": ".uff",
+    "uff-frf": ".unv",
+    "tdms-hammer": ".tdms",
+    "tdms-recording": ".tdms",
+    "mat-hammer": ".mat",
+    "mat-recording": ".mat",
+}
+
+
+@pytest.mark.parametrize("kind", sorted(KIND_SUFFIX))
+def test_no_internal_error_on_a_bad_file_of_any_kind(tmp_path, kind):
+    """Empty, text and random-byte files (and the same gzip-ed or cut off, for dumps):
+    exit 1 or 2 with the file's name, for every reader."""
+    extra = {"lammps": LAMMPS, "tdms-recording": ["--mill-speed-rpm", 24, "--lifters", 12],
+             "mat-recording": ["--mill-speed-rpm", 24, "--lifters", 12]}.get(kind, [])  # fmt: skip
+    files = list(bad_files(tmp_path, KIND_SUFFIX[kind]).values())
+    if kind == "lammps":
+        files += [write_gz(f, tmp_path / (f.name + ".gz")) for f in files]
+    for p in files:
+        refused(p, "import", kind, p, "-o", tmp_path / "o.h5", *extra, expect=".")

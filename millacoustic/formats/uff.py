@@ -9,8 +9,9 @@ Two kinds of UFF58 records are read:
   point hit; a pressure record's reference node (``ref_node``) names the hit it answers and
   its response node (``rsp_node``) the microphone. Each pressure record pairs with the
   force record of its reference node and load case (``load_case_id``), whatever their
-  order in the file; a record that has no partner, or a node and load case shared by two
-  records, is refused. Pressure records of several microphones are refused unless one is
+  order in the file; pressure records without a reference (``ref_node`` and ``ref_dir``
+  0) pair with the one force record of their load case. A record that has no partner, or
+  a node and load case shared by two records, is refused. Pressure records of several microphones are refused unless one is
   chosen (``response_node``). The position's relative angle phi is the hit node: through
   ``phi_by_node``, or, without it, the node number itself in degrees (number the hit
   points by their angle, 0 to 359).
@@ -232,12 +233,23 @@ def read_uff_hammer(
     by_force: dict[tuple[int, int], list[dict]] = {}
     for s in forces:
         by_force.setdefault(_key(s, "rsp_node"), []).append(s)
+    # pressure records without a reference (ref_node 0, ref_dir 0, as some analysers
+    # export time data) name their hit by their load case alone: the force record of that
+    # load case, where it is the only one
+    no_ref = all(int(s["ref_node"]) == 0 and int(s.get("ref_dir", 0) or 0) == 0 for s in press)
+    node_of_case: dict[int, list[int]] = {}
+    for k in by_force:
+        node_of_case.setdefault(k[1], []).append(k[0])
     by_press: dict[tuple[int, int], list[dict]] = {}
     for s in press:
-        by_press.setdefault(_key(s, "ref_node"), []).append(s)
+        k = _key(s, "ref_node")
+        if no_ref and len(node_of_case.get(k[1], ())) == 1:
+            k = (node_of_case[k[1]][0], k[1])
+        by_press.setdefault(k, []).append(s)
     rule = (
         "a pressure record pairs with the force record of its reference node (its ref_node "
-        "= the force record's rsp_node, the point hit) and the same load_case_id"
+        "= the force record's rsp_node, the point hit) and the same load_case_id; without "
+        "a reference (ref_node and ref_dir 0), with the one force record of its load_case_id"
     )
     for k in sorted(set(by_force) | set(by_press)):
         nf, n_p = len(by_force.get(k, ())), len(by_press.get(k, ()))
