@@ -202,6 +202,16 @@ def test_lammps_time_yes_header_order(tmp_path):
     assert sim.attrs["sample_rate_hz"] == pytest.approx(1000.0)
 
 
+def test_lammps_nan_in_a_used_column_is_refused(tmp_path):
+    p = write_lammps_dump(tmp_path / "nan.dump")
+    lines = p.read_text().splitlines()
+    last = lines[-1].split()
+    last[4] = "nan"  # x of atom 3 in the last frame
+    p.write_text("\n".join(lines[:-1] + [" ".join(last)]) + "\n")
+    refused(p, "import", "lammps", p, "-o", tmp_path / "o.h5", *LAMMPS,
+            expect="column x holds NaN.*timestep 500")  # fmt: skip
+
+
 def test_lammps_units_other_than_si_are_refused(tmp_path):
     p = write_lammps_dump(tmp_path / "lj.dump")
     p.write_text(p.read_text().replace("ITEM: UNITS\nsi\n", "ITEM: UNITS\nlj\n"))
@@ -389,6 +399,15 @@ def test_nptdms_own_sample_files(tmp_path, caplog):
 
 
 def test_damaged_tdms_files_are_one_line_errors(tmp_path):
+    from nptdms import ChannelObject, TdmsWriter
+
+    txt = tmp_path / "text.tdms"
+    with TdmsWriter(txt) as w:
+        w.write_segment([ChannelObject("g", "s", np.array(["a", "b"]),
+                                       properties={"wf_increment": 0.1})])  # fmt: skip
+    refused(txt, "import", "tdms-recording", txt, "-o", tmp_path / "o.h5", "--mill-speed-rpm",
+            24, "--lifters", 12, expect="not real samples")  # fmt: skip
+    txt.unlink()
     for kind, p in bad_files(tmp_path, ".tdms").items():
         want = "is empty" if kind == "empty" else "not a TDMS file|holds no channel"
         refused(p, "import", "tdms-hammer", p, "-o", tmp_path / "o.h5", expect=want)

@@ -472,6 +472,15 @@ def convert_dump(
         frames.data[:, :, [frames.columns.index(c) for c in _position_columns(frames)]] - o
     ) @ E.T
     fid, fcols, ccols = _wall_columns(frames, wall_fix)
+    used = _position_columns(frames) + fcols + (ccols or [])
+    for c in used:
+        bad = ~np.isfinite(frames.col(c))
+        if bad.any():
+            k = int(np.argwhere(bad)[0][0])
+            raise SchemaError(
+                f"{where}: column {c} holds NaN or infinite values ({int(bad.sum())} of them, "
+                f"the first in frame {k}, timestep {int(frames.timestep[k])}): a blown-up run?"
+            )
     f_atom = frames.data[:, :, [frames.columns.index(c) for c in fcols]] @ E.T  # wall on atom
     _check_one_wall(f_atom, fid, where)
     R = geometry.diameter_m / 2

@@ -101,9 +101,16 @@ def _channel(path: Path, group, ch) -> Channel:
             f"{path}: channel {group.name}/{ch.name} has no wf_increment property "
             "(seconds per sample); write it as a waveform"
         )
+    raw = np.asarray(ch[:])
+    if raw.dtype.kind not in "fiub":  # text, timestamps, complex: not a signal of samples
+        raise ParameterError(
+            f"{path}: channel {group.name}/{ch.name} holds {raw.dtype} values, not real "
+            "samples; choose a signal channel (the file has "
+            f"{[f'{g.name}/{c.name}' for g in [group] for c in g.channels()]} in this group)"
+        )
     return Channel(
         f"{group.name}/{ch.name}",
-        np.asarray(ch[:], np.float64),
+        raw.astype(np.float64),
         1.0 / float(inc),
         str(props.get("unit_string", "")),
         {k: props[k] for k in props},
