@@ -26,7 +26,7 @@ import numpy as np
 import scipy.io
 
 from millacoustic.formats.convert import import_file
-from millacoustic.shellmodel import ShellModel, simulate_hammer_test
+from millacoustic.lab.shellmodel import ShellModel, simulate_hammer_test
 
 # the writers of other tools' files that the reader tests use (tests/formats_gen.py)
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
