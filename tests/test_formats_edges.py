@@ -384,14 +384,20 @@ NPTDMS_DATA = Path(__import__("nptdms").__file__).parent / "test" / "data"
 
 @pytest.mark.skipif(not NPTDMS_DATA.is_dir(), reason="npTDMS installed without its test data")
 def test_nptdms_own_sample_files(tmp_path, caplog):
-    """npTDMS's own files: a digital input line (uint8, no unit) is not taken as pascals
-    without a word; channels in 'Volts' need a sensitivity."""
+    """npTDMS's own files: a digital input line (uint8 0/1, no unit) is not taken as
+    pascals; a float channel without a unit is, with a warning; channels in 'Volts' need a
+    sensitivity."""
     d = NPTDMS_DATA / "Digital_Input.tdms"
     if d.is_file():
         g = "07/09/2012 06:58:23 PM - Digital Input - All Data"
+        refused(d, "import", "tdms-recording", d, "-o", tmp_path / "o.h5", "--channel",
+                f"{g}/Dev1_port3_line7 - line 0", "--mill-speed-rpm", 24, "--lifters", 12,
+                expect="digital line")  # fmt: skip
+    b = NPTDMS_DATA / "big_endian.tdms"
+    if b.is_file():
         with caplog.at_level(logging.WARNING, logger="millac"):
-            load_recording_channels(d, [f"{g}/Dev1_port3_line7 - line 0"])
-        assert any("has no unit" in r.getMessage() for r in caplog.records)
+            load_recording_channels(b)
+        assert any("has no unit; taken as Pa" in r.getMessage() for r in caplog.records)
     r = NPTDMS_DATA / "raw1.tdms"
     if r.is_file():
         refused(r, "import", "tdms-recording", r, "-o", tmp_path / "o.h5", "--mill-speed-rpm",

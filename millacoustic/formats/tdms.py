@@ -108,6 +108,11 @@ def _channel(path: Path, group, ch) -> Channel:
             "samples; choose a signal channel (the file has "
             f"{[f'{g.name}/{c.name}' for g in [group] for c in g.channels()]} in this group)"
         )
+    if raw.dtype.kind in "iub" and raw.size and np.all((raw == 0) | (raw == 1)):
+        raise ParameterError(
+            f"{path}: channel {group.name}/{ch.name} holds only 0 and 1 ({raw.dtype}): a "
+            "digital line, not a force or pressure signal; choose an analog channel"
+        )
     return Channel(
         f"{group.name}/{ch.name}",
         raw.astype(np.float64),
