@@ -123,7 +123,7 @@ def import_(ctx, kind: str, inputs, output: Path, phi, force: bool, **opts) -> N
     KIND is one of:
     {kinds}
 
-    Layouts each reader expects, and a LAMMPS input that writes what `lammps` needs:
+    Layouts each reader expects, and LAMMPS and LIGGGHTS inputs that write what `lammps` needs:
     docs/formats.md.
 
     \b
