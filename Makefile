@@ -1,7 +1,8 @@
 # millac — one Makefile for setup, tests, the demo pipeline and benchmarks.
 #   make demo    set up .venv and run the paper's mill end to end (out/)
 #   make test    the test suite CI runs (skips tests marked slow)
-#   make bench   speed-against-error benchmarks (bench-out/benchmarks.md; docs/benchmarks.md is the record)
+#   make bench   speed-against-error benchmarks (bench-out/benchmarks.md; the record is docs/benchmarks/,
+#                indexed by docs/benchmarks.md: make bench-index)
 PY      ?= python3
 VENV    := .venv
 BIN     := $(VENV)/bin
@@ -10,7 +11,7 @@ MILLAC  := $(BIN)/millac
 OUT     := out
 CONFIG  := configs/hosseini2011.yaml
 
-.PHONY: all install demo test test-all lint format bench clean distclean
+.PHONY: all install demo test test-all lint format bench bench-index clean distclean
 
 # a stage that fails leaves no target behind that make would take for up to date
 .DELETE_ON_ERROR:
@@ -109,6 +110,10 @@ format: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks.run_all
+
+# the index page of the record docs/benchmarks/*.md (a test keeps it in step)
+bench-index: $(STAMP)
+	$(BIN)/python -m benchmarks.run_all --index docs/benchmarks.md
 
 clean:
 	rm -rf $(OUT) $(DATA)/*.h5

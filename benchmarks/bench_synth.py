@@ -32,7 +32,7 @@ import scipy.signal
 from millacoustic import bankmodels, schema
 from millacoustic.bankmodels.base import BankModel
 from millacoustic.lab.shellmodel import ShellModel
-from millacoustic.synthesis.engine import (
+from millacoustic.synthesis.blocks import (
     bank_kernels,
     run_to_array,
     synthesize,

@@ -11,7 +11,7 @@ from numpy.testing import assert_allclose
 from scipy import signal as sps
 from synthetic import mill_like_pressure
 
-from millacoustic.analysis import analyse, orders
+from millacoustic.analysis import analyse, mill_orders
 from millacoustic.analysis.power import frame_power, normalise_max, normalise_robust
 from millacoustic.errors import ParameterError
 
@@ -165,8 +165,8 @@ def test_harmonic_table_amplitudes_of_a_known_envelope():
     rate, f = 100.0, 1 / 2.44
     t = np.arange(int(30 * rate)) / rate
     e = 2 + 0.6 * np.cos(2 * np.pi * f * t + 0.3) + 0.2 * np.cos(2 * np.pi * 3 * f * t)
-    spec = orders.envelope_spectrum(e, rate, floor_width_hz=3 * f)
-    tab = orders.harmonic_table(spec, f, 4)
+    spec = mill_orders.envelope_spectrum(e, rate, floor_width_hz=3 * f)
+    tab = mill_orders.harmonic_table(spec, f, 4)
     assert_allclose(tab.amplitude[[0, 2]], [0.3, 0.1], rtol=0.02)
     assert np.all(tab.amplitude[[1, 3]] < 0.01)
 
@@ -174,7 +174,7 @@ def test_harmonic_table_amplitudes_of_a_known_envelope():
 def test_dtft_matches_the_naive_sum(rng):
     x = rng.standard_normal(300)
     f = np.array([0.0, 0.37, 3.3, 12.01])
-    got = orders.dtft(x, f, 100.0)
+    got = mill_orders.dtft(x, f, 100.0)
     want = [naive_dtft(x, v, 100.0) for v in f]
     assert_allclose(got, want, rtol=1e-10, atol=1e-9)
 
@@ -190,8 +190,8 @@ def test_comb_maximiser_matches_a_brute_force_search(rng):
         + 0.5 * np.cos(2 * np.pi * 2 * f0 * t + 1)
         + 0.1 * rng.standard_normal(t.size)
     )
-    spec = orders.envelope_spectrum(e, rate, floor_width_hz=1.2)
-    fit = orders.comb_fit(spec, nominal_hz=0.4, n_orders=4)
+    spec = mill_orders.envelope_spectrum(e, rate, floor_width_hz=1.2)
+    fit = mill_orders.comb_fit(spec, nominal_hz=0.4, n_orders=4)
     k = fit.used_orders.astype(float)
     wts = 1.0 / spec.floor_at(k * fit.frequency_hz)
     half = 1.0 / (2 * k.max() * spec.duration_s)

@@ -25,7 +25,7 @@ from millacoustic.inverse.library import (
 )
 from millacoustic.inverse.observe import envelope_features, features, observe, profile_features
 from millacoustic.lab.shellmodel import ShellModel
-from millacoustic.synthesis.engine import synthesize
+from millacoustic.synthesis.blocks import synthesize
 from millacoustic.tasks import Task, run_tasks
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"

@@ -11,8 +11,8 @@ from naive_synth import naive_bank_response, naive_synth
 from numpy.testing import assert_allclose, assert_array_equal
 
 from millacoustic.errors import ParameterError
+from millacoustic.synthesis.blocks import synthesize
 from millacoustic.synthesis.convolve import OverlapAdd, highpass_kernels, lowpass_fir
-from millacoustic.synthesis.engine import synthesize
 from millacoustic.synthesis.project import bank_weights
 from millacoustic.synthesis.resample import BlockResampler, rational_ratio
 

@@ -19,7 +19,7 @@ from millacoustic.bankmodels.base import BankModel
 from millacoustic.config import load_config
 from millacoustic.dem.stage import simulate
 from millacoustic.errors import SchemaError
-from millacoustic.synthesis.engine import synthesize_exact
+from millacoustic.synthesis.blocks import synthesize_exact
 from millacoustic.synthesis.orders import bank_orders, order_vectors, order_weights
 from millacoustic.synthesis.stage import synth
 

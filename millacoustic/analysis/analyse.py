@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ParameterError
-from . import acoustics, orders
+from . import acoustics, mill_orders
 from .buzzer import BuzzerPasses, detect_buzzer, notch_buzzer
 from .consistency import CONFIDENCE_CAP, SPEED_TOLERANCE, SpeedCheck, check_speed
 from .power import PowerEnvelope, power_envelope
@@ -46,11 +46,11 @@ class Analysis:
     confidence: float
     false_alarm_probability: float
     periodic: bool
-    comb: orders.CombFit
-    acf: orders.AcfPeriod
+    comb: mill_orders.CombFit
+    acf: mill_orders.AcfPeriod
     acf_agrees: bool
-    lifter: orders.LifterPeak
-    harmonics: orders.HarmonicTable
+    lifter: mill_orders.LifterPeak
+    harmonics: mill_orders.HarmonicTable
     order_axis: np.ndarray  #: (m,) mill orders (of the nominal if not periodic)
     order_amplitude: np.ndarray  #: (m,) relative amplitude of the power's spectrum
     power: PowerEnvelope
@@ -130,7 +130,7 @@ def _fmt_confidence(c: float) -> str:
     """A confidence below the threshold, with digits enough not to read as reaching it."""
     for d in range(3, 9):
         txt = f"{c:.{d}f}".rstrip("0").rstrip(".")
-        if float(txt) < orders.CONFIDENCE_PERIODIC:
+        if float(txt) < mill_orders.CONFIDENCE_PERIODIC:
             return txt
     return f"{c:.9f}"
 
@@ -199,7 +199,7 @@ def analyse(
     calibrated: bool = True,
     rng: np.random.Generator | None = None,
 ) -> Analysis:
-    """Analyse one on-shell pressure record: power periodicity, orders, acoustics.
+    """Analyse one on-shell pressure record: power periodicity, mill orders, acoustics.
 
     Parameters
     ----------
@@ -237,7 +237,7 @@ def analyse(
         units (an uncalibrated WAV, full scale = 1) and levels are dBFS (a full-scale sine
         is 0 dBFS, AES17).
     rng : numpy.random.Generator, optional
-        Source of the Monte Carlo null behind ``confidence`` (see :mod:`.orders`); by
+        Source of the Monte Carlo null behind ``confidence`` (see :mod:`.mill_orders`); by
         default a fixed seed, so that the same record always gets the same confidence.
 
     Returns
@@ -283,10 +283,12 @@ def analyse(
         p = notch_buzzer(p, fs, freq_hz=buzzer_hz, duration_s=buzzer_duration_s)
 
     pe = power_envelope(p, fs, min_envelope_rate_hz=max(100.0, 4.0 * f_top), t0_s=t0_s)
-    spec = orders.envelope_spectrum(pe.envelope, pe.envelope_rate_hz, floor_width_hz=3 * f_nom)
-    comb = orders.comb_fit(spec, nominal_hz=f_nom, n_orders=k_max, window=search_window, rng=rng)
+    spec = mill_orders.envelope_spectrum(pe.envelope, pe.envelope_rate_hz, floor_width_hz=3 * f_nom)
+    comb = mill_orders.comb_fit(
+        spec, nominal_hz=f_nom, n_orders=k_max, window=search_window, rng=rng
+    )
     f_mill, f_unc = comb.frequency_hz, comb.uncertainty_hz
-    acf = orders.acf_period(
+    acf = mill_orders.acf_period(
         pe.envelope,
         pe.envelope_rate_hz,
         nominal_hz=f_nom,
@@ -321,7 +323,7 @@ def analyse(
         )
     elif comb.periodic and not acf_clear:
         notes.append("autocorrelation inconclusive (weak or no peak); the comb alone decides")
-    periodic = bool(comb.periodic and confidence >= orders.CONFIDENCE_PERIODIC)
+    periodic = bool(comb.periodic and confidence >= mill_orders.CONFIDENCE_PERIODIC)
     if not periodic:
         f_mill = f_unc = float("nan")
         halved = " after the autocorrelation's veto halved it" if comb.periodic else ""
@@ -330,18 +332,20 @@ def analyse(
         notes.append(
             f"no periodicity found within +-{100 * search_window:g} % of "
             f"{mill_speed_rpm:g} rpm: confidence {_fmt_confidence(confidence)}{halved} is "
-            f"below the {orders.CONFIDENCE_PERIODIC:g} needed (false-alarm probability "
+            f"below the {mill_orders.CONFIDENCE_PERIODIC:g} needed (false-alarm probability "
             f"{comb.false_alarm_probability:.2g}, best comb: "
             + ("order 1)" if comb.comb_orders == 1 else f"orders 1..{comb.comb_orders})")
         )
     period = 1.0 / f_mill
     period_unc = f_unc / f_mill**2
 
-    lifter = orders.lifter_peak(spec, mill_hz=f_mill, mill_unc_hz=f_unc, lifter_count=lifter_count)
-    table = orders.harmonic_table(spec, f_mill, k_max)
+    lifter = mill_orders.lifter_peak(
+        spec, mill_hz=f_mill, mill_unc_hz=f_unc, lifter_count=lifter_count
+    )
+    table = mill_orders.harmonic_table(spec, f_mill, k_max)
     f_axis = f_mill if periodic else f_nom
     max_order = min(k_max + 0.5, 0.5 * pe.envelope_rate_hz / f_axis)
-    order_axis, order_amp = orders.order_spectrum(spec, f_axis, max_order)
+    order_axis, order_amp = mill_orders.order_spectrum(spec, f_axis, max_order)
 
     f_psd, psd = acoustics.welch_psd(p, fs)
     c3, l3 = acoustics.band_levels(f_psd, psd, fraction=3, ref_pa2=ref_pa2)

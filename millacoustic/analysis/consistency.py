@@ -39,7 +39,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from .orders import SNR_USE, Spectrum
+from .mill_orders import SNR_USE, Spectrum
 
 #: relative disagreement between the estimated mill frequency and the stated speed beyond
 #: which the estimate is not trusted (a mill's speed is known to about 1 %)
@@ -90,7 +90,7 @@ def period_multiple(spec: Spectrum, f_hz: float, n_orders: int) -> Fraction:
     Parameters
     ----------
     spec : Spectrum
-        The power envelope's spectrum (:func:`.orders.envelope_spectrum`).
+        The power envelope's spectrum (:func:`.mill_orders.envelope_spectrum`).
     f_hz : float
         The comb's mill frequency, Hz.
     n_orders : int

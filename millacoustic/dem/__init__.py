@@ -1,8 +1,12 @@
 """The discrete-element model of the mill charge.
 
-Modules: :mod:`.geometry` (shell, lifter and end-wall gaps), :mod:`.contact` (the one
-linear spring-dashpot + Cundall-Strack law), :mod:`.cells` (neighbour lists),
-:mod:`.step` (the time-step kernel), :mod:`.placement` (initial positions),
-:mod:`.timestep` (auto dt and the stability check), :mod:`.scene` (config -> arrays),
-:mod:`.engine` (the Python driver) and :mod:`.recorder` (chunked HDF5 output).
+Modules: :mod:`.geometry` (shell, lifter and end-wall gaps), :mod:`.contact` (the contact
+models behind one :func:`~.contact.model_force`: linear spring-dashpot or Hertz-Mindlin
+normal force, a Cundall-Strack tangential spring in :mod:`.contact_tangential`, rolling
+resistance in :mod:`.rolling`), :mod:`.cells` (neighbour lists), :mod:`.step` (the
+time-step kernel), :mod:`.placement` (initial positions), :mod:`.timestep` (auto dt and
+the stability check), :mod:`.scene` (config -> arrays), :mod:`.engine` (the Python driver,
+millac's DEM engine; other engines are in :mod:`millacoustic.engines`), :mod:`.orders`
+(*circumferential* orders of the shell load, not mill orders), :mod:`.recorder` (chunked
+HDF5 output) and :mod:`.stage` (``millac simulate``: config -> sim.h5).
 """

@@ -9,7 +9,7 @@ Two files stand in for a lab's measurements, and are labelled **synthetic** ever
 ``measured.h5``
     A "measured" mill recording from an independent *virtual experiment*
     (:func:`make_measured_recording`): a 3D simulation of the mill with another seed and a
-    slightly different speed than the demo's 2D simulation, synthesised with the shell
+    slightly different speed than the demo's (also 3D) simulation, synthesised with the shell
     model's **true** response (not the bank fitted from the hammer test), with
     background noise and the buzzer tone of the paper's microphone tracking added. It is
     written in the signal layout with ``stage = "recording"``, ``synthetic = True`` and a

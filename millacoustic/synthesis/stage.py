@@ -23,8 +23,8 @@ from .. import bankmodels, limits, schema
 from ..config import SPEC, _section
 from ..errors import ConfigError, ParameterError, SchemaError
 from . import channels
+from .blocks import Plan, run_plan, stream
 from .convolve import fft_length, highpass_gain
-from .engine import Plan, run_plan, stream
 from .orders import bank_orders, order_vectors, order_weights, orders_needed
 from .project import bank_weights, projector
 from .pulses import (
@@ -477,7 +477,7 @@ def _ball_properties(ev: schema.SimEvents, keep: np.ndarray) -> tuple[np.ndarray
 
 @dataclasses.dataclass(frozen=True)
 class _ExactRun:
-    """The exact-angle synthesis' inputs beside its :class:`.engine.Plan`."""
+    """The exact-angle synthesis' inputs beside its :class:`.blocks.Plan`."""
 
     sim: Path
     exact: schema.SimExact
