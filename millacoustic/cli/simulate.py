@@ -6,6 +6,7 @@ from pathlib import Path
 
 import click
 
+from .. import defaults, limits
 from .common import (
     CONTEXT,
     _echo_summary,
@@ -20,6 +21,15 @@ from .common import (
 )
 
 
+def _print_keys(ctx: click.Context, _param, value: bool) -> None:
+    if not value or ctx.resilient_parsing:
+        return
+    from ..config import keys_text
+
+    click.echo(keys_text())
+    ctx.exit()
+
+
 @main.command(context_settings=CONTEXT)
 @click.argument("config", type=click.Path(path_type=Path))
 @output_opt
@@ -28,7 +38,15 @@ from .common import (
     "overrides",
     multiple=True,
     metavar="SECTION.KEY=VALUE",
-    help="Override a config value (repeatable), e.g. --set mill.speed_rpm=20.",
+    help="Override a config value (repeatable), e.g. --set mill.speed_rpm=20; the keys: --keys.",
+)
+@click.option(
+    "--keys",
+    is_flag=True,
+    expose_value=False,
+    is_eager=True,
+    callback=_print_keys,
+    help="List the configuration keys (default, unit, allowed values, meaning) and exit.",
 )
 @click.option(
     "--trajectories",
@@ -41,7 +59,7 @@ from .common import (
     "--max-hours",
     type=float,
     default=None,
-    help="Refuse a run whose estimated wall time exceeds this [default: 24].",
+    help=f"Refuse a run whose estimated wall time exceeds this [default: {limits.MAX_HOURS:g}].",
 )
 @no_limits_opt
 @click.option(
@@ -62,7 +80,7 @@ from .common import (
 @click.option(
     "--threads",
     type=click.IntRange(0, None),
-    default=0,
+    default=defaults.THREADS,
     show_default=True,
     help="Threads of the DEM time loop. 0: all cores (NUMBA_NUM_THREADS), each stretch of "
     "steps on the threads or on one, whichever ran faster when last tried (a machine "

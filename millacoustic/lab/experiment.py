@@ -306,7 +306,8 @@ def make_example_data(
     progress: bool = False,
     only: str | None = None,
 ) -> dict:
-    """Write ``hammer.h5`` and ``measured.h5`` (or ``only`` one) into ``folder``.
+    """Write ``hammer.h5`` and ``measured.h5`` (or ``only`` one) into ``folder`` (default:
+    ``data`` in the working folder, as ``millac example-data``).
 
     Existing files are kept unless ``force``. If a file fails, the files this call
     created are removed, and so is ``folder`` if this call created it: a failed run
