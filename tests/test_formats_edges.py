@@ -98,6 +98,15 @@ def test_uff_pressures_in_another_order_pair_by_node(tmp_path):
         assert abs(f_peak - (200 + 100 * PHIS.index(phi))) < 20
 
 
+def test_uff_pressures_without_reference_pair_by_load_case(tmp_path):
+    recs = records()
+    write_uff58_time(tmp_path / "a.uff", recs, FS)
+    write_uff58_time(tmp_path / "lc.uff", recs, FS, order=[3, 1, 0, 2], by_load_case=True)
+    a, b = load_hammer(tmp_path / "a.uff"), load_hammer(tmp_path / "lc.uff")
+    assert_allclose(b.pressure_pa, a.pressure_pa)
+    assert b.phi_deg.tolist() == a.phi_deg.tolist()
+
+
 def test_uff_records_that_cannot_be_paired_are_refused(tmp_path):
     import pyuff
     from formats_gen import _uff58
@@ -191,6 +200,16 @@ def test_lammps_time_yes_header_order(tmp_path):
     assert_allclose(sim.load[:, 0], 2.0)
     assert_allclose(sim.load[:, 1:], 0.0)
     assert sim.attrs["sample_rate_hz"] == pytest.approx(1000.0)
+
+
+def test_lammps_nan_in_a_used_column_is_refused(tmp_path):
+    p = write_lammps_dump(tmp_path / "nan.dump")
+    lines = p.read_text().splitlines()
+    last = lines[-1].split()
+    last[4] = "nan"  # x of atom 3 in the last frame
+    p.write_text("\n".join(lines[:-1] + [" ".join(last)]) + "\n")
+    refused(p, "import", "lammps", p, "-o", tmp_path / "o.h5", *LAMMPS,
+            expect="column x holds NaN.*timestep 500")  # fmt: skip
 
 
 def test_lammps_units_other_than_si_are_refused(tmp_path):
@@ -365,14 +384,20 @@ NPTDMS_DATA = Path(__import__("nptdms").__file__).parent / "test" / "data"
 
 @pytest.mark.skipif(not NPTDMS_DATA.is_dir(), reason="npTDMS installed without its test data")
 def test_nptdms_own_sample_files(tmp_path, caplog):
-    """npTDMS's own files: a digital input line (uint8, no unit) is not taken as pascals
-    without a word; channels in 'Volts' need a sensitivity."""
+    """npTDMS's own files: a digital input line (uint8 0/1, no unit) is not taken as
+    pascals; a float channel without a unit is, with a warning; channels in 'Volts' need a
+    sensitivity."""
     d = NPTDMS_DATA / "Digital_Input.tdms"
     if d.is_file():
         g = "07/09/2012 06:58:23 PM - Digital Input - All Data"
+        refused(d, "import", "tdms-recording", d, "-o", tmp_path / "o.h5", "--channel",
+                f"{g}/Dev1_port3_line7 - line 0", "--mill-speed-rpm", 24, "--lifters", 12,
+                expect="digital line")  # fmt: skip
+    b = NPTDMS_DATA / "big_endian.tdms"
+    if b.is_file():
         with caplog.at_level(logging.WARNING, logger="millac"):
-            load_recording_channels(d, [f"{g}/Dev1_port3_line7 - line 0"])
-        assert any("has no unit" in r.getMessage() for r in caplog.records)
+            load_recording_channels(b)
+        assert any("has no unit; taken as Pa" in r.getMessage() for r in caplog.records)
     r = NPTDMS_DATA / "raw1.tdms"
     if r.is_file():
         refused(r, "import", "tdms-recording", r, "-o", tmp_path / "o.h5", "--mill-speed-rpm",
@@ -380,6 +405,15 @@ def test_nptdms_own_sample_files(tmp_path, caplog):
 
 
 def test_damaged_tdms_files_are_one_line_errors(tmp_path):
+    from nptdms import ChannelObject, TdmsWriter
+
+    txt = tmp_path / "text.tdms"
+    with TdmsWriter(txt) as w:
+        w.write_segment([ChannelObject("g", "s", np.array(["a", "b"]),
+                                       properties={"wf_increment": 0.1})])  # fmt: skip
+    refused(txt, "import", "tdms-recording", txt, "-o", tmp_path / "o.h5", "--mill-speed-rpm",
+            24, "--lifters", 12, expect="not real samples")  # fmt: skip
+    txt.unlink()
     for kind, p in bad_files(tmp_path, ".tdms").items():
         want = "is empty" if kind == "empty" else "not a TDMS file|holds no channel"
         refused(p, "import", "tdms-hammer", p, "-o", tmp_path / "o.h5", expect=want)
@@ -471,3 +505,27 @@ def test_an_option_for_another_kind_is_refused():
     assert r.exit_code == 2 and "does not take --mic-mv-per-pa" in r.output
     r = cli("import", "tdms-hammer", "x.tdms", "-o", "o.h5", "--wall-fix", "shell")
     assert r.exit_code == 2 and "does not take --wall-fix" in r.output
+
+
+KIND_SUFFIX = {
+    "lammps": ".dump",
+    "uff": ".uff",
+    "uff-frf": ".unv",
+    "tdms-hammer": ".tdms",
+    "tdms-recording": ".tdms",
+    "mat-hammer": ".mat",
+    "mat-recording": ".mat",
+}
+
+
+@pytest.mark.parametrize("kind", sorted(KIND_SUFFIX))
+def test_no_internal_error_on_a_bad_file_of_any_kind(tmp_path, kind):
+    """Empty, text and random-byte files (and the same gzip-ed or cut off, for dumps):
+    exit 1 or 2 with the file's name, for every reader."""
+    extra = {"lammps": LAMMPS, "tdms-recording": ["--mill-speed-rpm", 24, "--lifters", 12],
+             "mat-recording": ["--mill-speed-rpm", 24, "--lifters", 12]}.get(kind, [])  # fmt: skip
+    files = list(bad_files(tmp_path, KIND_SUFFIX[kind]).values())
+    if kind == "lammps":
+        files += [write_gz(f, tmp_path / (f.name + ".gz")) for f in files]
+    for p in files:
+        refused(p, "import", kind, p, "-o", tmp_path / "o.h5", *extra, expect=".")

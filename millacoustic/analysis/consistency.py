@@ -40,7 +40,7 @@ from fractions import Fraction
 import numpy as np
 
 from ..defaults import SPEED_TOLERANCE
-from .orders import SNR_USE, Spectrum
+from .mill_orders import SNR_USE, Spectrum
 
 #: candidate fundamentals of the power, as multiples of the comb's frequency, highest first
 #: (looked for on the orders j / 6 of the comb's frequency, or j / 2 for records of fewer
@@ -88,7 +88,7 @@ def period_multiple(spec: Spectrum, f_hz: float, n_orders: int) -> Fraction:
     Parameters
     ----------
     spec : Spectrum
-        The power envelope's spectrum (:func:`.orders.envelope_spectrum`).
+        The power envelope's spectrum (:func:`.mill_orders.envelope_spectrum`).
     f_hz : float
         The comb's mill frequency, Hz.
     n_orders : int
