@@ -19,8 +19,9 @@ from .errors import ParameterError
 from .schema import HammerData, read_hammer, write_bank
 from .tf import deconv
 from .tf.bank import bank_angles, choose_length, fade_out, interpolate_bank, unique_angles
+from .tf.between import between_quality
 from .tf.gating import GateSettings, gate_hits
-from .tf.modal_fit import ModalFit, fit_modal, loo_angle_errors, overall
+from .tf.modal_fit import ModalFit, fit_modal, loo_angle_errors, overall, split_grid
 from .tf.quality import band_mask, snr_db, valid_band
 from .tf.symmetry import SymmetryTest, symmetry_test
 
@@ -147,6 +148,7 @@ def fit_bank(
     symmetric: bool | str = True,
     gate: GateSettings | None = None,
     modal: bool = True,
+    alias_method: str = "joint",
 ) -> BankFit:
     """Fit an angular impulse-response bank to impact-hammer recordings.
 
@@ -170,7 +172,12 @@ def fit_bank(
     gate : GateSettings, optional
     modal : bool
         Also identify the modal model (:mod:`millacoustic.tf.modal_fit`) when the bank's
-        angles lie on a regular grid, and the leave-one-angle-out errors.
+        angles lie on a regular grid, and the leave-one-angle-out errors. Hits at angles
+        off the grid (:func:`~millacoustic.tf.modal_fit.split_grid`) are then kept out
+        of the bank and the model: they decide the poles whose order is in doubt and
+        measure the error between positions (:mod:`millacoustic.tf.between`).
+    alias_method : {"joint", "strongest"}
+        :func:`~millacoustic.tf.modal_fit.fit_modal`'s.
 
     Returns
     -------
@@ -372,14 +379,38 @@ def fit_bank(
     if not np.all(np.isfinite(ir)):  # never write NaN; this is a bug if it happens
         raise ParameterError(f"{where}: the fitted bank is not finite (please report this)")
 
-    # the bank between positions: the modal model and the leave-one-angle-out errors
+    # the bank between positions: the modal model and the leave-one-angle-out errors.
+    # Angles off the hammer grid (validation hits) are kept out of the bank and the model,
+    # and test them: they decide the poles in doubt and measure the error between positions.
+    off = _off_grid_rows(phi_bank, measured_ok, sources) if modal else None
+    full = (ir, phi_bank, quality)
+    if off is not None:
+        ir, phi_bank, quality, off_ir, off_phi = _split_off_grid(ir, phi_bank, quality, off)
+        off_measured = ~split_grid(measured_ok)
+        quality["hit_off_grid"] = np.isin(inv, np.flatnonzero(have)[off_measured])
+    else:
+        off_ir = off_phi = None
     model, why = (
-        (None, "not asked") if not modal else fit_modal(ir, phi_bank, fs, band, symmetric=symmetric)
+        (None, "not asked")
+        if not modal
+        else fit_modal(
+            ir,
+            phi_bank,
+            fs,
+            band,
+            symmetric=symmetric,
+            alias_method=alias_method,
+            off_phi=off_phi,
+            off_ir=off_ir,
+        )
     )
     if model is not None and not np.all(np.isfinite(model.order_ir)):
         model, why = None, "the modal fit is not finite"
     if model is None and modal:
         log.warning("%s: no modal model: %s; synth interpolates linearly", where, why)
+        if off is not None:  # no model to test: the off-grid angles join the bank again
+            ir, phi_bank, quality = full
+            off_ir = off_phi = None
     if model is not None:
         loo_modal, loo_lin = loo_angle_errors(model, ir, phi_bank, fs, band, symmetric=symmetric)
         quality["loo_angle_error_modal"] = loo_modal
@@ -392,10 +423,21 @@ def fit_bank(
         )
     quality["loo_angle_error_linear"] = loo_lin
     quality["loo_angle_error"] = loo_modal if loo_modal is not None else loo_lin
+    off_noise = (
+        quality["off_grid_validation_error"]
+        / np.sqrt(np.maximum(quality["off_grid_n_hits_used"], 1))
+        if off_phi is not None
+        else None
+    )
+    between_attrs, between_q = between_quality(
+        model, ir, phi_bank, fs, band, off_phi, off_ir, loo_modal, loo_lin, where, off_noise
+    )
+    quality.update(between_q)
     between = (
         f"modal model ({model.order.size} order terms, {360 / model.grid_steps:g} deg grid); "
         f"leave-one-angle-out error {100 * overall(loo_modal):.3g} % "
-        f"(linear interpolation: {100 * overall(loo_lin):.3g} %)"
+        f"(linear interpolation: {100 * overall(loo_lin):.3g} %); "
+        + between_attrs["between_summary_alias"]
         if model is not None
         else f"linear interpolation ({why}); leave-one-angle-out error "
         f"{100 * overall(loo_lin):.3g} %"
@@ -424,8 +466,42 @@ def fit_bank(
         "loo_angle_error": overall(quality["loo_angle_error"]),
         "loo_angle_error_linear": overall(loo_lin),
         "interp_default": "modal" if model is not None else "linear",
+        **{k: v for k, v in between_attrs.items() if k != "between_summary_alias"},
     }
     return BankFit(ir, phi_bank, band, fs, quality, attrs, model, sym)
+
+
+#: the quality datasets with one value (or row) per bank angle
+PER_ANGLE = (
+    "n_hits_used",
+    "n_hits_rejected",
+    "snr_db",
+    "validation_error",
+    "acausal_energy_fraction",
+    "causal_misfit",
+    "mirror_asymmetry",
+    "coherence",
+    "coherence_available",
+    "regularisation_gain",
+)
+
+
+def _off_grid_rows(phi_bank, measured, sources) -> np.ndarray | None:
+    """Bank rows fed only by measured angles off the hammer grid (None: none, or no grid)."""
+    on = split_grid(measured)
+    if on is None or on.all():
+        return None
+    off = np.array([not np.any(on[src]) for src in sources])
+    return off if off.any() and (~off).sum() >= 3 else None
+
+
+def _split_off_grid(ir, phi_bank, quality, off):
+    """The bank without its off-grid rows; those rows' responses and angles apart."""
+    q = dict(quality)
+    for k in PER_ANGLE:
+        q[f"off_grid_{k}"] = np.asarray(quality[k])[off]
+        q[k] = np.asarray(quality[k])[~off]
+    return ir[~off], phi_bank[~off], q, ir[off], phi_bank[off]
 
 
 def _loo_linear(ir, phi_bank, fs, band, key) -> np.ndarray:
@@ -462,6 +538,11 @@ def modal_data(model: ModalFit | None):
             "delay_s": float(model.delay_s),
             "dispersion_alpha": float(model.dispersion[0]),
             "dispersion_beta": float(model.dispersion[1]),
+            **{
+                k: v
+                for k, v in model.quality.items()
+                if k in ("alias_method", "alias_margin", "alias_law_residual", "alias_decided_by")
+            },
         },
     )
 

@@ -47,11 +47,12 @@ closest; a finer grid widens the gap).
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.fft
 
+from .aliases import resolve
 from .vecfit import fit_residues, vector_fit
 
 log = logging.getLogger("millac")
@@ -59,7 +60,7 @@ log = logging.getLogger("millac")
 #: kinds of circumferential shapes
 COS, SIN = 0, 1
 #: pole pairs per order class
-POLES_PER_CLASS = 6
+POLES_PER_CLASS = 8
 #: at most this many band bins per class fit (decimated evenly)
 MAX_FIT_BINS = 250
 #: candidate common delays (s) of the scan
@@ -77,6 +78,18 @@ ANCHOR_CLASS_LEVEL = 0.02
 MAX_MODE_DAMPING = 0.5
 #: poles are added at the predicted frequencies of the orders up to this x the band's top
 ABOVE_BAND = 1.3
+#: a law pole (tf/aliases.py) is lightly damped and at least this fraction of its class
+LAW_MAX_DAMPING = 0.2
+LAW_LEVEL = 0.01
+#: a pole in doubt matters when its other order moves the response between positions
+#: by at least this (relative L2 in band, RMS over the midpoints)
+MIN_SPREAD = 0.01
+#: at most this many poles in doubt are tried one by one
+MAX_DOUBT_TRIALS = 12
+#: an alternative order is taken when it fits the off-grid hits this much better
+OFF_GRID_GAIN = 0.05
+#: a grid with off-grid hits: at least this fraction of the distinct angles on it
+MIN_ON_GRID = 0.6
 #: largest grid (steps per circle) considered regular
 MAX_GRID = 720
 
@@ -103,6 +116,12 @@ class ModalFit:
         Common delay removed before the pole fit.
     dispersion : (float, float)
         ``alpha, beta`` of the dispersion law.
+    quality : dict
+        How sure the order assignment is (:mod:`.aliases`): ``alias_method``,
+        ``alias_margin`` (the second-best law's extra cost, in poles that fit no alias),
+        ``alias_law_residual`` (RMS misfit of the law, a frequency ratio - 1),
+        ``alias_doubt`` (the poles in doubt: ``hz``, ``class``, ``order``,
+        ``alternative``, both misfits), ``alias_decided_by``.
     """
 
     order: np.ndarray
@@ -115,6 +134,7 @@ class ModalFit:
     grid_steps: int
     delay_s: float
     dispersion: tuple
+    quality: dict = field(default_factory=dict)
 
     def response(self, phi_deg) -> np.ndarray:
         """``h(phi, t)`` at any angles: (n_phi, n_taps), Pa per N s."""
@@ -139,6 +159,30 @@ def grid_steps(phi_deg: np.ndarray, tol_deg: float = 1e-6) -> int | None:
         x = phi * m / 360.0
         if np.all(np.abs(x - np.round(x)) * 360.0 / m < tol_deg):
             return m if phi.size >= m / 2 else None
+    return None
+
+
+def split_grid(phi_deg: np.ndarray, tol_deg: float = 1e-6) -> np.ndarray | None:
+    """Which angles lie on the hammer grid; the others are off-grid (validation) hits.
+
+    The grid is the coarsest regular one (``M`` steps, at most :data:`MAX_GRID`) that holds
+    at least :data:`MIN_ON_GRID` of the distinct angles and whose points they fill at least
+    half; any other angle is off the grid.
+
+    Returns
+    -------
+    ndarray of bool, (n,), or None
+        None when no such grid exists (irregular positions).
+    """
+    phi = np.asarray(phi_deg, np.float64)
+    if phi.size < 3:
+        return None
+    for m in range(3, MAX_GRID + 1):
+        x = phi * m / 360.0
+        on = np.abs(x - np.round(x)) * 360.0 / m < tol_deg
+        k = int(on.sum())
+        if k >= MIN_ON_GRID * phi.size and k >= m / 2 and k >= 3:
+            return on
     return None
 
 
@@ -255,6 +299,9 @@ def fit_modal(
     band_hz,
     *,
     symmetric: bool,
+    alias_method: str = "joint",
+    off_phi: np.ndarray | None = None,
+    off_ir: np.ndarray | None = None,
 ) -> tuple[ModalFit | None, str]:
     """Identify the modal model of a bank (see the module docstring).
 
@@ -269,6 +316,12 @@ def fit_modal(
         The valid band; the poles are fitted inside it.
     symmetric : bool
         Cos shapes only (``G(phi) = G(360 - phi)``).
+    alias_method : {"joint", "strongest"}
+        The law and the assignment fitted together (:mod:`.aliases`), or the law through
+        the strongest pole of each class (the method before issue 24, for comparison).
+    off_phi, off_ir : ndarray, (n_off,), (n_off, n_taps), optional
+        Responses measured off the grid (not used in the fit): the poles in doubt take the
+        alias that predicts them best.
 
     Returns
     -------
@@ -334,36 +387,65 @@ def fit_modal(
     tau = _common_delay(fit_all(0.0)[0], band_hz)
     fits, _ = fit_all(tau)
 
-    # anchors of the dispersion: the strongest in-band pole of each class c >= 2 that holds
-    # a mode (not only noise: ANCHOR_CLASS_LEVEL)
-    anchors = []
+    # which order each pole belongs to: the dispersion law and the assignment together
+    # (tf/aliases.py), or (alias_method="strongest", the method before issue 24) the
+    # strongest pole of each class anchoring the law
     top = max(strength.values()) + 1e-300
+    rows = []  # (class, pole index, f, zeta, law pole)
     for c, fit in fits.items():
-        if c < 2 or strength[c] < ANCHOR_CLASS_LEVEL * top:
-            continue
-        f_p = fit.poles.imag / (2 * np.pi)
         peak = np.max(np.abs(fit.residues), axis=0) / np.maximum(-fit.poles.real, 1e-300)
-        ok = (f_p >= band_hz[0]) & (f_p <= band_hz[1]) & (peak >= ANCHOR_LEVEL * strength[c])
-        if ok.any():  # the strongest: the class's own order c is the least damped
-            anchors.append((c, float(f_p[ok][np.argmax(peak[ok])])))
-    disp = _fit_dispersion(anchors)
+        for k, pole in enumerate(fit.poles):
+            f_k, z_k = pole.imag / (2 * np.pi), -pole.real / abs(pole)
+            if f_k < band_hz[0] or z_k > MAX_MODE_DAMPING:
+                continue  # not a mode: left to the remainder (as the constant)
+            law_pole = (
+                c >= 0
+                and f_k <= band_hz[1]
+                and 0.002 < z_k < LAW_MAX_DAMPING
+                and strength[c] >= ANCHOR_CLASS_LEVEL * top
+                and peak[k] >= LAW_LEVEL * strength[c]
+            )
+            rows.append((c, k, f_k, z_k, law_pole))
+    n_max = 4 * m
+    if alias_method == "joint":
+        res = resolve(
+            np.array([r[2] for r in rows]),
+            np.array([r[0] for r in rows], np.int64),
+            np.array([r[4] for r in rows], bool),
+            m,
+            n_max,
+        )
+        disp = res.law
+        assign = {
+            (r[0], r[1]): (int(n) if n >= 2 else r[0]) for r, n in zip(rows, res.order, strict=True)
+        }
+    elif alias_method == "strongest":
+        anchors = []
+        for c, fit in fits.items():
+            if c < 2 or strength[c] < ANCHOR_CLASS_LEVEL * top:
+                continue
+            f_p = fit.poles.imag / (2 * np.pi)
+            peak = np.max(np.abs(fit.residues), axis=0) / np.maximum(-fit.poles.real, 1e-300)
+            ok = (f_p >= band_hz[0]) & (f_p <= band_hz[1]) & (peak >= ANCHOR_LEVEL * strength[c])
+            if ok.any():
+                anchors.append((c, float(f_p[ok][np.argmax(peak[ok])])))
+        disp = _fit_dispersion(anchors)
+        assign = {(r[0], r[1]): _assign(r[2], _aliases(r[0], COS, m, n_max), disp)[0] for r in rows}
+        res = None
+    else:
+        raise ValueError(f"alias_method={alias_method!r} must be 'joint' or 'strongest'")
 
     # the modes just above the band: their tails reach into it. Each class gets a pole at
     # the predicted frequency of each of its orders up to ABOVE_BAND x the band's top
     # (with the median damping of the modes found) that the fit has not found itself;
     # the residues are then fitted again on all the poles.
-    zetas = [
-        -p.real / abs(p)
-        for fit in fits.values()
-        for p in fit.poles
-        if band_hz[0] <= p.imag / (2 * np.pi) <= band_hz[1] and 0.002 < -p.real / abs(p) < 0.3
-    ]
+    zetas = [r[3] for r in rows if r[2] <= band_hz[1] and 0.002 < r[3] < 0.3]
     zeta = float(np.median(zetas)) if zetas else 0.05
     for c, idx in groups.items():
         fit = fits[c]
         f_have = fit.poles.imag / (2 * np.pi)
-        new_p = []
-        for n, _ in _aliases(c, COS, m, 4 * m):
+        new_p, new_n = [], []
+        for n, _ in _aliases(c, COS, m, n_max):
             if n < 2:
                 continue
             f_n = float(np.exp(disp[0] + disp[1] * np.log(_ring_shape(n))))
@@ -372,56 +454,104 @@ def fit_modal(
             ):
                 w_n = 2 * np.pi * f_n
                 new_p.append(-zeta * w_n + 1j * w_n * np.sqrt(1 - zeta**2))
+                new_n.append(n)
         if new_p:
             Y = Bf[idx][:, sel] * np.exp(s * tau)[None, :]
             w = 1.0 / (_smooth(np.sqrt(np.sum(np.abs(Y) ** 2, 0)), 9) + 1e-3 * scale)
+            k0 = fit.poles.size
             fits[c] = fit_residues(s, Y, np.concatenate([fit.poles, new_p]), weight=w)
+            for j, n in enumerate(new_n):
+                assign[(c, k0 + j)] = n
 
-    # order responses on the whole frequency grid
     s_all = 2j * np.pi * freq
     rot_all = np.exp(-s_all * tau)
-    n_max = 4 * m
+    ctx = _Context(fits, groups, cls_k, Bf, freq, rot_all, m, n_max, n_taps, n_fft)
+    quality = _alias_quality(res, rows, m) if res is not None else {}
+    fit = _build(ctx, assign, band_hz, tau, disp, quality)
+    if res is not None and res.doubt:
+        # how far the response between positions moves with each pole in doubt at its
+        # other order; those that move it by less than MIN_SPREAD are immaterial
+        from .quality import band_error
+
+        mid = np.arange(0.5, m, 1.0) * 360.0 / m
+        ref = fit.response(mid)
+
+        def spread(entries):
+            alt = dict(assign)
+            for j, n_alt, _, _ in entries:
+                alt[(rows[j][0], rows[j][1])] = n_alt
+            other = _build(ctx, alt, band_hz, tau, disp, quality)
+            d = band_error(other.response(mid), ref, fs, band_hz)
+            return float(np.sqrt(np.mean(d**2)))
+
+        if len(res.doubt) <= MAX_DOUBT_TRIALS:
+            res.doubt = [d for d in res.doubt if spread([d]) >= MIN_SPREAD]
+        fit.quality["alias_doubt"] = _alias_quality(res, rows, m)["alias_doubt"]
+        fit.quality["alias_spread"] = spread(res.doubt) if res.doubt else 0.0
+        if off_ir is not None and res.doubt:
+            fit = _decide_by_off_grid(ctx, fit, assign, res, rows, off_phi, off_ir, band_hz, fs)
+    return fit, ""
+
+
+@dataclass
+class _Context:
+    """What the order responses are built from (one fit, any assignment)."""
+
+    fits: dict
+    groups: dict
+    cls_k: np.ndarray
+    Bf: np.ndarray
+    freq: np.ndarray
+    rot: np.ndarray
+    m: int
+    n_max: int
+    n_taps: int
+    n_fft: int
+
+
+def _build(ctx: _Context, assign: dict, band_hz, tau: float, disp, quality: dict) -> ModalFit:
+    """The order responses of an assignment ``{(class, pole index): order}``."""
+    s_all = 2j * np.pi * ctx.freq
     terms: dict[tuple[int, int], np.ndarray] = {}
     p_hz, p_zeta, p_order, p_class = [], [], [], []
-    for c, idx in groups.items():
-        fit = fits[c]
-        T = fit.terms(s_all) * rot_all[None, None, :]  # (n_resp, n_poles, n_f)
-        per_order: dict[tuple[int, int], np.ndarray] = {}
+    for c, idx in ctx.groups.items():
+        fit = ctx.fits[c]
+        T = fit.terms(s_all) * ctx.rot[None, None, :]  # (n_resp, n_poles, n_f)
         for r, i in enumerate(idx):
-            kind = int(cls_k[i])
-            cands = _aliases(c, kind, m, n_max)
+            kind = int(ctx.cls_k[i])
+            cands = _aliases(c, kind, ctx.m, ctx.n_max)
+            signs = {n: sg for n, sg in cands}
+            signs.setdefault(c, 1.0)
             acc: dict[tuple[int, int], np.ndarray] = {}
             for k, pole in enumerate(fit.poles):
-                f_k, z_k = pole.imag / (2 * np.pi), -pole.real / abs(pole)
-                if f_k < band_hz[0] or z_k > MAX_MODE_DAMPING:
+                if (c, k) not in assign:
                     continue  # not a mode: left to the remainder (as the constant)
-                n, sign = _assign(f_k, cands, disp)
+                n = assign[(c, k)]
+                if n not in signs:  # an order the sin kind cannot hold (0): the class's own
+                    n = c
                 key = (n, kind)
-                acc[key] = acc.get(key, 0.0) + sign * T[r, k]
+                acc[key] = acc.get(key, 0.0) + signs[n] * T[r, k]
                 if r == 0:
-                    p_hz.append(f_k)
-                    p_zeta.append(z_k)
+                    p_hz.append(pole.imag / (2 * np.pi))
+                    p_zeta.append(-pole.real / abs(pole))
                     p_order.append(n)
                     p_class.append(c)
             if not acc:
-                acc[(c, kind)] = np.zeros(freq.size, complex)
+                acc[(c, kind)] = np.zeros(ctx.freq.size, complex)
             # the sign of each order's share: shape_n = sign shape_c on the grid
-            signs = {(n, kind): sg for n, sg in cands}
-            signs.setdefault((c, kind), 1.0)
-            total = sum(signs[k] * v for k, v in acc.items())
-            resid = Bf[i] - total
+            total = sum(signs[k[0]] * v for k, v in acc.items())
+            resid = ctx.Bf[i] - total
             power = {k: np.abs(v) ** 2 for k, v in acc.items()}
             p_sum = sum(power.values()) + 1e-300
             if len(acc) == 1 or not np.any(p_sum > 1e-300):
-                power = {k: np.ones(freq.size) for k in acc}
+                power = {k: np.ones(ctx.freq.size) for k in acc}
                 p_sum = float(len(acc))
             for key, v in acc.items():
-                per_order[key] = v + signs[key] * resid * power[key] / p_sum
-        terms.update(per_order)
+                terms[key] = v + signs[key[0]] * resid * power[key] / p_sum
     keys = sorted(terms)
     A = np.stack([terms[k] for k in keys])
-    g = scipy.fft.irfft(A, n_fft, axis=1)[:, :n_taps]
-    fit = ModalFit(
+    g = scipy.fft.irfft(A, ctx.n_fft, axis=1)[:, : ctx.n_taps]
+    return ModalFit(
         order=np.array([k[0] for k in keys], np.int64),
         kind=np.array([k[1] for k in keys], np.uint8),
         order_ir=g,
@@ -429,11 +559,63 @@ def fit_modal(
         pole_damping=np.asarray(p_zeta),
         pole_order=np.asarray(p_order, np.int64),
         pole_class=np.asarray(p_class, np.int64),
-        grid_steps=int(m),
+        grid_steps=int(ctx.m),
         delay_s=tau,
-        dispersion=disp,
+        dispersion=tuple(disp),
+        quality=dict(quality),
     )
-    return fit, ""
+
+
+def _alias_quality(res, rows, m: int) -> dict:
+    """How sure the assignment is (see :class:`ModalFit`'s ``quality``)."""
+    doubt = [
+        {
+            "hz": float(rows[j][2]),
+            "class": int(rows[j][0]),
+            "order": int(res.order[j]) if res.order[j] >= 2 else int(rows[j][0]),
+            "alternative": int(n_alt),
+            "misfit": own,
+            "alternative_misfit": alt,
+        }
+        for j, n_alt, own, alt in res.doubt
+    ]
+    return {
+        "alias_method": "joint",
+        "alias_margin": float(res.margin),
+        "alias_law_residual": float(np.expm1(res.sigma)),
+        "alias_doubt": doubt,
+        "alias_decided_by": "dispersion",
+    }
+
+
+def _decide_by_off_grid(ctx, fit, assign, res, rows, off_phi, off_ir, band_hz, fs):
+    """Try each pole in doubt at its alternative order; keep what fits the off-grid hits."""
+    from .quality import band_error
+
+    def err(f):
+        return float(np.sqrt(np.mean(band_error(f.response(off_phi), off_ir, fs, band_hz) ** 2)))
+
+    best = err(fit)
+    cur = dict(assign)
+    changed = []
+    for j, n_alt, _, _ in res.doubt:
+        key = (rows[j][0], rows[j][1])
+        trial = dict(cur)
+        trial[key] = n_alt
+        f2 = _build(ctx, trial, band_hz, fit.delay_s, fit.dispersion, fit.quality)
+        e2 = err(f2)
+        if e2 < best * (1 - OFF_GRID_GAIN):
+            cur, best, fit = trial, e2, f2
+            changed.append((rows[j][2], n_alt))
+    q = dict(fit.quality)
+    q["alias_decided_by"] = "off-grid hits" if changed else "dispersion (off-grid hits agree)"
+    q["alias_changed_by_off_grid"] = changed
+    q["alias_doubt"] = [
+        {**d, "order": cur[(rows[j][0], rows[j][1])]}
+        for d, (j, *_) in zip(fit.quality["alias_doubt"], res.doubt, strict=True)
+    ]
+    q["alias_resolved"] = True
+    return ModalFit(**{**fit.__dict__, "quality": q})
 
 
 def loo_angle_errors(
