@@ -178,6 +178,18 @@ def synth(
         ir, left = bank_orders(model, n_max)
         project = projector(order_weights(n_max, mics))
         extra.update(shell_orders=n_max, bank_order_energy_left_out=left)
+        if left > ORDER_LOSS_WARN:
+            top = int(np.max(bk.model.order)) if interp == "modal" and bk.model else None
+            log.warning(
+                "%s: the load holds orders up to %d, and the bank keeps %.1f %% of its "
+                "energy above them, which this synthesis leaves out; simulate with "
+                "output.shell_orders >= %s",
+                sim,
+                n_max,
+                100 * left,
+                top if top is not None else f"{2 * n_max}",
+            )
+    extra["interp_quality"] = _interp_quality(bk, interp)
 
     hp, qs_attrs = _highpass_hz(bk, quasi_static, bank, meta)
     kernels, delay = bank_kernels(ir, fs, hp)
@@ -330,6 +342,33 @@ def synth(
         **extra,
         "wall_s": time.perf_counter() - t_start,
     }
+
+
+#: warn when the load's orders leave out more than this share of the bank's energy
+ORDER_LOSS_WARN = 0.01
+
+
+def _interp_quality(bk: schema.BankData, interp: str) -> str:
+    """What the bank says of the method synth uses between hammer positions."""
+    a = bk.attrs or {}
+    if interp != "modal":
+        return f"{interp} interpolation between the bank's {bk.phi_deg.size} angles"
+    text = f"modal model ({a.get('fit_alias_method', 'joint')} order assignment)"
+    if "fit_between_error" in a:
+        text += (
+            f"; between-position error {100 * float(a['fit_between_error']):.3g} % "
+            f"({a.get('fit_between_error_source', '')})"
+        )
+    if bool(a.get("fit_alias_ambiguous", False)):
+        text += "; orders in doubt (see fit-tf's warning): the sound between positions is uncertain"
+        log.warning(
+            "%s: the bank's modal model has poles whose order is in doubt (%s); the sound "
+            "between hammer positions is uncertain by up to %.0f %%",
+            bk.path,
+            a.get("fit_between_summary", ""),
+            100 * float(a.get("fit_alias_spread", 0.0)),
+        )
+    return text
 
 
 def _estimate(meta: schema.SimMeta, bk: schema.BankData, n_mics: int, n_fft) -> limits.Estimate:

@@ -54,7 +54,15 @@ class ModalShell:
     axis_deg : ndarray, (n_modes,)
         ``a`` (0 for an unsplit mode: ``cos n phi``).
     name : str
+    min_decay_rate_1_s : float
+        Floor of the modal decay rate (1/s), as :class:`ShellModel`'s: the supports damp
+        the lowest modes more than their damping ratio says (20 1/s: 60 dB in 0.35 s, so
+        that the responses die out within the 0.5 s records).
     lowpass_hz : float
+        The microphone chain's band limit (Hz), as the example shells'. With the hard tip
+        the band reaches about 9 kHz and holds all 40 orders: 3.3 times the 15 deg grid's
+        Nyquist order 12. (A 2 kHz limit, to keep the band to twice that order, puts the
+        8th-order filter's own resonant poles among the modes: worse, not easier.)
     """
 
     order: np.ndarray
@@ -66,6 +74,7 @@ class ModalShell:
     name: str = ""
     lowpass_hz: float = 7000.0
     oversample: int = 4
+    min_decay_rate_1_s: float = 20.0
 
     @property
     def symmetric(self) -> bool:
@@ -87,7 +96,7 @@ class ModalShell:
         r = int(self.oversample)
         t = np.arange(int(n_taps) * r) / (fs * r)
         w = 2 * np.pi * self.f_hz
-        sig = np.minimum(self.zeta * w, 0.99 * w)
+        sig = np.minimum(np.maximum(self.zeta * w, self.min_decay_rate_1_s), 0.99 * w)
         wd = np.sqrt(w**2 - sig**2)
         env = np.exp(-np.outer(sig, t))
         vel = env * (np.cos(np.outer(wd, t)) - (sig / wd)[:, None] * np.sin(np.outer(wd, t)))
@@ -113,6 +122,7 @@ def thin_ring(
     breathing_hz: float | None = None,
     name: str = "",
     seed: int = 0,
+    zeta0: float = 0.02,
 ) -> ModalShell:
     """A thin-ring shell of the family.
 
@@ -132,11 +142,13 @@ def thin_ring(
     breathing_hz : float, optional
         A breathing mode (order 0) at this frequency, 3 % damped, with the amplitude of the
         flexural mode nearest in frequency.
+    zeta0 : float
+        The damping ratio at 500 Hz (and of the flat law).
     """
     rng = np.random.default_rng(seed)
     n = np.array(list(orders), np.int64)
     f = ring_hz(n, k_hz)
-    zeta = np.clip(0.02 * _law(f / 500.0, damping, 0.6), 0.004, 0.15)
+    zeta = np.clip(zeta0 * _law(f / 500.0, damping, 0.6), min(0.004, zeta0), 0.15)
     amp = 400.0 * _law(n / 8.0, amplitude, 1.5)
     kind = np.zeros(n.size, np.int64)
     axis = np.zeros(n.size)
@@ -163,6 +175,30 @@ def issue_shell() -> ModalShell:
     """Issue 24's failing case: amplitudes rising with the order, damping falling with
     frequency (radiation and joint damping)."""
     return thin_ring(damping="falling", amplitude="rising", name="issue")
+
+
+def ambiguous_shell(step_deg: float = 15.0) -> ModalShell:
+    """A shell whose 15 deg grid cannot tell two orders apart.
+
+    The ring law's orders 2-24 but 11 and 13 (class 11 of the grid), and one mode of order
+    13 at the geometric mean of the law's frequencies of orders 11 and 13 (a mode pulled
+    off the law, e.g. by a liner): on the grid it is equally well order 11 (18 % below its
+    frequency) or order 13 (18 % above); between the positions ``cos 11 phi`` and
+    ``cos 13 phi`` differ. Flat amplitudes and damping (2 %).
+    """
+    m = int(round(360.0 / step_deg))
+    a, b = m // 2 - 1, m // 2 + 1
+    base = thin_ring(orders=[n for n in range(2, 2 * m + 1) if n not in (a, b)])
+    f_x = float(np.sqrt(ring_hz(a) * ring_hz(b)))
+    return ModalShell(
+        np.append(base.order, b),
+        np.append(base.f_hz, f_x),
+        np.append(base.zeta, 0.02),
+        np.append(base.amp, 400.0),
+        np.append(base.kind, 0),
+        np.append(base.axis_deg, 0.0),
+        name="ambiguous",
+    )
 
 
 def family() -> dict[str, ModalShell]:

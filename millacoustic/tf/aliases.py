@@ -152,46 +152,52 @@ def _refine(lf, lg, law, cap: float):
     return law
 
 
-def _class_dp(f: np.ndarray, lf: np.ndarray, cand: np.ndarray, law, cap2: float) -> np.ndarray:
+def _class_dp(
+    f: np.ndarray, lf: np.ndarray, cand: np.ndarray, law, cap2: float, per_order: int = 1
+) -> np.ndarray:
     """Orders of one class's poles (ascending ``f``): rising, one per order but doublets.
 
-    Dynamic programme over (pole, last order index used); returns an index into ``cand``
-    per pole or -1 (no flexural order).
+    Dynamic programme over the last order used; ``per_order`` poles may share an order
+    (2 without the symmetry: a split pair's cos and sin modes), and more within
+    :data:`DOUBLET_RATIO`. Returns an index into ``cand`` per pole, or -1 (no flexural
+    order).
     """
     n_p, n_c = f.size, cand.size
     if n_c == 0:
         return np.full(n_p, -1)
     lp = law[0] + law[1] * np.log(ring_shape(cand))
     r2 = (lf[:, None] - lp[None, :]) ** 2  # (n_p, n_c)
-    big = np.inf
-    # state s = index of the last order used + 1 (0: none yet)
-    best = np.full(n_c + 1, big)
+    # state s = index of the last order used + 1 (0: none yet); per state, the cost, the
+    # frequency of the last pole on that order and how many poles share it
+    best = np.full(n_c + 1, np.inf)
     best[0] = 0.0
-    back = np.zeros((n_p, n_c + 1), np.int64)  # previous state
-    last_f = np.full(n_c + 1, np.nan)  # frequency of the pole that took the last order
-    choice = np.zeros((n_p, n_c + 1), np.int64)  # -1: skipped, else the order index
+    last_f = np.full(n_c + 1, np.nan)
+    count = np.zeros(n_c + 1, np.int64)
+    back = np.zeros((n_p, n_c + 1), np.int64)
+    choice = np.zeros((n_p, n_c + 1), np.int64)
     for j in range(n_p):
-        new = np.full(n_c + 1, big)
+        new = np.full(n_c + 1, np.inf)
         new_f = np.full(n_c + 1, np.nan)
+        new_n = np.zeros(n_c + 1, np.int64)
         for s in range(n_c + 1):
             if not np.isfinite(best[s]):
                 continue
-            # skip: no flexural order, state unchanged
-            v = best[s] + cap2
+            v = best[s] + cap2  # skip: no flexural order, the state unchanged
             if v < new[s]:
-                new[s], back[j, s], choice[j, s], new_f[s] = v, s, -1, last_f[s]
-            # take order index q >= s (strictly after the last), or share it (doublet)
-            for q in range(n_c):
-                if q + 1 < s:
-                    continue
-                if q + 1 == s and not (np.isfinite(last_f[s]) and f[j] / last_f[s] < DOUBLET_RATIO):
-                    continue
+                new[s], back[j, s], choice[j, s] = v, s, -1
+                new_f[s], new_n[s] = last_f[s], count[s]
+            for q in range(max(s - 1, 0), n_c):
                 if r2[j, q] >= cap2:
+                    continue
+                share = q + 1 == s
+                if share and not (count[s] < per_order or f[j] / last_f[s] < DOUBLET_RATIO):
                     continue
                 v = best[s] + r2[j, q]
                 if v < new[q + 1]:
-                    new[q + 1], back[j, q + 1], choice[j, q + 1], new_f[q + 1] = v, s, q, f[j]
-        best, last_f = new, new_f
+                    new[q + 1], back[j, q + 1], choice[j, q + 1] = v, s, q
+                    new_f[q + 1] = f[j]
+                    new_n[q + 1] = count[s] + 1 if share else 1
+        best, last_f, count = new, new_f, new_n
     out = np.full(n_p, -1)
     s = int(np.argmin(best))
     for j in range(n_p - 1, -1, -1):
@@ -206,6 +212,8 @@ def resolve(
     law_pole: np.ndarray,
     grid_steps: int,
     n_max: int,
+    *,
+    per_order: int = 1,
 ) -> Assignment:
     """The orders of the poles (see the module docstring).
 
@@ -222,6 +230,9 @@ def resolve(
         ``M``.
     n_max : int
         Highest order considered.
+    per_order : int
+        Modes an order may hold in one class: 1 with the symmetry (cos only), 2 without
+        (a split pair's cos and sin modes, found as two poles of one class).
 
     Returns
     -------
@@ -283,7 +294,7 @@ def resolve(
     for c, v in cands.items():
         sel = np.flatnonzero(cls == c)
         sel = sel[np.argsort(f_hz[sel])]
-        q = _class_dp(f_hz[sel], lf_all[sel], v, law, cap2)
+        q = _class_dp(f_hz[sel], lf_all[sel], v, law, cap2, per_order)
         order[sel] = np.where(q >= 0, v[np.maximum(q, 0)], -1)
     ok = (order >= 2) & law_pole
     res = lf_all[ok] - law[0] - law[1] * np.log(ring_shape(order[ok]))

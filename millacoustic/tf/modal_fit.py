@@ -414,10 +414,23 @@ def fit_modal(
             np.array([r[4] for r in rows], bool),
             m,
             n_max,
+            per_order=1 if symmetric else 2,
         )
         disp = res.law
+        # a pole that fits no alias: in class 0, a strong one is the breathing mode (order
+        # 0); any other is the tail of a mode nearby (noise, or a mode outside the band):
+        # its nearest alias within NON_FLEXURAL_RATIO, else the class's lowest order
         assign = {
-            (r[0], r[1]): (int(n) if n >= 2 else r[0]) for r, n in zip(rows, res.order, strict=True)
+            (r[0], r[1]): (
+                int(n)
+                if n >= 2
+                else (
+                    0
+                    if r[0] == 0 and r[4]
+                    else _assign(r[2], _aliases(r[0], COS, m, n_max), disp)[0]
+                )
+            )
+            for r, n in zip(rows, res.order, strict=True)
         }
     elif alias_method == "strongest":
         anchors = []

@@ -1,0 +1,212 @@
+"""Benchmark of the bank between hammer positions on a family of synthetic shells (issue 24).
+
+The family (``tests/shell_family.py``): thin-ring shells with flexural orders 2-40,
+damping rising, flat and falling with frequency, modal amplitudes rising, flat and
+falling with the order, split doublets (0.5-2 %, on and off the microphone's axis) and a
+breathing mode in the band. Each is struck on grids of 30, 15, 10 and 5 deg round the
+circle (5 hits per position, hard tip, 40 dB), without and with 3 off-grid hits (at the
+angles the bank's own warning asks for when it has poles in doubt, else at 0.37, 0.5 and
+0.63 of a step past 30, 90 and 150 deg).
+
+The signal: 2 s of impacts (Poisson, 400 per second modulated at 4.8 Hz, the lifter
+passing rate of the paper's mill; 70 % of them in a 60 deg toe sector 30-90 deg from the
+microphone, the rest anywhere; impulses log-normal) at their exact angles, through the
+true response and through the fitted modal bank. Waveform error: relative L2 of the
+pressure inside the bank's band; envelope error: relative L2 of the 50 ms power envelope
+about its mean. True between-position error: the model against the true response
+halfway between the positions (RMS over the midpoints, in band); reported: the bank's
+``fit_between_error``.
+
+Run: ``python -m benchmarks.bench_bank_family [--quick]``.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import scipy.signal
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+
+from shell_family import (  # noqa: E402
+    GRIDS_DEG,
+    ambiguous_shell,
+    family,
+    hammer_test,
+    midpoints,
+)
+
+from millacoustic.fit_tf import fit_bank  # noqa: E402
+from millacoustic.tf.quality import band_error  # noqa: E402
+
+FS = 25600.0
+DURATION_S = 2.0
+RATE_HZ = 400.0
+LIFTER_HZ = 4.8
+TARGETS = {"waveform": 0.10, "envelope": 0.05, "reported_ratio": 1.5, "fit_s": 2.0}
+
+
+def impacts(rng: np.random.Generator, duration_s: float = DURATION_S):
+    """Impact times (s), angles (deg, relative to the microphone) and impulses (N s)."""
+    n = rng.poisson(RATE_HZ * duration_s * 1.8)
+    t = rng.uniform(0, duration_s, n)
+    keep = rng.uniform(0, 1.8, n) < 1 + 0.8 * np.cos(2 * np.pi * LIFTER_HZ * t)
+    t = t[keep]
+    toe = rng.uniform(0, 1, t.size) < 0.7
+    phi = np.where(toe, rng.uniform(30, 90, t.size), rng.uniform(0, 360, t.size))
+    imp = rng.lognormal(np.log(0.02), 0.5, t.size)
+    return t, phi, imp
+
+
+def pressure(responses: np.ndarray, t_s, imp, n_out: int) -> np.ndarray:
+    """``sum_i I_i h_i(t - t_i)`` (each impact in its nearest sample)."""
+    out = np.zeros(n_out + responses.shape[1])
+    k = np.round(np.asarray(t_s) * FS).astype(int)
+    for i in range(k.size):
+        out[k[i] : k[i] + responses.shape[1]] += imp[i] * responses[i]
+    return out[:n_out]
+
+
+def _band(x, band_hz):
+    sos = scipy.signal.butter(
+        6, [max(band_hz[0], 20.0), min(band_hz[1], 0.45 * FS)], "bandpass", fs=FS, output="sos"
+    )
+    return scipy.signal.sosfiltfilt(sos, x)
+
+
+def _envelope(p, frame_s=0.05):
+    n = int(frame_s * FS)
+    m = p.size // n
+    return np.mean(p[: m * n].reshape(m, n) ** 2, axis=1)
+
+
+def signal_errors(shell, model, band_hz, n_taps: int, rng) -> tuple:
+    """Waveform and envelope errors of the synthesis through ``model``, in the band and
+    in the band up to 1.1 x the shell's highest mode; synth time (s)."""
+    t, phi, imp = impacts(rng)
+    n_out = int(DURATION_S * FS)
+    truth = pressure(shell.impulse_response(phi, FS, n_taps), t, imp, n_out)
+    t0 = time.perf_counter()
+    got = pressure(model.response(phi), t, imp, n_out)
+    t_syn = time.perf_counter() - t0
+    out = []
+    for band in (band_hz, [band_hz[0], min(band_hz[1], 1.1 * float(np.max(shell.f_hz)))]):
+        a, b = _band(got, band), _band(truth, band)
+        ea, eb = _envelope(a), _envelope(b)
+        out.append(float(np.linalg.norm(a - b) / np.linalg.norm(b)))
+        out.append(float(np.linalg.norm(ea - eb) / np.linalg.norm(eb - eb.mean())))
+    return (*out, t_syn)
+
+
+def default_off_grid(step: float) -> list[float]:
+    """Three off-grid angles: 0.37, 0.5 and 0.63 of a step past 30, 90 and 150 deg."""
+    return [30.0 + 0.37 * step, 90.0 + 0.5 * step, 150.0 + 0.63 * step]
+
+
+def run_member(shell, step: float, *, off_grid: bool, seed: int = 0) -> dict:
+    """Fit one hammer test of one member; its errors against the truth."""
+    rng = np.random.default_rng(seed)
+    off: list[float] = []
+    if off_grid:  # the angles the bank asks for, or the default ones
+        first = fit_bank(hammer_test(shell, step, rng=np.random.default_rng(seed)))
+        asked = first.attrs.get("alias_suggested_angles_deg")
+        off = list(asked) if asked is not None and len(asked) else default_off_grid(step)
+    data = hammer_test(shell, step, off_grid_deg=off, rng=rng)
+    t0 = time.perf_counter()
+    fit = fit_bank(data)
+    t_fit = time.perf_counter() - t0
+    m = fit.model
+    mid = midpoints(step)
+    n_taps = fit.ir.shape[1]
+    true_mid = shell.impulse_response(mid, FS, n_taps)
+    e_mid = band_error(m.response(mid), true_mid, FS, fit.band_hz)
+    wave, env, wave_m, env_m, t_syn = signal_errors(
+        shell, m, fit.band_hz, n_taps, np.random.default_rng(7)
+    )
+    return {
+        "band": fit.band_hz,
+        "wave": wave,
+        "env": env,
+        "wave_modes": wave_m,
+        "env_modes": env_m,
+        "true_between": float(np.sqrt(np.mean(e_mid**2))),
+        "reported": float(fit.attrs["between_error"]),
+        "source": fit.attrs["between_error_source"],
+        "ambiguous": bool(fit.attrs.get("alias_ambiguous", False)),
+        "doubt": int(fit.attrs.get("alias_doubt_count", 0)),
+        "decided_by": fit.attrs.get("alias_decided_by", ""),
+        "symmetric": bool(fit.attrs["symmetric"]),
+        "t_fit": t_fit,
+        "t_syn": t_syn,
+        "off": off,
+    }
+
+
+def main(quick: bool = False) -> str:
+    """Run the benchmark, print and return its markdown table."""
+    logging.getLogger("millac").setLevel(logging.ERROR)
+    members = {**family(), "ambiguous (tests)": ambiguous_shell()}
+    rows, fails = [], []
+    for name, shell in members.items():
+        every = name in ("damping falling, amplitude rising", "ambiguous (tests)")
+        for step in GRIDS_DEG if (every and not quick) else (15.0,):
+            for off in (False, True):
+                r = run_member(shell, step, off_grid=off)
+                ratio = r["reported"] / max(r["true_between"], 1e-12)
+                ok_ratio = 1 / TARGETS["reported_ratio"] <= ratio <= TARGETS["reported_ratio"]
+                if step == 15.0:
+                    ok = r["wave"] <= TARGETS["waveform"] and r["env"] <= TARGETS["envelope"]
+                    if not ok and not (r["ambiguous"] and not off):
+                        fails.append(f"{name}, {step:g} deg, off-grid {off}: targets")
+                    if not ok_ratio:
+                        fails.append(f"{name}, {step:g} deg, off-grid {off}: reported error")
+                    if r["t_fit"] >= TARGETS["fit_s"] and not off:
+                        fails.append(f"{name}: fit {r['t_fit']:.2f} s")
+                rows.append(
+                    f"| {name} | {step:g} | "
+                    + (", ".join(f"{a:g}" for a in r["off"]) if off else "-")
+                    + f" | {r['band'][0]:.0f}-{r['band'][1]:.0f} | {100 * r['wave']:.1f} | "
+                    f"{100 * r['env']:.1f} | {100 * r['wave_modes']:.1f} | "
+                    f"{100 * r['env_modes']:.1f} | {100 * r['true_between']:.1f} | "
+                    f"{100 * r['reported']:.1f} ({r['source']}) | {ratio:.2f} | "
+                    f"{'yes' if r['ambiguous'] else 'no'} ({r['doubt']}) | "
+                    f"{r['t_fit']:.2f} | {r['t_syn']:.2f} |"
+                )
+                print(rows[-1], flush=True)
+    md = "\n".join(
+        [
+            "### The bank between hammer positions on a family of shells",
+            "",
+            "Synthetic thin-ring shells (tests/shell_family.py: orders 2-40, order 13 at "
+            "536 Hz, 5 hits per position round the circle, hard tip, 40 dB); 2 s of "
+            "impacts at exact angles through the true response and the fitted modal bank. "
+            "Errors in %: waveform and 50 ms envelope in the bank's band, and in the band "
+            "up to 1.1 x the shell's highest mode (above it the band holds only the "
+            "modes' tails, filtered); between: the "
+            "model against the truth halfway between the positions (RMS); reported: the "
+            "bank's `fit_between_error` and its source; ratio reported / true; in doubt: "
+            "the warning, and how many poles it names.",
+            "",
+            "| shell | grid [deg] | off-grid hits [deg] | band [Hz] | waveform % | "
+            "envelope % | waveform % to 1.1 f_max | envelope % to 1.1 f_max | "
+            "true between % | reported between % | ratio | in doubt | fit [s] | synth [s] |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+            *rows,
+            "",
+            "Targets at 15 deg (waveform <= 10 %, envelope <= 5 %, or a warning and the "
+            "targets with the off-grid hits it asks for; reported within 1.5x of the true; "
+            "fit < 2 s): " + ("all met." if not fails else "NOT met: " + "; ".join(fails)),
+            "",
+        ]
+    )
+    print(md)
+    return md
+
+
+if __name__ == "__main__":
+    main(quick="--quick" in sys.argv[1:])

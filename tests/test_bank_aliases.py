@@ -1,0 +1,195 @@
+"""Which order each pole of a regular hammer grid belongs to, on shells built to break
+the assumptions of the modal fit (issue 24), and what the bank says when it cannot tell."""
+
+from __future__ import annotations
+
+import logging
+import re
+
+import numpy as np
+import pytest
+from naive_synth import naive_contact_synth
+from numpy.testing import assert_allclose
+from shell_family import (
+    ambiguous_shell,
+    hammer_test,
+    issue_shell,
+    midpoints,
+    ring_hz,
+    thin_ring,
+)
+
+from millacoustic.bankmodels.modal import ModalModel
+from millacoustic.fit_tf import fit_bank
+from millacoustic.synthesis.engine import synthesize_exact
+from millacoustic.synthesis.orders import bank_orders, order_vectors
+from millacoustic.tf.aliases import resolve
+from millacoustic.tf.modal_fit import split_grid
+from millacoustic.tf.quality import band_error
+
+FS = 25600.0
+
+
+def _matched(fit, shell, tol=0.01):
+    """(pole index, true order, true kind) of each in-band pole within ``tol`` of a mode."""
+    m = fit.model
+    out = []
+    for i, (f, z) in enumerate(zip(m.pole_hz, m.pole_damping, strict=True)):
+        if z > 0.2 or f > fit.band_hz[1]:
+            continue
+        d = np.abs(np.log(f / shell.f_hz))
+        j = int(np.argmin(d))
+        if d[j] < tol:
+            out.append((i, int(shell.order[j]), int(shell.kind[j]), j))
+    return out
+
+
+@pytest.fixture(scope="module")
+def issue_fit():
+    shell = issue_shell()
+    data = hammer_test(shell, 15.0, rng=np.random.default_rng(0))
+    return shell, data, fit_bank(data)
+
+
+def test_issue_case_every_pole_gets_its_true_order(issue_fit):
+    """24 positions every 15 deg, 5 hits, 40 dB, hard tip, amplitudes rising with the
+    order and damping falling with frequency: the strongest pole of a class is its alias.
+    Every pole is given its true order (orders 13-18 and 24 are no longer 11-6 and 0), and
+    the model holds between the positions, where linear interpolation is 100 % off."""
+    shell, data, fit = issue_fit
+    matched = _matched(fit, shell)
+    orders = {n for _, n, _, _ in matched}
+    assert set(range(3, 41)) <= orders  # every mode in the band was found
+    wrong = [(fit.model.pole_hz[i], fit.model.pole_order[i], n) for i, n, _, _ in matched]
+    wrong = [w for w in wrong if w[1] != w[2]]
+    assert not wrong, wrong
+    mid = midpoints(15.0)
+    truth = shell.impulse_response(mid, FS, fit.ir.shape[1])
+    e = band_error(fit.model.response(mid), truth, FS, fit.band_hz)
+    assert np.sqrt(np.mean(e**2)) < 0.12, e
+    assert not fit.attrs["alias_ambiguous"]
+    # the method before issue 24 (the strongest pole per class anchors the law) fails here
+    old = fit_bank(data, alias_method="strongest")
+    bad = {
+        n: int(old.model.pole_order[i])
+        for i, n, _, _ in _matched(old, shell)
+        if old.model.pole_order[i] != n
+    }
+    assert {13, 14, 15, 24} <= set(bad), bad
+    e_old = band_error(old.model.response(mid), truth, FS, old.band_hz)
+    assert np.sqrt(np.mean(e_old**2)) > 3 * np.sqrt(np.mean(e**2))
+
+
+def test_two_equal_assignments_warn_and_off_grid_hits_decide(caplog):
+    """A mode of order 13 pulled halfway between the law's orders 11 and 13 (orders 11 and
+    13 otherwise absent): the 15 deg grid cannot tell which. The bank warns, naming the
+    frequency and both orders and asking for hits at given angles; with hits there, the
+    true order is chosen and the between-position error is measured on them."""
+    shell = ambiguous_shell()
+    f_x = float(np.sqrt(ring_hz(11) * ring_hz(13)))
+    with caplog.at_level(logging.WARNING, logger="millac"):
+        fit = fit_bank(hammer_test(shell, 15.0, rng=np.random.default_rng(1)))
+    assert fit.attrs["alias_ambiguous"]
+    text = caplog.text
+    assert "in doubt" in text, text
+    named = [float(x) for x in re.findall(r"(\d+) Hz \(order", text)]
+    assert any(abs(x / f_x - 1) < 0.01 for x in named), (named, f_x)
+    assert ("order 11 or 13" in text) or ("order 13 or 11" in text), text
+    asked = list(fit.attrs["alias_suggested_angles_deg"])
+    assert len(asked) >= 2 and all(np.mod(a, 15.0) not in (0.0,) for a in asked)
+    assert fit.attrs["alias_spread"] > 0.05  # the two orders differ between the positions
+    assert fit.attrs["between_error"] >= fit.attrs["alias_spread"]
+
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="millac"):
+        fit2 = fit_bank(hammer_test(shell, 15.0, off_grid_deg=asked, rng=np.random.default_rng(2)))
+    assert "in doubt" not in caplog.text
+    m = fit2.model
+    i = int(np.argmin(np.abs(m.pole_hz - f_x)))
+    assert abs(m.pole_hz[i] / f_x - 1) < 0.01 and m.pole_order[i] == 13, m.pole_order[i]
+    assert not fit2.attrs["alias_ambiguous"]
+    assert "off-grid" in fit2.attrs["between_error_source"]
+    assert fit2.model.grid_steps == 24 and fit2.phi_deg.size == 24  # held out of the bank
+    assert fit2.quality["off_grid_error"].size == 2 * len(asked)  # and their mirrors
+    mid = midpoints(15.0)
+    e = band_error(
+        m.response(mid), shell.impulse_response(mid, FS, fit2.ir.shape[1]), FS, fit2.band_hz
+    )
+    true_between = float(np.sqrt(np.mean(e**2)))
+    assert true_between < fit.attrs["alias_spread"]
+    assert 1 / 1.5 < fit2.attrs["between_error"] / true_between < 1.5
+
+
+def test_split_doublets_and_breathing_mode_keep_one_order_each():
+    """Split pairs (1-2 %, off the microphone's axis: the full circle is fitted, cos and
+    sin) and a breathing mode at 1.1 kHz among the flexural modes: every mode is found,
+    both modes of a pair take their order, and the breathing mode order 0."""
+    shell = thin_ring(
+        orders=range(2, 19),
+        split=(0.01, 0.02),
+        split_axis_deg=20.0,
+        breathing_hz=1100.0,
+        zeta0=0.003,
+        seed=3,
+    )
+    fit = fit_bank(hammer_test(shell, 15.0, rng=np.random.default_rng(3)))
+    assert not fit.attrs["symmetric"]
+    matched = _matched(fit, shell, tol=0.004)
+    seen = {j for *_, j in matched}
+    in_band = np.flatnonzero((shell.f_hz < fit.band_hz[1]) & (shell.f_hz > 30.0))
+    missing = sorted(set(in_band.tolist()) - seen)
+    assert not missing, [(int(shell.order[j]), float(shell.f_hz[j])) for j in missing]
+    poles = [i for i, *_ in matched]
+    assert len(poles) == len(set(poles))  # no pole stands for two modes
+    wrong = [
+        (float(fit.model.pole_hz[i]), int(fit.model.pole_order[i]), n)
+        for i, n, _, _ in matched
+        if fit.model.pole_order[i] != n
+    ]
+    assert not wrong, wrong
+
+
+def test_exact_synthesis_through_the_modal_bank_equals_the_per_contact_sum(issue_fit, rng):
+    """The issue shell's bank holds orders up to 40 and more (the grid's Nyquist order is
+    12): Eq. 17 at exact angles through it, with enough load orders, equals the sum
+    contact by contact with the model's own response, and fewer orders say what they
+    leave out."""
+    _, _, fit = issue_fit
+    model = ModalModel(
+        fit.model.order, fit.model.kind, fit.model.order_ir[:, :400], FS, fit.band_hz
+    )
+    n_max = int(model.order.max())
+    assert n_max > 2 * 12
+    n_s, n_c = 600, 60
+    k = rng.integers(0, n_s, n_c)
+    theta = rng.uniform(0.0, 360.0, n_c)
+    f = rng.uniform(1.0, 10.0, n_c)
+    orders = np.zeros((n_s, 2, n_max + 1))
+    v = order_vectors(theta, n_max)
+    np.add.at(orders, k, (f[:, None] * v).reshape(n_c, 2, n_max + 1))
+    mics = [7.5, 100.0]
+    p = synthesize_exact(orders, FS, model, mics)
+    ref = naive_contact_synth(k, theta, f, lambda phi: model.response([phi])[0], FS, mics, n_s)
+    assert_allclose(p, ref, rtol=0, atol=1e-6 * np.abs(ref).max())
+    _, left_all = bank_orders(model, n_max)
+    _, left_36 = bank_orders(model, 36)
+    assert left_all < 1e-20 and left_36 > 1e-3  # orders 37-40 carry energy: said so
+
+
+def test_resolve_prefers_the_consistent_law_over_the_strongest_poles():
+    """Poles of orders 2-24 on a 24-step grid (classes 0-12), given as (frequency, class):
+    each takes its true order, not the class's own."""
+    n = np.arange(2, 25)
+    f = ring_hz(n)
+    cls = np.where(n <= 12, n, 24 - n)
+    res = resolve(f, cls, np.ones(n.size, bool), 24, 96)
+    assert_allclose(res.order, n)
+    assert abs(res.law[1] - 1.0) < 0.02 and not res.doubt
+
+
+def test_split_grid_finds_the_grid_and_the_hits_off_it():
+    grid = np.arange(0.0, 360.0, 15.0)
+    on = split_grid(np.sort(np.r_[grid, 40.0, 97.5, 158.0]))
+    assert on.sum() == 24 and (~on).sum() == 3
+    assert split_grid(grid).all()
+    assert split_grid(np.array([0.0, 10.0, 25.0, 200.0, 311.0])) is None
