@@ -5,8 +5,8 @@ damping rising, flat and falling with frequency, modal amplitudes rising, flat a
 falling with the order, split doublets (0.5-2 %, on and off the microphone's axis) and a
 breathing mode in the band. Each is struck on grids of 30, 15, 10 and 5 deg round the
 circle (5 hits per position, hard tip, 40 dB), without and with 3 off-grid hits (at the
-angles the bank's own warning asks for when it has poles in doubt, else at 0.37, 0.5 and
-0.63 of a step past 30, 90 and 150 deg).
+angles the bank's own warning asks for when it has poles in doubt, else at 0.5, 0.37 and
+0.63 of a step past 0, 90 and 150 deg).
 
 The signal: 2 s of impacts (Poisson, 400 per second modulated at 4.8 Hz, the lifter
 passing rate of the paper's mill; 70 % of them in a 60 deg toe sector 30-90 deg from the
@@ -104,8 +104,9 @@ def signal_errors(shell, model, band_hz, n_taps: int, rng) -> tuple:
 
 
 def default_off_grid(step: float) -> list[float]:
-    """Three off-grid angles: 0.37, 0.5 and 0.63 of a step past 30, 90 and 150 deg."""
-    return [30.0 + 0.37 * step, 90.0 + 0.5 * step, 150.0 + 0.63 * step]
+    """Three off-grid angles: 0.5, 0.37 and 0.63 of a step past 0, 90 and 150 deg (one
+    next to the microphone, where the response changes fastest with the angle)."""
+    return [0.5 * step, 90.0 + 0.37 * step, 150.0 + 0.63 * step]
 
 
 def run_member(shell, step: float, *, off_grid: bool, seed: int = 0) -> dict:

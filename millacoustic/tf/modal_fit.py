@@ -52,7 +52,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.fft
 
-from .aliases import resolve
+from .aliases import CAP_RATIO, law_hz, resolve
 from .vecfit import fit_residues, vector_fit
 
 log = logging.getLogger("millac")
@@ -452,9 +452,22 @@ def fit_modal(
     # the predicted frequency of each of its orders up to ABOVE_BAND x the band's top
     # (with the median damping of the modes found) that the fit has not found itself;
     # the residues are then fitted again on all the poles.
+    # Only when the modes reach the band's top: a band whose upper part holds no mode
+    # (the highest law pole below band_top / ABOVE_BAND) has none just above it either.
     zetas = [r[3] for r in rows if r[2] <= band_hz[1] and 0.002 < r[3] < 0.3]
     zeta = float(np.median(zetas)) if zetas else 0.05
+    f_top = max(
+        (
+            r[2]
+            for r, n in zip(rows, res.order if res is not None else [2] * len(rows), strict=True)
+            if r[4] and n >= 2 and abs(np.log(r[2] / law_hz(n, disp))) < 0.5 * np.log(CAP_RATIO)
+        ),
+        default=0.0,
+    )
+    reach = alias_method == "strongest" or f_top * ABOVE_BAND >= band_hz[1]
     for c, idx in groups.items():
+        if not reach:
+            break
         fit = fits[c]
         f_have = fit.poles.imag / (2 * np.pi)
         new_p, new_n = [], []
