@@ -41,8 +41,8 @@ from shell_family import (  # noqa: E402
     midpoints,
 )
 
-from millacoustic.fit_tf import fit_bank  # noqa: E402
 from millacoustic.tf.quality import band_error  # noqa: E402
+from millacoustic.tf.stage import fit_bank  # noqa: E402
 
 FS = 25600.0
 DURATION_S = 2.0

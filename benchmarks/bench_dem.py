@@ -37,7 +37,7 @@ from millacoustic.dem.engine import Engine
 from millacoustic.dem.scene import build
 cfg = load_config(sys.argv[1], ["simulation.dimensions=3", "simulation.dt_s=0.0001"])
 st = build(cfg, np.random.default_rng(0))
-eng = Engine(st.scene, st.pos, st.vel)
+eng = Engine(st.scene, st.pos, st.vel, threads=1)
 w0, c0 = time.perf_counter(), time.process_time()
 eng.step(2000)
 cold_wall, cold_cpu = time.perf_counter() - w0, time.process_time() - c0
@@ -99,9 +99,12 @@ def throughput() -> str:
 def dt_table(quick: bool) -> str:
     from millacoustic.config import load_config
     from millacoustic.dem.analytic import restitution
-    from millacoustic.dem.probe import M_BALL, head_on_collision
+
+    sys.path.insert(0, str(ROOT / "tests"))  # the collision harness of the tests
+    from dem_probe import M_BALL, head_on_collision
+
+    from millacoustic.dem.stage import run_in_memory
     from millacoustic.dem.timestep import choose_dt, contact_scales
-    from millacoustic.simulate import run_in_memory
 
     dt_auto = choose_dt(contact_scales(1e4, 2e4, 0.3, 0.4, M_BALL), "auto", 0.01)
     e0 = restitution(0.3, True)
@@ -123,7 +126,7 @@ def dt_table(quick: bool) -> str:
             ],
         )
         t0 = time.perf_counter()
-        s, _ = run_in_memory(cfg)
+        s, _ = run_in_memory(cfg, threads=1)
         res[f] = (dt, err, s["mean_power_w"], time.perf_counter() - t0)
     p_ref = res[0.25][2]
     rows = [
@@ -149,14 +152,14 @@ def dt_table(quick: bool) -> str:
 
 def full_paper_3d() -> str:
     from millacoustic.config import load_config
-    from millacoustic.simulate import run_in_memory
+    from millacoustic.dem.stage import run_in_memory
 
     cfg = load_config(
         PAPER, ["simulation.dimensions=3", "simulation.dt_s=0.0001", "output.snapshot_rate_hz=0"]
     )
     t0 = time.perf_counter()
     c0 = time.process_time()
-    s, arr = run_in_memory(cfg)
+    s, arr = run_in_memory(cfg, threads=1)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     return "\n".join(
         [
@@ -380,7 +383,7 @@ from millacoustic.dem.scene import build
 from millacoustic.dem.threads import layer
 cfg = load_config(sys.argv[1], ["simulation.dimensions=3", "simulation.dt_s=0.0001"])
 st = build(cfg, np.random.default_rng(0))
-warm = Engine(st.scene, st.pos, st.vel)
+warm = Engine(st.scene, st.pos, st.vel, threads=1)
 warm.step(5000)
 out = {}
 for rep in range(3):
@@ -434,9 +437,9 @@ HERTZ_SET = [
 def hertz_vs_linear(quick: bool) -> str:
     """The 2D paper mill with the paper's linear springs and with Hertz-Mindlin contacts of
     birch on birch and birch on steel (restitution 0.5): power, toe, shoulder, dt, wall."""
+    from millacoustic.analysis.charge import lab_load_profile, toe_and_shoulder
     from millacoustic.config import load_config
-    from millacoustic.report import lab_load_profile, toe_and_shoulder
-    from millacoustic.simulate import simulate
+    from millacoustic.dem.stage import simulate
 
     settle, dur = (0.3, 0.3) if quick else (2.0, 2.0)
     base = [
@@ -451,7 +454,7 @@ def hertz_vs_linear(quick: bool) -> str:
             cfg = load_config(PAPER, [*base, *extra])
             out = Path(tmp) / "sim.h5"
             c0 = time.process_time()
-            s = simulate(cfg, out, force=True, progress=False)
+            s = simulate(cfg, out, force=True, progress=False, threads=1)
             cpu = time.process_time() - c0
             toe, sh = toe_and_shoulder(*lab_load_profile(out))
             rows.append(
@@ -502,10 +505,10 @@ def hertz_sound(quick: bool) -> str:
     import scipy.signal
 
     from millacoustic import schema
+    from millacoustic.analysis.charge import lab_load_profile, toe_and_shoulder
     from millacoustic.config import load_config
-    from millacoustic.report import lab_load_profile, toe_and_shoulder
-    from millacoustic.simulate import simulate
-    from millacoustic.synth import synth
+    from millacoustic.dem.stage import simulate
+    from millacoustic.synthesis.stage import synth
 
     from .bench_synth import FS, true_bank_file
 
@@ -526,7 +529,7 @@ def hertz_sound(quick: bool) -> str:
             cfg = load_config(PAPER, [*base, *extra])
             sim = tmp / f"{len(dem_rows)}.h5"
             c0 = time.process_time()
-            s = simulate(cfg, sim, progress=False)
+            s = simulate(cfg, sim, progress=False, threads=1)
             cpu = time.process_time() - c0
             toe, sh = toe_and_shoulder(*lab_load_profile(sim))
             ev = schema.read_sim_events(sim).fields
@@ -587,8 +590,8 @@ def lammps_vs_millac(quick: bool) -> str:
     import resource
 
     from millacoustic.config import load_config
+    from millacoustic.dem.stage import run_in_memory
     from millacoustic.engines.lammps import available, run_lammps
-    from millacoustic.simulate import run_in_memory
 
     if not available():
         return "### millac against LAMMPS\n\nLAMMPS is not installed (pip install 'millacoustic[lammps]').\n"
@@ -603,9 +606,9 @@ def lammps_vs_millac(quick: bool) -> str:
             "output.snapshot_rate_hz=0",
         ],
     )
-    run_in_memory(cfg)  # compile
+    run_in_memory(cfg, threads=1)  # compile
     c0 = time.process_time()
-    s, _ = run_in_memory(cfg)
+    s, _ = run_in_memory(cfg, threads=1)
     cpu_m = time.process_time() - c0
     rows = [
         f"| millac | 1 | {s['n_steps']} | {s['wall_time_s']:.1f} | {cpu_m:.1f} | "

@@ -10,9 +10,9 @@ follow the thin-ring law ``f_n = k n (n^2 - 1) / sqrt(n^2 + 1)`` (orders 2-40), 
 ``k`` chosen so that order 13 lies at 536 Hz (the issue's shell; order 21 at 1.41 kHz,
 order 24 at 1.84 kHz).
 
-The response is the one of :class:`millacoustic.shellmodel.ShellModel` (velocity of a
+The response is the one of :class:`millacoustic.lab.shellmodel.ShellModel` (velocity of a
 unit radial impulse, times an amplitude in Pa per N s, band-limited by a causal 8th-order
-Butterworth at 4 x the sample rate), so :func:`millacoustic.shellmodel.simulate_hammer_test`
+Butterworth at 4 x the sample rate), so :func:`millacoustic.lab.shellmodel.simulate_hammer_test`
 takes a ``ModalShell`` as it takes a ``ShellModel``.
 """
 
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.signal
 
-from millacoustic.shellmodel import simulate_hammer_test
+from millacoustic.lab.shellmodel import simulate_hammer_test
 
 #: ring-law coefficient (Hz): order 13 at 536 Hz
 RING_K_HZ = 536.0 / (13 * 168 / np.sqrt(170))

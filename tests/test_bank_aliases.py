@@ -20,12 +20,12 @@ from shell_family import (
 )
 
 from millacoustic.bankmodels.modal import ModalModel
-from millacoustic.fit_tf import fit_bank
-from millacoustic.synthesis.engine import synthesize_exact
+from millacoustic.synthesis.blocks import synthesize_exact
 from millacoustic.synthesis.orders import bank_orders, order_vectors
 from millacoustic.tf.aliases import resolve
 from millacoustic.tf.modal_fit import split_grid
 from millacoustic.tf.quality import band_error
+from millacoustic.tf.stage import fit_bank
 
 FS = 25600.0
 

@@ -24,8 +24,8 @@ from millacoustic.inverse.library import (
     run_name,
 )
 from millacoustic.inverse.observe import envelope_features, features, observe, profile_features
-from millacoustic.shellmodel import ShellModel
-from millacoustic.synthesis.engine import synthesize
+from millacoustic.lab.shellmodel import ShellModel
+from millacoustic.synthesis.blocks import synthesize
 from millacoustic.tasks import Task, run_tasks
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
@@ -337,6 +337,7 @@ def test_a_deleted_or_broken_run_is_rebuilt_and_the_others_are_not(tiny_library)
         bank=bank,
         fillings=[0.25, 0.35],
         speed_fractions=[0.6, 0.8],
+        seeds=1,
         overrides=over,
         workers=0,
         progress=False,
@@ -361,7 +362,7 @@ def test_another_bank_rebuilds_every_run_from_the_kept_simulations(tiny_library,
     for p in (d / "lib").glob("run_*.h5"):  # the first bank's runs, in the second's folder
         lib2.mkdir(exist_ok=True)
         (lib2 / p.name).write_bytes(p.read_bytes())
-    kw = dict(fillings=[0.25, 0.35], speed_fractions=[0.6, 0.8], overrides=over, workers=0)
+    kw = dict(fillings=[0.25, 0.35], speed_fractions=[0.6, 0.8], seeds=1, overrides=over, workers=0)
     s = build_library(PAPER, lib2, bank=bank2, progress=False, sims=d / "sims", **kw)
     assert s["built"] == 4 and s["skipped"] == 0  # heard through another bank: rebuilt
     assert {p: p.stat().st_mtime_ns for p in (d / "sims").glob("*.sim.h5")} == sims
@@ -380,8 +381,8 @@ def test_another_bank_rebuilds_every_run_from_the_kept_simulations(tiny_library,
 def test_a_recording_outside_the_library_says_so(tiny_library, tmp_path):
     d, bank, over, _ = tiny_library
     from millacoustic.config import load_config
-    from millacoustic.simulate import simulate
-    from millacoustic.synth import synth
+    from millacoustic.dem.stage import simulate
+    from millacoustic.synthesis.stage import synth
 
     cfg = load_config(PAPER, [*over, "mill.speed_fraction_critical=0.95", "charge.filling=0.3"])
     simulate(cfg, tmp_path / "sim.h5", progress=False)
@@ -423,7 +424,7 @@ def test_a_library_of_runs_without_the_envelope_is_said_to_be_stale(tiny_library
     import h5py
 
     from millacoustic.inverse.infer import infer
-    from millacoustic.synth import synth
+    from millacoustic.synthesis.stage import synth
 
     d, bank, _, _ = tiny_library
     lib = tmp_path / "lib"
