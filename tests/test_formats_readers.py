@@ -166,7 +166,7 @@ def test_hits_are_found_in_a_continuous_record(hammer):
     for k in range(3):
         i = int(np.argmax(F[k]))
         assert 0.015 * FS < i < 0.03 * FS
-        assert_allclose(F[k].max(), hammer.force_n[3 + k].max())
+        assert_allclose(F[k].max(), hammer.force_n[3 + k].max(), rtol=1e-4)  # less its baseline
     assert F.shape[1] < n
 
 

@@ -3,6 +3,7 @@
 A hit is rejected, before any averaging, when its force record shows
 
 * ``missing pulse``: no sample exceeds ``pulse_snr`` times the force noise (robust MAD);
+  the reason hints at a hammer of negative polarity where the force dips below minus that;
 * ``double hit``: a second pulse (a region above ``double_fraction`` of the peak, separate
   from the first) or a dip inside the pulse below half of the smaller of its two maxima;
 * ``clipped force``: ``clip_samples`` or more consecutive samples within ``clip_tol`` of the
@@ -97,10 +98,17 @@ def _gate_one(f: np.ndarray, p: np.ndarray, fs: float, g: GateSettings):
     peak = float(np.max(f))
     scale = max(float(np.max(np.abs(f))), 1e-300)
     if peak <= g.pulse_snr * max(noise, 1e-12 * scale) or peak <= 0:
+        low = float(np.min(f))
+        hint = ""
+        if -low > g.pulse_snr * max(noise, 1e-12 * scale) and -low > peak:
+            hint = (
+                f"; the force dips to {low:.3g} N: a hammer of negative polarity? negate "
+                "the force (millac import negates it by itself)"
+            )
         return (
             f,
             p - float(np.mean(p)),
-            f"missing pulse (peak force {peak:.3g} N, noise {noise:.3g} N)",
+            f"missing pulse (peak force {peak:.3g} N, noise {noise:.3g} N{hint})",
             -1,
             -1,
             noise,
