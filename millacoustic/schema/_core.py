@@ -18,6 +18,7 @@ import numpy as np
 
 from .._version import __version__
 from ..errors import InvalidOutputError, MillacError, SchemaError
+from ._contained import check_self_contained
 from ._files import (
     GuardedFile,
     check_output,
@@ -475,6 +476,7 @@ def open_stage_file(
                     f"schema={schema_i} is not known to millac {__version__}; "
                     f"expected one of {list(KNOWN_SCHEMAS)}",
                 )
+            check_self_contained(f, p)
             stage = _attr_str(f.attrs.get("stage"))
             if stages is not None and stage not in stages:
                 raise _fail(p, f"root attribute stage={stage!r}; expected one of {list(stages)}")
