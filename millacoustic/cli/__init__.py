@@ -23,6 +23,7 @@ import click
 
 from .._version import __version__
 from ..errors import MillacError, Terminated
+from ._guard import GuardedCommand
 
 log = logging.getLogger("millac")
 
@@ -30,7 +31,10 @@ CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
 
 
 class _Group(click.Group):
-    """A group that turns library errors into one-line messages and exit codes."""
+    """A group that turns library errors into one-line messages and exit codes; its
+    commands refuse an output onto one of their inputs (:mod:`._guard`)."""
+
+    command_class = GuardedCommand
 
     def invoke(self, ctx: click.Context):
         t0 = time.perf_counter()

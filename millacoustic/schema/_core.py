@@ -19,6 +19,7 @@ import numpy as np
 from .._version import __version__
 from ..errors import InvalidOutputError, MillacError, SchemaError
 from ._contained import check_self_contained
+from ._same import refuse_output_onto_input
 from ._files import (
     GuardedFile,
     check_output,
@@ -212,6 +213,7 @@ def stage_writer(
     """
     if stage not in STAGES:
         raise ValueError(f"stage={stage!r} is not one of {STAGES}")
+    refuse_output_onto_input({"output": path}, dict(inputs or {}))
     p = check_output(path, force)
     bad = incomplete_inputs(inputs or {}, allow_incomplete=allow_incomplete)  # before work
     tmp_p = make_temp(p, "")
