@@ -22,7 +22,7 @@ mapping of file name to SHA-256).
 
 import types as _types
 
-from . import _contained, _core, _files, _same, _layout, bank, compare, hammer, signal, sim, state
+from . import _contained, _core, _files, _layout, _same, bank, compare, hammer, signal, sim, state
 
 # one face: ``schema.X`` for every name of the submodules, private helpers included
 for _m in (_contained, _same, _files, _layout, _core, sim, hammer, bank, signal, compare, state):

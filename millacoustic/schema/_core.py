@@ -19,7 +19,6 @@ import numpy as np
 from .._version import __version__
 from ..errors import InvalidOutputError, MillacError, SchemaError
 from ._contained import check_self_contained
-from ._same import refuse_output_onto_input
 from ._files import (
     GuardedFile,
     check_output,
@@ -34,6 +33,7 @@ from ._layout import (
     set_units,
     storage,
 )
+from ._same import refuse_output_onto_input
 
 log = logging.getLogger("millac")
 
