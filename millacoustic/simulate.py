@@ -354,6 +354,7 @@ def simulate(
     max_hours: float | None = None,
     no_limits: bool = False,
     threads: int = 1,
+    keep_partial: bool = True,
 ) -> dict:
     """Run the DEM for ``cfg`` and write ``output`` (sim.h5, layout in docs/schema.md).
 
@@ -382,6 +383,9 @@ def simulate(
         Threads of the DEM time loop, 0 for all cores used while they pay (:func:`run`);
         bit-identical results. Recorded in the root attributes ``threads``,
         ``threading_layer`` and ``thread_steps_fraction``.
+    keep_partial : bool
+        Keep an interrupted run in ``OUTPUT.partial.h5`` (false for a caller that
+        discards what it wrote, as a library run in its scratch folder).
 
     Returns
     -------
@@ -424,7 +428,12 @@ def simulate(
             else "none: a scene given by charge.count or positions_m is not scaled"
         )
     with S.stage_writer(
-        output, S.STAGE_SIMULATE, force=force, config_text=cfg.text, attrs=attrs, keep_partial=True
+        output,
+        S.STAGE_SIMULATE,
+        force=force,
+        config_text=cfg.text,
+        attrs=attrs,
+        keep_partial=keep_partial,
     ) as f:
         S.write_dataset(f, S.BALLS_RADIUS, sc.radius)
         S.write_dataset(f, S.BALLS_MASS, sc.mass)

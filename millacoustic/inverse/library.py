@@ -18,7 +18,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
-import tempfile
 import time
 from pathlib import Path
 
@@ -27,6 +26,7 @@ import numpy as np
 from .. import schema
 from ..config import load_config
 from ..errors import ParameterError, SchemaError
+from ..outfolder import clean_stale_scratch, scratch_dir
 from ..tasks import Task, failures_line, run_tasks
 
 log = logging.getLogger("millac")
@@ -156,10 +156,10 @@ def library_run(
     )
     out_p = Path(out)
     bk = schema.read_bank(bank)
-    with tempfile.TemporaryDirectory(dir=out_p.parent, prefix=".run-") as tmp:
+    with scratch_dir(out_p.parent, ".run-") as tmp:
         if sims is None:
             sim = Path(tmp) / "sim.h5"
-            power_w = simulate(cfg, sim, progress=False)["mean_power_w"]
+            power_w = simulate(cfg, sim, progress=False, keep_partial=False)["mean_power_w"]
         else:
             sim = Path(sims) / (out_p.stem + ".sim.h5")
             power_w = reusable_sim(sim, cfg.text)
@@ -167,7 +167,9 @@ def library_run(
                 log.info("%s: the simulation %s is reused", out_p.name, sim)
             else:
                 sim.parent.mkdir(parents=True, exist_ok=True)
-                power_w = simulate(cfg, sim, progress=False, force=True)["mean_power_w"]
+                power_w = simulate(cfg, sim, progress=False, force=True, keep_partial=False)[
+                    "mean_power_w"
+                ]
         synth(sim, Path(bank), Path(tmp) / "signal.h5", pulse="hertz", quasi_static="remove")
         obs = observe(Path(tmp) / "signal.h5", bk, known_speed_rpm=cfg.speed_rpm)
         lab, load = lab_load_profile(sim)
@@ -276,10 +278,23 @@ def build_library(
                         params,
                     )
                 )
+    clean_stale_scratch(out, ".run-")
     t0 = time.perf_counter()
-    results = run_tasks(
-        tasks, scheduler=scheduler, workers=workers, progress=progress, desc="library"
-    )
+    try:
+        results = run_tasks(
+            tasks, scheduler=scheduler, workers=workers, progress=progress, desc="library"
+        )
+    except KeyboardInterrupt:
+        clean_stale_scratch(out, ".run-")  # the scratch of the runs the interrupt stopped
+        done = sum(run_is_complete(out / p["file"], bank_sha) for p in plan)
+        log.warning(
+            "%s: %d of %d runs are complete and kept; rerun the same command to build the other %d",
+            out,
+            done,
+            len(plan),
+            len(plan) - done,
+        )
+        raise
     wall = time.perf_counter() - t0
     failed = [{"run": r.key, **r.params, "error": r.error} for r in results if not r.ok]
     index = {

@@ -1,0 +1,101 @@
+"""Ctrl-C stops ``millac library`` within seconds, keeps the finished runs, and a rerun
+continues from them.
+
+The build runs in a subprocess of its own session; SIGINT goes to its whole process group,
+as a terminal's Ctrl-C does (the command and any workers). The 10 s limit is a guard
+against a hang, not a speed requirement (it stops in about 1 s).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from millacoustic import schema
+from millacoustic.shellmodel import ShellModel
+
+PAPER = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
+FS = 8000.0
+TINY = ["mill.diameter_m=0.6", "simulation.duration_s=1.0", "simulation.settle_s=0.3"]
+HANG_GUARD_S = 10.0
+
+
+def _bank(path):
+    phi = np.arange(0.0, 360.0, 5.0)
+    ir = ShellModel(lowpass_hz=3000.0, damping_ratio=0.1).impulse_response(phi, FS, 800)
+    n = phi.size
+    q = {"n_hits_used": np.ones(n, int), "n_hits_rejected": np.zeros(n, int)}
+    q |= {"snr_db": np.full(n, 40.0), "validation_error": np.zeros(n)}
+    schema.write_bank(path, ir, phi, np.array([20.0, 3000.0]), FS, quality=q)
+
+
+def _command(lib, bank, workers):
+    args = ["library", str(PAPER), "-o", str(lib), "--bank", str(bank)]
+    args += ["--filling", "0.25:0.35:2", "--speed-fraction", "0.7:0.7:1", "--seeds", "1"]
+    for s in TINY:
+        args += ["--set", s]
+    args += ["--workers", str(workers), "--no-progress"]
+    return [sys.executable, "-c", "from millacoustic.cli import main; main()", *args]
+
+
+def _interrupt_after_first_run(tmp_path, workers):
+    bank = tmp_path / "bank.h5"
+    _bank(bank)
+    lib = tmp_path / "lib"
+    proc = subprocess.Popen(
+        _command(lib, bank, workers),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+    try:
+        t0 = time.monotonic()
+        while not list(lib.glob("run_*.h5")) and proc.poll() is None:
+            if time.monotonic() - t0 > 300:
+                pytest.fail("no run finished in 300 s")
+            time.sleep(0.1)
+        assert proc.poll() is None, proc.communicate()[0].decode()
+        os.killpg(proc.pid, signal.SIGINT)
+        try:
+            out, _ = proc.communicate(timeout=HANG_GUARD_S)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"millac library still running {HANG_GUARD_S:g} s after SIGINT")
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+    text = out.decode()
+    assert proc.returncode == 130, text
+    assert "Traceback" not in text
+    kept = sorted(p.name for p in lib.glob("run_*.h5"))
+    assert len(kept) == 1
+    for name in kept:
+        schema.read_lab(lib / name, stage=schema.STAGE_LIBRARY)  # complete, readable
+    assert f"{len(kept)} of 2 runs are complete and kept" in text
+    # no scratch folder, staging folder or temporary file is left behind
+    assert [p.name for p in lib.iterdir() if p.name.startswith(".")] == []
+    assert ".partial.h5" not in text
+    return lib, bank, kept
+
+
+def test_ctrl_c_stops_an_in_process_library_build_and_a_rerun_continues(tmp_path):
+    lib, bank, kept = _interrupt_after_first_run(tmp_path, workers=0)
+    mtimes = {n: (lib / n).stat().st_mtime_ns for n in kept}
+    r = subprocess.run(_command(lib, bank, 0), capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert f"skipped: {len(kept)}" in r.stdout and f"built: {2 - len(kept)}" in r.stdout
+    assert {n: (lib / n).stat().st_mtime_ns for n in kept} == mtimes
+    assert len(json.loads((lib / "library.json").read_text())["runs"]) == 2
+
+
+@pytest.mark.slow  # a LocalCluster's start-up takes 30-50 s on a loaded machine
+def test_ctrl_c_stops_a_local_cluster_library_build(tmp_path):
+    _interrupt_after_first_run(tmp_path, workers=2)
