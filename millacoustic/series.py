@@ -20,7 +20,11 @@ import yaml
 from . import schema
 from .config import load_config
 from .errors import ConfigError
+from .outfolder import check_folder, staged_folder
 from .tasks import Task, failures_line, run_tasks
+
+#: the files ``series`` writes in its output folder
+OWN_FILES = ("series.md", "series.png", "series.json")
 
 log = logging.getLogger("millac")
 
@@ -113,8 +117,7 @@ def run_series(
             raise ConfigError(f"{path}: no series named '{missing[0]}'; known: {', '.join(series)}")
         series = {n: series[n] for n in only}
     outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
-    out_json = schema.check_output(outdir / "series.json", force)
+    check_folder(outdir, OWN_FILES, force=force)  # before any run
     tasks = []
     for name, (key, values) in series.items():
         for i, v in enumerate(values):
@@ -148,11 +151,12 @@ def run_series(
             if r["series"] == name
         ]
         md.append("")
-    with schema.atomic_path(outdir / "series.md", force=True, suffix=".md") as tmp:
-        tmp.write_text("\n".join(md) + "\n")
-    series_figure(rows, outdir / "series.png")
-    with schema.atomic_path(out_json, force=force, suffix=".json") as tmp:
-        tmp.write_text(
+    # the three files commit as a whole (series.json last), never over another run's
+    # without --force (millacoustic.outfolder)
+    with staged_folder(outdir, OWN_FILES, marker="series.json", force=force) as stage:
+        (stage / "series.md").write_text("\n".join(md) + "\n")
+        series_figure(rows, stage / "series.png")
+        (stage / "series.json").write_text(
             json.dumps({"base": str(base), "overrides": overrides, "runs": rows}, indent=2) + "\n"
         )
     out = {
