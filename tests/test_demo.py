@@ -14,10 +14,15 @@ from click.testing import CliRunner
 from numpy.testing import assert_allclose
 
 from millacoustic import schema
+from millacoustic.analysis.charge import lab_load_profile, toe_and_shoulder
 from millacoustic.cli import main
 from millacoustic.errors import ConfigError
-from millacoustic.experiment import VirtualExperiment, buzzer_pass_times, make_measured_recording
-from millacoustic.report import is_paper_mill, lab_load_profile, toe_and_shoulder, write_report
+from millacoustic.lab.experiment import (
+    VirtualExperiment,
+    buzzer_pass_times,
+    make_measured_recording,
+)
+from millacoustic.report import is_paper_mill, write_report
 from millacoustic.series import load_series, run_series
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
@@ -163,7 +168,7 @@ def test_series_runs_and_validates_every_config_first(tmp_path, tiny_config):
             }
         )
     )
-    s = run_series(p, tmp_path / "out")
+    s = run_series(p, tmp_path / "out", workers=0)
     assert s["runs"] == 2
     doc = json.loads((tmp_path / "out" / "series.json").read_text())
     assert [r["value"] for r in doc["runs"]] == [0.5, 0.8]
@@ -180,7 +185,7 @@ def test_series_runs_and_validates_every_config_first(tmp_path, tiny_config):
         )
     )
     with pytest.raises(ConfigError, match="mill.speed_fraction_critical = 9.0 is out of range"):
-        run_series(p, tmp_path / "out2")
+        run_series(p, tmp_path / "out2", workers=0)
     assert not (tmp_path / "out2" / "series.json").exists()
 
 

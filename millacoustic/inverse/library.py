@@ -4,8 +4,8 @@ through the user's bank, as the training set of :mod:`.model`.
 Each run is one task (:func:`millacoustic.tasks.run_tasks`: a dask LocalCluster over this
 machine's cores, or a running scheduler) and one stage file, ``run_filling{F}_speed{S}_seed{K}.h5``
 (stage ``library``; docs/schema.md): the DEM in a temporary folder
-(:func:`millacoustic.simulate.simulate`), the sound through the bank with Hertz pulses and the
-quasi-static load removed (:func:`millacoustic.synth.synth`, as the demo's virtual
+(:func:`millacoustic.dem.stage.simulate`), the sound through the bank with Hertz pulses and the
+quasi-static load removed (:func:`millacoustic.synthesis.stage.synth`, as the demo's virtual
 experiment), the inversion and features of that sound (:func:`.observe.observe`), and the
 simulation's own truth: the revolution-averaged lab load profile, its toe and shoulder
 (:mod:`millacoustic.analysis.charge`) and the mean power draw. A run file is written under a
@@ -25,6 +25,7 @@ import numpy as np
 
 from .. import schema
 from ..config import load_config
+from ..defaults import FILLINGS, SEEDS, SPEED_FRACTIONS
 from ..errors import ParameterError, SchemaError
 from ..outfolder import clean_stale_scratch, scratch_dir
 from ..tasks import Task, failures_line, run_tasks
@@ -137,10 +138,9 @@ def library_run(
     dict
         The run's state (filling, speed, seed, power_w, toe_deg, shoulder_deg, wall_s).
     """
-    from ..analysis.charge import toe_and_shoulder
-    from ..report import lab_load_profile
-    from ..simulate import simulate
-    from ..synth import synth
+    from ..analysis.charge import lab_load_profile, toe_and_shoulder
+    from ..dem.stage import simulate
+    from ..synthesis.stage import synth
     from .observe import features, observe
 
     t_wall = time.perf_counter()
@@ -157,9 +157,12 @@ def library_run(
     out_p = Path(out)
     bk = schema.read_bank(bank)
     with scratch_dir(out_p.parent, ".run-") as tmp:
+        # one thread a run: the runs of the library share the cores (tasks)
         if sims is None:
             sim = Path(tmp) / "sim.h5"
-            power_w = simulate(cfg, sim, progress=False, keep_partial=False)["mean_power_w"]
+            power_w = simulate(cfg, sim, progress=False, threads=1, keep_partial=False)[
+                "mean_power_w"
+            ]
         else:
             sim = Path(sims) / (out_p.stem + ".sim.h5")
             power_w = reusable_sim(sim, cfg.text)
@@ -167,9 +170,9 @@ def library_run(
                 log.info("%s: the simulation %s is reused", out_p.name, sim)
             else:
                 sim.parent.mkdir(parents=True, exist_ok=True)
-                power_w = simulate(cfg, sim, progress=False, force=True, keep_partial=False)[
-                    "mean_power_w"
-                ]
+                power_w = simulate(
+                    cfg, sim, progress=False, force=True, threads=1, keep_partial=False
+                )["mean_power_w"]
         synth(sim, Path(bank), Path(tmp) / "signal.h5", pulse="hertz", quasi_static="remove")
         obs = observe(Path(tmp) / "signal.h5", bk, known_speed_rpm=cfg.speed_rpm)
         lab, load = lab_load_profile(sim)
@@ -216,9 +219,9 @@ def build_library(
     outdir: str | Path,
     *,
     bank: str | Path,
-    fillings: list[float],
-    speed_fractions: list[float],
-    seeds: int = 1,
+    fillings: list[float] | str = FILLINGS,
+    speed_fractions: list[float] | str = SPEED_FRACTIONS,
+    seeds: int = SEEDS,
     overrides: list[str] | None = None,
     scheduler: str | None = None,
     workers: int | None = None,
@@ -228,6 +231,8 @@ def build_library(
 ) -> dict:
     """Build (or complete) the library in ``outdir``.
 
+    ``fillings`` (bulk volume fractions) and ``speed_fractions`` (of the critical speed)
+    are lists or ``"A:B:N"`` ranges (:func:`parse_range`); ``seeds`` DEM runs per state.
     ``sims``: a folder where the simulations are kept and from which they are reused
     (:func:`library_run`); a run heard through another bank than ``bank`` is rebuilt.
 
@@ -240,6 +245,10 @@ def build_library(
         Summary: runs planned, built, skipped, failed (with their parameters), wall time.
     """
     overrides = list(overrides or [])
+    if isinstance(fillings, str):
+        fillings = parse_range(fillings, "fillings")
+    if isinstance(speed_fractions, str):
+        speed_fractions = parse_range(speed_fractions, "speed_fractions")
     if seeds < 1:
         raise ParameterError(f"seeds={seeds} must be >= 1")
     schema.read_bank(bank)
