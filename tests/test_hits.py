@@ -15,7 +15,7 @@ from scipy.signal import fftconvolve
 
 from millacoustic.errors import ParameterError
 from millacoustic.formats.hits import HitSettings, local_baseline, split_hits
-from millacoustic.shellmodel import ShellModel, half_sine_pulse
+from millacoustic.lab.shellmodel import ShellModel, half_sine_pulse
 from millacoustic.tf.gating import gate_hits
 
 FS = 25600.0

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from millacoustic import schema
-from millacoustic.shellmodel import ShellModel
+from millacoustic.lab.shellmodel import ShellModel
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
 FS = 8000.0
