@@ -56,8 +56,8 @@ def run_case(profile: str, height: float, frac: float, seed: int, settle: float,
     from millacoustic import schema
     from millacoustic.analysis.lifter_orders import order_shares
     from millacoustic.config import critical_speed_rpm, load_config
-    from millacoustic.simulate import simulate
-    from millacoustic.synth import synth
+    from millacoustic.dem.stage import simulate
+    from millacoustic.synthesis.stage import synth
 
     rpm = frac * critical_speed_rpm(1.524, 0.0506)
     cfg = load_config(

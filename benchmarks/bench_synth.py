@@ -31,9 +31,8 @@ import scipy.signal
 
 from millacoustic import bankmodels, schema
 from millacoustic.bankmodels.base import BankModel
-from millacoustic.shellmodel import ShellModel
-from millacoustic.synth import synth
-from millacoustic.synthesis.engine import (
+from millacoustic.lab.shellmodel import ShellModel
+from millacoustic.synthesis.blocks import (
     bank_kernels,
     run_to_array,
     synthesize,
@@ -48,6 +47,7 @@ from millacoustic.synthesis.pulses import (
     hertz_contact_time_s,
     nearest_bin,
 )
+from millacoustic.synthesis.stage import synth
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from naive_synth import naive_synth  # noqa: E402
@@ -400,7 +400,7 @@ def bench_dem_recording(quick: bool) -> list[str]:
             ["simulation.dimensions=3", "simulation.dt_s=0.0001", f"output.shell_orders={orders}"],
         )
         st = build(cfg, np.random.default_rng(0))
-        eng = Engine(st.scene, st.pos, st.vel)
+        eng = Engine(st.scene, st.pos, st.vel, threads=1)
         eng.step(2000 if quick else 10000)
         engines[name] = eng
     n = 500 if quick else 2500
@@ -424,7 +424,7 @@ def bench_dem_recording(quick: bool) -> list[str]:
 def bench_pulse_scene(quick: bool, tmp: Path) -> list[str]:
     """The pulse models on one scene: a 2D paper-mill run through the true shell response."""
     from millacoustic.config import load_config
-    from millacoustic.simulate import simulate
+    from millacoustic.dem.stage import simulate
 
     paper = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
     dur = 1.0 if quick else 3.0

@@ -17,10 +17,13 @@ from pathlib import Path
 
 import yaml
 
-from . import schema
 from .config import load_config
 from .errors import ConfigError
+from .outfolder import check_folder, staged_folder
 from .tasks import Task, failures_line, run_tasks
+
+#: the files ``series`` writes in its output folder
+OWN_FILES = ("series.md", "series.png", "series.json")
 
 log = logging.getLogger("millac")
 
@@ -55,7 +58,7 @@ def load_series(path: str | Path) -> tuple[Path, list[str], dict[str, tuple[str,
 
 def _series_run(base: str, overrides: list[str], name: str, key: str, value) -> dict:
     """One run of a series (a task): the row of the table."""
-    from .simulate import run_in_memory
+    from .dem.stage import run_in_memory
 
     cfg = load_config(base, [*overrides, f"{key}={json.dumps(value)}"])
     log.info(
@@ -66,7 +69,7 @@ def _series_run(base: str, overrides: list[str], name: str, key: str, value) -> 
         cfg.ball_count,
         cfg.simulation.dimensions,
     )
-    s, _ = run_in_memory(cfg)
+    s, _ = run_in_memory(cfg, threads=1)  # one thread a run: the runs share the cores
     return {
         "series": name,
         "key": key,
@@ -89,15 +92,15 @@ def run_series(
     force: bool = False,
     only: list[str] | None = None,
     scheduler: str | None = None,
-    workers: int | None = 0,
+    workers: int | None = None,
     progress: bool = False,
 ) -> dict:
     """Run every series of ``path``; write series.md, series.json and series.png in ``outdir``.
 
     Every configuration is validated before the first run, so a bad value fails at once.
-    The runs are tasks (:func:`millacoustic.tasks.run_tasks`): in this process by default
-    (``workers = 0``), on a LocalCluster of ``workers`` processes (``None``: one per core,
-    the command line's default) or on a running ``scheduler``.
+    The runs are tasks (:func:`millacoustic.tasks.run_tasks`): on a LocalCluster of
+    ``workers`` processes (``None``, the default: one per core), in this process
+    (``workers = 0``) or on a running ``scheduler``.
 
     Returns
     -------
@@ -113,8 +116,7 @@ def run_series(
             raise ConfigError(f"{path}: no series named '{missing[0]}'; known: {', '.join(series)}")
         series = {n: series[n] for n in only}
     outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
-    out_json = schema.check_output(outdir / "series.json", force)
+    check_folder(outdir, OWN_FILES, force=force)  # before any run
     tasks = []
     for name, (key, values) in series.items():
         for i, v in enumerate(values):
@@ -148,11 +150,12 @@ def run_series(
             if r["series"] == name
         ]
         md.append("")
-    with schema.atomic_path(outdir / "series.md", force=True, suffix=".md") as tmp:
-        tmp.write_text("\n".join(md) + "\n")
-    series_figure(rows, outdir / "series.png")
-    with schema.atomic_path(out_json, force=force, suffix=".json") as tmp:
-        tmp.write_text(
+    # the three files commit as a whole (series.json last), never over another run's
+    # without --force (millacoustic.outfolder)
+    with staged_folder(outdir, OWN_FILES, marker="series.json", force=force) as stage:
+        (stage / "series.md").write_text("\n".join(md) + "\n")
+        series_figure(rows, stage / "series.png")
+        (stage / "series.json").write_text(
             json.dumps({"base": str(base), "overrides": overrides, "runs": rows}, indent=2) + "\n"
         )
     out = {

@@ -12,7 +12,7 @@ import pytest
 
 from millacoustic.analysis.lifter_orders import order_shares
 from millacoustic.config import load_config
-from millacoustic.simulate import run_in_memory
+from millacoustic.dem.stage import run_in_memory
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
 PROFILE = {
@@ -32,7 +32,7 @@ def _shares(profile: str, seed: int) -> dict:
             "output.snapshot_rate_hz=0",
         ],
     )
-    s, a = run_in_memory(cfg)
+    s, a = run_in_memory(cfg, threads=1)
     force = a["load"].sum(axis=1)  # radial force on the shell and the lifters
     return order_shares(force, float(s["load_rate_hz"]), cfg.omega_rad_s / (2 * np.pi))["share"]
 

@@ -17,8 +17,8 @@ from millacoustic import limits
 from millacoustic.cli import main
 from millacoustic.config import from_dict
 from millacoustic.dem.scene import build, hertz_coefficients, max_impact_speed
+from millacoustic.dem.stage import estimate
 from millacoustic.dem.timestep import choose_dt, hertz_scales
-from millacoustic.simulate import estimate
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
 MATERIAL = {"youngs_modulus_pa": 1.2e10, "poisson_ratio": 0.3, "restitution": 0.5}

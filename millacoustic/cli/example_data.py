@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from . import CONTEXT, _echo_summary, _progress, force_opt, main, progress_opt
+from .common import CONTEXT, _echo_summary, _progress, force_opt, main, progress_opt
 
 
 @main.command("example-data", context_settings=CONTEXT)
@@ -28,7 +28,7 @@ def example_data(ctx, folder: Path, only: str | None, force: bool, progress: boo
       millac example-data data/
       millac example-data data/ --only hammer --force
     """
-    from ..experiment import make_example_data
+    from ..lab.experiment import make_example_data
 
     _echo_summary(
         make_example_data(folder, force=force, progress=_progress(ctx, progress), only=only), ctx

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import click
 
-from . import CONTEXT, _echo_summary, allow_incomplete_opt, force_opt, log, main, output_opt
+from .. import defaults
+from .common import CONTEXT, _echo_summary, allow_incomplete_opt, force_opt, log, main, output_opt
 
 
 @main.command("fit-tf", context_settings=CONTEXT)
@@ -21,14 +22,14 @@ from . import CONTEXT, _echo_summary, allow_incomplete_opt, force_opt, log, main
 @click.option(
     "--regularisation",
     type=click.Choice(["auto", "fixed", "none"]),
-    default="auto",
+    default=defaults.REGULARISATION,
     show_default=True,
     help="Deconvolution regularisation.",
 )
 @click.option(
     "--symmetry",
     type=click.Choice(["auto", "on", "off"]),
-    default="auto",
+    default=defaults.SYMMETRY,
     show_default=True,
     help="Mirror symmetry G(phi) = G(360 - phi): auto tests it on the mirrored pairs "
     "against the hit-to-hit scatter and applies it if they agree; off fits the full circle.",
@@ -63,7 +64,7 @@ def fit_tf(
       millac fit-tf tests.yaml -o bank.h5 --plot bank.png --force
       millac fit-tf hammer.h5 -o bank.h5 --symmetry off
     """
-    from ..fit_tf import fit_tf as run
+    from ..tf.stage import fit_tf as run
 
     summary = run(
         hammer,

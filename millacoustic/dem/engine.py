@@ -13,6 +13,9 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
+from ..config import Contact, Output
+from ..config import Lifters as L
+from ..defaults import THREADS
 from ..errors import ParameterError, SimulationError
 from . import reorder as RO
 from . import step as K
@@ -113,14 +116,15 @@ class Scene:
     mu: float
     clamp: bool
     dt: float
-    lifters: tuple = (0, 0.05, 0.012, 90.0, 0.0)
-    n_bins: int = 72
+    # the defaults of a scene are the configuration's (millacoustic.config)
+    lifters: tuple = (L.count, L.height_m, L.thickness_m, L.angle_deg, L.offset_deg)
+    n_bins: int = Output.shell_bins
     skin: float = field(default=-1.0)
     shell_orders: int = 0
-    model: str = "linear"
+    model: str = Contact.model
     coeffs_pair: tuple = ()
     coeffs_wall: tuple = ()
-    mu_roll: float = 0.0
+    mu_roll: float = Contact.rolling_friction
     lifter_profile: str = "rectangular"
     lifter_top_radius: float = 0.0
 
@@ -239,9 +243,10 @@ class Engine:
         Threads of the time-step kernel: 1 the serial :func:`~.step.advance`, more the
         parallel :func:`~.step_par.advance_par` (bit-identical results); 0: all cores
         (:func:`.threads.resolve`); fewer for a small scene (:func:`.threads.for_balls`;
-        the count used is ``self.threads``).
-    adaptive : bool
-        With ``threads > 1``: run each kernel call on the threads or serially, whichever
+        the count used is ``self.threads``). Default :data:`millacoustic.defaults.THREADS`,
+        as ``millac simulate``.
+    adaptive : bool, optional
+        Default: ``threads == 0``. With ``threads > 1``: run each kernel call on the threads or serially, whichever
         was faster when last measured (:class:`.threads.ParallelBuffers`); for a machine
         shared with other jobs, where a thread may wait for a core. The results are the
         same either way.
@@ -262,8 +267,8 @@ class Engine:
         pos,
         vel=None,
         angvel=None,
-        threads: int = 1,
-        adaptive: bool = False,
+        threads: int = THREADS,
+        adaptive: bool | None = None,
         sort: bool | None = None,
         clock=time.perf_counter,
     ):
@@ -324,6 +329,8 @@ class Engine:
         self._dummy_lift = np.zeros((1, 2, n_lift, 3))
         self._dummy_end = np.zeros((1, 2, scene.n_bins))
         self.threads = TH.for_balls(threads, n)
+        adaptive = threads == 0 if adaptive is None else adaptive
+        self._rec = TH.record_buffers(n, self.threads)  # the kernels' records (step.advance)
         self._par = None
         if self.threads > 1:
             self._par = TH.ParallelBuffers(n, self.threads, self.nbr_list, adaptive=adaptive)
@@ -433,6 +440,7 @@ class Engine:
             lift_acc,
             end_acc,
             self._pk,
+            *self._rec,
         )
         model = int(self.IP[K.MODEL])
         if on_threads:
