@@ -7,7 +7,7 @@ the radial load over the shell (``/shell/load``), the sound ``synth``'s pressure
 config's microphone through the example shell's true response (``--quasi-static
 remove``); both read by :func:`millacoustic.analysis.lifter_orders.order_shares`. The
 default grid takes a few minutes; ``MILLAC_BENCH_LIFTERS=full`` runs heights 25, 50 and
-75 mm and longer records.
+75 mm, 20 s records and the 3D mill (dt = 1e-4 s, as the demo) at 70 % of critical.
 
 Run: ``python -m benchmarks.bench_lifters [--quick]``.
 """
@@ -43,16 +43,18 @@ FIGURE = ROOT / "docs" / "img" / "lifter_orders.png"
 def _grid(quick: bool) -> dict:
     full = os.environ.get("MILLAC_BENCH_LIFTERS", "") == "full"
     if full:
-        return dict(heights=(0.025, 0.05, 0.075), fracs=(0.6, 0.7, 0.8), settle=2.0, dur=20.0)
+        return dict(
+            heights=(0.025, 0.05, 0.075), fracs=(0.6, 0.7, 0.8), settle=2.0, dur=20.0, dims=(2, 3)
+        )
     if quick:
-        return dict(heights=(0.05,), fracs=(0.7,), settle=1.0, dur=6.0)
-    return dict(heights=(0.05,), fracs=(0.6, 0.7, 0.8), settle=1.5, dur=10.0)
+        return dict(heights=(0.05,), fracs=(0.7,), settle=1.0, dur=6.0, dims=(2,))
+    return dict(heights=(0.05,), fracs=(0.6, 0.7, 0.8), settle=1.5, dur=10.0, dims=(2,))
 
 
 def run_case(profile: str, height: float, frac: float, seed: int, settle: float, dur: float,
-             tmp: Path, bank: Path | None) -> dict:  # fmt: skip
-    """One 2D run: order shares and levels of the shell force (and of the sound, with a
-    bank), CPU seconds."""
+             tmp: Path, bank: Path | None, dims: int = 2) -> dict:  # fmt: skip
+    """One run (2D, or 3D at the demo's dt = 1e-4 s): order shares and levels of the shell
+    force (and of the sound, with a bank), CPU seconds."""
     from millacoustic import schema
     from millacoustic.analysis.lifter_orders import order_shares
     from millacoustic.config import critical_speed_rpm, load_config
@@ -70,6 +72,7 @@ def run_case(profile: str, height: float, frac: float, seed: int, settle: float,
             f"simulation.duration_s={dur:g}",
             f"simulation.seed={seed}",
             "output.snapshot_rate_hz=0",
+            *([f"simulation.dimensions={dims}", "simulation.dt_s=1e-4"] if dims == 3 else []),
         ],
     )
     sim = tmp / "sim.h5"
@@ -105,37 +108,41 @@ def main(quick: bool = False) -> str:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         bank = true_bank_file(tmp / "true_bank.h5")
-        for h in g["heights"]:
-            for frac in g["fracs"]:
-                for prof in PROFILES:
-                    runs = [
-                        run_case(prof, h, frac, seed, g["settle"], g["dur"], tmp, bank)
-                        for seed in (0, 1)
-                    ]
-                    cells = []
-                    for where in ("dem", "sound"):
-                        for k in ORDERS:
-                            lv = [r[where]["level_db"][k] for r in runs]
-                            cells.append(f"{np.mean(lv):.1f} ({min(lv):.1f}-{max(lv):.1f})")
-                    share12 = [r["dem"]["share"][12] for r in runs]
-                    rows.append(
-                        f"| {prof} | {1e3 * h:.0f} | {100 * frac:.0f} | "
-                        + " | ".join(cells)
-                        + f" | {100 * np.mean(share12):.1f} | "
-                        f"{np.mean([r['cpu_s'] for r in runs]):.1f} |"
-                    )
-                    fig_rows.append(
-                        {
-                            "profile": prof,
-                            "height_mm": 1e3 * h,
-                            "fraction_critical": frac,
-                            **{
-                                f"{w}_{k}": _mean(runs, w, "level_db", k)
-                                for w in ("dem", "sound")
-                                for k in ORDERS
-                            },
-                        }
-                    )
+        cases = [(2, h, frac) for h in g["heights"] for frac in g["fracs"]]
+        if 3 in g["dims"]:  # the full mill at the demo's dt, 50 mm lifters, 70 % of critical
+            cases += [(3, 0.05, 0.7)]
+        for dims, h, frac in cases:
+            for prof in PROFILES:
+                runs = [
+                    run_case(prof, h, frac, seed, g["settle"], g["dur"], tmp, bank, dims)
+                    for seed in (0, 1)
+                ]
+                cells = []
+                for where in ("dem", "sound"):
+                    for k in ORDERS:
+                        lv = [r[where]["level_db"][k] for r in runs]
+                        cells.append(f"{np.mean(lv):.1f} ({min(lv):.1f}-{max(lv):.1f})")
+                share12 = [r["dem"]["share"][12] for r in runs]
+                rows.append(
+                    f"| {prof} | {dims}D | {1e3 * h:.0f} | {100 * frac:.0f} | "
+                    + " | ".join(cells)
+                    + f" | {100 * np.mean(share12):.1f} | "
+                    f"{np.mean([r['cpu_s'] for r in runs]):.1f} |"
+                )
+                if dims == 3:
+                    continue
+                fig_rows.append(
+                    {
+                        "profile": prof,
+                        "height_mm": 1e3 * h,
+                        "fraction_critical": frac,
+                        **{
+                            f"{w}_{k}": _mean(runs, w, "level_db", k)
+                            for w in ("dem", "sound")
+                            for k in ORDERS
+                        },
+                    }
+                )
     cpu = time.process_time() - c_all
     try:
         from millacoustic.plotting import lifter_orders_figure
@@ -149,7 +156,8 @@ def main(quick: bool = False) -> str:
         [
             "## Lifter profiles and the mill orders",
             "",
-            f"2D paper mill, 12 lifters, {g['settle']:g} s settling + {g['dur']:g} s "
+            f"The paper mill (2D; 3D at dt = 1e-4 s where the row says so), 12 lifters, "
+            f"{g['settle']:g} s settling + {g['dur']:g} s "
             "recorded, seeds 0 and 1 (mean and range). Order levels: dB of power above the "
             "floor (median over orders 3-30) of the acoustic power envelope (high-passed at "
             "100 Hz, 5 ms frames); DEM: the radial shell force summed over the shell; "
@@ -157,10 +165,10 @@ def main(quick: bool = False) -> str:
             "Order-12 share: the order 11.5-12.5 part of the DEM force's envelope power "
             f"over orders 0.5-60. Whole grid {cpu:.0f} s of CPU. {fig_note}",
             "",
-            "| profile | height [mm] | speed [% crit.] | DEM o12 [dB] | DEM o24 [dB] | "
+            "| profile | dims | height [mm] | speed [% crit.] | DEM o12 [dB] | DEM o24 [dB] | "
             "DEM o36 [dB] | sound o12 [dB] | sound o24 [dB] | sound o36 [dB] | "
             "o12 share [%] | CPU per run [s] |",
-            "|---|---|---|---|---|---|---|---|---|---|---|",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|",
             *rows,
             "",
         ]
