@@ -129,6 +129,28 @@ def test_threads_option_reaches_the_kernel_and_the_file(tmp_path, small_ok, monk
     assert "--threads" in res.output and "--threads 2" in res.output
 
 
+def test_idle_threads_wait_passively_unless_the_user_chose():
+    # spinning idle threads took the cores their partners needed on a busy machine (issue:
+    # two threads 14x slower than one); the package asks every OpenMP runtime to sleep
+    import os
+    import subprocess
+    import sys
+
+    from millacoustic import _numba
+
+    # set by importing the kernels, before numba loads the runtime
+    env = {k: v for k, v in os.environ.items() if k not in _numba.PASSIVE_WAIT}
+    code = "import os, millacoustic.dem.step_par; print(os.environ.get('OMP_WAIT_POLICY'))"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.stdout.strip() == "PASSIVE", out.stderr
+    env = {}
+    assert _numba.wait_passively(env) == {"OMP_WAIT_POLICY": "PASSIVE", "KMP_BLOCKTIME": "0"}
+    assert env == _numba.PASSIVE_WAIT
+    env = {"OMP_WAIT_POLICY": "ACTIVE"}  # the user's choice is kept
+    assert _numba.wait_passively(env)["OMP_WAIT_POLICY"] == "ACTIVE"
+    assert env["KMP_BLOCKTIME"] == "0"
+
+
 def test_thread_counts_out_of_range_are_refused():
     with pytest.raises(ParameterError, match="NUMBA_NUM_THREADS"):
         TH.resolve(TH.available() + 1)
