@@ -10,12 +10,12 @@ import pytest
 from click.testing import CliRunner
 from numpy.testing import assert_allclose
 from scipy.io import wavfile
+from synthetic import mill_like_pressure
 
 from millacoustic import schema
 from millacoustic.analysis import add_buzzer
-from millacoustic.analysis.synthetic import mill_like_pressure
+from millacoustic.analysis.stage import FIGURES, compare
 from millacoustic.cli import main
-from millacoustic.compare import FIGURES, compare
 from millacoustic.errors import OutputExistsError, ParameterError, SchemaError
 
 FS = 4000.0

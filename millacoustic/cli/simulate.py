@@ -6,7 +6,8 @@ from pathlib import Path
 
 import click
 
-from . import (
+from .. import defaults, limits
+from .common import (
     CONTEXT,
     _echo_summary,
     _progress,
@@ -20,6 +21,15 @@ from . import (
 )
 
 
+def _print_keys(ctx: click.Context, _param, value: bool) -> None:
+    if not value or ctx.resilient_parsing:
+        return
+    from ..config import keys_text
+
+    click.echo(keys_text())
+    ctx.exit()
+
+
 @main.command(context_settings=CONTEXT)
 @click.argument("config", type=click.Path(path_type=Path))
 @output_opt
@@ -28,7 +38,15 @@ from . import (
     "overrides",
     multiple=True,
     metavar="SECTION.KEY=VALUE",
-    help="Override a config value (repeatable), e.g. --set mill.speed_rpm=20.",
+    help="Override a config value (repeatable), e.g. --set mill.speed_rpm=20; the keys: --keys.",
+)
+@click.option(
+    "--keys",
+    is_flag=True,
+    expose_value=False,
+    is_eager=True,
+    callback=_print_keys,
+    help="List the configuration keys (default, unit, allowed values, meaning) and exit.",
 )
 @click.option(
     "--trajectories",
@@ -41,7 +59,7 @@ from . import (
     "--max-hours",
     type=float,
     default=None,
-    help="Refuse a run whose estimated wall time exceeds this [default: 24].",
+    help=f"Refuse a run whose estimated wall time exceeds this [default: {limits.MAX_HOURS:g}].",
 )
 @no_limits_opt
 @click.option(
@@ -62,7 +80,7 @@ from . import (
 @click.option(
     "--threads",
     type=click.IntRange(0, None),
-    default=0,
+    default=defaults.THREADS,
     show_default=True,
     help="Threads of the DEM time loop. 0: all cores (NUMBA_NUM_THREADS), each stretch of "
     "steps on the threads or on one, whichever ran faster when last tried (a machine "
@@ -104,7 +122,7 @@ def simulate(
           --set simulation.dimensions=3 --set simulation.dt_s=1e-4
     """
     from ..config import load_config
-    from ..simulate import simulate as run
+    from ..dem.stage import simulate as run
 
     cfg = load_config(config, overrides)
     log.info(
