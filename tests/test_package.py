@@ -14,6 +14,21 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _source_copy(dest: Path) -> Path:
+    """What the wheel is built from, copied: the checkout's build/ folder (left by an
+    earlier in-tree build) must not put modules that have since moved into the wheel."""
+    import shutil
+
+    src = dest / "src"
+    src.mkdir()
+    for name in ("pyproject.toml", "README.md", "LICENSE"):
+        shutil.copy2(ROOT / name, src / name)
+    shutil.copytree(
+        ROOT / "millacoustic", src / "millacoustic", ignore=shutil.ignore_patterns("__pycache__")
+    )
+    return src
+
+
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory):
     d = tmp_path_factory.mktemp("wheel")
@@ -23,7 +38,7 @@ def wheel(tmp_path_factory):
             "-m",
             "pip",
             "wheel",
-            str(ROOT),
+            str(_source_copy(d)),
             "--no-deps",
             "--no-build-isolation",
             "-w",
@@ -49,6 +64,13 @@ def test_wheel_builds_without_packaging_warnings(wheel):
         or ("warning" in line.lower() and "license" in line.lower())
     ]
     assert not bad, bad
+
+
+def test_wheel_holds_the_package_as_it_is_and_nothing_else(wheel):
+    whl, _ = wheel
+    modules = {n for n in zipfile.ZipFile(whl).namelist() if n.endswith(".py")}
+    source = {p.relative_to(ROOT).as_posix() for p in (ROOT / "millacoustic").rglob("*.py")}
+    assert modules == source, (sorted(modules - source), sorted(source - modules))
 
 
 def test_wheel_holds_the_configs_and_the_license(wheel):
