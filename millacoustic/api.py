@@ -234,7 +234,7 @@ def simulate(
     output : path, optional
         Where to write sim.h5 [a file of this session, removed at exit].
     **options
-        As :func:`millacoustic.simulate.simulate` (``threads``, ``trajectories``,
+        As :func:`millacoustic.dem.stage.simulate` (``threads``, ``trajectories``,
         ``max_memory_gb``, ...), with its defaults.
     """
     from . import config as cfgmod

@@ -2,7 +2,7 @@
 
 The library functions take these as their keyword defaults (``simulate(threads=THREADS)``)
 and the click options read them from here, so ``millac simulate`` and
-``millacoustic.simulate.simulate`` cannot disagree; ``tests/test_cli_defaults.py`` checks
+``millacoustic.dem.stage.simulate`` cannot disagree; ``tests/test_cli_defaults.py`` checks
 every option of every command against the function it calls. This module imports nothing,
 so that ``millac --help`` stays quick. The defaults of the configuration keys are declared
 with their keys in :mod:`millacoustic.config`.
