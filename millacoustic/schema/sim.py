@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -10,6 +11,7 @@ from dataclasses import dataclass
 import h5py
 import numpy as np
 
+from ..errors import SchemaError
 from ._core import (
     STAGE_SIMULATE,
     DatasetSpec,
@@ -292,6 +294,29 @@ def read_sim_events(path: str | os.PathLike) -> SimEvents:
     return SimEvents(
         fields, ball, balls.get(BALLS_RADIUS.path), balls.get(BALLS_MASS.path), str(path)
     )
+
+
+def read_slice_scale(path: str | os.PathLike) -> float:
+    """The root attribute ``slice_scale`` of a ``sim.h5`` (1 when absent).
+
+    Raises
+    ------
+    SchemaError
+        Not a positive finite number.
+    """
+    with h5py.File(path, "r") as f:
+        if "slice_scale" not in f.attrs:
+            return 1.0
+        try:
+            s = float(np.asarray(f.attrs["slice_scale"]).item())
+        except (TypeError, ValueError):
+            s = float("nan")
+    if not (math.isfinite(s) and s > 0):
+        raise SchemaError(
+            f"{path}: root attribute slice_scale = {s} must be a positive number "
+            "(the number of 2D slices the mill's length holds; 1 = none)"
+        )
+    return s
 
 
 def read_sim_config_text(path: str | os.PathLike) -> str | None:

@@ -26,40 +26,13 @@ changes nothing. See docs/synth.md.
 from __future__ import annotations
 
 import math
-import os
 
-import h5py
 import numpy as np
-
-from ..errors import SchemaError
 
 #: lab-angle bins of the revolution-synchronous mean (at least this many)
 MIN_LAB_BINS = 72
 #: rows read at a time in the pre-pass
 PASS_ROWS = 65536
-
-
-def read_slice_scale(path: str | os.PathLike) -> float:
-    """The root attribute ``slice_scale`` of a ``sim.h5`` (1 when absent).
-
-    Raises
-    ------
-    SchemaError
-        Not a positive finite number.
-    """
-    with h5py.File(path, "r") as f:
-        if "slice_scale" not in f.attrs:
-            return 1.0
-        try:
-            s = float(np.asarray(f.attrs["slice_scale"]).item())
-        except (TypeError, ValueError):
-            s = float("nan")
-    if not (math.isfinite(s) and s > 0):
-        raise SchemaError(
-            f"{path}: root attribute slice_scale = {s} must be a positive number "
-            "(the number of 2D slices the mill's length holds; 1 = none)"
-        )
-    return s
 
 
 class SliceCombiner:

@@ -36,7 +36,7 @@ from .pulses import (
     nearest_bin,
 )
 from .resample import rational_ratio, resampled_length
-from .slices import OrderSliceCombiner, SliceCombiner, read_slice_scale
+from .slices import OrderSliceCombiner, SliceCombiner
 from .wav import write_wav
 
 log = logging.getLogger("millac")
@@ -212,7 +212,7 @@ def synth(
         "resample_up": up,
         "resample_down": down,
     }
-    slice_scale = read_slice_scale(sim)  # 2D: fluctuation x 1/sqrt(s) (synthesis/slices.py)
+    slice_scale = schema.read_slice_scale(sim)  # 2D: fluctuation x 1/sqrt(s) (slices.py)
     attrs["slice_scale"] = slice_scale
     attrs["slice_fluctuation_gain"] = 1.0 / math.sqrt(slice_scale)
     if exact is not None:
