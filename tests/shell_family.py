@@ -77,6 +77,12 @@ class ModalShell:
     min_decay_rate_1_s: float = 20.0
 
     @property
+    def zeta_eff(self) -> np.ndarray:
+        """Each mode's damping ratio with the decay-rate floor."""
+        w = 2 * np.pi * self.f_hz
+        return np.minimum(np.maximum(self.zeta * w, self.min_decay_rate_1_s), 0.99 * w) / w
+
+    @property
     def symmetric(self) -> bool:
         """``G(phi) = G(360 - phi)``: no split pair off the microphone's axis."""
         return bool(np.all(np.mod(self.axis_deg * self.order, 180.0) == 0.0))

@@ -31,15 +31,17 @@ FS = 25600.0
 
 
 def _matched(fit, shell, tol=0.01):
-    """(pole index, true order, true kind) of each in-band pole within ``tol`` of a mode."""
+    """(pole, true order, true kind, mode) of each in-band pole within
+    ``max(tol, zeta)`` (log frequency) of a mode of damping ratio ``zeta``, nearest first."""
     m = fit.model
     out = []
+    width = np.maximum(tol, shell.zeta_eff)
     for i, (f, z) in enumerate(zip(m.pole_hz, m.pole_damping, strict=True)):
-        if z > 0.2 or f > fit.band_hz[1]:
+        if z > 0.3 or f > fit.band_hz[1]:
             continue
-        d = np.abs(np.log(f / shell.f_hz))
+        d = np.abs(np.log(f / shell.f_hz)) / width
         j = int(np.argmin(d))
-        if d[j] < tol:
+        if d[j] < 1:
             out.append((i, int(shell.order[j]), int(shell.kind[j]), j))
     return out
 
@@ -135,18 +137,47 @@ def test_split_doublets_and_breathing_mode_keep_one_order_each():
     fit = fit_bank(hammer_test(shell, 15.0, rng=np.random.default_rng(3)))
     assert not fit.attrs["symmetric"]
     matched = _matched(fit, shell, tol=0.004)
-    seen = {j for *_, j in matched}
-    in_band = np.flatnonzero((shell.f_hz < fit.band_hz[1]) & (shell.f_hz > 30.0))
-    missing = sorted(set(in_band.tolist()) - seen)
-    assert not missing, [(int(shell.order[j]), float(shell.f_hz[j])) for j in missing]
-    poles = [i for i, *_ in matched]
-    assert len(poles) == len(set(poles))  # no pole stands for two modes
     wrong = [
         (float(fit.model.pole_hz[i]), int(fit.model.pole_order[i]), n)
         for i, n, _, _ in matched
         if fit.model.pole_order[i] != n
     ]
     assert not wrong, wrong
+    # every mode in the band is found (a pair narrower than its damping by one pole)
+    seen = {j for *_, j in matched}
+    by_pole = {}
+    for i, _, _, j in matched:
+        by_pole.setdefault(i, set()).add(j)
+    # the modes the microphone hears: a mode about the axis a is heard as cos(n a) (its
+    # cos mode) or sin(n a) (its sin mode): order 18 about 20 deg has no sin mode there
+    na = np.deg2rad(shell.axis_deg * shell.order)
+    heard = np.where(shell.kind == 1, np.abs(np.sin(na)), np.abs(np.cos(na))) > 0.3
+    in_band = np.flatnonzero((shell.f_hz < fit.band_hz[1]) & (shell.f_hz > 20.0) & heard)
+    partner = {}
+    for j in in_band:
+        same = np.flatnonzero((shell.order == shell.order[j]) & (np.arange(shell.order.size) != j))
+        partner[j] = int(same[0]) if same.size else None
+    found = set(seen)
+    for j in in_band:
+        p = partner[j]
+        if j not in found and p is not None and p in found:
+            sep = abs(np.log(shell.f_hz[j] / shell.f_hz[p]))
+            if sep < 3 * shell.zeta_eff[j]:
+                found.add(j)  # unresolved pair: one pole for both
+    missing = sorted(set(in_band.tolist()) - found)
+    assert not missing, [(int(shell.order[j]), float(shell.f_hz[j])) for j in missing]
+    # both modes of a resolved pair (split > 3 x damping) take the pair's order
+    resolved = [
+        j
+        for j in in_band
+        if partner[j] is not None
+        and abs(np.log(shell.f_hz[j] / shell.f_hz[partner[j]])) > 3 * shell.zeta_eff[j]
+    ]
+    assert len(resolved) >= 6
+    assert all(j in seen for j in resolved)
+    # the breathing mode: order 0
+    j0 = int(np.flatnonzero(shell.order == 0)[0])
+    assert any(j == j0 and fit.model.pole_order[i] == 0 for i, _, _, j in matched)
 
 
 def test_exact_synthesis_through_the_modal_bank_equals_the_per_contact_sum(issue_fit, rng):

@@ -61,6 +61,8 @@ log = logging.getLogger("millac")
 COS, SIN = 0, 1
 #: pole pairs per order class
 POLES_PER_CLASS = 8
+#: ... without the symmetry, where each order holds a split pair (cos and sin modes)
+POLES_PER_CLASS_ASYMMETRIC = 12
 #: at most this many band bins per class fit (decimated evenly)
 MAX_FIT_BINS = 250
 #: candidate common delays (s) of the scan
@@ -379,7 +381,8 @@ def fit_modal(
                 continue
             Y = Bf[idx][:, sel] * rot[None, :]
             w = 1.0 / (_smooth(np.sqrt(np.sum(np.abs(Y) ** 2, 0)), 9) + 1e-3 * scale)
-            fit = vector_fit(s, Y, POLES_PER_CLASS, weight=w, n_iter=n_iter)
+            n_p = POLES_PER_CLASS if symmetric else POLES_PER_CLASS_ASYMMETRIC
+            fit = vector_fit(s, Y, n_p, weight=w, n_iter=n_iter)
             out[c] = fit
             err += float(np.sum(np.abs((fit(s) - Y) * w[None, :]) ** 2))
         return out, err
