@@ -408,7 +408,7 @@ def fit_modal(
                 and strength[c] >= ANCHOR_CLASS_LEVEL * top
                 and peak[k] >= LAW_LEVEL * strength[c]
             )
-            rows.append((c, k, f_k, z_k, law_pole))
+            rows.append((c, k, f_k, z_k, law_pole, peak[k] >= ANCHOR_LEVEL * strength[c]))
     n_max = 4 * m
     if alias_method == "joint":
         res = resolve(
@@ -456,14 +456,18 @@ def fit_modal(
     # (with the median damping of the modes found) that the fit has not found itself;
     # the residues are then fitted again on all the poles.
     # Only when the modes reach the band's top: a band whose upper part holds no mode
-    # (the highest law pole below band_top / ABOVE_BAND) has none just above it either.
+    # (the highest strong pole on the law below band_top / ABOVE_BAND) has none just
+    # above it either.
     zetas = [r[3] for r in rows if r[2] <= band_hz[1] and 0.002 < r[3] < 0.3]
     zeta = float(np.median(zetas)) if zetas else 0.05
     f_top = max(
         (
             r[2]
             for r, n in zip(rows, res.order if res is not None else [2] * len(rows), strict=True)
-            if r[4] and n >= 2 and abs(np.log(r[2] / law_hz(n, disp))) < 0.5 * np.log(CAP_RATIO)
+            if r[4]
+            and r[5]
+            and n >= 2
+            and abs(np.log(r[2] / law_hz(n, disp))) < 0.5 * np.log(CAP_RATIO)
         ),
         default=0.0,
     )
