@@ -52,7 +52,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.fft
 
-from .aliases import CAP_RATIO, law_hz, resolve
+from .aliases import CAP_RATIO, DOUBLET_RATIO, law_hz, resolve
 from .vecfit import fit_residues, vector_fit
 
 log = logging.getLogger("millac")
@@ -472,6 +472,12 @@ def fit_modal(
         default=0.0,
     )
     reach = alias_method == "strongest" or f_top * ABOVE_BAND >= band_hz[1]
+    if alias_method == "joint" and f_top > 0:
+        # above the highest mode, a heavily damped pole is no mode (the acquisition
+        # chain's filter, or the modes' tails): it joins the remainder
+        for r in rows:
+            if r[2] > f_top * DOUBLET_RATIO and r[3] > LAW_MAX_DAMPING:
+                assign.pop((r[0], r[1]), None)
     for c, idx in groups.items():
         if not reach:
             break
