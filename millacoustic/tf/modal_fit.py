@@ -52,7 +52,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.fft
 
-from .aliases import CAP_RATIO, law_hz, resolve
+from .aliases import CAP_RATIO, DOUBLET_RATIO, law_hz, resolve
 from .vecfit import fit_residues, vector_fit
 
 log = logging.getLogger("millac")
@@ -61,6 +61,8 @@ log = logging.getLogger("millac")
 COS, SIN = 0, 1
 #: pole pairs per order class
 POLES_PER_CLASS = 8
+#: ... without the symmetry, where each order holds a split pair (cos and sin modes)
+POLES_PER_CLASS_ASYMMETRIC = 12
 #: at most this many band bins per class fit (decimated evenly)
 MAX_FIT_BINS = 250
 #: candidate common delays (s) of the scan
@@ -379,7 +381,8 @@ def fit_modal(
                 continue
             Y = Bf[idx][:, sel] * rot[None, :]
             w = 1.0 / (_smooth(np.sqrt(np.sum(np.abs(Y) ** 2, 0)), 9) + 1e-3 * scale)
-            fit = vector_fit(s, Y, POLES_PER_CLASS, weight=w, n_iter=n_iter)
+            n_p = POLES_PER_CLASS if symmetric else POLES_PER_CLASS_ASYMMETRIC
+            fit = vector_fit(s, Y, n_p, weight=w, n_iter=n_iter)
             out[c] = fit
             err += float(np.sum(np.abs((fit(s) - Y) * w[None, :]) ** 2))
         return out, err
@@ -405,7 +408,7 @@ def fit_modal(
                 and strength[c] >= ANCHOR_CLASS_LEVEL * top
                 and peak[k] >= LAW_LEVEL * strength[c]
             )
-            rows.append((c, k, f_k, z_k, law_pole))
+            rows.append((c, k, f_k, z_k, law_pole, peak[k] >= ANCHOR_LEVEL * strength[c]))
     n_max = 4 * m
     if alias_method == "joint":
         res = resolve(
@@ -453,18 +456,28 @@ def fit_modal(
     # (with the median damping of the modes found) that the fit has not found itself;
     # the residues are then fitted again on all the poles.
     # Only when the modes reach the band's top: a band whose upper part holds no mode
-    # (the highest law pole below band_top / ABOVE_BAND) has none just above it either.
+    # (the highest strong pole on the law below band_top / ABOVE_BAND) has none just
+    # above it either.
     zetas = [r[3] for r in rows if r[2] <= band_hz[1] and 0.002 < r[3] < 0.3]
     zeta = float(np.median(zetas)) if zetas else 0.05
     f_top = max(
         (
             r[2]
             for r, n in zip(rows, res.order if res is not None else [2] * len(rows), strict=True)
-            if r[4] and n >= 2 and abs(np.log(r[2] / law_hz(n, disp))) < 0.5 * np.log(CAP_RATIO)
+            if r[4]
+            and r[5]
+            and n >= 2
+            and abs(np.log(r[2] / law_hz(n, disp))) < 0.5 * np.log(CAP_RATIO)
         ),
         default=0.0,
     )
     reach = alias_method == "strongest" or f_top * ABOVE_BAND >= band_hz[1]
+    if alias_method == "joint" and f_top > 0:
+        # above the highest mode, a heavily damped pole is no mode (the acquisition
+        # chain's filter, or the modes' tails): it joins the remainder
+        for r in rows:
+            if r[2] > f_top * DOUBLET_RATIO and r[3] > LAW_MAX_DAMPING:
+                assign.pop((r[0], r[1]), None)
     for c, idx in groups.items():
         if not reach:
             break
