@@ -18,6 +18,7 @@
 
 from __future__ import annotations
 
+import fnmatch
 from collections.abc import Mapping
 
 import h5py
@@ -53,8 +54,60 @@ DIMENSIONS: dict[str, tuple[str, ...]] = {
     "signal/pressure_pa": ("mic_theta_deg", "time"),
     "signal/mic_theta_deg": ("mic_theta_deg",),
 }
+#: axis names of the extension datasets (``fnmatch`` patterns of the path, first match;
+#: ``*`` spans groups: ``*/orders/*`` is ``/a/orders/amplitude`` of compare.h5)
+EXTENSION_DIMENSIONS: dict[str, tuple[str, ...]] = {
+    # sim.h5
+    "shell/orders_n": ("time", "cos_sin", "order"),
+    "shell/orders_sustained_n": ("time", "cos_sin", "order"),
+    "lifters/theta_deg": ("theta_deg",),
+    "lifters/*": ("time", "theta_deg"),
+    "end/*": ("time", "bin_deg"),
+    # bank.h5
+    "model/order": ("term",),
+    "model/kind": ("term",),
+    "model/order_ir": ("term", "tap"),
+    "model/pole_*": ("pole",),
+    "quality/coherence": ("angle", "coherence_freq_hz"),
+    "quality/coherence_freq_hz": ("coherence_freq_hz",),
+    "quality/regularisation_gain": ("angle", "regularisation_gain_freq_hz"),
+    "quality/regularisation_gain_freq_hz": ("regularisation_gain_freq_hz",),
+    # state.h5 and the library's runs
+    "lab/*": ("angle_deg",),
+    "observation/power_pa2": ("mic", "band", "angle_deg"),
+    "observation/envelope": ("mic", "band", "angle_deg"),
+    "observation/bands_hz": ("band", "edge"),
+    # compare.h5 (/a, /b, /pair)
+    "*/power/envelope*": ("envelope_sample",),
+    "*/power/frame_power": ("frame",),
+    "*/orders/*": ("order",),
+    "*/harmonics/*": ("order",),
+    "*/comb/*": ("frequency_hz",),
+    "*/psd/*": ("freq_hz",),
+    "*/bands/third_octave_*": ("third_octave_hz",),
+    "*/bands/octave_*": ("octave_hz",),
+    "*/sync/*": ("angle_deg",),
+    "*/buzzer/pass_times_s": ("buzzer_pass",),
+    "pair/*": ("order",),
+}
 #: the axis name of every 1-D dataset whose path starts with the key (first match)
 GROUP_AXIS = {"events/": "event", "quality/hit_": "hit", "quality/": "angle"}
+#: units of the numeric datasets their writers leave without (``fnmatch`` patterns, first
+#: match): "1" is CF's dimensionless (indices, flags, counts and ratios)
+DEFAULT_UNITS: dict[str, str] = {
+    "events/*": "1",
+    "model/*": "1",
+    "quality/snr_db": "dB",
+    "quality/*_hz": "Hz",
+    "quality/*_deg": "deg",
+    "quality/*": "1",
+    "*/orders/*": "1",
+    "*/harmonics/*": "1",
+    "*/comb/statistic": "1",
+    "*/sync/*": "1",
+    "*/power/envelope_*_norm": "1",
+    "pair/order": "1",
+}
 
 
 def storage(data_shape: tuple, itemsize: int, *, extendable: bool = False) -> dict:
@@ -84,10 +137,38 @@ def dataset_unit(ds: h5py.Dataset) -> str | None:
     return None
 
 
+def _match(table: Mapping[str, object], path: str, ok=lambda v: True):
+    """The value of the first ``fnmatch`` pattern of ``table`` matching ``path`` (and ``ok``)."""
+    for pattern, v in table.items():
+        if fnmatch.fnmatchcase(path, pattern) and ok(v):
+            return v
+    return None
+
+
+def fill_units(f: h5py.File) -> None:
+    """Give every numeric dataset without ``units`` those of :data:`DEFAULT_UNITS`."""
+
+    def visit(name, obj):
+        if (
+            isinstance(obj, h5py.Dataset)
+            and obj.dtype.kind in "biuf"
+            and "units" not in obj.attrs
+            and "CLASS" not in obj.attrs
+        ):
+            u = obj.attrs.get("unit")
+            u = (u.decode() if isinstance(u, bytes) else str(u)) if u is not None else None
+            set_units(obj, u or _match(DEFAULT_UNITS, name))
+
+    f.visititems(visit)
+
+
 def _axis_names(ds: h5py.Dataset) -> tuple[str, ...]:
     path = ds.name.lstrip("/")
     if path in DIMENSIONS and len(DIMENSIONS[path]) == ds.ndim:
         return DIMENSIONS[path]
+    ext = _match(EXTENSION_DIMENSIONS, path, lambda v: len(v) == ds.ndim)
+    if ext is not None:
+        return ext
     for prefix, name in GROUP_AXIS.items():
         if path.startswith(prefix) and ds.ndim == 1:
             return (name,)
@@ -98,8 +179,10 @@ def attach_dimension_scales(f: h5py.File) -> None:
     """Label every axis of every array of ``f`` with an HDF5 dimension scale (module doc).
 
     Run once, when the file is complete (the lengths of growing datasets are final).
-    Datasets that already carry scales are left as they are.
+    Datasets that already carry scales are left as they are. Numeric datasets without
+    units get those of :data:`DEFAULT_UNITS` first (:func:`fill_units`).
     """
+    fill_units(f)
     arrays: list[h5py.Dataset] = []
 
     def visit(_name, obj):
