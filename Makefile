@@ -68,8 +68,9 @@ $(OUT)/report.md: $(OUT)/compare/compare.json
 # 15.5 minutes on 2 idle cores), heard through the demo's bank, then the demo's
 # recording through infer (docs/infer.md). A rerun of the library skips its finished runs;
 # the simulations are kept in $(OUT)/library/sims.
-LIBRARY_SET ?= --set simulation.dimensions=3 --set simulation.dt_s=1e-4 \
-	--set simulation.duration_s=8 --set simulation.settle_s=3
+# The runs' settings (3D, dt 1e-4 s, 8 s after 3 s) are millac library's default profile;
+# LIBRARY_SET adds --set overrides to them.
+LIBRARY_SET ?=
 $(OUT)/library/library.json: $(CONFIG) $(OUT)/bank.h5
 	$(RUN) library $(CONFIG) -o $(OUT)/library --bank $(OUT)/bank.h5 \
 	    --filling 0.2:0.4:5 --speed-fraction 0.6:0.8:5 --seeds 2 $(LIBRARY_SET) \

@@ -219,6 +219,7 @@ def _light_bank_and_library(work: Path, library: Path) -> tuple[Path, Path]:
         overrides=index["overrides"],
         sims=index.get("sims") or library / "sims",
         progress=False,
+        profile=index.get("profile", "config"),
     )
     return bank, lib2
 
@@ -503,6 +504,7 @@ def build_time_rows(quick: bool) -> list[str]:
                     overrides=over,
                     workers=workers,
                     progress=False,
+                    profile="config",
                 )
                 wall = time.perf_counter() - t
                 serial = serial or wall

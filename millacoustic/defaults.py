@@ -18,6 +18,11 @@ THREADS = 0
 #: DEM runs per state of a library (seeds 0, 1, ...): two give 20-30 % less filling error
 #: than one on 20-60 s recordings (docs/infer.md)
 SEEDS = 2
+#: the library's run settings (:data:`millacoustic.inverse.library.LIBRARY_PROFILES`):
+#: ``inverse``, 3D at dt 1e-4 s, 8 s recorded after 3 s of settling, whatever the
+#: config's own run settings (a 2D slice biases the shoulder by 6 deg and the power by
+#: 16 %, docs/infer.md); ``config``: the config's settings as they are
+LIBRARY_PROFILE = "inverse"
 #: fillings of a library, ``A:B:N`` (N values from A to B), bulk volume fraction
 FILLINGS = "0.2:0.4:5"
 #: speeds of a library, ``A:B:N``, fractions of the critical speed

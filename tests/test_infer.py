@@ -307,6 +307,7 @@ def tiny_library(tmp_path_factory):
         workers=2,
         progress=False,
         sims=d / "sims",
+        profile="config",
     )
     return d, bank, over, s
 
@@ -341,6 +342,7 @@ def test_a_deleted_or_broken_run_is_rebuilt_and_the_others_are_not(tiny_library)
         overrides=over,
         workers=0,
         progress=False,
+        profile="config",
     )
     assert s["built"] == 2 and s["skipped"] == 2
     assert gone.exists() and schema.read_lab(broken).attrs["speed_fraction_critical"] == 0.8
@@ -363,6 +365,7 @@ def test_another_bank_rebuilds_every_run_from_the_kept_simulations(tiny_library,
         lib2.mkdir(exist_ok=True)
         (lib2 / p.name).write_bytes(p.read_bytes())
     kw = dict(fillings=[0.25, 0.35], speed_fractions=[0.6, 0.8], seeds=1, overrides=over, workers=0)
+    kw |= {"profile": "config"}
     s = build_library(PAPER, lib2, bank=bank2, progress=False, sims=d / "sims", **kw)
     assert s["built"] == 4 and s["skipped"] == 0  # heard through another bank: rebuilt
     assert {p: p.stat().st_mtime_ns for p in (d / "sims").glob("*.sim.h5")} == sims

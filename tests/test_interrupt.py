@@ -42,7 +42,7 @@ def _command(lib, bank, workers):
     args += ["--filling", "0.25:0.35:2", "--speed-fraction", "0.7:0.7:1", "--seeds", "1"]
     for s in TINY:
         args += ["--set", s]
-    args += ["--workers", str(workers), "--no-progress"]
+    args += ["--profile", "config", "--workers", str(workers), "--no-progress"]
     return [sys.executable, "-c", "from millacoustic.cli import main; main()", *args]
 
 

@@ -48,6 +48,15 @@ from .common import CONTEXT, _echo_summary, _progress, cluster_opts, force_opt, 
     help="Override a config value for every run (repeatable), e.g. --set simulation.duration_s=8.",
 )
 @click.option(
+    "--profile",
+    type=click.Choice(["inverse", "config"]),
+    default=defaults.LIBRARY_PROFILE,
+    show_default=True,
+    help="The runs' simulation settings before --set: inverse = 3D, dt 1e-4 s, 8 s recorded "
+    "after 3 s settling (what infer was measured with; a 2D slice biases the shoulder by 6 "
+    "deg and the power by 16 %); config = the config's own.",
+)
+@click.option(
     "--sims",
     type=click.Path(path_type=Path),
     default=None,
@@ -67,6 +76,7 @@ def library(
     speed_fraction: str,
     seeds: int,
     overrides: tuple[str, ...],
+    profile: str,
     sims: Path | None,
     scheduler: str | None,
     workers: int | None,
@@ -79,6 +89,8 @@ def library(
     of --scheduler) and a file named by its parameters; a rerun skips the finished runs and
     redoes the missing or incomplete ones and those heard through another bank (--force:
     all). A failed run is reported with its parameters and does not stop the others.
+    The runs are 3D, 8 s after 3 s of settling, whatever the config's own run (--profile);
+    Ctrl-C stops the build and keeps the finished runs: rerun the command to go on.
 
     \b
     Examples:
@@ -86,6 +98,8 @@ def library(
       millac library configs/hosseini2011.yaml -o lib --bank bank.h5 --filling 0.2:0.4:5 \\
           --speed-fraction 0.6:0.8:5 --seeds 2 --scheduler tcp://head:8786
       millac library configs/hosseini2011.yaml -o lib2 --bank bank2.h5 --sims lib/sims
+      millac library configs/hosseini2011.yaml -o lib2d --bank bank.h5 --profile config \
+          --set simulation.duration_s=8
     """
     from ..inverse.library import build_library, parse_range
 
@@ -102,6 +116,7 @@ def library(
         force=force,
         progress=_progress(ctx, progress),
         sims=sims,
+        profile=profile,
     )
     _echo_summary(summary, ctx)
     if summary.get("failed"):

@@ -25,12 +25,27 @@ import numpy as np
 
 from .. import schema
 from ..config import load_config
-from ..defaults import FILLINGS, SEEDS, SPEED_FRACTIONS
+from ..defaults import FILLINGS, LIBRARY_PROFILE, SEEDS, SPEED_FRACTIONS
 from ..errors import ParameterError, SchemaError
 from ..outfolder import clean_stale_scratch, scratch_dir
 from ..tasks import Task, failures_line, run_tasks
 
 log = logging.getLogger("millac")
+
+#: the run settings a library's simulations start from, before the user's ``--set``:
+#: ``inverse`` is what docs/infer.md measured sound for the inverse (3D: a 2D slice
+#: biases the shoulder by 6 deg and the power by 16 %; 8 s recorded after 3 s settling:
+#: toe and shoulder repeat within 0.2 deg and the power within 1 % from seed to seed);
+#: ``config`` takes the config's own settings (its 30 s 2D run is for ``simulate``)
+LIBRARY_PROFILES: dict[str, tuple[str, ...]] = {
+    "inverse": (
+        "simulation.dimensions=3",
+        "simulation.dt_s=1e-4",
+        "simulation.duration_s=8",
+        "simulation.settle_s=3",
+    ),
+    "config": (),
+}
 
 INDEX = "library.json"
 
@@ -228,8 +243,14 @@ def build_library(
     force: bool = False,
     progress: bool = True,
     sims: str | Path | None = None,
+    profile: str = LIBRARY_PROFILE,
 ) -> dict:
     """Build (or complete) the library in ``outdir``.
+
+    ``profile`` (:data:`LIBRARY_PROFILES`) sets the runs' simulation settings before
+    ``overrides``: by default the inverse's (3D, dt 1e-4 s, 8 s after 3 s of settling), so
+    that the example config, whose own run is a 30 s 2D slice, gives a sound library;
+    ``"config"`` keeps the config's settings.
 
     ``fillings`` (bulk volume fractions) and ``speed_fractions`` (of the critical speed)
     are lists or ``"A:B:N"`` ranges (:func:`parse_range`); ``seeds`` DEM runs per state.
@@ -244,7 +265,21 @@ def build_library(
     dict
         Summary: runs planned, built, skipped, failed (with their parameters), wall time.
     """
-    overrides = list(overrides or [])
+    if profile not in LIBRARY_PROFILES:
+        raise ParameterError(
+            f"profile={profile!r} is not one of {list(LIBRARY_PROFILES)} (--profile)"
+        )
+    user_overrides = list(overrides or [])
+    user_keys = {o.split("=", 1)[0].strip() for o in user_overrides}
+    from_profile = [o for o in LIBRARY_PROFILES[profile] if o.split("=", 1)[0] not in user_keys]
+    overrides = [*from_profile, *user_overrides]
+    if from_profile:
+        log.info(
+            "library runs with the %s profile: %s (--set to change one, --profile config "
+            "for the config's own)",
+            profile,
+            ", ".join(from_profile),
+        )
     if isinstance(fillings, str):
         fillings = parse_range(fillings, "fillings")
     if isinstance(speed_fractions, str):
@@ -308,7 +343,9 @@ def build_library(
     failed = [{"run": r.key, **r.params, "error": r.error} for r in results if not r.ok]
     index = {
         "config": str(Path(config).resolve()),
-        "overrides": overrides,
+        "overrides": user_overrides,
+        "profile": profile,
+        "profile_overrides": from_profile,
         "bank": str(Path(bank).resolve()),
         "bank_sha256": bank_sha,
         "sims": None if sims is None else str(Path(sims).resolve()),

@@ -1,0 +1,81 @@
+"""``millac library CONFIG -o LIB --bank BANK`` with the example config's defaults plans
+the runs docs/infer.md measured sound (3D, dt 1e-4 s, 8 s after 3 s), not the config's own
+30 s 2D slice; --set wins over the profile, and --profile config keeps the config's."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import millacoustic.inverse.library as library
+from millacoustic import schema
+from millacoustic.cli import main
+from millacoustic.config import load_config
+from millacoustic.errors import ParameterError
+
+PAPER = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
+
+
+@pytest.fixture
+def planned(monkeypatch, tmp_path):
+    """Run ``millac library`` with the task runner replaced: return the planned configs."""
+    bank = tmp_path / "bank.h5"
+    n = 8
+    q = {k: np.ones(n) for k in schema.QUALITY_FIELDS}
+    ir = np.exp(-np.arange(64) / 8.0) * np.ones((n, 1))
+    schema.write_bank(bank, ir, np.arange(n) * 45.0, [10.0, 1000.0], 4000.0, quality=q)
+    seen = []
+
+    def fake_run_tasks(tasks, **_kw):
+        seen.extend(tasks)
+        return []
+
+    monkeypatch.setattr(library, "run_tasks", fake_run_tasks)
+
+    def run(*extra):
+        seen.clear()
+        lib = tmp_path / "lib"
+        r = CliRunner().invoke(
+            main,
+            ["library", str(PAPER), "-o", str(lib), "--bank", str(bank), "--filling",
+             "0.3:0.3:1", "--speed-fraction", "0.7:0.7:1", "--seeds", "1", *extra],
+        )  # fmt: skip
+        assert r.exit_code == 0, r.output
+        (task,) = seen
+        config, overrides = task.args[0], task.args[1]
+        return load_config(config, overrides), json.loads((lib / "library.json").read_text())
+
+    return run
+
+
+def test_the_default_library_is_3d_short_runs(planned):
+    cfg, index = planned()
+    assert load_config(PAPER).simulation.dimensions == 2  # the config's own run
+    s = cfg.simulation
+    assert (s.dimensions, s.dt_s, s.duration_s, s.settle_s) == (3, 1e-4, 8.0, 3.0)
+    assert index["profile"] == "inverse" and index["overrides"] == []
+
+
+def test_set_wins_over_the_profile(planned):
+    cfg, index = planned("--set", "simulation.duration_s=12")
+    assert cfg.simulation.duration_s == 12.0 and cfg.simulation.dimensions == 3
+    assert index["overrides"] == ["simulation.duration_s=12"]
+
+
+def test_profile_config_keeps_the_configs_settings(planned):
+    cfg, index = planned("--profile", "config")
+    base = load_config(PAPER).simulation
+    assert (cfg.simulation.dimensions, cfg.simulation.duration_s) == (
+        base.dimensions,
+        base.duration_s,
+    )
+    assert index["profile"] == "config"
+
+
+def test_an_unknown_profile_is_refused(tmp_path):
+    with pytest.raises(ParameterError, match="profile='fast' is not one of"):
+        library.build_library(PAPER, tmp_path / "l", bank=tmp_path / "b.h5", profile="fast")
