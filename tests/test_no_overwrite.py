@@ -25,3 +25,60 @@ def test_series_refuses_a_folder_holding_one_of_its_files(tmp_path, name):
         run_series(s, out)
     assert (out / name).read_text() == "the user's"
     assert [p.name for p in out.iterdir()] == [name]
+
+
+@pytest.mark.parametrize("name", ["state.png", "state.h5", "state.json"])
+def test_infer_refuses_a_folder_holding_one_of_its_files(tmp_path, name):
+    from millacoustic.inverse.infer import infer
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / name).write_text("the user's")
+    with pytest.raises(OutputExistsError, match=f"holds {name}.*--force"):
+        infer(tmp_path / "rec.h5", bank=tmp_path / "b.h5", mill=PAPER, outdir=out)
+    assert (out / name).read_text() == "the user's"
+
+
+DUMP = Path(__file__).resolve().parent / "data" / "lammps" / "drum.dump.gz"
+
+
+@pytest.fixture(scope="module")
+def snapshots_sim(tmp_path_factory):
+    from click.testing import CliRunner
+
+    from millacoustic.cli import main
+
+    out = tmp_path_factory.mktemp("sim") / "sim.h5"
+    r = CliRunner().invoke(main, ["import", "lammps", str(DUMP), "-o", str(out),
+                                  "--mill-speed-rpm", "30", "--mill-diameter-m", "0.2",
+                                  "--axis", "-z", "--dt-s", "1e-5"])  # fmt: skip
+    assert r.exit_code == 0, r.output
+    return out
+
+
+@pytest.mark.parametrize("name", ["shell.pvd", "charge_00003.vtu", "shell_00000.vtu"])
+def test_export_vtk_replaces_none_of_an_earlier_exports_files_without_force(
+    snapshots_sim, tmp_path, name
+):
+    from millacoustic.formats.vtk import export_vtk
+
+    out = tmp_path / "vtk"
+    out.mkdir()
+    (out / name).write_text("the user's")
+    with pytest.raises(OutputExistsError, match=f"holds {name}.*--force"):
+        export_vtk(snapshots_sim, out, every=10)
+    assert (out / name).read_text() == "the user's"
+
+
+def test_export_vtk_with_force_leaves_no_stale_snapshot(snapshots_sim, tmp_path):
+    from millacoustic.formats.vtk import export_vtk
+
+    out = tmp_path / "vtk"
+    export_vtk(snapshots_sim, out, every=1)
+    n_all = len(list(out.glob("charge_*.vtu")))
+    export_vtk(snapshots_sim, out, every=10, force=True)
+    names = sorted(p.name for p in out.iterdir())
+    assert len([n for n in names if n.startswith("charge_")]) < n_all
+    assert not [n for n in names if n.startswith(".")]
+    pvd = (out / "charge.pvd").read_text()
+    assert all(f"charge_{i:05d}.vtu" in pvd for i in range(len(list(out.glob("charge_*")))))

@@ -12,15 +12,14 @@ Gaussian representation scaled by ``radius_m``). Needs pyevtk (the ``formats`` e
 from __future__ import annotations
 
 import os
-import shutil
-import tempfile
 from pathlib import Path
 
 import h5py
 import numpy as np
 import yaml
 
-from ..errors import OutputExistsError, ParameterError
+from ..errors import ParameterError
+from ..outfolder import check_folder, staged_folder
 from ..schema import STAGE_SIMULATE, open_stage_file
 
 
@@ -36,6 +35,14 @@ def _shell_radius(f: h5py.File, pos: np.ndarray, radius: np.ndarray | None) -> f
             pass
     r = np.hypot(pos[..., 0], pos[..., 1])
     return float(r.max() + (radius.max() if radius is not None else 0.0))
+
+
+def _present(out: Path) -> list[str]:
+    """The files of an export already in ``out`` (none when it is not a folder yet)."""
+    if not out.is_dir():
+        return []
+    pat = ("charge_*.vtu", "shell_*.vtu", "charge.pvd", "shell.pvd")
+    return sorted({p.name for g in pat for p in out.glob(g)})
 
 
 def export_vtk(
@@ -64,10 +71,7 @@ def export_vtk(
             "VTK export needs pyevtk: pip install 'millacoustic[formats]'"
         ) from None
     out = Path(outdir)
-    if (out / "charge.pvd").exists() and not force:
-        raise OutputExistsError(f"{out / 'charge.pvd'}: output exists; pass --force")
-    if out.exists() and not out.is_dir():
-        raise OutputExistsError(f"{out}: exists and is not a folder")
+    check_folder(out, _present(out), force=force)  # an earlier export's files
     with open_stage_file(sim, stages=(STAGE_SIMULATE,), what="simulation") as f:
         if "snapshots/position_m" not in f:
             raise ParameterError(
@@ -89,9 +93,13 @@ def export_vtk(
             idx = np.clip(np.rint((t - t0) * fs).astype(np.int64), 0, ds.shape[0] - 1)
             load = np.asarray(ds[np.unique(idx)], np.float64)[np.searchsorted(np.unique(idx), idx)]
             bins = np.asarray(f["shell/bin_deg"], np.float64)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    try:
+    names = [f"charge_{i:05d}.vtu" for i in range(t.size)] + ["charge.pvd"]
+    if load is not None:
+        names += [f"shell_{i:05d}.vtu" for i in range(t.size)] + ["shell.pvd"]
+    own = sorted(set(names) | set(_present(out)))
+    # every file of the export commits as a whole, charge.pvd last; files of an earlier,
+    # longer export are removed; none is replaced without force (millacoustic.outfolder)
+    with staged_folder(out, own, marker="charge.pvd", force=force) as tmp:
         charge = VtkGroup(str(tmp / "charge"))
         shell = VtkGroup(str(tmp / "shell")) if load is not None else None
         z_mid = float(np.mean(pos[0, :, 2])) if pos.shape[2] == 3 else 0.0
@@ -125,13 +133,6 @@ def export_vtk(
         charge.save()
         if shell is not None:
             shell.save()
-        out.mkdir(exist_ok=True)
-        for old in list(out.glob("charge_*.vtu")) + list(out.glob("shell_*.vtu")):
-            old.unlink()
-        for q in tmp.iterdir():
-            os.replace(q, out / q.name)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return {
         "output": str(out),
         "snapshots": int(t.size),

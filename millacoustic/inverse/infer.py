@@ -26,9 +26,13 @@ import numpy as np
 from .. import schema
 from ..analysis.charge import toe_and_shoulder
 from ..config import load_config
+from ..outfolder import check_folder, staged_folder
 from .observe import features, inversion_summary, observe
 
 log = logging.getLogger("millac")
+
+#: the files ``infer`` writes in its output folder (state.json last: it marks a whole one)
+OWN_FILES = ("state.json", "state.h5", "state.png")
 
 STATE_KEYS = ("speed_rpm", "filling", "toe_deg", "shoulder_deg", "power_w")
 #: turns of the mill below which infer warns that the filling and the power are less
@@ -99,9 +103,7 @@ def infer(
     from .model import LibraryModel
 
     out = Path(outdir)
-    out.mkdir(parents=True, exist_ok=True)
-    js = schema.check_output(out / "state.json", force)
-    h5 = schema.check_output(out / "state.h5", force)
+    check_folder(out, OWN_FILES, force=force)  # before any work
     cfg = load_config(mill)
     bk = schema.read_bank(bank)
     obs = observe(
@@ -192,8 +194,15 @@ def infer(
     state["features"] = feats
     state["calibrated"] = obs.calibrated
     state["warnings"] = warnings_
+    # the three files commit as a whole, state.json last (millacoustic.outfolder)
+    with staged_folder(out, OWN_FILES, marker="state.json", force=force) as stage:
+        return _write_state(stage, state, inv, load, load_sd, recording, bank, infer_figure)
+
+
+def _write_state(stage: Path, state: dict, inv, load, load_sd, recording, bank, infer_figure):
+    """state.h5, state.png and state.json of :func:`infer` into the staging folder."""
     schema.write_lab(
-        h5,
+        stage / "state.h5",
         schema.STAGE_INFER,
         {
             schema.LAB_ANGLE.path: inv.lab_deg,
@@ -204,7 +213,6 @@ def infer(
         },
         attrs={"in_library": bool(state["in_library"])},
         inputs={"recording": recording, "bank": bank},
-        force=force,
     )
     fig = infer_figure(
         inv.lab_deg,
@@ -214,7 +222,7 @@ def infer(
         load_sd,
         state["toe_deg"],
         state["shoulder_deg"],
-        out / "state.png",
+        stage / "state.png",
     )
     state["figure"] = fig.name
 
@@ -230,6 +238,5 @@ def infer(
         return v
 
     doc = clean(state)
-    with schema.atomic_path(js, force=force, suffix=".json") as tmp:
-        tmp.write_text(json.dumps(doc, indent=2) + "\n")
+    (stage / "state.json").write_text(json.dumps(doc, indent=2) + "\n")
     return doc
