@@ -340,6 +340,21 @@ def estimate(cfg: Config, *, trajectories: bool = False, threads: int = THREADS)
     )
 
 
+def mill_attrs(cfg: Config, dims: int, dt_s: float) -> dict:
+    """The root attributes of a sim.h5 that say which mill ran and how (docs/schema.md),
+    written alike by millac's DEM engine and the others (:mod:`millacoustic.engines`)."""
+    return {
+        "mill_speed_rpm": float(cfg.speed_rpm),
+        "lifter_count": int(cfg.mill.lifters.count),
+        "dimensions": int(dims),
+        "dt_s": float(dt_s),
+        "critical_speed_rpm": float(cfg.critical_speed_rpm),
+        "fraction_critical": float(cfg.fraction_critical),
+        "mill_diameter_m": float(cfg.mill.diameter_m),
+        "mill_length_m": float(cfg.mill.length_m),
+    }
+
+
 def simulate(
     cfg: Config,
     output: Path,
@@ -403,18 +418,7 @@ def simulate(
     sc = setup.scene
     nb = cfg.output.shell_bins
     bin_deg = (np.arange(nb) + 0.5) * 360.0 / nb
-    attrs = {
-        "mill_speed_rpm": float(cfg.speed_rpm),
-        "lifter_count": int(cfg.mill.lifters.count),
-        "dimensions": int(sc.dims),
-        "dt_s": float(sc.dt),
-        "critical_speed_rpm": float(cfg.critical_speed_rpm),
-        "fraction_critical": float(cfg.fraction_critical),
-        "mill_diameter_m": float(cfg.mill.diameter_m),
-        "mill_length_m": float(cfg.mill.length_m),
-        "n_steps": 0,
-        "wall_time_s": 0.0,
-    }
+    attrs = {**mill_attrs(cfg, sc.dims, sc.dt), "n_steps": 0, "wall_time_s": 0.0}
     if sc.dims == 2:
         attrs["slice_scale"] = float(setup.force_scale)
         attrs["slice_scale_from"] = (

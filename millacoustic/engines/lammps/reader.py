@@ -16,6 +16,7 @@ from ... import schema as S
 from ...config import Config
 from ...dem.recorder import EVENT_KEYS, H5Recorder
 from ...dem.scene import Setup, build
+from ...dem.stage import mill_attrs
 
 
 def write_sim(
@@ -47,14 +48,7 @@ def write_sim(
         "mean_power_arm_w": float(np.mean(arm) * om),
     }
     attrs = {
-        "mill_speed_rpm": float(cfg.speed_rpm),
-        "lifter_count": int(cfg.mill.lifters.count),
-        "dimensions": int(sc.dims),
-        "dt_s": float(sc.dt),
-        "critical_speed_rpm": float(cfg.critical_speed_rpm),
-        "fraction_critical": float(cfg.fraction_critical),
-        "mill_diameter_m": float(cfg.mill.diameter_m),
-        "mill_length_m": float(cfg.mill.length_m),
+        **mill_attrs(cfg, sc.dims, sc.dt),
         "n_steps": n_steps,
         "wall_time_s": wall,
         "mean_power_w": summary["mean_power_w"],
