@@ -96,6 +96,9 @@ def main(quick: bool = False) -> str:
     md = "\n".join(lines) + "\n"
     with tempfile.TemporaryDirectory() as tmp:
         md += "\n" + between_positions(quick, Path(tmp))
+    from .bench_bank_family import main as family_main  # issue 24: a family of shells
+
+    md += "\n" + family_main(quick)
     print(md)
     return md
 

@@ -92,6 +92,8 @@ MAX_DOUBT_TRIALS = 12
 OFF_GRID_GAIN = 0.05
 #: a grid with off-grid hits: at least this fraction of the distinct angles on it
 MIN_ON_GRID = 0.6
+#: ... and at least this many (a grid of fewer angles keeps them all)
+MIN_GRID_ANGLES = 6
 #: largest grid (steps per circle) considered regular
 MAX_GRID = 720
 
@@ -168,8 +170,9 @@ def split_grid(phi_deg: np.ndarray, tol_deg: float = 1e-6) -> np.ndarray | None:
     """Which angles lie on the hammer grid; the others are off-grid (validation) hits.
 
     The grid is the coarsest regular one (``M`` steps, at most :data:`MAX_GRID`) that holds
-    at least :data:`MIN_ON_GRID` of the distinct angles and whose points they fill at least
-    half; any other angle is off the grid.
+    at least :data:`MIN_ON_GRID` of the distinct angles, at least :data:`MIN_GRID_ANGLES`
+    of them, and whose points they fill at least half; any other angle is off the grid.
+    Without one, all angles are on a grid when :func:`grid_steps` finds one.
 
     Returns
     -------
@@ -183,9 +186,9 @@ def split_grid(phi_deg: np.ndarray, tol_deg: float = 1e-6) -> np.ndarray | None:
         x = phi * m / 360.0
         on = np.abs(x - np.round(x)) * 360.0 / m < tol_deg
         k = int(on.sum())
-        if k >= MIN_ON_GRID * phi.size and k >= m / 2 and k >= 3:
+        if k >= MIN_ON_GRID * phi.size and k >= m / 2 and k >= MIN_GRID_ANGLES:
             return on
-    return None
+    return np.ones(phi.size, bool) if grid_steps(phi, tol_deg) is not None else None
 
 
 def mirror_fold(phi_deg) -> np.ndarray:
