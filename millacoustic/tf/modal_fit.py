@@ -481,6 +481,7 @@ def fit_modal(
         for r in rows:
             if r[2] > f_top * DOUBLET_RATIO and r[3] > LAW_MAX_DAMPING:
                 assign.pop((r[0], r[1]), None)
+        res.doubt = [d for d in res.doubt if (rows[d[0]][0], rows[d[0]][1]) in assign]
     for c, idx in groups.items():
         if not reach:
             break
@@ -653,7 +654,7 @@ def _decide_by_off_grid(ctx, fit, assign, res, rows, off_phi, off_ir, band_hz, f
     q["alias_decided_by"] = "off-grid hits" if changed else "dispersion (off-grid hits agree)"
     q["alias_changed_by_off_grid"] = changed
     q["alias_doubt"] = [
-        {**d, "order": cur[(rows[j][0], rows[j][1])]}
+        {**d, "order": cur.get((rows[j][0], rows[j][1]), d["order"])}
         for d, (j, *_) in zip(fit.quality["alias_doubt"], res.doubt, strict=True)
     ]
     q["alias_resolved"] = True
