@@ -14,7 +14,8 @@ Three numbers, all in bank.h5 (docs/fit_tf.md, "An honest quality"):
   which took no part in the fit (beyond choosing between the orders in doubt).
 - **The reported between-position error** ``between_error``: the off-grid error where
   there are off-grid hits (less their own noise); otherwise an estimate from the grid
-  alone, the leave-one-angle-out error times :data:`LOO_TO_BETWEEN` (a held-out angle
+  alone, the leave-one-angle-out error (less the noise of the angle left out) over
+  :data:`LOO_TO_BETWEEN` (a held-out angle
   leaves a gap of two steps, the response between positions of the full grid one), and
   never less than the alias spread.
 """
@@ -79,6 +80,7 @@ def between_quality(
     loo_linear,
     where: str,
     off_noise=None,
+    bank_noise=None,
 ) -> tuple[dict, dict]:
     """The bank's between-position quality: root attributes and quality datasets.
 
@@ -92,8 +94,9 @@ def between_quality(
         Leave-one-angle-out errors per bank angle.
     where : str
         The input's name, for the warning.
-    off_noise : ndarray, optional
-        Relative noise of each off-grid response (subtracted in quadrature).
+    off_noise, bank_noise : ndarray, optional
+        Relative noise of each off-grid response and of each bank angle's (subtracted in
+        quadrature from the off-grid and the leave-one-angle-out errors).
 
     Returns
     -------
@@ -142,7 +145,9 @@ def between_quality(
         between = _rms(np.sqrt(np.maximum(e**2 - noise**2, 0.0)))
         source = f"{np.unique(np.round(off_phi, 6)).size} off-grid angles"
     else:
-        between = _rms(loo_modal) / LOO_TO_BETWEEN
+        loo = np.asarray(loo_modal, np.float64)
+        nb = np.zeros(loo.size) if bank_noise is None else np.nan_to_num(bank_noise)
+        between = _rms(np.sqrt(np.maximum(loo**2 - nb**2, 0.0))) / LOO_TO_BETWEEN
         source = "estimate (leave-one-angle-out / 2)"
     resolved = bool(mq.get("alias_resolved", False))
     if doubt and not resolved:

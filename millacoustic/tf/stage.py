@@ -432,7 +432,18 @@ def fit_bank(
         else None
     )
     between_attrs, between_q = between_quality(
-        model, ir, phi_bank, fs, band, off_phi, off_ir, loo_modal, loo_lin, where, off_noise
+        model,
+        ir,
+        phi_bank,
+        fs,
+        band,
+        off_phi,
+        off_ir,
+        loo_modal,
+        loo_lin,
+        where,
+        off_noise,
+        quality["validation_error"] / np.sqrt(np.maximum(quality["n_hits_used"], 1)),
     )
     quality.update(between_q)
     between = (
