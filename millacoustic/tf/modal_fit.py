@@ -508,9 +508,11 @@ def fit_modal(
 
     s_all = 2j * np.pi * freq
     rot_all = np.exp(-s_all * tau)
-    ctx = _Context(fits, groups, cls_k, Bf, freq, rot_all, m, n_max, n_taps, n_fft)
-    quality = _alias_quality(res, rows, m) if res is not None else {}
-    fit = _build(ctx, assign, band_hz, tau, disp, quality)
+    from .modal_orders import OrderContext, alias_quality, build_orders, decide_by_off_grid
+
+    ctx = OrderContext(fits, groups, cls_k, Bf, freq, rot_all, m, n_max, n_taps, n_fft)
+    quality = alias_quality(res, rows, m) if res is not None else {}
+    fit = build_orders(ctx, assign, band_hz, tau, disp, quality)
     if res is not None and res.doubt:
         # how far the response between positions moves with each pole in doubt at its
         # other order; those that move it by less than MIN_SPREAD are immaterial
@@ -523,204 +525,28 @@ def fit_modal(
             alt = dict(assign)
             for j, n_alt, _, _ in entries:
                 alt[(rows[j][0], rows[j][1])] = n_alt
-            other = _build(ctx, alt, band_hz, tau, disp, quality)
+            other = build_orders(ctx, alt, band_hz, tau, disp, quality)
             d = band_error(other.response(mid), ref, fs, band_hz)
             return float(np.sqrt(np.mean(d**2)))
 
         if len(res.doubt) <= MAX_DOUBT_TRIALS:
             res.doubt = [d for d in res.doubt if spread([d]) >= MIN_SPREAD]
-        fit.quality["alias_doubt"] = _alias_quality(res, rows, m)["alias_doubt"]
+        fit.quality["alias_doubt"] = alias_quality(res, rows, m)["alias_doubt"]
         fit.quality["alias_spread"] = spread(res.doubt) if res.doubt else 0.0
         if off_ir is not None and res.doubt:
-            fit = _decide_by_off_grid(ctx, fit, assign, res, rows, off_phi, off_ir, band_hz, fs)
+            fit = decide_by_off_grid(ctx, fit, assign, res, rows, off_phi, off_ir, band_hz, fs)
     return fit, ""
 
 
-@dataclass
-class _Context:
-    """What the order responses are built from (one fit, any assignment)."""
+# the leave-one-angle-out errors live in their own module; imported here for callers
+from .modal_loo import loo_angle_errors, overall  # noqa: E402
 
-    fits: dict
-    groups: dict
-    cls_k: np.ndarray
-    Bf: np.ndarray
-    freq: np.ndarray
-    rot: np.ndarray
-    m: int
-    n_max: int
-    n_taps: int
-    n_fft: int
-
-
-def _build(ctx: _Context, assign: dict, band_hz, tau: float, disp, quality: dict) -> ModalFit:
-    """The order responses of an assignment ``{(class, pole index): order}``."""
-    s_all = 2j * np.pi * ctx.freq
-    terms: dict[tuple[int, int], np.ndarray] = {}
-    p_hz, p_zeta, p_order, p_class = [], [], [], []
-    for c, idx in ctx.groups.items():
-        fit = ctx.fits[c]
-        T = fit.terms(s_all) * ctx.rot[None, None, :]  # (n_resp, n_poles, n_f)
-        for r, i in enumerate(idx):
-            kind = int(ctx.cls_k[i])
-            cands = _aliases(c, kind, ctx.m, ctx.n_max)
-            signs = {n: sg for n, sg in cands}
-            signs.setdefault(c, 1.0)
-            acc: dict[tuple[int, int], np.ndarray] = {}
-            for k, pole in enumerate(fit.poles):
-                if (c, k) not in assign:
-                    continue  # not a mode: left to the remainder (as the constant)
-                n = assign[(c, k)]
-                if n not in signs:  # an order the sin kind cannot hold (0): the class's own
-                    n = c
-                key = (n, kind)
-                acc[key] = acc.get(key, 0.0) + signs[n] * T[r, k]
-                if r == 0:
-                    p_hz.append(pole.imag / (2 * np.pi))
-                    p_zeta.append(-pole.real / abs(pole))
-                    p_order.append(n)
-                    p_class.append(c)
-            if not acc:
-                acc[(c, kind)] = np.zeros(ctx.freq.size, complex)
-            # the sign of each order's share: shape_n = sign shape_c on the grid
-            total = sum(signs[k[0]] * v for k, v in acc.items())
-            resid = ctx.Bf[i] - total
-            power = {k: np.abs(v) ** 2 for k, v in acc.items()}
-            p_sum = sum(power.values()) + 1e-300
-            if len(acc) == 1 or not np.any(p_sum > 1e-300):
-                power = {k: np.ones(ctx.freq.size) for k in acc}
-                p_sum = float(len(acc))
-            for key, v in acc.items():
-                terms[key] = v + signs[key[0]] * resid * power[key] / p_sum
-    keys = sorted(terms)
-    A = np.stack([terms[k] for k in keys])
-    g = scipy.fft.irfft(A, ctx.n_fft, axis=1)[:, : ctx.n_taps]
-    return ModalFit(
-        order=np.array([k[0] for k in keys], np.int64),
-        kind=np.array([k[1] for k in keys], np.uint8),
-        order_ir=g,
-        pole_hz=np.asarray(p_hz),
-        pole_damping=np.asarray(p_zeta),
-        pole_order=np.asarray(p_order, np.int64),
-        pole_class=np.asarray(p_class, np.int64),
-        grid_steps=int(ctx.m),
-        delay_s=tau,
-        dispersion=tuple(disp),
-        quality=dict(quality),
-    )
-
-
-def _alias_quality(res, rows, m: int) -> dict:
-    """How sure the assignment is (see :class:`ModalFit`'s ``quality``)."""
-    doubt = [
-        {
-            "hz": float(rows[j][2]),
-            "class": int(rows[j][0]),
-            "order": int(res.order[j]) if res.order[j] >= 2 else int(rows[j][0]),
-            "alternative": int(n_alt),
-            "misfit": own,
-            "alternative_misfit": alt,
-        }
-        for j, n_alt, own, alt in res.doubt
-    ]
-    return {
-        "alias_method": "joint",
-        "alias_margin": float(res.margin),
-        "alias_law_residual": float(np.expm1(res.sigma)),
-        "alias_doubt": doubt,
-        "alias_decided_by": "dispersion",
-    }
-
-
-def _decide_by_off_grid(ctx, fit, assign, res, rows, off_phi, off_ir, band_hz, fs):
-    """Try each pole in doubt at its alternative order; keep what fits the off-grid hits."""
-    from .quality import band_error
-
-    def err(f):
-        return float(np.sqrt(np.mean(band_error(f.response(off_phi), off_ir, fs, band_hz) ** 2)))
-
-    best = err(fit)
-    cur = dict(assign)
-    changed = []
-    for j, n_alt, _, _ in res.doubt:
-        key = (rows[j][0], rows[j][1])
-        trial = dict(cur)
-        trial[key] = n_alt
-        f2 = _build(ctx, trial, band_hz, fit.delay_s, fit.dispersion, fit.quality)
-        e2 = err(f2)
-        if e2 < best * (1 - OFF_GRID_GAIN):
-            cur, best, fit = trial, e2, f2
-            changed.append((rows[j][2], n_alt))
-    q = dict(fit.quality)
-    q["alias_decided_by"] = "off-grid hits" if changed else "dispersion (off-grid hits agree)"
-    q["alias_changed_by_off_grid"] = changed
-    q["alias_doubt"] = [
-        {**d, "order": cur.get((rows[j][0], rows[j][1]), d["order"])}
-        for d, (j, *_) in zip(fit.quality["alias_doubt"], res.doubt, strict=True)
-    ]
-    q["alias_resolved"] = True
-    return ModalFit(**{**fit.__dict__, "quality": q})
-
-
-def loo_angle_errors(
-    fit: ModalFit,
-    ir: np.ndarray,
-    phi_deg: np.ndarray,
-    sample_rate_hz: float,
-    band_hz,
-    *,
-    symmetric: bool,
-    max_bins: int = 160,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Leave-one-angle-out error of the modal model and of linear interpolation.
-
-    Each bank angle (with its mirror, when the symmetry pooled them) is left out and
-    predicted from the others: by linear interpolation between its neighbours, and by the
-    modal model's orders, their responses re-estimated at every frequency from the other
-    angles (least squares with a prior: each order's power spectrum, smoothed, from the
-    whole fit; poles and order assignment are kept). Error: relative L2 inside the band.
-
-    Returns
-    -------
-    modal, linear : ndarray, (n_angles,)
-        NaN where too few angles remain.
-    """
-    from .bank import interpolate_bank
-    from .quality import band_error
-
-    ir = np.asarray(ir, np.float64)
-    phi = np.asarray(phi_deg, np.float64)
-    n_taps = ir.shape[1]
-    n_fft = scipy.fft.next_fast_len(2 * n_taps, real=True)
-    freq = np.fft.rfftfreq(n_fft, 1 / sample_rate_hz)
-    inb = np.flatnonzero((freq >= band_hz[0]) & (freq <= band_hz[1]))
-    sel = inb[np.unique(np.linspace(0, inb.size - 1, min(max_bins, inb.size)).astype(int))]
-    H = scipy.fft.rfft(ir, n_fft, axis=1)[:, sel].T  # (n_f, n_angles)
-    A = scipy.fft.rfft(fit.order_ir, n_fft, axis=1)[:, sel]
-    P = np.stack([_smooth(a, 9) for a in np.abs(A) ** 2]).T + 1e-30  # (n_f, n_terms)
-    noise = 1e-4 * np.mean(np.abs(H) ** 2, axis=1)  # (n_f,)
-    S = shapes(fit.order, fit.kind, phi)
-    key = np.round(mirror_fold(phi) if symmetric else phi, 6)
-    modal = np.full(phi.size, np.nan)
-    linear = np.full(phi.size, np.nan)
-    for k in np.unique(key):
-        out = key == k
-        rest = ~out
-        if rest.sum() < 2:
-            continue
-        SR, SJ = S[rest], S[out]
-        K = np.einsum("ri,fi,si->frs", SR, P, SR, optimize=True)
-        K[:, np.arange(SR.shape[0]), np.arange(SR.shape[0])] += noise[:, None]
-        alpha = np.linalg.solve(K, H[:, rest][..., None])[..., 0]
-        pred = np.einsum("ji,fi,ri,fr->fj", SJ, P, SR, alpha, optimize=True)
-        num = np.sum(np.abs(pred - H[:, out]) ** 2, axis=0)
-        den = np.maximum(np.sum(np.abs(H[:, out]) ** 2, axis=0), 1e-300)
-        modal[out] = np.sqrt(num / den)
-        lin = interpolate_bank(ir[rest], phi[rest], phi[out])
-        linear[out] = band_error(lin, ir[out], sample_rate_hz, band_hz, n_fft)
-    return modal, linear
-
-
-def overall(err: np.ndarray) -> float:
-    """The RMS of the per-angle errors (NaN when none is finite)."""
-    e = err[np.isfinite(err)]
-    return float(np.sqrt(np.mean(e**2))) if e.size else float("nan")
+__all__ = [
+    "ModalFit",
+    "fit_modal",
+    "grid_steps",
+    "loo_angle_errors",
+    "overall",
+    "shapes",
+    "split_grid",
+]
