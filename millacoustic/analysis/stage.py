@@ -31,6 +31,7 @@ from ..outfolder import check_folder, staged_folder
 from . import Analysis, analyse
 from .pair import PairComparison, compare_pair
 from .power import normalise_max, normalise_robust
+from .sanity import check_recording
 
 log = logging.getLogger("millac")
 
@@ -48,8 +49,19 @@ FIGURES = {
 }
 
 
-def analyse_record(rec: Record, **kwargs) -> Analysis:
-    """:func:`analyse` on a :class:`Record`; errors name the file."""
+def analyse_record(rec: Record, *, check: bool = True, **kwargs) -> Analysis:
+    """:func:`analyse` on a :class:`Record`; errors name the file.
+
+    ``check``: first refuse a silent, constant or non-finite record and warn of a clipped
+    one or an implausible sample rate (:func:`millacoustic.analysis.sanity.check_recording`).
+    """
+    if check:
+        check_recording(
+            rec.pressure_pa,
+            rec.sample_rate_hz,
+            where=f"{rec.path} (mic {rec.mic})",
+            unit="Pa" if rec.calibrated else "full scale",
+        )
     try:
         return analyse(
             rec.pressure_pa,

@@ -137,15 +137,23 @@ def infer(
     if library is not None:
         runs = load_runs(library)
         index = Path(library) / "library.json"
+        bank_sha = schema.sha256_file(bank)
+        other = [r for r in runs if str(r.attrs.get("bank_sha256", bank_sha)) != bank_sha]
+        sha = None
         if index.exists():
-            sha = json.loads(index.read_text()).get("bank_sha256")
-            if sha and sha != schema.sha256_file(bank):
-                msg = (
-                    f"{bank} is not the bank the library {library} was built with; its "
-                    "features may not match (rebuild the library with this bank)"
-                )
-                log.warning("%s", msg)
-                warnings_.append(msg)
+            try:
+                sha = json.loads(index.read_text()).get("bank_sha256")
+            except (ValueError, AttributeError):
+                sha = None  # a damaged index: the runs' own record decides
+        if (sha and sha != bank_sha) or other:
+            msg = (
+                f"{bank} is not the bank the library {library} was built with "
+                f"({len(other) if other else len(runs)} of its {len(runs)} runs were heard "
+                "through another); its features may not match (rebuild the library with "
+                "this bank: millac library ... --bank BANK --sims LIB/sims)"
+            )
+            log.warning("%s", msg)
+            warnings_.append(msg)
         stale = sum(r.envelope is None for r in runs)
         if stale:
             msg = (

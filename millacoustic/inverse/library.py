@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
+import re
 import time
 from pathlib import Path
 
@@ -381,12 +382,49 @@ def load_runs(libdir: str | Path) -> list[schema.LabData]:
     for p in sorted(d.glob("run_*.h5")):
         try:
             run = schema.read_lab(p, stage=schema.STAGE_LIBRARY)
-            runs.append(dataclasses.replace(run, features=run_features(run)))
         except SchemaError as exc:
             log.warning("%s; left out of the library", exc)
+            continue
+        why = _inconsistent(p, run.attrs)
+        if why:
+            log.warning("%s: %s; left out of the library", p, why)
+            continue
+        runs.append(dataclasses.replace(run, features=run_features(run)))
     if len(runs) < 3:
         raise SchemaError(
             f"{d}: {len(runs)} complete run(s); the library's model needs at least 3 "
             "(rerun millac library to finish it)"
         )
+    fillings = {round(float(r.attrs["filling"]), 6) for r in runs}
+    if len(fillings) < 2:
+        raise SchemaError(
+            f"{d}: every run has filling = {fillings.pop()}; the library's model needs at "
+            "least two fillings (rebuild it with millac library --filling A:B:N)"
+        )
+    shas = {str(r.attrs.get("bank_sha256", "")) for r in runs}
+    if len(shas) > 1:
+        log.warning(
+            "%s: its runs were heard through %d different banks; rerun millac library with "
+            "one bank to make them agree (a run heard through another is rebuilt)",
+            d,
+            len(shas),
+        )
     return runs
+
+
+_RUN_RE = re.compile(r"^run_filling(?P<f>[0-9.]+)_speed(?P<s>[0-9.]+)_seed(?P<k>\d+)\.h5$")
+
+
+def _inconsistent(p: Path, attrs) -> str:
+    """Why a run file's state disagrees with its name ('' when it agrees)."""
+    m = _RUN_RE.match(p.name)
+    if m is None:
+        return ""
+    for key, name in (("filling", "f"), ("speed_fraction_critical", "s")):
+        try:
+            v = float(np.asarray(attrs.get(key)).item())
+        except (TypeError, ValueError):
+            return f"its attribute {key} is missing or not a number"
+        if not abs(v - float(m.group(name))) <= 5e-5:
+            return f"it claims {key} = {v:g} but its name says {float(m.group(name)):g}"
+    return ""

@@ -34,6 +34,7 @@ from .. import bankmodels, schema
 from ..analysis.acoustics import lab_angle_deg
 from ..analysis.buzzer import notch_buzzer
 from ..analysis.charge import circular_stats, smooth_circular, toe_and_shoulder, wrap_deg
+from ..analysis.sanity import check_recording
 from ..analysis.stage import analyse_record, load_record
 from ..errors import ParameterError
 from .invert import (
@@ -209,6 +210,13 @@ def observe(
             f"{bank.sample_rate_hz:g} Hz; resample the recording or fit the bank at its rate"
         )
     notes: list[str] = []
+    for r in recs:  # no sound (refused), clipped or at an implausible rate (warned)
+        notes += check_recording(
+            r.pressure_pa,
+            r.sample_rate_hz,
+            where=f"{path} (mic {r.mic})",
+            unit="Pa" if r.calibrated else "full scale",
+        )
     r0 = recs[0]
     a0 = None
     if known_speed_rpm is not None:
@@ -216,7 +224,7 @@ def observe(
     else:
         # the rotation: buzzer first, then the power's periodicity, then the nominal speed
         try:
-            a0 = analyse_record(r0)
+            a0 = analyse_record(r0, check=False)
         except ParameterError as exc:  # too short for the period estimator
             a0 = None
             notes.append(f"the rotation was not measured ({exc}); the nominal speed is used")

@@ -6,6 +6,8 @@ A hit is rejected, before any averaging, when its force record shows
   the reason hints at a hammer of negative polarity where the force dips below minus that;
 * ``double hit``: a second pulse (a region above ``double_fraction`` of the peak, separate
   from the first) or a dip inside the pulse below half of the smaller of its two maxima;
+* ``implausible pulse``: the pulse lasts longer than ``max_pulse_s`` (20 ms; a rubber tip's
+  lasts about 1 ms): not a hammer's, or a record labelled with the wrong sample rate;
 * ``clipped force``: ``clip_samples`` or more consecutive samples within ``clip_tol`` of the
   largest (a flat top: an overloaded amplifier or ADC);
 * ``clipped pressure``: ``clip_samples`` consecutive samples at exactly the extreme value
@@ -44,6 +46,7 @@ class GateSettings:
     clip_samples: int = 3
     min_pretrigger: int = 32
     window_margin_s: float = 1e-3
+    max_pulse_s: float = 0.02  #: a longer force pulse is no hammer's (or a wrong sample rate)
 
 
 @dataclass(frozen=True)
@@ -138,6 +141,16 @@ def _gate_one(f: np.ndarray, p: np.ndarray, fs: float, g: GateSettings):
         p = p - float(np.median(p[:pre]))
     else:
         p = p - float(np.mean(p))
+    if (hi - lo + 1) / fs > g.max_pulse_s:
+        return (
+            f,
+            p,
+            f"implausible pulse (it lasts {(hi - lo + 1) / fs:.3g} s at {fs:g} Hz; a hammer "
+            f"pulse lasts under {1e3 * g.max_pulse_s:g} ms: is the sample rate right?)",
+            lo,
+            hi,
+            noise,
+        )
     others = [r for r in regions if r != main and np.max(f[r[0] : r[1] + 1]) > thr]
     if others:
         r = max(others, key=lambda r: np.max(f[r[0] : r[1] + 1]))
