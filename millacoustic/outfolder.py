@@ -81,6 +81,20 @@ def _signals_held() -> Iterator[None]:
                 signal.raise_signal(noted[0])
 
 
+def _live_staging(out: Path) -> list[int]:
+    """Ids of other live processes of this host staging a commit into ``out``."""
+    from .schema._files import _pid_alive
+
+    host, pids = socket.gethostname(), []
+    for c in out.glob(".millac-staging.*"):
+        m = _SCRATCH_RE.match(c.name)
+        if m and m.group("host") == host:
+            pid = int(m.group("pid"))
+            if pid != os.getpid() and _pid_alive(pid):
+                pids.append(pid)
+    return sorted(pids)
+
+
 def scratch_dir(parent: str | os.PathLike, prefix: str) -> tempfile.TemporaryDirectory:
     """A temporary folder in ``parent`` named ``PREFIX<pid>@<host>.<random>``, removed when
     its block ends; stale ones of this prefix are cleaned first (:func:`clean_stale_scratch`)."""
@@ -175,6 +189,12 @@ def staged_folder(
     present = check_folder(out, own, force=force)
     out.mkdir(parents=True, exist_ok=True)
     clean_stale_scratch(out, ".millac-staging.")
+    busy = _live_staging(out)
+    if busy:
+        raise OutputExistsError(
+            f"{out}: another millac (process {busy[0]}) is writing this folder now; wait "
+            "for it to finish, or choose another folder"
+        )
     stage = Path(
         tempfile.mkdtemp(prefix=f".millac-staging.{os.getpid()}@{socket.gethostname()}.", dir=out)
     )

@@ -99,3 +99,32 @@ def test_ctrl_c_stops_an_in_process_library_build_and_a_rerun_continues(tmp_path
 @pytest.mark.slow  # a LocalCluster's start-up takes 30-50 s on a loaded machine
 def test_ctrl_c_stops_a_local_cluster_library_build(tmp_path):
     _interrupt_after_first_run(tmp_path, workers=2)
+
+
+@pytest.mark.slow  # two simulations of the tiny mill: about a minute on a loaded machine
+def test_a_damaged_kept_simulation_is_simulated_again(tmp_path, caplog):
+    """A kept simulation whose bytes were damaged on disk is simulated again, said, instead
+    of failing the run on every rerun."""
+    import logging
+
+    from io_helpers import chunk_offset
+
+    from millacoustic.inverse.library import library_run
+
+    bank = tmp_path / "bank.h5"
+    _bank(bank)
+    sims = tmp_path / "sims"
+    out = tmp_path / "run.h5"
+    args = (str(PAPER), TINY, str(bank), str(out), 0.3, 0.7, 0, str(sims))
+    first = library_run(*args)
+    (sim,) = sims.glob("*.sim.h5")
+    off, size = chunk_offset(sim, "shell/load")
+    with open(sim, "r+b") as fh:  # flip bytes inside the first chunk of the load
+        fh.seek(off + size // 2)
+        fh.write(b"\xff\x00\xff\x00")
+    out.unlink()
+    with caplog.at_level(logging.WARNING, logger="millac"):
+        again = library_run(*args)
+    assert "simulated again" in caplog.text and sim.name in caplog.text
+    assert again["power_w"] == pytest.approx(first["power_w"])
+    schema.read_lab(out)

@@ -104,3 +104,42 @@ def test_a_staging_folder_of_a_killed_run_is_removed_by_the_next(tmp_path):
     with staged_folder(out, ["r.json"], marker="r.json") as st:
         (st / "r.json").write_text("{}")
     assert sorted(p.name for p in out.iterdir()) == ["r.json"]
+
+
+@pytest.fixture
+def other_process():
+    import subprocess
+    import sys
+
+    p = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    yield p.pid
+    p.kill()
+    p.wait()
+
+
+def test_an_output_another_millac_is_writing_is_refused_even_with_force(tmp_path, other_process):
+    from millacoustic.errors import OutputExistsError
+    from millacoustic.schema import check_output
+
+    out = tmp_path / "sim.h5"
+    out.write_bytes(b"old")
+    (tmp_path / f".sim.h5.{other_process}-0123abcd.part").write_bytes(b"being written")
+    with pytest.raises(OutputExistsError, match=f"another millac \\(process {other_process}\\)"):
+        check_output(out, force=True)
+    # once that writer is gone its temporary file is stale: removed, and the output free
+    (tmp_path / f".sim.h5.{other_process}-0123abcd.part").rename(
+        tmp_path / f".sim.h5.{DEAD_PID}-0123abcd.part"
+    )
+    assert check_output(out, force=True) == out
+    assert not (tmp_path / f".sim.h5.{DEAD_PID}-0123abcd.part").exists()
+
+
+def test_a_folder_another_millac_is_committing_is_refused(tmp_path, other_process):
+    from millacoustic.errors import OutputExistsError
+
+    out = tmp_path / "out"
+    (out / f".millac-staging.{other_process}@{HOST}.q1w2e3").mkdir(parents=True)
+    with pytest.raises(OutputExistsError, match="is writing this folder now"):
+        with staged_folder(out, ["r.json"], marker="r.json") as st:
+            (st / "r.json").write_text("{}")
+    assert not (out / "r.json").exists()

@@ -189,9 +189,30 @@ def library_run(
                 power_w = simulate(
                     cfg, sim, progress=False, force=True, threads=1, keep_partial=False
                 )["mean_power_w"]
-        synth(sim, Path(bank), Path(tmp) / "signal.h5", pulse="hertz", quasi_static="remove")
-        obs = observe(Path(tmp) / "signal.h5", bk, known_speed_rpm=cfg.speed_rpm)
-        lab, load = lab_load_profile(sim)
+
+        def hear():
+            synth(
+                sim,
+                Path(bank),
+                Path(tmp) / "signal.h5",
+                pulse="hertz",
+                quasi_static="remove",
+                force=True,  # a second hearing, of a simulation made again, replaces it
+            )
+            obs = observe(Path(tmp) / "signal.h5", bk, known_speed_rpm=cfg.speed_rpm)
+            return (obs, *lab_load_profile(sim))
+
+        try:
+            obs, lab, load = hear()
+        except SchemaError as exc:
+            if sims is None or "damaged" not in str(exc):
+                raise
+            # a kept simulation damaged on disk: simulated again, not failed on every rerun
+            log.warning("%s; it is simulated again", exc)
+            power_w = simulate(cfg, sim, progress=False, force=True, threads=1, keep_partial=False)[
+                "mean_power_w"
+            ]
+            obs, lab, load = hear()
     toe, shoulder = toe_and_shoulder(lab, load)
     feats = features(obs, cfg.critical_speed_rpm)
     state = {

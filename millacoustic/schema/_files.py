@@ -10,6 +10,8 @@ module guarantees (docs/stability.md, "Outputs and faults"):
   the next run that writes the same output removes it once that process is gone;
 - an existing output is replaced only with ``--force``, and only by a regular file: a
   device, a FIFO or a socket at the output path is refused, never replaced;
+- an output that another live millac process is writing (its temporary file is there)
+  is refused, even with ``--force`` (:func:`other_writers`): else the last would win;
 - an interrupted or failed run that has something worth keeping (``simulate``) writes it
   to ``NAME.partial.h5`` beside the output (``complete = False``) and leaves the output as
   it was; see :func:`partial_path`;
@@ -95,7 +97,32 @@ def check_output(path: str | os.PathLike, force: bool) -> Path:
     if not p.parent.exists():
         raise OutputExistsError(f"{p}: folder {p.parent} does not exist; create it first")
     clean_stale_temporaries(p)
+    busy = other_writers(p)
+    if busy:
+        raise OutputExistsError(
+            f"{p}: another millac (process {busy[0]}) is writing it now; wait for it to "
+            "finish, or choose another output path (two writers of one file: the last "
+            "would win)"
+        )
     return p
+
+
+def other_writers(path: str | os.PathLike) -> list[int]:
+    """Ids of other live processes writing ``path`` now (from their temporary files)."""
+    p = Path(path)
+    out = []
+    try:
+        candidates = list(p.parent.glob(f".{p.name}.*.part*"))
+    except OSError:
+        return out
+    for c in candidates:
+        m = _TMP_RE.match(c.name)
+        if m is None or m.group("name") != p.name:
+            continue
+        pid = int(m.group("pid"))
+        if pid != os.getpid() and _pid_alive(pid):
+            out.append(pid)
+    return sorted(out)
 
 
 def _pid_alive(pid: int) -> bool:
