@@ -42,9 +42,10 @@ spans (with a margin of a quarter of each range), and why not.
 
 from __future__ import annotations
 
+import json
 import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -85,24 +86,63 @@ QUADRATIC_MIN_RUNS = 12
 SHRINK = 0.3
 #: nodes of the filling's posterior grid
 GRID = 401
+#: nodes of each nuisance's posterior grid (uniform over the library's values)
+NUISANCE_GRID = 21
+#: features whose standardised residual at the best state exceeds this are named outside
+Z_WARN = 3.0
+#: a feature that follows a nuisance more than the filling gets a discrepancy variance of
+#: (this fraction of its change across the nuisance's range)^2: the true nuisance may lie
+#: beyond the library's range
+NUISANCE_BEYOND = 0.5
 
 
-def _design(f, s, terms: tuple[str, ...]) -> np.ndarray:
-    """Columns of the response surface at standardised filling ``f`` and speed ``s``."""
-    f = np.atleast_1d(np.asarray(f, dtype=np.float64))
-    s = np.atleast_1d(np.asarray(s, dtype=np.float64))
-    col = {"1": np.ones_like(f), "f": f, "s": s, "fs": f * s, "ff": f * f, "ss": s * s}
-    return np.column_stack([col[t] for t in terms])
+def _var_names(k: int) -> list[str]:
+    """Names of the response surface's variables: filling, speed, then the nuisances."""
+    return ["f", "s", *[f"n{i}" for i in range(k)]]
 
 
-def _terms(f: np.ndarray, s: np.ndarray) -> tuple[str, ...]:
-    """The response surface's terms that the library's design supports."""
-    nf, ns = np.unique(np.round(f, 9)).size, np.unique(np.round(s, 9)).size
-    terms = ["1"] + (["f"] if nf > 1 else []) + (["s"] if ns > 1 else [])
-    if f.size >= QUADRATIC_MIN_RUNS:
-        terms += (["fs"] if nf > 1 and ns > 1 else []) + (["ff"] if nf > 2 else [])
-        terms += ["ss"] if ns > 2 else []
-    return tuple(terms)
+def _terms(Z: np.ndarray) -> tuple[tuple[str, ...], tuple[tuple[int, ...], ...]]:
+    """The response surface's terms that the library's design supports.
+
+    ``Z`` (n_runs, d): the standardised variables (filling, speed, nuisances). A constant,
+    the linear term of every variable that varies, and from :data:`QUADRATIC_MIN_RUNS` runs
+    (and twice as many runs as terms) the products of two varying variables and the squares
+    of those with more than two values. Returns the terms' names (``"1"``, ``"f"``,
+    ``"fs"``, ``"ff"``, ...) and their variables' indices.
+    """
+    names = _var_names(Z.shape[1] - 2)
+    nu = [np.unique(np.round(Z[:, i], 9)).size for i in range(Z.shape[1])]
+    var = [i for i in range(Z.shape[1]) if nu[i] > 1]
+    idx: list[tuple[int, ...]] = [()] + [(i,) for i in var]
+    quad = [(i, j) for a, i in enumerate(var) for j in var[a + 1 :]]
+    quad += [(i, i) for i in var if nu[i] > 2]
+    if Z.shape[0] >= max(QUADRATIC_MIN_RUNS, 2 * (len(idx) + len(quad))):
+        idx += quad
+    terms = tuple("1" if not t else "".join(names[i] for i in t) for t in idx)
+    return terms, tuple(idx)
+
+
+def _design(Z: np.ndarray, idx) -> np.ndarray:
+    """Columns of the response surface at the standardised variables ``Z`` (n, d)."""
+    Z = np.atleast_2d(np.asarray(Z, dtype=np.float64))
+    cols = [np.prod(Z[:, list(t)], axis=1) if t else np.ones(Z.shape[0]) for t in idx]
+    return np.column_stack(cols)
+
+
+@dataclass
+class FillingPosterior:
+    """The filling's posterior at one recording (uncalibrated), with its diagnostics."""
+
+    mean: float
+    sd: float
+    interval: tuple[float, float]  #: central 90 % credible interval
+    misfit: float  #: smallest Mahalanobis misfit q over the grid (chi-square like)
+    dof: int  #: its degrees of freedom: features less fitted variables
+    tau: float  #: tempering of the likelihood (>= 1: the misfit's Birge ratio)
+    z: dict  #: feature -> standardised residual at the best state
+    nuisance: dict  #: nuisance key -> (posterior mean, sd)
+    #: per nuisance node: (weight, filling mean, filling sd, nuisance values)
+    nodes: list = field(default_factory=list)
 
 
 class _FillingLikelihood:
@@ -115,15 +155,26 @@ class _FillingLikelihood:
         is its prior).
     filling, speed : ndarray, shape (n_runs,)
         The runs' filling and speed fraction of critical.
+    nuisance : ndarray, shape (n_runs, k), optional
+        The runs' nuisance parameters (the library's ``--vary`` keys): the surfaces gain
+        their dimensions and the posterior is integrated over them.
+    names : list of str, optional
+        The features' names (for the diagnostics).
     """
 
-    def __init__(self, X, filling, speed):
+    def __init__(self, X, filling, speed, nuisance=None, names=None):
         X = np.asarray(X, dtype=np.float64)
         f, s = np.asarray(filling, dtype=np.float64), np.asarray(speed, dtype=np.float64)
-        self.f_mu, self.f_sd = float(f.mean()), float(f.std()) or 1.0
-        self.s_mu, self.s_sd = float(s.mean()), float(s.std()) or 1.0
-        self.terms = _terms(f, s)
-        D = _design((f - self.f_mu) / self.f_sd, (s - self.s_mu) / self.s_sd, self.terms)
+        N = np.zeros((f.size, 0)) if nuisance is None else np.asarray(nuisance, np.float64)
+        self.names = list(names) if names is not None else [f"x{j}" for j in range(X.shape[1])]
+        V = np.column_stack([f, s, N])
+        self.mu = V.mean(axis=0)
+        sd = V.std(axis=0)
+        self.sd = np.where(sd > 0, sd, 1.0)
+        self.f_mu, self.f_sd = float(self.mu[0]), float(self.sd[0])
+        Z = (V - self.mu) / self.sd
+        self.terms, self._idx = _terms(Z)
+        D = _design(Z, self._idx)
         self.B = np.linalg.lstsq(D, X, rcond=None)[0]
         R = X - D @ self.B
         dof = f.size - np.linalg.matrix_rank(D)
@@ -134,29 +185,118 @@ class _FillingLikelihood:
         else:  # no residual to learn from: the features' own scatter
             C = np.diag(spread)
         C[np.diag_indices_from(C)] = np.maximum(np.diag(C), 1e-9 * spread + 1e-30)
+        self.k = N.shape[1]
+        #: the misfit an honest recording shows, per degree of freedom (set by the
+        #: calibration: :meth:`LibraryModel._calibration`)
+        self.misfit_ref = 1.0
+        self.sensitivity = self._sensitivity(Z)
+        if self.k:
+            # a feature that follows a nuisance more than the filling is down-weighted: the
+            # nuisance may lie beyond the library's range (NUISANCE_BEYOND of it)
+            eff = self._effects(Z)
+            disc = np.where(self.sensitivity > 1.0, NUISANCE_BEYOND * eff[:, 2:].max(axis=1), 0)
+            C[np.diag_indices_from(C)] += disc**2
+        self.C = C
         self.C_inv = np.linalg.inv(C)
         self.DtD_inv = np.linalg.pinv(D.T @ D)
         span = float(np.ptp(f)) or 0.1
+        self.f_range = (float(f.min()), float(f.max()))
         lo = max(float(f.min()) - MARGIN * span, 1e-3)
-        self.grid = np.linspace(lo, float(f.max()) + MARGIN * span, GRID)
+        self.grid = np.linspace(lo, float(f.max()) + MARGIN * span, GRID if not self.k else 201)
+        axes = [np.linspace(N[:, i].min(), N[:, i].max(), NUISANCE_GRID) for i in range(self.k)]
+        self.nu_nodes = (
+            np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, self.k)
+            if self.k
+            else np.zeros((1, 0))
+        )
 
-    def predict(self, x, speed_fraction: float) -> tuple[float, float]:
-        """Posterior mean and standard deviation of the filling (uncalibrated).
+    def _effects(self, Z: np.ndarray) -> np.ndarray:
+        """(n_features, d): mean |d feature / d variable| over the runs times the variable's
+        range (the change of each feature across the library along each variable)."""
+        h = 1e-3
+        out = np.zeros((self.B.shape[1], Z.shape[1]))
+        for i in range(Z.shape[1]):
+            e = np.zeros(Z.shape[1])
+            e[i] = h
+            g = (_design(Z + e, self._idx) - _design(Z - e, self._idx)) @ self.B / (2 * h)
+            out[:, i] = np.mean(np.abs(g), axis=0) * np.ptp(Z[:, i])
+        return out
+
+    def _sensitivity(self, Z: np.ndarray) -> np.ndarray:
+        """(n_features,): each feature's change across the nuisances' range over its change
+        across the fillings' (0 without nuisances; above 1: the nuisance decides it)."""
+        if Z.shape[1] <= 2:
+            return np.zeros(self.B.shape[1])
+        eff = self._effects(Z)
+        return eff[:, 2:].max(axis=1) / np.maximum(eff[:, 0], 1e-300)
+
+    def posterior(self, x, speed_fraction: float) -> FillingPosterior:
+        """The filling's posterior (uncalibrated), over the grid and the nuisances' nodes.
 
         The features' covariance is that of one library run plus the response surface's
-        own uncertainty at each filling of the grid (its leverage).
+        own uncertainty at each state of the grid (its leverage). When no state explains
+        the features (the smallest misfit ``q`` above its degrees of freedom ``nu``), the
+        likelihood is tempered by the Birge ratio ``tau = q / (nu r)`` (the covariance
+        inflated by a model-discrepancy term proportional to it; ``r`` the misfit of the
+        library's own held-out runs, :attr:`misfit_ref`), so that the uncertainty grows
+        with how far outside the library the recording lies.
         """
-        g = (self.grid - self.f_mu) / self.f_sd
-        D = _design(g, np.full(g.size, (speed_fraction - self.s_mu) / self.s_sd), self.terms)
-        r = np.asarray(x, dtype=np.float64)[None, :] - D @ self.B
-        c = 1.0 + np.einsum("ij,jk,ik->i", D, self.DtD_inv, D)  # (grid,)
+        m, L = self.grid.size, self.nu_nodes.shape[0]
+        V = np.empty((m * L, 2 + self.k))
+        V[:, 0] = np.repeat(self.grid, L)
+        V[:, 1] = speed_fraction
+        V[:, 2:] = np.tile(self.nu_nodes, (m, 1))
+        D = _design((V - self.mu) / self.sd, self._idx)
+        x = np.asarray(x, dtype=np.float64)
+        r = x[None, :] - D @ self.B
+        c = 1.0 + np.einsum("ij,jk,ik->i", D, self.DtD_inv, D)
         q = np.einsum("ij,jk,ik->i", r, self.C_inv, r) / c
         ll = -0.5 * q - 0.5 * r.shape[1] * np.log(c)
-        w = np.exp(ll - ll.max())
+        best = int(np.argmax(ll))
+        q_min = float(q[best]) if r.shape[1] else 0.0
+        dof = max(r.shape[1] - 1 - self.k, 1)
+        tau = max(1.0, q_min / (dof * self.misfit_ref))
+        w = np.exp((ll - ll.max()) / tau).reshape(m, L)
         w /= w.sum()
-        mean = float(w @ self.grid)
-        sd = math.sqrt(max(float(w @ (self.grid - mean) ** 2), 0.0))
-        return mean, max(sd, float(self.grid[1] - self.grid[0]))
+        wf = w.sum(axis=1)
+        mean = float(wf @ self.grid)
+        step = float(self.grid[1] - self.grid[0])
+        sd = max(math.sqrt(max(float(wf @ (self.grid - mean) ** 2), 0.0)), step)
+        cum = np.cumsum(wf)
+        lo_q = float(np.interp(0.05, cum, self.grid))
+        hi_q = float(np.interp(0.95, cum, self.grid))
+        zr = r[best] / np.sqrt(np.diag(self.C) * c[best]) if r.shape[1] else np.zeros(0)
+        nodes, nuis = [], {}
+        wn = w.sum(axis=0)
+        for j in range(L):
+            if wn[j] < 1e-4 * wn.max():
+                continue
+            wc = w[:, j] / wn[j]
+            fm = float(wc @ self.grid)
+            fs = math.sqrt(max(float(wc @ (self.grid - fm) ** 2), 0.0))
+            nodes.append((float(wn[j]), fm, max(fs, step), self.nu_nodes[j]))
+        tot = sum(n[0] for n in nodes)
+        nodes = [(n[0] / tot, *n[1:]) for n in nodes]
+        for i in range(self.k):
+            v = self.nu_nodes[:, i]
+            nm = float(wn @ v)
+            nuis[i] = (nm, math.sqrt(max(float(wn @ (v - nm) ** 2), 0.0)))
+        return FillingPosterior(
+            mean,
+            sd,
+            (lo_q, hi_q),
+            q_min,
+            dof,
+            tau,
+            {n: float(v) for n, v in zip(self.names, zr, strict=True)},
+            nuis,
+            nodes,
+        )
+
+    def predict(self, x, speed_fraction: float) -> tuple[float, float]:
+        """Posterior mean and standard deviation of the filling (uncalibrated)."""
+        p = self.posterior(x, speed_fraction)
+        return p.mean, p.sd
 
 
 def _gp(n_features: int):
@@ -178,39 +318,59 @@ class Prediction:
 
 
 class _Chain:
-    """Filling from features, then toe/shoulder/power from (filling, speed): uncalibrated.
+    """Filling from features, then toe/shoulder/power from (filling, speed, nuisances):
+    uncalibrated.
 
     ``X`` holds the speed fraction in column ``speed_col`` (the design variable of the
-    filling's likelihood, not one of its features).
+    filling's likelihood, not one of its features); ``N`` (n_runs, k) the nuisances.
     """
 
-    def __init__(self, X, S, Y, speed_col: int):
+    def __init__(self, X, S, Y, speed_col: int, N=None, names=None):
         self.speed_col = speed_col
+        N = np.zeros((S.size, 0)) if N is None else np.asarray(N, dtype=np.float64)
         keep = [j for j in range(X.shape[1]) if j != speed_col]
-        self.filling = _FillingLikelihood(X[:, keep], Y["filling"], X[:, speed_col])
-        st = np.column_stack([Y["filling"], S])
+        fnames = None if names is None else [names[j] for j in keep]
+        self.filling = _FillingLikelihood(
+            X[:, keep], Y["filling"], X[:, speed_col], N if N.shape[1] else None, fnames
+        )
+        st = np.column_stack([Y["filling"], S, N])
         self.s_mu = st.mean(axis=0)
         self.s_sd = np.where(st.std(axis=0) > 0, st.std(axis=0), 1.0)
         Z = (st - self.s_mu) / self.s_sd
         self.emulators = {t: _fit(Z, Y[t]) for t in TARGETS[1:]}
 
-    def predict(self, x):
-        """The state from the feature vector ``x`` (its speed fraction in ``speed_col``)."""
+    def predict(self, x, *, filling_sd: float | None = None):
+        """The state from the feature vector ``x`` (its speed fraction in ``speed_col``).
+
+        Returns the predictions ``{target: (mean, sd)}`` and the filling's posterior.
+        ``filling_sd``: the filling's standard deviation the emulators average over, when
+        it has been widened beyond the posterior's (the conditional spreads at each
+        nuisance node are widened alike). With the likelihood tempered (``tau`` > 1), the
+        emulators' standard deviations are inflated by ``sqrt(tau)`` too: the same
+        discrepancy between the recording's DEM and the library's acts on them.
+        """
         x = np.asarray(x, dtype=np.float64)
         speed_fraction = float(x[self.speed_col])
         keep = [j for j in range(x.size) if j != self.speed_col]
-        fm, fs = self.filling.predict(x[keep], speed_fraction)
-        out = {"filling": (fm, fs)}
-        nodes, weights = np.polynomial.hermite_e.hermegauss(NODES)
-        weights = weights / weights.sum()
-        f = fm + fs * nodes
-        zs = (np.column_stack([f, np.full(f.size, speed_fraction)]) - self.s_mu) / self.s_sd
+        post = self.filling.posterior(x[keep], speed_fraction)
+        out = {"filling": (post.mean, post.sd)}
+        factor = 1.0 if filling_sd is None else max(filling_sd / post.sd, 1.0)
+        gh, gw = np.polynomial.hermite_e.hermegauss(NODES)
+        gw = gw / gw.sum()
+        pts, wts = [], []
+        for wn, fm, fs, nu in post.nodes:
+            fm = post.mean + factor * (fm - post.mean)
+            for zf, wf in zip(fm + factor * fs * gh, gw, strict=True):
+                pts.append([zf, speed_fraction, *nu])
+                wts.append(wn * wf)
+        zs = (np.asarray(pts) - self.s_mu) / self.s_sd
+        wts = np.asarray(wts) / np.sum(wts)
         for t, gp in self.emulators.items():
             m, s = gp.predict(zs, return_std=True)
-            mean = float(weights @ m)
-            var = float(weights @ (s**2 + m**2)) - mean**2
-            out[t] = (mean, math.sqrt(max(var, 0.0)))
-        return out
+            mean = float(wts @ m)
+            var = float(wts @ (s**2 + m**2)) - mean**2
+            out[t] = (mean, math.sqrt(max(var, 0.0) * post.tau))
+        return out, post
 
 
 def _fit(Z, y):
@@ -219,16 +379,40 @@ def _fit(Z, y):
         return _gp(Z.shape[1]).fit(Z, y)
 
 
-def _folds(filling, speed, k: int) -> list[np.ndarray]:
+def _folds(filling, speed, k: int, nuisance=None) -> list[np.ndarray]:
     """Run indices of the calibration's ``k`` folds (fewer when there are fewer states):
-    the states (filling, speed), shuffled, dealt into folds, each fold holding every seed
-    of its states (a seed's twin in training would vouch for it)."""
-    st = np.round(np.column_stack([filling, speed]), 9)
+    the states (filling, speed, nuisances), shuffled, dealt into folds, each fold holding
+    every seed of its states (a seed's twin in training would vouch for it)."""
+    cols = [filling, speed] + ([] if nuisance is None else list(np.asarray(nuisance).T))
+    st = np.round(np.column_stack(cols), 9)
     states, which = np.unique(st, axis=0, return_inverse=True)
     which = np.ravel(which)
     k = min(k, states.shape[0])
     order = np.random.default_rng(0).permutation(states.shape[0])
     return [np.flatnonzero(np.isin(which, order[i::k])) for i in range(k)]
+
+
+def run_nuisance(run: LabData) -> dict[str, float]:
+    """A library run's nuisance parameters (its ``--vary`` keys and values; {} if none)."""
+    v = run.attrs.get("nuisance")
+    if v is None:
+        return {}
+    d = json.loads(v) if isinstance(v, (str, bytes)) else dict(v)
+    return {str(k): float(x) for k, x in d.items()}
+
+
+@dataclass
+class Assessment:
+    """A recording's state and how far outside the library it lies."""
+
+    predictions: dict  #: target -> :class:`Prediction` (calibrated, widened when outside)
+    posterior: FillingPosterior  #: the filling's posterior (uncalibrated)
+    reasons: list  #: why the recording lies outside the library (empty: inside)
+    misfit_threshold: float  #: the misfit above which no state explains the features
+    at_edge: str | None  #: "low" / "high": the filling pinned at the library's edge
+    filling_interval: tuple  #: 90 % interval of the filling (to the prior's edge if pinned)
+    nuisance: dict  #: key -> (mean, sd) of the nuisances' posterior
+    outside_features: dict  #: feature -> z-score, for those beyond :data:`Z_WARN`
 
 
 class LibraryModel:
@@ -251,36 +435,67 @@ class LibraryModel:
         self.runs = runs
         self.S = np.array([float(r.attrs["speed_fraction_critical"]) for r in runs])
         self.Y = {t: np.array([float(r.attrs[t]) for r in runs]) for t in TARGETS}
+        nus = [run_nuisance(r) for r in runs]
+        keys = sorted(set().union(*nus))
+        for r, d in zip(runs, nus, strict=True):
+            if set(d) != set(keys):
+                raise ParameterError(
+                    f"the library's runs vary {keys}, but {getattr(r, 'path', 'a run')} has "
+                    f"{sorted(d)}; rebuild it with one --vary set (millac library ... --force)"
+                )
+        N = np.array([[d[k] for k in keys] for d in nus], dtype=np.float64).reshape(len(runs), -1)
+        varied = [j for j in range(N.shape[1]) if np.ptp(N[:, j]) > 0]
+        self.nuisance_names = [keys[j] for j in varied]
+        self.N = N[:, varied]
         good = np.all([np.isfinite(self.Y[t]) for t in TARGETS], axis=0)
         self._good = good
         self._speed_col = self.names.index("speed_fraction")
-        self.chain = _Chain(
-            self.X[good],
-            self.S[good],
-            {t: v[good] for t, v in self.Y.items()},
-            self._speed_col,
-        )
-        self.scale = self._calibration()
+        self.chain = self._chain(good)
+        self.scale, self.rmse, self.misfit_ref = self._calibration()
+        self.chain.filling.misfit_ref = self.misfit_ref
 
-    def _calibration(self) -> dict[str, float]:
+    def _chain(self, rows) -> _Chain:
+        return _Chain(
+            self.X[rows],
+            self.S[rows],
+            {t: v[rows] for t, v in self.Y.items()},
+            self._speed_col,
+            self.N[rows] if self.N.shape[1] else None,
+            self.names,
+        )
+
+    def _calibration(self) -> tuple[dict[str, float], dict[str, float], float]:
         """RMS of error / sigma per target over a k-fold cross-validation of the chain,
-        grouped by state (:func:`_folds`; 1 if too few runs)."""
-        X, S = self.X[self._good], self.S[self._good]
-        Y = {t: v[self._good] for t, v in self.Y.items()}
-        n = S.size
-        folds = _folds(Y["filling"], S, FOLDS)
-        if n < 6 or len(folds) < 2:
-            return {t: 1.0 for t in TARGETS}
+        grouped by state (:func:`_folds`; 1 if too few runs), the RMS error per target, and
+        the held-out runs' median misfit over a chi-square's median (>= 1: the misfit that an
+        honest recording of the library's own DEM shows, the reference of the tempering)."""
+        from scipy.stats import chi2
+
+        idx = np.flatnonzero(self._good)
+        S = self.S[idx]
+        Yf = self.Y["filling"][idx]
+        folds = _folds(Yf, S, FOLDS, self.N[idx] if self.N.shape[1] else None)
+        if idx.size < 6 or len(folds) < 2:
+            return {t: 1.0 for t in TARGETS}, {t: 0.0 for t in TARGETS}, 1.0
+        chains = [self._chain(idx[np.setdiff1d(np.arange(idx.size), test)]) for test in folds]
+        held = [(c, j) for c, test in zip(chains, folds, strict=True) for j in idx[test]]
+        q, dof = [], 1
+        for c, j in held:  # the misfit of honest recordings: the tempering's reference
+            post = c.predict(self.X[j])[1]
+            q.append(post.misfit)
+            dof = post.dof
+        ref = max(float(np.median(q) / chi2.median(dof)), 1.0)
         z = {t: [] for t in TARGETS}
-        si = self._speed_col
-        for test in folds:
-            train = np.setdiff1d(np.arange(n), test)
-            c = _Chain(X[train], S[train], {t: v[train] for t, v in Y.items()}, si)
-            for j in test:
-                p = c.predict(X[j])
-                for t in TARGETS:
-                    z[t].append((Y[t][j] - p[t][0]) / max(p[t][1], 1e-12))
-        return {t: float(np.clip(np.sqrt(np.mean(np.square(z[t]))), 0.5, 10.0)) for t in TARGETS}
+        e = {t: [] for t in TARGETS}
+        for c, j in held:
+            c.filling.misfit_ref = ref
+            p = c.predict(self.X[j])[0]
+            for t in TARGETS:
+                e[t].append(self.Y[t][j] - p[t][0])
+                z[t].append(e[t][-1] / max(p[t][1], 1e-12))
+        scale = {t: float(np.clip(np.sqrt(np.mean(np.square(z[t]))), 0.5, 10.0)) for t in TARGETS}
+        rmse = {t: float(np.sqrt(np.mean(np.square(e[t])))) for t in TARGETS}
+        return scale, rmse, ref
 
     def vector(self, feats: dict) -> np.ndarray:
         missing = [n for n in self.names if n not in feats or not np.isfinite(feats[n])]
@@ -292,13 +507,78 @@ class LibraryModel:
         return np.array([feats[n] for n in self.names], dtype=np.float64)
 
     def predict(self, feats: dict) -> dict[str, Prediction]:
-        """The state (calibrated) from a recording's features."""
-        x = self.vector(feats)
-        p = self.chain.predict(x)
-        return {t: Prediction(p[t][0], p[t][1] * self.scale[t]) for t in TARGETS}
+        """The state (calibrated) from a recording's features (:meth:`assess`)."""
+        return self.assess(feats).predictions
 
-    def coverage(self, feats: dict, filling: float) -> list[str]:
-        """Reasons why the recording lies outside the library (empty: inside)."""
+    def sensitivity(self) -> dict[str, float]:
+        """Each filling feature's change across the nuisances' range over its change across
+        the fillings' (features above 1 follow a nuisance more than the state and are
+        down-weighted); empty without nuisances."""
+        if not self.nuisance_names:
+            return {}
+        f = self.chain.filling
+        return {n: float(v) for n, v in zip(f.names, f.sensitivity, strict=True)}
+
+    def assess(self, feats: dict) -> Assessment:
+        """The state (calibrated) from a recording's features, and how far outside the
+        library the recording lies.
+
+        Outside the library (a feature or the speed beyond its range, the estimated
+        filling beyond the library's, or a misfit that no state of the library explains)
+        every sigma is at least ``sqrt(tau)`` times the library's own cross-validated RMS
+        error of that target (never smaller than the spread of the library's own runs), and
+        a filling within a sigma of the library's edge is flagged (``at_edge``), its sigma
+        widened to the prior's standard deviation and its interval reaching the prior's
+        edge: where the sound lies outside the library, the edge is where the model ran
+        out, not where the charge is.
+        """
+        from scipy.stats import chi2
+
+        x = self.vector(feats)
+        p, post = self.chain.predict(x)
+        thr = float(self.misfit_ref * chi2.ppf(0.99, post.dof))
+        bad = {n: z for n, z in post.z.items() if abs(z) > Z_WARN}
+        reasons = self.coverage(feats, post.mean, z=post.z)
+        if post.misfit > thr:
+            named = ", ".join(f"{n} (z = {z:+.1f})" for n, z in sorted(bad.items()))
+            reasons.append(
+                f"no state of the library explains the features (misfit {post.misfit:.1f} "
+                f"against {thr:.1f} for {post.dof} degree(s) of freedom)"
+                + (f"; the features outside: {named}" if named else "")
+                + f"; the uncertainties are widened by sqrt({post.tau:.1f})"
+            )
+        sig = {t: p[t][1] * self.scale[t] for t in TARGETS}
+        outside = bool(reasons)
+        grid = self.chain.filling.grid
+        interval = post.interval
+        at_edge = None
+        if outside:
+            root = math.sqrt(post.tau)
+            sig = {t: max(sig[t], root * self.rmse[t]) for t in TARGETS}
+            lo, hi = self.chain.filling.f_range
+            if post.mean - sig["filling"] <= lo:
+                at_edge, interval = "low", (float(grid[0]), interval[1])
+            elif post.mean + sig["filling"] >= hi:
+                at_edge, interval = "high", (interval[0], float(grid[-1]))
+            if at_edge:
+                sig["filling"] = max(sig["filling"], float(np.ptp(grid)) / math.sqrt(12.0))
+            if sig["filling"] > p["filling"][1] * self.scale["filling"] * 1.0001:
+                p2, _ = self.chain.predict(x, filling_sd=sig["filling"] / self.scale["filling"])
+                for t in TARGETS[1:]:
+                    sig[t] = max(sig[t], p2[t][1] * self.scale[t])
+                    p[t] = (p2[t][0], p[t][1])
+        preds = {t: Prediction(p[t][0], sig[t]) for t in TARGETS}
+        nuis = {
+            self.nuisance_names[i]: (m, s * self.scale["filling"])
+            for i, (m, s) in post.nuisance.items()
+        }
+        return Assessment(preds, post, reasons, thr, at_edge, interval, nuis, bad)
+
+    def coverage(self, feats: dict, filling: float, *, z: dict | None = None) -> list[str]:
+        """Reasons why the recording lies outside the library's ranges (empty: inside).
+
+        ``z``: the features' standardised residuals at the best state, quoted with them.
+        """
         why = []
         x = self.vector(feats)
         lo, hi = self.X.min(axis=0), self.X.max(axis=0)
@@ -306,7 +586,8 @@ class LibraryModel:
             span = b - a
             tol = MARGIN * span if n != "speed_fraction" else 0.02 * max(span, a)
             if v < a - tol or v > b + tol:
-                why.append(f"{n} = {v:.4g} lies outside the library's {a:.4g}..{b:.4g}")
+                zs = f" (z = {z[n]:+.1f} at the best state)" if z and n in z else ""
+                why.append(f"{n} = {v:.4g} lies outside the library's {a:.4g}..{b:.4g}{zs}")
         f = self.Y["filling"]
         step = np.min(np.diff(np.unique(f))) if np.unique(f).size > 1 else 0.0
         if not (f.min() - 0.5 * step <= filling <= f.max() + 0.5 * step):

@@ -1,0 +1,143 @@
+"""infer on recordings whose DEM or shell is not the library's: honest uncertainty, the
+features outside named, nuisance parameters marginalised (millacoustic.inverse.model).
+
+A synthetic library whose features are known functions of (filling, speed, friction) plus
+noise: a recording "from another DEM" is one made at a friction the library does not span.
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from millacoustic.inverse.model import LibraryModel, run_nuisance
+from millacoustic.schema import LabData
+
+LAB = np.arange(72) * 5.0 + 2.5
+NOISE = np.array([0.01, 1.0, 2.0])
+NAMES = ("modulation_sin", "power_q25_deg", "envelope_phase_top_deg")
+
+
+def _g(f, s, mu, strong=False):
+    """The features: each follows the filling; the friction ``mu`` shifts each its own way
+    (so that no filling explains a recording at another friction); with ``strong`` the
+    third follows the friction more than the filling."""
+    d = mu - 0.5
+    return np.array(
+        [
+            -0.2 - 0.5 * (f - 0.3) - 0.8 * (s - 0.7) + 1.0 * (f - 0.3) ** 2 + 0.1 * d,
+            40.0 * f - 10.0 * d,
+            100.0 * f + (120.0 if strong else 30.0) * d,
+        ]
+    )
+
+
+def _run(f, s, mu, rng, *, nuisance=False, strong=False):
+    x = _g(f, s, mu, strong) + NOISE * rng.standard_normal(3)
+    feats = {"speed_fraction": s, **dict(zip(NAMES, x, strict=True))}
+    attrs = {
+        "filling": f,
+        "speed_fraction_critical": s,
+        "toe_deg": -60.0 - 100.0 * (s - 0.7) + 20.0 * (f - 0.3) + 10.0 * (mu - 0.5),
+        "shoulder_deg": 100.0 + 40.0 * (f - 0.3),
+        "power_w": 1000.0 * f * (1.0 + 0.2 * (mu - 0.5)),
+    }
+    if nuisance:
+        attrs["nuisance"] = json.dumps({"contact.friction": mu})
+    load = np.exp(-0.5 * ((LAB - 180.0) / 40.0) ** 2) * 100.0 * f
+    return LabData(LAB, load, np.zeros(72), attrs=attrs, features=feats)
+
+
+FILLINGS = np.linspace(0.2, 0.4, 5)
+SPEEDS = np.linspace(0.6, 0.8, 3)
+
+
+@pytest.fixture(scope="module")
+def plain():
+    """A library at the one friction 0.5."""
+    rng = np.random.default_rng(7)
+    return LibraryModel([_run(f, s, 0.5, rng) for f in FILLINGS for s in SPEEDS])
+
+
+def _z(model, truths, rng, mu, **kw):
+    out = []
+    for f, s in truths:
+        a = model.assess(_run(f, s, mu, rng, **kw).features)
+        p = a.predictions["filling"]
+        out.append(((p.value - f) / p.sigma, p.value - f, a))
+    return out
+
+
+def test_a_recording_from_another_friction_gets_a_sigma_that_covers_its_error(plain):
+    rng = np.random.default_rng(1)
+    truths = [(rng.uniform(0.22, 0.38), rng.uniform(0.62, 0.78)) for _ in range(16)]
+    res = _z(plain, truths, rng, mu=0.9)
+    z = np.array([r[0] for r in res])
+    err = np.array([r[1] for r in res])
+    assert np.sqrt(np.mean(err**2)) > 0.02  # the other DEM does bias the filling
+    # without the tempered likelihood: |error| / sigma of 5-15; with it, honest
+    assert np.sqrt(np.mean(z**2)) < 1.5, z
+    assert np.mean(np.abs(z) < 2.0) >= 0.8, z
+    for _, _, a in res:  # and it says so, naming the features outside with their z-scores
+        assert a.reasons and a.posterior.tau > 1.0
+        assert any("envelope_phase_top_deg (z = " in w for w in a.reasons), a.reasons
+    # toe, shoulder and power: never a sigma below the library's own cross-validated error
+    for t in ("toe_deg", "shoulder_deg", "power_w"):
+        assert all(r[2].predictions[t].sigma >= plain.rmse[t] for r in res)
+
+
+def test_a_recording_at_the_librarys_own_friction_is_not_widened(plain):
+    rng = np.random.default_rng(2)
+    truths = [(rng.uniform(0.22, 0.38), rng.uniform(0.62, 0.78)) for _ in range(20)]
+    res = _z(plain, truths, rng, mu=0.5)
+    z = np.array([r[0] for r in res])
+    assert 0.6 < np.sqrt(np.mean(z**2)) < 1.4
+    # most are not tempered at all (a misfit below what the library's held-out runs show)
+    assert np.median([r[2].posterior.tau for r in res]) < 1.05
+    assert sum(bool(r[2].reasons) for r in res) <= 2  # 1 % of a chi-square's tail, and some
+
+
+def test_an_estimate_pinned_at_the_librarys_edge_is_flagged_and_widened(plain):
+    rng = np.random.default_rng(3)
+    feats = _run(0.3, 0.7, 0.5, rng).features
+    feats["modulation_sin"] -= 0.3  # what a filling far above the library's would sound like
+    feats["power_q25_deg"] += 2.0
+    a = plain.assess(feats)
+    assert a.reasons and a.at_edge == "high"
+    p = a.predictions["filling"]
+    grid = plain.chain.filling.grid
+    assert p.sigma >= np.ptp(grid) / np.sqrt(12.0) - 1e-12  # the prior's, at least
+    assert a.filling_interval[1] == pytest.approx(grid[-1])
+    assert abs(p.value - 0.3) < 2.0 * p.sigma
+
+
+def test_a_library_that_varies_the_friction_marginalises_it(plain):
+    """The friction of the recordings (0.62) lies inside the library's 0.3..0.7: with the
+    friction as a dimension of the library the filling comes back without its bias, and
+    the feature that follows the friction more than the filling is measured as such."""
+    rng = np.random.default_rng(4)
+    mus = [0.3, 0.5, 0.7]
+    runs = [
+        _run(f, s, mu, rng, nuisance=True, strong=True)
+        for f in FILLINGS
+        for s in SPEEDS
+        for mu in mus
+    ]
+    assert run_nuisance(runs[0]) == {"contact.friction": 0.3}
+    wide = LibraryModel(runs)
+    assert wide.nuisance_names == ["contact.friction"]
+    sens = wide.sensitivity()
+    assert sens["envelope_phase_top_deg"] > 1.0 > sens["power_q25_deg"]
+    narrow = LibraryModel([_run(f, s, 0.5, rng, strong=True) for f in FILLINGS for s in SPEEDS])
+    truths = [(rng.uniform(0.22, 0.38), rng.uniform(0.62, 0.78)) for _ in range(16)]
+    seed = rng.integers(1 << 30)
+    w = _z(wide, truths, np.random.default_rng(seed), mu=0.62, strong=True)
+    n = _z(narrow, truths, np.random.default_rng(seed), mu=0.62, strong=True)
+    rms_w = np.sqrt(np.mean([r[1] ** 2 for r in w]))
+    rms_n = np.sqrt(np.mean([r[1] ** 2 for r in n]))
+    assert rms_w < 0.6 * rms_n, (rms_w, rms_n)
+    assert rms_w < 0.03  # two unknowns from three features: less sharp, not biased
+    zw = np.array([r[0] for r in w])
+    assert 0.5 < np.sqrt(np.mean(zw**2)) < 1.5, zw
+    mu_hat = [r[2].nuisance["contact.friction"] for r in w]
+    assert all(0.3 <= m <= 0.7 and s > 0 for m, s in mu_hat)
