@@ -75,7 +75,7 @@ def test_a_recording_from_another_friction_gets_a_sigma_that_covers_its_error(pl
     z = np.array([r[0] for r in res])
     err = np.array([r[1] for r in res])
     assert np.sqrt(np.mean(err**2)) > 0.02  # the other DEM does bias the filling
-    # without the tempered likelihood: |error| / sigma of 5-15; with it, honest
+    # without the tempered likelihood: RMS |error| / sigma 2.3, up to 3.6; with it, honest
     assert np.sqrt(np.mean(z**2)) < 1.5, z
     assert np.mean(np.abs(z) < 2.0) >= 0.8, z
     for _, _, a in res:  # and it says so, naming the features outside with their z-scores

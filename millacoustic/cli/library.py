@@ -48,6 +48,13 @@ from .common import CONTEXT, _echo_summary, _progress, cluster_opts, force_opt, 
     help="Override a config value for every run (repeatable), e.g. --set simulation.duration_s=8.",
 )
 @click.option(
+    "--vary",
+    multiple=True,
+    metavar="KEY=A:B:N|KEY=V1,V2,...",
+    help="A nuisance parameter (any numeric config key; repeatable): every state is simulated "
+    "at each value and infer marginalises it, e.g. --vary contact.friction=0.3:0.7:3.",
+)
+@click.option(
     "--sims",
     type=click.Path(path_type=Path),
     default=None,
@@ -67,6 +74,7 @@ def library(
     speed_fraction: str,
     seeds: int,
     overrides: tuple[str, ...],
+    vary: tuple[str, ...],
     sims: Path | None,
     scheduler: str | None,
     workers: int | None,
@@ -86,8 +94,10 @@ def library(
       millac library configs/hosseini2011.yaml -o lib --bank bank.h5 --filling 0.2:0.4:5 \\
           --speed-fraction 0.6:0.8:5 --seeds 2 --scheduler tcp://head:8786
       millac library configs/hosseini2011.yaml -o lib2 --bank bank2.h5 --sims lib/sims
+      millac library configs/hosseini2011.yaml -o lib3 --bank bank.h5 \\
+          --vary contact.friction=0.3:0.7:3 --vary contact.normal_damping_ratio=0.2,0.4
     """
-    from ..inverse.library import build_library, parse_range
+    from ..inverse.library import build_library, parse_range, parse_vary
 
     summary = build_library(
         config,
@@ -102,6 +112,7 @@ def library(
         force=force,
         progress=_progress(ctx, progress),
         sims=sims,
+        vary=dict(parse_vary(v) for v in vary),
     )
     _echo_summary(summary, ctx)
     if summary.get("failed"):

@@ -66,7 +66,7 @@ def infer(
     lifter_count: int | None = None,
     buzzer_hz: float | None = None,
     calibrated: bool | None = None,
-    interp: str = "linear",
+    interp: str | None = None,
 ) -> dict:
     """Infer the state of the charge; write state.json, state.h5 and state.png in ``outdir``.
 
@@ -88,6 +88,9 @@ def infer(
         Overwrite existing outputs.
     calibrated : bool, optional
         The recording's pressure is in true Pa (levels become features).
+    interp : str, optional
+        The bank model of the inversion (:mod:`millacoustic.bankmodels`); by default the
+        bank's own (modal when it holds one), as the library's sounds were synthesised.
 
     Returns
     -------
@@ -95,7 +98,7 @@ def infer(
         state.json's content.
     """
     from ..plotting import infer_figure
-    from .library import load_runs
+    from .library import bank_identity, load_runs
     from .model import LibraryModel
 
     out = Path(outdir)
@@ -136,8 +139,14 @@ def infer(
         runs = load_runs(library)
         index = Path(library) / "library.json"
         if index.exists():
-            sha = json.loads(index.read_text()).get("bank_sha256")
-            if sha and sha != schema.sha256_file(bank):
+            idx = json.loads(index.read_text())
+            if "bank_id" in idx:  # the content's identity: a bank fitted again is the same
+                other = idx["bank_id"] != bank_identity(bk)
+            else:  # a library of an earlier millac: the file's hash
+                other = bool(idx.get("bank_sha256")) and idx["bank_sha256"] != schema.sha256_file(
+                    bank
+                )
+            if other:
                 msg = (
                     f"{bank} is not the bank the library {library} was built with; its "
                     "features may not match (rebuild the library with this bank)"
@@ -155,11 +164,24 @@ def infer(
             log.warning("%s", msg)
             warnings_.append(msg)
         model = LibraryModel(runs, calibrated_levels=obs.calibrated)
-        pred = model.predict(feats)
+        a = model.assess(feats)
+        pred = a.predictions
         for k in STATE_KEYS[1:]:
             state[k] = pred[k].value
             state[f"{k}_uncertainty"] = pred[k].sigma
-        why = model.coverage(feats, pred["filling"].value)
+        state["filling_interval"] = list(a.filling_interval)
+        state["filling_at_edge"] = a.at_edge
+        if a.at_edge:
+            msg = (
+                f"{recording}: the filling is pinned at the library's {a.at_edge} edge "
+                f"({pred['filling'].value:.3f}); where the sound lies outside the library the "
+                "edge is where the model ran out, not where the charge is: its uncertainty is "
+                "widened to the prior's and its interval reaches the prior's edge "
+                f"({a.filling_interval[0]:.3f}..{a.filling_interval[1]:.3f})"
+            )
+            log.warning("%s", msg)
+            warnings_.append(msg)
+        why = a.reasons
         state["in_library"] = not why
         for w in why:
             msg = (
@@ -177,6 +199,14 @@ def infer(
             "features": model.names,
             "surface_terms": list(model.chain.filling.terms),
             "sigma_calibration": model.scale,
+            "cv_rms_error": model.rmse,
+            "misfit": a.posterior.misfit,
+            "misfit_threshold": a.misfit_threshold,
+            "misfit_dof": a.posterior.dof,
+            "tempering": a.posterior.tau,
+            "feature_z": a.posterior.z,
+            "nuisance": {k: {"mean": m, "sigma": u} for k, (m, u) in a.nuisance.items()},
+            "nuisance_sensitivity": model.sensitivity(),
         }
         toe_p, sh_p = toe_and_shoulder(inv.lab_deg, load)
         state["profile_toe_deg"], state["profile_shoulder_deg"] = toe_p, sh_p

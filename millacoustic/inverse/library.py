@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import schema
+from .. import bankmodels, schema
 from ..config import load_config
 from ..defaults import FILLINGS, SEEDS, SPEED_FRACTIONS
 from ..errors import ParameterError, SchemaError
@@ -54,13 +54,82 @@ def parse_range(text: str, name: str) -> list[float]:
     )
 
 
-def run_name(filling: float, speed_fraction: float, seed: int) -> str:
-    """File name of a run: its parameters."""
-    return f"run_filling{filling:.4f}_speed{speed_fraction:.4f}_seed{int(seed)}.h5"
+def parse_vary(text: str) -> tuple[str, list[float]]:
+    """``"key=A:B:N"`` (N values from A to B inclusive) or ``"key=v1,v2,..."`` -> the key and
+    its values (a nuisance parameter of the library: ``millac library --vary``)."""
+    key, sep, rest = str(text).partition("=")
+    key = key.strip()
+    if not sep or not key or not rest.strip():
+        raise ParameterError(
+            f"--vary {text!r}: expected KEY=A:B:N or KEY=V1,V2,... "
+            "(e.g. --vary contact.friction=0.3:0.7:3)"
+        )
+    if "," in rest:
+        try:
+            values = [float(v) for v in rest.split(",") if v.strip()]
+        except ValueError:
+            raise ParameterError(
+                f"--vary {text!r}: the values {rest!r} must be numbers (e.g. 0.3,0.5,0.7)"
+            ) from None
+    else:
+        values = parse_range(rest, f"--vary {key}")
+    if len(set(values)) < 2:
+        raise ParameterError(
+            f"--vary {text!r}: a nuisance needs at least two values (one value: use --set)"
+        )
+    return key, values
 
 
-def run_is_complete(path: Path, bank_sha256: str | None = None) -> bool:
-    """A readable, complete run file (heard through the bank of ``bank_sha256``, if given).
+def _value(v: float) -> str:
+    """A config value as the override's text (12.0 -> 12, so integer keys take it)."""
+    return format(float(v), ".12g")
+
+
+def run_name(filling: float, speed_fraction: float, seed: int, nuisance: dict | None = None) -> str:
+    """File name of a run: its parameters (and its nuisance values, when the library varies
+    some)."""
+    nu = "".join(f"_{k}{_value(v)}" for k, v in sorted((nuisance or {}).items()))
+    return f"run_filling{filling:.4f}_speed{speed_fraction:.4f}{nu}_seed{int(seed)}.h5"
+
+
+def bank_identity(bank: schema.BankData) -> str:
+    """The identity of a bank's content: SHA-256 of its responses, angles, band, sample rate
+    and modal model (with the bank model that synthesis and infer use on it).
+
+    Unlike the file's hash it does not change with the file's creation time or path: a bank
+    fitted again from the same hammer test is the same bank.
+    """
+    import hashlib
+
+    h = hashlib.sha256()
+
+    def add(name, a):
+        a = np.ascontiguousarray(np.asarray(a))
+        h.update(f"{name}:{a.dtype.str}:{a.shape}".encode())
+        h.update(a.tobytes())
+
+    add("ir", np.asarray(bank.ir, np.float64))
+    add("phi_deg", np.asarray(bank.phi_deg, np.float64))
+    add("band_hz", np.asarray(bank.band_hz, np.float64))
+    add("sample_rate_hz", np.float64(bank.sample_rate_hz))
+    h.update(f"method:{bankmodels.best(bank)}".encode())
+    m = bank.model
+    if m is not None:
+        for name in ("order", "kind", "order_ir", "pole_hz", "pole_damping", "pole_order"):
+            if getattr(m, name) is not None:
+                add(name, getattr(m, name))
+        attrs = {
+            k: (v.tolist() if hasattr(v, "tolist") else v)
+            for k, v in sorted((m.attrs or {}).items())
+            if not any(w in k for w in ("created", "date", "time", "version", "host"))
+        }
+        h.update(json.dumps(attrs, sort_keys=True, default=str).encode())
+    return h.hexdigest()
+
+
+def run_is_complete(path: Path, bank_sha256: str | None = None, bank_id: str | None = None) -> bool:
+    """A readable, complete run file (heard through the bank of ``bank_id``, its content's
+    identity, :func:`bank_identity`; or for a run without one, of the file ``bank_sha256``).
 
     A run heard through another bank is not finished: its features belong to another shell.
     """
@@ -68,7 +137,11 @@ def run_is_complete(path: Path, bank_sha256: str | None = None) -> bool:
         run = schema.read_lab(path, stage=schema.STAGE_LIBRARY)
     except SchemaError:
         return False
-    if bank_sha256 is not None and run.attrs.get("bank_sha256", bank_sha256) != bank_sha256:
+    if bank_id is not None and "bank_id" in run.attrs:
+        same = run.attrs["bank_id"] == bank_id
+    else:
+        same = bank_sha256 is None or run.attrs.get("bank_sha256", bank_sha256) == bank_sha256
+    if not same:
         log.info("%s was heard through another bank; it is rebuilt", path)
         return False
     if run.envelope is None:
@@ -125,8 +198,12 @@ def library_run(
     seed: int,
     sims: str | None = None,
     bank_sha256: str | None = None,
+    nuisance: dict | None = None,
 ) -> dict:
     """One run of the library (a task): simulate, synthesise, invert, write ``out``.
+
+    ``nuisance``: config key -> value of the library's varied nuisance parameters (set on
+    this run, recorded in its ``nuisance`` attribute).
 
     With ``sims`` (a folder), the simulation is kept there as ``<run>.sim.h5`` and reused
     when it is complete and of the same configuration: the same library heard through
@@ -148,6 +225,7 @@ def library_run(
         config,
         [
             *overrides,
+            *(f"{k}={_value(v)}" for k, v in sorted((nuisance or {}).items())),
             f"charge.filling={filling}",
             f"mill.speed_fraction_critical={speed_fraction}",
             f"simulation.seed={int(seed)}",
@@ -201,6 +279,9 @@ def library_run(
             **state,
             "features": json.dumps(feats),
             "bank_sha256": bank_sha256 or schema.sha256_file(bank),
+            "bank_id": bank_identity(bk),
+            "interp": bankmodels.best(bk),
+            **({"nuisance": json.dumps(nuisance)} if nuisance else {}),
         },
         inputs={"bank": bank},
         config_text=cfg.text,
@@ -224,8 +305,13 @@ def build_library(
     force: bool = False,
     progress: bool = True,
     sims: str | Path | None = None,
+    vary: dict[str, list[float]] | None = None,
 ) -> dict:
     """Build (or complete) the library in ``outdir``.
+
+    ``vary``: nuisance parameters, config key -> values (:func:`parse_vary`): every state is
+    simulated at every combination of them, and :mod:`.model` marginalises them (the
+    filling, toe, shoulder and power are inferred whatever their value in that range).
 
     ``fillings`` (bulk volume fractions) and ``speed_fractions`` (of the critical speed)
     are lists or ``"A:B:N"`` ranges (:func:`parse_range`); ``seeds`` DEM runs per state.
@@ -247,42 +333,63 @@ def build_library(
         speed_fractions = parse_range(speed_fractions, "speed_fractions")
     if seeds < 1:
         raise ParameterError(f"seeds={seeds} must be >= 1")
-    schema.read_bank(bank)
+    import itertools
+
+    vary = {str(k): [float(x) for x in v] for k, v in (vary or {}).items()}
+    clash = [k for k in vary if k in ("charge.filling", "mill.speed_fraction_critical")]
+    clash += [k for k in vary if k == "simulation.seed"]
+    if clash:
+        raise ParameterError(
+            f"--vary {clash[0]}: the filling, speed and seeds have their own options "
+            "(--filling, --speed-fraction, --seeds)"
+        )
+    bk = schema.read_bank(bank)
     bank_sha = schema.sha256_file(bank)
+    bank_id = bank_identity(bk)
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     tasks, skipped, plan = [], 0, []
+    combos = [dict(zip(vary, c, strict=True)) for c in itertools.product(*vary.values())]
     for f in fillings:
         for s in speed_fractions:
-            for k in range(seeds):
-                load_config(
-                    config,
-                    [*overrides, f"charge.filling={f}", f"mill.speed_fraction_critical={s}"],
-                )
-                p = out / run_name(f, s, k)
-                params = {"filling": round(f, 6), "speed_fraction": round(s, 6), "seed": k}
-                plan.append({"file": p.name, **params})
-                if not force and run_is_complete(p, bank_sha):
-                    skipped += 1
-                    continue
-                tasks.append(
-                    Task(
-                        p.stem,
-                        library_run,
-                        (
-                            str(config),
-                            overrides,
-                            str(bank),
-                            str(p),
-                            f,
-                            s,
-                            k,
-                            None if sims is None else str(Path(sims).resolve()),
-                            bank_sha,
-                        ),
-                        params,
+            for nu in combos:
+                for k in range(seeds):
+                    if k == 0:
+                        load_config(
+                            config,
+                            [
+                                *overrides,
+                                *(f"{a}={_value(b)}" for a, b in nu.items()),
+                                f"charge.filling={f}",
+                                f"mill.speed_fraction_critical={s}",
+                            ],
+                        )
+                    p = out / run_name(f, s, k, nu)
+                    params = {"filling": round(f, 6), "speed_fraction": round(s, 6), "seed": k}
+                    params |= {a: round(b, 9) for a, b in nu.items()}
+                    plan.append({"file": p.name, **params})
+                    if not force and run_is_complete(p, bank_sha, bank_id):
+                        skipped += 1
+                        continue
+                    tasks.append(
+                        Task(
+                            p.stem,
+                            library_run,
+                            (
+                                str(config),
+                                overrides,
+                                str(bank),
+                                str(p),
+                                f,
+                                s,
+                                k,
+                                None if sims is None else str(Path(sims).resolve()),
+                                bank_sha,
+                                nu or None,
+                            ),
+                            params,
+                        )
                     )
-                )
     t0 = time.perf_counter()
     results = run_tasks(
         tasks, scheduler=scheduler, workers=workers, progress=progress, desc="library"
@@ -294,6 +401,8 @@ def build_library(
         "overrides": overrides,
         "bank": str(Path(bank).resolve()),
         "bank_sha256": bank_sha,
+        "bank_id": bank_id,
+        "vary": vary,
         "sims": None if sims is None else str(Path(sims).resolve()),
         "fillings": fillings,
         "speed_fractions": speed_fractions,

@@ -153,7 +153,7 @@ def observe(
     recording: str | Path,
     bank: schema.BankData,
     *,
-    interp: str = "linear",
+    interp: str | None = None,
     mill_speed_rpm: float | None = None,
     lifter_count: int | None = None,
     buzzer_hz: float | None = None,
@@ -171,7 +171,9 @@ def observe(
         ``lifter_count`` are needed, as for ``compare``).
     bank : BankData
         The shell's bank (``millac fit-tf``); its response at any angle comes from
-        :func:`millacoustic.bankmodels.get` with ``interp``.
+        :func:`millacoustic.bankmodels.get` with ``interp``, by default the bank's own
+        model (:func:`millacoustic.bankmodels.best`: the modal model when the bank holds
+        one), the response the library's sounds were synthesised through.
     mill_speed_rpm, lifter_count, buzzer_hz : optional
         As ``compare`` takes them.
     calibrated : bool, optional
@@ -190,7 +192,7 @@ def observe(
     Observation
     """
     path = Path(recording)
-    model = bankmodels.get(bank, interp)
+    model = bankmodels.get(bank, bankmodels.best(bank) if interp is None else interp)
     n_mics = _n_mics(path)
     recs = [
         load_record(
