@@ -38,6 +38,19 @@ the grid's spacing); its uncertainty is their weighted scatter.
 Outside the library, nothing is extrapolated silently: :meth:`LibraryModel.coverage` says
 whether the recording's speed, features and estimated filling lie within what the library
 spans (with a margin of a quarter of each range), and why not.
+
+A recording whose DEM or shell is not the library's (:meth:`LibraryModel.assess`, docs/infer.md):
+the likelihood is tempered by the misfit's Birge ratio against the misfit of the library's
+own held-out runs (a model-discrepancy term in the covariance that grows with the misfit),
+a misfit that no state explains puts the recording outside the library with the features
+outside named by their z-scores, every sigma outside is at least the library's own
+cross-validated error (times the tempering's root), and a filling at the library's edge is
+flagged and widened to the prior's spread.
+
+Nuisance parameters (a library built with ``--vary``): the response surfaces and the
+emulators gain their dimensions, the filling's posterior is integrated over them (a grid of
+:data:`NUISANCE_GRID` nodes each), and a feature that follows a nuisance more than the
+filling (:meth:`LibraryModel.sensitivity` above 1) is down-weighted.
 """
 
 from __future__ import annotations
@@ -189,6 +202,8 @@ class _FillingLikelihood:
         #: the misfit an honest recording shows, per degree of freedom (set by the
         #: calibration: :meth:`LibraryModel._calibration`)
         self.misfit_ref = 1.0
+        #: temper the likelihood by the misfit (False: the model before 2026-12-20)
+        self.temper = True
         self.sensitivity = self._sensitivity(Z)
         if self.k:
             # a feature that follows a nuisance more than the filling is down-weighted: the
@@ -255,7 +270,7 @@ class _FillingLikelihood:
         best = int(np.argmax(ll))
         q_min = float(q[best]) if r.shape[1] else 0.0
         dof = max(r.shape[1] - 1 - self.k, 1)
-        tau = max(1.0, q_min / (dof * self.misfit_ref))
+        tau = max(1.0, q_min / (dof * self.misfit_ref)) if self.temper else 1.0
         w = np.exp((ll - ll.max()) / tau).reshape(m, L)
         w /= w.sum()
         wf = w.sum(axis=1)
@@ -418,7 +433,12 @@ class Assessment:
 class LibraryModel:
     """The two-stage model (module docstring) of :data:`TARGETS` on a library's runs."""
 
-    def __init__(self, runs: list[LabData], *, calibrated_levels: bool = False):
+    def __init__(
+        self, runs: list[LabData], *, calibrated_levels: bool = False, robust: bool = True
+    ):
+        #: False: no tempering, no floors, no edge flag (the model before 2026-12-20, kept
+        #: for the benchmark's comparison)
+        self.robust = robust
         common = set.intersection(*(set(r.features) for r in runs))
         names = [n for n in FILLING_FEATURES if n in common]
         if not calibrated_levels:
@@ -455,7 +475,7 @@ class LibraryModel:
         self.chain.filling.misfit_ref = self.misfit_ref
 
     def _chain(self, rows) -> _Chain:
-        return _Chain(
+        c = _Chain(
             self.X[rows],
             self.S[rows],
             {t: v[rows] for t, v in self.Y.items()},
@@ -463,6 +483,8 @@ class LibraryModel:
             self.N[rows] if self.N.shape[1] else None,
             self.names,
         )
+        c.filling.temper = self.robust
+        return c
 
     def _calibration(self) -> tuple[dict[str, float], dict[str, float], float]:
         """RMS of error / sigma per target over a k-fold cross-validation of the chain,
@@ -539,7 +561,7 @@ class LibraryModel:
         thr = float(self.misfit_ref * chi2.ppf(0.99, post.dof))
         bad = {n: z for n, z in post.z.items() if abs(z) > Z_WARN}
         reasons = self.coverage(feats, post.mean, z=post.z)
-        if post.misfit > thr:
+        if post.misfit > thr and self.robust:
             named = ", ".join(f"{n} (z = {z:+.1f})" for n, z in sorted(bad.items()))
             reasons.append(
                 f"no state of the library explains the features (misfit {post.misfit:.1f} "
@@ -552,7 +574,7 @@ class LibraryModel:
         grid = self.chain.filling.grid
         interval = post.interval
         at_edge = None
-        if outside:
+        if outside and self.robust:
             root = math.sqrt(post.tau)
             sig = {t: max(sig[t], root * self.rmse[t]) for t in TARGETS}
             lo, hi = self.chain.filling.f_range
