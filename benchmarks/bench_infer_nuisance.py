@@ -96,7 +96,7 @@ def _library(work: Path, bank: Path) -> tuple[Path, float]:
     from millacoustic.inverse.library import build_library
 
     t0 = time.perf_counter()
-    kw = dict(fillings=FILLINGS, speed_fractions=SPEEDS, seeds=1, progress=False)
+    kw = dict(fillings=FILLINGS, speed_fractions=SPEEDS, seeds=1, progress=False, profile="config")
     vary = work / "library_vary"
     build_library(
         PAPER, vary, bank=bank, overrides=BASE, vary={"contact.friction": FRICTIONS}, **kw

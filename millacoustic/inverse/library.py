@@ -18,7 +18,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
-import tempfile
 import time
 from pathlib import Path
 
@@ -26,11 +25,27 @@ import numpy as np
 
 from .. import bankmodels, schema
 from ..config import load_config
-from ..defaults import FILLINGS, SEEDS, SPEED_FRACTIONS
+from ..defaults import FILLINGS, LIBRARY_PROFILE, SEEDS, SPEED_FRACTIONS
 from ..errors import ParameterError, SchemaError
+from ..outfolder import clean_stale_scratch, scratch_dir
 from ..tasks import Task, failures_line, run_tasks
 
 log = logging.getLogger("millac")
+
+#: the run settings a library's simulations start from, before the user's ``--set``:
+#: ``inverse`` is what docs/infer.md measured sound for the inverse (3D: a 2D slice
+#: biases the shoulder by 6 deg and the power by 16 %; 8 s recorded after 3 s settling:
+#: toe and shoulder repeat within 0.2 deg and the power within 1 % from seed to seed);
+#: ``config`` takes the config's own settings (its 30 s 2D run is for ``simulate``)
+LIBRARY_PROFILES: dict[str, tuple[str, ...]] = {
+    "inverse": (
+        "simulation.dimensions=3",
+        "simulation.dt_s=1e-4",
+        "simulation.duration_s=8",
+        "simulation.settle_s=3",
+    ),
+    "config": (),
+}
 
 INDEX = "library.json"
 
@@ -234,11 +249,13 @@ def library_run(
     )
     out_p = Path(out)
     bk = schema.read_bank(bank)
-    with tempfile.TemporaryDirectory(dir=out_p.parent, prefix=".run-") as tmp:
+    with scratch_dir(out_p.parent, ".run-") as tmp:
         # one thread a run: the runs of the library share the cores (tasks)
         if sims is None:
             sim = Path(tmp) / "sim.h5"
-            power_w = simulate(cfg, sim, progress=False, threads=1)["mean_power_w"]
+            power_w = simulate(cfg, sim, progress=False, threads=1, keep_partial=False)[
+                "mean_power_w"
+            ]
         else:
             sim = Path(sims) / (out_p.stem + ".sim.h5")
             power_w = reusable_sim(sim, cfg.text)
@@ -246,7 +263,9 @@ def library_run(
                 log.info("%s: the simulation %s is reused", out_p.name, sim)
             else:
                 sim.parent.mkdir(parents=True, exist_ok=True)
-                power_w = simulate(cfg, sim, progress=False, force=True, threads=1)["mean_power_w"]
+                power_w = simulate(
+                    cfg, sim, progress=False, force=True, threads=1, keep_partial=False
+                )["mean_power_w"]
         synth(sim, Path(bank), Path(tmp) / "signal.h5", pulse="hertz", quasi_static="remove")
         obs = observe(Path(tmp) / "signal.h5", bk, known_speed_rpm=cfg.speed_rpm)
         lab, load = lab_load_profile(sim)
@@ -305,9 +324,15 @@ def build_library(
     force: bool = False,
     progress: bool = True,
     sims: str | Path | None = None,
+    profile: str = LIBRARY_PROFILE,
     vary: dict[str, list[float]] | None = None,
 ) -> dict:
     """Build (or complete) the library in ``outdir``.
+
+    ``profile`` (:data:`LIBRARY_PROFILES`) sets the runs' simulation settings before
+    ``overrides``: by default the inverse's (3D, dt 1e-4 s, 8 s after 3 s of settling), so
+    that the example config, whose own run is a 30 s 2D slice, gives a sound library;
+    ``"config"`` keeps the config's settings.
 
     ``vary``: nuisance parameters, config key -> values (:func:`parse_vary`): every state is
     simulated at every combination of them, and :mod:`.model` marginalises them (the
@@ -326,7 +351,21 @@ def build_library(
     dict
         Summary: runs planned, built, skipped, failed (with their parameters), wall time.
     """
-    overrides = list(overrides or [])
+    if profile not in LIBRARY_PROFILES:
+        raise ParameterError(
+            f"profile={profile!r} is not one of {list(LIBRARY_PROFILES)} (--profile)"
+        )
+    user_overrides = list(overrides or [])
+    user_keys = {o.split("=", 1)[0].strip() for o in user_overrides}
+    from_profile = [o for o in LIBRARY_PROFILES[profile] if o.split("=", 1)[0] not in user_keys]
+    overrides = [*from_profile, *user_overrides]
+    if from_profile:
+        log.info(
+            "library runs with the %s profile: %s (--set to change one, --profile config "
+            "for the config's own)",
+            profile,
+            ", ".join(from_profile),
+        )
     if isinstance(fillings, str):
         fillings = parse_range(fillings, "fillings")
     if isinstance(speed_fractions, str):
@@ -390,15 +429,30 @@ def build_library(
                             params,
                         )
                     )
+    clean_stale_scratch(out, ".run-")
     t0 = time.perf_counter()
-    results = run_tasks(
-        tasks, scheduler=scheduler, workers=workers, progress=progress, desc="library"
-    )
+    try:
+        results = run_tasks(
+            tasks, scheduler=scheduler, workers=workers, progress=progress, desc="library"
+        )
+    except KeyboardInterrupt:
+        clean_stale_scratch(out, ".run-")  # the scratch of the runs the interrupt stopped
+        done = sum(run_is_complete(out / p["file"], bank_sha, bank_id) for p in plan)
+        log.warning(
+            "%s: %d of %d runs are complete and kept; rerun the same command to build the other %d",
+            out,
+            done,
+            len(plan),
+            len(plan) - done,
+        )
+        raise
     wall = time.perf_counter() - t0
     failed = [{"run": r.key, **r.params, "error": r.error} for r in results if not r.ok]
     index = {
         "config": str(Path(config).resolve()),
-        "overrides": overrides,
+        "overrides": user_overrides,
+        "profile": profile,
+        "profile_overrides": from_profile,
         "bank": str(Path(bank).resolve()),
         "bank_sha256": bank_sha,
         "bank_id": bank_id,
