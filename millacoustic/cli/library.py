@@ -48,6 +48,13 @@ from .common import CONTEXT, _echo_summary, _progress, cluster_opts, force_opt, 
     help="Override a config value for every run (repeatable), e.g. --set simulation.duration_s=8.",
 )
 @click.option(
+    "--vary",
+    multiple=True,
+    metavar="KEY=A:B:N|KEY=V1,V2,...",
+    help="A nuisance parameter (any numeric config key; repeatable): every state is simulated "
+    "at each value and infer marginalises it, e.g. --vary contact.friction=0.3:0.7:3.",
+)
+@click.option(
     "--profile",
     type=click.Choice(["inverse", "config"]),
     default=defaults.LIBRARY_PROFILE,
@@ -77,6 +84,7 @@ def library(
     seeds: int,
     overrides: tuple[str, ...],
     profile: str,
+    vary: tuple[str, ...],
     sims: Path | None,
     scheduler: str | None,
     workers: int | None,
@@ -100,8 +108,10 @@ def library(
       millac library configs/hosseini2011.yaml -o lib2 --bank bank2.h5 --sims lib/sims
       millac library configs/hosseini2011.yaml -o lib2d --bank bank.h5 --profile config \
           --set simulation.duration_s=8
+      millac library configs/hosseini2011.yaml -o lib3 --bank bank.h5 \\
+          --vary contact.friction=0.3:0.7:3 --vary contact.normal_damping_ratio=0.2,0.4
     """
-    from ..inverse.library import build_library, parse_range
+    from ..inverse.library import build_library, parse_range, parse_vary
 
     summary = build_library(
         config,
@@ -117,6 +127,7 @@ def library(
         progress=_progress(ctx, progress),
         sims=sims,
         profile=profile,
+        vary=dict(parse_vary(v) for v in vary),
     )
     _echo_summary(summary, ctx)
     if summary.get("failed"):
