@@ -31,10 +31,10 @@ from ..defaults import THREADS
 from . import step as K
 from .engine import PAIR_SLOTS, WALL_SLOTS, Engine
 from .recorder import H5Recorder, MemoryRecorder
-from .scene import Setup, auto_load_rate, build
+from .scene import Setup, auto_load_rate, build, contact_setup
 from .threads import layer as _layer
 from .threads import resolve as resolve_threads
-from .timestep import choose_dt, contact_scales
+from .timestep import choose_dt
 
 log = logging.getLogger("millac")
 
@@ -302,15 +302,7 @@ def estimate(cfg: Config, *, trajectories: bool = False, threads: int = THREADS)
     r_min = 0.5 * ch.ball_diameter_m * max(1e-3, 1.0 - 3.0 * ch.ball_diameter_spread)
     r_max = 0.5 * ch.ball_diameter_m * (1.0 + 3.0 * ch.ball_diameter_spread)
     mass = ch.ball_density_kg_m3 * 4.0 / 3.0 * math.pi * r_min**3
-    co = cfg.contact
-    scales = contact_scales(
-        co.normal_stiffness_n_m,
-        co.tangential_stiffness_n_m,
-        co.normal_damping_ratio,
-        co.tangential_damping_ratio,
-        mass,
-        co.friction,
-    )
+    _, _, scales = contact_setup(cfg, r_min, mass)  # the run's own model and time step
     try:
         dt = choose_dt(scales, sim.dt_s, sim.dt_fraction)
     except Exception:  # an unstable explicit dt: build() says so, with the limit
@@ -346,6 +338,21 @@ def estimate(cfg: Config, *, trajectories: bool = False, threads: int = THREADS)
         disk,
         f"{n:.4g} balls, {steps:.4g} steps of {dt:.3g} s",
     )
+
+
+def mill_attrs(cfg: Config, dims: int, dt_s: float) -> dict:
+    """The root attributes of a sim.h5 that say which mill ran and how (docs/schema.md),
+    written alike by millac's DEM engine and the others (:mod:`millacoustic.engines`)."""
+    return {
+        "mill_speed_rpm": float(cfg.speed_rpm),
+        "lifter_count": int(cfg.mill.lifters.count),
+        "dimensions": int(dims),
+        "dt_s": float(dt_s),
+        "critical_speed_rpm": float(cfg.critical_speed_rpm),
+        "fraction_critical": float(cfg.fraction_critical),
+        "mill_diameter_m": float(cfg.mill.diameter_m),
+        "mill_length_m": float(cfg.mill.length_m),
+    }
 
 
 def simulate(
@@ -411,18 +418,7 @@ def simulate(
     sc = setup.scene
     nb = cfg.output.shell_bins
     bin_deg = (np.arange(nb) + 0.5) * 360.0 / nb
-    attrs = {
-        "mill_speed_rpm": float(cfg.speed_rpm),
-        "lifter_count": int(cfg.mill.lifters.count),
-        "dimensions": int(sc.dims),
-        "dt_s": float(sc.dt),
-        "critical_speed_rpm": float(cfg.critical_speed_rpm),
-        "fraction_critical": float(cfg.fraction_critical),
-        "mill_diameter_m": float(cfg.mill.diameter_m),
-        "mill_length_m": float(cfg.mill.length_m),
-        "n_steps": 0,
-        "wall_time_s": 0.0,
-    }
+    attrs = {**mill_attrs(cfg, sc.dims, sc.dt), "n_steps": 0, "wall_time_s": 0.0}
     if sc.dims == 2:
         attrs["slice_scale"] = float(setup.force_scale)
         attrs["slice_scale_from"] = (
