@@ -38,3 +38,30 @@ def wait_passively(environ: MutableMapping[str, str] = os.environ) -> dict[str, 
 
 
 wait_passively()
+
+
+def cache_on_sources(modules, files) -> int:
+    """Key the on-disk cache of every cached kernel in ``modules`` on all of ``files``.
+
+    numba keys a cached function on its own file only (modification time and size), and a
+    kernel's machine code holds the code of the kernels it calls: after an edit of, say,
+    the wall pass, a driver in another file would load its old machine code from the cache
+    and run the old pass. Keyed on the stamps of all ``files`` (each one's modification
+    time and size), an edit of any of them recompiles every kernel keyed so, once;
+    an installed package, whose files do not change, compiles once as before. Call it
+    before the first call of any of the kernels, with the same ``files`` for all of them.
+    Returns the number of kernels keyed.
+    """
+    import numba
+
+    stamp = tuple((os.stat(f).st_mtime, os.stat(f).st_size) for f in files)
+    done = 0
+    for m in modules:
+        for obj in vars(m).values():
+            if not isinstance(obj, numba.core.dispatcher.Dispatcher):
+                continue
+            cache_file = getattr(getattr(obj, "_cache", None), "_cache_file", None)
+            if hasattr(cache_file, "_source_stamp"):  # numba's IndexDataCacheFile
+                cache_file._source_stamp = stamp
+                done += 1
+    return done

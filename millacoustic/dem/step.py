@@ -61,12 +61,26 @@ slower, numba's ``inline="always"`` 6-16 %.)
 from __future__ import annotations
 
 import math
+import sys
+from pathlib import Path
 
 import numba
 import numpy as np
 from numba import literally
 
-from .._numba import njit_opts
+from .._numba import cache_on_sources, njit_opts
+from . import (
+    cells,
+    contact,
+    contact_hertz,
+    contact_linear,
+    contact_tangential,
+    geometry,
+    rolling,
+    step_pairs,
+    step_records,
+    step_walls,
+)
 from . import step_layout as L
 from .cells import build_neighbours
 from .step_layout import *  # noqa: F403 (the layout is part of this module's interface)
@@ -76,6 +90,8 @@ from .step_walls import wall_pass
 
 __all__ = [  # noqa: F405
     *L.__all__,
+    "KERNEL_FILES",
+    "KERNEL_MODULES",
     "advance",
     "apply_records",
     "close_step",
@@ -363,3 +379,40 @@ def advance(
         if close_step(row, armb, arm_acc, cnt, C, IP, ev_f.shape[0], cb_r.shape[0]):
             return step + 1
     return n_steps
+
+
+#: the modules whose code the time-step kernels hold: an edit of any recompiles them all
+#: (:func:`~millacoustic._numba.cache_on_sources`)
+KERNEL_MODULES = (
+    "cells",
+    "cells_par",
+    "contact",
+    "contact_hertz",
+    "contact_linear",
+    "contact_tangential",
+    "geometry",
+    "rolling",
+    "step",
+    "step_layout",
+    "step_pairs",
+    "step_par",
+    "step_records",
+    "step_walls",
+)
+KERNEL_FILES = tuple(str(Path(__file__).with_name(f"{m}.py")) for m in KERNEL_MODULES)
+cache_on_sources(
+    (
+        cells,
+        contact,
+        contact_hertz,
+        contact_linear,
+        contact_tangential,
+        geometry,
+        rolling,
+        step_pairs,
+        step_records,
+        step_walls,
+        sys.modules[__name__],
+    ),
+    KERNEL_FILES,
+)

@@ -27,15 +27,17 @@ neighbour-list entry) and the reverse list, built at each neighbour-list rebuild
 from __future__ import annotations
 
 import math
+import sys
 
 import numba
 import numpy as np
 from numba import literally, prange
 
-from .._numba import njit_opts, njit_par
+from .._numba import cache_on_sources, njit_opts, njit_par
+from . import cells_par
 from . import step_layout as L
 from .cells_par import build_neighbours_par
-from .step import apply_records, close_step, drift, pair_pass, wall_pass
+from .step import KERNEL_FILES, apply_records, close_step, drift, pair_pass, wall_pass
 
 __all__ = ["advance_par", "build_reverse"]
 
@@ -318,3 +320,6 @@ def advance_par(
         if close_step(row, armb, arm_acc, cnt, C, IP, ev_f.shape[0], cb_r.shape[0]):
             return step + 1
     return n_steps
+
+
+cache_on_sources((cells_par, sys.modules[__name__]), KERNEL_FILES)  # see step.KERNEL_MODULES
