@@ -15,8 +15,9 @@ lifter ``k``), the spring and the running event record (first touch, last touch,
 peak force, its time and mill-frame angle, approach speed, ...). Pair history is kept only
 when friction is on (``mu > 0`` and ``k_t > 0``); wall slots are always kept because they
 carry the events. A ball's slots are read and written only while that ball is handled
-(the pair slots in :func:`pair_pass`, the wall slots in :func:`~.step_walls.wall_pass`), so its old slots are first copied to a small scratch row and the new ones
-written over them: against reading one buffer and writing another, half the memory
+(the pair slots in :func:`pair_pass`, the wall slots in :func:`~.step_walls.wall_pass`),
+so its old slots are first copied to a small scratch row and the new ones written over
+them: against reading one buffer and writing another, half the memory
 traffic (a charge of 2e5 balls: 25 % less time a step). The ids and springs are stored
 slot-major, slot ``s`` of all balls side by side: the kernels walk the balls in order and
 most hold 1-4 slots, so each slot is a dense stream in memory (ball-major, a ball's 24
@@ -39,16 +40,19 @@ moment about the foot (``lift_acc``); and the outward axial force on the end wal
 theta bin (``end_acc``).
 
 One body, two drivers: each pass of a step is one function over the balls ``lo .. hi - 1``
-(:func:`drift`; :func:`pair_pass`, the ball pairs of the lower balls; :func:`~.step_walls.wall_pass`,
-the wall contacts, the half kick and the checks of each ball; :func:`apply_records`, the
-pass's records into the accumulators and the events). :func:`advance` calls each once a
-step over all balls; :func:`~.step_par.advance_par` calls them per thread's range inside
-``prange`` (as :func:`~.cells_par.build_neighbours_par` calls the serial scan). A pass is
-compiled twice, for the two drivers (``direct``, a literal): serially a pair's force goes
-straight onto both balls (``frc``, ``trq``); on threads, where ``j`` may be another
-thread's ball, into the pair buffer (``pf``, ``pc``) that :func:`~.step_walls.wall_pass` adds up per
-ball in the order the serial pass adds them. Each ball's force is so the same sum, formed
-in the same order, whatever the thread count: the results are bit-identical.
+(:func:`drift`; :func:`pair_pass`, the ball pairs of the lower balls;
+:func:`~.step_walls.wall_pass`, the wall contacts, the half kick and the checks of each
+ball; :func:`apply_records`, the pass's records into the accumulators and the events).
+:func:`advance` calls each once a step over all balls; :func:`~.step_par.advance_par`
+calls them per thread's range inside ``prange`` (as
+:func:`~.cells_par.build_neighbours_par` calls the serial scan). A pass is compiled twice,
+for the two drivers (``direct``, a literal): serially a pair's force goes straight onto
+both balls (``frc``, ``trq``); on threads, where ``j`` may be another thread's ball, into
+the pair buffer (``pf``, ``pc``) that :func:`~.step_walls.wall_pass` adds up per ball in
+the order the serial pass adds them. Each ball's force is so the same sum, formed in the
+same order, whatever the thread count: the results are bit-identical. The shared body
+costs the serial step 2-4 % against the single-loop kernel it replaced (paired windows on
+the paper's mill, docs/benchmarks/dem.md), for one place to change a step.
 
 Speed: no array is passed to a helper inside the ball loop (each such call costs
 reference-count updates): the wall contacts of a ball are first collected in a small

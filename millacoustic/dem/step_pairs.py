@@ -44,7 +44,8 @@ def pair_pass(
     ``direct`` (a literal): add each pair's force and torques to both balls' ``frc`` and
     ``trq`` (the serial driver: ``j`` is handled by this call too); otherwise write them to
     ``pf[q]`` and ``pc[q]`` (1: in contact) of list entry ``q`` and touch no other ball
-    (the threads: :func:`~.step_walls.wall_pass` adds them up). ``model``: the contact model, a literal.
+    (the threads: :func:`~.step_walls.wall_pass` adds them up). ``model``: the contact
+    model, a literal.
     Other arguments as :func:`advance`.
     """
     dt = P[L.DT]
