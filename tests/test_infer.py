@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -190,9 +191,12 @@ def _run_file(path, *, bank_sha="aa", obs=None, features=None, envelope=True):
         data[schema.OBS_ENVELOPE.path] = np.ones((1, 1, 72))
     elif envelope is not False:
         data[schema.OBS_ENVELOPE.path] = envelope
+    # the state its name says (a run whose attributes disagree with its name is left out)
+    m = re.search(r"filling([0-9.]+)_speed([0-9.]+)_", Path(path).name)
+    filling, speed = (float(m[1]), float(m[2])) if m else (0.3, 0.7)
     attrs = {
-        "filling": 0.3,
-        "speed_fraction_critical": 0.7,
+        "filling": filling,
+        "speed_fraction_critical": speed,
         "speed_rpm": 24.0,
         "seed": 0,
         "power_w": 300.0,
