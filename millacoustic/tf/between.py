@@ -150,8 +150,8 @@ def between_quality(
         between = _rms(np.sqrt(np.maximum(loo**2 - nb**2, 0.0))) / LOO_TO_BETWEEN
         source = "estimate (leave-one-angle-out / 2)"
     resolved = bool(mq.get("alias_resolved", False))
-    if doubt and not resolved:
-        between = max(between, spread)
+    if doubt and not resolved and spread > between:
+        between, source = spread, "the spread over the orders in doubt"
     attrs["between_error"] = float(between)
     attrs["between_error_source"] = source
     attrs["alias_ambiguous"] = bool(doubt) and not resolved
