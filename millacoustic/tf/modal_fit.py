@@ -63,6 +63,10 @@ COS, SIN = 0, 1
 POLES_PER_CLASS = 8
 #: ... without the symmetry, where each order holds a split pair (cos and sin modes)
 POLES_PER_CLASS_ASYMMETRIC = 12
+#: a class whose law predicts more modes in the band than its poles less this spare is
+#: fitted again with that many more (at most MAX_POLES_PER_CLASS)
+POLE_SPARE = 3
+MAX_POLES_PER_CLASS = 24
 #: at most this many band bins per class fit (decimated evenly)
 MAX_FIT_BINS = 250
 #: candidate common delays (s) of the scan
@@ -376,7 +380,9 @@ def fit_modal(
     scale = level.max() + 1e-300
     strength = {c: float(level[idx].max()) for c, idx in groups.items()}
 
-    def fit_all(tau: float, only=None, n_iter: int = 8):
+    n_p0 = POLES_PER_CLASS if symmetric else POLES_PER_CLASS_ASYMMETRIC
+
+    def fit_all(tau: float, only=None, n_iter: int = 8, n_poles=None):
         out, err = {}, 0.0
         rot = np.exp(s * tau)
         for c, idx in groups.items():
@@ -384,7 +390,7 @@ def fit_modal(
                 continue
             Y = Bf[idx][:, sel] * rot[None, :]
             w = 1.0 / (_smooth(np.sqrt(np.sum(np.abs(Y) ** 2, 0)), 9) + 1e-3 * scale)
-            n_p = POLES_PER_CLASS if symmetric else POLES_PER_CLASS_ASYMMETRIC
+            n_p = n_p0 if n_poles is None else n_poles[c]
             fit = vector_fit(s, Y, n_p, weight=w, n_iter=n_iter)
             out[c] = fit
             err += float(np.sum(np.abs((fit(s) - Y) * w[None, :]) ** 2))
@@ -397,24 +403,27 @@ def fit_modal(
     # (tf/aliases.py), or (alias_method="strongest", the method before issue 24) the
     # strongest pole of each class anchoring the law
     top = max(strength.values()) + 1e-300
-    rows = []  # (class, pole index, f, zeta, law pole)
-    for c, fit in fits.items():
-        peak = np.max(np.abs(fit.residues), axis=0) / np.maximum(-fit.poles.real, 1e-300)
-        for k, pole in enumerate(fit.poles):
-            f_k, z_k = pole.imag / (2 * np.pi), -pole.real / abs(pole)
-            if f_k < band_hz[0] or z_k > MAX_MODE_DAMPING:
-                continue  # not a mode: left to the remainder (as the constant)
-            law_pole = (
-                c >= 0
-                and f_k <= band_hz[1]
-                and 0.002 < z_k < LAW_MAX_DAMPING
-                and strength[c] >= ANCHOR_CLASS_LEVEL * top
-                and peak[k] >= LAW_LEVEL * strength[c]
-            )
-            rows.append((c, k, f_k, z_k, law_pole, peak[k] >= ANCHOR_LEVEL * strength[c]))
     n_max = 4 * m
-    if alias_method == "joint":
-        res = resolve(
+
+    def pole_rows(fits):
+        rows = []  # (class, pole index, f, zeta, law pole, strong pole)
+        for c, fit in fits.items():
+            peak = np.max(np.abs(fit.residues), axis=0) / np.maximum(-fit.poles.real, 1e-300)
+            for k, pole in enumerate(fit.poles):
+                f_k, z_k = pole.imag / (2 * np.pi), -pole.real / abs(pole)
+                if f_k < band_hz[0] or z_k > MAX_MODE_DAMPING:
+                    continue  # not a mode: left to the remainder (as the constant)
+                law_pole = (
+                    f_k <= band_hz[1]
+                    and 0.002 < z_k < LAW_MAX_DAMPING
+                    and strength[c] >= ANCHOR_CLASS_LEVEL * top
+                    and peak[k] >= LAW_LEVEL * strength[c]
+                )
+                rows.append((c, k, f_k, z_k, law_pole, peak[k] >= ANCHOR_LEVEL * strength[c]))
+        return rows
+
+    def joint(rows):
+        return resolve(
             np.array([r[2] for r in rows]),
             np.array([r[0] for r in rows], np.int64),
             np.array([r[4] for r in rows], bool),
@@ -422,6 +431,27 @@ def fit_modal(
             n_max,
             per_order=1 if symmetric else 2,
         )
+
+    rows = pole_rows(fits)
+    if alias_method == "joint":
+        res = joint(rows)
+        # a class holding more modes in the band than its poles can fit (a coarse grid:
+        # on 30 deg, orders 2-40 put 6-7 in each class) is fitted again with more poles
+        f_hi = max((r[2] for r, n in zip(rows, res.order, strict=True) if n >= 2), default=0.0)
+        need = {}
+        for c in groups:
+            n_in = sum(
+                1
+                for n, _ in _aliases(c, COS, m, n_max)
+                if n >= 2 and band_hz[0] <= law_hz(n, res.law) <= min(f_hi * 1.05, band_hz[1])
+            ) * (1 if symmetric else 2)
+            if n_in + POLE_SPARE > n_p0:
+                need[c] = min(n_in + POLE_SPARE, MAX_POLES_PER_CLASS)
+        if need:
+            more, _ = fit_all(tau, only=set(need), n_poles=need)
+            fits.update(more)
+            rows = pole_rows(fits)
+            res = joint(rows)
         disp = res.law
         # a pole that fits no alias: in class 0, a strong one is the breathing mode (order
         # 0); any other is the tail of a mode nearby (noise, or a mode outside the band):
