@@ -109,7 +109,9 @@ def default_off_grid(step: float) -> list[float]:
     return [0.5 * step, 90.0 + 0.37 * step, 150.0 + 0.63 * step]
 
 
-def run_member(shell, step: float, *, off_grid: bool, seed: int = 0) -> dict:
+def run_member(
+    shell, step: float, *, off_grid: bool, seed: int = 0, alias_method: str = "joint"
+) -> dict:
     """Fit one hammer test of one member; its errors against the truth."""
     rng = np.random.default_rng(seed)
     off: list[float] = []
@@ -119,7 +121,7 @@ def run_member(shell, step: float, *, off_grid: bool, seed: int = 0) -> dict:
         off = list(asked) if asked is not None and len(asked) else default_off_grid(step)
     data = hammer_test(shell, step, off_grid_deg=off, rng=rng)
     t0 = time.perf_counter()
-    fit = fit_bank(data)
+    fit = fit_bank(data, alias_method=alias_method)
     t_fit = time.perf_counter() - t0
     m = fit.model
     mid = midpoints(step)
@@ -179,6 +181,19 @@ def main(quick: bool = False) -> str:
                     f"{r['t_fit']:.2f} | {r['t_syn']:.2f} |"
                 )
                 print(rows[-1], flush=True)
+    # the method before issue 24 on the issue's shell, for comparison
+    old = run_member(
+        members["damping falling, amplitude rising"], 15.0, off_grid=False, alias_method="strongest"
+    )
+    rows.append(
+        f"| damping falling, amplitude rising, **strongest-pole method (before)** | 15 | - | "
+        f"{old['band'][0]:.0f}-{old['band'][1]:.0f} | {100 * old['wave']:.1f} | "
+        f"{100 * old['env']:.1f} | {100 * old['wave_modes']:.1f} | {100 * old['env_modes']:.1f} "
+        f"| {100 * old['true_between']:.1f} | {100 * old['reported']:.1f} ({old['source']}) | "
+        f"{old['reported'] / max(old['true_between'], 1e-12):.2f} | "
+        f"{'yes' if old['ambiguous'] else 'no'} ({old['doubt']}) | {old['t_fit']:.2f} | "
+        f"{old['t_syn']:.2f} |"
+    )
     md = "\n".join(
         [
             "### The bank between hammer positions on a family of shells",
