@@ -120,14 +120,20 @@ def run_member(
         asked = first.attrs.get("alias_suggested_angles_deg")
         off = list(asked) if asked is not None and len(asked) else default_off_grid(step)
     data = hammer_test(shell, step, off_grid_deg=off, rng=rng)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     fit = fit_bank(data, alias_method=alias_method)
-    t_fit = time.perf_counter() - t0
+    t_fit, c_fit = time.perf_counter() - t0, time.process_time() - c0
     m = fit.model
     mid = midpoints(step)
     n_taps = fit.ir.shape[1]
     true_mid = shell.impulse_response(mid, FS, n_taps)
     e_mid = band_error(m.response(mid), true_mid, FS, fit.band_hz)
+    q_off = fit.quality.get("off_grid_phi_deg")
+    e_off = (
+        band_error(m.response(q_off), shell.impulse_response(q_off, FS, n_taps), FS, fit.band_hz)
+        if q_off is not None
+        else np.array([np.nan])
+    )
     wave, env, wave_m, env_m, t_syn = signal_errors(
         shell, m, fit.band_hz, n_taps, np.random.default_rng(7)
     )
@@ -138,6 +144,7 @@ def run_member(
         "wave_modes": wave_m,
         "env_modes": env_m,
         "true_between": float(np.sqrt(np.mean(e_mid**2))),
+        "true_off": float(np.sqrt(np.mean(e_off**2))),
         "reported": float(fit.attrs["between_error"]),
         "source": fit.attrs["between_error_source"],
         "ambiguous": bool(fit.attrs.get("alias_ambiguous", False)),
@@ -145,6 +152,7 @@ def run_member(
         "decided_by": fit.attrs.get("alias_decided_by", ""),
         "symmetric": bool(fit.attrs["symmetric"]),
         "t_fit": t_fit,
+        "c_fit": c_fit,
         "t_syn": t_syn,
         "off": off,
     }
@@ -168,8 +176,8 @@ def main(quick: bool = False) -> str:
                         fails.append(f"{name}, {step:g} deg, off-grid {off}: targets")
                     if not ok_ratio:
                         fails.append(f"{name}, {step:g} deg, off-grid {off}: reported error")
-                    if r["t_fit"] >= TARGETS["fit_s"] and not off:
-                        fails.append(f"{name}: fit {r['t_fit']:.2f} s")
+                    if r["c_fit"] >= TARGETS["fit_s"] and not off:
+                        fails.append(f"{name}: fit {r['c_fit']:.2f} s CPU")
                 rows.append(
                     f"| {name} | {step:g} | "
                     + (", ".join(f"{a:g}" for a in r["off"]) if off else "-")
@@ -177,8 +185,9 @@ def main(quick: bool = False) -> str:
                     f"{100 * r['env']:.1f} | {100 * r['wave_modes']:.1f} | "
                     f"{100 * r['env_modes']:.1f} | {100 * r['true_between']:.1f} | "
                     f"{100 * r['reported']:.1f} ({r['source']}) | {ratio:.2f} | "
-                    f"{'yes' if r['ambiguous'] else 'no'} ({r['doubt']}) | "
-                    f"{r['t_fit']:.2f} | {r['t_syn']:.2f} |"
+                    + (f"{100 * r['true_off']:.1f} | " if off else "- | ")
+                    + f"{'yes' if r['ambiguous'] else 'no'} ({r['doubt']}) | "
+                    f"{r['t_fit']:.2f} ({r['c_fit']:.2f}) | {r['t_syn']:.2f} |"
                 )
                 print(rows[-1], flush=True)
     # the method before issue 24 on the issue's shell, for comparison
@@ -190,8 +199,9 @@ def main(quick: bool = False) -> str:
         f"{old['band'][0]:.0f}-{old['band'][1]:.0f} | {100 * old['wave']:.1f} | "
         f"{100 * old['env']:.1f} | {100 * old['wave_modes']:.1f} | {100 * old['env_modes']:.1f} "
         f"| {100 * old['true_between']:.1f} | {100 * old['reported']:.1f} ({old['source']}) | "
-        f"{old['reported'] / max(old['true_between'], 1e-12):.2f} | "
-        f"{'yes' if old['ambiguous'] else 'no'} ({old['doubt']}) | {old['t_fit']:.2f} | "
+        f"{old['reported'] / max(old['true_between'], 1e-12):.2f} | - | "
+        f"{'yes' if old['ambiguous'] else 'no'} ({old['doubt']}) | "
+        f"{old['t_fit']:.2f} ({old['c_fit']:.2f}) | "
         f"{old['t_syn']:.2f} |"
     )
     md = "\n".join(
@@ -205,18 +215,20 @@ def main(quick: bool = False) -> str:
             "up to 1.1 x the shell's highest mode (above it the band holds only the "
             "modes' tails, filtered); between: the "
             "model against the truth halfway between the positions (RMS); reported: the "
-            "bank's `fit_between_error` and its source; ratio reported / true; in doubt: "
-            "the warning, and how many poles it names.",
+            "bank's `fit_between_error` and its source; ratio reported / true; true at the "
+            "off-grid angles: the model's true error where the off-grid hits were (what "
+            "they measure); in doubt: the warning, and how many poles it names.",
             "",
             "| shell | grid [deg] | off-grid hits [deg] | band [Hz] | waveform % | "
             "envelope % | waveform % to 1.1 f_max | envelope % to 1.1 f_max | "
-            "true between % | reported between % | ratio | in doubt | fit [s] | synth [s] |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+            "true between % | reported between % | ratio | true at the off-grid angles % | "
+            "in doubt | fit wall (CPU) [s] | synth [s] |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
             *rows,
             "",
             "Targets at 15 deg (waveform <= 10 %, envelope <= 5 %, or a warning and the "
             "targets with the off-grid hits it asks for; reported within 1.5x of the true; "
-            "fit < 2 s): " + ("all met." if not fails else "NOT met: " + "; ".join(fails)),
+            "fit < 2 s of CPU): " + ("all met." if not fails else "NOT met: " + "; ".join(fails)),
             "",
         ]
     )
