@@ -48,6 +48,22 @@ from .common import CONTEXT, _echo_summary, _progress, cluster_opts, force_opt, 
     help="Override a config value for every run (repeatable), e.g. --set simulation.duration_s=8.",
 )
 @click.option(
+    "--vary",
+    multiple=True,
+    metavar="KEY=A:B:N|KEY=V1,V2,...",
+    help="A nuisance parameter (any numeric config key; repeatable): every state is simulated "
+    "at each value and infer marginalises it, e.g. --vary contact.friction=0.3:0.7:3.",
+)
+@click.option(
+    "--profile",
+    type=click.Choice(["inverse", "config"]),
+    default=defaults.LIBRARY_PROFILE,
+    show_default=True,
+    help="The runs' simulation settings before --set: inverse = 3D, dt 1e-4 s, 8 s recorded "
+    "after 3 s settling (what infer was measured with; a 2D slice biases the shoulder by 6 "
+    "deg and the power by 16 %); config = the config's own.",
+)
+@click.option(
     "--sims",
     type=click.Path(path_type=Path),
     default=None,
@@ -67,6 +83,8 @@ def library(
     speed_fraction: str,
     seeds: int,
     overrides: tuple[str, ...],
+    profile: str,
+    vary: tuple[str, ...],
     sims: Path | None,
     scheduler: str | None,
     workers: int | None,
@@ -79,6 +97,8 @@ def library(
     of --scheduler) and a file named by its parameters; a rerun skips the finished runs and
     redoes the missing or incomplete ones and those heard through another bank (--force:
     all). A failed run is reported with its parameters and does not stop the others.
+    The runs are 3D, 8 s after 3 s of settling, whatever the config's own run (--profile);
+    Ctrl-C stops the build and keeps the finished runs: rerun the command to go on.
 
     \b
     Examples:
@@ -86,8 +106,12 @@ def library(
       millac library configs/hosseini2011.yaml -o lib --bank bank.h5 --filling 0.2:0.4:5 \\
           --speed-fraction 0.6:0.8:5 --seeds 2 --scheduler tcp://head:8786
       millac library configs/hosseini2011.yaml -o lib2 --bank bank2.h5 --sims lib/sims
+      millac library configs/hosseini2011.yaml -o lib2d --bank bank.h5 --profile config \
+          --set simulation.duration_s=8
+      millac library configs/hosseini2011.yaml -o lib3 --bank bank.h5 \\
+          --vary contact.friction=0.3:0.7:3 --vary contact.normal_damping_ratio=0.2,0.4
     """
-    from ..inverse.library import build_library, parse_range
+    from ..inverse.library import build_library, parse_range, parse_vary
 
     summary = build_library(
         config,
@@ -102,6 +126,8 @@ def library(
         force=force,
         progress=_progress(ctx, progress),
         sims=sims,
+        profile=profile,
+        vary=dict(parse_vary(v) for v in vary),
     )
     _echo_summary(summary, ctx)
     if summary.get("failed"):

@@ -198,6 +198,8 @@ def wall_pass(
                     P[L.LIFT_SIN],
                     P[L.LIFT_H],
                     P[L.LIFT_W],
+                    P[L.LIFT_PROFILE],
+                    P[L.LIFT_TOP_R],
                 )
                 if gap < 0.0:
                     n0 = m0 * cphi - m1 * sphi
