@@ -87,7 +87,12 @@ class BankFit:
         counts = {k: sum(r.startswith(k) for r in reasons) for k in kinds}
         ve = q["validation_error"]
         return {
-            "angles": f"{self.phi_deg.size} ({self.attrs['measured_angles']} measured)",
+            "angles": f"{self.phi_deg.size} ({self.attrs['measured_angles']} measured"
+            + (
+                f"; {self.attrs['off_grid_angles']} off the grid, held out to test the model)"
+                if self.attrs.get("off_grid_angles")
+                else ")"
+            ),
             "hits used": int(np.sum(q["hit_used"])),
             "hits rejected": ", ".join(f"{v} {k}" for k, v in counts.items()) or "0",
             "band_hz": f"{self.band_hz[0]:.4g} - {self.band_hz[1]:.4g}",
@@ -469,6 +474,7 @@ def fit_bank(
         "ir_length_s": float(n_taps / fs),
         "fade_taps": int(np.sum(fade < 1)),
         "measured_angles": int(measured_ok.size),
+        "off_grid_angles": int(np.sum(~split_grid(measured_ok))) if off_phi is not None else 0,
         "n_fft": int(n_fft),
         "symmetry": mode,
         "symmetry_pairs": int(sym.n_pairs),
