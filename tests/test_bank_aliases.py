@@ -110,6 +110,10 @@ def test_two_equal_assignments_warn_and_off_grid_hits_decide(caplog):
     i = int(np.argmin(np.abs(m.pole_hz - f_x)))
     assert abs(m.pole_hz[i] / f_x - 1) < 0.01 and m.pole_order[i] == 13, m.pole_order[i]
     assert not fit2.attrs["alias_ambiguous"]
+    assert "off-grid" in fit2.attrs["alias_decided_by"]  # the hits were asked, not luck
+    # the first fit named both orders of the pole in doubt
+    first = int(fit.quality["alias_doubt_order"][0])
+    assert {first, int(fit.quality["alias_doubt_alternative"][0])} == {11, 13}
     assert "off-grid" in fit2.attrs["between_error_source"]
     assert fit2.model.grid_steps == 24 and fit2.phi_deg.size == 24  # held out of the bank
     assert fit2.quality["off_grid_error"].size == 2 * len(asked)  # and their mirrors
