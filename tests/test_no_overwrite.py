@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from io_helpers import tiny_hammer
 
 from millacoustic.errors import OutputExistsError
 from millacoustic.series import run_series
@@ -82,3 +83,22 @@ def test_export_vtk_with_force_leaves_no_stale_snapshot(snapshots_sim, tmp_path)
     assert not [n for n in names if n.startswith(".")]
     pvd = (out / "charge.pvd").read_text()
     assert all(f"charge_{i:05d}.vtu" in pvd for i in range(len(list(out.glob("charge_*")))))
+
+
+def test_fit_tf_interrupted_while_plotting_keeps_the_old_bank(tmp_path, monkeypatch):
+    import millacoustic.plotting as plotting
+    from millacoustic.tf.stage import fit_tf
+
+    hammer = tiny_hammer(tmp_path / "hammer.h5")
+    bank, png = tmp_path / "bank.h5", tmp_path / "bank.png"
+    fit_tf(hammer, bank, plot=png, ir_length_s=0.05)
+    before = bank.read_bytes(), png.read_bytes()
+
+    def interrupted(*_a, **_k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(plotting, "plot_bank", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        fit_tf(hammer, bank, plot=png, ir_length_s=0.04, force=True)
+    assert (bank.read_bytes(), png.read_bytes()) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bank.h5", "bank.png", "hammer.h5"]

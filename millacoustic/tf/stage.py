@@ -609,22 +609,30 @@ def fit_tf(
     fit = fit_bank(data, ir_length_s=ir_length_s, regularisation=regularisation, symmetric=symmetry)
     q = dict(fit.quality)
     q["hit_reason"] = np.array([r.encode() for r in q["hit_reason"]], dtype="S")
-    write_bank(
-        output,
-        fit.ir,
-        fit.phi_deg,
-        fit.band_hz,
-        fit.sample_rate_hz,
-        quality=q,
-        force=force,
-        inputs={"hammer": hammer},
-        attrs={f"fit_{k}": v for k, v in fit.attrs.items()},
-        allow_incomplete=allow_incomplete,
-        model=modal_data(fit.model),
-    )
-    if plot is not None:
+
+    def write():
+        write_bank(
+            output,
+            fit.ir,
+            fit.phi_deg,
+            fit.band_hz,
+            fit.sample_rate_hz,
+            quality=q,
+            force=force,
+            inputs={"hammer": hammer},
+            attrs={f"fit_{k}": v for k, v in fit.attrs.items()},
+            allow_incomplete=allow_incomplete,
+            model=modal_data(fit.model),
+        )
+
+    if plot is None:
+        write()
+    else:
         from ..plotting import plot_bank
 
+        # the plot is drawn first and the bank written inside its block: the two are
+        # renamed into place one right after the other, so an interrupt while drawing
+        # leaves the old bank and the old plot together
         with atomic_path(plot, force=force, suffix=Path(plot).suffix or ".png") as tmp_plot:
             plot_bank(
                 tmp_plot,
@@ -637,6 +645,7 @@ def fit_tf(
                 loo_angle_error=fit.quality["loo_angle_error"],
                 loo_label="modal" if fit.model is not None else "linear",
             )
+            write()
     summary = fit.summary()
     summary["output"] = str(output)
     return summary
