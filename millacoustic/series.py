@@ -7,6 +7,10 @@ simulation in memory (no sim.h5), run as a task of :func:`millacoustic.tasks.run
 that fails is reported with its parameters and left out of the table; the table of mean power (both estimates), ball count,
 wall time and throughput is written as ``series.md`` and ``series.json`` and drawn as
 ``series.png`` (power against the varied value, one panel per series).
+
+Each finished run also keeps its row in ``OUTDIR/series-runs/`` (with a digest of its
+configuration): Ctrl-C stops the series within seconds, and the same command then
+continues, running only what was not finished (``--force``: all again).
 """
 
 from __future__ import annotations
@@ -56,8 +60,38 @@ def load_series(path: str | Path) -> tuple[Path, list[str], dict[str, tuple[str,
     return base, overrides, series
 
 
-def _series_run(base: str, overrides: list[str], name: str, key: str, value) -> dict:
-    """One run of a series (a task): the row of the table."""
+#: folder of OUTDIR that keeps each finished run's row, so that a rerun continues
+RUNS_DIR = "series-runs"
+
+
+def _run_digest(cfg_text: str, key: str, value) -> str:
+    """What a kept row was computed from: the run's configuration (its text) and value."""
+    import hashlib
+
+    return hashlib.sha256(json.dumps([cfg_text, key, value]).encode()).hexdigest()
+
+
+def _kept_row(path: Path, digest: str) -> dict | None:
+    """The row kept at ``path`` when it was computed from ``digest``; else None."""
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(doc, dict) or doc.get("digest") != digest:
+        return None
+    return doc.get("row") if isinstance(doc.get("row"), dict) else None
+
+
+def _series_run(
+    base: str,
+    overrides: list[str],
+    name: str,
+    key: str,
+    value,
+    keep: str | None = None,
+    digest: str = "",
+) -> dict:
+    """One run of a series (a task): the row of the table; kept as JSON at ``keep``."""
     from .dem.stage import run_in_memory
 
     cfg = load_config(base, [*overrides, f"{key}={json.dumps(value)}"])
@@ -70,7 +104,7 @@ def _series_run(base: str, overrides: list[str], name: str, key: str, value) -> 
         cfg.simulation.dimensions,
     )
     s, _ = run_in_memory(cfg, threads=1)  # one thread a run: the runs share the cores
-    return {
+    row = {
         "series": name,
         "key": key,
         "value": value,
@@ -83,6 +117,12 @@ def _series_run(base: str, overrides: list[str], name: str, key: str, value) -> 
         "wall_time_s": s["wall_time_s"],
         "particle_steps_per_s": s["particle_steps_per_s"],
     }
+    if keep is not None:
+        from . import schema
+
+        with schema.atomic_path(keep, force=True, suffix=".json") as tmp:
+            tmp.write_text(json.dumps({"digest": digest, "row": row}) + "\n")
+    return row
 
 
 def run_series(
@@ -117,22 +157,58 @@ def run_series(
         series = {n: series[n] for n in only}
     outdir = Path(outdir)
     check_folder(outdir, OWN_FILES, force=force)  # before any run
-    tasks = []
+    tasks, kept = [], {}
+    runs_dir = outdir / RUNS_DIR
     for name, (key, values) in series.items():
         for i, v in enumerate(values):
-            load_config(base, [*overrides, f"{key}={json.dumps(v)}"])  # validate first
+            cfg = load_config(base, [*overrides, f"{key}={json.dumps(v)}"])  # validate first
+            task_key = f"series-{name}-{i}"
+            digest = _run_digest(cfg.text, key, v)
+            row = None if force else _kept_row(runs_dir / f"{task_key}.json", digest)
+            if row is not None:
+                kept[task_key] = row
+                continue
             tasks.append(
                 Task(
-                    f"series-{name}-{i}",
+                    task_key,
                     _series_run,
-                    (str(base), overrides, name, key, v),
+                    (
+                        str(base),
+                        overrides,
+                        name,
+                        key,
+                        v,
+                        str((runs_dir / f"{task_key}.json").resolve()),
+                        digest,
+                    ),
                     {"series": name, key: v},
-                )
+                )  # fmt: skip
             )
-    results = run_tasks(
-        tasks, scheduler=scheduler, workers=workers, progress=progress, desc="series"
-    )
-    rows = [r.value for r in results if r.ok]
+    if kept:
+        log.info("%s: %d finished run(s) of an earlier, stopped series reused", outdir, len(kept))
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        results = run_tasks(
+            tasks, scheduler=scheduler, workers=workers, progress=progress, desc="series"
+        )
+    except KeyboardInterrupt:
+        done = len(list(runs_dir.glob("series-*.json")))
+        log.warning(
+            "%s: %d run(s) are finished and kept in %s; rerun the same command to go on",
+            outdir,
+            done,
+            runs_dir,
+        )
+        raise
+    by_key = {r.key: r for r in results}
+    rows = []
+    for name, (_key, values) in series.items():  # the order of the series file
+        for i in range(len(values)):
+            k = f"series-{name}-{i}"
+            if k in kept:
+                rows.append(kept[k])
+            elif k in by_key and by_key[k].ok:
+                rows.append(by_key[k].value)
     md = [f"# Series on {base.name}", "", f"Overrides: {', '.join(overrides) or 'none'}.", ""]
     for name in series:
         md += [

@@ -128,3 +128,43 @@ def test_a_damaged_kept_simulation_is_simulated_again(tmp_path, caplog):
     assert "simulated again" in caplog.text and sim.name in caplog.text
     assert again["power_w"] == pytest.approx(first["power_w"])
     schema.read_lab(out)
+
+
+def test_ctrl_c_stops_a_series_and_a_rerun_runs_only_the_rest(tmp_path):
+    series = tmp_path / "s.yaml"
+    series.write_text(
+        f"base: {PAPER}\n"
+        "overrides: [mill.diameter_m=0.6, simulation.duration_s=0.5, simulation.settle_s=0.3]\n"
+        "series:\n  speed: {key: mill.speed_fraction_critical, values: [0.6, 0.7, 0.8]}\n"
+    )
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-c", "from millacoustic.cli import main; main()", "series",
+           str(series), "-o", str(out), "--workers", "0"]  # fmt: skip
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True
+    )
+    try:
+        t0 = time.monotonic()
+        while not list((out / "series-runs").glob("*.json")) and proc.poll() is None:
+            if time.monotonic() - t0 > 300:
+                pytest.fail("no run finished in 300 s")
+            time.sleep(0.05)
+        assert proc.poll() is None, proc.communicate()[0].decode()
+        os.killpg(proc.pid, signal.SIGINT)
+        try:
+            text = proc.communicate(timeout=HANG_GUARD_S)[0].decode()
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"millac series still running {HANG_GUARD_S:g} s after SIGINT")
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+    assert proc.returncode == 130 and "Traceback" not in text, text
+    kept = sorted(p.name for p in (out / "series-runs").glob("*.json"))
+    assert 1 <= len(kept) < 3 and not (out / "series.json").exists()
+    assert "kept in" in text
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert f"{len(kept)} finished run(s) of an earlier, stopped series reused" in r.stderr
+    rows = json.loads((out / "series.json").read_text())["runs"]
+    assert [row["value"] for row in rows] == [0.6, 0.7, 0.8]
