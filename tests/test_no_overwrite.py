@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 from io_helpers import tiny_hammer
 
@@ -102,3 +103,24 @@ def test_fit_tf_interrupted_while_plotting_keeps_the_old_bank(tmp_path, monkeypa
         fit_tf(hammer, bank, plot=png, ir_length_s=0.04, force=True)
     assert (bank.read_bytes(), png.read_bytes()) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bank.h5", "bank.png", "hammer.h5"]
+
+
+def test_export_vtk_refuses_nan_or_incomplete_snapshots(snapshots_sim, tmp_path):
+    import shutil
+
+    import h5py
+    from io_helpers import mark_incomplete
+
+    from millacoustic.errors import ParameterError, SchemaError
+    from millacoustic.formats.vtk import export_vtk
+
+    nan = tmp_path / "nan.h5"
+    shutil.copy(snapshots_sim, nan)
+    with h5py.File(nan, "a") as f:
+        f["snapshots/position_m"][1, 0, 0] = np.nan
+    with pytest.raises(ParameterError, match="nan.h5: /snapshots/position_m holds NaN"):
+        export_vtk(nan, tmp_path / "v1")
+    assert not (tmp_path / "v1").exists()
+    part = mark_incomplete(shutil.copy(snapshots_sim, tmp_path / "part.h5"))
+    with pytest.raises(SchemaError, match="part.h5: is marked incomplete"):
+        export_vtk(part, tmp_path / "v2")

@@ -20,7 +20,7 @@ import yaml
 
 from ..errors import ParameterError
 from ..outfolder import check_folder, staged_folder
-from ..schema import STAGE_SIMULATE, open_stage_file
+from ..schema import STAGE_SIMULATE, incomplete_inputs, open_stage_file
 
 
 def _shell_radius(f: h5py.File, pos: np.ndarray, radius: np.ndarray | None) -> float:
@@ -35,6 +35,35 @@ def _shell_radius(f: h5py.File, pos: np.ndarray, radius: np.ndarray | None) -> f
             pass
     r = np.hypot(pos[..., 0], pos[..., 1])
     return float(r.max() + (radius.max() if radius is not None else 0.0))
+
+
+def _check_arrays(sim, t, pos, radius, vel, load) -> None:
+    """Refuse what would make empty, NaN or mismatched VTK files, naming the dataset."""
+    if t.size == 0 or pos.shape[0] == 0:
+        raise ParameterError(f"{sim}: /snapshots holds no snapshot; nothing to export")
+    if pos.shape[0] != t.size or pos.ndim != 3 or pos.shape[2] not in (2, 3):
+        raise ParameterError(
+            f"{sim}: /snapshots/position_m has shape {pos.shape} for {t.size} times in "
+            "/snapshots/t_s; expected (n_times, n_balls, 2 or 3)"
+        )
+    for name, a in (
+        ("snapshots/t_s", t),
+        ("snapshots/position_m", pos),
+        ("balls/radius_m", radius),
+        ("snapshots/velocity_m_s", vel),
+        ("shell/load", load),
+    ):
+        if a is not None and not np.all(np.isfinite(a)):
+            raise ParameterError(f"{sim}: /{name} holds NaN or infinite values")
+    if radius is not None and radius.shape[0] != pos.shape[1]:
+        raise ParameterError(
+            f"{sim}: /balls/radius_m has {radius.shape[0]} balls, /snapshots/position_m "
+            f"{pos.shape[1]}"
+        )
+    if vel is not None and vel.shape[:2] != pos.shape[:2]:
+        raise ParameterError(
+            f"{sim}: /snapshots/velocity_m_s has shape {vel.shape}, position_m {pos.shape}"
+        )
 
 
 def _present(out: Path) -> list[str]:
@@ -72,6 +101,7 @@ def export_vtk(
         ) from None
     out = Path(outdir)
     check_folder(out, _present(out), force=force)  # an earlier export's files
+    incomplete_inputs({"sim": sim})  # an interrupted run's file is refused, by name
     with open_stage_file(sim, stages=(STAGE_SIMULATE,), what="simulation") as f:
         if "snapshots/position_m" not in f:
             raise ParameterError(
@@ -93,6 +123,7 @@ def export_vtk(
             idx = np.clip(np.rint((t - t0) * fs).astype(np.int64), 0, ds.shape[0] - 1)
             load = np.asarray(ds[np.unique(idx)], np.float64)[np.searchsorted(np.unique(idx), idx)]
             bins = np.asarray(f["shell/bin_deg"], np.float64)
+    _check_arrays(sim, t, pos, radius, vel, load)
     names = [f"charge_{i:05d}.vtu" for i in range(t.size)] + ["charge.pvd"]
     if load is not None:
         names += [f"shell_{i:05d}.vtu" for i in range(t.size)] + ["shell.pvd"]
