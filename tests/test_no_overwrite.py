@@ -1,4 +1,4 @@
-"""Files of the user's in an output folder are never replaced without --force."""
+"""Files of the user's are never replaced without --force, nor by a broken or half write."""
 
 from __future__ import annotations
 
