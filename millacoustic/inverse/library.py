@@ -352,6 +352,8 @@ def build_library(
         )
     except KeyboardInterrupt:
         clean_stale_scratch(out, ".run-")  # the scratch of the runs the interrupt stopped
+        for p in plan:  # and the temporary file of a run killed while it was written
+            schema.clean_stale_temporaries(out / p["file"])
         done = sum(run_is_complete(out / p["file"], bank_sha) for p in plan)
         log.warning(
             "%s: %d of %d runs are complete and kept; rerun the same command to build the other %d",
