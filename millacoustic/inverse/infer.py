@@ -70,7 +70,7 @@ def infer(
     lifter_count: int | None = None,
     buzzer_hz: float | None = None,
     calibrated: bool | None = None,
-    interp: str = "linear",
+    interp: str | None = None,
 ) -> dict:
     """Infer the state of the charge; write state.json, state.h5 and state.png in ``outdir``.
 
@@ -92,6 +92,9 @@ def infer(
         Overwrite existing outputs.
     calibrated : bool, optional
         The recording's pressure is in true Pa (levels become features).
+    interp : str, optional
+        The bank model of the inversion (:mod:`millacoustic.bankmodels`); by default the
+        bank's own (modal when it holds one), as the library's sounds were synthesised.
 
     Returns
     -------
@@ -99,7 +102,7 @@ def infer(
         state.json's content.
     """
     from ..plotting import infer_figure
-    from .library import load_runs
+    from .library import bank_identity, load_runs
     from .model import LibraryModel
 
     out = Path(outdir)
@@ -138,14 +141,26 @@ def infer(
         runs = load_runs(library)
         index = Path(library) / "library.json"
         bank_sha = schema.sha256_file(bank)
-        other = [r for r in runs if str(r.attrs.get("bank_sha256", bank_sha)) != bank_sha]
-        sha = None
+        bank_id = bank_identity(bk)
+
+        def _same(rec_id, rec_sha) -> bool:
+            # the content's identity where recorded (a bank fitted again is the same);
+            # for a run or index of an earlier millac, the file's hash
+            if rec_id:
+                return str(rec_id) == bank_id
+            if rec_sha:
+                return str(rec_sha) == bank_sha
+            return True
+
+        other = [r for r in runs if not _same(r.attrs.get("bank_id"), r.attrs.get("bank_sha256"))]
+        index_other = False
         if index.exists():
             try:
-                sha = json.loads(index.read_text()).get("bank_sha256")
+                idx = json.loads(index.read_text())
+                index_other = not _same(idx.get("bank_id"), idx.get("bank_sha256"))
             except (ValueError, AttributeError):
-                sha = None  # a damaged index: the runs' own record decides
-        if (sha and sha != bank_sha) or other:
+                index_other = False  # a damaged index: the runs' own record decides
+        if index_other or other:
             msg = (
                 f"{bank} is not the bank the library {library} was built with "
                 f"({len(other) if other else len(runs)} of its {len(runs)} runs were heard "
@@ -165,11 +180,24 @@ def infer(
             log.warning("%s", msg)
             warnings_.append(msg)
         model = LibraryModel(runs, calibrated_levels=obs.calibrated)
-        pred = model.predict(feats)
+        a = model.assess(feats)
+        pred = a.predictions
         for k in STATE_KEYS[1:]:
             state[k] = pred[k].value
             state[f"{k}_uncertainty"] = pred[k].sigma
-        why = model.coverage(feats, pred["filling"].value)
+        state["filling_interval"] = list(a.filling_interval)
+        state["filling_at_edge"] = a.at_edge
+        if a.at_edge:
+            msg = (
+                f"{recording}: the filling is pinned at the library's {a.at_edge} edge "
+                f"({pred['filling'].value:.3f}); where the sound lies outside the library the "
+                "edge is where the model ran out, not where the charge is: its uncertainty is "
+                "widened to the prior's and its interval reaches the prior's edge "
+                f"({a.filling_interval[0]:.3f}..{a.filling_interval[1]:.3f})"
+            )
+            log.warning("%s", msg)
+            warnings_.append(msg)
+        why = a.reasons
         state["in_library"] = not why
         for w in why:
             msg = (
@@ -187,6 +215,14 @@ def infer(
             "features": model.names,
             "surface_terms": list(model.chain.filling.terms),
             "sigma_calibration": model.scale,
+            "cv_rms_error": model.rmse,
+            "misfit": a.posterior.misfit,
+            "misfit_threshold": a.misfit_threshold,
+            "misfit_dof": a.posterior.dof,
+            "tempering": a.posterior.tau,
+            "feature_z": a.posterior.z,
+            "nuisance": {k: {"mean": m, "sigma": u} for k, (m, u) in a.nuisance.items()},
+            "nuisance_sensitivity": model.sensitivity(),
         }
         toe_p, sh_p = toe_and_shoulder(inv.lab_deg, load)
         state["profile_toe_deg"], state["profile_shoulder_deg"] = toe_p, sh_p
