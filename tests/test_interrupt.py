@@ -101,7 +101,6 @@ def test_ctrl_c_stops_a_local_cluster_library_build(tmp_path):
     _interrupt_after_first_run(tmp_path, workers=2)
 
 
-@pytest.mark.slow  # two simulations of the tiny mill: about a minute on a loaded machine
 def test_a_damaged_kept_simulation_is_simulated_again(tmp_path, caplog):
     """A kept simulation whose bytes were damaged on disk is simulated again, said, instead
     of failing the run on every rerun."""
