@@ -599,6 +599,10 @@ def main(quick: bool = False, library: Path | None = None) -> str:
             "|---|---|---|---|---|---|---|---|",
             *rows,
         ]
+    if not quick:  # a DEM or a shell that is not the library's (issue 27)
+        from benchmarks.bench_infer_nuisance import main as nuisance_main
+
+        L += ["", nuisance_main(ROOT / "out" / "bench_infer_nuisance")]
     rows = demo_rows()
     if rows:
         L += [
