@@ -219,6 +219,7 @@ def _light_bank_and_library(work: Path, library: Path) -> tuple[Path, Path]:
         overrides=index["overrides"],
         sims=index.get("sims") or library / "sims",
         progress=False,
+        profile=index.get("profile", "config"),
     )
     return bank, lib2
 
@@ -503,6 +504,7 @@ def build_time_rows(quick: bool) -> list[str]:
                     overrides=over,
                     workers=workers,
                     progress=False,
+                    profile="config",
                 )
                 wall = time.perf_counter() - t
                 serial = serial or wall
@@ -597,6 +599,10 @@ def main(quick: bool = False, library: Path | None = None) -> str:
             "|---|---|---|---|---|---|---|---|",
             *rows,
         ]
+    if not quick:  # a DEM or a shell that is not the library's (issue 27)
+        from benchmarks.bench_infer_nuisance import main as nuisance_main
+
+        L += ["", nuisance_main(ROOT / "out" / "bench_infer_nuisance")]
     rows = demo_rows()
     if rows:
         L += [

@@ -26,9 +26,13 @@ import numpy as np
 from .. import schema
 from ..analysis.charge import toe_and_shoulder
 from ..config import load_config
+from ..outfolder import check_folder, staged_folder
 from .observe import features, inversion_summary, observe
 
 log = logging.getLogger("millac")
+
+#: the files ``infer`` writes in its output folder (state.json last: it marks a whole one)
+OWN_FILES = ("state.json", "state.h5", "state.png")
 
 STATE_KEYS = ("speed_rpm", "filling", "toe_deg", "shoulder_deg", "power_w")
 #: turns of the mill below which infer warns that the filling and the power are less
@@ -66,7 +70,7 @@ def infer(
     lifter_count: int | None = None,
     buzzer_hz: float | None = None,
     calibrated: bool | None = None,
-    interp: str = "linear",
+    interp: str | None = None,
 ) -> dict:
     """Infer the state of the charge; write state.json, state.h5 and state.png in ``outdir``.
 
@@ -88,6 +92,9 @@ def infer(
         Overwrite existing outputs.
     calibrated : bool, optional
         The recording's pressure is in true Pa (levels become features).
+    interp : str, optional
+        The bank model of the inversion (:mod:`millacoustic.bankmodels`); by default the
+        bank's own (modal when it holds one), as the library's sounds were synthesised.
 
     Returns
     -------
@@ -95,13 +102,11 @@ def infer(
         state.json's content.
     """
     from ..plotting import infer_figure
-    from .library import load_runs
+    from .library import bank_identity, load_runs
     from .model import LibraryModel
 
     out = Path(outdir)
-    out.mkdir(parents=True, exist_ok=True)
-    js = schema.check_output(out / "state.json", force)
-    h5 = schema.check_output(out / "state.h5", force)
+    check_folder(out, OWN_FILES, force=force)  # before any work
     cfg = load_config(mill)
     bk = schema.read_bank(bank)
     obs = observe(
@@ -135,15 +140,35 @@ def infer(
     if library is not None:
         runs = load_runs(library)
         index = Path(library) / "library.json"
+        bank_sha = schema.sha256_file(bank)
+        bank_id = bank_identity(bk)
+
+        def _same(rec_id, rec_sha) -> bool:
+            # the content's identity where recorded (a bank fitted again is the same);
+            # for a run or index of an earlier millac, the file's hash
+            if rec_id:
+                return str(rec_id) == bank_id
+            if rec_sha:
+                return str(rec_sha) == bank_sha
+            return True
+
+        other = [r for r in runs if not _same(r.attrs.get("bank_id"), r.attrs.get("bank_sha256"))]
+        index_other = False
         if index.exists():
-            sha = json.loads(index.read_text()).get("bank_sha256")
-            if sha and sha != schema.sha256_file(bank):
-                msg = (
-                    f"{bank} is not the bank the library {library} was built with; its "
-                    "features may not match (rebuild the library with this bank)"
-                )
-                log.warning("%s", msg)
-                warnings_.append(msg)
+            try:
+                idx = json.loads(index.read_text())
+                index_other = not _same(idx.get("bank_id"), idx.get("bank_sha256"))
+            except (ValueError, AttributeError):
+                index_other = False  # a damaged index: the runs' own record decides
+        if index_other or other:
+            msg = (
+                f"{bank} is not the bank the library {library} was built with "
+                f"({len(other) if other else len(runs)} of its {len(runs)} runs were heard "
+                "through another); its features may not match (rebuild the library with "
+                "this bank: millac library ... --bank BANK --sims LIB/sims)"
+            )
+            log.warning("%s", msg)
+            warnings_.append(msg)
         stale = sum(r.envelope is None for r in runs)
         if stale:
             msg = (
@@ -155,11 +180,24 @@ def infer(
             log.warning("%s", msg)
             warnings_.append(msg)
         model = LibraryModel(runs, calibrated_levels=obs.calibrated)
-        pred = model.predict(feats)
+        a = model.assess(feats)
+        pred = a.predictions
         for k in STATE_KEYS[1:]:
             state[k] = pred[k].value
             state[f"{k}_uncertainty"] = pred[k].sigma
-        why = model.coverage(feats, pred["filling"].value)
+        state["filling_interval"] = list(a.filling_interval)
+        state["filling_at_edge"] = a.at_edge
+        if a.at_edge:
+            msg = (
+                f"{recording}: the filling is pinned at the library's {a.at_edge} edge "
+                f"({pred['filling'].value:.3f}); where the sound lies outside the library the "
+                "edge is where the model ran out, not where the charge is: its uncertainty is "
+                "widened to the prior's and its interval reaches the prior's edge "
+                f"({a.filling_interval[0]:.3f}..{a.filling_interval[1]:.3f})"
+            )
+            log.warning("%s", msg)
+            warnings_.append(msg)
+        why = a.reasons
         state["in_library"] = not why
         for w in why:
             msg = (
@@ -177,6 +215,14 @@ def infer(
             "features": model.names,
             "surface_terms": list(model.chain.filling.terms),
             "sigma_calibration": model.scale,
+            "cv_rms_error": model.rmse,
+            "misfit": a.posterior.misfit,
+            "misfit_threshold": a.misfit_threshold,
+            "misfit_dof": a.posterior.dof,
+            "tempering": a.posterior.tau,
+            "feature_z": a.posterior.z,
+            "nuisance": {k: {"mean": m, "sigma": u} for k, (m, u) in a.nuisance.items()},
+            "nuisance_sensitivity": model.sensitivity(),
         }
         toe_p, sh_p = toe_and_shoulder(inv.lab_deg, load)
         state["profile_toe_deg"], state["profile_shoulder_deg"] = toe_p, sh_p
@@ -192,8 +238,15 @@ def infer(
     state["features"] = feats
     state["calibrated"] = obs.calibrated
     state["warnings"] = warnings_
+    # the three files commit as a whole, state.json last (millacoustic.outfolder)
+    with staged_folder(out, OWN_FILES, marker="state.json", force=force) as stage:
+        return _write_state(stage, state, inv, load, load_sd, recording, bank, infer_figure)
+
+
+def _write_state(stage: Path, state: dict, inv, load, load_sd, recording, bank, infer_figure):
+    """state.h5, state.png and state.json of :func:`infer` into the staging folder."""
     schema.write_lab(
-        h5,
+        stage / "state.h5",
         schema.STAGE_INFER,
         {
             schema.LAB_ANGLE.path: inv.lab_deg,
@@ -204,7 +257,6 @@ def infer(
         },
         attrs={"in_library": bool(state["in_library"])},
         inputs={"recording": recording, "bank": bank},
-        force=force,
     )
     fig = infer_figure(
         inv.lab_deg,
@@ -214,7 +266,7 @@ def infer(
         load_sd,
         state["toe_deg"],
         state["shoulder_deg"],
-        out / "state.png",
+        stage / "state.png",
     )
     state["figure"] = fig.name
 
@@ -230,6 +282,5 @@ def infer(
         return v
 
     doc = clean(state)
-    with schema.atomic_path(js, force=force, suffix=".json") as tmp:
-        tmp.write_text(json.dumps(doc, indent=2) + "\n")
+    (stage / "state.json").write_text(json.dumps(doc, indent=2) + "\n")
     return doc

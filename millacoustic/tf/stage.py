@@ -87,7 +87,12 @@ class BankFit:
         counts = {k: sum(r.startswith(k) for r in reasons) for k in kinds}
         ve = q["validation_error"]
         return {
-            "angles": f"{self.phi_deg.size} ({self.attrs['measured_angles']} measured)",
+            "angles": f"{self.phi_deg.size} ({self.attrs['measured_angles']} measured"
+            + (
+                f"; {self.attrs['off_grid_angles']} off the grid, held out to test the model)"
+                if self.attrs.get("off_grid_angles")
+                else ")"
+            ),
             "hits used": int(np.sum(q["hit_used"])),
             "hits rejected": ", ".join(f"{v} {k}" for k, v in counts.items()) or "0",
             "band_hz": f"{self.band_hz[0]:.4g} - {self.band_hz[1]:.4g}",
@@ -432,7 +437,18 @@ def fit_bank(
         else None
     )
     between_attrs, between_q = between_quality(
-        model, ir, phi_bank, fs, band, off_phi, off_ir, loo_modal, loo_lin, where, off_noise
+        model,
+        ir,
+        phi_bank,
+        fs,
+        band,
+        off_phi,
+        off_ir,
+        loo_modal,
+        loo_lin,
+        where,
+        off_noise,
+        quality["validation_error"] / np.sqrt(np.maximum(quality["n_hits_used"], 1)),
     )
     quality.update(between_q)
     between = (
@@ -458,6 +474,7 @@ def fit_bank(
         "ir_length_s": float(n_taps / fs),
         "fade_taps": int(np.sum(fade < 1)),
         "measured_angles": int(measured_ok.size),
+        "off_grid_angles": int(np.sum(~split_grid(measured_ok))) if off_phi is not None else 0,
         "n_fft": int(n_fft),
         "symmetry": mode,
         "symmetry_pairs": int(sym.n_pairs),
@@ -609,22 +626,30 @@ def fit_tf(
     fit = fit_bank(data, ir_length_s=ir_length_s, regularisation=regularisation, symmetric=symmetry)
     q = dict(fit.quality)
     q["hit_reason"] = np.array([r.encode() for r in q["hit_reason"]], dtype="S")
-    write_bank(
-        output,
-        fit.ir,
-        fit.phi_deg,
-        fit.band_hz,
-        fit.sample_rate_hz,
-        quality=q,
-        force=force,
-        inputs={"hammer": hammer},
-        attrs={f"fit_{k}": v for k, v in fit.attrs.items()},
-        allow_incomplete=allow_incomplete,
-        model=modal_data(fit.model),
-    )
-    if plot is not None:
+
+    def write():
+        write_bank(
+            output,
+            fit.ir,
+            fit.phi_deg,
+            fit.band_hz,
+            fit.sample_rate_hz,
+            quality=q,
+            force=force,
+            inputs={"hammer": hammer},
+            attrs={f"fit_{k}": v for k, v in fit.attrs.items()},
+            allow_incomplete=allow_incomplete,
+            model=modal_data(fit.model),
+        )
+
+    if plot is None:
+        write()
+    else:
         from ..plotting import plot_bank
 
+        # the plot is drawn first and the bank written inside its block: the two are
+        # renamed into place one right after the other, so an interrupt while drawing
+        # leaves the old bank and the old plot together
         with atomic_path(plot, force=force, suffix=Path(plot).suffix or ".png") as tmp_plot:
             plot_bank(
                 tmp_plot,
@@ -637,6 +662,7 @@ def fit_tf(
                 loo_angle_error=fit.quality["loo_angle_error"],
                 loo_label="modal" if fit.model is not None else "linear",
             )
+            write()
     summary = fit.summary()
     summary["output"] = str(output)
     return summary
