@@ -11,6 +11,7 @@ mill:
     thickness_m: 0.012         # [ours]
     angle_deg: 90              # [paper] radial faces
     offset_deg: 0              # [ours] a lifter at the mill-frame theta = 0
+    profile: rectangular       # [ours] plates; round bars give the paper's order-12 peak (README)
 charge:
   filling: 0.30                # [paper] 30 % of the mill volume (bulk)
   porosity: auto               # [ours] 0.40 in 3D (1475 balls), 0.18 areal in 2D (223 disks)
