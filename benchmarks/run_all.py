@@ -2,7 +2,7 @@
 
 Usage::
 
-    python -m benchmarks.run_all            # everything (22 minutes on an idle 2-core machine)
+    python -m benchmarks.run_all            # everything (about 28 minutes on an idle 2-core machine)
     python -m benchmarks.run_all --quick    # smaller cases
     python -m benchmarks.run_all --only dem --only synth
     python -m benchmarks.run_all --index docs/benchmarks.md   # the record's index page
