@@ -528,6 +528,9 @@ def fit_modal(
                 w_n = 2 * np.pi * f_n
                 new_p.append(-zeta * w_n + 1j * w_n * np.sqrt(1 - zeta**2))
                 new_n.append(n)
+                # two such poles within 15 % fit one tail with cancelling residues, which
+                # then differ between the positions (orders 59 and 61 on 15 deg): one each
+                f_have = np.append(f_have, f_n)
         if new_p:
             Y = Bf[idx][:, sel] * np.exp(s * tau)[None, :]
             w = 1.0 / (_smooth(np.sqrt(np.sum(np.abs(Y) ** 2, 0)), 9) + 1e-3 * scale)
