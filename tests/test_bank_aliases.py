@@ -122,8 +122,13 @@ def test_two_equal_assignments_warn_and_off_grid_hits_decide(caplog):
         m.response(mid), shell.impulse_response(mid, FS, fit2.ir.shape[1]), FS, fit2.band_hz
     )
     true_between = float(np.sqrt(np.mean(e**2)))
-    assert true_between < fit.attrs["alias_spread"]
-    assert 1 / 1.5 < fit2.attrs["between_error"] / true_between < 1.5
+    assert true_between < 0.1 < fit.attrs["alias_spread"]
+    # what the off-grid hits measure: the model's true error at their angles
+    q = fit2.quality["off_grid_phi_deg"]
+    e_q = band_error(
+        m.response(q), shell.impulse_response(q, FS, fit2.ir.shape[1]), FS, fit2.band_hz
+    )
+    assert 1 / 1.5 < fit2.attrs["between_error"] / np.sqrt(np.mean(e_q**2)) < 1.5
 
 
 def test_split_doublets_and_breathing_mode_keep_one_order_each():
