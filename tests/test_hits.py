@@ -121,3 +121,29 @@ def test_a_close_pair_does_not_shrink_the_other_windows(caplog):
     if F.shape[0] == 5:
         assert "next hit at 1.16" in caplog.text
     assert gate_hits(F, P, FS).used.sum() >= 5
+
+
+def test_import_of_a_drifting_negative_hammer_keeps_every_hit(tmp_path):
+    """Through the command line, as a user meets it: a .mat of two positions, each a
+    negative-polarity hammer on a drifting force, the last hit 0.3 s before the end."""
+    import scipy.io
+    from click.testing import CliRunner
+
+    from millacoustic.cli import main
+    from millacoustic.schema import read_hammer
+
+    times = [0.1, 0.6, 1.1]
+    recs = [record(times, 1.4, drift_n=100.0, sign=-1.0, seed=s) for s in (1, 2)]
+    scipy.io.savemat(
+        tmp_path / "h.mat",
+        {"force": np.stack([r[0] for r in recs]), "pressure": np.stack([r[1] for r in recs]),
+         "phi_deg": np.array([0.0, 90.0]), "fs": FS},
+    )  # fmt: skip
+    r = CliRunner().invoke(
+        main, ["import", "mat-hammer", str(tmp_path / "h.mat"), "-o", str(tmp_path / "h.h5")]
+    )
+    assert r.exit_code == 0, r.output
+    h = read_hammer(tmp_path / "h.h5")
+    assert h.phi_deg.tolist() == [0.0] * 3 + [90.0] * 3
+    assert_allclose(h.force_n.max(axis=1), 300.0, atol=2.0)  # positive, drift removed
+    assert gate_hits(h.force_n, h.pressure_pa, FS).used.all()
