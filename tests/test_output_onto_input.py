@@ -82,3 +82,11 @@ def test_the_stage_writer_refuses_to_write_onto_an_input(tmp_path):
             pass
     assert src.read_bytes() == before
     read_hammer(src)
+
+
+@pytest.mark.parametrize("command", ["simulate", "fit-tf"])
+def test_an_output_file_given_as_a_folder_is_refused(files, tmp_path, command):
+    src = files["cfg.yaml"] if command == "simulate" else files["hammer.h5"]
+    r = run(command, src, "-o", f"{tmp_path}/newdir/")
+    assert r.exit_code == 2 and "names a folder" in r.output
+    assert not (tmp_path / "newdir").exists()

@@ -171,8 +171,23 @@ def _echo_summary(summary: dict | None, ctx: click.Context) -> None:
         click.echo(f"  {k}: {v}")
 
 
+class FileOutput(click.Path):
+    """An output file's path: one that ends in a separator (``-o newdir/``) names a folder
+    and is refused (it would become a file named ``newdir``)."""
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, str) and value.endswith(("/", "\\")):
+            self.fail(
+                f"{value!r} names a folder (it ends in '/'); give the output file's name, "
+                f"e.g. {value}out.h5",
+                param,
+                ctx,
+            )
+        return super().convert(value, param, ctx)
+
+
 output_opt = click.option(
-    "-o", "--output", required=True, type=click.Path(path_type=Path), help="Output file."
+    "-o", "--output", required=True, type=FileOutput(path_type=Path), help="Output file."
 )
 force_opt = click.option("--force", is_flag=True, help="Overwrite an existing output.")
 allow_incomplete_opt = click.option(
