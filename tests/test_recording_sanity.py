@@ -152,3 +152,22 @@ def test_a_library_heard_through_several_banks_is_warned(tmp_path, caplog):
     with caplog.at_level(logging.WARNING, logger="millac"):
         assert len(load_runs(lib)) == 3
     assert "heard through 2 different banks" in caplog.text
+
+
+def test_infer_names_its_own_options_for_a_wav(tmp_path):
+    import scipy.io.wavfile
+
+    from millacoustic.inverse.infer import infer
+
+    bank = tmp_path / "bank.h5"
+    n = 8
+    q = {k: np.ones(n) for k in schema.QUALITY_FIELDS}
+    ir = np.exp(-np.arange(64) / 8.0) * np.ones((n, 1))
+    schema.write_bank(bank, ir, np.arange(n) * 45.0, [20.0, 3000.0], FS, quality=q)
+    wav = tmp_path / "rec.wav"
+    scipy.io.wavfile.write(wav, int(FS), (0.1 * noise(int(FS))).astype(np.float32))
+    cfg = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
+    with pytest.raises(ParameterError) as err:
+        infer(wav, bank=bank, mill=cfg, outdir=tmp_path / "out")
+    assert "--mill-speed-rpm" in str(err.value) and "--lifters" in str(err.value)
+    assert "--a-" not in str(err.value)

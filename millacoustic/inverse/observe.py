@@ -150,6 +150,14 @@ def choose_rotation(
     )
 
 
+#: compare's per-input option names, as infer's options name them (in messages)
+INFER_OPTION_NAMES = {
+    "--a-speed-rpm": "--mill-speed-rpm",
+    "--a-lifters": "--lifters",
+    "--a-buzzer-hz": "--buzzer-hz",
+}
+
+
 def observe(
     recording: str | Path,
     bank: schema.BankData,
@@ -195,16 +203,22 @@ def observe(
     path = Path(recording)
     model = bankmodels.get(bank, bankmodels.best(bank) if interp is None else interp)
     n_mics = _n_mics(path)
-    recs = [
-        load_record(
-            path,
-            mic=m,
-            mill_speed_rpm=mill_speed_rpm,
-            lifter_count=lifter_count,
-            buzzer_hz=buzzer_hz,
-        )
-        for m in range(n_mics)
-    ]
+    try:
+        recs = [
+            load_record(
+                path,
+                mic=m,
+                mill_speed_rpm=mill_speed_rpm,
+                lifter_count=lifter_count,
+                buzzer_hz=buzzer_hz,
+            )
+            for m in range(n_mics)
+        ]
+    except ParameterError as exc:  # compare's per-input option names -> infer's own
+        text = str(exc)
+        for a, b in INFER_OPTION_NAMES.items():
+            text = text.replace(a, b)
+        raise ParameterError(text) from None
     fs = recs[0].sample_rate_hz
     if abs(fs - bank.sample_rate_hz) > 1e-6 * fs:
         raise ParameterError(
