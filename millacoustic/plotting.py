@@ -483,3 +483,97 @@ def infer_figure(
             ax.text(x, ax.get_ylim()[1], f" {name} {x:.0f}°", va="top", fontsize=8)
     ax.legend(loc="upper left", fontsize=8)
     return _save(fig, path)
+
+
+# ============================================================ calibrate
+def calibration_posterior_figure(
+    name, x, density, *, value, interval, identifiable, prior_range, original=None, path=None
+):
+    """One varied key's marginal posterior against its range (the uniform prior drawn flat),
+    with its median, credible interval and the configuration's own value.
+
+    Parameters
+    ----------
+    name : str
+        The config key.
+    x, density : ndarray, shape (m,)
+        Grid of the key's values and the marginal posterior density there (1/unit).
+    value : float
+        The reported value (median).
+    interval : (float, float)
+        The credible interval.
+    identifiable : bool
+        Whether the sound determines the key (the title says so).
+    prior_range : (float, float)
+        The varied range.
+    original : float, optional
+        The uncalibrated configuration's value.
+    """
+    import numpy as np
+
+    fig, ax = new_figure(size=(5.5, 3.4))
+    lo, hi = prior_range
+    ax.plot(x, density, color="C0", label="posterior")
+    ax.hlines(1.0 / (hi - lo), lo, hi, color="0.5", ls=":", label="prior (uniform)")
+    a, b = interval
+    inside = (np.asarray(x) >= a) & (np.asarray(x) <= b)
+    ax.fill_between(np.asarray(x)[inside], np.asarray(density)[inside], color="C0", alpha=0.25)
+    ax.axvline(value, color="C0", lw=1.2, label=f"median {value:.3g} [{a:.3g}, {b:.3g}]")
+    if original is not None:
+        ax.axvline(original, color="C3", ls="--", lw=1, label=f"configuration {original:.3g}")
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(bottom=0)
+    ax.set_xlabel(name)
+    ax.set_ylabel("density")
+    verdict = "identifiable" if identifiable else "NOT identifiable from the sound"
+    ax.set_title(f"{name}: {verdict}", fontsize=10)
+    ax.legend(fontsize=7)
+    return _save(fig, path)
+
+
+def calibration_comparison_figure(series, *, lifter_count: int, path=None):
+    """The recording against the calibrated and the uncalibrated simulation's sound: the
+    power against the lab angle (each over its mean), the order spectrum of the power (over
+    its maximum beyond order 0.5) and the octave bands' shares of the power (dB).
+
+    Parameters
+    ----------
+    series : sequence of dict
+        Each with ``label``, ``lab_deg`` (n,), ``power`` (n,), ``order`` (m,),
+        ``order_amplitude`` (m,), ``band_hz`` (b,) band lower edges and ``band_db`` (b,).
+    lifter_count : int
+        Marked on the order axis.
+    """
+    import numpy as np
+
+    fig, axes = new_figure(1, 3, size=(13.0, 3.8))
+    ax0, ax1, ax2 = axes
+    width = 0.8 / max(len(series), 1)
+    for i, s in enumerate(series):
+        a = (np.asarray(s["lab_deg"]) + 180.0) % 360.0 - 180.0
+        o = np.argsort(a)
+        p = np.asarray(s["power"], float)
+        ax0.plot(a[o], p[o] / max(float(p.mean()), 1e-300), color=f"C{i}", label=s["label"])
+        if s.get("order") is not None:
+            order, amp = np.asarray(s["order"]), np.asarray(s["order_amplitude"])
+            sel = order >= 0.5
+            m = float(amp[sel].max()) if sel.any() else 1.0
+            ax1.plot(order, amp / max(m, 1e-300), color=f"C{i}", lw=0.9, label=s["label"])
+        k = np.arange(len(s["band_db"]))
+        ax2.bar(k + (i - 0.5 * (len(series) - 1)) * width, s["band_db"], width, color=f"C{i}")
+    ax0.set_xlim(-180, 180)
+    ax0.set_xlabel("lab angle [deg] (0 = bottom)")
+    ax0.set_ylabel("band power / its mean")
+    ax0.legend(fontsize=7)
+    if lifter_count > 0:
+        ax1.axvline(lifter_count, color="0.3", ls="--", lw=1)
+    ax1.set_xlim(0, max(2 * lifter_count, 16) + 0.5)
+    ax1.set_ylim(0, 1.05)
+    ax1.set_xlabel("mill order")
+    ax1.set_ylabel("amplitude of A$^2$ / max")
+    if series:
+        edges = series[0]["band_hz"]
+        ax2.set_xticks(np.arange(len(edges)), [f"{e:.0f}" for e in edges], fontsize=7)
+    ax2.set_xlabel("octave band from [Hz]")
+    ax2.set_ylabel("share of the power [dB]")
+    return _save(fig, path)

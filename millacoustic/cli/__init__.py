@@ -213,6 +213,7 @@ progress_opt = click.option(
 
 # The commands register themselves on ``main`` when their modules are imported.
 from . import (  # noqa: E402, F401
+    calibrate,
     compare,
     example_data,
     export,

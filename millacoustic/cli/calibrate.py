@@ -1,0 +1,150 @@
+"""``millac calibrate``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from . import CONTEXT, _echo_summary, _progress, cluster_opts, force_opt, main, progress_opt
+
+
+@main.command(context_settings=CONTEXT)
+@click.argument("recording", type=click.Path(path_type=Path))
+@click.option(
+    "--bank", required=True, type=click.Path(path_type=Path), help="bank.h5 of the shell."
+)
+@click.option(
+    "--mill",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="The mill's configuration (YAML), as for simulate: the keys not varied.",
+)
+@click.option(
+    "-o",
+    "--output",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Output folder (calibration.json, calibrated.yaml, figures, runs/); created if missing.",
+)
+@click.option(
+    "--vary",
+    multiple=True,
+    required=True,
+    help="A numeric config key and its range LO:HI (a uniform prior), repeatable, e.g. "
+    "--vary contact.friction=0.2:0.8.",
+)
+@click.option(
+    "--filling",
+    type=float,
+    default=None,
+    help="The charge's filling (fraction of the mill's volume) [default: inferred with --library].",
+)
+@click.option(
+    "--library",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Library folder (millac library) to infer the filling from when --filling is not given.",
+)
+@click.option(
+    "--set",
+    "overrides",
+    multiple=True,
+    help="Override a config value for every run (repeatable), e.g. --set simulation.duration_s=8.",
+)
+@click.option(
+    "--initial",
+    "n_initial",
+    type=click.IntRange(min=3),
+    default=None,
+    help="Simulations of the space-filling design [default: 10 per varied key].",
+)
+@click.option(
+    "--rounds",
+    type=click.IntRange(min=0),
+    default=2,
+    show_default=True,
+    help="Rounds of sequential design (new simulations where the posterior is).",
+)
+@click.option(
+    "--batch",
+    type=click.IntRange(min=1),
+    default=4,
+    show_default=True,
+    help="Simulations per round of sequential design.",
+)
+@click.option(
+    "--seed", type=int, default=0, show_default=True, help="Seed of the design and the runs."
+)
+@click.option("--mill-speed-rpm", type=float, default=None, help="Mill speed, for WAV inputs.")
+@click.option("--lifters", "lifter_count", type=int, default=None, help="Lifters, for WAV inputs.")
+@click.option("--buzzer-hz", type=float, default=None, help="Buzzer tone, for files without it.")
+@cluster_opts
+@progress_opt
+@force_opt
+@click.pass_context
+def calibrate(
+    ctx,
+    recording: Path,
+    bank: Path,
+    mill: Path,
+    output: Path,
+    vary: tuple[str, ...],
+    filling: float | None,
+    library: Path | None,
+    overrides: tuple[str, ...],
+    n_initial: int | None,
+    rounds: int,
+    batch: int,
+    seed: int,
+    mill_speed_rpm: float | None,
+    lifter_count: int | None,
+    buzzer_hz: float | None,
+    scheduler: str | None,
+    workers: int | None,
+    progress: bool | None,
+    force: bool,
+) -> None:
+    """The DEM parameters whose simulated sound matches a recording.
+
+    Simulates the mill at the recording's speed and filling over the varied keys' ranges
+    (each run a task on dask, as for library; a rerun skips the finished runs), emulates the
+    sound's features with Gaussian processes and gives each key's posterior: its value, a
+    90 % credible interval, and whether the sound determines it at all (a key it cannot
+    tell is reported as not identifiable and keeps the configuration's value). Writes
+    calibration.json, calibrated.yaml (ready for simulate), a posterior figure per key,
+    comparison.png and calibration.md (docs/infer.md).
+
+    \b
+    Examples:
+      millac calibrate rec.h5 --bank bank.h5 --mill configs/hosseini2011.yaml -o cal \\
+          --filling 0.3 --vary contact.friction=0.2:0.8 --vary contact.normal_damping_ratio=0.1:0.6
+      millac calibrate rec.h5 --bank bank.h5 --mill mill.yaml -o cal --library lib \\
+          --vary contact.friction=0.2:0.8 --set simulation.duration_s=8 --scheduler tcp://head:8786
+    """
+    from ..inverse.calibrate import calibrate as run_calibrate
+
+    summary = run_calibrate(
+        recording,
+        bank=bank,
+        mill=mill,
+        outdir=output,
+        vary=list(vary),
+        filling=filling,
+        library=library,
+        overrides=list(overrides),
+        n_initial=n_initial,
+        rounds=rounds,
+        batch=batch,
+        seed=seed,
+        scheduler=scheduler,
+        workers=workers,
+        progress=_progress(ctx, progress),
+        force=force,
+        mill_speed_rpm=mill_speed_rpm,
+        lifter_count=lifter_count,
+        buzzer_hz=buzzer_hz,
+    )
+    _echo_summary(summary, ctx)
+    if summary.get("failed"):
+        raise click.ClickException(summary["failures"])

@@ -1,0 +1,772 @@
+"""``millac calibrate``: the DEM parameters whose simulated sound matches a recording.
+
+The recording's speed (:func:`.observe.observe`) and filling (given, or inferred from a
+library: :mod:`.model`) fix the state; the varied config keys (``--vary key=lo:hi``) span a
+box. Simulations at points of the box run as tasks on dask.distributed through the
+library's own run (:func:`.library.library_run`, :func:`millacoustic.tasks.run_tasks`): the
+DEM, the sound through the user's bank, its features. Their features feed the inference
+core (:mod:`.emulator`): a space-filling design, Gaussian-process emulators, a Gaussian
+synthetic likelihood of the recording's features, a posterior over a grid and a few rounds
+of sequential design.
+
+Every run is a file in ``OUTDIR/runs`` named by its round and index, and ``runs/plan.json``
+holds the points of every round before they run: a rerun of the same command repeats the
+plan and skips the finished runs (an interrupted one is redone), while a plan of another
+setup (config, bank, state, ranges) is refused unless ``force``.
+
+Outputs in OUTDIR: ``calibration.json`` (per key: value, credible interval, identifiable;
+provenance), ``calibrated.yaml`` (the configuration with the identifiable keys' values),
+``posterior_<key>.png`` per key, ``comparison.png`` and ``calibration.md`` (the recording
+against the calibrated and the uncalibrated simulation: power against the lab angle, order
+spectrum, band levels), and the two check runs in ``OUTDIR/check``.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import logging
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .. import schema
+from .._version import __version__
+from ..analysis.charge import wrap_deg
+from ..config import apply_overrides, load_config, safe_load_unique
+from ..errors import ConfigError, ParameterError
+from ..tasks import Task, failures_line, run_tasks
+from .emulator import LEVEL, Space, calibrate_core
+
+log = logging.getLogger("millac")
+
+#: keys calibrate sets itself (the state and the run's seed), never varied
+RESERVED = (
+    "charge.filling",
+    "charge.count",
+    "charge.positions_m",
+    "mill.speed_rpm",
+    "mill.speed_fraction_critical",
+    "simulation.seed",
+)
+#: features never used: the speed fixes the state; the inverted distribution's spread
+#: falls with the recording's length (docs/infer.md), so a long recording would read as
+#: other parameters than the library's short runs
+EXCLUDED_FEATURES = ("speed_fraction", "dyn_spread_deg")
+PLAN = "plan.json"
+RUNS = "runs"
+
+
+def parse_vary(items) -> Space:
+    """``["contact.friction=0.2:0.8", ...]`` -> the :class:`.emulator.Space` of the keys."""
+    names, lo, hi = [], [], []
+    for item in items:
+        key, sep, rng = str(item).partition("=")
+        parts = rng.split(":")
+        try:
+            if not sep or len(parts) != 2:
+                raise ValueError
+            a, b = float(parts[0]), float(parts[1])
+        except ValueError:
+            raise ParameterError(
+                f"--vary {item!r}: expected section.key=LO:HI, e.g. contact.friction=0.2:0.8"
+            ) from None
+        key = key.strip()
+        if key in RESERVED:
+            raise ParameterError(
+                f"--vary {item!r}: {key} is set by calibrate itself (the recording's state "
+                "or the run's seed); give the filling with --filling"
+            )
+        if key in names:
+            raise ParameterError(f"--vary {item!r}: {key} is varied twice")
+        if not (math.isfinite(a) and math.isfinite(b) and b > a):
+            raise ParameterError(f"--vary {item!r}: LO={a:g} must be below HI={b:g}")
+        names.append(key)
+        lo.append(a)
+        hi.append(b)
+    if not names:
+        raise ParameterError("no --vary key=LO:HI given: nothing to calibrate")
+    return Space(tuple(names), np.array(lo), np.array(hi))
+
+
+def _check_keys(mill: Path, overrides: list[str], space: Space) -> dict[str, float | None]:
+    """Every varied key is a numeric key of the configuration, valid at both ends of its
+    range; returns the configuration's own value of each (None where it has none)."""
+    for i, k in enumerate(space.names):
+        for v in (space.lo[i], space.hi[i]):
+            try:
+                load_config(mill, [*overrides, f"{k}={float(v)!r}"])
+            except ConfigError as exc:
+                raise ConfigError(f"--vary {k}={space.lo[i]:g}:{space.hi[i]:g}: {exc}") from None
+    data = safe_load_unique(load_config(mill, overrides).text, str(mill)) or {}
+    out = {}
+    for k in space.names:
+        node = data
+        for p in k.split("."):
+            node = node.get(p) if isinstance(node, dict) else None
+        if node is not None and (isinstance(node, bool) or not isinstance(node, (int, float))):
+            raise ConfigError(
+                f"{mill}: {k} = {node!r} is not a number; --vary takes numeric keys only"
+            )
+        out[k] = None if node is None else float(node)
+    return out
+
+
+def _point_overrides(space: Space, theta: np.ndarray) -> list[str]:
+    return [f"{k}={float(v)!r}" for k, v in zip(space.names, theta, strict=True)]
+
+
+def check_run(config, overrides, bank, out, filling, speed_fraction, seed, sims, bank_sha, signal):
+    """A check run (a task): :func:`.library.library_run` with its simulation kept in
+    ``sims``, then its sound written to ``signal`` for the comparison."""
+    from ..synth import synth
+    from .library import library_run
+
+    state = library_run(config, overrides, bank, out, filling, speed_fraction, seed, sims, bank_sha)
+    sim = Path(sims) / (Path(out).stem + ".sim.h5")
+    synth(sim, Path(bank), Path(signal), pulse="hertz", quasi_static="remove", force=True)
+    return state
+
+
+def _setup_id(mill, overrides, bank_sha, filling, speed, space, seed, n_initial, batch) -> str:
+    from .library import _config_body
+
+    body = _config_body(load_config(mill, overrides).text)
+    doc = {
+        "config": hashlib.sha256(body.encode()).hexdigest(),
+        "bank_sha256": bank_sha,
+        "filling": round(float(filling), 6),
+        "speed_fraction": round(float(speed), 6),
+        "vary": {
+            k: [float(a), float(b)] for k, a, b in zip(space.names, space.lo, space.hi, strict=True)
+        },
+        "seed": int(seed),
+        "n_initial": n_initial,
+        "batch": batch,
+    }
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+
+
+def _feature_vector(feats: dict, names: list[str], ref: np.ndarray) -> np.ndarray:
+    """The features ``names`` of a run; angles wrapped to within 180 degrees of ``ref``."""
+    x = np.array([float(feats.get(n, math.nan)) for n in names])
+    for j, n in enumerate(names):
+        if n.endswith("_deg") and np.isfinite(x[j]):
+            x[j] = ref[j] + wrap_deg(x[j] - ref[j])
+    return x
+
+
+def _observed(recording, bank, cfg, *, interp, mill_speed_rpm, lifter_count, buzzer_hz):
+    from .observe import features, observe
+
+    obs = observe(
+        recording,
+        schema.read_bank(bank),
+        interp=interp,
+        mill_speed_rpm=mill_speed_rpm,
+        lifter_count=lifter_count,
+        buzzer_hz=buzzer_hz,
+    )
+    return obs, features(obs, cfg.critical_speed_rpm)
+
+
+def calibrate(
+    recording: str | Path,
+    *,
+    bank: str | Path,
+    mill: str | Path,
+    outdir: str | Path,
+    vary: list[str],
+    filling: float | None = None,
+    library: str | Path | None = None,
+    overrides: list[str] | None = None,
+    n_initial: int | None = None,
+    rounds: int = 2,
+    batch: int = 4,
+    seed: int = 0,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    progress: bool = True,
+    force: bool = False,
+    mill_speed_rpm: float | None = None,
+    lifter_count: int | None = None,
+    buzzer_hz: float | None = None,
+    interp: str = "linear",
+) -> dict:
+    """Calibrate the varied config keys to ``recording``; write OUTDIR (module docstring).
+
+    Parameters
+    ----------
+    recording : path
+        signal.h5, a recording in the signal layout, or a WAV (with ``mill_speed_rpm`` and
+        ``lifter_count``), as for ``infer``.
+    bank : path
+        bank.h5 of the shell: the simulations are heard through it.
+    mill : path
+        The mill's configuration (YAML); ``overrides`` (``section.key=value``) apply to it.
+    outdir : path
+        Output folder (created).
+    vary : list of str
+        ``section.key=LO:HI`` per varied key (numeric keys; the range is the uniform prior).
+    filling : float, optional
+        The charge's filling; without it, ``library`` (``millac library``) infers it.
+    n_initial : int, optional
+        Simulations of the space-filling design [10 per varied key].
+    rounds, batch : int
+        Rounds of sequential design, and simulations per round.
+    seed : int
+        Seed of the design (the runs' DEM seeds follow from it).
+    scheduler, workers, progress
+        Where the simulations run (:func:`millacoustic.tasks.run_tasks`).
+    force : bool
+        Overwrite the outputs and redo every run.
+
+    Returns
+    -------
+    dict
+        A summary: per key value, interval, identifiable; simulations run and skipped.
+    """
+    from .library import load_runs, run_features, run_is_complete
+
+    t0 = time.perf_counter()
+    overrides = list(overrides or [])
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    outputs = {n: out / n for n in ("calibration.json", "calibrated.yaml", "calibration.md")}
+    for p in outputs.values():
+        schema.check_output(p, force)
+    space = parse_vary(vary)
+    if rounds < 0 or batch < 1 or (n_initial is not None and n_initial < 3):
+        raise ParameterError(
+            f"rounds={rounds} (>= 0), batch={batch} (>= 1), initial={n_initial} (>= 3)"
+        )
+    cfg = load_config(mill, overrides)
+    original = _check_keys(Path(mill), overrides, space)
+    schema.read_bank(bank)
+    bank_sha = schema.sha256_file(bank)
+    obs, feats = _observed(
+        recording,
+        bank,
+        cfg,
+        interp=interp,
+        mill_speed_rpm=mill_speed_rpm,
+        lifter_count=lifter_count,
+        buzzer_hz=buzzer_hz,
+    )
+    speed = obs.speed_rpm / cfg.critical_speed_rpm
+    warnings_: list[str] = list(obs.notes)
+    if filling is None:
+        if library is None:
+            raise ParameterError(
+                "give the charge's filling (--filling 0.3) or a library to infer it from "
+                "(--library LIBDIR, built by millac library)"
+            )
+        from .model import LibraryModel
+
+        model = LibraryModel(load_runs(library), calibrated_levels=obs.calibrated)
+        pf = model.predict(feats)["filling"]
+        filling, filling_source = float(pf.value), f"inferred from {library} (± {pf.sigma:.3f})"
+        why = model.coverage(feats, filling)
+        if why:
+            msg = f"{recording}: the filling is inferred outside the library: {'; '.join(why)}"
+            log.warning("%s", msg)
+            warnings_.append(msg)
+    else:
+        filling, filling_source = float(filling), "given"
+    if not 0.0 < filling < 1.0:
+        raise ParameterError(f"filling={filling:g} must lie in (0, 1)")
+    names = [
+        n
+        for n in sorted(feats)
+        if n not in EXCLUDED_FEATURES
+        and (n != "level_db" or obs.calibrated)
+        and np.isfinite(feats[n])
+    ]
+    y_obs = np.array([feats[n] for n in names])
+
+    runs_dir = out / RUNS
+    runs_dir.mkdir(exist_ok=True)
+    setup = _setup_id(mill, overrides, bank_sha, filling, speed, space, seed, n_initial, batch)
+    plan_p = runs_dir / PLAN
+    plan = {"setup": setup, "rounds": {}}
+    if plan_p.exists():
+        old = json.loads(plan_p.read_text())
+        if old.get("setup") == setup and not force:
+            plan = old
+        elif not force:
+            raise ParameterError(
+                f"{runs_dir} holds the runs of another calibration (another configuration, "
+                "bank, state, ranges or seed); give another -o or --force to redo them"
+            )
+    done_now: set[str] = set()
+    counts = {"built": 0, "skipped": 0, "failed": 0}
+    failures: list[str] = []
+
+    def save_plan():
+        with schema.atomic_path(plan_p, force=True, suffix=".json") as tmp:
+            tmp.write_text(json.dumps(plan, indent=2) + "\n")
+
+    def planned(r: int):
+        pts = plan["rounds"].get(str(r))
+        return None if pts is None else np.array([p["values"] for p in pts], dtype=float)
+
+    def simulate_batch(theta: np.ndarray, r: int) -> np.ndarray:
+        base = sum(len(v) for k, v in plan["rounds"].items() if int(k) < r)
+        pts = [
+            {"file": f"run_r{r}_{i:03d}.h5", "values": [float(v) for v in th], "seed": base + i}
+            for i, th in enumerate(theta)
+        ]
+        plan["rounds"][str(r)] = pts
+        save_plan()
+        tasks = []
+        for p in pts:
+            path = runs_dir / p["file"]
+            if p["file"] not in done_now and not force and run_is_complete(path, bank_sha):
+                counts["skipped"] += 1
+                continue
+            params = dict(zip(space.names, p["values"], strict=True))
+            tasks.append(
+                Task(
+                    path.stem,
+                    _run,
+                    (
+                        str(mill),
+                        [*overrides, *_point_overrides(space, np.array(p["values"]))],
+                        str(bank),
+                        str(path),
+                        filling,
+                        speed,
+                        int(seed) * 100_000 + p["seed"],
+                        bank_sha,
+                    ),
+                    {**params, "round": r},
+                )
+            )
+        res = run_tasks(
+            tasks,
+            scheduler=scheduler,
+            workers=workers,
+            progress=progress,
+            desc=f"calibrate round {r}",
+        )
+        counts["built"] += sum(x.ok for x in res)
+        counts["failed"] += sum(not x.ok for x in res)
+        if any(not x.ok for x in res):
+            failures.append(failures_line(res))
+        done_now.update(x.key + ".h5" for x in res if x.ok)
+        Y = np.full((len(pts), len(names)), math.nan)
+        for i, p in enumerate(pts):
+            path = runs_dir / p["file"]
+            try:
+                run = schema.read_lab(path, stage=schema.STAGE_LIBRARY)
+            except (schema.SchemaError, OSError):
+                continue
+            Y[i] = _feature_vector(run_features(run), names, y_obs)
+        return Y
+
+    result = calibrate_core(
+        simulate_batch,
+        y_obs,
+        space,
+        n_initial=n_initial,
+        rounds=rounds,
+        batch=batch,
+        seed=seed,
+        feature_names=names,
+        planned=planned,
+    )
+    post = result.posterior
+    if post.temper > 1.5:
+        worst = ", ".join(f"{n} ({z:+.1f} sigma)" for n, z in post.misfit_features[:5])
+        msg = (
+            f"{recording}: no point of the varied range makes a sound like the recording "
+            f"(misfit {post.misfit:.1f} against {post.expected_misfit:.0f} expected); the "
+            f"intervals are widened by {math.sqrt(post.temper):.2f}. Features that miss most: "
+            f"{worst or 'none beyond 3 sigma'}. Another key, a wider range or another bank "
+            "may be needed"
+        )
+        log.warning("%s", msg)
+        warnings_.append(msg)
+    keys = {}
+    for k in space.names:
+        s = dict(result.summary[k])
+        s["configuration_value"] = original[k]
+        s["calibrated_value"] = s["value"] if s["identifiable"] else original[k]
+        if not s["identifiable"]:
+            msg = (
+                f"{k}: not identifiable from the sound (its {LEVEL:.0%} interval "
+                f"{s['interval'][0]:.3g}..{s['interval'][1]:.3g} covers "
+                f"{s['interval_fraction_of_range']:.0%} of the range); calibrated.yaml keeps "
+                f"the configuration's value {original[k]}"
+            )
+            log.warning("%s", msg)
+            warnings_.append(msg)
+        keys[k] = s
+    # the files: figures, calibrated.yaml, the check runs, the report section, the json
+    figures = _posterior_figures(out, result, space, keys)
+    cal_overrides = [f"{k}={v['calibrated_value']!r}" for k, v in keys.items()]
+    cal_overrides = [
+        o for o, v in zip(cal_overrides, keys.values(), strict=True) if v["identifiable"]
+    ]
+    yaml_text = _calibrated_yaml(mill, overrides, cal_overrides, keys, recording, filling, speed)
+    with schema.atomic_path(outputs["calibrated.yaml"], force=force, suffix=".yaml") as tmp:
+        tmp.write_text(yaml_text)
+    load_config(outputs["calibrated.yaml"])  # it must load: never hand on a broken config
+    checks = _check_runs(
+        out,
+        mill,
+        overrides,
+        cal_overrides,
+        bank,
+        bank_sha,
+        filling,
+        speed,
+        seed,
+        scheduler=scheduler,
+        workers=workers,
+        progress=progress,
+        force=force,
+    )
+    comparison = _comparison(out, recording, obs, checks, result, names, y_obs, cfg, bank)
+    wall = time.perf_counter() - t0
+    doc = {
+        "stage": "calibrate",
+        "millac_version": __version__,
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "versions": schema.software_versions(),
+        "inputs": {
+            "recording": {"path": str(recording), "sha256": schema.sha256_file(recording)},
+            "bank": {"path": str(bank), "sha256": bank_sha},
+            "config": {"path": str(mill), "sha256": schema.sha256_file(mill)},
+        },
+        "overrides": overrides,
+        "state": {
+            "filling": filling,
+            "filling_source": filling_source,
+            "speed_rpm": obs.speed_rpm,
+            "speed_fraction_critical": speed,
+            "speed_reference": obs.speed_reference,
+        },
+        "method": {
+            "design": "scrambled Latin hypercube (scipy.stats.qmc), then sequential design",
+            "emulator": "per feature: polynomial trend + GaussianProcessRegressor (RBF + white)",
+            "likelihood": "Gaussian synthetic likelihood, uniform prior, grid posterior",
+            "n_initial": int(np.sum(result.rounds == 0)),
+            "rounds": rounds,
+            "batch": batch,
+            "seed": seed,
+            "credible_level": LEVEL,
+        },
+        "keys": keys,
+        "features": names,
+        "feature_scatter": dict(zip(names, np.sqrt(result.emulator.noise).tolist(), strict=True)),
+        "misfit": post.misfit,
+        "expected_misfit": post.expected_misfit,
+        "tempering": post.temper,
+        "misfit_features": [{"feature": n, "z": z} for n, z in post.misfit_features],
+        "simulations": {
+            "total": int(result.theta.shape[0]),
+            **counts,
+            "failures": failures,
+            "points": [
+                {**dict(zip(space.names, th.tolist(), strict=True)), "round": int(r)}
+                for th, r in zip(result.theta, result.rounds, strict=True)
+            ],
+        },
+        "comparison": comparison["numbers"],
+        "figures": {"posterior": figures, "comparison": comparison["figure"]},
+        "report": outputs["calibration.md"].name,
+        "calibrated_config": outputs["calibrated.yaml"].name,
+        "warnings": warnings_,
+        "wall_time_s": wall,
+    }
+    doc = _clean(doc)
+    with schema.atomic_path(outputs["calibration.json"], force=force, suffix=".json") as tmp:
+        tmp.write_text(json.dumps(doc, indent=2) + "\n")
+    md = report_section(out)
+    with schema.atomic_path(outputs["calibration.md"], force=force, suffix=".md") as tmp:
+        tmp.write_text("\n".join(md) + "\n")
+    summary = {
+        k: (
+            f"{v['value']:.4g} [{v['interval'][0]:.4g}, {v['interval'][1]:.4g}]"
+            + ("" if v["identifiable"] else " (not identifiable)")
+        )
+        for k, v in keys.items()
+    }
+    summary |= {
+        "simulations": int(result.theta.shape[0]),
+        "built": counts["built"],
+        "skipped": counts["skipped"],
+        "failed": counts["failed"],
+        "wall_time_s": wall,
+        "output": str(out),
+    }
+    if failures:
+        summary["failures"] = "; ".join(failures)
+    return summary
+
+
+def _run(config, overrides, bank, out, filling, speed, seed, bank_sha):
+    from .library import library_run
+
+    return library_run(config, overrides, bank, out, filling, speed, seed, None, bank_sha)
+
+
+def _clean(v):
+    if isinstance(v, dict):
+        return {k: _clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_clean(x) for x in v]
+    if isinstance(v, (bool, str)) or v is None:
+        return v
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v) if math.isfinite(v) else None
+    return v
+
+
+def _posterior_figures(out: Path, result, space: Space, keys: dict) -> dict[str, str]:
+    from ..plotting import calibration_posterior_figure
+
+    figs = {}
+    for i, k in enumerate(space.names):
+        span = space.hi[i] - space.lo[i]
+        x = space.lo[i] + result.posterior.axes[i] * span
+        p = result.posterior.marginal(i)
+        dens = p / max(float(np.trapezoid(p, x)), 1e-300)
+        name = f"posterior_{k.replace('.', '_')}.png"
+        calibration_posterior_figure(
+            k,
+            x,
+            dens,
+            value=keys[k]["value"],
+            interval=keys[k]["interval"],
+            identifiable=keys[k]["identifiable"],
+            prior_range=(space.lo[i], space.hi[i]),
+            original=keys[k]["configuration_value"],
+            path=out / name,
+        )
+        figs[k] = name
+    return figs
+
+
+def _calibrated_yaml(mill, overrides, cal_overrides, keys, recording, filling, speed) -> str:
+    data = safe_load_unique(Path(mill).read_text(), str(mill)) or {}
+    data = apply_overrides(data, [*overrides, *cal_overrides])
+    head = [
+        f"# {Path(mill).name} calibrated to the sound of {recording} by millac {__version__}",
+        f"# ({_dt.datetime.now(_dt.timezone.utc).isoformat(timespec='seconds')}), at filling "
+        f"{filling:.4f} and {speed:.4f} of the critical speed:",
+    ]
+    for k, v in keys.items():
+        a, b = v["interval"]
+        if v["identifiable"]:
+            head.append(f"#   {k} = {v['value']:.4g} ({LEVEL:.0%} interval {a:.4g}..{b:.4g})")
+        else:
+            head.append(f"#   {k}: not identifiable from the sound; the configuration's value kept")
+    head += [f"#   --set {o}" for o in overrides]
+    return "\n".join(head) + "\n" + yaml.safe_dump(data, sort_keys=False)
+
+
+def _check_runs(
+    out,
+    mill,
+    overrides,
+    cal_overrides,
+    bank,
+    bank_sha,
+    filling,
+    speed,
+    seed,
+    *,
+    scheduler,
+    workers,
+    progress,
+    force,
+) -> dict[str, dict]:
+    """The calibrated and the uncalibrated simulation at the recording's state (tasks),
+    each with its sound kept for the comparison."""
+    from .library import run_is_complete
+
+    d = out / "check"
+    d.mkdir(exist_ok=True)
+    marker = d / "overrides.json"
+    want = {"calibrated": cal_overrides, "uncalibrated": []}
+    old = json.loads(marker.read_text()) if marker.exists() else {}
+    tasks, paths = [], {}
+    for kind, extra in want.items():
+        run = d / f"{kind}.h5"
+        sig = d / f"{kind}.signal.h5"
+        paths[kind] = {"run": run, "signal": sig}
+        if not force and old.get(kind) == extra and run_is_complete(run, bank_sha) and sig.exists():
+            continue
+        tasks.append(
+            Task(
+                f"check_{kind}",
+                check_run,
+                (
+                    str(mill),
+                    [*overrides, *extra],
+                    str(bank),
+                    str(run),
+                    filling,
+                    speed,
+                    int(seed) * 100_000 + 99_999,
+                    str((d / "sims").resolve()),
+                    bank_sha,
+                    str(sig),
+                ),
+                {"run": kind},
+            )
+        )
+    res = run_tasks(tasks, scheduler=scheduler, workers=workers, progress=progress, desc="check")
+    bad = [r for r in res if not r.ok]
+    if bad:
+        raise ParameterError(f"the check runs failed: {failures_line(res)}")
+    with schema.atomic_path(marker, force=True, suffix=".json") as tmp:
+        tmp.write_text(json.dumps(want) + "\n")
+    return paths
+
+
+def _comparison(out, recording, obs, checks, result, names, y_obs, cfg, bank) -> dict:
+    """Power against the lab angle, order spectrum and band levels of the recording, the
+    calibrated and the uncalibrated simulation; the figure and the numbers."""
+    from ..compare import analyse_record, load_record
+    from ..plotting import calibration_comparison_figure
+    from .library import run_features
+
+    em = result.emulator
+    s = np.sqrt(em.noise)
+    C = em.corr * s[:, None] * s[None, :]
+
+    def orders(path, **kw):
+        try:
+            a = analyse_record(load_record(path, **kw))
+            return a.order_axis, a.order_amplitude
+        except (ParameterError, schema.SchemaError, ValueError) as exc:
+            log.info("%s: no order spectrum (%s)", path, exc)
+            return None, None
+
+    inv = obs.inversion
+    bands_lo = np.asarray(inv.bands_hz)[:, 0]
+
+    def band_db(P):  # (n_mics, n_bands, n_lab) -> each band's share of the power, dB
+        m = np.asarray(P, float).mean(axis=(0, 2))
+        return 10.0 * np.log10(np.maximum(m, 1e-300) / max(float(m.sum()), 1e-300))
+
+    o_rec, a_rec = orders(recording)
+    series = [
+        {
+            "label": "recording",
+            "lab_deg": inv.lab_deg,
+            "power": np.asarray(inv.observed_pa2).sum(axis=1).mean(axis=0),
+            "order": o_rec,
+            "order_amplitude": a_rec,
+            "band_hz": bands_lo,
+            "band_db": band_db(inv.observed_pa2),
+        }
+    ]
+    numbers = {}
+    p_rec = series[0]["power"] / max(float(series[0]["power"].mean()), 1e-300)
+    for kind in ("calibrated", "uncalibrated"):
+        run = schema.read_lab(checks[kind]["run"], stage=schema.STAGE_LIBRARY)
+        o, a = orders(checks[kind]["signal"])
+        P = run.observed_pa2
+        power = np.asarray(P).sum(axis=1).mean(axis=0)
+        series.append(
+            {
+                "label": f"{kind} simulation",
+                "lab_deg": run.angle_deg,
+                "power": power,
+                "order": o,
+                "order_amplitude": a,
+                "band_hz": bands_lo,
+                "band_db": band_db(P),
+            }
+        )
+        x = _feature_vector(run_features(run), names, y_obs)
+        r = x - y_obs
+        ok = np.isfinite(r)
+        q = float(r[ok] @ np.linalg.solve(C[np.ix_(ok, ok)], r[ok]))
+        pn = power / max(float(power.mean()), 1e-300)
+        numbers[kind] = {
+            "feature_misfit": q,
+            "features": int(ok.sum()),
+            "power_angle_rms_difference": float(np.sqrt(np.mean((pn - p_rec) ** 2))),
+            "band_level_rms_difference_db": float(
+                np.sqrt(np.mean((series[-1]["band_db"] - series[0]["band_db"]) ** 2))
+            ),
+            "power_w": float(run.attrs.get("power_w", math.nan)),
+            "toe_deg": float(run.attrs.get("toe_deg", math.nan)),
+            "shoulder_deg": float(run.attrs.get("shoulder_deg", math.nan)),
+        }
+    fig = calibration_comparison_figure(
+        series, lifter_count=int(cfg.mill.lifters.count), path=out / "comparison.png"
+    )
+    return {"figure": Path(fig).name, "numbers": numbers}
+
+
+def report_section(calib_dir: str | Path, *, rel=str) -> list[str]:
+    """Markdown lines of the report's section on a calibrate output folder.
+
+    ``rel`` turns a figure's path into the link the report writes.
+    """
+    d = Path(calib_dir)
+    doc = json.loads((d / "calibration.json").read_text())
+    st = doc["state"]
+    L = [
+        "## The DEM calibrated by the sound (`millac calibrate`)",
+        "",
+        f"Recording `{doc['inputs']['recording']['path']}` at filling {st['filling']:.3f} "
+        f"({st['filling_source']}) and {st['speed_rpm']:.3f} rpm "
+        f"({st['speed_fraction_critical']:.3f} of critical); "
+        f"{doc['simulations']['total']} simulations "
+        f"({doc['simulations']['built']} run now, {doc['simulations']['skipped']} reused).",
+        "",
+        f"| key | configuration | calibrated | {doc['method']['credible_level']:.0%} interval "
+        "| identifiable |",
+        "|---|---|---|---|---|",
+    ]
+    for k, v in doc["keys"].items():
+        cv = v.get("configuration_value")
+        L.append(
+            f"| `{k}` | {'n/a' if cv is None else f'{cv:.4g}'} | {v['value']:.4g} | "
+            f"{v['interval'][0]:.4g}..{v['interval'][1]:.4g} | "
+            f"{'yes' if v['identifiable'] else '**no**'} |"
+        )
+    c = doc.get("comparison", {})
+    if c:
+        L += [
+            "",
+            "| | calibrated | uncalibrated |",
+            "|---|---|---|",
+        ]
+        rows = (
+            ("feature misfit (Mahalanobis, expected ≈ features)", "feature_misfit", ".1f"),
+            ("power against angle, RMS difference (relative)", "power_angle_rms_difference", ".3f"),
+            ("band levels, RMS difference [dB]", "band_level_rms_difference_db", ".2f"),
+            ("mean power draw [W]", "power_w", ".1f"),
+            ("toe [°]", "toe_deg", ".1f"),
+            ("shoulder [°]", "shoulder_deg", ".1f"),
+        )
+        for label, key, spec in rows:
+            a = c.get("calibrated", {}).get(key)
+            b = c.get("uncalibrated", {}).get(key)
+            fa = "n/a" if a is None else f"{a:{spec}}"
+            fb = "n/a" if b is None else f"{b:{spec}}"
+            L.append(f"| {label} | {fa} | {fb} |")
+    if doc.get("warnings"):
+        L += [""] + [f"> {w}" for w in doc["warnings"]]
+    L += ["", f"![comparison]({rel(d / doc['figures']['comparison'])})", ""]
+    for _, f in doc["figures"]["posterior"].items():
+        L.append(f"![posterior]({rel(d / f)})")
+    L.append("")
+    return L
+
+
+__all__ = ["calibrate", "check_run", "parse_vary", "report_section"]
