@@ -237,8 +237,6 @@ def calibrate(
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     outputs = {n: out / n for n in ("calibration.json", "calibrated.yaml", "calibration.md")}
-    for p in outputs.values():
-        schema.check_output(p, force)
     space = parse_vary(vary)
     if rounds < 0 or batch < 1 or (n_initial is not None and n_initial < 3):
         raise ParameterError(
@@ -289,8 +287,17 @@ def calibrate(
     y_obs = np.array([feats[n] for n in names])
 
     runs_dir = out / RUNS
-    runs_dir.mkdir(exist_ok=True)
     setup = _setup_id(mill, overrides, bank_sha, filling, speed, space, seed, n_initial, batch)
+    # the outputs of this same calibration are brought up to date (as library.json is);
+    # those of another are replaced only with force
+    try:
+        prev = json.loads(outputs["calibration.json"].read_text()).get("setup")
+    except (OSError, ValueError):
+        prev = None
+    rewrite = force or prev == setup
+    for p in outputs.values():
+        schema.check_output(p, rewrite)
+    runs_dir.mkdir(exist_ok=True)
     plan_p = runs_dir / PLAN
     plan = {"setup": setup, "rounds": {}}
     if plan_p.exists():
@@ -413,7 +420,7 @@ def calibrate(
         o for o, v in zip(cal_overrides, keys.values(), strict=True) if v["identifiable"]
     ]
     yaml_text = _calibrated_yaml(mill, overrides, cal_overrides, keys, recording, filling, speed)
-    with schema.atomic_path(outputs["calibrated.yaml"], force=force, suffix=".yaml") as tmp:
+    with schema.atomic_path(outputs["calibrated.yaml"], force=rewrite, suffix=".yaml") as tmp:
         tmp.write_text(yaml_text)
     load_config(outputs["calibrated.yaml"])  # it must load: never hand on a broken config
     checks = _check_runs(
@@ -435,6 +442,7 @@ def calibrate(
     wall = time.perf_counter() - t0
     doc = {
         "stage": "calibrate",
+        "setup": setup,
         "millac_version": __version__,
         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "versions": schema.software_versions(),
@@ -485,10 +493,10 @@ def calibrate(
         "wall_time_s": wall,
     }
     doc = _clean(doc)
-    with schema.atomic_path(outputs["calibration.json"], force=force, suffix=".json") as tmp:
+    with schema.atomic_path(outputs["calibration.json"], force=rewrite, suffix=".json") as tmp:
         tmp.write_text(json.dumps(doc, indent=2) + "\n")
     md = report_section(out)
-    with schema.atomic_path(outputs["calibration.md"], force=force, suffix=".md") as tmp:
+    with schema.atomic_path(outputs["calibration.md"], force=rewrite, suffix=".md") as tmp:
         tmp.write_text("\n".join(md) + "\n")
     summary = {
         k: (
