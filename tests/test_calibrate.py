@@ -1,0 +1,216 @@
+"""millac calibrate: the inference core against a synthetic forward model of known truth,
+and a tiny calibration on a LocalCluster."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from millacoustic.cli import main
+from millacoustic.errors import ParameterError
+from millacoustic.inverse.calibrate import parse_vary
+from millacoustic.inverse.emulator import Space, calibrate_core
+
+#: the run-to-run scatter of the synthetic features
+NOISE = np.array([0.05, 0.05, 0.03, 1.0])
+SPACE = Space(("a", "b"), np.array([0.2, 0.1]), np.array([0.8, 0.6]))
+
+
+def _g(theta):
+    """Four features of two parameters: two follow a and b, one their product, one neither."""
+    a, b = theta[:, 0], theta[:, 1]
+    return np.column_stack([2 * a + 0.5 * b, 3 * b + 0.3 * a**2, a * b, np.zeros_like(a)])
+
+
+def _calibrate(seed, g=_g, space=SPACE, noise=NOISE, **kw):
+    rng = np.random.default_rng(seed)
+    truth = space.from_unit(rng.uniform(0.1, 0.9, space.dim))[None]
+    y = g(truth)[0] + noise * rng.standard_normal(noise.size)
+
+    def sim(theta, _round):
+        return g(theta) + noise * rng.standard_normal((theta.shape[0], noise.size))
+
+    opts = dict(n_initial=16, rounds=1, batch=4, seed=seed) | kw
+    return truth[0], calibrate_core(sim, y, space, **opts)
+
+
+def test_both_parameters_are_recovered_within_their_intervals():
+    truth, res = _calibrate(3)
+    for i, k in enumerate(SPACE.names):
+        s = res.summary[k]
+        assert s["identifiable"], s
+        assert s["interval"][0] <= truth[i] <= s["interval"][1], (k, truth[i], s)
+        # the scatter allows about 0.05 / 2 in a and 0.05 / 3 in b (sd)
+        assert s["sd"] < 0.05
+    assert res.theta.shape == (20, 2) and np.sum(res.rounds == 1) == 4
+
+
+@pytest.mark.slow  # 20 calibrations: about a minute on a loaded 2-core machine
+def test_the_intervals_cover_the_truth_at_their_nominal_rate():
+    """90 % intervals over 20 truths: 18 expected in each; fewer than 15 (P < 0.05 for an
+    honest interval) means too narrow, and a mean width over a third of the range too wide."""
+    hits, width = np.zeros(2), np.zeros(2)
+    for seed in range(20):
+        truth, res = _calibrate(100 + seed)
+        for i, k in enumerate(SPACE.names):
+            lo, hi = res.summary[k]["interval"]
+            hits[i] += lo <= truth[i] <= hi
+            width[i] += res.summary[k]["interval_fraction_of_range"] / 20
+    assert np.all(hits >= 15), hits
+    assert np.all(width < 0.33), width
+
+
+def test_a_parameter_the_features_do_not_depend_on_is_not_identifiable():
+    space = Space(("a", "b", "c"), np.array([0.2, 0.1, 0.0]), np.array([0.8, 0.6, 1.0]))
+    truth, res = _calibrate(5, space=space, n_initial=24, rounds=0)
+    c = res.summary["c"]
+    assert not c["identifiable"], c
+    assert c["interval_fraction_of_range"] > 0.7 and c["contraction"] < 0.5
+    assert res.summary["a"]["identifiable"] and res.summary["b"]["identifiable"]
+
+
+def test_a_recording_no_parameter_explains_widens_the_intervals_and_names_the_features():
+    """A feature of the recording that no parameter moves is off by 20 of its sigma: the
+    best misfit far exceeds its expectation, the likelihood is tempered and the feature is
+    named."""
+    rng = np.random.default_rng(9)
+    truth = np.array([[0.5, 0.35]])
+    y = _g(truth)[0] + NOISE * rng.standard_normal(4)
+    honest = calibrate_core(
+        lambda t, r: _g(t) + NOISE * rng.standard_normal((t.shape[0], 4)),
+        y,
+        SPACE,
+        seed=1,
+        rounds=0,
+    )
+    y_off = y.copy()
+    y_off[3] += 20 * NOISE[3]
+    off = calibrate_core(
+        lambda t, r: _g(t) + NOISE * rng.standard_normal((t.shape[0], 4)),
+        y_off,
+        SPACE,
+        seed=1,
+        rounds=0,
+        feature_names=["f0", "f1", "f2", "f3"],
+    )
+    assert off.posterior.temper > 5 and honest.posterior.temper < 3
+    assert off.posterior.misfit_features[0][0] == "f3"
+    assert off.summary["b"]["sd"] > 1.5 * honest.summary["b"]["sd"]
+
+
+@pytest.mark.parametrize(
+    "items, msg",
+    [
+        (["contact.friction=0.8:0.2"], "must be below"),
+        (["contact.friction=0.2"], "expected section.key=LO:HI"),
+        (["charge.filling=0.2:0.4"], "set by calibrate itself"),
+        (["contact.friction=0.2:0.4", "contact.friction=0.3:0.5"], "varied twice"),
+        ([], "nothing to calibrate"),
+    ],
+)
+def test_ill_formed_ranges_are_refused_naming_the_value(items, msg):
+    with pytest.raises(ParameterError, match=msg):
+        parse_vary(items)
+
+
+@pytest.fixture(scope="module")
+def tiny_calibration(tmp_path_factory):
+    """A 0.6 m version of the paper's mill (2D, 0.3 s settling, 1 s recorded) heard at
+    friction 0.4; calibrated over friction and normal damping from 5 + 1 runs and the two
+    check runs, on a 2-worker LocalCluster, through the command line."""
+    from test_infer import FS, PAPER, _bank
+
+    from millacoustic import schema
+    from millacoustic.config import load_config
+    from millacoustic.simulate import simulate
+    from millacoustic.synth import synth
+
+    d = tmp_path_factory.mktemp("cal")
+    bank = d / "bank.h5"
+    b = _bank(0.10)
+    n = b.phi_deg.size
+    q = {"n_hits_used": np.ones(n, int), "n_hits_rejected": np.zeros(n, int)}
+    q |= {"snr_db": np.full(n, 40.0), "validation_error": np.zeros(n)}
+    schema.write_bank(bank, b.ir, b.phi_deg, b.band_hz, FS, quality=q)
+    over = ["mill.diameter_m=0.6", "simulation.duration_s=1.0", "simulation.settle_s=0.3"]
+    truth = ["contact.friction=0.4", "charge.filling=0.3", "mill.speed_fraction_critical=0.7"]
+    cfg = load_config(PAPER, [*over, *truth, "simulation.seed=77"])
+    simulate(cfg, d / "sim.h5", progress=False)
+    synth(d / "sim.h5", bank, d / "rec.h5", pulse="hertz", quasi_static="remove")
+    mill = d / "mill.yaml"
+    mill.write_text(PAPER.read_text())
+    args = [
+        "calibrate",
+        str(d / "rec.h5"),
+        "--bank",
+        str(bank),
+        "--mill",
+        str(mill),
+        "-o",
+        str(d / "out"),
+        "--filling",
+        "0.3",
+        "--vary",
+        "contact.friction=0.2:0.8",
+        "--vary",
+        "contact.normal_damping_ratio=0.1:0.6",
+        *[x for o in over for x in ("--set", o)],
+        "--initial",
+        "5",
+        "--rounds",
+        "1",
+        "--batch",
+        "1",
+        "--workers",
+        "2",
+    ]
+    r = CliRunner().invoke(main, args)
+    return d, args, r
+
+
+@pytest.mark.slow  # 8 short DEM runs on a LocalCluster: about a minute
+def test_a_tiny_calibration_writes_a_config_that_simulates(tiny_calibration, tmp_path):
+    from millacoustic.config import load_config
+    from millacoustic.simulate import simulate
+
+    d, _, r = tiny_calibration
+    assert r.exit_code == 0, r.output
+    out = d / "out"
+    doc = json.loads((out / "calibration.json").read_text())
+    assert doc["simulations"]["total"] == 6 and doc["simulations"]["built"] == 6
+    for k in ("contact.friction", "contact.normal_damping_ratio"):
+        v = doc["keys"][k]
+        assert v["interval"][0] <= v["value"] <= v["interval"][1]
+        assert isinstance(v["identifiable"], bool)
+        assert (out / doc["figures"]["posterior"][k]).stat().st_size > 5000
+    assert doc["inputs"]["recording"]["sha256"] and doc["millac_version"]
+    assert set(doc["comparison"]) == {"calibrated", "uncalibrated"}
+    md = (out / "calibration.md").read_text()
+    assert "calibrated" in md and "uncalibrated" in md and "comparison.png" in md
+    cfg = load_config(out / "calibrated.yaml")
+    for k, v in doc["keys"].items():
+        sec, key = k.split(".")
+        want = v["value"] if v["identifiable"] else v["configuration_value"]
+        assert getattr(getattr(cfg, sec), key) == pytest.approx(want)
+    s = simulate(cfg, tmp_path / "sim.h5", progress=False)
+    assert s["mean_power_w"] > 0
+
+
+@pytest.mark.slow  # on the tiny calibration's runs
+def test_a_rerun_of_the_calibration_skips_its_finished_runs(tiny_calibration):
+    d, args, first = tiny_calibration
+    assert first.exit_code == 0, first.output
+    runs = {p: p.stat().st_mtime_ns for p in (d / "out" / "runs").glob("run_*.h5")}
+    assert len(runs) == 6
+    r = CliRunner().invoke(main, [*args[:-2], "--workers", "0"])
+    assert r.exit_code == 0, r.output
+    assert "built: 0" in r.output and "skipped: 6" in r.output
+    assert {p: p.stat().st_mtime_ns for p in runs} == runs
+    # another setup in the same folder is refused, naming the fix, and loses nothing
+    other = [a if a != "0.3" else "0.32" for a in args]
+    r = CliRunner().invoke(main, other)
+    assert r.exit_code != 0 and "--force" in r.output
+    assert {p: p.stat().st_mtime_ns for p in runs} == runs
