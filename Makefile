@@ -1,7 +1,8 @@
 # millac — one Makefile for setup, tests, the demo pipeline and benchmarks.
 #   make demo    set up .venv and run the paper's mill end to end (out/)
 #   make test    the test suite CI runs (skips tests marked slow)
-#   make bench   speed-against-error benchmarks (bench-out/benchmarks.md; docs/benchmarks.md is the record)
+#   make bench   speed-against-error benchmarks (bench-out/benchmarks.md; the record is docs/benchmarks/,
+#                indexed by docs/benchmarks.md: make bench-index)
 PY      ?= python3
 VENV    := .venv
 BIN     := $(VENV)/bin
@@ -10,7 +11,7 @@ MILLAC  := $(BIN)/millac
 OUT     := out
 CONFIG  := configs/hosseini2011.yaml
 
-.PHONY: all install demo test test-all lint format bench clean distclean
+.PHONY: all install demo test test-all lint format bench bench-index clean distclean
 
 # a stage that fails leaves no target behind that make would take for up to date
 .DELETE_ON_ERROR:
@@ -67,8 +68,9 @@ $(OUT)/report.md: $(OUT)/compare/compare.json
 # 15.5 minutes on 2 idle cores), heard through the demo's bank, then the demo's
 # recording through infer (docs/infer.md). A rerun of the library skips its finished runs;
 # the simulations are kept in $(OUT)/library/sims.
-LIBRARY_SET ?= --set simulation.dimensions=3 --set simulation.dt_s=1e-4 \
-	--set simulation.duration_s=8 --set simulation.settle_s=3
+# The runs' settings (3D, dt 1e-4 s, 8 s after 3 s) are millac library's default profile;
+# LIBRARY_SET adds --set overrides to them.
+LIBRARY_SET ?=
 $(OUT)/library/library.json: $(CONFIG) $(OUT)/bank.h5
 	$(RUN) library $(CONFIG) -o $(OUT)/library --bank $(OUT)/bank.h5 \
 	    --filling 0.2:0.4:5 --speed-fraction 0.6:0.8:5 --seeds 2 $(LIBRARY_SET) \
@@ -109,6 +111,10 @@ format: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks.run_all
+
+# the index page of the record docs/benchmarks/*.md (a test keeps it in step)
+bench-index: $(STAMP)
+	$(BIN)/python -m benchmarks.run_all --index docs/benchmarks.md
 
 clean:
 	rm -rf $(OUT) $(DATA)/*.h5

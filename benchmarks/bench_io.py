@@ -23,8 +23,8 @@ import numpy as np
 
 from millacoustic import schema
 from millacoustic.config import load_config
+from millacoustic.dem.stage import run_in_memory
 from millacoustic.schema import _layout
-from millacoustic.simulate import run_in_memory
 
 ROOT = Path(__file__).resolve().parents[1]
 DEMO_S = 30.0
@@ -49,7 +49,7 @@ def demo_arrays(quick: bool) -> dict:
             f"simulation.duration_s={rec}",
         ],
     )
-    summary, a = run_in_memory(cfg)
+    summary, a = run_in_memory(cfg, threads=1)
     reps = int(np.ceil(DEMO_S / rec))
     n = int(round(DEMO_S * summary["load_rate_hz"]))
     out = {

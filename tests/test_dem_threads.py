@@ -14,6 +14,7 @@ from dem_helpers import R_BALL, scene, turning_drum
 from numpy.testing import assert_array_equal
 
 from millacoustic.cli import main
+from millacoustic.dem import step_layout as L
 from millacoustic.dem import step_par as KP
 from millacoustic.dem import threads as TH
 from millacoustic.dem.engine import Engine
@@ -92,7 +93,7 @@ def test_threads_option_reaches_the_kernel_and_the_file(tmp_path, small_ok, monk
             return fn
 
         def counting(*a):
-            calls.append(a[-11].shape[0] - 1)  # the chunks (bounds; the model comes last)
+            calls.append(a[-6].shape[0] - 1)  # the ranges (bounds; the model comes last)
             return fn(*a)
 
         return counting
@@ -126,6 +127,28 @@ def test_threads_option_reaches_the_kernel_and_the_file(tmp_path, small_ok, monk
         assert f.attrs["threads"] == 1 and f.attrs["threading_layer"] == "serial"
     res = CliRunner().invoke(main, ["simulate", "--help"])
     assert "--threads" in res.output and "--threads 2" in res.output
+
+
+def test_idle_threads_wait_passively_unless_the_user_chose():
+    # spinning idle threads took the cores their partners needed on a busy machine (issue:
+    # two threads 14x slower than one); the package asks every OpenMP runtime to sleep
+    import os
+    import subprocess
+    import sys
+
+    from millacoustic import _numba
+
+    # set by importing the kernels, before numba loads the runtime
+    env = {k: v for k, v in os.environ.items() if k not in _numba.PASSIVE_WAIT}
+    code = "import os, millacoustic.dem.step_par; print(os.environ.get('OMP_WAIT_POLICY'))"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.stdout.strip() == "PASSIVE", out.stderr
+    env = {}
+    assert _numba.wait_passively(env) == {"OMP_WAIT_POLICY": "PASSIVE", "KMP_BLOCKTIME": "0"}
+    assert env == _numba.PASSIVE_WAIT
+    env = {"OMP_WAIT_POLICY": "ACTIVE"}  # the user's choice is kept
+    assert _numba.wait_passively(env)["OMP_WAIT_POLICY"] == "ACTIVE"
+    assert env["KMP_BLOCKTIME"] == "0"
 
 
 def test_thread_counts_out_of_range_are_refused():
@@ -215,7 +238,7 @@ def test_adaptive_choice_follows_the_faster_kernel_with_a_fake_clock(threads_fas
     # the choice at the next call
     P = TH.PROBE_EVERY
     pb = TH.ParallelBuffers(300, 2, np.zeros(64, np.int64), adaptive=True)
-    C = np.zeros(KP.C_REBUILDS + 1, np.int64)
+    C = np.zeros(L.C_REBUILDS + 1, np.int64)
     fast, slow = 1000.0, 250.0  # steps per (fake) second
     speed = {True: fast if threads_faster else slow, False: slow if threads_faster else fast}
     chosen = []

@@ -13,13 +13,16 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
+from ..config import Contact, Output
+from ..config import Lifters as L
+from ..defaults import THREADS
 from ..errors import ParameterError, SimulationError
 from . import reorder as RO
 from . import step as K
 from . import threads as TH
 from .cells import build_neighbours
 from .contact import MODELS
-from .geometry import lab_angle, lifter_gap
+from .geometry import PROFILES, lab_angle, lifter_gap
 from .orders import accumulate_orders
 
 #: contact-history slots per ball: ball pairs (stored on the lower index) and walls (the
@@ -79,6 +82,10 @@ class Scene:
         Time step, s.
     lifters : tuple
         ``(count, height_m, thickness_m, angle_deg, offset_deg)``.
+    lifter_profile : str
+        ``rectangular``, ``round`` or ``trapezoid`` (:mod:`.geometry`).
+    lifter_top_radius : float
+        Radius of the lifters' rounded top edges, m (0: sharp).
     n_bins : int
         Mill-frame bins of the load field.
     shell_orders : int
@@ -109,14 +116,17 @@ class Scene:
     mu: float
     clamp: bool
     dt: float
-    lifters: tuple = (0, 0.05, 0.012, 90.0, 0.0)
-    n_bins: int = 72
+    # the defaults of a scene are the configuration's (millacoustic.config)
+    lifters: tuple = (L.count, L.height_m, L.thickness_m, L.angle_deg, L.offset_deg)
+    n_bins: int = Output.shell_bins
     skin: float = field(default=-1.0)
     shell_orders: int = 0
-    model: str = "linear"
+    model: str = Contact.model
     coeffs_pair: tuple = ()
     coeffs_wall: tuple = ()
-    mu_roll: float = 0.0
+    mu_roll: float = Contact.rolling_friction
+    lifter_profile: str = "rectangular"
+    lifter_top_radius: float = 0.0
 
     @property
     def n(self) -> int:
@@ -147,7 +157,13 @@ class Scene:
         # angular half-width (rad) of a bar seen from the axis, with a 25 % margin; the
         # kernel adds the ball's own angular radius and skips lifters further away
         inner = self.R - h - 2.0 * w
+        P[K.LIFT_PROFILE] = self._profile_id()
+        P[K.LIFT_TOP_R] = self.lifter_top_radius
         lean = h * abs(math.cos(math.radians(ang))) / math.sin(math.radians(ang))
+        if self.lifter_profile == "round":
+            lean, w = 0.0, h
+        elif self.lifter_profile == "trapezoid":
+            lean = 2.0 * lean  # both faces widen the foot
         P[K.LIFT_REACH] = 1.25 * (w + lean) / max(inner, 1e-9)
         lin = (self.k_n, self.k_t, self.zeta_n, self.zeta_t)
         P[K.PC0 : K.PC3 + 1] = self.coeffs_pair or lin
@@ -178,6 +194,14 @@ class Scene:
         IP[K.MODEL] = MODELS[self.model]
         return P, IP
 
+    def _profile_id(self) -> int:
+        if self.lifter_profile not in PROFILES:
+            raise ParameterError(
+                f"lifter profile {self.lifter_profile!r} is not known; "
+                f"allowed: {', '.join(PROFILES)}"
+            )
+        return PROFILES[self.lifter_profile]
+
     @property
     def skin_m(self) -> float:
         """Verlet skin, m: 0.4 of the mean radius unless given."""
@@ -198,8 +222,10 @@ class Scene:
         xm = p[0] * math.cos(phi) + p[1] * math.sin(phi)
         ym = -p[0] * math.sin(phi) + p[1] * math.cos(phi)
         ca, sa = math.cos(math.radians(ang)), math.sin(math.radians(ang))
+        prof, top = self._profile_id(), self.lifter_top_radius
         return min(
-            lifter_gap(xm, ym, r, self.R, s, c, ca, sa, h, w)[0] for s, c in self.lifter_sincos()
+            lifter_gap(xm, ym, r, self.R, s, c, ca, sa, h, w, prof, top)[0]
+            for s, c in self.lifter_sincos()
         )
 
 
@@ -217,9 +243,10 @@ class Engine:
         Threads of the time-step kernel: 1 the serial :func:`~.step.advance`, more the
         parallel :func:`~.step_par.advance_par` (bit-identical results); 0: all cores
         (:func:`.threads.resolve`); fewer for a small scene (:func:`.threads.for_balls`;
-        the count used is ``self.threads``).
-    adaptive : bool
-        With ``threads > 1``: run each kernel call on the threads or serially, whichever
+        the count used is ``self.threads``). Default :data:`millacoustic.defaults.THREADS`,
+        as ``millac simulate``.
+    adaptive : bool, optional
+        Default: ``threads == 0``. With ``threads > 1``: run each kernel call on the threads or serially, whichever
         was faster when last measured (:class:`.threads.ParallelBuffers`); for a machine
         shared with other jobs, where a thread may wait for a core. The results are the
         same either way.
@@ -240,8 +267,8 @@ class Engine:
         pos,
         vel=None,
         angvel=None,
-        threads: int = 1,
-        adaptive: bool = False,
+        threads: int = THREADS,
+        adaptive: bool | None = None,
         sort: bool | None = None,
         clock=time.perf_counter,
     ):
@@ -302,6 +329,8 @@ class Engine:
         self._dummy_lift = np.zeros((1, 2, n_lift, 3))
         self._dummy_end = np.zeros((1, 2, scene.n_bins))
         self.threads = TH.for_balls(threads, n)
+        adaptive = threads == 0 if adaptive is None else adaptive
+        self._rec = TH.record_buffers(n, self.threads)  # the kernels' records (step.advance)
         self._par = None
         if self.threads > 1:
             self._par = TH.ParallelBuffers(n, self.threads, self.nbr_list, adaptive=adaptive)
@@ -411,6 +440,7 @@ class Engine:
             lift_acc,
             end_acc,
             self._pk,
+            *self._rec,
         )
         model = int(self.IP[K.MODEL])
         if on_threads:

@@ -18,6 +18,7 @@ import numpy as np
 
 from .._version import __version__
 from ..errors import InvalidOutputError, MillacError, SchemaError
+from ._contained import check_self_contained
 from ._files import (
     GuardedFile,
     check_output,
@@ -32,6 +33,7 @@ from ._layout import (
     set_units,
     storage,
 )
+from ._same import refuse_output_onto_input
 
 log = logging.getLogger("millac")
 
@@ -211,6 +213,7 @@ def stage_writer(
     """
     if stage not in STAGES:
         raise ValueError(f"stage={stage!r} is not one of {STAGES}")
+    refuse_output_onto_input({"output": path}, dict(inputs or {}))
     p = check_output(path, force)
     bad = incomplete_inputs(inputs or {}, allow_incomplete=allow_incomplete)  # before work
     tmp_p = make_temp(p, "")
@@ -475,6 +478,7 @@ def open_stage_file(
                     f"schema={schema_i} is not known to millac {__version__}; "
                     f"expected one of {list(KNOWN_SCHEMAS)}",
                 )
+            check_self_contained(f, p)
             stage = _attr_str(f.attrs.get("stage"))
             if stages is not None and stage not in stages:
                 raise _fail(p, f"root attribute stage={stage!r}; expected one of {list(stages)}")

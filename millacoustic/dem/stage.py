@@ -24,16 +24,17 @@ from pathlib import Path
 
 import numpy as np
 
-from . import limits
-from . import schema as S
-from .config import Config
-from .dem import step as K
-from .dem.engine import PAIR_SLOTS, WALL_SLOTS, Engine
-from .dem.recorder import H5Recorder, MemoryRecorder
-from .dem.scene import Setup, auto_load_rate, build
-from .dem.threads import layer as _layer
-from .dem.threads import resolve as resolve_threads
-from .dem.timestep import choose_dt, contact_scales
+from .. import limits
+from .. import schema as S
+from ..config import Config
+from ..defaults import THREADS
+from . import step as K
+from .engine import PAIR_SLOTS, WALL_SLOTS, Engine
+from .recorder import H5Recorder, MemoryRecorder
+from .scene import Setup, auto_load_rate, build, contact_setup
+from .threads import layer as _layer
+from .threads import resolve as resolve_threads
+from .timestep import choose_dt
 
 log = logging.getLogger("millac")
 
@@ -65,7 +66,7 @@ def run(
     trajectories: bool = False,
     setup: Setup | None = None,
     status: dict | None = None,
-    threads: int = 1,
+    threads: int = THREADS,
 ) -> dict:
     """Simulate ``cfg``, passing outputs to ``recorder``; return the summary dict.
 
@@ -258,12 +259,16 @@ def _events(eng: Engine, t0: float, scale: float) -> dict:
 
 
 def run_in_memory(
-    cfg: Config, *, trajectories: bool = False, setup: Setup | None = None
+    cfg: Config,
+    *,
+    trajectories: bool = False,
+    setup: Setup | None = None,
+    threads: int = THREADS,
 ) -> tuple[dict, dict]:
     """Run :func:`run` without a file; return ``(summary, arrays)`` (see
     :meth:`~millacoustic.dem.recorder.MemoryRecorder.arrays`)."""
     rec = MemoryRecorder()
-    summary = run(cfg, rec, trajectories=trajectories, setup=setup)
+    summary = run(cfg, rec, trajectories=trajectories, setup=setup, threads=threads)
     return summary, rec.arrays()
 
 
@@ -285,7 +290,7 @@ _BYTES_PER_BALL_PACKED = 12 * 8
 _BYTES_PER_LATTICE_POINT = 80
 
 
-def estimate(cfg: Config, *, trajectories: bool = False, threads: int = 1) -> limits.Estimate:
+def estimate(cfg: Config, *, trajectories: bool = False, threads: int = THREADS) -> limits.Estimate:
     """Memory, time and output size of ``simulate(cfg)``, before anything is allocated.
 
     Memory: the engine's state per ball and, for a random start, the placement lattice;
@@ -297,15 +302,7 @@ def estimate(cfg: Config, *, trajectories: bool = False, threads: int = 1) -> li
     r_min = 0.5 * ch.ball_diameter_m * max(1e-3, 1.0 - 3.0 * ch.ball_diameter_spread)
     r_max = 0.5 * ch.ball_diameter_m * (1.0 + 3.0 * ch.ball_diameter_spread)
     mass = ch.ball_density_kg_m3 * 4.0 / 3.0 * math.pi * r_min**3
-    co = cfg.contact
-    scales = contact_scales(
-        co.normal_stiffness_n_m,
-        co.tangential_stiffness_n_m,
-        co.normal_damping_ratio,
-        co.tangential_damping_ratio,
-        mass,
-        co.friction,
-    )
+    _, _, scales = contact_setup(cfg, r_min, mass)  # the run's own model and time step
     try:
         dt = choose_dt(scales, sim.dt_s, sim.dt_fraction)
     except Exception:  # an unstable explicit dt: build() says so, with the limit
@@ -343,6 +340,21 @@ def estimate(cfg: Config, *, trajectories: bool = False, threads: int = 1) -> li
     )
 
 
+def mill_attrs(cfg: Config, dims: int, dt_s: float) -> dict:
+    """The root attributes of a sim.h5 that say which mill ran and how (docs/schema.md),
+    written alike by millac's DEM engine and the others (:mod:`millacoustic.engines`)."""
+    return {
+        "mill_speed_rpm": float(cfg.speed_rpm),
+        "lifter_count": int(cfg.mill.lifters.count),
+        "dimensions": int(dims),
+        "dt_s": float(dt_s),
+        "critical_speed_rpm": float(cfg.critical_speed_rpm),
+        "fraction_critical": float(cfg.fraction_critical),
+        "mill_diameter_m": float(cfg.mill.diameter_m),
+        "mill_length_m": float(cfg.mill.length_m),
+    }
+
+
 def simulate(
     cfg: Config,
     output: Path,
@@ -353,7 +365,8 @@ def simulate(
     max_memory_gb: float | None = None,
     max_hours: float | None = None,
     no_limits: bool = False,
-    threads: int = 1,
+    threads: int = THREADS,
+    keep_partial: bool = True,
 ) -> dict:
     """Run the DEM for ``cfg`` and write ``output`` (sim.h5, layout in docs/schema.md).
 
@@ -382,6 +395,9 @@ def simulate(
         Threads of the DEM time loop, 0 for all cores used while they pay (:func:`run`);
         bit-identical results. Recorded in the root attributes ``threads``,
         ``threading_layer`` and ``thread_steps_fraction``.
+    keep_partial : bool
+        Keep an interrupted run in ``OUTPUT.partial.h5`` (false for a caller that
+        discards what it wrote, as a library run in its scratch folder).
 
     Returns
     -------
@@ -402,18 +418,7 @@ def simulate(
     sc = setup.scene
     nb = cfg.output.shell_bins
     bin_deg = (np.arange(nb) + 0.5) * 360.0 / nb
-    attrs = {
-        "mill_speed_rpm": float(cfg.speed_rpm),
-        "lifter_count": int(cfg.mill.lifters.count),
-        "dimensions": int(sc.dims),
-        "dt_s": float(sc.dt),
-        "critical_speed_rpm": float(cfg.critical_speed_rpm),
-        "fraction_critical": float(cfg.fraction_critical),
-        "mill_diameter_m": float(cfg.mill.diameter_m),
-        "mill_length_m": float(cfg.mill.length_m),
-        "n_steps": 0,
-        "wall_time_s": 0.0,
-    }
+    attrs = {**mill_attrs(cfg, sc.dims, sc.dt), "n_steps": 0, "wall_time_s": 0.0}
     if sc.dims == 2:
         attrs["slice_scale"] = float(setup.force_scale)
         attrs["slice_scale_from"] = (
@@ -424,7 +429,12 @@ def simulate(
             else "none: a scene given by charge.count or positions_m is not scaled"
         )
     with S.stage_writer(
-        output, S.STAGE_SIMULATE, force=force, config_text=cfg.text, attrs=attrs, keep_partial=True
+        output,
+        S.STAGE_SIMULATE,
+        force=force,
+        config_text=cfg.text,
+        attrs=attrs,
+        keep_partial=keep_partial,
     ) as f:
         S.write_dataset(f, S.BALLS_RADIUS, sc.radius)
         S.write_dataset(f, S.BALLS_MASS, sc.mass)

@@ -15,14 +15,16 @@ from pathlib import Path
 import numpy as np
 import scipy.fft
 
-from .errors import ParameterError
-from .schema import HammerData, read_hammer, write_bank
-from .tf import deconv
-from .tf.bank import bank_angles, choose_length, fade_out, interpolate_bank, unique_angles
-from .tf.gating import GateSettings, gate_hits
-from .tf.modal_fit import ModalFit, fit_modal, loo_angle_errors, overall
-from .tf.quality import band_mask, snr_db, valid_band
-from .tf.symmetry import SymmetryTest, symmetry_test
+from ..defaults import REGULARISATION, SYMMETRY
+from ..errors import ParameterError
+from ..schema import HammerData, read_hammer, write_bank
+from . import deconv
+from .bank import bank_angles, choose_length, fade_out, interpolate_bank, unique_angles
+from .between import between_quality
+from .gating import GateSettings, gate_hits
+from .modal_fit import ModalFit, fit_modal, loo_angle_errors, overall, split_grid
+from .quality import band_mask, snr_db, valid_band
+from .symmetry import SymmetryTest, symmetry_test
 
 __all__ = ["BankFit", "fit_bank", "fit_tf", "interpolate_bank"]
 
@@ -85,7 +87,12 @@ class BankFit:
         counts = {k: sum(r.startswith(k) for r in reasons) for k in kinds}
         ve = q["validation_error"]
         return {
-            "angles": f"{self.phi_deg.size} ({self.attrs['measured_angles']} measured)",
+            "angles": f"{self.phi_deg.size} ({self.attrs['measured_angles']} measured"
+            + (
+                f"; {self.attrs['off_grid_angles']} off the grid, held out to test the model)"
+                if self.attrs.get("off_grid_angles")
+                else ")"
+            ),
             "hits used": int(np.sum(q["hit_used"])),
             "hits rejected": ", ".join(f"{v} {k}" for k, v in counts.items()) or "0",
             "band_hz": f"{self.band_hz[0]:.4g} - {self.band_hz[1]:.4g}",
@@ -143,10 +150,11 @@ def fit_bank(
     data: HammerData,
     *,
     ir_length_s: float | None = None,
-    regularisation: str = "auto",
-    symmetric: bool | str = True,
+    regularisation: str = REGULARISATION,
+    symmetric: bool | str = SYMMETRY,
     gate: GateSettings | None = None,
     modal: bool = True,
+    alias_method: str = "joint",
 ) -> BankFit:
     """Fit an angular impulse-response bank to impact-hammer recordings.
 
@@ -166,11 +174,17 @@ def fit_bank(
     symmetric : bool or {"auto", "on", "off"}
         Apply ``G(phi) = G(360 - phi)`` (True, "on"), fit the full circle (False, "off"),
         or test whether the mirrored pairs agree within the hit-to-hit scatter and apply it
-        if they do ("auto", :mod:`millacoustic.tf.symmetry`).
+        if they do ("auto", :mod:`millacoustic.tf.symmetry`; the default, as ``millac
+        fit-tf``).
     gate : GateSettings, optional
     modal : bool
         Also identify the modal model (:mod:`millacoustic.tf.modal_fit`) when the bank's
-        angles lie on a regular grid, and the leave-one-angle-out errors.
+        angles lie on a regular grid, and the leave-one-angle-out errors. Hits at angles
+        off the grid (:func:`~millacoustic.tf.modal_fit.split_grid`) are then kept out
+        of the bank and the model: they decide the poles whose order is in doubt and
+        measure the error between positions (:mod:`millacoustic.tf.between`).
+    alias_method : {"joint", "strongest"}
+        :func:`~millacoustic.tf.modal_fit.fit_modal`'s.
 
     Returns
     -------
@@ -372,19 +386,43 @@ def fit_bank(
     if not np.all(np.isfinite(ir)):  # never write NaN; this is a bug if it happens
         raise ParameterError(f"{where}: the fitted bank is not finite (please report this)")
 
-    # the bank between positions: the modal model and the leave-one-angle-out errors
+    # the bank between positions: the modal model and the leave-one-angle-out errors.
+    # Angles off the hammer grid (validation hits) are kept out of the bank and the model,
+    # and test them: they decide the poles in doubt and measure the error between positions.
+    off = _off_grid_rows(phi_bank, measured_ok, sources) if modal else None
+    full = (ir, phi_bank, quality)
+    if off is not None:
+        ir, phi_bank, quality, off_ir, off_phi = _split_off_grid(ir, phi_bank, quality, off)
+        off_measured = ~split_grid(measured_ok)
+        quality["hit_off_grid"] = np.isin(inv, np.flatnonzero(have)[off_measured])
+    else:
+        off_ir = off_phi = None
     model, why = (
-        (None, "not asked") if not modal else fit_modal(ir, phi_bank, fs, band, symmetric=symmetric)
+        (None, "not asked")
+        if not modal
+        else fit_modal(
+            ir,
+            phi_bank,
+            fs,
+            band,
+            symmetric=symmetric,
+            alias_method=alias_method,
+            off_phi=off_phi,
+            off_ir=off_ir,
+        )
     )
     if model is not None and not np.all(np.isfinite(model.order_ir)):
         model, why = None, "the modal fit is not finite"
     if model is None and modal:
         log.warning("%s: no modal model: %s; synth interpolates linearly", where, why)
+        if off is not None:  # no model to test: the off-grid angles join the bank again
+            ir, phi_bank, quality = full
+            off_ir = off_phi = None
     if model is not None:
         loo_modal, loo_lin = loo_angle_errors(model, ir, phi_bank, fs, band, symmetric=symmetric)
         quality["loo_angle_error_modal"] = loo_modal
     else:
-        from .tf.modal_fit import mirror_fold
+        from .modal_fit import mirror_fold
 
         loo_modal = None
         loo_lin = _loo_linear(
@@ -392,10 +430,32 @@ def fit_bank(
         )
     quality["loo_angle_error_linear"] = loo_lin
     quality["loo_angle_error"] = loo_modal if loo_modal is not None else loo_lin
+    off_noise = (
+        quality["off_grid_validation_error"]
+        / np.sqrt(np.maximum(quality["off_grid_n_hits_used"], 1))
+        if off_phi is not None
+        else None
+    )
+    between_attrs, between_q = between_quality(
+        model,
+        ir,
+        phi_bank,
+        fs,
+        band,
+        off_phi,
+        off_ir,
+        loo_modal,
+        loo_lin,
+        where,
+        off_noise,
+        quality["validation_error"] / np.sqrt(np.maximum(quality["n_hits_used"], 1)),
+    )
+    quality.update(between_q)
     between = (
         f"modal model ({model.order.size} order terms, {360 / model.grid_steps:g} deg grid); "
         f"leave-one-angle-out error {100 * overall(loo_modal):.3g} % "
-        f"(linear interpolation: {100 * overall(loo_lin):.3g} %)"
+        f"(linear interpolation: {100 * overall(loo_lin):.3g} %); "
+        + between_attrs["between_summary_alias"]
         if model is not None
         else f"linear interpolation ({why}); leave-one-angle-out error "
         f"{100 * overall(loo_lin):.3g} %"
@@ -414,6 +474,7 @@ def fit_bank(
         "ir_length_s": float(n_taps / fs),
         "fade_taps": int(np.sum(fade < 1)),
         "measured_angles": int(measured_ok.size),
+        "off_grid_angles": int(np.sum(~split_grid(measured_ok))) if off_phi is not None else 0,
         "n_fft": int(n_fft),
         "symmetry": mode,
         "symmetry_pairs": int(sym.n_pairs),
@@ -424,13 +485,47 @@ def fit_bank(
         "loo_angle_error": overall(quality["loo_angle_error"]),
         "loo_angle_error_linear": overall(loo_lin),
         "interp_default": "modal" if model is not None else "linear",
+        **{k: v for k, v in between_attrs.items() if k != "between_summary_alias"},
     }
     return BankFit(ir, phi_bank, band, fs, quality, attrs, model, sym)
 
 
+#: the quality datasets with one value (or row) per bank angle
+PER_ANGLE = (
+    "n_hits_used",
+    "n_hits_rejected",
+    "snr_db",
+    "validation_error",
+    "acausal_energy_fraction",
+    "causal_misfit",
+    "mirror_asymmetry",
+    "coherence",
+    "coherence_available",
+    "regularisation_gain",
+)
+
+
+def _off_grid_rows(phi_bank, measured, sources) -> np.ndarray | None:
+    """Bank rows fed only by measured angles off the hammer grid (None: none, or no grid)."""
+    on = split_grid(measured)
+    if on is None or on.all():
+        return None
+    off = np.array([not np.any(on[src]) for src in sources])
+    return off if off.any() and (~off).sum() >= 3 else None
+
+
+def _split_off_grid(ir, phi_bank, quality, off):
+    """The bank without its off-grid rows; those rows' responses and angles apart."""
+    q = dict(quality)
+    for k in PER_ANGLE:
+        q[f"off_grid_{k}"] = np.asarray(quality[k])[off]
+        q[k] = np.asarray(quality[k])[~off]
+    return ir[~off], phi_bank[~off], q, ir[off], phi_bank[off]
+
+
 def _loo_linear(ir, phi_bank, fs, band, key) -> np.ndarray:
     """Leave-one-angle-out error of linear interpolation (with the mirror left out too)."""
-    from .tf.quality import band_error
+    from .quality import band_error
 
     key = np.round(key, 6)
     out = np.full(phi_bank.size, np.nan)
@@ -444,7 +539,7 @@ def _loo_linear(ir, phi_bank, fs, band, key) -> np.ndarray:
 
 def modal_data(model: ModalFit | None):
     """The :class:`~millacoustic.schema.ModalData` written to ``/model`` (None: none)."""
-    from .schema import ModalData
+    from ..schema import ModalData
 
     if model is None:
         return None
@@ -462,6 +557,11 @@ def modal_data(model: ModalFit | None):
             "delay_s": float(model.delay_s),
             "dispersion_alpha": float(model.dispersion[0]),
             "dispersion_beta": float(model.dispersion[1]),
+            **{
+                k: v
+                for k, v in model.quality.items()
+                if k in ("alias_method", "alias_margin", "alias_law_residual", "alias_decided_by")
+            },
         },
     )
 
@@ -471,13 +571,13 @@ def load_hammer(path: str | Path) -> HammerData:
     (by the suffix) a ``.uff``/``.unv``, ``.tdms`` or ``.mat`` file (:mod:`millacoustic.formats`)."""
     p = Path(path)
     if p.suffix.lower() in (".yaml", ".yml"):
-        from .tf.manifest import read_manifest
+        from .manifest import read_manifest
 
         return read_manifest(p)
-    from .formats import HAMMER_SUFFIXES
+    from ..formats import HAMMER_SUFFIXES
 
     if p.suffix.lower() in HAMMER_SUFFIXES:
-        from .formats import load_hammer as load_other
+        from ..formats import load_hammer as load_other
 
         return load_other(p)
     return read_hammer(p)
@@ -489,10 +589,10 @@ def fit_tf(
     *,
     force: bool = False,
     ir_length_s: float | None = None,
-    regularisation: str = "auto",
+    regularisation: str = REGULARISATION,
     plot: Path | None = None,
     allow_incomplete: bool = False,
-    symmetry: str = "auto",
+    symmetry: str = SYMMETRY,
 ) -> dict:
     """The ``fit-tf`` stage: hammer test -> ``bank.h5`` (and a quality plot on request).
 
@@ -516,7 +616,7 @@ def fit_tf(
     dict
         The summary printed by the command line.
     """
-    from .schema import atomic_path, check_output, incomplete_inputs
+    from ..schema import atomic_path, check_output, incomplete_inputs
 
     check_output(output, force)
     if plot is not None:
@@ -526,22 +626,30 @@ def fit_tf(
     fit = fit_bank(data, ir_length_s=ir_length_s, regularisation=regularisation, symmetric=symmetry)
     q = dict(fit.quality)
     q["hit_reason"] = np.array([r.encode() for r in q["hit_reason"]], dtype="S")
-    write_bank(
-        output,
-        fit.ir,
-        fit.phi_deg,
-        fit.band_hz,
-        fit.sample_rate_hz,
-        quality=q,
-        force=force,
-        inputs={"hammer": hammer},
-        attrs={f"fit_{k}": v for k, v in fit.attrs.items()},
-        allow_incomplete=allow_incomplete,
-        model=modal_data(fit.model),
-    )
-    if plot is not None:
-        from .plotting import plot_bank
 
+    def write():
+        write_bank(
+            output,
+            fit.ir,
+            fit.phi_deg,
+            fit.band_hz,
+            fit.sample_rate_hz,
+            quality=q,
+            force=force,
+            inputs={"hammer": hammer},
+            attrs={f"fit_{k}": v for k, v in fit.attrs.items()},
+            allow_incomplete=allow_incomplete,
+            model=modal_data(fit.model),
+        )
+
+    if plot is None:
+        write()
+    else:
+        from ..plotting import plot_bank
+
+        # the plot is drawn first and the bank written inside its block: the two are
+        # renamed into place one right after the other, so an interrupt while drawing
+        # leaves the old bank and the old plot together
         with atomic_path(plot, force=force, suffix=Path(plot).suffix or ".png") as tmp_plot:
             plot_bank(
                 tmp_plot,
@@ -554,6 +662,7 @@ def fit_tf(
                 loo_angle_error=fit.quality["loo_angle_error"],
                 loo_label="modal" if fit.model is not None else "linear",
             )
+            write()
     summary = fit.summary()
     summary["output"] = str(output)
     return summary
