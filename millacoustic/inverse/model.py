@@ -99,6 +99,10 @@ QUADRATIC_MIN_RUNS = 12
 SHRINK = 0.3
 #: nodes of the filling's posterior grid
 GRID = 401
+#: the angular targets, and the largest sigma they are given (that of an angle uniform
+#: over the circle, degrees: the sound does not tell where it is)
+ANGLES = ("toe_deg", "shoulder_deg")
+ANGLE_SIGMA_MAX = 360.0 / math.sqrt(12.0)
 #: nodes of each nuisance's posterior grid (uniform over the library's values)
 NUISANCE_GRID = 21
 #: features whose standardised residual at the best state exceeds this are named outside
@@ -589,6 +593,8 @@ class LibraryModel:
                 for t in TARGETS[1:]:
                     sig[t] = max(sig[t], p2[t][1] * self.scale[t])
                     p[t] = (p2[t][0], p[t][1])
+        for t in ANGLES:  # an angle's sigma beyond the circle's says nothing more
+            sig[t] = min(sig[t], ANGLE_SIGMA_MAX)
         preds = {t: Prediction(p[t][0], sig[t]) for t in TARGETS}
         nuis = {
             self.nuisance_names[i]: (m, s * self.scale["filling"])
