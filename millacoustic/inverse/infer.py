@@ -140,21 +140,35 @@ def infer(
     if library is not None:
         runs = load_runs(library)
         index = Path(library) / "library.json"
+        bank_sha = schema.sha256_file(bank)
+        bank_id = bank_identity(bk)
+
+        def _same(rec_id, rec_sha) -> bool:
+            # the content's identity where recorded (a bank fitted again is the same);
+            # for a run or index of an earlier millac, the file's hash
+            if rec_id:
+                return str(rec_id) == bank_id
+            if rec_sha:
+                return str(rec_sha) == bank_sha
+            return True
+
+        other = [r for r in runs if not _same(r.attrs.get("bank_id"), r.attrs.get("bank_sha256"))]
+        index_other = False
         if index.exists():
-            idx = json.loads(index.read_text())
-            if "bank_id" in idx:  # the content's identity: a bank fitted again is the same
-                other = idx["bank_id"] != bank_identity(bk)
-            else:  # a library of an earlier millac: the file's hash
-                other = bool(idx.get("bank_sha256")) and idx["bank_sha256"] != schema.sha256_file(
-                    bank
-                )
-            if other:
-                msg = (
-                    f"{bank} is not the bank the library {library} was built with; its "
-                    "features may not match (rebuild the library with this bank)"
-                )
-                log.warning("%s", msg)
-                warnings_.append(msg)
+            try:
+                idx = json.loads(index.read_text())
+                index_other = not _same(idx.get("bank_id"), idx.get("bank_sha256"))
+            except (ValueError, AttributeError):
+                index_other = False  # a damaged index: the runs' own record decides
+        if index_other or other:
+            msg = (
+                f"{bank} is not the bank the library {library} was built with "
+                f"({len(other) if other else len(runs)} of its {len(runs)} runs were heard "
+                "through another); its features may not match (rebuild the library with "
+                "this bank: millac library ... --bank BANK --sims LIB/sims)"
+            )
+            log.warning("%s", msg)
+            warnings_.append(msg)
         stale = sum(r.envelope is None for r in runs)
         if stale:
             msg = (

@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
+import re
 import time
 from pathlib import Path
 
@@ -266,9 +267,30 @@ def library_run(
                 power_w = simulate(
                     cfg, sim, progress=False, force=True, threads=1, keep_partial=False
                 )["mean_power_w"]
-        synth(sim, Path(bank), Path(tmp) / "signal.h5", pulse="hertz", quasi_static="remove")
-        obs = observe(Path(tmp) / "signal.h5", bk, known_speed_rpm=cfg.speed_rpm)
-        lab, load = lab_load_profile(sim)
+
+        def hear():
+            synth(
+                sim,
+                Path(bank),
+                Path(tmp) / "signal.h5",
+                pulse="hertz",
+                quasi_static="remove",
+                force=True,  # a second hearing, of a simulation made again, replaces it
+            )
+            obs = observe(Path(tmp) / "signal.h5", bk, known_speed_rpm=cfg.speed_rpm)
+            return (obs, *lab_load_profile(sim))
+
+        try:
+            obs, lab, load = hear()
+        except SchemaError as exc:
+            if sims is None or "damaged" not in str(exc):
+                raise
+            # a kept simulation damaged on disk: simulated again, not failed on every rerun
+            log.warning("%s; it is simulated again", exc)
+            power_w = simulate(cfg, sim, progress=False, force=True, threads=1, keep_partial=False)[
+                "mean_power_w"
+            ]
+            obs, lab, load = hear()
     toe, shoulder = toe_and_shoulder(lab, load)
     feats = features(obs, cfg.critical_speed_rpm)
     state = {
@@ -437,6 +459,8 @@ def build_library(
         )
     except KeyboardInterrupt:
         clean_stale_scratch(out, ".run-")  # the scratch of the runs the interrupt stopped
+        for p in plan:  # and the temporary file of a run killed while it was written
+            schema.clean_stale_temporaries(out / p["file"])
         done = sum(run_is_complete(out / p["file"], bank_sha, bank_id) for p in plan)
         log.warning(
             "%s: %d of %d runs are complete and kept; rerun the same command to build the other %d",
@@ -490,12 +514,49 @@ def load_runs(libdir: str | Path) -> list[schema.LabData]:
     for p in sorted(d.glob("run_*.h5")):
         try:
             run = schema.read_lab(p, stage=schema.STAGE_LIBRARY)
-            runs.append(dataclasses.replace(run, features=run_features(run)))
         except SchemaError as exc:
             log.warning("%s; left out of the library", exc)
+            continue
+        why = _inconsistent(p, run.attrs)
+        if why:
+            log.warning("%s: %s; left out of the library", p, why)
+            continue
+        runs.append(dataclasses.replace(run, features=run_features(run)))
     if len(runs) < 3:
         raise SchemaError(
             f"{d}: {len(runs)} complete run(s); the library's model needs at least 3 "
             "(rerun millac library to finish it)"
         )
+    fillings = {round(float(r.attrs["filling"]), 6) for r in runs}
+    if len(fillings) < 2:
+        raise SchemaError(
+            f"{d}: every run has filling = {fillings.pop()}; the library's model needs at "
+            "least two fillings (rebuild it with millac library --filling A:B:N)"
+        )
+    shas = {str(r.attrs.get("bank_sha256", "")) for r in runs}
+    if len(shas) > 1:
+        log.warning(
+            "%s: its runs were heard through %d different banks; rerun millac library with "
+            "one bank to make them agree (a run heard through another is rebuilt)",
+            d,
+            len(shas),
+        )
     return runs
+
+
+_RUN_RE = re.compile(r"^run_filling(?P<f>[0-9.]+)_speed(?P<s>[0-9.]+)_seed(?P<k>\d+)\.h5$")
+
+
+def _inconsistent(p: Path, attrs) -> str:
+    """Why a run file's state disagrees with its name ('' when it agrees)."""
+    m = _RUN_RE.match(p.name)
+    if m is None:
+        return ""
+    for key, name in (("filling", "f"), ("speed_fraction_critical", "s")):
+        try:
+            v = float(np.asarray(attrs.get(key)).item())
+        except (TypeError, ValueError):
+            return f"its attribute {key} is missing or not a number"
+        if not abs(v - float(m.group(name))) <= 5e-5:
+            return f"it claims {key} = {v:g} but its name says {float(m.group(name)):g}"
+    return ""
