@@ -7,7 +7,9 @@ the radial load over the shell (``/shell/load``), the sound ``synth``'s pressure
 config's microphone through the example shell's true response (``--quasi-static
 remove``); both read by :func:`millacoustic.analysis.lifter_orders.order_shares`. The
 default grid takes a few minutes; ``MILLAC_BENCH_LIFTERS=full`` runs heights 25, 50 and
-75 mm, 20 s records and the 3D mill (dt = 1e-4 s, as the demo) at 70 % of critical.
+75 mm, 20 s records and the 3D mill (dt = 1e-4 s, as the demo) at 70 % of critical;
+``MILLAC_BENCH_LIFTERS_LAMMPS=1`` adds the round and square bars from LAMMPS
+(``--engine lammps``) beside millac (:func:`lammps_section`, about 15 CPU-minutes).
 
 Run: ``python -m benchmarks.bench_lifters [--quick]``.
 """
@@ -51,6 +53,18 @@ def _grid(quick: bool) -> dict:
     return dict(heights=(0.05,), fracs=(0.6, 0.7, 0.8), settle=1.5, dur=10.0, dims=(2,))
 
 
+def shell_force_orders(sim: Path, f_mill_hz: float) -> dict:
+    """Order shares and levels (:func:`~millacoustic.analysis.lifter_orders.order_shares`)
+    of the radial shell force of a sim.h5, summed over the shell's bins."""
+    from millacoustic.analysis.lifter_orders import order_shares
+
+    with h5py.File(sim) as f:
+        ds = f["shell/load"]
+        force = ds[...].astype(np.float64).sum(axis=1)
+        fs = float(ds.attrs["sample_rate_hz"])
+    return order_shares(force, fs, f_mill_hz, ORDERS)
+
+
 def run_case(profile: str, height: float, frac: float, seed: int, settle: float, dur: float,
              tmp: Path, bank: Path | None, dims: int = 2) -> dict:  # fmt: skip
     """One run (2D, or 3D at the demo's dt = 1e-4 s): order shares and levels of the shell
@@ -79,12 +93,8 @@ def run_case(profile: str, height: float, frac: float, seed: int, settle: float,
     c0 = time.process_time()
     simulate(cfg, sim, progress=False, force=True)
     cpu = time.process_time() - c0
-    with h5py.File(sim) as f:
-        ds = f["shell/load"]
-        force = ds[...].astype(np.float64).sum(axis=1)
-        fs = float(ds.attrs["sample_rate_hz"])
     f_mill = rpm / 60.0
-    out = {"dem": order_shares(force, fs, f_mill, ORDERS), "cpu_s": cpu}
+    out = {"dem": shell_force_orders(sim, f_mill), "cpu_s": cpu}
     if bank is not None:
         sig = tmp / "signal.h5"
         synth(sim, bank, sig, quasi_static="remove", force=True)
@@ -92,6 +102,93 @@ def run_case(profile: str, height: float, frac: float, seed: int, settle: float,
         p = np.asarray(s.pressure_pa[0], dtype=np.float64)
         out["sound"] = order_shares(p, float(s.sample_rate_hz), f_mill, ORDERS)
     return out
+
+
+#: the profiles of the LAMMPS comparison (those the LAMMPS input writes: sharp radial bars
+#: as turning block regions, round bars as turning cylinder regions)
+LAMMPS_PROFILES = ("round bar", "square bar")
+
+
+def lammps_case(profile: str, engine: str, seed: int, settle: float, dur: float,
+                out: Path) -> dict:  # fmt: skip
+    """One run of the 3D paper mill (its 24 rpm, dt = 1e-4 s, 50 mm lifters of ``profile``)
+    with ``engine`` (``"millac"`` on one thread or ``"lammps"`` on one process, written to
+    ``out``): order shares and levels of the radial shell force, CPU seconds."""
+    import resource
+
+    from millacoustic.config import load_config
+    from millacoustic.dem.stage import simulate
+    from millacoustic.engines.lammps.reader import simulate_lammps
+
+    cfg = load_config(
+        PAPER,
+        [
+            *PROFILES[profile](0.05),
+            "simulation.dimensions=3",
+            "simulation.dt_s=1e-4",
+            f"simulation.settle_s={settle:g}",
+            f"simulation.duration_s={dur:g}",
+            f"simulation.seed={seed}",
+            "output.snapshot_rate_hz=0",
+        ],
+    )
+    c0 = time.process_time()
+    ch0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if engine == "lammps":
+        simulate_lammps(cfg, out, force=True)
+    else:
+        simulate(cfg, out, progress=False, force=True, no_limits=True, threads=1)
+    ch1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = time.process_time() - c0 + (ch1.ru_utime + ch1.ru_stime) - (ch0.ru_utime + ch0.ru_stime)
+    return {"dem": shell_force_orders(out, cfg.speed_rpm / 60.0), "cpu_s": cpu}
+
+
+def lammps_rows(results: dict) -> list[str]:
+    """Table rows of ``{(profile, engine): lammps_case(...)}``."""
+    rows = []
+    for (prof, engine), r in results.items():
+        lv = r["dem"]["level_db"]
+        rows.append(
+            f"| {prof} | {engine} | "
+            + " | ".join(f"{lv[k]:.1f}" for k in ORDERS)
+            + f" | {100 * r['dem']['share'][12]:.1f} | {r['cpu_s']:.0f} |"
+        )
+    return rows
+
+
+def lammps_section(settle: float = 2.0, dur: float = 6.0, seed: int = 0) -> str:
+    """Orders 12, 24 and 36 of the shell force from LAMMPS (``--engine lammps``) and from
+    millac, round bars and square bars, the same 3D scene and seed; the markdown section.
+
+    About 6 CPU-minutes per LAMMPS run (its lifters are turning region walls, the slow
+    path) at the defaults; ``MILLAC_BENCH_LIFTERS_LAMMPS=1`` adds it to :func:`main`."""
+    from millacoustic.engines.lammps import available
+
+    head = "### The same orders from LAMMPS (3D paper mill, round and square bars)"
+    if not available():
+        return f"{head}\n\nLAMMPS is not installed (pip install 'millacoustic[lammps]').\n"
+    results = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for prof in LAMMPS_PROFILES:
+            for engine in ("LAMMPS", "millac"):
+                out = Path(tmp) / f"{engine}.h5"
+                results[prof, engine] = lammps_case(prof, engine.lower(), seed, settle, dur, out)
+    return "\n".join(
+        [
+            head,
+            "",
+            f"1475 balls, 24 rpm, dt = 1e-4 s, {settle:g} s settling + {dur:g} s recorded, "
+            f"seed {seed}, the same initial state in both engines; levels as above (the "
+            "radial shell force summed over the shell). LAMMPS: each lifter a turning region "
+            "wall (`fix wall/gran/region`, block or cylinder), its force sampled at each "
+            "load sample's end; millac: one thread, box averages.",
+            "",
+            "| profile | engine | o12 [dB] | o24 [dB] | o36 [dB] | o12 share [%] | CPU [s] |",
+            "|---|---|---|---|---|---|---|",
+            *lammps_rows(results),
+            "",
+        ]
+    )
 
 
 def _mean(runs: list[dict], where: str, what: str, k: int) -> float:
@@ -173,6 +270,8 @@ def main(quick: bool = False) -> str:
             "",
         ]
     )
+    if os.environ.get("MILLAC_BENCH_LIFTERS_LAMMPS", "") == "1":
+        md += "\n" + lammps_section()
     print(md)
     return md
 
