@@ -106,7 +106,7 @@ def library(
       millac library configs/hosseini2011.yaml -o lib --bank bank.h5 --filling 0.2:0.4:5 \\
           --speed-fraction 0.6:0.8:5 --seeds 2 --scheduler tcp://head:8786
       millac library configs/hosseini2011.yaml -o lib2 --bank bank2.h5 --sims lib/sims
-      millac library configs/hosseini2011.yaml -o lib2d --bank bank.h5 --profile config \
+      millac library configs/hosseini2011.yaml -o lib2d --bank bank.h5 --profile config \\
           --set simulation.duration_s=8
       millac library configs/hosseini2011.yaml -o lib3 --bank bank.h5 \\
           --vary contact.friction=0.3:0.7:3 --vary contact.normal_damping_ratio=0.2,0.4
