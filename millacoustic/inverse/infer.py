@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import schema
+from .. import bankmodels, schema
 from ..analysis.charge import toe_and_shoulder
 from ..config import load_config
 from ..outfolder import check_folder, staged_folder
@@ -233,6 +233,7 @@ def infer(
         "bands_hz": inv.bands_hz.tolist(),
         "band_weight": inv.band_weight.tolist(),
         "microphones": int(obs.mic_theta_deg.size),
+        "bank_model": interp or bankmodels.best(bk),
         "revolutions": inv.n_revolutions,
     }
     state["features"] = feats

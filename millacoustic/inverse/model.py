@@ -430,7 +430,7 @@ class Assessment:
     misfit_threshold: float  #: the misfit above which no state explains the features
     at_edge: str | None  #: "low" / "high": the filling pinned at the library's edge
     filling_interval: tuple  #: 90 % interval of the filling (to the prior's edge if pinned)
-    nuisance: dict  #: key -> (mean, sd) of the nuisances' posterior
+    nuisance: dict  #: key -> (mean, sd) of the nuisances' posterior (uncalibrated)
     outside_features: dict  #: feature -> z-score, for those beyond :data:`Z_WARN`
 
 
@@ -596,10 +596,7 @@ class LibraryModel:
         for t in ANGLES:  # an angle's sigma beyond the circle's says nothing more
             sig[t] = min(sig[t], ANGLE_SIGMA_MAX)
         preds = {t: Prediction(p[t][0], sig[t]) for t in TARGETS}
-        nuis = {
-            self.nuisance_names[i]: (m, s * self.scale["filling"])
-            for i, (m, s) in post.nuisance.items()
-        }
+        nuis = {self.nuisance_names[i]: ms for i, ms in post.nuisance.items()}
         return Assessment(preds, post, reasons, thr, at_edge, interval, nuis, bad)
 
     def coverage(self, feats: dict, filling: float, *, z: dict | None = None) -> list[str]:
