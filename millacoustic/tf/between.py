@@ -32,9 +32,9 @@ from .quality import band_error
 log = logging.getLogger("millac")
 
 #: the leave-one-angle-out error of a modal bank (a gap of two grid steps) over its error
-#: halfway between the positions of the full grid, measured on the shell family of
-#: benchmarks/bench_bank_family.py (docs/fit_tf.md)
-LOO_TO_BETWEEN = 2.0
+#: halfway between the positions of the full grid: 1.2-3.7 on the shell family of
+#: benchmarks/bench_bank_family.py at 15 deg (docs/fit_tf.md), 2.5 in the middle
+LOO_TO_BETWEEN = 2.5
 #: an off-grid angle this close to a grid point (in steps) is not "between" positions
 MIN_OFF_STEPS = 0.2
 
@@ -148,7 +148,7 @@ def between_quality(
         loo = np.asarray(loo_modal, np.float64)
         nb = np.zeros(loo.size) if bank_noise is None else np.nan_to_num(bank_noise)
         between = _rms(np.sqrt(np.maximum(loo**2 - nb**2, 0.0))) / LOO_TO_BETWEEN
-        source = "estimate (leave-one-angle-out / 2)"
+        source = f"estimate (leave-one-angle-out / {LOO_TO_BETWEEN:g})"
     resolved = bool(mq.get("alias_resolved", False))
     if doubt and not resolved and spread > between:
         between, source = spread, "the spread over the orders in doubt"
