@@ -9,6 +9,7 @@ from .common import main
 
 # The commands register themselves on ``main`` when their modules are imported.
 from . import (  # noqa: E402, F401  isort: skip
+    calibrate,
     compare,
     example_data,
     export,

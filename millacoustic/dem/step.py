@@ -15,8 +15,9 @@ lifter ``k``), the spring and the running event record (first touch, last touch,
 peak force, its time and mill-frame angle, approach speed, ...). Pair history is kept only
 when friction is on (``mu > 0`` and ``k_t > 0``); wall slots are always kept because they
 carry the events. A ball's slots are read and written only while that ball is handled
-(the pair slots in :func:`pair_pass`, the wall slots in :func:`~.step_walls.wall_pass`), so its old slots are first copied to a small scratch row and the new ones
-written over them: against reading one buffer and writing another, half the memory
+(the pair slots in :func:`pair_pass`, the wall slots in :func:`~.step_walls.wall_pass`),
+so its old slots are first copied to a small scratch row and the new ones written over
+them: against reading one buffer and writing another, half the memory
 traffic (a charge of 2e5 balls: 25 % less time a step). The ids and springs are stored
 slot-major, slot ``s`` of all balls side by side: the kernels walk the balls in order and
 most hold 1-4 slots, so each slot is a dense stream in memory (ball-major, a ball's 24
@@ -39,16 +40,19 @@ moment about the foot (``lift_acc``); and the outward axial force on the end wal
 theta bin (``end_acc``).
 
 One body, two drivers: each pass of a step is one function over the balls ``lo .. hi - 1``
-(:func:`drift`; :func:`pair_pass`, the ball pairs of the lower balls; :func:`~.step_walls.wall_pass`,
-the wall contacts, the half kick and the checks of each ball; :func:`apply_records`, the
-pass's records into the accumulators and the events). :func:`advance` calls each once a
-step over all balls; :func:`~.step_par.advance_par` calls them per thread's range inside
-``prange`` (as :func:`~.cells_par.build_neighbours_par` calls the serial scan). A pass is
-compiled twice, for the two drivers (``direct``, a literal): serially a pair's force goes
-straight onto both balls (``frc``, ``trq``); on threads, where ``j`` may be another
-thread's ball, into the pair buffer (``pf``, ``pc``) that :func:`~.step_walls.wall_pass` adds up per
-ball in the order the serial pass adds them. Each ball's force is so the same sum, formed
-in the same order, whatever the thread count: the results are bit-identical.
+(:func:`drift`; :func:`pair_pass`, the ball pairs of the lower balls;
+:func:`~.step_walls.wall_pass`, the wall contacts, the half kick and the checks of each
+ball; :func:`apply_records`, the pass's records into the accumulators and the events).
+:func:`advance` calls each once a step over all balls; :func:`~.step_par.advance_par`
+calls them per thread's range inside ``prange`` (as
+:func:`~.cells_par.build_neighbours_par` calls the serial scan). A pass is compiled twice,
+for the two drivers (``direct``, a literal): serially a pair's force goes straight onto
+both balls (``frc``, ``trq``); on threads, where ``j`` may be another thread's ball, into
+the pair buffer (``pf``, ``pc``) that :func:`~.step_walls.wall_pass` adds up per ball in
+the order the serial pass adds them. Each ball's force is so the same sum, formed in the
+same order, whatever the thread count: the results are bit-identical. The shared body
+costs the serial step 2-4 % against the single-loop kernel it replaced (paired windows on
+the paper's mill, docs/benchmarks/dem.md), for one place to change a step.
 
 Speed: no array is passed to a helper inside the ball loop (each such call costs
 reference-count updates): the wall contacts of a ball are first collected in a small
@@ -61,12 +65,26 @@ slower, numba's ``inline="always"`` 6-16 %.)
 from __future__ import annotations
 
 import math
+import sys
+from pathlib import Path
 
 import numba
 import numpy as np
 from numba import literally
 
-from .._numba import njit_opts
+from .._numba import cache_on_sources, njit_opts
+from . import (
+    cells,
+    contact,
+    contact_hertz,
+    contact_linear,
+    contact_tangential,
+    geometry,
+    rolling,
+    step_pairs,
+    step_records,
+    step_walls,
+)
 from . import step_layout as L
 from .cells import build_neighbours
 from .step_layout import *  # noqa: F403 (the layout is part of this module's interface)
@@ -76,6 +94,8 @@ from .step_walls import wall_pass
 
 __all__ = [  # noqa: F405
     *L.__all__,
+    "KERNEL_FILES",
+    "KERNEL_MODULES",
     "advance",
     "apply_records",
     "close_step",
@@ -363,3 +383,40 @@ def advance(
         if close_step(row, armb, arm_acc, cnt, C, IP, ev_f.shape[0], cb_r.shape[0]):
             return step + 1
     return n_steps
+
+
+#: the modules whose code the time-step kernels hold: an edit of any recompiles them all
+#: (:func:`~millacoustic._numba.cache_on_sources`)
+KERNEL_MODULES = (
+    "cells",
+    "cells_par",
+    "contact",
+    "contact_hertz",
+    "contact_linear",
+    "contact_tangential",
+    "geometry",
+    "rolling",
+    "step",
+    "step_layout",
+    "step_pairs",
+    "step_par",
+    "step_records",
+    "step_walls",
+)
+KERNEL_FILES = tuple(str(Path(__file__).with_name(f"{m}.py")) for m in KERNEL_MODULES)
+cache_on_sources(
+    (
+        cells,
+        contact,
+        contact_hertz,
+        contact_linear,
+        contact_tangential,
+        geometry,
+        rolling,
+        step_pairs,
+        step_records,
+        step_walls,
+        sys.modules[__name__],
+    ),
+    KERNEL_FILES,
+)
