@@ -233,3 +233,41 @@ def test_split_grid_finds_the_grid_and_the_hits_off_it():
     assert on.sum() == 24 and (~on).sum() == 3
     assert split_grid(grid).all()
     assert split_grid(np.array([0.0, 10.0, 25.0, 200.0, 311.0])) is None
+
+
+def test_synth_says_which_method_and_repeats_the_doubt(tmp_path, rng, caplog):
+    """synth's summary names the method between positions and the bank's own verdict; a
+    bank whose orders are in doubt makes synth warn."""
+    from test_modal_bank import _write_sim
+
+    from millacoustic import schema
+    from millacoustic.synthesis.stage import synth
+
+    phi_bank = np.arange(0.0, 360.0, 30.0)
+    order = np.array([0, 2, 3, 5])
+    g = rng.standard_normal((order.size, 100)) * np.exp(-np.arange(100) / 20.0)
+    model = schema.ModalData(order, np.zeros(order.size, np.uint8), g, attrs={"method": "modal"})
+    ir = (g.T @ np.cos(np.deg2rad(np.outer(order, phi_bank)))).T
+    q = {k: np.zeros(phi_bank.size) for k in schema.QUALITY_FIELDS}
+    sim = tmp_path / "sim.h5"
+    _write_sim(sim, rng.standard_normal((400, 12)), phi_bank + 15.0, 8000.0)
+    for ambiguous in (False, True):
+        bank = tmp_path / f"bank_{ambiguous}.h5"
+        attrs = {
+            "fit_alias_method": "joint",
+            "fit_between_error": 0.3 if ambiguous else 0.05,
+            "fit_between_error_source": "estimate (leave-one-angle-out / 2.5)",
+            "fit_alias_ambiguous": ambiguous,
+            "fit_alias_spread": 0.3 if ambiguous else 0.0,
+            "fit_between_summary": "orders in doubt: 452 Hz (order 11 or 13)",
+        }
+        schema.write_bank(
+            bank, ir, phi_bank, [0.0, 3000.0], 8000.0, quality=q, model=model, attrs=attrs
+        )
+        caplog.clear()
+        with caplog.at_level(logging.WARNING, logger="millac"):
+            s = synth(sim, bank, tmp_path / f"s_{ambiguous}.h5", mic_theta_deg=[0.0])
+        assert s["interp"] == "modal"
+        assert "modal model (joint order assignment)" in s["interp_quality"]
+        assert ("in doubt" in s["interp_quality"]) == ambiguous
+        assert ("in doubt" in caplog.text) == ambiguous
