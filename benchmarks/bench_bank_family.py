@@ -14,7 +14,7 @@ microphone, the rest anywhere; impulses log-normal) at their exact angles, throu
 true response and through the fitted modal bank. Waveform error: relative L2 of the
 pressure inside the bank's band; envelope error: relative L2 of the 50 ms power envelope
 about its mean. True between-position error: the model against the true response
-halfway between the positions (RMS over the midpoints, in band); reported: the bank's
+at 1/4, 1/2 and 3/4 of each step between the positions (RMS, in band); reported: the bank's
 ``fit_between_error``.
 
 Run: ``python -m benchmarks.bench_bank_family [--quick]``.
@@ -36,9 +36,9 @@ sys.path.insert(0, str(ROOT / "tests"))
 from shell_family import (  # noqa: E402
     GRIDS_DEG,
     ambiguous_shell,
+    between_angles,
     family,
     hammer_test,
-    midpoints,
 )
 
 from millacoustic.tf.quality import band_error  # noqa: E402
@@ -124,7 +124,7 @@ def run_member(
     fit = fit_bank(data, alias_method=alias_method)
     t_fit, c_fit = time.perf_counter() - t0, time.process_time() - c0
     m = fit.model
-    mid = midpoints(step)
+    mid = between_angles(step)
     n_taps = fit.ir.shape[1]
     true_mid = shell.impulse_response(mid, FS, n_taps)
     e_mid = band_error(m.response(mid), true_mid, FS, fit.band_hz)
@@ -214,7 +214,7 @@ def main(quick: bool = False) -> str:
             "Errors in %: waveform and 50 ms envelope in the bank's band, and in the band "
             "up to 1.1 x the shell's highest mode (above it the band holds only the "
             "modes' tails, filtered); between: the "
-            "model against the truth halfway between the positions (RMS); reported: the "
+            "model against the truth at 1/4, 1/2 and 3/4 of each step (RMS); reported: the "
             "bank's `fit_between_error` and its source; ratio reported / true; true at the "
             "off-grid angles: the model's true error where the off-grid hits were (what "
             "they measure); in doubt: the warning, and how many poles it names.",

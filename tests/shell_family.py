@@ -244,6 +244,13 @@ def hammer_test(
     return simulate_hammer_test(shell, phi, hits, tip=tip, snr_db=snr_db, rng=rng)
 
 
+def between_angles(step_deg: float) -> np.ndarray:
+    """The angles 1/4, 1/2 and 3/4 of a step past each grid position (deg). Halfway alone is
+    blind to some alias errors: there ``cos (M - c) phi = cos (M + c) phi`` (both ``-cos c
+    phi``), so orders ``M - c`` and ``M + c`` cannot be told apart at the midpoints either."""
+    return (grid(step_deg)[:, None] + step_deg * np.array([0.25, 0.5, 0.75])[None, :]).ravel()
+
+
 def midpoints(step_deg: float) -> np.ndarray:
     """The angles halfway between the grid's positions (deg)."""
     return grid(step_deg) + step_deg / 2

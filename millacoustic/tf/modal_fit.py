@@ -551,7 +551,8 @@ def fit_modal(
         # other order; those that move it by less than MIN_SPREAD are immaterial
         from .quality import band_error
 
-        mid = np.arange(0.5, m, 1.0) * 360.0 / m
+        # 1/4, 1/2 and 3/4 of each step: halfway alone cannot tell orders M - c and M + c
+        mid = (np.arange(m)[:, None] + np.array([0.25, 0.5, 0.75])[None, :]).ravel() * 360.0 / m
         ref = fit.response(mid)
 
         def spread(entries):
