@@ -214,6 +214,7 @@ def resolve(
     n_max: int,
     *,
     per_order: int = 1,
+    zeta: np.ndarray | None = None,
 ) -> Assignment:
     """The orders of the poles (see the module docstring).
 
@@ -233,6 +234,9 @@ def resolve(
     per_order : int
         Modes an order may hold in one class: 1 with the symmetry (cos only), 2 without
         (a split pair's cos and sin modes, found as two poles of one class).
+    zeta : ndarray, (n_poles,), optional
+        Damping ratios: two poles of one class on different orders closer in frequency
+        than ``zeta_1 + zeta_2`` (log) are in doubt too, each at the other's order.
 
     Returns
     -------
@@ -313,6 +317,25 @@ def resolve(
             alt = abs(lf_all[j] - law[0] - law[1] * np.log(ring_shape(n)))
             if alt < own + tol and alt < cap:
                 doubt.append((int(j), int(n), float(np.expm1(own)), float(np.expm1(alt))))
+    # two poles of one class on neighbouring aliases, closer in frequency than their
+    # bandwidths: the grid sees their sum, and which is which rests on the law alone
+    if zeta is not None:
+        seen = {(d[0], d[1]) for d in doubt}
+        for c in cands:
+            sel = np.flatnonzero((cls == c) & (order >= 2))
+            sel = sel[np.argsort(f_hz[sel])]
+            for a, b in zip(sel[:-1], sel[1:], strict=True):
+                if order[a] == order[b]:
+                    continue
+                if abs(lf_all[a] - lf_all[b]) < zeta[a] + zeta[b]:
+                    for j, n_alt in ((a, order[b]), (b, order[a])):
+                        if (int(j), int(n_alt)) in seen:
+                            continue
+                        own = abs(lf_all[j] - law[0] - law[1] * np.log(ring_shape(order[j])))
+                        alt = abs(lf_all[j] - law[0] - law[1] * np.log(ring_shape(n_alt)))
+                        doubt.append(
+                            (int(j), int(n_alt), float(np.expm1(own)), float(np.expm1(alt)))
+                        )
     if rival is not None and (second - best_cost) / cap2 < AMBIGUOUS_MARGIN:
         lw, differ = rival
         k, _ = _nearest(lf, lg, lw)

@@ -430,6 +430,7 @@ def fit_modal(
             m,
             n_max,
             per_order=1 if symmetric else 2,
+            zeta=np.array([r[3] for r in rows]),
         )
 
     rows = pole_rows(fits)

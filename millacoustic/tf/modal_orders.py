@@ -125,15 +125,22 @@ def decide_by_off_grid(ctx, fit, assign, res, rows, off_phi, off_ir, band_hz, fs
     best = err(fit)
     cur = dict(assign)
     changed = []
+    # each pole in doubt alone, then those of one class together (two poles of one class
+    # in doubt are often a swap of their orders)
+    moves = [[(j, n_alt)] for j, n_alt, _, _ in res.doubt]
+    by_class: dict[int, list] = {}
     for j, n_alt, _, _ in res.doubt:
-        key = (rows[j][0], rows[j][1])
+        by_class.setdefault(rows[j][0], []).append((j, n_alt))
+    moves += [m for m in by_class.values() if len(m) > 1]
+    for move in moves:
         trial = dict(cur)
-        trial[key] = n_alt
+        for j, n_alt in move:
+            trial[(rows[j][0], rows[j][1])] = n_alt
         f2 = build_orders(ctx, trial, band_hz, fit.delay_s, fit.dispersion, fit.quality)
         e2 = err(f2)
         if e2 < best * (1 - OFF_GRID_GAIN):
             cur, best, fit = trial, e2, f2
-            changed.append((rows[j][2], n_alt))
+            changed += [(rows[j][2], n_alt) for j, n_alt in move]
     q = dict(fit.quality)
     q["alias_decided_by"] = "off-grid hits" if changed else "dispersion (off-grid hits agree)"
     q["alias_changed_by_off_grid"] = changed
