@@ -125,8 +125,8 @@ def tiny_calibration(tmp_path_factory):
 
     from millacoustic import schema
     from millacoustic.config import load_config
-    from millacoustic.simulate import simulate
-    from millacoustic.synth import synth
+    from millacoustic.dem.stage import simulate
+    from millacoustic.synthesis.stage import synth
 
     d = tmp_path_factory.mktemp("cal")
     bank = d / "bank.h5"
@@ -174,7 +174,7 @@ def tiny_calibration(tmp_path_factory):
 @pytest.mark.slow  # 8 short DEM runs on a LocalCluster: about a minute
 def test_a_tiny_calibration_writes_a_config_that_simulates(tiny_calibration, tmp_path):
     from millacoustic.config import load_config
-    from millacoustic.simulate import simulate
+    from millacoustic.dem.stage import simulate
 
     d, _, r = tiny_calibration
     assert r.exit_code == 0, r.output

@@ -116,29 +116,30 @@ def _check_keys(mill: Path, overrides: list[str], space: Space) -> dict[str, flo
     return out
 
 
-def _point_overrides(space: Space, theta: np.ndarray) -> list[str]:
-    return [f"{k}={float(v)!r}" for k, v in zip(space.names, theta, strict=True)]
-
-
-def check_run(config, overrides, bank, out, filling, speed_fraction, seed, sims, bank_sha, signal):
+def check_run(
+    config, overrides, bank, out, filling, speed_fraction, seed, sims, bank_sha, signal, values
+):
     """A check run (a task): :func:`.library.library_run` with its simulation kept in
-    ``sims``, then its sound written to ``signal`` for the comparison."""
-    from ..synth import synth
+    ``sims`` and the varied keys at ``values`` (key -> value), then its sound written to
+    ``signal`` for the comparison."""
+    from ..synthesis.stage import synth
     from .library import library_run
 
-    state = library_run(config, overrides, bank, out, filling, speed_fraction, seed, sims, bank_sha)
+    state = library_run(
+        config, overrides, bank, out, filling, speed_fraction, seed, sims, bank_sha, values
+    )
     sim = Path(sims) / (Path(out).stem + ".sim.h5")
     synth(sim, Path(bank), Path(signal), pulse="hertz", quasi_static="remove", force=True)
     return state
 
 
-def _setup_id(mill, overrides, bank_sha, filling, speed, space, seed, n_initial, batch) -> str:
+def _setup_id(mill, overrides, bank_id, filling, speed, space, seed, n_initial, batch) -> str:
     from .library import _config_body
 
     body = _config_body(load_config(mill, overrides).text)
     doc = {
         "config": hashlib.sha256(body.encode()).hexdigest(),
-        "bank_sha256": bank_sha,
+        "bank_id": bank_id,
         "filling": round(float(filling), 6),
         "speed_fraction": round(float(speed), 6),
         "vary": {
@@ -195,7 +196,7 @@ def calibrate(
     mill_speed_rpm: float | None = None,
     lifter_count: int | None = None,
     buzzer_hz: float | None = None,
-    interp: str = "linear",
+    interp: str | None = None,
 ) -> dict:
     """Calibrate the varied config keys to ``recording``; write OUTDIR (module docstring).
 
@@ -230,7 +231,7 @@ def calibrate(
     dict
         A summary: per key value, interval, identifiable; simulations run and skipped.
     """
-    from .library import load_runs, run_features, run_is_complete
+    from .library import bank_identity, load_runs, run_features, run_is_complete
 
     t0 = time.perf_counter()
     overrides = list(overrides or [])
@@ -244,8 +245,8 @@ def calibrate(
         )
     cfg = load_config(mill, overrides)
     original = _check_keys(Path(mill), overrides, space)
-    schema.read_bank(bank)
     bank_sha = schema.sha256_file(bank)
+    bank_id = bank_identity(schema.read_bank(bank))
     obs, feats = _observed(
         recording,
         bank,
@@ -287,7 +288,7 @@ def calibrate(
     y_obs = np.array([feats[n] for n in names])
 
     runs_dir = out / RUNS
-    setup = _setup_id(mill, overrides, bank_sha, filling, speed, space, seed, n_initial, batch)
+    setup = _setup_id(mill, overrides, bank_id, filling, speed, space, seed, n_initial, batch)
     # the outputs of this same calibration are brought up to date (as library.json is);
     # those of another are replaced only with force
     try:
@@ -332,7 +333,7 @@ def calibrate(
         tasks = []
         for p in pts:
             path = runs_dir / p["file"]
-            if p["file"] not in done_now and not force and run_is_complete(path, bank_sha):
+            if p["file"] not in done_now and not force and run_is_complete(path, bank_sha, bank_id):
                 counts["skipped"] += 1
                 continue
             params = dict(zip(space.names, p["values"], strict=True))
@@ -342,13 +343,14 @@ def calibrate(
                     _run,
                     (
                         str(mill),
-                        [*overrides, *_point_overrides(space, np.array(p["values"]))],
+                        overrides,
                         str(bank),
                         str(path),
                         filling,
                         speed,
                         int(seed) * 100_000 + p["seed"],
                         bank_sha,
+                        params,
                     ),
                     {**params, "round": r},
                 )
@@ -423,13 +425,14 @@ def calibrate(
     with schema.atomic_path(outputs["calibrated.yaml"], force=rewrite, suffix=".yaml") as tmp:
         tmp.write_text(yaml_text)
     load_config(outputs["calibrated.yaml"])  # it must load: never hand on a broken config
+    cal_values = {k: v["calibrated_value"] for k, v in keys.items() if v["identifiable"]}
     checks = _check_runs(
         out,
         mill,
         overrides,
-        cal_overrides,
+        cal_values,
         bank,
-        bank_sha,
+        (bank_sha, bank_id),
         filling,
         speed,
         seed,
@@ -518,10 +521,12 @@ def calibrate(
     return summary
 
 
-def _run(config, overrides, bank, out, filling, speed, seed, bank_sha):
+def _run(config, overrides, bank, out, filling, speed, seed, bank_sha, values):
+    """One run of the calibration (a task): the library's run with the varied keys at
+    ``values`` (recorded in the run file as its nuisance values)."""
     from .library import library_run
 
-    return library_run(config, overrides, bank, out, filling, speed, seed, None, bank_sha)
+    return library_run(config, overrides, bank, out, filling, speed, seed, None, bank_sha, values)
 
 
 def _clean(v):
@@ -585,9 +590,9 @@ def _check_runs(
     out,
     mill,
     overrides,
-    cal_overrides,
+    cal_values,
     bank,
-    bank_sha,
+    bank_ids,
     filling,
     speed,
     seed,
@@ -604,14 +609,20 @@ def _check_runs(
     d = out / "check"
     d.mkdir(exist_ok=True)
     marker = d / "overrides.json"
-    want = {"calibrated": cal_overrides, "uncalibrated": []}
+    bank_sha, bank_id = bank_ids
+    want = {"calibrated": cal_values, "uncalibrated": {}}
     old = json.loads(marker.read_text()) if marker.exists() else {}
     tasks, paths = [], {}
     for kind, extra in want.items():
         run = d / f"{kind}.h5"
         sig = d / f"{kind}.signal.h5"
         paths[kind] = {"run": run, "signal": sig}
-        if not force and old.get(kind) == extra and run_is_complete(run, bank_sha) and sig.exists():
+        if (
+            not force
+            and old.get(kind) == extra
+            and run_is_complete(run, bank_sha, bank_id)
+            and sig.exists()
+        ):
             continue
         tasks.append(
             Task(
@@ -619,7 +630,7 @@ def _check_runs(
                 check_run,
                 (
                     str(mill),
-                    [*overrides, *extra],
+                    overrides,
                     str(bank),
                     str(run),
                     filling,
@@ -628,6 +639,7 @@ def _check_runs(
                     str((d / "sims").resolve()),
                     bank_sha,
                     str(sig),
+                    extra,
                 ),
                 {"run": kind},
             )
@@ -644,7 +656,8 @@ def _check_runs(
 def _comparison(out, recording, obs, checks, result, names, y_obs, cfg, bank) -> dict:
     """Power against the lab angle, order spectrum and band levels of the recording, the
     calibrated and the uncalibrated simulation; the figure and the numbers."""
-    from ..compare import analyse_record, load_record
+    from ..analysis.inputs import load_record
+    from ..analysis.stage import analyse_record
     from ..plotting import calibration_comparison_figure
     from .library import run_features
 
