@@ -4,6 +4,7 @@ and a tiny calibration on a LocalCluster."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -214,3 +215,34 @@ def test_a_rerun_of_the_calibration_skips_its_finished_runs(tiny_calibration):
     r = CliRunner().invoke(main, other)
     assert r.exit_code != 0 and "--force" in r.output
     assert {p: p.stat().st_mtime_ns for p in runs} == runs
+
+
+PAPER_CFG = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
+
+
+@pytest.mark.parametrize(
+    "extra, msg",
+    [
+        (["--vary", "contact.frction=0.2:0.8", "--filling", "0.3"], "did you mean 'friction'"),
+        (["--vary", "contact.friction=0.2:0.8"], "--filling"),
+        (["--vary", "contact.friction=0.8:0.2", "--filling", "0.3"], "must be below"),
+    ],
+)
+def test_the_command_refuses_bad_keys_and_a_missing_filling_before_any_run(tmp_path, extra, msg):
+    r = CliRunner().invoke(
+        main,
+        [
+            "calibrate",
+            str(tmp_path / "rec.h5"),
+            "--bank",
+            str(tmp_path / "bank.h5"),
+            "--mill",
+            str(PAPER_CFG),
+            "-o",
+            str(tmp_path / "out"),
+            *extra,
+        ],
+    )
+    assert r.exit_code != 0 and msg in r.output, r.output
+    assert "Traceback" not in r.output
+    assert not (tmp_path / "out" / "runs").exists()

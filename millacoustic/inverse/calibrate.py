@@ -245,6 +245,11 @@ def calibrate(
         )
     cfg = load_config(mill, overrides)
     original = _check_keys(Path(mill), overrides, space)
+    if filling is None and library is None:
+        raise ParameterError(
+            "give the charge's filling (--filling 0.3) or a library to infer it from "
+            "(--library LIBDIR, built by millac library)"
+        )
     bank_sha = schema.sha256_file(bank)
     bank_id = bank_identity(schema.read_bank(bank))
     obs, feats = _observed(
@@ -259,11 +264,6 @@ def calibrate(
     speed = obs.speed_rpm / cfg.critical_speed_rpm
     warnings_: list[str] = list(obs.notes)
     if filling is None:
-        if library is None:
-            raise ParameterError(
-                "give the charge's filling (--filling 0.3) or a library to infer it from "
-                "(--library LIBDIR, built by millac library)"
-            )
         from .model import LibraryModel
 
         model = LibraryModel(load_runs(library), calibrated_levels=obs.calibrated)
