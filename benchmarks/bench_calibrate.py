@@ -142,6 +142,24 @@ def table(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+def section(work: Path, workers: int = 2) -> str:
+    """The markdown section of ``bench_infer``'s full run."""
+    t0 = time.perf_counter()
+    rows = run(work, workers)
+    return "\n".join(
+        [
+            "### calibrate on virtual experiments of unknown contacts",
+            "",
+            "A 0.6 m 2D slice of the paper's mill, 2 s recorded (1.3 turns) at filling 0.30 "
+            "and 70 % of critical; contact.friction 0.2:0.8 and contact.normal_damping_ratio "
+            f"0.1:0.6 from 8 + 2 runs and 2 check runs, {workers} workers "
+            f"({time.perf_counter() - t0:.0f} s in all; `python -m benchmarks.bench_calibrate`).",
+            "",
+            table(rows),
+        ]
+    )
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--work", type=Path, default=ROOT / "out" / "bench_calibrate")

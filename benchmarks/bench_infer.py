@@ -603,6 +603,9 @@ def main(quick: bool = False, library: Path | None = None) -> str:
         from benchmarks.bench_infer_nuisance import main as nuisance_main
 
         L += ["", nuisance_main(ROOT / "out" / "bench_infer_nuisance")]
+        from benchmarks.bench_calibrate import section as calibrate_section
+
+        L += ["", calibrate_section(ROOT / "out" / "bench_calibrate")]
     rows = demo_rows()
     if rows:
         L += [
