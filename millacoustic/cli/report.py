@@ -41,6 +41,13 @@ from .common import CONTEXT, allow_incomplete_opt, force_opt, main
     default=None,
     help="Output folder of millac infer: adds the charge inferred from the recording.",
 )
+@click.option(
+    "--calibrate",
+    "calibrate_dir",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Output folder of millac calibrate: adds the DEM calibrated by the sound.",
+)
 @force_opt
 @click.pass_context
 def report(
@@ -54,6 +61,7 @@ def report(
     timings_file: Path | None,
     allow_incomplete: bool,
     infer_dir: Path | None,
+    calibrate_dir: Path | None,
     force: bool,
 ) -> None:
     """Write OUTDIR/report.md: the demo's results with figures.
@@ -76,6 +84,7 @@ def report(
         force=force,
         allow_incomplete=allow_incomplete,
         infer_dir=infer_dir,
+        calibrate_dir=calibrate_dir,
     )
     if not ctx.obj.get("quiet"):
         click.echo(f"  report: {path}")

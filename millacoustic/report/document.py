@@ -168,12 +168,14 @@ def write_report(
     force: bool = False,
     allow_incomplete: bool = False,
     infer_dir: Path | None = None,
+    calibrate_dir: Path | None = None,
 ) -> Path:
     """Write ``outdir/report.md`` (and ``outdir/charge.png``); return the report's path.
 
     An existing report is overwritten only with ``force``. With ``infer_dir`` (the output
     folder of ``millac infer``) the report gets a section on the charge inferred from the
-    recording, beside the virtual experiment's own values when the recording is synthetic. Stage files marked ``complete = False`` are refused unless
+    recording, beside the virtual experiment's own values when the recording is synthetic;
+    with ``calibrate_dir`` (of ``millac calibrate``) one on the DEM calibrated by the sound. Stage files marked ``complete = False`` are refused unless
     ``allow_incomplete``; the report then says so.
 
     Raises
@@ -407,6 +409,14 @@ def write_report(
         }
         truth = {k: float(v) for k, v in truth.items() if v is not None} if synthetic else None
         L += infer_section(infer_dir, truth=truth, rel=rel)
+    if calibrate_dir is not None:
+        from ..inverse.calibrate import report_section as calibrate_section
+
+        if not (Path(calibrate_dir) / "calibration.json").exists():
+            raise SchemaError(
+                f"{Path(calibrate_dir) / 'calibration.json'}: no such file; run millac calibrate"
+            )
+        L += calibrate_section(calibrate_dir, rel=rel)
     rows = _timings(timings)
     if rows:
         L += ["## Wall time of each stage", "", "| stage | wall time [s] |", "|---|---|"]
