@@ -55,8 +55,11 @@ RESERVED = (
 )
 #: features never used: the speed fixes the state; the inverted distribution's spread
 #: falls with the recording's length (docs/infer.md), so a long recording would read as
-#: other parameters than the library's short runs
-EXCLUDED_FEATURES = ("speed_fraction", "dyn_spread_deg")
+#: other parameters than the library's short runs; the 10 % and 90 % quantile angles lie
+#: next to the quietest angle where the turn is cut, and jump by tens of degrees when the
+#: cut moves (on the 2 s runs of docs/benchmarks/infer.md the 10 % angle of two runs of
+#: nearly the same parameters differed by 24 times its estimated scatter)
+EXCLUDED_FEATURES = ("speed_fraction", "dyn_spread_deg", "power_q10_deg", "power_q90_deg")
 PLAN = "plan.json"
 RUNS = "runs"
 

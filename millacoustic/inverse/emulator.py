@@ -46,7 +46,8 @@ from ..errors import ParameterError
 LEVEL = 0.9
 #: a parameter whose interval covers more than this fraction of its range is not identifiable
 IDENTIFIABLE_WIDTH = 0.5
-#: weight of the identity in the shrunk residual correlation between features
+#: least weight of the identity in the shrunk residual correlation between features (at
+#: least k / n for k features from n runs)
 SHRINK = 0.3
 #: grid points of the posterior in all (the nodes per axis follow from the dimension)
 GRID_POINTS = 40_000
@@ -204,8 +205,12 @@ class Emulator:
         C = np.corrcoef(Z, rowvar=False) if self.k > 1 and n > 2 else np.eye(self.k)
         C = np.nan_to_num(np.atleast_2d(C), nan=0.0)
         np.fill_diagonal(C, 1.0)
+        # shrunk toward the identity, the more so the fewer runs per feature (a correlation
+        # of k features from n < k runs is singular: spurious directions of small scatter
+        # would make any honest residual look unlikely)
+        lam = float(np.clip(max(SHRINK, self.k / n), 0.0, 1.0))
         #: correlation of the features' scatter, shrunk toward the identity
-        self.corr = (1.0 - SHRINK) * C + SHRINK * np.eye(self.k)
+        self.corr = (1.0 - lam) * C + lam * np.eye(self.k)
 
     def predict(self, u: np.ndarray, chunk: int = 20_000) -> tuple[np.ndarray, np.ndarray]:
         """Means and emulator variances (the run scatter excluded), each (m, k)."""
