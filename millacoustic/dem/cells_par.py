@@ -7,6 +7,9 @@ own region of ``nbr_list`` (sized in proportion to its balls); the regions are t
 together, in chunk order. The scan of a ball is that of the serial build, so the list (and
 with it every later sum) is identical. A region that overflows falls back to the serial
 build.
+
+:func:`build_reverse` gives the parallel time step the reverse of the list (each ball's
+entries as the higher ball of a pair) and the chunk bounds of about equal work.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import numba
 import numpy as np
 from numba import prange
 
-from .._numba import njit_par
+from .._numba import njit_opts, njit_par
 from .cells import bin_balls, build_neighbours, scan_neighbours
 
 
@@ -60,3 +63,50 @@ def build_neighbours_par(pos, radius, R, length, dims, cell, skin, nbr_start, nb
         m += found[c]
     nbr_start[n] = m
     return m
+
+
+@numba.njit(**njit_opts)
+def build_reverse(nbr_start, nbr_list, n, rv_start, rv_list, bounds):
+    """Reverse of a half neighbour list: for each ball ``j`` the entries ``q`` with
+    ``nbr_list[q] == j``, ascending (so ascending in the lower ball ``i``).
+
+    Parameters
+    ----------
+    nbr_start, nbr_list : int64 arrays
+        The half list (:func:`~.cells.build_neighbours`).
+    n : int
+        Balls.
+    rv_start : (n + 1,) int64 array
+        Output: entries of ``j`` are ``rv_list[rv_start[j]:rv_start[j + 1]]``.
+    rv_list : int64 array, at least ``nbr_start[n]`` long
+        Output.
+    bounds : (T + 1,) int64 array
+        Output: chunk bounds of about equal work (a ball and each of its pairs, both
+        sides, count one); any bounds give the same results, these the same speed.
+    """
+    m = nbr_start[n]
+    for j in range(n + 1):
+        rv_start[j] = 0
+    for q in range(m):
+        rv_start[nbr_list[q] + 1] += 1
+    for j in range(n):
+        rv_start[j + 1] += rv_start[j]
+    fill = rv_start[:n].copy()
+    for q in range(m):
+        j = nbr_list[q]
+        rv_list[fill[j]] = q
+        fill[j] += 1
+    T = bounds.shape[0] - 1
+    total = n + 2 * m
+    c = 1
+    w = 0
+    bounds[0] = 0
+    for i in range(n):
+        w += 1 + (nbr_start[i + 1] - nbr_start[i]) + (rv_start[i + 1] - rv_start[i])
+        while c < T and w * T >= c * total:
+            bounds[c] = i + 1
+            c += 1
+    while c < T:
+        bounds[c] = n
+        c += 1
+    bounds[T] = n

@@ -41,14 +41,19 @@ HERTZ_SLOW_M_S = 0.1
 _COMPILED: dict[tuple, object] = {}
 
 
+def _type(kernel, a):
+    """numba's type of kernel argument ``a``; a bool (``direct``) as a literal."""
+    return numba.types.literal(a) if isinstance(a, bool) else kernel.typeof_pyval(a)
+
+
 def _compiled(kernel, model: int, args: tuple):
     """``kernel`` (:func:`~.step.advance` or :func:`~.step_par.advance_par`) compiled for
     contact model ``model`` (its last argument, a literal: one machine code per model) and
-    the argument types of ``args``, as the compiled function itself. Compiled (or loaded
+    the argument types of ``args`` (``direct``, a bool, a literal too), as the compiled function itself. Compiled (or loaded
     from the cache) for that signature directly: called with a plain integer, the
     dispatcher would first type the whole kernel for it before it finds the literal's
     version (about 1.5 s, at every call)."""
-    sig = (*(kernel.typeof_pyval(a) for a in args), numba.types.literal(model))
+    sig = (*(_type(kernel, a) for a in args), numba.types.literal(model))
     key = (kernel.py_func, sig)
     fn = _COMPILED.get(key)
     if fn is None:
@@ -331,6 +336,7 @@ class Engine:
         self.threads = TH.for_balls(threads, n)
         adaptive = threads == 0 if adaptive is None else adaptive
         self._rec = TH.record_buffers(n, self.threads)  # the kernels' records (step.advance)
+        self._serial = TH.serial_arguments(n)  # the serial kernel's one range
         self._par = None
         if self.threads > 1:
             self._par = TH.ParallelBuffers(n, self.threads, self.nbr_list, adaptive=adaptive)
@@ -445,9 +451,9 @@ class Engine:
         model = int(self.IP[K.MODEL])
         if on_threads:
             kernel, extra = self._par.kernel(self.nbr_start, self.nbr_list, self.C)
-            args = (*args, *extra)
         else:
-            kernel = K.advance
+            kernel, extra = K.advance, self._serial
+        args = (*args, *extra)
         done = _compiled(kernel, model, args)(*args, model)
         nc = int(self.C[K.C_CONTACTS])
         if nc:

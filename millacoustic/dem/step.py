@@ -42,9 +42,10 @@ theta bin (``end_acc``).
 One body, two drivers: each pass of a step is one function over the balls ``lo .. hi - 1``
 (:func:`drift`; :func:`pair_pass`, the ball pairs of the lower balls;
 :func:`~.step_walls.wall_pass`, the wall contacts, the half kick and the checks of each
-ball; :func:`apply_records`, the pass's records into the accumulators and the events).
-:func:`advance` calls each once a step over all balls; :func:`~.step_par.advance_par`
-calls them per thread's range inside ``prange`` (as
+ball; :func:`apply_records`, the pass's records into the accumulators and the events), and
+one driver body calls each per range of balls inside ``prange``, compiled twice:
+:func:`advance`, serially (``prange`` is then ``range``) on one range of all balls, and
+:func:`~.step_par.advance_par`, with numba's ``parallel``, one range per thread (as
 :func:`~.cells_par.build_neighbours_par` calls the serial scan). A pass is compiled twice,
 for the two drivers (``direct``, a literal): serially a pair's force goes straight onto
 both balls (``frc``, ``trq``); on threads, where ``j`` may be another thread's ball, into
@@ -66,15 +67,17 @@ from __future__ import annotations
 
 import math
 import sys
+import types
 from pathlib import Path
 
 import numba
 import numpy as np
-from numba import literally
+from numba import literally, prange
 
 from .._numba import cache_on_sources, njit_opts
 from . import (
     cells,
+    cells_par,
     contact,
     contact_hertz,
     contact_linear,
@@ -87,6 +90,7 @@ from . import (
 )
 from . import step_layout as L
 from .cells import build_neighbours
+from .cells_par import build_neighbours_par, build_reverse
 from .step_layout import *  # noqa: F403 (the layout is part of this module's interface)
 from .step_pairs import pair_pass
 from .step_records import apply_records, close_step, emit_event, wall_kind
@@ -99,6 +103,7 @@ __all__ = [  # noqa: F405
     "advance",
     "apply_records",
     "close_step",
+    "compiled_as",
     "drift",
     "emit_event",
     "pair_pass",
@@ -145,7 +150,6 @@ def drift(lo, hi, pos, vel, angvel, frc, trq, radius, mass, inv_mass, inv_inerti
     return mv
 
 
-@numba.njit(**njit_opts)
 def advance(
     pos,
     vel,
@@ -189,10 +193,18 @@ def advance(
     er,
     erf,
     armb,
+    direct,
+    bounds,
+    pf,
+    pc,
+    rv_start,
+    rv_list,
     model,
 ):
-    """Advance the charge by up to ``n_steps`` steps: the passes over all balls, once a
-    step (a wrapper-free kernel; see the module).
+    """Advance the charge by up to ``n_steps`` steps: each pass once a step per range of
+    balls (a wrapper-free kernel; see the module). Compiled twice from this one body:
+    :func:`advance`, serial (``prange`` is ``range``), and :func:`~.step_par.advance_par`,
+    one range per thread.
 
     Parameters
     ----------
@@ -241,10 +253,22 @@ def advance(
         data from one or two cache lines instead of five arrays.
     wr_f : (rec, N_WR) float64; wr_i : (rec, N_WI) int64; er : (rec, 2) int64;
     erf : (rec, N_EV) float64
-        Scratch, ``rec >= REC_PER_BALL n + REC_PAD``: the wall-contact records and the
+        Scratch, ``rec >= REC_PER_BALL n + REC_PAD T``: the wall-contact records and the
         ended contacts (ball, wall id; event record) of a step (:func:`~.step_walls.wall_pass`).
     armb : (n,) float64
         Scratch: each ball's term of the torque-arm estimate.
+    direct : bool
+        A literal: one range (``bounds = [0, n]``) whose pair forces go straight onto both
+        balls, and the serial neighbour build (:func:`advance`); otherwise the pair buffer
+        and the threaded build with its reverse list (:func:`~.step_par.advance_par`).
+    bounds : (T + 1,) int64 array
+        Range ``c`` holds balls ``bounds[c] .. bounds[c + 1] - 1``; ``bounds[0] = 0``,
+        ``bounds[T] = n``.
+    pf : (len(nbr_list), N_PF) float64; pc : (len(nbr_list),) int8
+        Scratch: pair results per neighbour-list entry (unused when ``direct``).
+    rv_start, rv_list : int64 arrays
+        Reverse lists of the current neighbour list (:func:`~.cells_par.build_reverse`),
+        rebuilt here with it (unused when ``direct``).
     model : int
         The contact model (``IP[MODEL]``, :data:`~.contact.MODELS`), a compile-time constant:
         the kernel is compiled once per model (``numba.literally``), so the linear springs
@@ -258,32 +282,49 @@ def advance(
         (``C[C_ERROR]``, ``C[C_ERR_STEP]``, ``C[C_ERR_BALL]``).
     """
     literally(model)  # one compiled kernel per contact model
+    literally(direct)  # and per driver
     n = pos.shape[0]
+    T = bounds.shape[0] - 1
     dt = P[L.DT]
     om = P[L.OMEGA]
-    no_q = np.zeros(0, np.int64)  # the pair buffer and reverse list: unused (direct)
-    no_pf = np.zeros((0, L.N_PF))
-    no_pc = np.zeros(0, np.int8)
+    moved_c = np.zeros(T, np.bool_)
+    res = np.zeros((T, 5), np.int64)  # per range: n_wall, n_ended, overflows, error, ball
     for step in range(n_steps):
         g = g0 + step + 1
         t = g * dt
         phi = om * t
+        cphi = math.cos(phi)
+        sphi = math.sin(phi)
         row = rows[step] if rows.shape[0] > 0 else -1
-        # ---- half kick and drift; has some ball moved more than skin / 2 since the build?
-        if drift(
-            0, n, pos, vel, angvel, frc, trq, radius, mass, inv_mass, inv_inertia, pos_ref, P, pk
-        ):
-            m = build_neighbours(
+        # ---- 1. half kick and drift; has some ball moved more than skin / 2 since the build?
+        for c in prange(T):
+            moved_c[c] = drift(
+                bounds[c],
+                bounds[c + 1],
                 pos,
+                vel,
+                angvel,
+                frc,
+                trq,
                 radius,
-                P[L.RADIUS],
-                P[L.LENGTH],
-                IP[L.DIMS],
-                P[L.CELL],
-                P[L.SKIN],
-                nbr_start,
-                nbr_list,
+                mass,
+                inv_mass,
+                inv_inertia,
+                pos_ref,
+                P,
+                pk,
             )
+        if np.any(moved_c):
+            if direct:
+                m = build_neighbours(
+                    pos, radius, P[L.RADIUS], P[L.LENGTH], IP[L.DIMS], P[L.CELL], P[L.SKIN],
+                    nbr_start, nbr_list,
+                )  # fmt: skip
+            else:
+                m = build_neighbours_par(
+                    pos, radius, P[L.RADIUS], P[L.LENGTH], IP[L.DIMS], P[L.CELL], P[L.SKIN],
+                    nbr_start, nbr_list, bounds,
+                )  # fmt: skip
             C[L.C_REBUILDS] += 1
             C[L.C_NBR] = m
             if m < 0:
@@ -291,98 +332,127 @@ def advance(
                 C[L.C_ERR_STEP] = g
                 C[L.C_ERR_BALL] = -m
                 return step
-            pos_ref[:, :] = pos
-        # ---- forces (gravity set in drift): pairs, then walls, half kick and checks
-        ovf = pair_pass(
-            0,
-            n,
-            pos,
-            vel,
-            angvel,
-            frc,
-            trq,
-            radius,
-            nbr_start,
-            nbr_list,
-            hp_id,
-            hp_xi,
-            hp_n,
-            P,
-            IP,
-            no_pf,
-            no_pc,
-            pk,
-            model,
-            True,
-        )
-        n_wall, n_ended, ovf_w, bad, bad_i = wall_pass(
-            0,
-            n,
-            0,
-            row,
-            t,
-            phi,
-            math.cos(phi),
-            math.sin(phi),
-            pos,
-            vel,
-            angvel,
-            frc,
-            trq,
-            radius,
-            mass,
-            inv_mass,
-            inv_inertia,
-            lift_sc,
-            nbr_start,
-            no_q,
-            no_q,
-            no_pf,
-            no_pc,
-            hw_id,
-            hw_xi,
-            hw_ev,
-            hw_n,
-            P,
-            IP,
-            wr_f,
-            wr_i,
-            er,
-            erf,
-            armb,
-            model,
-            True,
-        )
-        C[L.C_OVERFLOW] += ovf + ovf_w
-        apply_records(
-            0,
-            n_wall,
-            n_ended,
-            row,
-            wr_f,
-            wr_i,
-            er,
-            erf,
-            C,
-            IP,
-            dt,
-            load_acc,
-            tq_acc,
-            cb_r,
-            cb_f,
-            lift_acc,
-            end_acc,
-            ev_f,
-            ev_i,
-        )
-        if bad != L.ERR_NONE:
-            C[L.C_ERROR] = bad
-            C[L.C_ERR_STEP] = g
-            C[L.C_ERR_BALL] = bad_i
-            return step + 1
+            if not direct:
+                build_reverse(nbr_start, nbr_list, n, rv_start, rv_list, bounds)
+            for i in range(n):
+                for d in range(3):
+                    pos_ref[i, d] = pos[i, d]
+        # ---- 2. ball pairs, on the range of the lower ball (threads: into the pair buffer)
+        for c in prange(T):
+            res[c, 2] = pair_pass(
+                bounds[c],
+                bounds[c + 1],
+                pos,
+                vel,
+                angvel,
+                frc,
+                trq,
+                radius,
+                nbr_start,
+                nbr_list,
+                hp_id,
+                hp_xi,
+                hp_n,
+                P,
+                IP,
+                pf,
+                pc,
+                pk,
+                model,
+                direct,
+            )
+        # ---- 3. per ball: (threads: the pair sums in serial order), walls, half kick, checks
+        for c in prange(T):
+            nw_, ne_, ov_, bad_, badi_ = wall_pass(
+                bounds[c],
+                bounds[c + 1],
+                L.REC_PER_BALL * bounds[c] + L.REC_PAD * c,
+                row,
+                t,
+                phi,
+                cphi,
+                sphi,
+                pos,
+                vel,
+                angvel,
+                frc,
+                trq,
+                radius,
+                mass,
+                inv_mass,
+                inv_inertia,
+                lift_sc,
+                nbr_start,
+                rv_start,
+                rv_list,
+                pf,
+                pc,
+                hw_id,
+                hw_xi,
+                hw_ev,
+                hw_n,
+                P,
+                IP,
+                wr_f,
+                wr_i,
+                er,
+                erf,
+                armb,
+                model,
+                direct,
+            )
+            res[c, 0] = nw_
+            res[c, 1] = ne_
+            res[c, 2] += ov_
+            res[c, 3] = bad_
+            res[c, 4] = badi_
+        # ---- 4. the ranges' records in range (= ball) order
+        for c in range(T):
+            C[L.C_OVERFLOW] += res[c, 2]
+            apply_records(
+                L.REC_PER_BALL * bounds[c] + L.REC_PAD * c,
+                res[c, 0],
+                res[c, 1],
+                row,
+                wr_f,
+                wr_i,
+                er,
+                erf,
+                C,
+                IP,
+                dt,
+                load_acc,
+                tq_acc,
+                cb_r,
+                cb_f,
+                lift_acc,
+                end_acc,
+                ev_f,
+                ev_i,
+            )
+        for c in range(T):
+            if res[c, 3] != L.ERR_NONE:
+                C[L.C_ERROR] = res[c, 3]
+                C[L.C_ERR_STEP] = g
+                C[L.C_ERR_BALL] = res[c, 4]
+                return step + 1
         if close_step(row, armb, arm_acc, cnt, C, IP, ev_f.shape[0], cb_r.shape[0]):
             return step + 1
     return n_steps
+
+
+def compiled_as(fn, name: str, options: dict):
+    """``fn`` compiled with numba ``options`` under its own ``name``: the same code object
+    under another qualified name, so that each compilation of one body keeps its own
+    on-disk cache (numba names a cache by the function's module and qualified name)."""
+    twin = types.FunctionType(fn.__code__, fn.__globals__, name, fn.__defaults__, fn.__closure__)
+    twin.__qualname__ = name
+    twin.__doc__ = fn.__doc__
+    twin.__module__ = fn.__module__
+    return numba.njit(**options)(twin)
+
+
+advance = numba.njit(**njit_opts)(advance)
 
 
 #: the modules whose code the time-step kernels hold: an edit of any recompiles them all
@@ -407,6 +477,7 @@ KERNEL_FILES = tuple(str(Path(__file__).with_name(f"{m}.py")) for m in KERNEL_MO
 cache_on_sources(
     (
         cells,
+        cells_par,
         contact,
         contact_hertz,
         contact_linear,

@@ -68,6 +68,14 @@ def record_buffers(n: int, threads: int) -> tuple:
     )
 
 
+def serial_arguments(n: int) -> tuple:
+    """The last arguments of :func:`~.step.advance` before the model for ``n`` balls:
+    ``direct`` and one range of all balls; the pair buffer and reverse list, unused, empty."""
+    empty = np.zeros(0, np.int64)
+    bounds = np.array([0, n], np.int64)
+    return (True, bounds, np.zeros((0, L.N_PF)), np.zeros(0, np.int8), empty, empty)
+
+
 class ParallelBuffers:
     """Scratch arrays of :func:`~.step_par.advance_par` for ``n`` balls on ``threads``
     (beyond the :func:`record_buffers` that both kernels use).
@@ -146,4 +154,4 @@ class ParallelBuffers:
             self._list = nbr_list
             self._rebuilds = int(C[L.C_REBUILDS])
         numba.set_num_threads(self.threads)
-        return KP.advance_par, (self.bounds, self.pf, self.pc, self.rv_start, self.rv_list)
+        return KP.advance_par, (False, self.bounds, self.pf, self.pc, self.rv_start, self.rv_list)
