@@ -66,8 +66,8 @@ slower, numba's ``inline="always"`` 6-16 %.)
 from __future__ import annotations
 
 import math
-import sys
 import types
+from importlib import import_module
 from pathlib import Path
 
 import numba
@@ -75,19 +75,6 @@ import numpy as np
 from numba import literally, prange
 
 from .._numba import cache_on_sources, njit_opts
-from . import (
-    cells,
-    cells_par,
-    contact,
-    contact_hertz,
-    contact_linear,
-    contact_tangential,
-    geometry,
-    rolling,
-    step_pairs,
-    step_records,
-    step_walls,
-)
 from . import step_layout as L
 from .cells import build_neighbours
 from .cells_par import build_neighbours_par, build_reverse
@@ -113,9 +100,11 @@ __all__ = [  # noqa: F405
 
 
 @numba.njit(**njit_opts)
-def drift(lo, hi, pos, vel, angvel, frc, trq, radius, mass, inv_mass, inv_inertia, pos_ref, P, pk):
+def drift(lo, hi, balls, pos_ref, P, pk):
     """Half kick and drift of balls ``lo .. hi - 1``, gravity as their new force, their
-    packed rows ``pk``; has one moved more than skin / 2 since the last neighbour build?"""
+    packed rows ``pk``; has one moved more than skin / 2 since the last neighbour build?
+    (``balls``: the state's group of arrays, :func:`advance`.)"""
+    pos, vel, angvel, frc, trq, radius, mass, inv_mass, inv_inertia = balls
     dt = P[L.DT]
     gx, gy, gz = P[L.GX], P[L.GY], P[L.GZ]
     rebuild_lim = 0.25 * P[L.SKIN] * P[L.SKIN]  # as in needs_rebuild
@@ -287,6 +276,13 @@ def advance(
     T = bounds.shape[0] - 1
     dt = P[L.DT]
     om = P[L.OMEGA]
+    # the arrays in the groups the passes take (packed once a call)
+    balls = (pos, vel, angvel, frc, trq, radius, mass, inv_mass, inv_inertia)
+    hp = (hp_id, hp_xi, hp_n)
+    hw = (hw_id, hw_xi, hw_ev, hw_n)
+    pairs = (nbr_start, nbr_list, rv_start, rv_list, pf, pc)
+    rec = (wr_f, wr_i, er, erf)
+    acc = (load_acc, tq_acc, cb_r, cb_f, lift_acc, end_acc, ev_f, ev_i)
     moved_c = np.zeros(T, np.bool_)
     res = np.zeros((T, 5), np.int64)  # per range: n_wall, n_ended, overflows, error, ball
     for step in range(n_steps):
@@ -296,24 +292,10 @@ def advance(
         cphi = math.cos(phi)
         sphi = math.sin(phi)
         row = rows[step] if rows.shape[0] > 0 else -1
+        tm = (row, t, phi, cphi, sphi)
         # ---- 1. half kick and drift; has some ball moved more than skin / 2 since the build?
         for c in prange(T):
-            moved_c[c] = drift(
-                bounds[c],
-                bounds[c + 1],
-                pos,
-                vel,
-                angvel,
-                frc,
-                trq,
-                radius,
-                mass,
-                inv_mass,
-                inv_inertia,
-                pos_ref,
-                P,
-                pk,
-            )
+            moved_c[c] = drift(bounds[c], bounds[c + 1], balls, pos_ref, P, pk)
         if np.any(moved_c):
             if direct:
                 m = build_neighbours(
@@ -339,67 +321,14 @@ def advance(
                     pos_ref[i, d] = pos[i, d]
         # ---- 2. ball pairs, on the range of the lower ball (threads: into the pair buffer)
         for c in prange(T):
-            res[c, 2] = pair_pass(
-                bounds[c],
-                bounds[c + 1],
-                pos,
-                vel,
-                angvel,
-                frc,
-                trq,
-                radius,
-                nbr_start,
-                nbr_list,
-                hp_id,
-                hp_xi,
-                hp_n,
-                P,
-                IP,
-                pf,
-                pc,
-                pk,
-                model,
-                direct,
-            )
+            lo, hi = bounds[c], bounds[c + 1]
+            res[c, 2] = pair_pass(lo, hi, balls, pairs, hp, P, IP, pk, model, direct)
         # ---- 3. per ball: (threads: the pair sums in serial order), walls, half kick, checks
         for c in prange(T):
+            e_w0 = L.REC_PER_BALL * bounds[c] + L.REC_PAD * c
+            lo, hi = bounds[c], bounds[c + 1]
             nw_, ne_, ov_, bad_, badi_ = wall_pass(
-                bounds[c],
-                bounds[c + 1],
-                L.REC_PER_BALL * bounds[c] + L.REC_PAD * c,
-                row,
-                t,
-                phi,
-                cphi,
-                sphi,
-                pos,
-                vel,
-                angvel,
-                frc,
-                trq,
-                radius,
-                mass,
-                inv_mass,
-                inv_inertia,
-                lift_sc,
-                nbr_start,
-                rv_start,
-                rv_list,
-                pf,
-                pc,
-                hw_id,
-                hw_xi,
-                hw_ev,
-                hw_n,
-                P,
-                IP,
-                wr_f,
-                wr_i,
-                er,
-                erf,
-                armb,
-                model,
-                direct,
+                lo, hi, e_w0, tm, balls, lift_sc, pairs, hw, rec, armb, P, IP, model, direct
             )
             res[c, 0] = nw_
             res[c, 1] = ne_
@@ -409,27 +338,8 @@ def advance(
         # ---- 4. the ranges' records in range (= ball) order
         for c in range(T):
             C[L.C_OVERFLOW] += res[c, 2]
-            apply_records(
-                L.REC_PER_BALL * bounds[c] + L.REC_PAD * c,
-                res[c, 0],
-                res[c, 1],
-                row,
-                wr_f,
-                wr_i,
-                er,
-                erf,
-                C,
-                IP,
-                dt,
-                load_acc,
-                tq_acc,
-                cb_r,
-                cb_f,
-                lift_acc,
-                end_acc,
-                ev_f,
-                ev_i,
-            )
+            e0 = L.REC_PER_BALL * bounds[c] + L.REC_PAD * c
+            apply_records(e0, res[c, 0], res[c, 1], row, rec, acc, C, IP, dt)
         for c in range(T):
             if res[c, 3] != L.ERR_NONE:
                 C[L.C_ERROR] = res[c, 3]
@@ -475,19 +385,6 @@ KERNEL_MODULES = (
 )
 KERNEL_FILES = tuple(str(Path(__file__).with_name(f"{m}.py")) for m in KERNEL_MODULES)
 cache_on_sources(
-    (
-        cells,
-        cells_par,
-        contact,
-        contact_hertz,
-        contact_linear,
-        contact_tangential,
-        geometry,
-        rolling,
-        step_pairs,
-        step_records,
-        step_walls,
-        sys.modules[__name__],
-    ),
+    tuple(import_module(f".{m}", __package__) for m in KERNEL_MODULES if m != "step_par"),
     KERNEL_FILES,
-)
+)  # step_par, which imports this module, keys its own kernel

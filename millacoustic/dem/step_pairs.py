@@ -16,28 +16,7 @@ from .rolling import cdt_torque
 
 
 @numba.njit(**njit_opts)
-def pair_pass(
-    lo,
-    hi,
-    pos,
-    vel,
-    angvel,
-    frc,
-    trq,
-    radius,
-    nbr_start,
-    nbr_list,
-    hp_id,
-    hp_xi,
-    hp_n,
-    P,
-    IP,
-    pf,
-    pc,
-    pk,
-    model,
-    direct,
-):
+def pair_pass(lo, hi, balls, pairs, hp, P, IP, pk, model, direct):
     """The ball pairs ``(i, j)``, ``j > i``, of the lower balls ``i = lo .. hi - 1``: their
     forces, and ``i``'s pair slots rewritten in place; returns the slots that overflowed.
 
@@ -46,8 +25,12 @@ def pair_pass(
     ``pf[q]`` and ``pc[q]`` (1: in contact) of list entry ``q`` and touch no other ball
     (the threads: :func:`~.step_walls.wall_pass` adds them up). ``model``: the contact
     model, a literal.
-    Other arguments as :func:`advance`.
+    Other arguments (``balls``, ``pairs``, ``hp``: groups of arrays) as :func:`~.step.advance`.
     """
+    pos, vel, angvel, frc, trq, radius, mass, inv_mass, inv_inertia = balls
+    hp_id, hp_xi, hp_n = hp
+    nbr_start, nbr_list, rv_start, rv_list, pf, pc = pairs
+
     dt = P[L.DT]
     history = IP[L.HISTORY] > 0
     SP = hp_id.shape[0]

@@ -37,30 +37,14 @@ def emit_event(ev_f, ev_i, C, rec, ball, wid, dt):
 
 
 @numba.njit(**njit_opts)
-def apply_records(
-    e0,
-    n_wall,
-    n_ended,
-    row,
-    wr_f,
-    wr_i,
-    er,
-    erf,
-    C,
-    IP,
-    dt,
-    load_acc,
-    tq_acc,
-    cb_r,
-    cb_f,
-    lift_acc,
-    end_acc,
-    ev_f,
-    ev_i,
-):
+def apply_records(e0, n_wall, n_ended, row, rec, acc, C, IP, dt):
     """The records of one :func:`ball_pass` (from row ``e0``: ``n_wall`` wall contacts,
     ``n_ended`` ended contacts), in their order, into the accumulators of ``row``, the
-    exact-angle buffer and the events (arguments as :func:`advance`)."""
+    exact-angle buffer and the events (``rec``, ``acc``: groups of arrays as
+    :func:`~.step.advance`)."""
+    wr_f, wr_i, er, erf = rec
+    load_acc, tq_acc, cb_r, cb_f, lift_acc, end_acc, ev_f, ev_i = acc
+
     n_ord = IP[L.N_ORD]
     for e_ in range(e0, e0 + n_wall):
         wid = wr_i[e_, L.WI_WID]

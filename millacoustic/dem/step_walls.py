@@ -24,44 +24,7 @@ def _wrap(a):
 
 
 @numba.njit(**njit_opts)
-def wall_pass(
-    lo,
-    hi,
-    e_w0,
-    row,
-    t,
-    phi,
-    cphi,
-    sphi,
-    pos,
-    vel,
-    angvel,
-    frc,
-    trq,
-    radius,
-    mass,
-    inv_mass,
-    inv_inertia,
-    lift_sc,
-    nbr_start,
-    rv_start,
-    rv_list,
-    pf,
-    pc,
-    hw_id,
-    hw_xi,
-    hw_ev,
-    hw_n,
-    P,
-    IP,
-    wr_f,
-    wr_i,
-    er,
-    erf,
-    armb,
-    model,
-    direct,
-):
+def wall_pass(lo, hi, e_w0, tm, balls, lift_sc, pairs, hw, rec, armb, P, IP, model, direct):
     """Per ball ``i = lo .. hi - 1``: its pair forces (unless ``direct``), its wall
     contacts, the half kick and the checks; the wall slots rewritten in place.
 
@@ -73,7 +36,9 @@ def wall_pass(
     written to a record (``wr_f``, ``wr_i``), each ended wall contact with its event record
     to ``er``, ``erf`` (both from row ``e_w0``, at most ``REC_PER_BALL (hi - lo) + REC_PAD``
     rows), for :func:`apply_records`; ``armb[i]``: the ball's term of the torque arm.
-    Other arguments as :func:`advance`.
+    ``tm``: the step's record row, its time, the rotation angle ``phi`` and its cosine
+    and sine; other arguments (``balls``, ``pairs``, ``hw``, ``rec``: groups of arrays) as
+    :func:`~.step.advance`.
 
     Returns
     -------
@@ -81,6 +46,12 @@ def wall_pass(
         Wall-contact records and ended contacts written, history overflows, the first
         error (:data:`ERR_NONE` if none) and its ball.
     """
+    row, t, phi, cphi, sphi = tm
+    pos, vel, angvel, frc, trq, radius, mass, inv_mass, inv_inertia = balls
+    nbr_start, nbr_list, rv_start, rv_list, pf, pc = pairs
+    hw_id, hw_xi, hw_ev, hw_n = hw
+    wr_f, wr_i, er, erf = rec
+
     dt = P[L.DT]
     R = P[L.RADIUS]
     length = P[L.LENGTH]
