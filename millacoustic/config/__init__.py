@@ -33,90 +33,11 @@ slice thickness holds the same solid volume as the 3D bed (see :func:`slice_scal
 
 from __future__ import annotations
 
-from .keys import (
-    CONTACT_MODELS,
-    CONTACT_REQUIRED,
-    DEFAULT_POROSITY,
-    KEYS,
-    LIFTER_PROFILES,
-    SECTIONS,
-    SECTIONS_REQUIRED,
-    SPEC,
-    Charge,
-    Config,
-    Contact,
-    Key,
-    Lifters,
-    Materials,
-    Microphones,
-    Mill,
-    Output,
-    Simulation,
-    _keys,
-    critical_speed_rpm,
-    default,
-    key,
-    slice_scale,
-)
-from .parse import (
-    FEW_BALLS,
-    MAX_TEXT_BYTES,
-    _section,
-    apply_overrides,
-    from_dict,
-    load_config,
-    load_config_text,
-    parse_override,
-    read_text_file,
-    safe_load_unique,
-)
-from .table import (
-    TABLE_BEGIN,
-    TABLE_END,
-    config_table,
-    keys_text,
-    with_config_table,
-)
+from . import keys, parse, table
+from .keys import *  # noqa: F403
+from .keys import _keys  # for the tests of the declarations
+from .parse import *  # noqa: F403
+from .parse import _section  # for the synthesis stage's section checks
+from .table import *  # noqa: F403
 
-__all__ = [
-    "_keys",  # for the tests of the declarations
-    "_section",  # for the synthesis stage's section checks
-    "CONTACT_MODELS",
-    "CONTACT_REQUIRED",
-    "Charge",
-    "Config",
-    "Contact",
-    "DEFAULT_POROSITY",
-    "FEW_BALLS",
-    "KEYS",
-    "KEYS",
-    "Key",
-    "LIFTER_PROFILES",
-    "Lifters",
-    "MAX_TEXT_BYTES",
-    "Materials",
-    "Microphones",
-    "Mill",
-    "Output",
-    "SECTIONS",
-    "SECTIONS_REQUIRED",
-    "SPEC",
-    "SPEC",
-    "Simulation",
-    "TABLE_BEGIN",
-    "TABLE_END",
-    "apply_overrides",
-    "config_table",
-    "critical_speed_rpm",
-    "default",
-    "from_dict",
-    "key",
-    "keys_text",
-    "load_config",
-    "load_config_text",
-    "parse_override",
-    "read_text_file",
-    "safe_load_unique",
-    "slice_scale",
-    "with_config_table",
-]
+__all__ = [*keys.__all__, *parse.__all__, *table.__all__, "_keys", "_section"]  # noqa: PLE0605

@@ -15,6 +15,32 @@ from typing import Any
 
 from ..errors import ConfigError
 
+__all__ = [
+    "CONTACT_MODELS",
+    "CONTACT_REQUIRED",
+    "DEFAULT_POROSITY",
+    "KEYS",
+    "LIFTER_PROFILES",
+    "SECTIONS",
+    "SECTIONS_REQUIRED",
+    "SPEC",
+    "Charge",
+    "Config",
+    "Contact",
+    "Key",
+    "Lifters",
+    "Materials",
+    "Microphones",
+    "Mill",
+    "Output",
+    "Simulation",
+    "critical_speed_rpm",
+    "default",
+    "key",
+    "slice_scale",
+]
+
+
 #: default porosity of the charge at rest, by dimension (bulk voids / bulk volume)
 DEFAULT_POROSITY = {2: 0.18, 3: 0.40}
 

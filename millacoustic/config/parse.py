@@ -32,6 +32,19 @@ from .keys import (
     _nearest,
 )
 
+__all__ = [
+    "FEW_BALLS",
+    "MAX_TEXT_BYTES",
+    "apply_overrides",
+    "from_dict",
+    "load_config",
+    "load_config_text",
+    "parse_override",
+    "read_text_file",
+    "safe_load_unique",
+]
+
+
 log = logging.getLogger("millac")
 
 

@@ -6,6 +6,15 @@ from __future__ import annotations
 from ..errors import ConfigError
 from .keys import KEYS
 
+__all__ = [
+    "TABLE_BEGIN",
+    "TABLE_END",
+    "config_table",
+    "keys_text",
+    "with_config_table",
+]
+
+
 # ------------------------------------------------------------------ the keys as text
 #: the markers around the generated table in docs/schema.md
 TABLE_BEGIN = (
