@@ -49,10 +49,10 @@ def _type(kernel, a):
 def _compiled(kernel, model: int, args: tuple):
     """``kernel`` (:func:`~.step.advance` or :func:`~.step_par.advance_par`) compiled for
     contact model ``model`` (its last argument, a literal: one machine code per model) and
-    the argument types of ``args`` (``direct``, a bool, a literal too), as the compiled function itself. Compiled (or loaded
-    from the cache) for that signature directly: called with a plain integer, the
-    dispatcher would first type the whole kernel for it before it finds the literal's
-    version (about 1.5 s, at every call)."""
+    the argument types of ``args`` (``direct``, a bool, a literal too), as the compiled
+    function itself. Compiled (or loaded from the cache) for that signature directly:
+    called with a plain integer, the dispatcher would first type the whole kernel for it
+    before it finds the literal's version (about 1.5 s, at every call)."""
     sig = (*(_type(kernel, a) for a in args), numba.types.literal(model))
     key = (kernel.py_func, sig)
     fn = _COMPILED.get(key)
