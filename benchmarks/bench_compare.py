@@ -10,7 +10,6 @@ import argparse
 import logging
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +19,8 @@ from millacoustic.analysis import analyse
 from millacoustic.analysis.pair import compare_pair
 from millacoustic.analysis.stage import compare
 
+from ._timing import best_of
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from synthetic import mill_like_pressure  # noqa: E402  (the tests' synthetic records)
 
@@ -27,15 +28,6 @@ log = logging.getLogger("millac")
 
 FS = 25600.0
 SPEED_TARGET_S = 3.0
-
-
-def _timed(fn, repeat: int) -> float:
-    best = np.inf
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return float(best)
 
 
 def speed(quick: bool) -> list[tuple[str, str, str]]:
@@ -50,7 +42,7 @@ def speed(quick: bool) -> list[tuple[str, str, str]]:
         compare_pair(a, b)
 
     rows = []
-    t_arr = _timed(arrays, 1 if quick else 3)
+    t_arr = best_of(arrays, 1 if quick else 3)
     rows.append(("analyse x2 + pair (arrays)", f"{t_arr:.2f}", _verdict(t_arr)))
     with tempfile.TemporaryDirectory() as d:
         d = Path(d)
@@ -59,7 +51,7 @@ def speed(quick: bool) -> list[tuple[str, str, str]]:
                 d / f"{name}.h5", p, [7.5], FS, t0_s=0.0, mill_speed_rpm=24, lifter_count=12
             )
         for figs in (False, True):
-            t = _timed(
+            t = best_of(
                 lambda figs=figs: compare(
                     d / "a.h5", d / "b.h5", d / "out", force=True, figures=figs
                 ),

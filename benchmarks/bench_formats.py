@@ -19,7 +19,6 @@ import gzip
 import logging
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -28,21 +27,14 @@ import scipy.io
 from millacoustic.formats.convert import import_file
 from millacoustic.lab.shellmodel import ShellModel, simulate_hammer_test
 
+from ._timing import best_of
+
 # the writers of other tools' files that the reader tests use (tests/formats_gen.py)
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 log = logging.getLogger("millac")
 FS = 25600.0
 PHIS = [10.0 * k for k in range(19)]
-
-
-def _timed(fn, repeat: int) -> float:
-    best = np.inf
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return float(best)
 
 
 def write_dump(path: Path, n_atoms: int, n_frames: int, rng) -> None:
@@ -141,7 +133,7 @@ def main(quick: bool = False) -> str:
         ]
         for kind, name, what, opts in cases:
             size = (d / name).stat().st_size / 1e6
-            t = _timed(
+            t = best_of(
                 lambda kind=kind, name=name, opts=opts: import_file(
                     kind, [d / name], d / "out.h5", force=True, **opts
                 ),

@@ -61,15 +61,24 @@ def tiny_signal(path: Path, *, seconds: float = 8.0, fs: float = 1000.0, force=F
     f_mill = 24.0 / 60.0
     env = 1.0 + 0.8 * np.cos(2 * np.pi * f_mill * t) + 0.5 * np.cos(2 * np.pi * 12 * f_mill * t)
     p = np.sqrt(env.clip(0.05)) * rng.standard_normal(t.size)
+    return mill_signal(path, p, fs, stage="recording", force=force)
+
+
+def mill_signal(
+    path: Path, p, fs: float, *, stage="synth", attrs=None, t0_s=0.0, mics=(7.5,), force=False
+) -> Path:
+    """A signal file of pressure ``p`` ((n_samples,) or (n_mics, n_samples) Pa, ``fs`` Hz)
+    from the paper's mill (24 rpm, 12 lifters), microphones at ``mics`` (deg)."""
     schema.write_signal(
         path,
-        p,
-        [7.5],
+        np.atleast_2d(p),
+        list(mics),
         fs,
-        t0_s=0.0,
+        t0_s=t0_s,
         mill_speed_rpm=24.0,
         lifter_count=12,
-        stage="recording",
+        stage=stage,
+        attrs=attrs,
         force=force,
     )
     return Path(path)

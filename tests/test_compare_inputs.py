@@ -8,11 +8,11 @@ import json
 import h5py
 import numpy as np
 import pytest
+from io_helpers import mill_signal
 from numpy.testing import assert_allclose
 from scipy.io import wavfile
 from synthetic import mill_like_pressure
 
-from millacoustic import schema
 from millacoustic.analysis import add_buzzer, analyse
 from millacoustic.analysis import stage as compare_mod
 from millacoustic.analysis.calibration import pa_per_full_scale
@@ -24,18 +24,7 @@ PASSES = 0.3 + 2.5 * np.arange(8)
 
 
 def _write(path, p, *, stage="synth", attrs=None, fs=FS, mics=(7.5,)):
-    schema.write_signal(
-        path,
-        np.atleast_2d(p),
-        list(mics),
-        fs,
-        t0_s=0.0,
-        mill_speed_rpm=24,
-        lifter_count=12,
-        stage=stage,
-        attrs=attrs,
-    )
-    return path
+    return mill_signal(path, p, fs, stage=stage, attrs=attrs, mics=mics)
 
 
 @pytest.fixture(scope="module")

@@ -8,6 +8,7 @@ import h5py
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from io_helpers import mill_signal
 from numpy.testing import assert_allclose
 from scipy.io import wavfile
 from synthetic import mill_like_pressure
@@ -23,18 +24,7 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 def _write(path, p, *, stage="synth", attrs=None, t0_s=5.0, mics=(7.5,)):
-    schema.write_signal(
-        path,
-        np.atleast_2d(p),
-        list(mics),
-        FS,
-        t0_s=t0_s,
-        mill_speed_rpm=24,
-        lifter_count=12,
-        stage=stage,
-        attrs=attrs,
-    )
-    return path
+    return mill_signal(path, p, FS, stage=stage, attrs=attrs, t0_s=t0_s, mics=mics)
 
 
 @pytest.fixture(scope="module")

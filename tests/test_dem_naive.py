@@ -22,6 +22,31 @@ def _history(eng):
     return h
 
 
+def _shaken(sc, n, dims, rng):
+    """An engine of ``n`` balls of scene ``sc``: a loose bed in the bottom of the drum,
+    shaken, and left to collide for 8000 steps; with its contact history."""
+    pos = random_positions(sc.radius, sc.R, sc.length, dims, sc.R - 0.04 - 0.03, rng)
+    vel = rng.normal(0, 0.3, (n, 3))
+    if dims == 2:
+        vel[:, 2] = 0
+    eng = Engine(sc, pos, vel=vel)
+    eng.step(8000)
+    return eng, _history(eng)
+
+
+def _assert_steps_match_twin(eng, sc, hist, steps=3):
+    """``steps`` more kernel steps of ``eng`` equal those of the numpy twin from its state."""
+    state = [a.copy() for a in (eng.pos, eng.vel, eng.angvel, eng.frc, eng.trq)]
+    g = eng.g
+    for _ in range(steps):
+        state = list(naive_step(sc, *state, hist, g))
+        hist = state.pop()
+        g += 1
+    eng.step(steps)
+    for got, want in zip((eng.pos, eng.vel, eng.angvel, eng.frc, eng.trq), state, strict=True):
+        assert_allclose(got, want, rtol=1e-9, atol=1e-12)
+
+
 @pytest.mark.parametrize(
     "dims, clamp, lifters",
     [
@@ -47,25 +72,11 @@ def test_numba_step_matches_numpy_twin(rng, dims, clamp, lifters):
         lifters=lifters,
     )
     # a loose bed in the bottom of the drum, shaken, and left to collide for a while
-    pos = random_positions(sc.radius, sc.R, sc.length, dims, sc.R - 0.04 - 0.03, rng)
-    vel = rng.normal(0, 0.3, (n, 3))
-    if dims == 2:
-        vel[:, 2] = 0
-    eng = Engine(sc, pos, vel=vel)
-    eng.step(8000)
-    hist = _history(eng)
+    eng, hist = _shaken(sc, n, dims, rng)
     # pair, shell and lifter contacts with history are all exercised
     assert any(k[1] >= 0 for k in hist) and any(k[1] == -1 for k in hist)
     assert any(k[1] <= WALL_LIFTER0 for k in hist) or dims == 3
-    state = [a.copy() for a in (eng.pos, eng.vel, eng.angvel, eng.frc, eng.trq)]
-    g = eng.g
-    for _ in range(3):
-        state = list(naive_step(sc, *state, hist, g))
-        hist = state.pop()
-        g += 1
-    eng.step(3)
-    for got, want in zip((eng.pos, eng.vel, eng.angvel, eng.frc, eng.trq), state, strict=True):
-        assert_allclose(got, want, rtol=1e-9, atol=1e-12)
+    _assert_steps_match_twin(eng, sc, hist)
 
 
 @pytest.mark.parametrize("dims", [2, 3])
@@ -79,20 +90,6 @@ def test_hertz_mindlin_and_rolling_step_matches_numpy_twin(rng, dims):
     wall = (*effective_moduli(5e6, 0.3, 2e7, 0.29), 0.4, 0.4)
     sc = turning_drum(n, dims=dims, dt=2e-5)
     sc = replace(sc, model="hertz_mindlin", coeffs_pair=pair, coeffs_wall=wall, mu_roll=0.05)
-    pos = random_positions(sc.radius, sc.R, sc.length, dims, sc.R - 0.04 - 0.03, rng)
-    vel = rng.normal(0, 0.3, (n, 3))
-    if dims == 2:
-        vel[:, 2] = 0
-    eng = Engine(sc, pos, vel=vel)
-    eng.step(8000)
-    hist = _history(eng)
+    eng, hist = _shaken(sc, n, dims, rng)
     assert any(k[1] >= 0 for k in hist) and any(k[1] == -1 for k in hist)
-    state = [a.copy() for a in (eng.pos, eng.vel, eng.angvel, eng.frc, eng.trq)]
-    g = eng.g
-    for _ in range(3):
-        state = list(naive_step(sc, *state, hist, g))
-        hist = state.pop()
-        g += 1
-    eng.step(3)
-    for got, want in zip((eng.pos, eng.vel, eng.angvel, eng.frc, eng.trq), state, strict=True):
-        assert_allclose(got, want, rtol=1e-9, atol=1e-12)
+    _assert_steps_match_twin(eng, sc, hist)

@@ -7,10 +7,10 @@ import shlex
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from io_helpers import mill_signal
 from scipy.io import wavfile
 from synthetic import mill_like_pressure
 
-from millacoustic import schema
 from millacoustic.analysis import add_buzzer
 from millacoustic.cli import main
 
@@ -52,17 +52,7 @@ def test_compare_examples_run(tmp_path, monkeypatch):
     (tmp_path / "out").mkdir()
 
     def sig(path, p, stage, mics=(7.5,), attrs=None):
-        schema.write_signal(
-            path,
-            np.atleast_2d(p),
-            list(mics),
-            fs,
-            t0_s=0.0,
-            mill_speed_rpm=24,
-            lifter_count=12,
-            stage=stage,
-            attrs=attrs,
-        )
+        mill_signal(path, p, fs, stage=stage, attrs=attrs, mics=mics)
 
     def mill(seconds=12.0):
         return mill_like_pressure(g, duration_s=seconds, sample_rate_hz=fs, period_s=2.5)

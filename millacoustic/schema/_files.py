@@ -107,17 +107,28 @@ def check_output(path: str | os.PathLike, force: bool) -> Path:
     return p
 
 
-def other_writers(path: str | os.PathLike) -> list[int]:
-    """Ids of other live processes writing ``path`` now (from their temporary files)."""
-    p = Path(path)
-    out = []
+def _temporaries(p: Path) -> list[tuple[Path, re.Match | None]]:
+    """The temporary files beside ``p`` that may be its own: each with its name's match
+    of :data:`_TMP_RE` (None: an older naming without a process id); none if the folder
+    cannot be read."""
     try:
         candidates = list(p.parent.glob(f".{p.name}.*.part*"))
     except OSError:
-        return out
+        return []
+    out = []
     for c in candidates:
         m = _TMP_RE.match(c.name)
-        if m is None or m.group("name") != p.name:
+        if m is not None and m.group("name") != p.name:
+            continue  # another file's temporary (a longer name with p's as its start)
+        out.append((c, m))
+    return out
+
+
+def other_writers(path: str | os.PathLike) -> list[int]:
+    """Ids of other live processes writing ``path`` now (from their temporary files)."""
+    out = []
+    for _, m in _temporaries(Path(path)):
+        if m is None:
             continue
         pid = int(m.group("pid"))
         if pid != os.getpid() and _pid_alive(pid):
@@ -145,14 +156,9 @@ def clean_stale_temporaries(path: str | os.PathLike) -> list[Path]:
     """
     p = Path(path)
     removed = []
-    try:
-        candidates = list(p.parent.glob(f".{p.name}.*.part*"))
-    except OSError:
-        return removed
-    for c in candidates:
-        m = _TMP_RE.match(c.name)
+    for c, m in _temporaries(p):
         try:
-            if m is not None and m.group("name") == p.name:
+            if m is not None:
                 stale = not _pid_alive(int(m.group("pid")))
             else:  # an older naming without a process id
                 stale = time.time() - c.stat().st_mtime > STALE_UNKNOWN_S
