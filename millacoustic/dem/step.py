@@ -294,9 +294,15 @@ def advance(
         row = rows[step] if rows.shape[0] > 0 else -1
         tm = (row, t, phi, cphi, sphi)
         # ---- 1. half kick and drift; has some ball moved more than skin / 2 since the build?
-        for c in prange(T):
-            moved_c[c] = drift(bounds[c], bounds[c + 1], balls, pos_ref, P, pk)
-        if np.any(moved_c):
+        # (serially the one range is called directly: drift and the pair pass in a loop of
+        # one range cost the serial step 4-9 %, paired windows, docs/benchmarks/dem.md)
+        if direct:
+            moved = drift(0, n, balls, pos_ref, P, pk)
+        else:
+            for c in prange(T):
+                moved_c[c] = drift(bounds[c], bounds[c + 1], balls, pos_ref, P, pk)
+            moved = np.any(moved_c)
+        if moved:
             if direct:
                 m = build_neighbours(
                     pos, radius, P[L.RADIUS], P[L.LENGTH], IP[L.DIMS], P[L.CELL], P[L.SKIN],
@@ -320,9 +326,12 @@ def advance(
                 for d in range(3):
                     pos_ref[i, d] = pos[i, d]
         # ---- 2. ball pairs, on the range of the lower ball (threads: into the pair buffer)
-        for c in prange(T):
-            lo, hi = bounds[c], bounds[c + 1]
-            res[c, 2] = pair_pass(lo, hi, balls, pairs, hp, P, IP, pk, model, direct)
+        if direct:
+            res[0, 2] = pair_pass(0, n, balls, pairs, hp, P, IP, pk, model, direct)
+        else:
+            for c in prange(T):
+                lo, hi = bounds[c], bounds[c + 1]
+                res[c, 2] = pair_pass(lo, hi, balls, pairs, hp, P, IP, pk, model, direct)
         # ---- 3. per ball: (threads: the pair sums in serial order), walls, half kick, checks
         for c in prange(T):
             e_w0 = L.REC_PER_BALL * bounds[c] + L.REC_PAD * c
