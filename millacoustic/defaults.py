@@ -42,3 +42,10 @@ SPEED_TOLERANCE = 0.05
 CALIBRATOR_DB = 94.0
 #: and its frequency, Hz
 CALIBRATOR_HZ = 1000.0
+
+#: calibrate: rounds of sequential design after the space-filling one
+CALIBRATE_ROUNDS = 2
+#: calibrate: simulations per round of sequential design
+CALIBRATE_BATCH = 4
+#: calibrate: seed of the design and of the runs
+CALIBRATE_SEED = 0

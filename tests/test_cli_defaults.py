@@ -33,6 +33,7 @@ DELEGATES = {
     "series": "millacoustic.series:run_series",
     "example-data": "millacoustic.lab.experiment:make_example_data",
     "init-config": "millacoustic.initconfig:write_example",
+    "calibrate": "millacoustic.inverse.calibrate:calibrate",
 }
 #: options that reach another function or another parameter name:
 #: (command, option) -> "module:function[:parameter]"

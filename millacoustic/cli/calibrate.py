@@ -6,6 +6,7 @@ from pathlib import Path
 
 import click
 
+from ..defaults import CALIBRATE_BATCH, CALIBRATE_ROUNDS, CALIBRATE_SEED
 from .common import CONTEXT, _echo_summary, _progress, cluster_opts, force_opt, main, progress_opt
 
 
@@ -62,19 +63,23 @@ from .common import CONTEXT, _echo_summary, _progress, cluster_opts, force_opt, 
 @click.option(
     "--rounds",
     type=click.IntRange(min=0),
-    default=2,
+    default=CALIBRATE_ROUNDS,
     show_default=True,
     help="Rounds of sequential design (new simulations where the posterior is).",
 )
 @click.option(
     "--batch",
     type=click.IntRange(min=1),
-    default=4,
+    default=CALIBRATE_BATCH,
     show_default=True,
     help="Simulations per round of sequential design.",
 )
 @click.option(
-    "--seed", type=int, default=0, show_default=True, help="Seed of the design and the runs."
+    "--seed",
+    type=int,
+    default=CALIBRATE_SEED,
+    show_default=True,
+    help="Seed of the design and the runs.",
 )
 @click.option("--mill-speed-rpm", type=float, default=None, help="Mill speed, for WAV inputs.")
 @click.option("--lifters", "lifter_count", type=int, default=None, help="Lifters, for WAV inputs.")

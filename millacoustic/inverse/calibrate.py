@@ -38,6 +38,7 @@ from .. import schema
 from .._version import __version__
 from ..analysis.charge import wrap_deg
 from ..config import apply_overrides, load_config, safe_load_unique
+from ..defaults import CALIBRATE_BATCH, CALIBRATE_ROUNDS, CALIBRATE_SEED
 from ..errors import ConfigError, ParameterError
 from ..tasks import Task, failures_line, run_tasks
 from .emulator import LEVEL, Space, calibrate_core
@@ -189,9 +190,9 @@ def calibrate(
     library: str | Path | None = None,
     overrides: list[str] | None = None,
     n_initial: int | None = None,
-    rounds: int = 2,
-    batch: int = 4,
-    seed: int = 0,
+    rounds: int = CALIBRATE_ROUNDS,
+    batch: int = CALIBRATE_BATCH,
+    seed: int = CALIBRATE_SEED,
     scheduler: str | None = None,
     workers: int | None = None,
     progress: bool = True,
