@@ -33,7 +33,7 @@ from millacoustic.lab.shellmodel import (
     ShellModel,
     simulate_hammer_test,
 )
-from millacoustic.tf.modal_fit import overall
+from millacoustic.tf.modal_loo import overall
 from millacoustic.tf.quality import band_error
 from millacoustic.tf.stage import fit_bank, modal_data
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.fft
 
-from .modal_fit import ModalFit, _smooth, mirror_fold, shapes
+from .modal_base import ModalFit, _smooth, mirror_fold, shapes
 
 
 def loo_angle_errors(

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.fft
 
-from .modal_fit import OFF_GRID_GAIN, ModalFit, _aliases
+from .modal_base import OFF_GRID_GAIN, ModalFit, _aliases
 
 
 @dataclass

@@ -22,7 +22,8 @@ from . import deconv
 from .bank import bank_angles, choose_length, fade_out, interpolate_bank, unique_angles
 from .between import between_quality
 from .gating import GateSettings, gate_hits
-from .modal_fit import ModalFit, fit_modal, loo_angle_errors, overall, split_grid
+from .modal_fit import ModalFit, fit_modal, split_grid
+from .modal_loo import loo_angle_errors, overall
 from .quality import band_mask, snr_db, valid_band
 from .symmetry import SymmetryTest, symmetry_test
 
