@@ -129,6 +129,14 @@ def test_a_damaged_kept_simulation_is_simulated_again(tmp_path, caplog):
     schema.read_lab(out)
 
 
+def _finished_rows(out):
+    """The series' kept rows: not the hidden temporary file a row is written through
+    (pathlib's glob matches names that begin with a dot)."""
+    return sorted(
+        p.name for p in (out / "series-runs").glob("*.json") if not p.name.startswith(".")
+    )
+
+
 def test_ctrl_c_stops_a_series_and_a_rerun_runs_only_the_rest(tmp_path):
     series = tmp_path / "s.yaml"
     series.write_text(
@@ -144,7 +152,7 @@ def test_ctrl_c_stops_a_series_and_a_rerun_runs_only_the_rest(tmp_path):
     )
     try:
         t0 = time.monotonic()
-        while not list((out / "series-runs").glob("*.json")) and proc.poll() is None:
+        while not _finished_rows(out) and proc.poll() is None:
             if time.monotonic() - t0 > 300:
                 pytest.fail("no run finished in 300 s")
             time.sleep(0.05)
@@ -159,7 +167,7 @@ def test_ctrl_c_stops_a_series_and_a_rerun_runs_only_the_rest(tmp_path):
             os.killpg(proc.pid, signal.SIGKILL)
             proc.communicate()
     assert proc.returncode == 130 and "Traceback" not in text, text
-    kept = sorted(p.name for p in (out / "series-runs").glob("*.json"))
+    kept = _finished_rows(out)
     assert 1 <= len(kept) < 3 and not (out / "series.json").exists()
     assert "kept in" in text
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
