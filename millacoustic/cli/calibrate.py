@@ -7,27 +7,25 @@ from pathlib import Path
 import click
 
 from ..defaults import CALIBRATE_BATCH, CALIBRATE_ROUNDS, CALIBRATE_SEED
-from .common import CONTEXT, _echo_summary, _progress, cluster_opts, force_opt, main, progress_opt
+from .common import (
+    CONTEXT,
+    _echo_summary,
+    _progress,
+    bank_opt,
+    cluster_opts,
+    force_opt,
+    main,
+    mill_opt,
+    output_folder_opt,
+    progress_opt,
+)
 
 
 @main.command(context_settings=CONTEXT)
 @click.argument("recording", type=click.Path(path_type=Path))
-@click.option(
-    "--bank", required=True, type=click.Path(path_type=Path), help="bank.h5 of the shell."
-)
-@click.option(
-    "--mill",
-    required=True,
-    type=click.Path(path_type=Path),
-    help="The mill's configuration (YAML), as for simulate: the keys not varied.",
-)
-@click.option(
-    "-o",
-    "--output",
-    required=True,
-    type=click.Path(path_type=Path),
-    help="Output folder (calibration.json, calibrated.yaml, figures, runs/); created if missing.",
-)
+@bank_opt
+@mill_opt("the keys not varied")
+@output_folder_opt("calibration.json, calibrated.yaml, figures, runs/")
 @click.option(
     "--vary",
     multiple=True,

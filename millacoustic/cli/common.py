@@ -190,6 +190,33 @@ output_opt = click.option(
     "-o", "--output", required=True, type=FileOutput(path_type=Path), help="Output file."
 )
 force_opt = click.option("--force", is_flag=True, help="Overwrite an existing output.")
+#: the shell's bank, of the commands that hear simulations through it
+bank_opt = click.option(
+    "--bank", required=True, type=click.Path(path_type=Path), help="bank.h5 of the shell."
+)
+
+
+def mill_opt(what: str = ""):
+    """``--mill CONFIG.yaml`` (required); ``what`` ends its help."""
+    return click.option(
+        "--mill",
+        required=True,
+        type=click.Path(path_type=Path),
+        help="The mill's configuration (YAML), as for simulate" + (f": {what}." if what else "."),
+    )
+
+
+def output_folder_opt(contents: str):
+    """``-o/--output FOLDER`` (required), whose ``contents`` the help names."""
+    return click.option(
+        "-o",
+        "--output",
+        required=True,
+        type=click.Path(path_type=Path),
+        help=f"Output folder ({contents}); created if missing.",
+    )
+
+
 allow_incomplete_opt = click.option(
     "--allow-incomplete",
     is_flag=True,

@@ -6,27 +6,14 @@ from pathlib import Path
 
 import click
 
-from .common import CONTEXT, force_opt, main
+from .common import CONTEXT, bank_opt, force_opt, main, mill_opt, output_folder_opt
 
 
 @main.command(context_settings=CONTEXT)
 @click.argument("recording", type=click.Path(path_type=Path))
-@click.option(
-    "--bank", required=True, type=click.Path(path_type=Path), help="bank.h5 of the shell."
-)
-@click.option(
-    "--mill",
-    required=True,
-    type=click.Path(path_type=Path),
-    help="The mill's configuration (YAML), as for simulate.",
-)
-@click.option(
-    "-o",
-    "--output",
-    required=True,
-    type=click.Path(path_type=Path),
-    help="Output folder (state.json, state.h5, state.png); created if missing.",
-)
+@bank_opt
+@mill_opt()
+@output_folder_opt("state.json, state.h5, state.png")
 @click.option(
     "--library",
     type=click.Path(path_type=Path),

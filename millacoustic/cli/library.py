@@ -7,7 +7,16 @@ from pathlib import Path
 import click
 
 from .. import defaults
-from .common import CONTEXT, _echo_summary, _progress, cluster_opts, force_opt, main, progress_opt
+from .common import (
+    CONTEXT,
+    _echo_summary,
+    _progress,
+    bank_opt,
+    cluster_opts,
+    force_opt,
+    main,
+    progress_opt,
+)
 
 
 @main.command(context_settings=CONTEXT)
@@ -19,9 +28,7 @@ from .common import CONTEXT, _echo_summary, _progress, cluster_opts, force_opt, 
     type=click.Path(path_type=Path),
     help="Library folder (one run file per state, library.json); created if missing.",
 )
-@click.option(
-    "--bank", required=True, type=click.Path(path_type=Path), help="bank.h5 of the shell."
-)
+@bank_opt
 @click.option(
     "--filling",
     default=defaults.FILLINGS,
