@@ -46,7 +46,7 @@ def test_both_parameters_are_recovered_within_their_intervals():
         assert s["interval"][0] <= truth[i] <= s["interval"][1], (k, truth[i], s)
         # the scatter allows about 0.05 / 2 in a and 0.05 / 3 in b (sd)
         assert s["sd"] < 0.05
-    assert res.theta.shape == (20, 2) and np.sum(res.rounds == 1) == 4
+    assert res.theta.shape == (23, 2) and np.sum(res.rounds == 1) == 4  # 3 replicates
 
 
 @pytest.mark.slow  # 20 calibrations: about a minute on a loaded 2-core machine
@@ -100,6 +100,61 @@ def test_a_recording_no_parameter_explains_widens_the_intervals_and_names_the_fe
     assert off.posterior.temper > 5 and honest.posterior.temper < 3
     assert off.posterior.misfit_features[0][0] == "f3"
     assert off.summary["b"]["sd"] > 1.5 * honest.summary["b"]["sd"]
+
+
+def _underestimated(replicates):
+    """A feature whose scatter (0.5) the design's runs underestimate: by chance their draws
+    of it scatter 0.02 (as a band's level can over a few runs), the replicate runs (the same
+    points, another seed) scatter as the recording does; the recording's draw is +1 sigma."""
+    rng = np.random.default_rng(3)
+    truth = np.array([[0.5, 0.35]])
+    sd = np.array([0.05, 0.05, 0.5])
+
+    def g(t):
+        return np.column_stack([2 * t[:, 0] + 0.5 * t[:, 1], 3 * t[:, 1], t[:, 0]])
+
+    y = g(truth)[0] + np.array([0.0, 0.0, sd[2]])
+    seen = set()
+
+    def sim(theta, _round):
+        out = g(theta)
+        for i, th in enumerate(theta):
+            key = tuple(th)
+            s = sd if key in seen else np.array([0.05, 0.05, 0.02])
+            seen.add(key)
+            out[i] += s * rng.standard_normal(3)
+        return out
+
+    res = calibrate_core(sim, y, SPACE, n_initial=16, rounds=0, seed=4, replicates=replicates)
+    return truth[0], res
+
+
+def test_replicate_runs_floor_a_scatter_the_design_underestimates():
+    """Without replicates the emulator takes the noisy feature's scatter from the design
+    (about 0.02), trusts the recording's 1-sigma draw of it as a 10-sigma miss, moves a
+    toward it and tempers the likelihood by two orders; with three replicate runs that
+    feature's scatter is the between-seed one, it is no longer named, and a is closer."""
+    truth, bare = _underestimated(0)
+    _, fixed = _underestimated(3)
+    assert fixed.theta.shape[0] == bare.theta.shape[0] + 3
+    assert np.sqrt(bare.emulator.noise[2]) < 0.05  # the design alone underestimates it
+    assert np.sqrt(fixed.emulator.noise[2]) > 0.1
+    assert bare.posterior.misfit_features[0][0] == "f2" and bare.posterior.temper > 50
+    assert "f2" not in dict(fixed.posterior.misfit_features)
+    assert fixed.posterior.temper < bare.posterior.temper / 10
+    err = {k: abs(r.summary["a"]["value"] - truth[0]) for k, r in (("b", bare), ("f", fixed))}
+    assert err["f"] < 0.5 * err["b"]
+
+
+def test_check_improved_compares_the_check_runs_feature_misfits():
+    from millacoustic.inverse.calibrate import _check_improved
+
+    num = {"calibrated": {"feature_misfit": 99.8}, "uncalibrated": {"feature_misfit": 46.9}}
+    assert _check_improved(num) is False
+    num["calibrated"]["feature_misfit"] = 3.0
+    assert _check_improved(num) is True
+    num["calibrated"]["feature_misfit"] = float("nan")
+    assert _check_improved(num) is None
 
 
 @pytest.mark.parametrize(
@@ -181,7 +236,8 @@ def test_a_tiny_calibration_writes_a_config_that_simulates(tiny_calibration, tmp
     assert r.exit_code == 0, r.output
     out = d / "out"
     doc = json.loads((out / "calibration.json").read_text())
-    assert doc["simulations"]["total"] == 6 and doc["simulations"]["built"] == 6
+    assert doc["simulations"]["total"] == 9 and doc["simulations"]["built"] == 9  # 3 replicates
+    assert isinstance(doc["check_improved"], bool) and doc["replicate_runs"] == 3
     for k in ("contact.friction", "contact.normal_damping_ratio"):
         v = doc["keys"][k]
         assert v["interval"][0] <= v["value"] <= v["interval"][1]

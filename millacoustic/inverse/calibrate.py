@@ -446,6 +446,18 @@ def calibrate(
         force=force,
     )
     comparison = _comparison(out, recording, obs, checks, result, names, y_obs, cfg, bank)
+    check_improved = _check_improved(comparison["numbers"])
+    if check_improved is False:
+        q = {k: comparison["numbers"][k]["feature_misfit"] for k in ("calibrated", "uncalibrated")}
+        msg = (
+            f"{recording}: the check run at the calibrated values is not closer to the recording "
+            f"than the one at the configuration's values (feature misfit {q['calibrated']:.1f} "
+            f"against {q['uncalibrated']:.1f}): one run's scatter exceeds what the calibration "
+            "assumed, or the calibration did not improve the fit; trust calibrated.yaml only "
+            "after more runs (--initial, --rounds)"
+        )
+        log.warning("%s", msg)
+        warnings_.append(msg)
     wall = time.perf_counter() - t0
     doc = {
         "stage": "calibrate",
@@ -493,6 +505,11 @@ def calibrate(
             ],
         },
         "comparison": comparison["numbers"],
+        "check_improved": check_improved,
+        "replicate_runs": int(len(result.theta) - len(np.unique(result.theta, axis=0))),
+        "feature_scatter_between_seeds": dict(
+            zip(names, np.sqrt(result.emulator.noise_floor).tolist(), strict=True)
+        ),
         "figures": {"posterior": figures, "comparison": comparison["figure"]},
         "report": outputs["calibration.md"].name,
         "calibrated_config": outputs["calibrated.yaml"].name,
@@ -655,6 +672,19 @@ def _check_runs(
     with schema.atomic_path(marker, force=True, suffix=".json") as tmp:
         tmp.write_text(json.dumps(want) + "\n")
     return paths
+
+
+def _check_improved(numbers: dict) -> bool | None:
+    """Whether the calibrated check run's feature misfit is below the uncalibrated one's
+    (None when either is not a number)."""
+    try:
+        qc = float(numbers["calibrated"]["feature_misfit"])
+        qu = float(numbers["uncalibrated"]["feature_misfit"])
+    except (KeyError, TypeError, ValueError):
+        return None
+    if not (math.isfinite(qc) and math.isfinite(qu)):
+        return None
+    return bool(qc <= qu)
 
 
 def _comparison(out, recording, obs, checks, result, names, y_obs, cfg, bank) -> dict:

@@ -17,6 +17,9 @@ parameter points and returns their features, and does, in the parameters' unit b
    emulators' variance at theta;
 4. the posterior under a uniform prior on the box, over a grid (:func:`posterior`): the
    parameters are few (two to four), so a grid is exact where MCMC would need tuning;
+   The run-to-run scatter D is floored by the between-seed scatter of a few design points
+   run twice (:data:`REPLICATES`, :func:`replicate_variance`): the residuals of a few
+   dozen runs may underestimate a feature's scatter;
 5. a few rounds of sequential design (:func:`next_points`): each adds the points where the
    posterior puts its mass and the emulators are least sure (posterior-weighted emulator
    variance, relative to the run scatter, with a distance penalty that spreads a batch).
@@ -66,6 +69,10 @@ NOISE_MIN = 0.02
 LOGDET = 0.0
 #: distance in the unit box within which a chosen point discourages the next, per batch
 SPREAD = 0.08
+#: design points run a second time with another seed: their between-seed scatter floors
+#: each feature's run-to-run scatter (a few dozen runs may fit part of a feature's noise
+#: into the emulator's mean, and the likelihood would then trust that feature too much)
+REPLICATES = 3
 
 
 @dataclass(frozen=True)
@@ -156,9 +163,12 @@ class Emulator:
         Design points in the unit box.
     Y : ndarray, shape (n, k)
         Their features.
+    noise_floor : ndarray, shape (k,), optional
+        Least run-to-run scatter (variance) of each feature, e.g. the between-seed scatter
+        of replicate runs (:func:`replicate_variance`).
     """
 
-    def __init__(self, u: np.ndarray, Y: np.ndarray):
+    def __init__(self, u: np.ndarray, Y: np.ndarray, noise_floor: np.ndarray | None = None):
         from sklearn.gaussian_process import GaussianProcessRegressor
         from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
@@ -202,6 +212,13 @@ class Emulator:
         self.scale = np.clip(np.mean(Z**2, axis=0), 1.0, 10.0) if n > 3 else np.ones(self.k)
         #: the run-to-run scatter of each feature (variance), calibrated
         self.noise = self._raw_noise * self.scale
+        #: the between-seed floor of :attr:`noise` (variance; zeros without replicates)
+        self.noise_floor = (
+            np.zeros(self.k) if noise_floor is None else np.asarray(noise_floor, float).ravel()
+        )
+        if self.noise_floor.shape != (self.k,):
+            raise ParameterError(f"noise_floor: {self.k} variances, one per feature")
+        self.noise = np.maximum(self.noise, np.nan_to_num(self.noise_floor, nan=0.0))
         C = np.corrcoef(Z, rowvar=False) if self.k > 1 and n > 2 else np.eye(self.k)
         C = np.nan_to_num(np.atleast_2d(C), nan=0.0)
         np.fill_diagonal(C, 1.0)
@@ -236,6 +253,37 @@ class Emulator:
         C = np.broadcast_to(base, (v.shape[0], self.k, self.k)).copy()
         C[:, np.arange(self.k), np.arange(self.k)] += v
         return C
+
+
+def replicate_variance(u: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, int]:
+    """The pooled between-seed variance of the features of repeated design points.
+
+    Parameters
+    ----------
+    u : ndarray, shape (n, d)
+        Design points; rows that are equal are runs of one point with different seeds.
+    Y : ndarray, shape (n, k)
+        Their features.
+
+    Returns
+    -------
+    var : ndarray, shape (k,)
+        Sum over the repeated points of the squared deviations from their means, over the
+        degrees of freedom (zeros when no point is repeated).
+    dof : int
+        The degrees of freedom (runs minus distinct repeated points).
+    """
+    u, Y = np.atleast_2d(np.asarray(u, float)), np.asarray(Y, float)
+    if Y.ndim == 1:
+        Y = Y[:, None]
+    _, inv, cnt = np.unique(u, axis=0, return_inverse=True, return_counts=True)
+    inv = np.ravel(inv)
+    ss, dof = np.zeros(Y.shape[1]), 0
+    for g in np.flatnonzero(cnt > 1):
+        y = Y[inv == g]
+        ss += np.sum((y - y.mean(axis=0)) ** 2, axis=0)
+        dof += y.shape[0] - 1
+    return (ss / dof if dof else ss), dof
 
 
 @dataclass
@@ -393,6 +441,7 @@ def calibrate_core(
     seed: int = 0,
     feature_names: Sequence[str] | None = None,
     planned: Callable[[int], np.ndarray | None] | None = None,
+    replicates: int = REPLICATES,
 ) -> CoreResult:
     """Calibrate ``space``'s parameters to the features ``y_obs`` (module docstring).
 
@@ -414,12 +463,18 @@ def calibrate_core(
         ``planned(round)`` -> the points (physical) an earlier run of the same calibration
         chose for that round, or None; those are run again (and found finished) instead of
         choosing anew, so that a rerun repeats its plan.
+    replicates : int
+        Points of the initial design run a second time (another seed, as every run has its
+        own) in round 0: their between-seed scatter floors each feature's run-to-run
+        scatter (:func:`replicate_variance`; the emulator's residuals alone may miss it).
     """
     n0 = int(n_initial) if n_initial is not None else 10 * space.dim
     rng = np.random.default_rng(seed)
     theta = planned(0) if planned is not None else None
     if theta is None:
         theta = initial_design(space, n0, seed)
+        if replicates > 0:
+            theta = np.vstack([theta, theta[: min(int(replicates), n0)]])
     Y = np.asarray(simulate_batch(theta, 0), float)
     rnd = np.zeros(theta.shape[0], int)
     y = np.asarray(y_obs, float)
@@ -431,7 +486,9 @@ def calibrate_core(
                 f"{int(ok.sum())} of {Y.shape[0]} simulations gave features; the emulator "
                 "needs at least 3 (see the failed runs above)"
             )
-        em = Emulator(space.to_unit(theta[ok]), Y[ok])
+        u = space.to_unit(theta[ok])
+        floor, _ = replicate_variance(u, Y[ok])
+        em = Emulator(u, Y[ok], noise_floor=floor)
         return em, posterior(em, y, feature_names)
 
     em, post = fit()
