@@ -697,7 +697,9 @@ def _comparison(out, recording, obs, checks, result, names, y_obs, cfg, bank) ->
 
     em = result.emulator
     s = np.sqrt(em.noise)
-    C = em.corr * s[:, None] * s[None, :]
+    # a check run and the recording each scatter by one run's scatter: their difference
+    # by twice its variance (so the misfit's expectation is the number of features)
+    C = 2.0 * em.corr * s[:, None] * s[None, :]
 
     def orders(path, **kw):
         try:
