@@ -41,7 +41,7 @@ from ..config import apply_overrides, load_config, safe_load_unique
 from ..defaults import CALIBRATE_BATCH, CALIBRATE_ROUNDS, CALIBRATE_SEED
 from ..errors import ConfigError, ParameterError
 from ..tasks import Task, failures_line, run_tasks
-from .emulator import LEVEL, Space, calibrate_core
+from .emulator import LEVEL, REPLICATES, Space, calibrate_core
 
 log = logging.getLogger("millac")
 
@@ -137,7 +137,9 @@ def check_run(
     return state
 
 
-def _setup_id(mill, overrides, bank_id, filling, speed, space, seed, n_initial, batch) -> str:
+def _setup_id(
+    mill, overrides, bank_id, filling, speed, space, seed, n_initial, batch, replicates
+) -> str:
     from .library import _config_body
 
     body = _config_body(load_config(mill, overrides).text)
@@ -152,6 +154,7 @@ def _setup_id(mill, overrides, bank_id, filling, speed, space, seed, n_initial, 
         "seed": int(seed),
         "n_initial": n_initial,
         "batch": batch,
+        "replicates": int(replicates),
     }
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
@@ -201,6 +204,7 @@ def calibrate(
     lifter_count: int | None = None,
     buzzer_hz: float | None = None,
     interp: str | None = None,
+    replicates: int = REPLICATES,
 ) -> dict:
     """Calibrate the varied config keys to ``recording``; write OUTDIR (module docstring).
 
@@ -229,6 +233,9 @@ def calibrate(
         Where the simulations run (:func:`millacoustic.tasks.run_tasks`).
     force : bool
         Overwrite the outputs and redo every run.
+    replicates : int
+        Design points run a second time with another seed: their between-seed scatter
+        floors each feature's scatter (:func:`.emulator.calibrate_core`).
 
     Returns
     -------
@@ -243,6 +250,8 @@ def calibrate(
     out.mkdir(parents=True, exist_ok=True)
     outputs = {n: out / n for n in ("calibration.json", "calibrated.yaml", "calibration.md")}
     space = parse_vary(vary)
+    if replicates < 0:
+        raise ParameterError(f"replicates={replicates} must be >= 0")
     if rounds < 0 or batch < 1 or (n_initial is not None and n_initial < 3):
         raise ParameterError(
             f"rounds={rounds} (>= 0), batch={batch} (>= 1), initial={n_initial} (>= 3)"
@@ -292,7 +301,9 @@ def calibrate(
     y_obs = np.array([feats[n] for n in names])
 
     runs_dir = out / RUNS
-    setup = _setup_id(mill, overrides, bank_id, filling, speed, space, seed, n_initial, batch)
+    setup = _setup_id(
+        mill, overrides, bank_id, filling, speed, space, seed, n_initial, batch, replicates
+    )
     # the outputs of this same calibration are brought up to date (as library.json is);
     # those of another are replaced only with force
     try:
@@ -391,6 +402,7 @@ def calibrate(
         seed=seed,
         feature_names=names,
         planned=planned,
+        replicates=replicates,
     )
     post = result.posterior
     if post.temper > 1.5:
@@ -485,6 +497,7 @@ def calibrate(
             "n_initial": int(np.sum(result.rounds == 0)),
             "rounds": rounds,
             "batch": batch,
+            "replicates": replicates,
             "seed": seed,
             "credible_level": LEVEL,
         },
