@@ -118,6 +118,11 @@ def run(work: Path, workers: int = 2) -> list[dict]:
                     "identifiable": v["identifiable"],
                     "simulations": doc["simulations"]["total"] + 2,
                     "tempering": doc["tempering"],
+                    "check_misfit": [
+                        doc["comparison"][k]["feature_misfit"]
+                        for k in ("calibrated", "uncalibrated")
+                    ],
+                    "check_improved": doc.get("check_improved"),
                     "wall_s": wall,
                 }
             )
@@ -127,8 +132,8 @@ def run(work: Path, workers: int = 2) -> list[dict]:
 def table(rows: list[dict]) -> str:
     out = [
         "| recording | key | truth | calibrated (90 % interval) | error | covered | "
-        "identifiable | simulations | wall time [s] |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "identifiable | simulations | check misfit cal./uncal. | wall time [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         t = "n/a" if r["truth"] is None else f"{r['truth']:.2f}"
@@ -137,7 +142,8 @@ def table(rows: list[dict]) -> str:
         out.append(
             f"| {r['case']} | `{r['key']}` | {t} | {r['value']:.3f} "
             f"({r['interval'][0]:.3f}..{r['interval'][1]:.3f}) | {e} | {c} | "
-            f"{'yes' if r['identifiable'] else 'no'} | {r['simulations']} | {r['wall_s']:.0f} |"
+            f"{'yes' if r['identifiable'] else 'no'} | {r['simulations']} | "
+            f"{r['check_misfit'][0]:.1f}/{r['check_misfit'][1]:.1f} | {r['wall_s']:.0f} |"
         )
     return "\n".join(out)
 
@@ -152,7 +158,7 @@ def section(work: Path, workers: int = 2) -> str:
             "",
             "A 0.6 m 2D slice of the paper's mill, 2 s recorded (1.3 turns) at filling 0.30 "
             "and 70 % of critical; contact.friction 0.2:0.8 and contact.normal_damping_ratio "
-            f"0.1:0.6 from 8 + 2 runs and 2 check runs, {workers} workers "
+            f"0.1:0.6 from 8 + 3 replicate + 2 runs and 2 check runs, {workers} workers "
             f"({time.perf_counter() - t0:.0f} s in all; `python -m benchmarks.bench_calibrate`).",
             "",
             table(rows),

@@ -227,7 +227,7 @@ def tiny_calibration(tmp_path_factory):
     return d, args, r
 
 
-@pytest.mark.slow  # 8 short DEM runs on a LocalCluster: about a minute
+@pytest.mark.slow  # 11 short DEM runs on a LocalCluster: about a minute
 def test_a_tiny_calibration_writes_a_config_that_simulates(tiny_calibration, tmp_path):
     from millacoustic.config import load_config
     from millacoustic.dem.stage import simulate
@@ -261,10 +261,10 @@ def test_a_rerun_of_the_calibration_skips_its_finished_runs(tiny_calibration):
     d, args, first = tiny_calibration
     assert first.exit_code == 0, first.output
     runs = {p: p.stat().st_mtime_ns for p in (d / "out" / "runs").glob("run_*.h5")}
-    assert len(runs) == 6
+    assert len(runs) == 9  # 5 + 3 replicates + 1
     r = CliRunner().invoke(main, [*args[:-2], "--workers", "0"])
     assert r.exit_code == 0, r.output
-    assert "built: 0" in r.output and "skipped: 6" in r.output
+    assert "built: 0" in r.output and "skipped: 9" in r.output
     assert {p: p.stat().st_mtime_ns for p in runs} == runs
     # another setup in the same folder is refused, naming the fix, and loses nothing
     other = [a if a != "0.3" else "0.32" for a in args]
