@@ -458,7 +458,8 @@ def calibrate(
         force=force,
     )
     comparison = _comparison(out, recording, obs, checks, result, names, y_obs, cfg, bank)
-    check_improved = _check_improved(comparison["numbers"])
+    # with no key identifiable both check runs are the configuration's: nothing to compare
+    check_improved = _check_improved(comparison["numbers"]) if cal_values else None
     if check_improved is False:
         q = {k: comparison["numbers"][k]["feature_misfit"] for k in ("calibrated", "uncalibrated")}
         msg = (
