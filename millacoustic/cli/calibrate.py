@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 
 from ..defaults import CALIBRATE_BATCH, CALIBRATE_ROUNDS, CALIBRATE_SEED
+from ..inverse.emulator import REPLICATES
 from .common import (
     CONTEXT,
     _echo_summary,
@@ -73,6 +74,13 @@ from .common import (
     help="Simulations per round of sequential design.",
 )
 @click.option(
+    "--replicates",
+    type=click.IntRange(min=0),
+    default=REPLICATES,
+    show_default=True,
+    help="Design points run again with another seed: their scatter floors each feature's.",
+)
+@click.option(
     "--seed",
     type=int,
     default=CALIBRATE_SEED,
@@ -99,6 +107,7 @@ def calibrate(
     n_initial: int | None,
     rounds: int,
     batch: int,
+    replicates: int,
     seed: int,
     mill_speed_rpm: float | None,
     lifter_count: int | None,
@@ -139,6 +148,7 @@ def calibrate(
         n_initial=n_initial,
         rounds=rounds,
         batch=batch,
+        replicates=replicates,
         seed=seed,
         scheduler=scheduler,
         workers=workers,
