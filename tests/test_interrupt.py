@@ -2,8 +2,9 @@
 continues from them.
 
 The build runs in a subprocess of its own session; SIGINT goes to its whole process group,
-as a terminal's Ctrl-C does (the command and any workers). The 10 s limit is a guard
-against a hang, not a speed requirement (it stops in about 1 s).
+as a terminal's Ctrl-C does (the command and any workers). No pass reads the clock: that
+the command stopped is told by the runs it left unfinished; the 120 s limit is a guard
+against a hang only (it stops in about 1 s).
 """
 
 from __future__ import annotations
@@ -25,7 +26,9 @@ from millacoustic.lab.shellmodel import ShellModel
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
 FS = 8000.0
 TINY = ["mill.diameter_m=0.6", "simulation.duration_s=1.0", "simulation.settle_s=0.3"]
-HANG_GUARD_S = 10.0
+#: a hang guard only, never a speed test: that the command stopped on the interrupt is told
+#: by the runs it did not finish (fewer kept than planned), whatever the machine's load
+HANG_GUARD_S = 120.0
 
 
 def _bank(path):
@@ -57,10 +60,8 @@ def _interrupt_after_first_run(tmp_path, workers):
         start_new_session=True,
     )
     try:
-        t0 = time.monotonic()
+        # the build is finite: the loop ends when a run is kept or the command exits
         while not list(lib.glob("run_*.h5")) and proc.poll() is None:
-            if time.monotonic() - t0 > 300:
-                pytest.fail("no run finished in 300 s")
             time.sleep(0.1)
         assert proc.poll() is None, proc.communicate()[0].decode()
         os.killpg(proc.pid, signal.SIGINT)
@@ -151,10 +152,7 @@ def test_ctrl_c_stops_a_series_and_a_rerun_runs_only_the_rest(tmp_path):
         cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True
     )
     try:
-        t0 = time.monotonic()
         while not _finished_rows(out) and proc.poll() is None:
-            if time.monotonic() - t0 > 300:
-                pytest.fail("no run finished in 300 s")
             time.sleep(0.05)
         assert proc.poll() is None, proc.communicate()[0].decode()
         os.killpg(proc.pid, signal.SIGINT)
