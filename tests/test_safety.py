@@ -11,7 +11,6 @@ import re
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import h5py
@@ -306,14 +305,20 @@ def test_fit_tf_plot_is_not_overwritten_without_force(tmp_path):
 
 
 # --------------------------------------------------------------------- limits
-def test_a_run_too_large_is_refused_before_any_work(tmp_path):
-    t0 = time.perf_counter()
+def test_a_run_too_large_is_refused_before_any_work(tmp_path, monkeypatch):
+    # "before any work": the balls are never placed (placing millions takes minutes)
+    from millacoustic.dem import scene as SC
+
+    def _placed(*a, **k):
+        raise AssertionError("balls placed before the run was refused")
+
+    monkeypatch.setattr(SC, "random_positions", _placed)
     r = _run(
         "simulate", CONFIG, "-o", tmp_path / "s.h5", "--set", "charge.ball_diameter_m=1e-4",
         "--set", "simulation.dimensions=3",
     )  # fmt: skip
     assert r.exit_code == 2 and "GiB of memory" in r.output and "--no-limits" in r.output
-    assert time.perf_counter() - t0 < 30  # not minutes of placement
+    monkeypatch.undo()
     sets = [x for o in TINY for x in ("--set", o)]
     r = _run("simulate", CONFIG, "-o", tmp_path / "s.h5", *sets, "--max-hours", "1e-9")
     assert r.exit_code == 2 and "would run for about" in r.output
