@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -49,20 +50,14 @@ HELD_OUT_SEED = 7
 
 
 def _bank(path: Path, damping: float) -> Path:
-    """The thin-ring shell's true response (as tests/test_infer.py), 8 kHz, 5-degree steps."""
-    from millacoustic import schema
-    from millacoustic.lab.shellmodel import ShellModel
-
+    """The thin-ring shell's true response (tests/io_helpers.true_bank_file), 8 kHz,
+    5-degree steps; kept when it exists."""
     if path.exists():
         return path
-    fs = 8000.0
-    phi = np.arange(0.0, 360.0, 5.0)
-    ir = ShellModel(lowpass_hz=3000.0, damping_ratio=damping).impulse_response(phi, fs, 800)
-    n = phi.size
-    q = {"n_hits_used": np.ones(n, int), "n_hits_rejected": np.zeros(n, int)}
-    q |= {"snr_db": np.full(n, 40.0), "validation_error": np.zeros(n)}
-    schema.write_bank(path, ir, phi, np.array([20.0, 3000.0]), fs, quality=q)
-    return path
+    sys.path.insert(0, str(ROOT / "tests"))
+    from io_helpers import true_bank_file
+
+    return true_bank_file(path, damping, fs=8000.0)
 
 
 def _held_out(work: Path, bank: Path, other: Path) -> list:

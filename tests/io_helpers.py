@@ -95,3 +95,18 @@ def chunk_offset(path: Path, name: str) -> tuple[int, int]:
     with h5py.File(path, "r") as f:
         info = f[name].id.get_chunk_info(0)
         return int(info.byte_offset), int(info.size)
+
+
+def true_bank_file(path, damping: float = 0.10, *, fs: float = 8000.0, gain: float = 1.0):
+    """bank.h5 of the thin-ring shell's true response (band-limited to 3 kHz, 5-degree steps,
+    800 taps at ``fs``), times ``gain``, with a neutral quality (one clean hit a position);
+    returns ``path``."""
+    from millacoustic.lab.shellmodel import ShellModel
+
+    phi = np.arange(0.0, 360.0, 5.0)
+    ir = ShellModel(lowpass_hz=3000.0, damping_ratio=damping).impulse_response(phi, fs, 800)
+    n = phi.size
+    q = {"n_hits_used": np.ones(n, int), "n_hits_rejected": np.zeros(n, int)}
+    q |= {"snr_db": np.full(n, 40.0), "validation_error": np.zeros(n)}
+    schema.write_bank(path, gain * ir, phi, np.array([20.0, 3000.0]), fs, quality=q)
+    return path

@@ -177,20 +177,15 @@ def tiny_calibration(tmp_path_factory):
     """A 0.6 m version of the paper's mill (2D, 0.3 s settling, 1 s recorded) heard at
     friction 0.4; calibrated over friction and normal damping from 5 + 1 runs and the two
     check runs, on a 2-worker LocalCluster, through the command line."""
-    from test_infer import FS, PAPER, _bank
+    from io_helpers import true_bank_file
+    from test_infer import FS, PAPER
 
-    from millacoustic import schema
     from millacoustic.config import load_config
     from millacoustic.dem.stage import simulate
     from millacoustic.synthesis.stage import synth
 
     d = tmp_path_factory.mktemp("cal")
-    bank = d / "bank.h5"
-    b = _bank(0.10)
-    n = b.phi_deg.size
-    q = {"n_hits_used": np.ones(n, int), "n_hits_rejected": np.zeros(n, int)}
-    q |= {"snr_db": np.full(n, 40.0), "validation_error": np.zeros(n)}
-    schema.write_bank(bank, b.ir, b.phi_deg, b.band_hz, FS, quality=q)
+    bank = true_bank_file(d / "bank.h5", 0.10, fs=FS)
     over = ["mill.diameter_m=0.6", "simulation.duration_s=1.0", "simulation.settle_s=0.3"]
     truth = ["contact.friction=0.4", "charge.filling=0.3", "mill.speed_fraction_critical=0.7"]
     cfg = load_config(PAPER, [*over, *truth, "simulation.seed=77"])

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from io_helpers import true_bank_file
 
 from millacoustic import bankmodels, schema
 from millacoustic.analysis.charge import smooth_circular, toe_and_shoulder, wrap_deg
@@ -293,12 +294,7 @@ def tiny_library(tmp_path_factory):
     (about 15 s, and 30 s for the tests on it: `make test-all`; CI runs the LocalCluster
     through the killed-task test)."""
     d = tmp_path_factory.mktemp("lib")
-    bank = d / "bank.h5"
-    b = _bank(0.10)
-    n = b.phi_deg.size
-    q = {"n_hits_used": np.ones(n, int), "n_hits_rejected": np.zeros(n, int)}
-    q |= {"snr_db": np.full(n, 40.0), "validation_error": np.zeros(n)}
-    schema.write_bank(bank, b.ir, b.phi_deg, b.band_hz, FS, quality=q)
+    bank = true_bank_file(d / "bank.h5", 0.10, fs=FS)
     over = ["mill.diameter_m=0.6", "simulation.duration_s=1.0", "simulation.settle_s=0.3"]
     s = build_library(
         PAPER,
@@ -358,12 +354,7 @@ def test_another_bank_rebuilds_every_run_from_the_kept_simulations(tiny_library,
     d, bank, over, _ = tiny_library
     sims = {p: p.stat().st_mtime_ns for p in (d / "sims").glob("*.sim.h5")}
     assert len(sims) == 4
-    b = schema.read_bank(bank)
-    n = b.phi_deg.size
-    q = {"n_hits_used": np.ones(n, int), "n_hits_rejected": np.zeros(n, int)}
-    q |= {"snr_db": np.full(n, 40.0), "validation_error": np.zeros(n)}
-    bank2 = tmp_path / "bank2.h5"
-    schema.write_bank(bank2, 2.0 * b.ir, b.phi_deg, b.band_hz, FS, quality=q)
+    bank2 = true_bank_file(tmp_path / "bank2.h5", 0.10, fs=FS, gain=2.0)  # twice the first
     lib2 = tmp_path / "lib2"
     for p in (d / "lib").glob("run_*.h5"):  # the first bank's runs, in the second's folder
         lib2.mkdir(exist_ok=True)

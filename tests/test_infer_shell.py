@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from io_helpers import true_bank_file
 
 from millacoustic import schema
 from millacoustic.inverse.library import (
@@ -18,7 +19,6 @@ from millacoustic.inverse.library import (
     run_name,
 )
 from millacoustic.inverse.model import LibraryModel
-from millacoustic.lab.shellmodel import ShellModel
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
 FS = 8000.0
@@ -27,13 +27,7 @@ KEYS = ("filling", "toe_deg", "shoulder_deg", "power_w")
 
 
 def _bank(path, damping):
-    phi = np.arange(0.0, 360.0, 5.0)
-    ir = ShellModel(lowpass_hz=3000.0, damping_ratio=damping).impulse_response(phi, FS, 800)
-    n = phi.size
-    q = {"n_hits_used": np.ones(n, int), "n_hits_rejected": np.zeros(n, int)}
-    q |= {"snr_db": np.full(n, 40.0), "validation_error": np.zeros(n)}
-    schema.write_bank(path, ir, phi, np.array([20.0, 3000.0]), FS, quality=q)
-    return path
+    return true_bank_file(path, damping, fs=FS)
 
 
 @pytest.fixture(scope="module")
