@@ -36,11 +36,11 @@ import yaml
 
 from .. import schema
 from .._version import __version__
-from ..analysis.charge import wrap_deg
 from ..config import apply_overrides, load_config, safe_load_unique
 from ..defaults import CALIBRATE_BATCH, CALIBRATE_ROUNDS, CALIBRATE_SEED
 from ..errors import ConfigError, ParameterError
 from ..tasks import Task, failures_line, run_tasks
+from . import calcheck
 from .emulator import LEVEL, REPLICATES, Space, calibrate_core
 
 log = logging.getLogger("millac")
@@ -159,15 +159,6 @@ def _setup_id(
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
-def _feature_vector(feats: dict, names: list[str], ref: np.ndarray) -> np.ndarray:
-    """The features ``names`` of a run; angles wrapped to within 180 degrees of ``ref``."""
-    x = np.array([float(feats.get(n, math.nan)) for n in names])
-    for j, n in enumerate(names):
-        if n.endswith("_deg") and np.isfinite(x[j]):
-            x[j] = ref[j] + wrap_deg(x[j] - ref[j])
-    return x
-
-
 def _observed(recording, bank, cfg, *, interp, mill_speed_rpm, lifter_count, buzzer_hz):
     from .observe import features, observe
 
@@ -242,7 +233,8 @@ def calibrate(
     dict
         A summary: per key value, interval, identifiable; simulations run and skipped.
     """
-    from .library import bank_identity, load_runs, run_features, run_is_complete
+    from .library import bank_identity, load_runs, run_is_complete
+    from .observe import quiet_angle_deg
 
     t0 = time.perf_counter()
     overrides = list(overrides or [])
@@ -299,6 +291,8 @@ def calibrate(
         and np.isfinite(feats[n])
     ]
     y_obs = np.array([feats[n] for n in names])
+    # every run's quantile angles are cut where the recording's are (calcheck)
+    cut_deg = quiet_angle_deg(obs.inversion.lab_deg, obs.inversion.observed_pa2)
 
     runs_dir = out / RUNS
     setup = _setup_id(
@@ -389,7 +383,7 @@ def calibrate(
                 run = schema.read_lab(path, stage=schema.STAGE_LIBRARY)
             except (schema.SchemaError, OSError):
                 continue
-            Y[i] = _feature_vector(run_features(run), names, y_obs)
+            Y[i] = calcheck.run_feature_vector(run, names, y_obs, cut_deg)
         return Y
 
     result = calibrate_core(
@@ -433,14 +427,6 @@ def calibrate(
         keys[k] = s
     # the files: figures, calibrated.yaml, the check runs, the report section, the json
     figures = _posterior_figures(out, result, space, keys)
-    cal_overrides = [f"{k}={v['calibrated_value']!r}" for k, v in keys.items()]
-    cal_overrides = [
-        o for o, v in zip(cal_overrides, keys.values(), strict=True) if v["identifiable"]
-    ]
-    yaml_text = _calibrated_yaml(mill, overrides, cal_overrides, keys, recording, filling, speed)
-    with schema.atomic_path(outputs["calibrated.yaml"], force=rewrite, suffix=".yaml") as tmp:
-        tmp.write_text(yaml_text)
-    load_config(outputs["calibrated.yaml"])  # it must load: never hand on a broken config
     cal_values = {k: v["calibrated_value"] for k, v in keys.items() if v["identifiable"]}
     checks = _check_runs(
         out,
@@ -457,20 +443,38 @@ def calibrate(
         progress=progress,
         force=force,
     )
-    comparison = _comparison(out, recording, obs, checks, result, names, y_obs, cfg, bank)
+    comparison = _comparison(
+        out, recording, obs, checks, result, names, y_obs, cfg, bank, cut_deg=cut_deg
+    )
     # with no key identifiable both check runs are the configuration's: nothing to compare
     check_improved = _check_improved(comparison["numbers"]) if cal_values else None
-    if check_improved is False:
-        q = {k: comparison["numbers"][k]["feature_misfit"] for k in ("calibrated", "uncalibrated")}
-        msg = (
-            f"{recording}: the check run at the calibrated values is not closer to the recording "
-            f"than the one at the configuration's values (feature misfit {q['calibrated']:.1f} "
-            f"against {q['uncalibrated']:.1f}): one run's scatter exceeds what the calibration "
-            "assumed, or the calibration did not improve the fit; trust calibrated.yaml only "
-            "after more runs (--initial, --rounds)"
-        )
+    choice = _choose(
+        result, space, plan, rounds, names, y_obs, comparison, cal_values, check_improved
+    )
+    if choice.warning:
+        moved = calcheck.jumped(comparison["features"])
+        if moved:
+            choice_warning = (
+                choice.warning
+                + "; the features that moved most: "
+                + ", ".join(
+                    f"{r['feature']} (z {r['z_calibrated']:+.1f} against {r['z_uncalibrated']:+.1f})"
+                    for r in moved[:4]
+                )
+            )
+        else:
+            choice_warning = choice.warning + "; no single feature moved by more than 3 sigma"
+        msg = f"{recording}: {choice_warning} (check_features in calibration.json)"
         log.warning("%s", msg)
         warnings_.append(msg)
+    for k, v in keys.items():
+        if choice.source == calcheck.FROM_POSTERIOR:
+            continue
+        v["calibrated_value"] = choice.candidate.values.get(k, original[k])
+    yaml_text = _calibrated_yaml(mill, overrides, keys, choice, recording, filling, speed)
+    with schema.atomic_path(outputs["calibrated.yaml"], force=rewrite, suffix=".yaml") as tmp:
+        tmp.write_text(yaml_text)
+        load_config(tmp)  # it must load: never hand on a broken config
     wall = time.perf_counter() - t0
     doc = {
         "stage": "calibrate",
@@ -520,6 +524,11 @@ def calibrate(
         },
         "comparison": comparison["numbers"],
         "check_improved": check_improved,
+        "check_features": comparison["features"],
+        "calibrated_from": choice.source,
+        "calibrated_run": choice.candidate.label if choice.source == calcheck.FROM_RUN else None,
+        "calibrated_candidates": [{"label": a, "misfit": q} for a, q in choice.considered],
+        "quantile_cut_deg": cut_deg,
         "replicate_runs": int(len(result.theta) - len(np.unique(result.theta, axis=0))),
         "feature_scatter_between_seeds": dict(
             zip(names, np.sqrt(result.emulator.noise_floor).tolist(), strict=True)
@@ -603,20 +612,43 @@ def _posterior_figures(out: Path, result, space: Space, keys: dict) -> dict[str,
     return figs
 
 
-def _calibrated_yaml(mill, overrides, cal_overrides, keys, recording, filling, speed) -> str:
+def _calibrated_yaml(mill, overrides, keys, choice, recording, filling, speed) -> str:
+    """calibrated.yaml's text: the configuration with the ``--set`` overrides and the
+    values of ``choice`` (:func:`.calcheck.choose_calibrated`), headed by comments saying
+    what was calibrated, to what recording and state, and where the values come from."""
+    values = choice.candidate.values
     data = safe_load_unique(Path(mill).read_text(), str(mill)) or {}
-    data = apply_overrides(data, [*overrides, *cal_overrides])
+    data = apply_overrides(data, [*overrides, *(f"{k}={float(v)!r}" for k, v in values.items())])
     head = [
         f"# {Path(mill).name} calibrated to the sound of {recording} by millac {__version__}",
         f"# ({_dt.datetime.now(_dt.timezone.utc).isoformat(timespec='seconds')}), at filling "
-        f"{filling:.4f} and {speed:.4f} of the critical speed:",
+        f"{filling:.4f} and {speed:.4f} of the critical speed; calibrated_from: {choice.source}",
     ]
+    if choice.source == calcheck.FROM_CONFIGURATION and choice.warning:
+        head.append(
+            "# WARNING: the check run at the calibrated values sounded less like the recording "
+            "than the configuration's; the configuration's values are kept (calibration.json)"
+        )
+    elif choice.source == calcheck.FROM_RUN:
+        head.append(
+            f"# WARNING: the check run at the calibrated values sounded less like the recording "
+            f"than the configuration's; these are the values of the best simulated run, "
+            f"{choice.candidate.label} (calibration.json)"
+        )
     for k, v in keys.items():
         a, b = v["interval"]
-        if v["identifiable"]:
-            head.append(f"#   {k} = {v['value']:.4g} ({LEVEL:.0%} interval {a:.4g}..{b:.4g})")
-        else:
+        ident = "" if v["identifiable"] else ", not identifiable from the sound"
+        if k in values and choice.source == calcheck.FROM_RUN:
+            head.append(f"#   {k} = {values[k]:.4g} (that run's value{ident})")
+        elif k in values:
+            head.append(f"#   {k} = {values[k]:.4g} ({LEVEL:.0%} interval {a:.4g}..{b:.4g})")
+        elif not v["identifiable"]:
             head.append(f"#   {k}: not identifiable from the sound; the configuration's value kept")
+        else:
+            head.append(
+                f"#   {k}: calibrated to {v['value']:.4g} ({LEVEL:.0%} interval {a:.4g}..{b:.4g})"
+                ", not handed on; the configuration's value kept"
+            )
     head += [f"#   --set {o}" for o in overrides]
     return "\n".join(head) + "\n" + yaml.safe_dump(data, sort_keys=False)
 
@@ -688,6 +720,32 @@ def _check_runs(
     return paths
 
 
+def _choose(result, space, plan, rounds, names, y_obs, comparison, cal_values, check_improved):
+    """What calibrated.yaml carries (:func:`.calcheck.choose_calibrated`): the candidates
+    are the two check runs and the calibration's own runs, each by its measured misfit."""
+    em = result.emulator
+    C = calcheck.run_covariance(em.noise, em.corr)
+    files = [p["file"] for r in range(rounds + 1) for p in plan["rounds"].get(str(r), [])]
+    if len(files) != result.theta.shape[0]:  # not expected: the plan is what was run
+        files = [f"run {i}" for i in range(result.theta.shape[0])]
+    runs = [
+        calcheck.Candidate(
+            f"{RUNS}/{f}",
+            {k: float(v) for k, v in zip(space.names, th, strict=True)},
+            calcheck.feature_misfit(y, y_obs, C)[0],
+        )
+        for f, th, y in zip(files, result.theta, result.Y, strict=True)
+    ]
+    num = comparison["numbers"]
+    return calcheck.choose_calibrated(
+        calcheck.Candidate("calibrated", dict(cal_values), num["calibrated"]["feature_misfit"]),
+        calcheck.Candidate("configuration", {}, num["uncalibrated"]["feature_misfit"]),
+        runs,
+        len(names),
+        check_improved=check_improved,
+    )
+
+
 def _check_improved(numbers: dict) -> bool | None:
     """Whether the calibrated check run's feature misfit is below the uncalibrated one's
     (None when either is not a number)."""
@@ -701,19 +759,20 @@ def _check_improved(numbers: dict) -> bool | None:
     return bool(qc <= qu)
 
 
-def _comparison(out, recording, obs, checks, result, names, y_obs, cfg, bank) -> dict:
+def _comparison(
+    out, recording, obs, checks, result, names, y_obs, cfg, bank, *, cut_deg=None
+) -> dict:
     """Power against the lab angle, order spectrum and band levels of the recording, the
-    calibrated and the uncalibrated simulation; the figure and the numbers."""
+    calibrated and the uncalibrated simulation; the figure, the numbers and each feature of
+    the check runs against the recording's (:func:`.calcheck.check_features`)."""
     from ..analysis.inputs import load_record
     from ..analysis.stage import analyse_record
     from ..plotting import calibration_comparison_figure
-    from .library import run_features
 
     em = result.emulator
-    s = np.sqrt(em.noise)
     # a check run and the recording each scatter by one run's scatter: their difference
     # by twice its variance (so the misfit's expectation is the number of features)
-    C = 2.0 * em.corr * s[:, None] * s[None, :]
+    C = calcheck.run_covariance(em.noise, em.corr)
 
     def orders(path, **kw):
         try:
@@ -742,7 +801,7 @@ def _comparison(out, recording, obs, checks, result, names, y_obs, cfg, bank) ->
             "band_db": band_db(inv.observed_pa2),
         }
     ]
-    numbers = {}
+    numbers, xs = {}, {}
     p_rec = series[0]["power"] / max(float(series[0]["power"].mean()), 1e-300)
     for kind in ("calibrated", "uncalibrated"):
         run = schema.read_lab(checks[kind]["run"], stage=schema.STAGE_LIBRARY)
@@ -760,14 +819,13 @@ def _comparison(out, recording, obs, checks, result, names, y_obs, cfg, bank) ->
                 "band_db": band_db(P),
             }
         )
-        x = _feature_vector(run_features(run), names, y_obs)
-        r = x - y_obs
-        ok = np.isfinite(r)
-        q = float(r[ok] @ np.linalg.solve(C[np.ix_(ok, ok)], r[ok]))
+        x = calcheck.run_feature_vector(run, names, y_obs, cut_deg)
+        xs[kind] = x
+        q, n_ok = calcheck.feature_misfit(x, y_obs, C)
         pn = power / max(float(power.mean()), 1e-300)
         numbers[kind] = {
             "feature_misfit": q,
-            "features": int(ok.sum()),
+            "features": n_ok,
             "power_angle_rms_difference": float(np.sqrt(np.mean((pn - p_rec) ** 2))),
             "band_level_rms_difference_db": float(
                 np.sqrt(np.mean((series[-1]["band_db"] - series[0]["band_db"]) ** 2))
@@ -779,7 +837,11 @@ def _comparison(out, recording, obs, checks, result, names, y_obs, cfg, bank) ->
     fig = calibration_comparison_figure(
         series, lifter_count=int(cfg.mill.lifters.count), path=out / "comparison.png"
     )
-    return {"figure": Path(fig).name, "numbers": numbers}
+    return {
+        "figure": Path(fig).name,
+        "numbers": numbers,
+        "features": calcheck.check_features(names, y_obs, xs, em.noise),
+    }
 
 
 def report_section(calib_dir: str | Path, *, rel=str) -> list[str]:

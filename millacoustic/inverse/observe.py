@@ -336,7 +336,9 @@ QUANTILES = (0.1, 0.25, 0.5, 0.75, 0.9)
 FLOOR_SMOOTH_DEG = 10.0
 
 
-def profile_features(lab_deg: np.ndarray, observed_pa2: np.ndarray, bands_hz) -> dict:
+def profile_features(
+    lab_deg: np.ndarray, observed_pa2: np.ndarray, bands_hz, *, cut_deg: float | None = None
+) -> dict:
     """Features of the revolution-averaged band power against the lab angle.
 
     Parameters
@@ -347,6 +349,11 @@ def profile_features(lab_deg: np.ndarray, observed_pa2: np.ndarray, bands_hz) ->
         Band power per lab bin, Pa^2 (:attr:`.invert.Inversion.observed_pa2`).
     bands_hz : ndarray, shape (n_bands, 2)
         Band edges, Hz.
+    cut_deg : float, optional
+        Where the quantile angles cut the circle, lab degrees [the quietest angle of this
+        profile, :func:`quiet_angle_deg`]. Profiles compared with one another (``calibrate``'s
+        runs against its recording) are cut at one angle: each profile's own quietest angle
+        jumps between two dips of nearly equal depth, and every quantile angle with it.
 
     Returns
     -------
@@ -361,10 +368,8 @@ def profile_features(lab_deg: np.ndarray, observed_pa2: np.ndarray, bands_hz) ->
         depends on the level or on moderate background noise.
     """
     lab = np.asarray(lab_deg, dtype=np.float64)
-    y = np.asarray(observed_pa2, dtype=np.float64).mean(axis=0)  # (n_bands, n)
+    y = _floored_bands(lab, observed_pa2)
     step = 360.0 / lab.size
-    sm = np.stack([smooth_circular(b, step, FLOOR_SMOOTH_DEG) for b in y])
-    y = np.clip(y - sm.min(axis=1, keepdims=True), 0.0, None)
     tot = y.sum(axis=0)
     f: dict[str, float] = {}
     band_mean = y.mean(axis=1)
@@ -377,8 +382,11 @@ def profile_features(lab_deg: np.ndarray, observed_pa2: np.ndarray, bands_hz) ->
     f["modulation_sin"] = float(z.imag)
     z2 = np.sum(tot * np.exp(2j * np.radians(lab))) / s
     f["harmonic_2_ratio"] = float(abs(z2) / max(abs(z), 1e-12))
-    # the quantile angles: cut the circle at the quietest (smoothed) angle
-    q0 = int(np.argmin(smooth_circular(tot, step, FLOOR_SMOOTH_DEG)))
+    # the quantile angles: cut the circle at the quietest (smoothed) angle, or at cut_deg
+    if cut_deg is None:
+        q0 = int(np.argmin(smooth_circular(tot, step, FLOOR_SMOOTH_DEG)))
+    else:
+        q0 = int(np.argmin(np.abs(wrap_deg(lab - float(cut_deg)))))
     order = (np.arange(lab.size) + q0) % lab.size
     cum = np.cumsum(tot[order]) / s  # after bin k of the cut circle
     edges = lab[q0] - 0.5 * step + step * np.arange(1, lab.size + 1)  # upper bin edges
@@ -388,6 +396,23 @@ def profile_features(lab_deg: np.ndarray, observed_pa2: np.ndarray, bands_hz) ->
         )
         f[f"power_q{round(100 * q):02d}_deg"] = wrap_deg(a)
     return f
+
+
+def _floored_bands(lab: np.ndarray, observed_pa2: np.ndarray) -> np.ndarray:
+    """The microphones' mean band power (n_bands, n) less each band's floor (the minimum of
+    its profile smoothed over :data:`FLOOR_SMOOTH_DEG`)."""
+    y = np.asarray(observed_pa2, dtype=np.float64).mean(axis=0)
+    step = 360.0 / lab.size
+    sm = np.stack([smooth_circular(b, step, FLOOR_SMOOTH_DEG) for b in y])
+    return np.clip(y - sm.min(axis=1, keepdims=True), 0.0, None)
+
+
+def quiet_angle_deg(lab_deg: np.ndarray, observed_pa2: np.ndarray) -> float:
+    """The lab angle (degrees) where :func:`profile_features` cuts the circle by default:
+    the minimum of the floored total power smoothed over :data:`FLOOR_SMOOTH_DEG`."""
+    lab = np.asarray(lab_deg, dtype=np.float64)
+    tot = _floored_bands(lab, observed_pa2).sum(axis=0)
+    return float(lab[int(np.argmin(smooth_circular(tot, 360.0 / lab.size, FLOOR_SMOOTH_DEG)))])
 
 
 def envelope_features(lab_deg: np.ndarray, envelope: np.ndarray) -> dict[str, float]:
