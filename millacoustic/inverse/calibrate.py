@@ -41,7 +41,7 @@ from ..defaults import CALIBRATE_BATCH, CALIBRATE_ROUNDS, CALIBRATE_SEED
 from ..errors import ConfigError, ParameterError
 from ..tasks import Task, failures_line, run_tasks
 from . import calcheck
-from .emulator import LEVEL, REPLICATES, Space, calibrate_core
+from .emulator import LEVEL, REPLICATES, Space, calibrate_core, conditional_summary
 
 log = logging.getLogger("millac")
 
@@ -420,11 +420,12 @@ def calibrate(
                 f"{k}: not identifiable from the sound (its {LEVEL:.0%} interval "
                 f"{s['interval'][0]:.3g}..{s['interval'][1]:.3g} covers "
                 f"{s['interval_fraction_of_range']:.0%} of the range); calibrated.yaml keeps "
-                f"the configuration's value {original[k]}"
+                f"the configuration's value {_effective(cfg, k)}"
             )
             log.warning("%s", msg)
             warnings_.append(msg)
         keys[k] = s
+    _condition_on_kept(keys, post, space, cfg, warnings_)
     # the files: figures, calibrated.yaml, the check runs, the report section, the json
     figures = _posterior_figures(out, result, space, keys)
     cal_values = {k: v["calibrated_value"] for k, v in keys.items() if v["identifiable"]}
@@ -640,6 +641,14 @@ def _calibrated_yaml(mill, overrides, keys, choice, recording, filling, speed) -
         ident = "" if v["identifiable"] else ", not identifiable from the sound"
         if k in values and choice.source == calcheck.FROM_RUN:
             head.append(f"#   {k} = {values[k]:.4g} (that run's value{ident})")
+        elif k in values and "conditional" in v:
+            c = v["conditional"]
+            given = ", ".join(f"{g} = {x:.4g}" for g, x in c["given"].items())
+            head.append(
+                f"#   {k} = {values[k]:.4g} ({LEVEL:.0%} interval {c['interval'][0]:.4g}.."
+                f"{c['interval'][1]:.4g} given {given}; marginal median {v['value']:.4g}, "
+                f"interval {a:.4g}..{b:.4g})"
+            )
         elif k in values:
             head.append(f"#   {k} = {values[k]:.4g} ({LEVEL:.0%} interval {a:.4g}..{b:.4g})")
         elif not v["identifiable"]:
@@ -651,6 +660,46 @@ def _calibrated_yaml(mill, overrides, keys, choice, recording, filling, speed) -
             )
     head += [f"#   --set {o}" for o in overrides]
     return "\n".join(head) + "\n" + yaml.safe_dump(data, sort_keys=False)
+
+
+def _effective(cfg, key: str) -> float | None:
+    """The configuration's value of ``key`` (its default where the file has none)."""
+    node = cfg
+    for part in key.split("."):
+        node = getattr(node, part, None)
+    return None if node is None or isinstance(node, bool) else float(node)
+
+
+def _condition_on_kept(keys: dict, post, space: Space, cfg, warnings_: list[str]) -> None:
+    """The identifiable keys' ``calibrated_value``: their posterior median given the keys
+    calibrated.yaml keeps (the non-identifiable ones) at the configuration's values
+    (:func:`.emulator.conditional_summary`; a ridge between the keys makes the marginal
+    median a value for other values of the kept keys). Recorded as ``conditional``; where a
+    kept key's value lies outside its range, the marginal median stays, with a warning."""
+    kept = [k for k, v in keys.items() if not v["identifiable"]]
+    if not kept or len(kept) == len(keys):
+        return
+    fixed, outside = {}, []
+    for k in kept:
+        v = _effective(cfg, k)
+        lo, hi = keys[k]["range"]
+        if v is not None and lo <= v <= hi:
+            fixed[k] = v
+        else:
+            outside.append(f"{k} = {v}")
+    if outside:
+        msg = (
+            f"the configuration's {', '.join(outside)} lies outside the varied range: the "
+            "identifiable keys are taken at their marginal median, not given that value"
+        )
+        log.warning("%s", msg)
+        warnings_.append(msg)
+    if not fixed:
+        return
+    for k, c in conditional_summary(post, space, fixed).items():
+        if keys[k]["identifiable"] and np.isfinite(c["value"]):
+            keys[k]["conditional"] = c
+            keys[k]["calibrated_value"] = c["value"]
 
 
 def _check_runs(

@@ -32,6 +32,8 @@ the features that miss most are named (:attr:`Posterior.misfit_features`).
 A parameter is reported **identifiable** only when its marginal posterior's 90 % interval
 covers at most :data:`IDENTIFIABLE_WIDTH` of its range: a parameter the features do not
 depend on keeps (nearly) the uniform prior, whose 90 % interval covers 90 % of the range.
+A configuration that keeps the non-identifiable parameters' values takes the identifiable
+ones from their posterior given those values (:func:`conditional_summary`).
 """
 
 from __future__ import annotations
@@ -357,18 +359,23 @@ def posterior(
     )
 
 
+def _axis_stats(x: np.ndarray, p: np.ndarray, level: float) -> tuple[float, ...]:
+    """Median, mean, sd, interval ends of the density ``p`` on the nodes ``x`` (unit box)."""
+    a = 0.5 * (1.0 - level)
+    cdf = np.concatenate([[0.0], np.cumsum(0.5 * (p[1:] + p[:-1]))])
+    cdf /= cdf[-1] if cdf[-1] > 0 else 1.0
+    lo_u, med_u, hi_u = (float(np.interp(t, cdf, x)) for t in (a, 0.5, 1.0 - a))
+    pn = p / max(float(p.sum()), 1e-300)
+    mean_u = float(pn @ x)
+    sd_u = math.sqrt(max(float(pn @ (x - mean_u) ** 2), 0.0))
+    return med_u, mean_u, sd_u, lo_u, hi_u
+
+
 def summarize(post: Posterior, space: Space, level: float = LEVEL) -> dict[str, dict]:
     """Per parameter: median, mean, sd, central ``level`` interval, identifiable (physical)."""
     out = {}
-    a = 0.5 * (1.0 - level)
     for i, name in enumerate(space.names):
-        x = post.axes[i]
-        p = post.marginal(i)
-        cdf = np.concatenate([[0.0], np.cumsum(0.5 * (p[1:] + p[:-1]))])
-        cdf /= cdf[-1] if cdf[-1] > 0 else 1.0
-        lo_u, med_u, hi_u = (float(np.interp(t, cdf, x)) for t in (a, 0.5, 1.0 - a))
-        mean_u = float(p @ x)
-        sd_u = math.sqrt(max(float(p @ (x - mean_u) ** 2), 0.0))
+        med_u, mean_u, sd_u, lo_u, hi_u = _axis_stats(post.axes[i], post.marginal(i), level)
         span = float(space.hi[i] - space.lo[i])
         width = hi_u - lo_u
         out[name] = {
@@ -383,6 +390,53 @@ def summarize(post: Posterior, space: Space, level: float = LEVEL) -> dict[str, 
             "contraction": float(1.0 - (sd_u * math.sqrt(12.0)) ** 2),
             "identifiable": bool(width <= IDENTIFIABLE_WIDTH),
             "joint_best": float(space.lo[i] + post.best_unit[i] * span),
+        }
+    return out
+
+
+def conditional_summary(
+    post: Posterior, space: Space, fixed: dict[str, float], level: float = LEVEL
+) -> dict[str, dict]:
+    """The other parameters' posterior with the parameters ``fixed`` (name -> physical
+    value inside its range) held at those values.
+
+    This is what a configuration that keeps those parameters' values should take for the
+    others: where two parameters trade off along a ridge, the marginal median of one is an
+    average over values of the other that the configuration does not have (the friction
+    0.65 / damping 0.20 benchmark: the damping's marginal median 0.162 is taken where the
+    friction is low; at the configuration's friction of 0.5 the posterior puts the damping
+    at 0.11). The grid's weights are interpolated linearly between the nodes on each side
+    of a fixed value.
+
+    Returns
+    -------
+    dict
+        Per parameter not fixed: ``value`` (median), ``mean``, ``sd``, ``interval``
+        (physical), ``given`` (the fixed values).
+    """
+    W = post.weights
+    for name in sorted(fixed, key=space.names.index, reverse=True):
+        i = space.names.index(name)
+        u = float(space.to_unit(np.full(space.dim, fixed[name]))[i])
+        ax = post.axes[i]
+        if not 0.0 <= u <= 1.0:
+            raise ParameterError(f"{name}={fixed[name]:g} lies outside its range")
+        j = int(np.clip(np.searchsorted(ax, u), 1, ax.size - 1))
+        w = (u - ax[j - 1]) / (ax[j] - ax[j - 1])
+        W = (1.0 - w) * np.take(W, j - 1, axis=i) + w * np.take(W, j, axis=i)
+    free = [i for i, n in enumerate(space.names) if n not in fixed]
+    out = {}
+    for a, i in enumerate(free):
+        other = tuple(b for b in range(len(free)) if b != a)
+        p = W.sum(axis=other) if other else W
+        med_u, mean_u, sd_u, lo_u, hi_u = _axis_stats(post.axes[i], p, level)
+        span = float(space.hi[i] - space.lo[i])
+        out[space.names[i]] = {
+            "value": float(space.lo[i] + med_u * span),
+            "mean": float(space.lo[i] + mean_u * span),
+            "sd": sd_u * span,
+            "interval": [float(space.lo[i] + lo_u * span), float(space.lo[i] + hi_u * span)],
+            "given": {k: float(v) for k, v in fixed.items()},
         }
     return out
 
