@@ -297,3 +297,240 @@ def test_the_command_refuses_bad_keys_and_a_missing_filling_before_any_run(tmp_p
     assert r.exit_code != 0 and msg in r.output, r.output
     assert "Traceback" not in r.output
     assert not (tmp_path / "out" / "runs").exists()
+
+
+# --- the check: what calibrated.yaml carries when the calibrated check run sounds worse ---
+
+STEP_SPACE = Space(
+    ("contact.friction", "contact.normal_damping_ratio"), np.array([0.2, 0.1]), np.array([0.8, 0.6])
+)
+STEP_NOISE = np.array([0.05, 0.05, 2.0])
+
+
+def _g_step(theta):
+    """Two smooth features and an 'angle' that jumps by 60 where friction + 0.4 damping
+    crosses 0.62 (as a quantile angle jumps when the profile's cut moves to another dip)."""
+    a, b = theta[:, 0], theta[:, 1]
+    angle = np.where(a + 0.4 * b > 0.62, -60.0, 0.0) + 10.0 * b
+    return np.column_stack([2 * a + 0.5 * b, 3 * b, angle])
+
+
+def _step_calibration():
+    """The truth (0.525, 0.25) lies just above the jump; the smooth emulators put the
+    posterior's median just below it, where the angle is 60 off."""
+    rng = np.random.default_rng(4)
+    y = _g_step(np.array([[0.525, 0.25]]))[0] + STEP_NOISE * rng.standard_normal(3)
+
+    def sim(theta, _round):
+        return _g_step(theta) + STEP_NOISE * rng.standard_normal((theta.shape[0], 3))
+
+    res = calibrate_core(
+        sim, y, STEP_SPACE, n_initial=12, rounds=1, batch=3, seed=4,
+        feature_names=["f0", "f1", "angle"],
+    )  # fmt: skip
+    cal = {k: res.summary[k]["value"] for k in STEP_SPACE.names}
+    x_cal = sim(np.array([list(cal.values())]), 9)[0]  # the calibrated check run
+    return y, res, cal, x_cal
+
+
+@pytest.mark.parametrize(
+    "config, source",
+    [((0.62, 0.30), "best simulated run"), ((0.56, 0.27), "configuration")],
+)
+def test_a_calibration_that_sounds_worse_hands_on_the_best_simulated_point(
+    config, source, tmp_path, caplog
+):
+    """The emulators' point misses the jump: its check run is far worse than the
+    configuration's. calibrated.yaml then holds the configuration, or the best of the
+    calibration's runs where that beats the configuration by twice the misfits' scatter;
+    never the calibrated point; a warning names the feature that jumped."""
+    import logging
+
+    from millacoustic.config import load_config
+    from millacoustic.inverse import calcheck
+    from millacoustic.inverse.calibrate import _calibrated_yaml, _choice_warning
+
+    y, res, cal, x_cal = _step_calibration()
+    em = res.emulator
+    C = calcheck.run_covariance(em.noise, em.corr)
+    x_unc = _g_step(np.array([config]))[0]  # the configuration's check run (noise-free)
+    q_cal, q_unc = (calcheck.feature_misfit(x, y, C)[0] for x in (x_cal, x_unc))
+    assert q_cal > 50 > q_unc, (q_cal, q_unc)  # the case this test is about
+    runs = [
+        calcheck.Candidate(f"runs/run_{i}.h5", dict(zip(STEP_SPACE.names, th, strict=True)), q)
+        for i, (th, q) in enumerate(
+            (th, calcheck.feature_misfit(x, y, C)[0])
+            for th, x in zip(res.theta, res.Y, strict=True)
+        )
+    ]
+    best = min(runs, key=lambda c: c.misfit)
+    choice = calcheck.choose_calibrated(
+        calcheck.Candidate("calibrated", cal, q_cal),
+        calcheck.Candidate("configuration", {}, q_unc),
+        runs,
+        3,
+        check_improved=bool(q_cal <= q_unc),
+    )
+    assert choice.source == source
+    rows = calcheck.check_features(
+        ["f0", "f1", "angle"], y, {"calibrated": x_cal, "uncalibrated": x_unc}, em.noise
+    )
+    assert [r["feature"] for r in calcheck.jumped(rows)] == ["angle"]
+    with caplog.at_level(logging.WARNING, logger="millac"):
+        msg = _choice_warning("rec.h5", choice, rows)
+    assert msg and "angle (z" in msg and msg in caplog.text
+    # calibrated.yaml: the configuration, or that run's point; it loads
+    mill = tmp_path / "mill.yaml"
+    mill.write_text(PAPER_CFG.read_text())
+    keys = {
+        k: res.summary[k] | {"configuration_value": v}
+        for k, v in zip(STEP_SPACE.names, (0.5, 0.3), strict=True)
+    }
+    text = _calibrated_yaml(mill, [], keys, choice, "rec.h5", 0.3, 0.7)
+    assert f"calibrated_from: {source}" in text and "WARNING" in text
+    (tmp_path / "calibrated.yaml").write_text(text)
+    got = load_config(tmp_path / "calibrated.yaml").contact
+    want = (
+        best.values
+        if source == "best simulated run"
+        else {k: keys[k]["configuration_value"] for k in keys}
+    )
+    assert got.friction == pytest.approx(want["contact.friction"])
+    assert got.normal_damping_ratio == pytest.approx(want["contact.normal_damping_ratio"])
+    assert abs(got.friction - cal["contact.friction"]) > 1e-3  # not the calibrated point
+
+
+def test_a_calibration_whose_check_run_is_better_hands_on_the_calibrated_values():
+    from millacoustic.inverse import calcheck
+
+    cal = calcheck.Candidate("calibrated", {"contact.friction": 0.4}, 12.0)
+    conf = calcheck.Candidate("configuration", {}, 30.0)
+    run = calcheck.Candidate("runs/run_r0_000.h5", {"contact.friction": 0.3}, 2.0)
+    c = calcheck.choose_calibrated(cal, conf, [run], 14, check_improved=True)
+    assert c.source == "posterior" and c.candidate is cal and c.warning is None
+    # nothing identifiable: the calibrated values are the configuration's own
+    none = calcheck.Candidate("calibrated", {}, 30.0)
+    assert calcheck.choose_calibrated(none, conf, [run], 14, check_improved=None).source == (
+        "configuration"
+    )
+    # not improved: a run beats the configuration by 28 > 2 x 2 sqrt(14) = 15.0
+    c = calcheck.choose_calibrated(cal, conf, [run], 14, check_improved=False)
+    assert c.source == "best simulated run" and c.candidate is run and "15.0" in c.warning
+    c = calcheck.choose_calibrated(cal, conf, [run], 60, check_improved=False)  # margin 31
+    assert c.source == "configuration" and c.candidate is conf
+
+
+def test_check_features_gives_each_features_z_and_names_the_jump():
+    from millacoustic.inverse import calcheck
+
+    y = np.array([1.0, 10.0, -20.0])
+    noise = np.array([0.01, 4.0, 25.0])  # sd 0.1, 2, 5
+    runs = {"calibrated": np.array([1.1, 10.0, 80.0]), "uncalibrated": np.array([1.0, 14.0, -19.0])}
+    rows = calcheck.check_features(["a", "b", "angle_deg"], y, runs, noise)
+    z = [(r["z_calibrated"], r["z_uncalibrated"]) for r in rows]
+    s2 = np.sqrt(2.0)
+    np.testing.assert_allclose(z, [(1 / s2, 0), (0, 2 / s2), (20 / s2, 0.2 / s2)], atol=1e-12)
+    assert rows[2]["recording"] == -20.0 and rows[2]["calibrated"] == 80.0
+    assert rows[2]["scatter"] == pytest.approx(5.0)
+    assert [r["feature"] for r in calcheck.jumped(rows)] == ["angle_deg"]
+    # the misfit: twice the run covariance, so z^2 summed when uncorrelated
+    C = calcheck.run_covariance(noise, np.eye(3))
+    q, n = calcheck.feature_misfit(runs["calibrated"], y, C)
+    assert n == 3 and q == pytest.approx(sum(a**2 for a, _ in z))
+
+
+def test_one_cut_keeps_the_quantile_angles_continuous_where_the_quietest_dip_switches():
+    """A profile with two dips of nearly equal depth (at 90 and 270 degrees): a small change
+    that makes the other dip the deeper moves every quantile angle cut at the profile's own
+    quietest angle by 25-30 degrees, and by under 1 cut at one fixed angle."""
+    from millacoustic.inverse.observe import profile_features, quiet_angle_deg
+
+    lab = np.arange(2.5, 360.0, 5.0)
+    bands = np.array([[100.0, 200.0], [200.0, 400.0]])
+
+    def prof(depth_90, depth_270):
+        p = 1.0 + 0.5 * np.cos(np.radians(lab))
+        p = p - depth_90 * np.exp(-0.5 * ((lab - 90) / 15) ** 2)
+        p = p - depth_270 * np.exp(-0.5 * ((lab - 270) / 15) ** 2)
+        return np.stack([p, 0.5 * p])[None] + 0.2  # (1 mic, 2 bands, n), with a floor
+
+    a, b = prof(0.60, 0.59), prof(0.59, 0.60)
+    assert quiet_angle_deg(lab, a) == pytest.approx(92.5, abs=5)
+    assert quiet_angle_deg(lab, b) == pytest.approx(267.5, abs=5)
+    own = [profile_features(lab, p, bands) for p in (a, b)]
+    cut = quiet_angle_deg(lab, a)
+    fixed = [profile_features(lab, p, bands, cut_deg=cut) for p in (a, b)]
+    assert own[0] == fixed[0]  # the default cut is the quietest angle
+    for q in ("power_q25_deg", "power_q50_deg", "power_q75_deg"):
+        jump = abs((own[1][q] - own[0][q] + 180) % 360 - 180)
+        step = abs((fixed[1][q] - fixed[0][q] + 180) % 360 - 180)
+        assert jump > 20 and step < 1, (q, jump, step)
+
+
+def _ridge_posterior():
+    """A posterior on a ridge: damping = 0.3 + 0.2 (friction - 0.2) / 0.6 (sd 0.01), the
+    friction uniform along it (the sound fixes a combination, not the friction)."""
+    from millacoustic.inverse.emulator import Posterior, _grid
+
+    axes = _grid(2)
+    fu, du = np.meshgrid(*axes, indexing="ij")
+    f, d = STEP_SPACE.from_unit(np.stack([fu, du], axis=-1)).transpose(2, 0, 1)
+    w = np.exp(-0.5 * ((d - 0.3 - 0.2 * (f - 0.2) / 0.6) / 0.01) ** 2)
+    post = Posterior(axes, w / w.sum(), 2.0, 2.0, 1.0, best_unit=np.array([0.5, 0.5]))
+    return post
+
+
+def test_the_posterior_given_a_kept_key_follows_the_ridge():
+    """On the ridge the damping's marginal median (0.40) is the damping for the middle
+    friction; given friction 0.29 (between two grid nodes) it is 0.33, given 0.7 0.467, each
+    with the ridge's own sd (0.01), not the marginal's (0.058)."""
+    from millacoustic.inverse.emulator import conditional_summary, summarize
+
+    post = _ridge_posterior()
+    marg = summarize(post, STEP_SPACE)
+    assert not marg["contact.friction"]["identifiable"]
+    assert marg["contact.normal_damping_ratio"]["identifiable"]
+    assert marg["contact.normal_damping_ratio"]["sd"] > 0.05
+    for f in (0.5, 0.29, 0.7):
+        c = conditional_summary(post, STEP_SPACE, {"contact.friction": f})
+        assert set(c) == {"contact.normal_damping_ratio"}
+        c = c["contact.normal_damping_ratio"]
+        want = 0.3 + 0.2 * (f - 0.2) / 0.6
+        assert c["value"] == pytest.approx(want, abs=0.002), f
+        assert c["sd"] == pytest.approx(0.01, rel=0.25)
+        lo, hi = c["interval"]
+        assert lo < want < hi and hi - lo == pytest.approx(2 * 1.645 * 0.01, rel=0.25)
+        assert c["given"] == {"contact.friction": f}
+    with pytest.raises(ParameterError, match="outside its range"):
+        conditional_summary(post, STEP_SPACE, {"contact.friction": 0.9})
+
+
+def test_calibrate_hands_on_the_identifiable_key_given_the_kept_keys_configuration_value():
+    """calibrate's keys: the friction is not identifiable and keeps the configuration's;
+    the damping handed on is the ridge's at the configuration's friction 0.32 (0.34), not
+    the marginal median (0.40), and is recorded as conditional."""
+    from millacoustic.config import load_config
+    from millacoustic.inverse.calibrate import _condition_on_kept
+    from millacoustic.inverse.emulator import summarize
+
+    post = _ridge_posterior()
+    cfg = load_config(PAPER_CFG, ["contact.friction=0.32"])
+    keys = summarize(post, STEP_SPACE)
+    for v in keys.values():
+        v["calibrated_value"] = v["value"] if v["identifiable"] else 0.32
+    warnings_: list[str] = []
+    _condition_on_kept(keys, post, STEP_SPACE, cfg, warnings_)
+    d = keys["contact.normal_damping_ratio"]
+    assert d["calibrated_value"] == pytest.approx(0.34, abs=0.002)
+    assert d["conditional"]["given"] == {"contact.friction": 0.32}
+    assert abs(d["value"] - 0.40) < 0.01  # the marginal median is reported as it was
+    assert not warnings_
+    # a kept value outside the varied range: the marginal median stays, with a warning
+    keys = summarize(post, STEP_SPACE)
+    for v in keys.values():
+        v["calibrated_value"] = v["value"]
+    _condition_on_kept(
+        keys, post, STEP_SPACE, load_config(PAPER_CFG, ["contact.friction=0.9"]), warnings_
+    )
+    assert "conditional" not in keys["contact.normal_damping_ratio"]
+    assert warnings_ and "outside the varied range" in warnings_[0]

@@ -452,21 +452,8 @@ def calibrate(
     choice = _choose(
         result, space, plan, rounds, names, y_obs, comparison, cal_values, check_improved
     )
-    if choice.warning:
-        moved = calcheck.jumped(comparison["features"])
-        if moved:
-            choice_warning = (
-                choice.warning
-                + "; the features that moved most: "
-                + ", ".join(
-                    f"{r['feature']} (z {r['z_calibrated']:+.1f} against {r['z_uncalibrated']:+.1f})"
-                    for r in moved[:4]
-                )
-            )
-        else:
-            choice_warning = choice.warning + "; no single feature moved by more than 3 sigma"
-        msg = f"{recording}: {choice_warning} (check_features in calibration.json)"
-        log.warning("%s", msg)
+    msg = _choice_warning(recording, choice, comparison["features"])
+    if msg:
         warnings_.append(msg)
     for k, v in keys.items():
         if choice.source == calcheck.FROM_POSTERIOR:
@@ -793,6 +780,24 @@ def _choose(result, space, plan, rounds, names, y_obs, comparison, cal_values, c
         len(names),
         check_improved=check_improved,
     )
+
+
+def _choice_warning(recording, choice, rows: list[dict]) -> str | None:
+    """Log and return the warning of a choice that did not hand on the calibrated values,
+    naming the features that moved most between the check runs (:func:`.calcheck.jumped`)."""
+    if not choice.warning:
+        return None
+    moved = calcheck.jumped(rows)
+    if moved:
+        why = "; the features that moved most: " + ", ".join(
+            f"{r['feature']} (z {r['z_calibrated']:+.1f} against {r['z_uncalibrated']:+.1f})"
+            for r in moved[:4]
+        )
+    else:
+        why = f"; no single feature moved by more than {calcheck.JUMP_Z:g} sigma"
+    msg = f"{recording}: {choice.warning}{why} (check_features in calibration.json)"
+    log.warning("%s", msg)
+    return msg
 
 
 def _check_improved(numbers: dict) -> bool | None:
