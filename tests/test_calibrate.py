@@ -242,11 +242,14 @@ def test_a_tiny_calibration_writes_a_config_that_simulates(tiny_calibration, tmp
     assert set(doc["comparison"]) == {"calibrated", "uncalibrated"}
     md = (out / "calibration.md").read_text()
     assert "calibrated" in md and "uncalibrated" in md and "comparison.png" in md
+    assert [r["feature"] for r in doc["check_features"]] == doc["features"]
+    assert doc["calibrated_from"] in ("posterior", "configuration", "best simulated run")
     cfg = load_config(out / "calibrated.yaml")
     for k, v in doc["keys"].items():
         sec, key = k.split(".")
-        want = v["value"] if v["identifiable"] else v["configuration_value"]
-        assert getattr(getattr(cfg, sec), key) == pytest.approx(want)
+        if doc["calibrated_from"] == "posterior" and not v["identifiable"]:
+            assert v["calibrated_value"] == v["configuration_value"]
+        assert getattr(getattr(cfg, sec), key) == pytest.approx(v["calibrated_value"])
     s = simulate(cfg, tmp_path / "sim.h5", progress=False)
     assert s["mean_power_w"] > 0
 
