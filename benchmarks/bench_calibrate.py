@@ -69,7 +69,7 @@ def _bank(path: Path) -> Path:
     return path
 
 
-def run(work: Path, workers: int = 2) -> list[dict]:
+def run(work: Path, workers: int = 2, cases=None) -> list[dict]:
     from millacoustic.config import load_config
     from millacoustic.dem.stage import simulate
     from millacoustic.inverse.calibrate import calibrate
@@ -79,6 +79,8 @@ def run(work: Path, workers: int = 2) -> list[dict]:
     bank = _bank(work / "bank.h5")
     rows = []
     for i, (label, over, truth) in enumerate(CASES):
+        if cases is not None and i not in cases:
+            continue
         d = work / f"case{i}"
         d.mkdir(exist_ok=True)
         rec = d / "rec.h5"
@@ -123,17 +125,30 @@ def run(work: Path, workers: int = 2) -> list[dict]:
                         for k in ("calibrated", "uncalibrated")
                     ],
                     "check_improved": doc.get("check_improved"),
+                    "calibrated_from": doc.get("calibrated_from"),
+                    "calibrated_value": v.get("calibrated_value"),
+                    "check_worst": _worst(doc.get("check_features", [])),
                     "wall_s": wall,
                 }
             )
     return rows
 
 
+def _worst(rows: list[dict]) -> str:
+    """The feature of the calibrated check run that misses the recording most, with its z
+    and the uncalibrated run's."""
+    if not rows:
+        return "n/a"
+    r = max(rows, key=lambda r: abs(r.get("z_calibrated") or 0.0))
+    return f"{r['feature']} {r['z_calibrated']:+.1f}/{r['z_uncalibrated']:+.1f}"
+
+
 def table(rows: list[dict]) -> str:
     out = [
         "| recording | key | truth | calibrated (90 % interval) | error | covered | "
-        "identifiable | simulations | check misfit cal./uncal. | wall time [s] |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "identifiable | simulations | check misfit cal./uncal. | worst check feature, z "
+        "cal./uncal. | calibrated.yaml (from) | wall time [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         t = "n/a" if r["truth"] is None else f"{r['truth']:.2f}"
@@ -143,9 +158,15 @@ def table(rows: list[dict]) -> str:
             f"| {r['case']} | `{r['key']}` | {t} | {r['value']:.3f} "
             f"({r['interval'][0]:.3f}..{r['interval'][1]:.3f}) | {e} | {c} | "
             f"{'yes' if r['identifiable'] else 'no'} | {r['simulations']} | "
-            f"{r['check_misfit'][0]:.1f}/{r['check_misfit'][1]:.1f} | {r['wall_s']:.0f} |"
+            f"{r['check_misfit'][0]:.1f}/{r['check_misfit'][1]:.1f} | "
+            f"{r.get('check_worst', 'n/a')} | {_handed_on(r)} | {r['wall_s']:.0f} |"
         )
     return "\n".join(out)
+
+
+def _handed_on(r: dict) -> str:
+    v = r.get("calibrated_value")
+    return f"{'n/a' if v is None else f'{v:.3f}'} ({r.get('calibrated_from') or 'n/a'})"
 
 
 def section(work: Path, workers: int = 2) -> str:
@@ -170,8 +191,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--work", type=Path, default=ROOT / "out" / "bench_calibrate")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument(
+        "--case", type=int, action="append", help="run only this case (0-2; repeatable)"
+    )
     args = ap.parse_args(argv)
-    rows = run(args.work, args.workers)
+    rows = run(args.work, args.workers, args.case)
     print(table(rows))
     (args.work / "bench_calibrate.json").write_text(json.dumps(rows, indent=2) + "\n")
     return 0
