@@ -537,3 +537,89 @@ def test_calibrate_hands_on_the_identifiable_key_given_the_kept_keys_configurati
     )
     assert "conditional" not in keys["contact.normal_damping_ratio"]
     assert warnings_ and "outside the varied range" in warnings_[0]
+
+
+# --- the filling's uncertainty carried into the calibration ---
+
+
+@pytest.mark.parametrize(
+    "text, want",
+    [
+        ("0.3", (0.3, None)),
+        ("0.30±0.02", (0.3, 0.02)),
+        ("0.30+-0.02", (0.3, 0.02)),
+        (" 0.3 ± 0 ", (0.3, None)),
+        (0.25, (0.25, None)),
+    ],
+)
+def test_the_filling_is_read_with_its_sigma(text, want):
+    from millacoustic.inverse.calibrate import parse_filling
+
+    assert parse_filling(text) == pytest.approx(want) if want[1] else parse_filling(text) == want
+
+
+def test_the_filling_is_read_from_infers_state_json_and_bad_text_is_refused(tmp_path):
+    from millacoustic.inverse.calibrate import parse_filling
+
+    p = tmp_path / "state.json"
+    p.write_text(json.dumps({"filling": 0.31, "filling_uncertainty": 0.017}))
+    assert parse_filling(str(p)) == (0.31, 0.017)
+    p.write_text(json.dumps({"toe_deg": -60.0}))
+    with pytest.raises(ParameterError, match="state.json"):
+        parse_filling(str(p))
+    for bad, msg in (("0.3±-0.1", "must be >= 0"), ("three", "expected a number")):
+        with pytest.raises(ParameterError, match=msg):
+            parse_filling(bad)
+
+
+def test_a_filling_known_to_its_sigma_is_marginalised_and_the_interval_covers_the_truth():
+    """The features confound a with the filling (f0 = 2 a + 3 filling, tight); f2 = a + b/2
+    tells a loosely. The recording's filling is 0.33, the stated one 0.30 ± 0.03. Taken as
+    exact, the filling pulls a up by about 0.045 with an sd under 0.01: its interval misses
+    a. Carried as a nuisance (a Gaussian prior, marginalised), a's interval covers it, and
+    the filling's posterior moves up from 0.30 (toward 0.33) and narrows."""
+    from millacoustic.inverse.emulator import Space
+
+    noise = np.array([0.01, 0.02, 0.05])
+
+    def g(a, b, phi):
+        return np.column_stack([2 * a + 3 * phi, 3 * b, a + 0.5 * b])
+
+    truth = (0.5, 0.35, 0.33)
+    rng = np.random.default_rng(11)
+    y = g(*(np.array([t]) for t in truth))[0] + noise * rng.standard_normal(3)
+
+    def fixed(theta, _round):
+        return g(theta[:, 0], theta[:, 1], 0.30) + noise * rng.standard_normal((len(theta), 3))
+
+    def carried(theta, _round):
+        return g(*theta.T) + noise * rng.standard_normal((len(theta), 3))
+
+    opts = dict(n_initial=24, rounds=1, batch=4, seed=2)
+    bare = calibrate_core(fixed, y, SPACE, **opts)
+    space = Space(
+        ("a", "b", "charge.filling"), np.array([0.2, 0.1, 0.21]), np.array([0.8, 0.6, 0.39])
+    )
+    nuis = calibrate_core(carried, y, space, prior={"charge.filling": (0.30, 0.03)}, **opts)
+    lo, hi = bare.summary["a"]["interval"]
+    assert not lo <= truth[0] <= hi and bare.summary["a"]["value"] > truth[0] + 0.03
+    lo, hi = nuis.summary["a"]["interval"]
+    assert lo <= truth[0] <= hi, (lo, hi)
+    assert nuis.summary["a"]["sd"] > 3 * bare.summary["a"]["sd"]
+    f = nuis.summary["charge.filling"]
+    assert 0.30 < f["value"] < 0.33 + 0.02 and f["sd"] < 0.03
+
+
+def test_a_carried_filling_spans_three_sigma_with_a_gaussian_prior(tmp_path):
+    from millacoustic.errors import ConfigError
+    from millacoustic.inverse.calibrate import _with_filling, parse_vary
+
+    space = parse_vary(["contact.friction=0.2:0.8"])
+    assert _with_filling(PAPER_CFG, [], space, 0.3, None) == (space, None)
+    full, prior = _with_filling(PAPER_CFG, [], space, 0.3, 0.02)
+    assert full.names == ("contact.friction", "charge.filling")
+    np.testing.assert_allclose([full.lo[1], full.hi[1]], [0.24, 0.36])
+    assert prior == {"charge.filling": (0.3, 0.02)}
+    # a range beyond the configuration's bounds (filling <= 0.6) is refused naming them
+    with pytest.raises(ConfigError, match="charge.filling"):
+        _with_filling(PAPER_CFG, [], space, 0.55, 0.05)

@@ -36,9 +36,11 @@ from .common import (
 )
 @click.option(
     "--filling",
-    type=float,
+    type=str,
     default=None,
-    help="The charge's filling (fraction of the mill's volume) [default: inferred with --library].",
+    help="The charge's filling (fraction of the mill's volume): 0.3; 0.3±0.02 or 0.3+-0.02 to "
+    "carry its uncertainty (a nuisance, marginalised); or infer's state.json "
+    "[default: inferred with --library, with its sigma].",
 )
 @click.option(
     "--library",
@@ -101,7 +103,7 @@ def calibrate(
     mill: Path,
     output: Path,
     vary: tuple[str, ...],
-    filling: float | None,
+    filling: str | None,
     library: Path | None,
     overrides: tuple[str, ...],
     n_initial: int | None,
@@ -133,6 +135,8 @@ def calibrate(
           --filling 0.3 --vary contact.friction=0.2:0.8 --vary contact.normal_damping_ratio=0.1:0.6
       millac calibrate rec.h5 --bank bank.h5 --mill mill.yaml -o cal --library lib \\
           --vary contact.friction=0.2:0.8 --set simulation.duration_s=8 --scheduler tcp://head:8786
+      millac calibrate rec.h5 --bank bank.h5 --mill mill.yaml -o cal --filling out/infer/state.json \
+          --vary contact.friction=0.2:0.8
     """
     from ..inverse.calibrate import calibrate as run_calibrate
 

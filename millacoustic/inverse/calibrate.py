@@ -63,6 +63,46 @@ RESERVED = (
 EXCLUDED_FEATURES = ("speed_fraction", "dyn_spread_deg", "power_q10_deg", "power_q90_deg")
 PLAN = "plan.json"
 RUNS = "runs"
+#: the filling, when its uncertainty is carried: a nuisance of the calibration
+FILLING = "charge.filling"
+#: half-width of the filling's range when it is a nuisance, in its sigmas
+FILLING_SIGMAS = 3.0
+
+
+def parse_filling(text) -> tuple[float, float | None]:
+    """``--filling``: ``0.3``, ``0.3±0.02`` (or ``0.3+-0.02``), or infer's ``state.json``
+    (its ``filling`` and ``filling_uncertainty``) -> (filling, its sigma or None)."""
+    if isinstance(text, (int, float)) and not isinstance(text, bool):
+        return float(text), None
+    t = str(text).strip()
+    if t.endswith(".json"):
+        try:
+            doc = json.loads(Path(t).read_text())
+            value, sigma = doc["filling"], doc.get("filling_uncertainty")
+            value = float(value)
+            sigma = None if sigma is None else float(sigma)
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise ParameterError(
+                f"--filling {t}: not infer's state.json with a filling ({exc})"
+            ) from None
+        return value, sigma
+    for sep in ("±", "+-"):
+        if sep in t:
+            a, _, b = t.partition(sep)
+            break
+    else:
+        a, b = t, None
+    try:
+        value = float(a)
+        sigma = None if b is None else float(b)
+    except ValueError:
+        raise ParameterError(
+            f"--filling {t!r}: expected a number (0.3), VALUE±SIGMA (0.3±0.02 or 0.3+-0.02) "
+            "or infer's state.json"
+        ) from None
+    if sigma is not None and not (math.isfinite(sigma) and sigma >= 0):
+        raise ParameterError(f"--filling {t!r}: SIGMA={sigma:g} must be >= 0")
+    return value, sigma or None
 
 
 def parse_vary(items) -> Space:
@@ -120,6 +160,26 @@ def _check_keys(mill: Path, overrides: list[str], space: Space) -> dict[str, flo
     return out
 
 
+def _with_filling(mill: Path, overrides, space: Space, filling: float, sigma: float | None):
+    """The space of the calibration and its prior: ``space`` itself and no prior, or, with
+    the filling's ``sigma``, ``space`` and the filling over ``filling`` ± 3 sigma (within
+    the configuration's bounds) with a Gaussian prior."""
+    if not sigma:
+        return space, None
+    lo = max(filling - FILLING_SIGMAS * sigma, 0.5 * filling)
+    hi = min(filling + FILLING_SIGMAS * sigma, 0.5 * (1.0 + filling))
+    for v in (lo, hi):
+        try:
+            load_config(mill, [*overrides, f"{FILLING}={float(v)!r}"])
+        except ConfigError as exc:
+            raise ConfigError(
+                f"--filling {filling:g}±{sigma:g}: the range {lo:.3g}..{hi:.3g} of the "
+                f"filling (± {FILLING_SIGMAS:g} sigma): {exc}"
+            ) from None
+    full = Space((*space.names, FILLING), np.append(space.lo, lo), np.append(space.hi, hi))
+    return full, {FILLING: (float(filling), float(sigma))}
+
+
 def check_run(
     config, overrides, bank, out, filling, speed_fraction, seed, sims, bank_sha, signal, values
 ):
@@ -138,7 +198,17 @@ def check_run(
 
 
 def _setup_id(
-    mill, overrides, bank_id, filling, speed, space, seed, n_initial, batch, replicates
+    mill,
+    overrides,
+    bank_id,
+    filling,
+    speed,
+    space,
+    seed,
+    n_initial,
+    batch,
+    replicates,
+    filling_sigma=None,
 ) -> str:
     from .library import _config_body
 
@@ -156,6 +226,8 @@ def _setup_id(
         "batch": batch,
         "replicates": int(replicates),
     }
+    if filling_sigma:  # absent otherwise, so that earlier calibrations keep their setup
+        doc["filling_sigma"] = round(float(filling_sigma), 6)
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
@@ -180,7 +252,7 @@ def calibrate(
     mill: str | Path,
     outdir: str | Path,
     vary: list[str],
-    filling: float | None = None,
+    filling: float | str | None = None,
     library: str | Path | None = None,
     overrides: list[str] | None = None,
     n_initial: int | None = None,
@@ -212,8 +284,12 @@ def calibrate(
         Output folder (created).
     vary : list of str
         ``section.key=LO:HI`` per varied key (numeric keys; the range is the uniform prior).
-    filling : float, optional
-        The charge's filling; without it, ``library`` (``millac library``) infers it.
+    filling : float or str, optional
+        The charge's filling, or :func:`parse_filling`'s text (``0.3±0.02``, infer's
+        state.json); without it, ``library`` (``millac library``) infers it with its sigma.
+        A filling with a sigma is a nuisance of the calibration: its range the filling
+        ± 3 sigma, its prior Gaussian, marginalised in every key's posterior; every run has
+        its own filling, the check runs the filling's value.
     n_initial : int, optional
         Simulations of the space-filling design [10 per varied key].
     rounds, batch : int
@@ -268,21 +344,25 @@ def calibrate(
     )
     speed = obs.speed_rpm / cfg.critical_speed_rpm
     warnings_: list[str] = list(obs.notes)
+    filling_sigma = None
     if filling is None:
         from .model import LibraryModel
 
         model = LibraryModel(load_runs(library), calibrated_levels=obs.calibrated)
         pf = model.predict(feats)["filling"]
         filling, filling_source = float(pf.value), f"inferred from {library} (± {pf.sigma:.3f})"
+        filling_sigma = float(pf.sigma) if np.isfinite(pf.sigma) and pf.sigma > 0 else None
         why = model.coverage(feats, filling)
         if why:
             msg = f"{recording}: the filling is inferred outside the library: {'; '.join(why)}"
             log.warning("%s", msg)
             warnings_.append(msg)
     else:
-        filling, filling_source = float(filling), "given"
+        filling, filling_sigma = parse_filling(filling)
+        filling_source = "given" + ("" if filling_sigma is None else f" (± {filling_sigma:.3f})")
     if not 0.0 < filling < 1.0:
         raise ParameterError(f"filling={filling:g} must lie in (0, 1)")
+    space_all, prior = _with_filling(Path(mill), overrides, space, filling, filling_sigma)
     names = [
         n
         for n in sorted(feats)
@@ -296,7 +376,17 @@ def calibrate(
 
     runs_dir = out / RUNS
     setup = _setup_id(
-        mill, overrides, bank_id, filling, speed, space, seed, n_initial, batch, replicates
+        mill,
+        overrides,
+        bank_id,
+        filling,
+        speed,
+        space,
+        seed,
+        n_initial,
+        batch,
+        replicates,
+        filling_sigma if prior else None,
     )
     # the outputs of this same calibration are brought up to date (as library.json is);
     # those of another are replaced only with force
@@ -345,7 +435,8 @@ def calibrate(
             if p["file"] not in done_now and not force and run_is_complete(path, bank_sha, bank_id):
                 counts["skipped"] += 1
                 continue
-            params = dict(zip(space.names, p["values"], strict=True))
+            params = dict(zip(space_all.names, p["values"], strict=True))
+            f_run = params.pop(FILLING, filling)
             tasks.append(
                 Task(
                     path.stem,
@@ -355,7 +446,7 @@ def calibrate(
                         overrides,
                         str(bank),
                         str(path),
-                        filling,
+                        f_run,
                         speed,
                         int(seed) * 100_000 + p["seed"],
                         bank_sha,
@@ -389,7 +480,7 @@ def calibrate(
     result = calibrate_core(
         simulate_batch,
         y_obs,
-        space,
+        space_all,
         n_initial=n_initial,
         rounds=rounds,
         batch=batch,
@@ -397,6 +488,7 @@ def calibrate(
         feature_names=names,
         planned=planned,
         replicates=replicates,
+        prior=prior,
     )
     post = result.posterior
     if post.temper > 1.5:
@@ -425,7 +517,7 @@ def calibrate(
             log.warning("%s", msg)
             warnings_.append(msg)
         keys[k] = s
-    _condition_on_kept(keys, post, space, cfg, warnings_)
+    _condition_on_kept(keys, post, space_all, cfg, warnings_)
     # the files: figures, calibrated.yaml, the check runs, the report section, the json
     figures = _posterior_figures(out, result, space, keys)
     cal_values = {k: v["calibrated_value"] for k, v in keys.items() if v["identifiable"]}
@@ -450,7 +542,7 @@ def calibrate(
     # with no key identifiable both check runs are the configuration's: nothing to compare
     check_improved = _check_improved(comparison["numbers"]) if cal_values else None
     choice = _choose(
-        result, space, plan, rounds, names, y_obs, comparison, cal_values, check_improved
+        result, space_all, plan, rounds, names, y_obs, comparison, cal_values, check_improved
     )
     msg = _choice_warning(recording, choice, comparison["features"])
     if msg:
@@ -460,9 +552,6 @@ def calibrate(
             continue
         v["calibrated_value"] = choice.candidate.values.get(k, original[k])
     yaml_text = _calibrated_yaml(mill, overrides, keys, choice, recording, filling, speed)
-    with schema.atomic_path(outputs["calibrated.yaml"], force=rewrite, suffix=".yaml") as tmp:
-        tmp.write_text(yaml_text)
-        load_config(tmp)  # it must load: never hand on a broken config
     wall = time.perf_counter() - t0
     doc = {
         "stage": "calibrate",
@@ -482,6 +571,9 @@ def calibrate(
             "speed_rpm": obs.speed_rpm,
             "speed_fraction_critical": speed,
             "speed_reference": obs.speed_reference,
+            "filling_sigma": filling_sigma,
+            "filling_carried": bool(prior),
+            "filling_posterior": result.summary.get(FILLING) if prior else None,
         },
         "method": {
             "design": "scrambled Latin hypercube (scipy.stats.qmc), then sequential design",
@@ -506,7 +598,7 @@ def calibrate(
             **counts,
             "failures": failures,
             "points": [
-                {**dict(zip(space.names, th.tolist(), strict=True)), "round": int(r)}
+                {**dict(zip(space_all.names, th.tolist(), strict=True)), "round": int(r)}
                 for th, r in zip(result.theta, result.rounds, strict=True)
             ],
         },
@@ -530,6 +622,10 @@ def calibrate(
     doc = _clean(doc)
     with schema.atomic_path(outputs["calibration.json"], force=rewrite, suffix=".json") as tmp:
         tmp.write_text(json.dumps(doc, indent=2) + "\n")
+    # after calibration.json, whose setup lets a rerun bring the outputs up to date
+    with schema.atomic_path(outputs["calibrated.yaml"], force=rewrite, suffix=".yaml") as tmp:
+        tmp.write_text(yaml_text)
+        load_config(tmp)  # it must load: never hand on a broken config
     md = report_section(out)
     with schema.atomic_path(outputs["calibration.md"], force=rewrite, suffix=".md") as tmp:
         tmp.write_text("\n".join(md) + "\n")
@@ -684,7 +780,7 @@ def _condition_on_kept(keys: dict, post, space: Space, cfg, warnings_: list[str]
     if not fixed:
         return
     for k, c in conditional_summary(post, space, fixed).items():
-        if keys[k]["identifiable"] and np.isfinite(c["value"]):
+        if k in keys and keys[k]["identifiable"] and np.isfinite(c["value"]):
             keys[k]["conditional"] = c
             keys[k]["calibrated_value"] = c["value"]
 
@@ -758,7 +854,8 @@ def _check_runs(
 
 def _choose(result, space, plan, rounds, names, y_obs, comparison, cal_values, check_improved):
     """What calibrated.yaml carries (:func:`.calcheck.choose_calibrated`): the candidates
-    are the two check runs and the calibration's own runs, each by its measured misfit."""
+    are the two check runs and the calibration's own runs, each by its measured misfit (a
+    run's varied keys only: a carried filling is the recording's state, not handed on)."""
     em = result.emulator
     C = calcheck.run_covariance(em.noise, em.corr)
     files = [p["file"] for r in range(rounds + 1) for p in plan["rounds"].get(str(r), [])]
@@ -767,7 +864,7 @@ def _choose(result, space, plan, rounds, names, y_obs, comparison, cal_values, c
     runs = [
         calcheck.Candidate(
             f"{RUNS}/{f}",
-            {k: float(v) for k, v in zip(space.names, th, strict=True)},
+            {k: float(v) for k, v in zip(space.names, th, strict=True) if k != FILLING},
             calcheck.feature_misfit(y, y_obs, C)[0],
         )
         for f, th, y in zip(files, result.theta, result.Y, strict=True)
@@ -898,6 +995,17 @@ def _comparison(
     }
 
 
+def _filling_note(state: dict) -> str:
+    fp = state.get("filling_posterior")
+    if not fp:
+        return ""
+    a, b = fp["interval"]
+    return (
+        f" The filling's uncertainty is carried (a nuisance, marginalised): its posterior "
+        f"{fp['value']:.3f} ({a:.3f}..{b:.3f}) against the stated ± {state['filling_sigma']:.3f}."
+    )
+
+
 def report_section(calib_dir: str | Path, *, rel=str) -> list[str]:
     """Markdown lines of the report's section on a calibrate output folder.
 
@@ -913,7 +1021,8 @@ def report_section(calib_dir: str | Path, *, rel=str) -> list[str]:
         f"({st['filling_source']}) and {st['speed_rpm']:.3f} rpm "
         f"({st['speed_fraction_critical']:.3f} of critical); "
         f"{doc['simulations']['total']} simulations "
-        f"({doc['simulations']['built']} run now, {doc['simulations']['skipped']} reused).",
+        f"({doc['simulations']['built']} run now, {doc['simulations']['skipped']} reused)."
+        + _filling_note(st),
         "",
         f"| key | configuration | calibrated | {doc['method']['credible_level']:.0%} interval "
         "| identifiable |",

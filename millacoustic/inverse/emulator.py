@@ -326,11 +326,15 @@ def _loglik(em: Emulator, u: np.ndarray, y: np.ndarray, chunk: int = 8192):
 
 
 def posterior(
-    em: Emulator, y_obs: np.ndarray, feature_names: Sequence[str] | None = None
+    em: Emulator,
+    y_obs: np.ndarray,
+    feature_names: Sequence[str] | None = None,
+    log_prior: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> Posterior:
     """The posterior of the parameters given the observed features ``y_obs`` (k,).
 
-    A uniform prior on the unit box; the Gaussian synthetic likelihood of the module
+    A uniform prior on the unit box, or ``log_prior(u)`` (points (m, d) of the unit box ->
+    (m,) log densities up to a constant); the Gaussian synthetic likelihood of the module
     docstring (3), tempered by the Birge ratio when the best misfit exceeds its expectation.
     """
     y = np.asarray(y_obs, float)
@@ -342,6 +346,8 @@ def posterior(
     dof = max(em.k - em.d, 1)
     temper = max(1.0, q_min / dof)
     ll = -0.5 * q / temper - 0.5 * LOGDET * logdet
+    if log_prior is not None:
+        ll = ll + np.asarray(log_prior(mesh), float)
     w = np.exp(ll - ll.max())
     w /= w.sum()
     names = list(feature_names) if feature_names is not None else [f"f{j}" for j in range(em.k)]
@@ -472,6 +478,28 @@ def next_points(
     return np.array(chosen)
 
 
+def gaussian_log_prior(
+    space: Space, prior: dict[str, tuple[float, float]]
+) -> Callable[[np.ndarray], np.ndarray]:
+    """The log density (up to a constant) on the unit box of independent Gaussian priors
+    ``name -> (mean, sd)`` (physical units; truncated to the box), uniform in the others."""
+    terms = []
+    for name, (mean, sd) in prior.items():
+        if name not in space.names:
+            raise ParameterError(f"prior on {name!r}: not one of {list(space.names)}")
+        if not (math.isfinite(mean) and math.isfinite(sd) and sd > 0):
+            raise ParameterError(f"prior on {name}: mean {mean!r}, sd {sd!r} (sd > 0)")
+        i = space.names.index(name)
+        span = float(space.hi[i] - space.lo[i])
+        terms.append((i, (float(mean) - space.lo[i]) / span, float(sd) / span))
+
+    def log_prior(u: np.ndarray) -> np.ndarray:
+        u = np.atleast_2d(u)
+        return -0.5 * sum(((u[:, i] - m) / s) ** 2 for i, m, s in terms) + np.zeros(u.shape[0])
+
+    return log_prior
+
+
 @dataclass
 class CoreResult:
     """What :func:`calibrate_core` found."""
@@ -496,6 +524,7 @@ def calibrate_core(
     feature_names: Sequence[str] | None = None,
     planned: Callable[[int], np.ndarray | None] | None = None,
     replicates: int = REPLICATES,
+    prior: dict[str, tuple[float, float]] | None = None,
 ) -> CoreResult:
     """Calibrate ``space``'s parameters to the features ``y_obs`` (module docstring).
 
@@ -521,9 +550,15 @@ def calibrate_core(
         Points of the initial design run a second time (another seed, as every run has its
         own) in round 0: their between-seed scatter floors each feature's run-to-run
         scatter (:func:`replicate_variance`; the emulator's residuals alone may miss it).
+    prior : dict, optional
+        ``name -> (mean, sd)``: a Gaussian prior (physical units, truncated to the box) for
+        those parameters instead of the uniform one: a nuisance known to within its sd
+        (``calibrate``'s filling from ``infer``), marginalised in every other parameter's
+        posterior.
     """
     n0 = int(n_initial) if n_initial is not None else 10 * space.dim
     rng = np.random.default_rng(seed)
+    log_prior = gaussian_log_prior(space, prior) if prior else None
     theta = planned(0) if planned is not None else None
     if theta is None:
         theta = initial_design(space, n0, seed)
@@ -543,7 +578,7 @@ def calibrate_core(
         u = space.to_unit(theta[ok])
         floor, _ = replicate_variance(u, Y[ok])
         em = Emulator(u, Y[ok], noise_floor=floor)
-        return em, posterior(em, y, feature_names)
+        return em, posterior(em, y, feature_names, log_prior)
 
     em, post = fit()
     for r in range(1, rounds + 1):
