@@ -12,6 +12,7 @@ from naive_synth import naive_contact_synth
 from numpy.testing import assert_allclose
 from shell_family import (
     ambiguous_shell,
+    between_angles,
     hammer_test,
     issue_shell,
     midpoints,
@@ -100,7 +101,10 @@ def test_two_equal_assignments_warn_and_off_grid_hits_decide(caplog):
     asked = list(fit.attrs["alias_suggested_angles_deg"])
     assert len(asked) >= 2 and all(np.mod(a, 15.0) not in (0.0,) for a in asked)
     assert fit.attrs["alias_spread"] > 0.05  # the two orders differ between the positions
-    assert fit.attrs["between_error"] >= fit.attrs["alias_spread"]
+    # not measured: no number, a range that reaches the alias spread
+    assert np.isnan(fit.attrs["between_error"])
+    assert fit.attrs["between_error_range"][1] >= fit.attrs["alias_spread"]
+    assert "hits each as on the grid" in text, text
 
     caplog.clear()
     with caplog.at_level(logging.WARNING, logger="millac"):
@@ -128,7 +132,65 @@ def test_two_equal_assignments_warn_and_off_grid_hits_decide(caplog):
     e_q = band_error(
         m.response(q), shell.impulse_response(q, FS, fit2.ir.shape[1]), FS, fit2.band_hz
     )
-    assert 1 / 1.5 < fit2.attrs["between_error"] / np.sqrt(np.mean(e_q**2)) < 1.5
+    assert 1 / 1.5 < fit2.attrs["between_error_off_grid"] / np.sqrt(np.mean(e_q**2)) < 1.5
+    lo, hi = fit2.attrs["between_error_range"]
+    assert lo <= true_between <= hi
+
+
+def _true_between(fit, shell, step=15.0):
+    """The true between-position error: the RMS at 1/4, 1/2 and 3/4 of each step."""
+    q = between_angles(step)
+    truth = shell.impulse_response(q, FS, fit.ir.shape[1])
+    return float(np.sqrt(np.mean(band_error(fit.model.response(q), truth, FS, fit.band_hz) ** 2)))
+
+
+@pytest.mark.parametrize(
+    ("damping", "amplitude"),
+    [("falling", "rising"), ("flat", "flat")],
+)
+def test_off_grid_hits_give_the_error_round_the_circle(damping, amplitude):
+    """Three hits off a 15 deg grid (44.5, 127.5 and 235.5 deg: one 0.03 step from a grid
+    point, which measures the grid's error, not the error between). The error at those
+    angles is 0.57-0.59 of the true RMS round the circle (the field is far from uniform):
+    reported as it was before, it is off by more than 1.5x. Scaled round the circle by the
+    grid's leave-one-angle-out profile, from the two angles between positions, it is within
+    1.5x, and the true error lies in the reported range."""
+    shell = thin_ring(damping=damping, amplitude=amplitude)
+    data = hammer_test(shell, 15.0, off_grid_deg=[44.5, 127.5, 235.5], rng=np.random.default_rng(1))
+    fit = fit_bank(data)
+    true = _true_between(fit, shell)
+    a = fit.attrs
+    assert not 1 / 1.5 < a["between_error_off_grid"] / true < 1.5  # what the old rule said
+    assert 1 / 1.5 < a["between_error"] / true < 1.5, (a["between_error"], true)
+    assert "off-grid angles" in a["between_error_source"]
+    assert a["between_error_source"].startswith("4 off-grid")  # 44.5 and its mirror left out
+    lo, hi = a["between_error_range"]
+    assert lo <= true <= hi and lo < a["between_error"] < hi
+    assert "at the off-grid angles" in a["between_summary"]
+
+
+def test_without_off_grid_hits_no_number_and_a_warning_names_angles(caplog):
+    """A grid alone cannot tell the error between positions (its leave-one-angle-out error
+    is 0.3-7.5 times the truth over the family's grids): no number is reported, the range
+    holds the truth, and the warning names three angles between positions (one half a
+    step from the microphone) and how to hit them."""
+    shell = thin_ring(orders=range(2, 19))
+    with caplog.at_level(logging.WARNING, logger="millac"):
+        fit = fit_bank(hammer_test(shell, 15.0, rng=np.random.default_rng(4)))
+    a = fit.attrs
+    assert np.isnan(a["between_error"])
+    assert a["between_error_source"] == "not measured (no off-grid hits)"
+    assert "not measured" in a["between_summary"]
+    lo, hi = a["between_error_range"]
+    assert lo <= _true_between(fit, shell) <= hi
+    text = caplog.text
+    assert "error between hammer positions is not measured" in text, text
+    asked = [float(x) for x in re.search(r"hit at phi = ([\d., ]+) deg", text).group(1).split(",")]
+    assert len(asked) == 3 and asked[0] == 7.5
+    u = np.mod(np.array(asked) / 15.0, 1.0)
+    assert np.all((u > 0.2) & (u < 0.8)), asked
+    assert "5 hits each as on the grid" in text
+    assert_allclose(a["between_suggested_angles_deg"], asked)
 
 
 def test_split_doublets_and_breathing_mode_keep_one_order_each():

@@ -333,10 +333,22 @@ def _interp_quality(bk: schema.BankData, interp: str) -> str:
         return f"{interp} interpolation between the bank's {bk.phi_deg.size} angles"
     text = f"modal model ({a.get('fit_alias_method', 'joint')} order assignment)"
     if "fit_between_error" in a:
-        text += (
-            f"; between-position error {100 * float(a['fit_between_error']):.3g} % "
-            f"({a.get('fit_between_error_source', '')})"
+        err = float(a["fit_between_error"])
+        rng = a.get("fit_between_error_range")
+        span = (
+            f"{100 * float(rng[0]):.2g}-{100 * float(rng[1]):.2g} %"
+            if rng is not None and len(rng) == 2
+            else ""
         )
+        if np.isfinite(err):
+            text += f"; between-position error {100 * err:.3g} %" + (
+                f" (within {span}; " if span else " ("
+            )
+            text += f"{a.get('fit_between_error_source', '')})"
+        else:  # a bank without off-grid hits: the grid alone cannot say
+            text += "; between-position error not measured (no off-grid hits" + (
+                f"; {span} from the grid alone)" if span else ")"
+            )
     if bool(a.get("fit_alias_ambiguous", False)):
         text += "; orders in doubt (see fit-tf's warning): the sound between positions is uncertain"
         log.warning(

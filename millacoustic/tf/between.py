@@ -9,15 +9,24 @@ Three numbers, all in bank.h5 (docs/fit_tf.md, "An honest quality"):
   where the orders in doubt differ most (:func:`suggest_angles`), or a finer grid.
   ``alias_spread`` is how far the response between positions moves when the poles in
   doubt take their other orders.
-- **The error between positions measured on hits off the grid** (``off_grid_error``):
-  the model's prediction at each off-grid angle against the response measured there,
-  which took no part in the fit (beyond choosing between the orders in doubt).
-- **The reported between-position error** ``between_error``: the off-grid error where
-  there are off-grid hits (less their own noise); otherwise an estimate from the grid
-  alone, the leave-one-angle-out error (less the noise of the angle left out) over
-  :data:`LOO_TO_BETWEEN` (a held-out angle
-  leaves a gap of two steps, the response between positions of the full grid one), and
-  never less than the alias spread.
+- **The error between positions measured on hits off the grid** (``off_grid_error``
+  per angle, ``between_error_off_grid`` their RMS): the model's prediction at each
+  off-grid angle against the response measured there, which took no part in the fit
+  (beyond choosing between the orders in doubt). A fact, but at those angles only: the
+  error round the circle is far from uniform (largest half a step from the microphone,
+  where the response changes fastest with the angle, and rough on the scale of the
+  highest orders' period), so three angles are not its RMS.
+- **The reported between-position error** ``between_error`` (the RMS round the circle
+  at 1/4, 1/2 and 3/4 of each step) and the range ``between_error_range`` it lies in.
+  With off-grid hits (:func:`off_grid_estimate`): the hits calibrate, the grid's
+  leave-one-angle-out profile extrapolates round the circle; the range is that
+  estimate over the extreme ratios the shell family showed (:data:`OFF_GRID_RATIO`:
+  no estimator from three angles held within 1.5x on every member). Without off-grid
+  hits the grid cannot tell (the leave-one-angle-out error is 0.3-7 times the truth
+  over the family's grids): ``between_error`` is NaN ("not measured"), the range is
+  the leave-one-angle-out error over :data:`LOO_RATIO`, and a warning names three
+  angles to hit (:func:`default_angles`, or the angles where the orders in doubt
+  differ most). While poles are in doubt, neither is less than the alias spread.
 """
 
 from __future__ import annotations
@@ -27,14 +36,23 @@ import logging
 import numpy as np
 
 from .bank import interpolate_bank
+from .modal_base import mirror_fold
 from .quality import band_error
 
 log = logging.getLogger("millac")
 
-#: the leave-one-angle-out error of a modal bank (a gap of two grid steps) over its error
-#: halfway between the positions of the full grid: 1.2-3.7 on the shell family of
-#: benchmarks/bench_bank_family.py at 15 deg (docs/fit_tf.md), 2.5 in the middle
-LOO_TO_BETWEEN = 2.5
+#: the leave-one-angle-out error of a modal bank (a gap of two grid steps) over the true
+#: error between the positions of the full grid, lowest and highest on the shell family of
+#: benchmarks/bench_bank_family.py at 30, 15, 10 and 5 deg (docs/benchmarks/fit_tf.md,
+#: "The reported between-position error, 2026-12-20"): the range without off-grid hits
+LOO_RATIO = (0.3, 7.5)
+#: the off-grid estimate (:func:`off_grid_estimate`) over the true error round the circle,
+#: lowest and highest on the family (42 fits at 30, 15 and 10 deg; 0.35-2.02, held-out
+#: seeds and angles 0.58-1.63), a little widened: the range with off-grid hits
+OFF_GRID_RATIO = (0.33, 2.1)
+#: the shape of the error round the circle: the leave-one-angle-out profile to this power
+#: (it exaggerates the peak next to the microphone; 0.25-0.75 did as well on the family)
+LOO_SHAPE_POWER = 0.5
 #: an off-grid angle this close to a grid point (in steps) is not "between" positions
 MIN_OFF_STEPS = 0.2
 
@@ -43,6 +61,79 @@ def _rms(x) -> float:
     x = np.asarray(x, np.float64)
     x = x[np.isfinite(x)]
     return float(np.sqrt(np.mean(x**2))) if x.size else float("nan")
+
+
+def default_angles(step_deg: float) -> list[float]:
+    """Three angles to hit when no pole is in doubt (deg, in (0, 180), off the grid).
+
+    Half a step from the microphone (where the response changes fastest with the angle),
+    0.37 of a step past the grid point nearest 90 deg and 0.63 of a step past the one
+    nearest 150 deg (different places in the step): 7.5, 95.55 and 159.45 deg on a 15 deg
+    grid.
+    """
+    s = float(step_deg)
+    out = [0.5 * s, (round(90.0 / s) + 0.37) * s, (round(150.0 / s) + 0.63) * s]
+    return [round(a, 2) for a in out]
+
+
+def _between(phi_deg, step_deg: float) -> np.ndarray:
+    """Angles at least :data:`MIN_OFF_STEPS` of a step from every grid point."""
+    u = np.mod(np.asarray(phi_deg, np.float64) / step_deg, 1.0)
+    return (u >= MIN_OFF_STEPS) & (u <= 1 - MIN_OFF_STEPS)
+
+
+def _periodic(values, phi_deg, at_deg) -> np.ndarray:
+    """Linear interpolation in the angle, periodic over 360 deg (NaN values left out)."""
+    v = np.asarray(values, np.float64)
+    p = np.mod(np.asarray(phi_deg, np.float64), 360.0)
+    ok = np.isfinite(v)
+    p, v = p[ok], v[ok]
+    o = np.argsort(p)
+    p, v = p[o], v[o]
+    return np.interp(np.mod(at_deg, 360.0), np.r_[p - 360, p, p + 360], np.r_[v, v, v])
+
+
+def off_grid_estimate(e_off, phi_off, loo, phi_bank, step_deg: float) -> tuple[float, int]:
+    """The between-position error round the circle, from off-grid hits and the grid.
+
+    A ratio estimator: the shape of the error round the circle is the grid's
+    leave-one-angle-out profile ``L`` to the power :data:`LOO_SHAPE_POWER`, interpolated
+    periodically between the bank angles (folded onto 0-180 deg for a half-circle bank);
+    its scale comes from the off-grid angles that lie between positions (at least
+    :data:`MIN_OFF_STEPS` of a step from a grid point: a hit next to a grid point measures
+    the grid's error, not the error between): ``rms(e_off) / rms(L^p at them) x rms(L^p)``.
+
+    Parameters
+    ----------
+    e_off, phi_off : ndarray, (n_off,)
+        The measured error at each off-grid angle (relative, in band; noise removed) and
+        the angle (deg).
+    loo, phi_bank : ndarray, (n_angles,)
+        The leave-one-angle-out error of each bank angle and the angle (deg).
+    step_deg : float
+        The grid's step.
+
+    Returns
+    -------
+    estimate : float
+        NaN when no off-grid angle lies between positions.
+    n_used : int
+        The off-grid angles (mirrors included) that lie between positions.
+    """
+    e = np.asarray(e_off, np.float64)
+    phi = np.asarray(phi_off, np.float64)
+    pb = np.asarray(phi_bank, np.float64)
+    if pb.max() <= 180.0 + 1e-6:  # a half-circle bank: its error is the mirror's
+        phi = mirror_fold(phi)
+    use = _between(phi, step_deg) & np.isfinite(e)
+    if not use.any():
+        return float("nan"), 0
+    shape = np.asarray(loo, np.float64) ** LOO_SHAPE_POWER
+    at = _periodic(shape, pb, phi[use])
+    scale = _rms(at)
+    if not np.isfinite(scale) or scale <= 0:  # no profile: the hits alone
+        return _rms(e[use]), int(use.sum())
+    return _rms(e[use]) / scale * _rms(shape), int(use.sum())
 
 
 def suggest_angles(doubt: list[dict], step_deg: float, n: int = 3) -> list[float]:
@@ -81,6 +172,7 @@ def between_quality(
     where: str,
     off_noise=None,
     bank_noise=None,
+    hits_per_angle: int | None = None,
 ) -> tuple[dict, dict]:
     """The bank's between-position quality: root attributes and quality datasets.
 
@@ -97,11 +189,15 @@ def between_quality(
     off_noise, bank_noise : ndarray, optional
         Relative noise of each off-grid response and of each bank angle's (subtracted in
         quadrature from the off-grid and the leave-one-angle-out errors).
+    hits_per_angle : int, optional
+        Hits per grid position (for the warning's advice).
 
     Returns
     -------
     attrs : dict
-        ``between_error``, ``between_error_source``, ``alias_*`` and
+        ``between_error`` (NaN: not measured), ``between_error_range`` (low, high),
+        ``between_error_source``, ``between_error_off_grid`` (with off-grid hits),
+        ``between_suggested_angles_deg`` (without), ``alias_*`` and
         ``between_summary_alias`` (for the summary line).
     quality : dict
         ``off_grid_phi_deg``, ``off_grid_error``, ``off_grid_error_linear``,
@@ -135,6 +231,10 @@ def between_quality(
         alias_doubt_count=len(doubt),
         alias_spread=spread,
     )
+    loo = np.asarray(loo_modal, np.float64)
+    nb = np.zeros(loo.size) if bank_noise is None else np.nan_to_num(bank_noise)
+    loo = np.sqrt(np.maximum(loo**2 - nb**2, 0.0))  # less the held-out angle's own noise
+    between, n_used, measured = float("nan"), 0, None
     if off_phi is not None and len(off_phi):
         e = band_error(model.response(off_phi), off_ir, fs, band_hz)
         e_lin = band_error(interpolate_bank(ir, phi_deg, off_phi), off_ir, fs, band_hz)
@@ -142,19 +242,36 @@ def between_quality(
         q["off_grid_error"] = e
         q["off_grid_error_linear"] = e_lin
         noise = np.zeros(e.size) if off_noise is None else np.nan_to_num(off_noise)
-        between = _rms(np.sqrt(np.maximum(e**2 - noise**2, 0.0)))
-        source = f"{np.unique(np.round(off_phi, 6)).size} off-grid angles"
+        e_clean = np.sqrt(np.maximum(e**2 - noise**2, 0.0))
+        measured = _rms(e_clean)
+        attrs["between_error_off_grid"] = measured
+        between, n_used = off_grid_estimate(e_clean, off_phi, loo, phi_deg, step)
+    if n_used:
+        lo, hi = between / OFF_GRID_RATIO[1], between / OFF_GRID_RATIO[0]
+        source = (
+            f"{n_used} off-grid angles, round the circle by the grid's leave-one-angle-out profile"
+        )
     else:
-        loo = np.asarray(loo_modal, np.float64)
-        nb = np.zeros(loo.size) if bank_noise is None else np.nan_to_num(bank_noise)
-        between = _rms(np.sqrt(np.maximum(loo**2 - nb**2, 0.0))) / LOO_TO_BETWEEN
-        source = f"estimate (leave-one-angle-out / {LOO_TO_BETWEEN:g})"
+        lo, hi = _rms(loo) / LOO_RATIO[1], _rms(loo) / LOO_RATIO[0]
+        source = (
+            "not measured (no off-grid hits)"
+            if measured is None
+            else f"not measured (the off-grid hits lie within {MIN_OFF_STEPS:g} step of the grid)"
+        )
     resolved = bool(mq.get("alias_resolved", False))
-    if doubt and not resolved and spread > between:
-        between, source = spread, "the spread over the orders in doubt"
+    if doubt and not resolved:
+        hi = max(hi, spread)
+        if spread > between:  # NaN > spread is False: an unmeasured error stays NaN
+            between, source = spread, "the spread over the orders in doubt"
     attrs["between_error"] = float(between)
+    attrs["between_error_range"] = np.array([lo, hi], np.float64)
     attrs["between_error_source"] = source
     attrs["alias_ambiguous"] = bool(doubt) and not resolved
+    how = (
+        "with the same hammer and tip, "
+        + (f"{hits_per_angle} hits each" if hits_per_angle else "as many hits each")
+        + " as on the grid, and fit again"
+    )
     if doubt and not resolved:
         angles = suggest_angles(doubt, step)
         attrs["alias_suggested_angles_deg"] = np.asarray(angles)
@@ -164,30 +281,61 @@ def between_quality(
         log.warning(
             "%s: the order of %d pole(s) is in doubt on this %g deg grid: %s; the "
             "response between positions may be off by %.0f %%. Add hits at phi = %s deg "
-            "(where those orders differ most) or measure a finer grid (%g deg)",
+            "(where those orders differ most), %s; or measure a finer grid (%g deg)",
             where,
             len(doubt),
             step,
             names,
             100 * spread,
             ", ".join(f"{a:g}" for a in angles),
+            how,
             step / 2,
         )
         alias = f"orders in doubt: {names} (add hits at {', '.join(f'{a:g}' for a in angles)} deg)"
-    elif doubt:
-        alias = f"{len(doubt)} pole(s) in doubt decided by the off-grid hits"
     else:
-        margin = attrs["alias_margin"]
-        alias = (
-            "orders sure ("
-            + (
-                "no rival law"
-                if not np.isfinite(margin)
-                else f"the next-best law misfits {margin:.1f} poles more"
+        if doubt:
+            alias = f"{len(doubt)} pole(s) in doubt decided by the off-grid hits"
+        else:
+            margin = attrs["alias_margin"]
+            alias = (
+                "orders sure ("
+                + (
+                    "no rival law"
+                    if not np.isfinite(margin)
+                    else f"the next-best law misfits {margin:.1f} poles more"
+                )
+                + ")"
             )
-            + ")"
-        )
-    attrs["between_summary_alias"] = (
-        f"{alias}; between-position error {100 * between:.3g} % ({source})"
+        if not n_used:
+            angles = default_angles(step)
+            attrs["between_suggested_angles_deg"] = np.asarray(angles)
+            log.warning(
+                "%s: the error between hammer positions is %s: from the grid alone it lies "
+                "anywhere in %.2g-%.2g %% (the leave-one-angle-out error %.2g %% over "
+                "%g-%g). To measure it, hit at phi = %s deg (half a step from the "
+                "microphone, and two other places between positions), %s",
+                where,
+                source,
+                100 * lo,
+                100 * hi,
+                100 * _rms(loo),
+                LOO_RATIO[0],
+                LOO_RATIO[1],
+                ", ".join(f"{a:g}" for a in angles),
+                how,
+            )
+    attrs["between_summary_alias"] = f"{alias}; between-position error " + describe_between(
+        between, (lo, hi), source, measured
     )
     return attrs, q
+
+
+def describe_between(between: float, rng, source: str, measured=None) -> str:
+    """The between-position error in words: the estimate and its range, or "not measured"."""
+    span = f"{100 * rng[0]:.2g}-{100 * rng[1]:.2g} %"
+    if not np.isfinite(between):
+        return f"not measured (no off-grid hits between positions; {span} from the grid alone)"
+    text = f"{100 * between:.3g} % (within {span}; {source}"
+    if measured is not None and np.isfinite(measured):
+        text += f"; {100 * measured:.3g} % at the off-grid angles"
+    return text + ")"

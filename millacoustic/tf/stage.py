@@ -450,6 +450,7 @@ def fit_bank(
         where,
         off_noise,
         quality["validation_error"] / np.sqrt(np.maximum(quality["n_hits_used"], 1)),
+        hits_per_angle=int(np.median(np.unique(quality["hit_phi_deg"], return_counts=True)[1])),
     )
     quality.update(between_q)
     between = (
