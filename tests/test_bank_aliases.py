@@ -317,8 +317,12 @@ def test_synth_says_which_method_and_repeats_the_doubt(tmp_path, rng, caplog):
         bank = tmp_path / f"bank_{ambiguous}.h5"
         attrs = {
             "fit_alias_method": "joint",
-            "fit_between_error": 0.3 if ambiguous else 0.05,
-            "fit_between_error_source": "estimate (leave-one-angle-out / 2.5)",
+            # a bank without off-grid hits reports no number, only the grid's range
+            "fit_between_error": np.nan if ambiguous else 0.05,
+            "fit_between_error_range": np.array([0.02, 0.4] if ambiguous else [0.03, 0.1]),
+            "fit_between_error_source": "not measured (no off-grid hits)"
+            if ambiguous
+            else "6 off-grid angles",
             "fit_alias_ambiguous": ambiguous,
             "fit_alias_spread": 0.3 if ambiguous else 0.0,
             "fit_between_summary": "orders in doubt: 452 Hz (order 11 or 13)",
@@ -333,3 +337,9 @@ def test_synth_says_which_method_and_repeats_the_doubt(tmp_path, rng, caplog):
         assert "modal model (joint order assignment)" in s["interp_quality"]
         assert ("in doubt" in s["interp_quality"]) == ambiguous
         assert ("in doubt" in caplog.text) == ambiguous
+        if ambiguous:
+            assert "between-position error not measured" in s["interp_quality"]
+            assert "2-40 % from the grid alone" in s["interp_quality"]
+            assert "nan" not in s["interp_quality"].lower()
+        else:
+            assert "between-position error 5 % (within 3-10 %" in s["interp_quality"]
