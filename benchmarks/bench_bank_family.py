@@ -146,6 +146,8 @@ def run_member(
         "true_between": float(np.sqrt(np.mean(e_mid**2))),
         "true_off": float(np.sqrt(np.mean(e_off**2))),
         "reported": float(fit.attrs["between_error"]),
+        "range": np.asarray(fit.attrs.get("between_error_range", [np.nan, np.nan]), float),
+        "at_off_grid": float(fit.attrs.get("between_error_off_grid", np.nan)),
         "source": fit.attrs["between_error_source"],
         "ambiguous": bool(fit.attrs.get("alias_ambiguous", False)),
         "doubt": int(fit.attrs.get("alias_doubt_count", 0)),
@@ -156,6 +158,28 @@ def run_member(
         "t_syn": t_syn,
         "off": off,
     }
+
+
+def reported_ok(r: dict) -> bool:
+    """The reported between-position error meets its target: within 1.5x of the true one
+    where the bank gives a number, and the true one inside the reported range (a bank
+    without off-grid hits gives no number, only the range)."""
+    true = r["true_between"]
+    lo, hi = r["range"]
+    inside = bool(lo <= true <= hi) if np.isfinite(lo) else True
+    if not np.isfinite(r["reported"]):
+        return inside
+    ratio = r["reported"] / max(true, 1e-12)
+    return inside and 1 / TARGETS["reported_ratio"] <= ratio <= TARGETS["reported_ratio"]
+
+
+def describe_reported(r: dict) -> str:
+    """The reported between-position error, its range and its source, in %."""
+    lo, hi = 100 * r["range"]
+    span = f"{lo:.1f}-{hi:.1f}" if np.isfinite(lo) else "-"
+    if not np.isfinite(r["reported"]):
+        return f"not measured (range {span}; {r['source']})"
+    return f"{100 * r['reported']:.1f} (range {span}; {r['source']})"
 
 
 def main(quick: bool = False) -> str:
@@ -169,7 +193,7 @@ def main(quick: bool = False) -> str:
             for off in (False, True):
                 r = run_member(shell, step, off_grid=off)
                 ratio = r["reported"] / max(r["true_between"], 1e-12)
-                ok_ratio = 1 / TARGETS["reported_ratio"] <= ratio <= TARGETS["reported_ratio"]
+                ok_ratio = reported_ok(r)
                 if step == 15.0:
                     ok = r["wave"] <= TARGETS["waveform"] and r["env"] <= TARGETS["envelope"]
                     if not ok and not (r["ambiguous"] and not off):
@@ -184,7 +208,7 @@ def main(quick: bool = False) -> str:
                     + f" | {r['band'][0]:.0f}-{r['band'][1]:.0f} | {100 * r['wave']:.1f} | "
                     f"{100 * r['env']:.1f} | {100 * r['wave_modes']:.1f} | "
                     f"{100 * r['env_modes']:.1f} | {100 * r['true_between']:.1f} | "
-                    f"{100 * r['reported']:.1f} ({r['source']}) | {ratio:.2f} | "
+                    f"{describe_reported(r)} | {ratio:.2f} | "
                     + (f"{100 * r['true_off']:.1f} | " if off else "- | ")
                     + f"{'yes' if r['ambiguous'] else 'no'} ({r['doubt']}) | "
                     f"{r['t_fit']:.2f} ({r['c_fit']:.2f}) | {r['t_syn']:.2f} |"
@@ -198,7 +222,7 @@ def main(quick: bool = False) -> str:
         f"| damping falling, amplitude rising, **strongest-pole method (before)** | 15 | - | "
         f"{old['band'][0]:.0f}-{old['band'][1]:.0f} | {100 * old['wave']:.1f} | "
         f"{100 * old['env']:.1f} | {100 * old['wave_modes']:.1f} | {100 * old['env_modes']:.1f} "
-        f"| {100 * old['true_between']:.1f} | {100 * old['reported']:.1f} ({old['source']}) | "
+        f"| {100 * old['true_between']:.1f} | {describe_reported(old)} | "
         f"{old['reported'] / max(old['true_between'], 1e-12):.2f} | - | "
         f"{'yes' if old['ambiguous'] else 'no'} ({old['doubt']}) | "
         f"{old['t_fit']:.2f} ({old['c_fit']:.2f}) | "
@@ -215,7 +239,8 @@ def main(quick: bool = False) -> str:
             "up to 1.1 x the shell's highest mode (above it the band holds only the "
             "modes' tails, filtered); between: the "
             "model against the truth at 1/4, 1/2 and 3/4 of each step (RMS); reported: the "
-            "bank's `fit_between_error` and its source; ratio reported / true; true at the "
+            "bank's `fit_between_error` (not measured without off-grid hits), its range "
+            "`fit_between_error_range` and its source; ratio reported / true; true at the "
             "off-grid angles: the model's true error where the off-grid hits were (what "
             "they measure); in doubt: the warning, and how many poles it names.",
             "",
@@ -227,7 +252,8 @@ def main(quick: bool = False) -> str:
             *rows,
             "",
             "Targets at 15 deg (waveform <= 10 %, envelope <= 5 %, or a warning and the "
-            "targets with the off-grid hits it asks for; reported within 1.5x of the true; "
+            "targets with the off-grid hits it asks for; reported within 1.5x of the true "
+            "where a number is reported, and the true inside the reported range; "
             "fit < 2 s of CPU): " + ("all met." if not fails else "NOT met: " + "; ".join(fails)),
             "",
         ]

@@ -1,0 +1,75 @@
+"""The reported between-position error against the true one on the shell family (issue 24).
+
+A small companion of :mod:`benchmarks.bench_bank_family` (its ``run_member``): every member
+at the 15 deg grid without and with 3 off-grid hits, and a few members at 30 and 10 deg with
+them. Per fit: the true error round the circle (RMS at 1/4, 1/2 and 3/4 of each step), the
+rule before (the off-grid error at the hits' angles; the leave-one-angle-out error / 2.5
+without hits) and now (``fit_between_error`` and its range ``fit_between_error_range``),
+each over the true error.
+
+Run: ``python -m benchmarks.between_ratio``.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from shell_family import ambiguous_shell, family  # noqa: E402
+
+from benchmarks.bench_bank_family import run_member  # noqa: E402
+from millacoustic.tf.between import LOO_RATIO  # noqa: E402
+
+OTHER_GRIDS = (
+    "damping falling, amplitude rising",
+    "damping flat, amplitude flat",
+    "split 0.5-2 %",
+    "ambiguous (tests)",
+)
+
+
+def row(name: str, step: float, off: bool) -> str:
+    r = run_member(MEMBERS[name], step, off_grid=off)
+    true = r["true_between"]
+    lo, hi = r["range"]
+    if off:
+        before = r["at_off_grid"]
+    else:  # the rule before: the leave-one-angle-out error (lo = it / LOO_RATIO[1]) / 2.5
+        before = lo * LOO_RATIO[1] / 2.5
+    now = r["reported"]
+    now_txt = f"{now / true:.2f}" if np.isfinite(now) else "not measured"
+    line = (
+        f"| {name} | {step:g} | {', '.join(f'{a:g}' for a in r['off']) if off else '-'} | "
+        f"{100 * true:.1f} | {before / true:.2f} | {now_txt} | "
+        f"{lo / true:.2f}-{hi / true:.2f} | {'yes' if lo <= true <= hi else 'NO'} |"
+    )
+    print(line, flush=True)
+    return line
+
+
+MEMBERS = {**family(), "ambiguous (tests)": ambiguous_shell()}
+
+
+def main() -> str:
+    logging.getLogger("millac").setLevel(logging.ERROR)
+    rows = [row(n, 15.0, off) for n in MEMBERS for off in (False, True)]
+    rows += [row(n, s, True) for s in (30.0, 10.0) for n in OTHER_GRIDS]
+    md = "\n".join(
+        [
+            "| shell | grid [deg] | off-grid hits [deg] | true between % | before / true | "
+            "now / true | range / true | true in range |",
+            "|---|---|---|---|---|---|---|---|",
+            *rows,
+        ]
+    )
+    print(md)
+    return md
+
+
+if __name__ == "__main__":
+    main()
