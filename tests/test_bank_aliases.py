@@ -144,18 +144,15 @@ def _true_between(fit, shell, step=15.0):
     return float(np.sqrt(np.mean(band_error(fit.model.response(q), truth, FS, fit.band_hz) ** 2)))
 
 
-@pytest.mark.parametrize(
-    ("damping", "amplitude"),
-    [("falling", "rising"), ("flat", "flat")],
-)
-def test_off_grid_hits_give_the_error_round_the_circle(damping, amplitude):
+@pytest.mark.parametrize("shell", ["flat", "breathing"])
+def test_off_grid_hits_give_the_error_round_the_circle(shell):
     """Three hits off a 15 deg grid (44.5, 127.5 and 235.5 deg: one 0.03 step from a grid
     point, which measures the grid's error, not the error between). The error at those
-    angles is 0.57-0.59 of the true RMS round the circle (the field is far from uniform):
+    angles is 0.57-0.58 of the true RMS round the circle (the field is far from uniform):
     reported as it was before, it is off by more than 1.5x. Scaled round the circle by the
     grid's leave-one-angle-out profile, from the two angles between positions, it is within
     1.5x, and the true error lies in the reported range."""
-    shell = thin_ring(damping=damping, amplitude=amplitude)
+    shell = thin_ring() if shell == "flat" else thin_ring(breathing_hz=1100.0)
     data = hammer_test(shell, 15.0, off_grid_deg=[44.5, 127.5, 235.5], rng=np.random.default_rng(1))
     fit = fit_bank(data)
     true = _true_between(fit, shell)

@@ -47,12 +47,13 @@ log = logging.getLogger("millac")
 #: "The reported between-position error, 2026-12-20"): the range without off-grid hits
 LOO_RATIO = (0.3, 7.5)
 #: the off-grid estimate (:func:`off_grid_estimate`) over the true error round the circle,
-#: lowest and highest on the family (42 fits at 30, 15 and 10 deg; 0.35-2.02, held-out
-#: seeds and angles 0.58-1.63), a little widened: the range with off-grid hits
-OFF_GRID_RATIO = (0.33, 2.1)
-#: the shape of the error round the circle: the leave-one-angle-out profile to this power
-#: (it exaggerates the peak next to the microphone; 0.25-0.75 did as well on the family)
-LOO_SHAPE_POWER = 0.5
+#: lowest and highest on the family (42 fits at 30, 15 and 10 deg: 0.39-2.12; 16 fits with
+#: other seeds and angles, held out: 0.55-1.59), a little widened: the range with hits
+OFF_GRID_RATIO = (0.37, 2.2)
+#: the shape of the error round the circle: the leave-one-angle-out profile, clipped at
+#: this many times its median (it exaggerates the peak next to the microphone: 5-10 times
+#: the median there, where the true error is 2-3 times its RMS)
+LOO_SHAPE_CLIP = 2.0
 #: an off-grid angle this close to a grid point (in steps) is not "between" positions
 MIN_OFF_STEPS = 0.2
 
@@ -97,11 +98,12 @@ def off_grid_estimate(e_off, phi_off, loo, phi_bank, step_deg: float) -> tuple[f
     """The between-position error round the circle, from off-grid hits and the grid.
 
     A ratio estimator: the shape of the error round the circle is the grid's
-    leave-one-angle-out profile ``L`` to the power :data:`LOO_SHAPE_POWER`, interpolated
-    periodically between the bank angles (folded onto 0-180 deg for a half-circle bank);
-    its scale comes from the off-grid angles that lie between positions (at least
-    :data:`MIN_OFF_STEPS` of a step from a grid point: a hit next to a grid point measures
-    the grid's error, not the error between): ``rms(e_off) / rms(L^p at them) x rms(L^p)``.
+    leave-one-angle-out profile ``L``, clipped at :data:`LOO_SHAPE_CLIP` times its median,
+    interpolated periodically between the bank angles (folded onto 0-180 deg for a
+    half-circle bank); its scale comes from the off-grid angles that lie between positions
+    (at least :data:`MIN_OFF_STEPS` of a step from a grid point: a hit next to a grid point
+    measures the grid's error, not the error between): ``rms(e_off) / rms(L at them) x
+    rms(L)``.
 
     Parameters
     ----------
@@ -128,7 +130,8 @@ def off_grid_estimate(e_off, phi_off, loo, phi_bank, step_deg: float) -> tuple[f
     use = _between(phi, step_deg) & np.isfinite(e)
     if not use.any():
         return float("nan"), 0
-    shape = np.asarray(loo, np.float64) ** LOO_SHAPE_POWER
+    shape = np.asarray(loo, np.float64)
+    shape = np.minimum(shape, LOO_SHAPE_CLIP * np.nanmedian(shape))
     at = _periodic(shape, pb, phi[use])
     scale = _rms(at)
     if not np.isfinite(scale) or scale <= 0:  # no profile: the hits alone
