@@ -4,7 +4,11 @@ Eq. 17 of Hosseini et al. (2011), ``A(t) = sum_i f_i h(phi_i, t - t_i)``, for a 
 that turns with the shell, so that each bin's relative angle ``phi`` is fixed. The numerics
 live in :mod:`millacoustic.synthesis`; this module reads the files, chooses the force model
 and the quasi-static treatment, and writes ``signal.h5`` (and a WAV) block by block.
-Method and choices: ``docs/synth.md``.
+:func:`synth` is the sequence of its steps: :func:`_read_inputs` (options, outputs and
+input files checked), :func:`_choose_method` (the bank's kernels and projection),
+:func:`_plan` (quasi-static filter, resampling, the output's time axis),
+:func:`_signal_attrs` (provenance), :func:`_stream` (Eq. 17 block by block into the file),
+:func:`_write_wav` and :func:`_summary`. Method and choices: ``docs/synth.md``.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ import logging
 import math
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -128,6 +133,107 @@ def synth(
         pressure, what the quasi-static filter and the pulse model did, wall time).
     """
     t_start = time.perf_counter()
+    inp = _read_inputs(
+        sim,
+        bank,
+        output,
+        wav,
+        mic_theta_deg=mic_theta_deg,
+        pulse=pulse,
+        quasi_static=quasi_static,
+        angles=angles,
+        wav_format=wav_format,
+        force=force,
+        allow_incomplete=allow_incomplete,
+    )
+    limits.check(
+        _estimate(inp.meta, inp.bk, len(inp.mics), n_fft),
+        output=output,
+        max_memory_gb=max_memory_gb,
+        no_limits=no_limits,
+    )
+    method = _choose_method(sim, inp, interp, pulse)
+    layout = _plan(sim, bank, inp, method, quasi_static, n_fft)
+    extra = dict(method.summary)  # what the method, the pulse model and the WAV add
+    if inp.exact is not None:
+        with schema.open_sim_datasets(sim, channels.share_datasets(inp.exact)) as dsets:
+            extra.update(channels.impulse_shares(dsets, inp.exact))
+    attrs = _signal_attrs(inp, method, layout, extra, pulse=pulse, quasi_static=quasi_static)
+    stats = _Stats(len(inp.mics))
+    with schema.signal_writer(
+        output,
+        len(inp.mics),
+        layout.n_out,
+        inp.mics,
+        inp.fs,
+        t0_s=layout.t0_out,
+        mill_speed_rpm=inp.meta.mill_speed_rpm,
+        lifter_count=inp.meta.lifter_count,
+        force=force,
+        inputs={"sim": sim, "bank": bank},
+        attrs=attrs,
+        allow_incomplete=allow_incomplete,
+    ) as (_f, ds):
+        sink = _signal_sink(ds, stats)
+        extra.update(_stream(sim, inp, method, layout, sink, pulse, max_contact_s))
+        if wav is not None:
+            peak = float(stats.peak[0])
+            extra.update(_write_wav(wav, wav_format, ds, layout.n_out, inp.fs, peak, force))
+    return _summary(output, inp, method, layout, stats, extra, pulse=pulse, t_start=t_start)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Inputs:
+    """What :func:`synth` reads of ``sim.h5`` and ``bank.h5``, checked."""
+
+    meta: schema.SimMeta  #: the root attributes and bins of sim.h5
+    bk: schema.BankData  #: the bank, responses (n_angles, n_taps) in Pa/(N s)
+    config_text: str | None  #: the YAML config stored in sim.h5
+    mics: np.ndarray  #: (n_mics,) mill-frame microphone angles in [0, 360), degrees
+    exact: schema.SimExact | None  #: the exact-angle recording; None: the binned load
+
+    @property
+    def fs(self) -> float:
+        """Sample rate of the bank and of the output, Hz."""
+        return self.bk.sample_rate_hz
+
+
+def _read_inputs(
+    sim: Path,
+    bank: Path,
+    output: Path,
+    wav: Path | None,
+    *,
+    mic_theta_deg: list[float] | None,
+    pulse: str,
+    quasi_static: str,
+    angles: str,
+    wav_format: str,
+    force: bool,
+    allow_incomplete: bool,
+) -> _Inputs:
+    """Check :func:`synth`'s options and outputs, then read and check its input files.
+
+    Parameters
+    ----------
+    sim, bank, output, wav, mic_theta_deg, pulse, quasi_static, angles, wav_format, force, \
+allow_incomplete
+        As in :func:`synth`.
+
+    Returns
+    -------
+    _Inputs
+        ``exact`` is None with ``angles="binned"`` or where ``sim`` holds no exact-angle
+        recording (then ``angles="exact"`` is refused).
+
+    Raises
+    ------
+    ParameterError
+        An option outside its choices, or microphone angles that are not finite.
+    SchemaError
+        An input that does not follow docs/schema.md, an output that exists (without
+        ``force``) or replaces an input, or exact angles asked of a file without them.
+    """
     if pulse not in PULSES:
         raise ParameterError(f"pulse={pulse!r}; expected one of {list(PULSES)}")
     if quasi_static not in QUASI_STATIC:
@@ -144,7 +250,6 @@ def synth(
     bk = schema.read_bank(bank)
     config_text = schema.read_sim_config_text(sim)
     mics = _microphones(mic_theta_deg, meta, config_text, sim)
-    fs = bk.sample_rate_hz
     exact = schema.read_sim_exact(sim, meta) if angles != "binned" else None
     if angles == "exact" and exact is None:
         raise SchemaError(
@@ -157,17 +262,44 @@ def synth(
             f"{sim}: --pulse {pulse} with exact angles needs /events/collision_*; "
             "use --angles binned"
         )
-    limits.check(
-        _estimate(meta, bk, len(mics), n_fft),
-        output=output,
-        max_memory_gb=max_memory_gb,
-        no_limits=no_limits,
-    )
+    return _Inputs(meta, bk, config_text, mics, exact)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Method:
+    """How the bank is taken between its angles (:func:`_choose_method`)."""
+
+    interp: str  #: "linear", "nearest" or "modal"
+    ir: np.ndarray  #: (n_k, n_taps) kernels, Pa/(N s): at angles (binned) or orders (exact)
+    project: Callable[[np.ndarray], np.ndarray]  #: force rows -> kernel inputs (projector)
+    summary: dict  #: shell_orders, bank_order_energy_left_out (exact), interp_quality
+
+
+def _choose_method(sim: Path, inp: _Inputs, interp: str | None, pulse: str) -> _Method:
+    """The bank's kernels and the projection of the force onto them.
+
+    Binned load: the bank at its angles (linear, nearest) or the modal model at every
+    relative angle of the bins, ``(n_k, n_taps)``. Exact angles: the bank in
+    circumferential orders ``a_0, a_1 .. a_N, b_1 .. b_N``, ``(2 N + 1, n_taps)``, with N the
+    file's orders, or up to :data:`PULSE_ORDER_FACTOR` N for the collisions of a pulse
+    model; warns when the orders leave out more than :data:`ORDER_LOSS_WARN` of the
+    bank's energy.
+
+    Parameters
+    ----------
+    sim : path
+        ``sim.h5``, for the messages.
+    inp : _Inputs
+    interp : {"linear", "nearest", "modal"} or None
+        None: :func:`millacoustic.bankmodels.best`.
+    pulse : {"load", "impulse", "hertz"}
+    """
+    bk, exact, mics = inp.bk, inp.exact, inp.mics
     interp = bankmodels.best(bk) if interp is None else interp
-    extra: dict = {}  # what the pulse model and the WAV add to the summary
+    summary: dict = {}
     if exact is None:
-        phi_k, ir, weighting = bankmodels.kernels_for_bins(bk, interp, meta.bin_deg, mics)
-        project = projector(bank_weights(meta.bin_deg, phi_k, mics, interp=weighting))
+        phi_k, ir, weighting = bankmodels.kernels_for_bins(bk, interp, inp.meta.bin_deg, mics)
+        project = projector(bank_weights(inp.meta.bin_deg, phi_k, mics, interp=weighting))
     else:
         # the recorded load has N orders; collisions, at exact angles, are expanded as far
         # as the bank needs (up to 2 N)
@@ -177,7 +309,7 @@ def synth(
             n_max = orders_needed(model, n_max, PULSE_ORDER_FACTOR * n_max)
         ir, left = bank_orders(model, n_max)
         project = projector(order_weights(n_max, mics))
-        extra.update(shell_orders=n_max, bank_order_energy_left_out=left)
+        summary.update(shell_orders=n_max, bank_order_energy_left_out=left)
         if left > ORDER_LOSS_WARN:
             top = int(np.max(bk.model.order)) if interp == "modal" and bk.model else None
             log.warning(
@@ -189,35 +321,77 @@ def synth(
                 100 * left,
                 top if top is not None else f"{2 * n_max}",
             )
-    extra["interp_quality"] = _interp_quality(bk, interp)
+    summary["interp_quality"] = _interp_quality(bk, interp)
+    return _Method(interp, ir, project, summary)
 
-    hp, qs_attrs = _highpass_hz(bk, quasi_static, bank, meta)
-    plan = Plan(project, ir, fs, len(mics), hp, n_fft)
 
-    up, down = rational_ratio(meta.sample_rate_hz, fs)
+@dataclasses.dataclass(frozen=True)
+class _Layout:
+    """The plan of Eq. 17 and the output's time axis (:func:`_plan`)."""
+
+    plan: Plan  #: projection, kernels and quasi-static filter
+    qs_attrs: dict  #: what the quasi-static filter leaves (:func:`_highpass_hz`)
+    up: int  #: bank rate / load rate = up / down
+    down: int
+    n_out: int  #: output samples
+    t0_out: float  #: time of output sample 0, s
+    slice_scale: float  #: a 2D slice's depth scale (:mod:`.synthesis.slices`); 1: none
+
+
+def _plan(
+    sim: Path, bank: Path, inp: _Inputs, method: _Method, quasi_static: str, n_fft: int | None
+) -> _Layout:
+    """The :class:`.blocks.Plan` and the output's samples.
+
+    The output is at the bank's rate, ``n_out`` samples of the load resampled by
+    ``up / down``. A load sample is the mean over ``[t0 + n / fs_load, t0 + (n + 1) /
+    fs_load)``: output sample k is at the centre of that interval's image, as are the
+    pulses, so ``t0_out = t0 + 0.5 / fs_load`` (s).
+
+    Parameters
+    ----------
+    sim, bank : path
+        The inputs, for the messages.
+    inp : _Inputs
+    method : _Method
+    quasi_static : {"remove", "keep"}
+    n_fft : int or None
+        FFT block length.
+    """
+    meta = inp.meta
+    hp, qs_attrs = _highpass_hz(inp.bk, quasi_static, bank, meta)
+    plan = Plan(method.project, method.ir, inp.fs, len(inp.mics), hp, n_fft)
+    up, down = rational_ratio(meta.sample_rate_hz, inp.fs)
     n_out = resampled_length(meta.n_samples, up, down)
-    # a load sample is the mean over [t0 + n / fs_load, t0 + (n + 1) / fs_load): the
-    # output's sample k is at the centre of that interval's image, as are the pulses
     t0_out = meta.t0_s + 0.5 / meta.sample_rate_hz
-    stats = _Stats(len(mics))
+    slice_scale = schema.read_slice_scale(sim)  # 2D: fluctuation x 1/sqrt(s) (slices.py)
+    return _Layout(plan, qs_attrs, up, down, n_out, t0_out, slice_scale)
+
+
+def _signal_attrs(
+    inp: _Inputs, method: _Method, layout: _Layout, extra: dict, *, pulse: str, quasi_static: str
+) -> dict:
+    """Root attributes of ``signal.h5`` (docs/schema.md): how the synthesis was made.
+
+    ``extra``: the summary so far; with exact angles its orders, the bank's energy left out
+    and the impulse shares (:func:`.channels.impulse_shares`) are recorded too.
+    """
+    hp = layout.plan.highpass_hz
     attrs = {
         "pulse": pulse,
-        "interp": interp,
-        "angles": "binned" if exact is None else "exact",
+        "interp": method.interp,
+        "angles": "binned" if inp.exact is None else "exact",
         "quasi_static": quasi_static,
         "quasi_static_highpass_hz": hp if hp is not None else 0.0,
-        **qs_attrs,
-        "load_rate_hz": meta.sample_rate_hz,
-        "load_time_offset_s": t0_out - meta.t0_s,
-        "resample_up": up,
-        "resample_down": down,
+        **layout.qs_attrs,
+        "load_rate_hz": inp.meta.sample_rate_hz,
+        "load_time_offset_s": layout.t0_out - inp.meta.t0_s,
+        "resample_up": layout.up,
+        "resample_down": layout.down,
+        "slice_scale": layout.slice_scale,
+        "slice_fluctuation_gain": 1.0 / math.sqrt(layout.slice_scale),
     }
-    slice_scale = schema.read_slice_scale(sim)  # 2D: fluctuation x 1/sqrt(s) (slices.py)
-    attrs["slice_scale"] = slice_scale
-    attrs["slice_fluctuation_gain"] = 1.0 / math.sqrt(slice_scale)
-    if exact is not None:
-        with schema.open_sim_datasets(sim, channels.share_datasets(exact)) as dsets:
-            extra.update(channels.impulse_shares(dsets, exact))
+    if inp.exact is not None:
         attrs.update(
             {
                 k: extra[k]
@@ -230,89 +404,150 @@ def synth(
                 )
             }
         )
-    with schema.signal_writer(
-        output,
-        len(mics),
-        n_out,
-        mics,
-        fs,
-        t0_s=t0_out,
-        mill_speed_rpm=meta.mill_speed_rpm,
-        lifter_count=meta.lifter_count,
-        force=force,
-        inputs={"sim": sim, "bank": bank},
-        attrs=attrs,
-        allow_incomplete=allow_incomplete,
-    ) as (_f, ds):
+    return attrs
 
-        def sink(i0: int, y: np.ndarray) -> None:
-            with np.errstate(over="ignore"):  # beyond float32: refused when the file closes
-                ds[:, i0 : i0 + y.shape[1]] = y.astype(np.float32)
-            stats.add(y)
 
-        if exact is not None:
-            run = _ExactRun(
-                sim, exact, pulse, extra["shell_orders"], (up, down), n_out, t0_out,
-                config_text, meta, slice_scale,
-            )  # fmt: skip
-            extra.update(_run_exact(plan, run, sink))
-        elif pulse == "load":
-            with schema.open_sim_load(sim) as load_ds:
-                comb = None
-                if slice_scale != 1.0:
-                    comb = SliceCombiner(
-                        load_ds,
-                        meta.bin_deg,
-                        meta.sample_rate_hz,
-                        meta.t0_s,
-                        meta.mill_speed_rpm,
-                        slice_scale,
-                    )
+def _signal_sink(ds, stats: _Stats) -> Callable[[int, np.ndarray], None]:
+    """``sink(i0, y)``: writes the block ``y`` (n_mics, m), Pa, at sample ``i0`` of ``ds``
+    (``/signal/pressure_pa``, float32) and adds it to ``stats``."""
 
-                def read(a, lo, hi):
-                    rows = schema.read_load_rows(a, lo, hi, sim)
-                    return rows if comb is None else comb(rows, lo)
+    def sink(i0: int, y: np.ndarray) -> None:
+        with np.errstate(over="ignore"):  # beyond float32: refused when the file closes
+            ds[:, i0 : i0 + y.shape[1]] = y.astype(np.float32)
+        stats.add(y)
 
-                stream(plan, load_ds, read, (up, down), sink, n_out=n_out)
-        else:
-            col, counts = _collisions(sim, pulse, meta.bin_deg, max_contact_s, config_text)
-            if slice_scale != 1.0:  # impacts of independent slices: amplitude x sqrt(s)
-                col = dataclasses.replace(col, impulse_n_s=col.impulse_n_s / math.sqrt(slice_scale))
-            extra.update(counts)
-            outside = np.count_nonzero((col.t_s < meta.t0_s) | (col.t_s >= meta.t0_s + n_out / fs))
-            if outside:
-                log.warning(
-                    "%s: %d of %d events lie outside the load field's time span "
-                    "[%.6g, %.6g) s and are not heard",
-                    sim,
-                    outside,
-                    counts["events_used"],
-                    meta.t0_s,
-                    meta.t0_s + n_out / fs,
-                )
-            src = PulseSource(col, meta.bin_deg.size, fs, t0_out, n_out)
-            run_plan(plan, lambda k0, k1: project(src.block(k0, k1)), n_out, sink)
-        if wav is not None and wav_format == "float32":
-            from ..formats.wavfloat import write_wav_float32
+    return sink
 
-            write_wav_float32(wav, lambda k0, k1: ds[0, k0:k1], n_out, fs, force=force)
-            extra.update(wav=str(wav), wav_format="float32 Pa")
-        elif wav is not None:
-            scale = write_wav(
-                wav, lambda k0, k1: ds[0, k0:k1], n_out, fs, float(stats.peak[0]), force=force
+
+def _stream(
+    sim: Path,
+    inp: _Inputs,
+    method: _Method,
+    layout: _Layout,
+    sink: Callable[[int, np.ndarray], None],
+    pulse: str,
+    max_contact_s: float | None,
+) -> dict:
+    """Eq. 17 block by block into ``sink``: the exact-angle channels (:func:`_run_exact`),
+    the binned load field (:func:`_stream_load`) or its collisions as pulses
+    (:func:`_stream_pulses`). Returns the collision counts for the summary."""
+    if inp.exact is not None:
+        run = _ExactRun(
+            sim,
+            inp.exact,
+            pulse,
+            method.summary["shell_orders"],
+            (layout.up, layout.down),
+            layout.n_out,
+            layout.t0_out,
+            inp.config_text,
+            inp.meta,
+            layout.slice_scale,
+        )
+        return _run_exact(layout.plan, run, sink)
+    if pulse == "load":
+        _stream_load(sim, inp, layout, sink)
+        return {}
+    return _stream_pulses(sim, inp, method, layout, sink, pulse, max_contact_s)
+
+
+def _stream_load(
+    sim: Path, inp: _Inputs, layout: _Layout, sink: Callable[[int, np.ndarray], None]
+) -> None:
+    """The binned load field ``/shell/load`` (n_samples, n_bins), N, through the plan; a 2D
+    slice's fluctuation combines like independent slices (:class:`.slices.SliceCombiner`)."""
+    meta = inp.meta
+    with schema.open_sim_load(sim) as load_ds:
+        comb = None
+        if layout.slice_scale != 1.0:
+            comb = SliceCombiner(
+                load_ds,
+                meta.bin_deg,
+                meta.sample_rate_hz,
+                meta.t0_s,
+                meta.mill_speed_rpm,
+                layout.slice_scale,
             )
-            extra.update(wav=str(wav), wav_pa_per_count=scale)
 
+        def read(a, lo, hi):
+            rows = schema.read_load_rows(a, lo, hi, sim)
+            return rows if comb is None else comb(rows, lo)
+
+        stream(layout.plan, load_ds, read, (layout.up, layout.down), sink, n_out=layout.n_out)
+
+
+def _stream_pulses(
+    sim: Path,
+    inp: _Inputs,
+    method: _Method,
+    layout: _Layout,
+    sink: Callable[[int, np.ndarray], None],
+    pulse: str,
+    max_contact_s: float | None,
+) -> dict:
+    """The collisions of ``/events`` at their bins as impulses or Hertz pulses
+    (:class:`.pulses.PulseSource`), at the bank's rate; warns of events outside the load
+    field's time span. Returns the event counts of :func:`_collisions`."""
+    meta, fs, n_out = inp.meta, inp.fs, layout.n_out
+    col, counts = _collisions(sim, pulse, meta.bin_deg, max_contact_s, inp.config_text)
+    if layout.slice_scale != 1.0:  # impacts of independent slices: amplitude x sqrt(s)
+        col = dataclasses.replace(col, impulse_n_s=col.impulse_n_s / math.sqrt(layout.slice_scale))
+    outside = np.count_nonzero((col.t_s < meta.t0_s) | (col.t_s >= meta.t0_s + n_out / fs))
+    if outside:
+        log.warning(
+            "%s: %d of %d events lie outside the load field's time span "
+            "[%.6g, %.6g) s and are not heard",
+            sim,
+            outside,
+            counts["events_used"],
+            meta.t0_s,
+            meta.t0_s + n_out / fs,
+        )
+    src = PulseSource(col, meta.bin_deg.size, fs, layout.t0_out, n_out)
+    run_plan(layout.plan, lambda k0, k1: method.project(src.block(k0, k1)), n_out, sink)
+    return counts
+
+
+def _write_wav(
+    wav: Path, wav_format: str, ds, n_out: int, fs: float, peak_pa: float, force: bool
+) -> dict:
+    """The first microphone of ``ds`` (n_mics, n_out), Pa, as a WAV at ``fs`` Hz:
+    ``pcm16`` normalised to ``peak_pa``, or ``float32`` in pascals. Returns what the
+    summary says of it."""
+    if wav_format == "float32":
+        from ..formats.wavfloat import write_wav_float32
+
+        write_wav_float32(wav, lambda k0, k1: ds[0, k0:k1], n_out, fs, force=force)
+        return {"wav": str(wav), "wav_format": "float32 Pa"}
+    scale = write_wav(wav, lambda k0, k1: ds[0, k0:k1], n_out, fs, peak_pa, force=force)
+    return {"wav": str(wav), "wav_pa_per_count": scale}
+
+
+def _summary(
+    output: Path,
+    inp: _Inputs,
+    method: _Method,
+    layout: _Layout,
+    stats: _Stats,
+    extra: dict,
+    *,
+    pulse: str,
+    t_start: float,
+) -> dict:
+    """:func:`synth`'s summary for the command line; ``t_start``: its
+    :func:`time.perf_counter` at the start, s."""
+    n_out, fs, hp = layout.n_out, inp.fs, layout.plan.highpass_hz
+    up, down = layout.up, layout.down
     return {
         "output": str(output),
         "pulse": pulse,
-        "interp": interp,
-        "angles": attrs["angles"],
-        "microphones_deg": ", ".join(f"{m:g}" for m in mics),
+        "interp": method.interp,
+        "angles": "binned" if inp.exact is None else "exact",
+        "microphones_deg": ", ".join(f"{m:g}" for m in inp.mics),
         "samples": n_out,
         "duration_s": n_out / fs,
         "sample_rate_hz": fs,
-        "load_rate_hz": meta.sample_rate_hz,
+        "load_rate_hz": inp.meta.sample_rate_hz,
         "resampling": "none" if up == down else f"x {up}/{down} (polyphase)",
         "quasi_static": f"removed below {hp:g} Hz" if hp is not None else "kept",
         "peak_pa": float(stats.peak.max()) if n_out else 0.0,
