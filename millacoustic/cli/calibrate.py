@@ -19,6 +19,8 @@ from .common import (
     mill_opt,
     output_folder_opt,
     progress_opt,
+    recording_opts,
+    set_every_run_opt,
 )
 
 
@@ -46,12 +48,7 @@ from .common import (
     default=None,
     help="Library folder (millac library) to infer the filling from when --filling is not given.",
 )
-@click.option(
-    "--set",
-    "overrides",
-    multiple=True,
-    help="Override a config value for every run (repeatable), e.g. --set simulation.duration_s=8.",
-)
+@set_every_run_opt
 @click.option(
     "--initial",
     "n_initial",
@@ -87,9 +84,7 @@ from .common import (
     show_default=True,
     help="Seed of the design and the runs.",
 )
-@click.option("--mill-speed-rpm", type=float, default=None, help="Mill speed, for WAV inputs.")
-@click.option("--lifters", "lifter_count", type=int, default=None, help="Lifters, for WAV inputs.")
-@click.option("--buzzer-hz", type=float, default=None, help="Buzzer tone, for files without it.")
+@recording_opts
 @cluster_opts
 @progress_opt
 @force_opt

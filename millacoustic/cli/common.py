@@ -217,6 +217,29 @@ def output_folder_opt(contents: str):
     )
 
 
+#: ``--set``, repeatable, of the commands that run many simulations of one configuration
+set_every_run_opt = click.option(
+    "--set",
+    "overrides",
+    multiple=True,
+    help="Override a config value for every run (repeatable), e.g. --set simulation.duration_s=8.",
+)
+
+
+def recording_opts(f):
+    """``--mill-speed-rpm``, ``--lifters`` and ``--buzzer-hz``: what a recording that does
+    not carry them (a WAV) needs, of the commands that invert one."""
+    f = click.option(
+        "--buzzer-hz", type=float, default=None, help="Buzzer tone, for files without it."
+    )(f)
+    f = click.option(
+        "--lifters", "lifter_count", type=int, default=None, help="Lifters, for WAV inputs."
+    )(f)
+    return click.option(
+        "--mill-speed-rpm", type=float, default=None, help="Mill speed, for WAV inputs."
+    )(f)
+
+
 allow_incomplete_opt = click.option(
     "--allow-incomplete",
     is_flag=True,

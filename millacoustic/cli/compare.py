@@ -7,7 +7,15 @@ from pathlib import Path
 import click
 
 from .. import defaults
-from .common import CONTEXT, _echo_summary, allow_incomplete_opt, force_opt, log, main
+from .common import (
+    CONTEXT,
+    _echo_summary,
+    allow_incomplete_opt,
+    force_opt,
+    log,
+    main,
+    output_folder_opt,
+)
 
 #: per-input options: (name, type, help[, default]); each becomes --a-NAME and --b-NAME
 PER_INPUT = (
@@ -56,13 +64,7 @@ def _options(side: str, kw: dict):
 @main.command(context_settings=CONTEXT)
 @click.argument("a", type=click.Path(path_type=Path))
 @click.argument("b", type=click.Path(path_type=Path))
-@click.option(
-    "-o",
-    "--output",
-    required=True,
-    type=click.Path(path_type=Path),
-    help="Output folder (compare.json, compare.h5, figures); created if missing.",
-)
+@output_folder_opt("compare.json, compare.h5, figures")
 @click.option(
     "--mill-speed-rpm",
     type=float,

@@ -6,7 +6,15 @@ from pathlib import Path
 
 import click
 
-from .common import CONTEXT, bank_opt, force_opt, main, mill_opt, output_folder_opt
+from .common import (
+    CONTEXT,
+    bank_opt,
+    force_opt,
+    main,
+    mill_opt,
+    output_folder_opt,
+    recording_opts,
+)
 
 
 @main.command(context_settings=CONTEXT)
@@ -20,9 +28,7 @@ from .common import CONTEXT, bank_opt, force_opt, main, mill_opt, output_folder_
     default=None,
     help="Library folder (millac library): filling, toe, shoulder, power and the load profile.",
 )
-@click.option("--mill-speed-rpm", type=float, default=None, help="Mill speed, for WAV inputs.")
-@click.option("--lifters", "lifter_count", type=int, default=None, help="Lifters, for WAV inputs.")
-@click.option("--buzzer-hz", type=float, default=None, help="Buzzer tone, for files without it.")
+@recording_opts
 @click.option(
     "--calibrated/--uncalibrated",
     default=None,

@@ -16,6 +16,7 @@ from .common import (
     force_opt,
     main,
     progress_opt,
+    set_every_run_opt,
 )
 
 
@@ -48,12 +49,7 @@ from .common import (
     show_default=True,
     help="Seeds per state (two: 20-30 % less filling error than one on 20-60 s recordings).",
 )
-@click.option(
-    "--set",
-    "overrides",
-    multiple=True,
-    help="Override a config value for every run (repeatable), e.g. --set simulation.duration_s=8.",
-)
+@set_every_run_opt
 @click.option(
     "--vary",
     multiple=True,
