@@ -448,7 +448,7 @@ def _stream(
     if pulse == "load":
         _stream_load(sim, inp, layout, sink)
         return {}
-    return _stream_pulses(sim, inp, method, layout, sink, pulse, max_contact_s)
+    return _stream_pulses(sim, inp, layout, sink, pulse, max_contact_s)
 
 
 def _stream_load(
@@ -479,7 +479,6 @@ def _stream_load(
 def _stream_pulses(
     sim: Path,
     inp: _Inputs,
-    method: _Method,
     layout: _Layout,
     sink: Callable[[int, np.ndarray], None],
     pulse: str,
@@ -504,7 +503,7 @@ def _stream_pulses(
             meta.t0_s + n_out / fs,
         )
     src = PulseSource(col, meta.bin_deg.size, fs, layout.t0_out, n_out)
-    run_plan(layout.plan, lambda k0, k1: method.project(src.block(k0, k1)), n_out, sink)
+    run_plan(layout.plan, lambda k0, k1: layout.plan.project(src.block(k0, k1)), n_out, sink)
     return counts
 
 
