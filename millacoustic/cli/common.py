@@ -206,14 +206,15 @@ def mill_opt(what: str = ""):
     )
 
 
-def output_folder_opt(contents: str):
-    """``-o/--output FOLDER`` (required), whose ``contents`` the help names."""
+def output_folder_opt(contents: str, what: str = "Output folder"):
+    """``-o/--output FOLDER`` (required), whose ``contents`` the help names; ``what``
+    begins the help."""
     return click.option(
         "-o",
         "--output",
         required=True,
         type=click.Path(path_type=Path),
-        help=f"Output folder ({contents}); created if missing.",
+        help=f"{what} ({contents}); created if missing.",
     )
 
 

@@ -15,6 +15,7 @@ from .common import (
     cluster_opts,
     force_opt,
     main,
+    output_folder_opt,
     progress_opt,
     set_every_run_opt,
 )
@@ -22,13 +23,7 @@ from .common import (
 
 @main.command(context_settings=CONTEXT)
 @click.argument("config", type=click.Path(path_type=Path))
-@click.option(
-    "-o",
-    "--output",
-    required=True,
-    type=click.Path(path_type=Path),
-    help="Library folder (one run file per state, library.json); created if missing.",
-)
+@output_folder_opt("one run file per state, library.json", what="Library folder")
 @bank_opt
 @click.option(
     "--filling",
