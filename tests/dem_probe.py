@@ -33,8 +33,10 @@ def scene(
     radius=R_BALL,
     mass=M_BALL,
     n_bins=72,
+    **more,
 ) -> Scene:
-    """A scene of ``n`` equal balls (the paper's by default) in the paper's drum."""
+    """A scene of ``n`` equal balls (the paper's by default) in the paper's drum; ``more``:
+    further :class:`~millacoustic.dem.engine.Scene` fields (``model``, ``shell_orders``...)."""
     return Scene(
         radius=np.full(n, radius),
         mass=np.full(n, mass),
@@ -52,6 +54,7 @@ def scene(
         dt=dt,
         lifters=lifters or (0, 0.05, 0.012, 90.0, 0.0),
         n_bins=n_bins,
+        **more,
     )
 
 
@@ -150,21 +153,14 @@ def hertz_head_on_collision(
     co = (e_star, g_star, g, g)
     dt = choose_dt(hertz_scales(co, co, M_BALL, R_BALL, v, friction=0.0), "auto", dt_fraction)
     n = 2 if kind == "pair" else 1
-    sc = Scene(
-        radius=np.full(n, R_BALL),
-        mass=np.full(n, M_BALL),
-        R=0.762,
-        length=0.3,
-        dims=2,
-        omega=0.0,
-        gravity=(0.0, 0.0, 0.0),
+    sc = scene(
+        n,
+        dt=dt,
+        zeta=0.0,
+        clamp=clamp,
         k_n=0.0,
         k_t=0.0,
-        zeta_n=0.0,
         zeta_t=0.0,
-        mu=0.0,
-        clamp=clamp,
-        dt=dt,
         model="hertz_mindlin",
         coeffs_pair=co,
         coeffs_wall=co,

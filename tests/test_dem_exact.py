@@ -7,12 +7,13 @@ import math
 from pathlib import Path
 
 import numpy as np
+from dem_probe import scene as probe_scene
 from numpy.testing import assert_allclose
 
 from millacoustic import schema
 from millacoustic.config import load_config
 from millacoustic.dem import step as K
-from millacoustic.dem.engine import Engine, Scene
+from millacoustic.dem.engine import Engine
 from millacoustic.dem.stage import run_in_memory, simulate
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
@@ -21,23 +22,14 @@ M_BALL = RHO * 4.0 / 3.0 * math.pi * R_BALL**3
 
 
 def scene(*, lifters=(0, 0.05, 0.012, 90.0, 0.0), gravity=(0.0, 0.0, 0.0), orders=8, mu=0.0):
-    return Scene(
-        radius=np.array([R_BALL]),
-        mass=np.array([M_BALL]),
-        R=0.5,
-        length=0.3,
-        dims=2,
-        omega=0.0,
-        gravity=gravity,
-        k_n=1e4,
-        k_t=2e4,
-        zeta_n=0.3,
-        zeta_t=0.4,
-        mu=mu,
-        clamp=True,
+    return probe_scene(
         dt=2e-5,
+        mu=mu,
+        gravity=gravity,
+        R=0.5,
         lifters=lifters,
-        n_bins=72,
+        radius=R_BALL,
+        mass=M_BALL,
         shell_orders=orders,
     )
 

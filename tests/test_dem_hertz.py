@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 from dem_helpers import M_BALL, R_BALL
-from dem_probe import hertz_head_on_collision
+from dem_probe import hertz_head_on_collision, scene
 from numpy.testing import assert_allclose
 
 from millacoustic.config import from_dict
@@ -22,7 +22,7 @@ from millacoustic.dem.contact_hertz import (
     effective_moduli,
     restitution_of_damping,
 )
-from millacoustic.dem.engine import Engine, Scene
+from millacoustic.dem.engine import Engine
 from millacoustic.dem.scene import build, max_impact_speed
 from millacoustic.dem.timestep import (
     choose_dt,
@@ -144,21 +144,12 @@ def test_rolling_ball_stops_where_the_cdt_model_says(model):
         dt = choose_dt(hertz_scales(co, co, M_BALL, R_BALL, 1.0), "auto", 0.01)
         extra = {"coeffs_pair": co, "coeffs_wall": co}
         z0 = R_BALL - (3 * M_BALL * g / (4 * E_STAR * math.sqrt(R_BALL))) ** (2 / 3)
-    sc = Scene(
-        radius=np.array([R_BALL]),
-        mass=np.array([M_BALL]),
-        R=0.762,
-        length=0.5,
-        dims=3,
-        omega=0.0,
-        gravity=(0.0, 0.0, -g),
-        k_n=1e4,
-        k_t=2e4,
-        zeta_n=0.3,
-        zeta_t=0.4,
-        mu=0.5,
-        clamp=True,
+    sc = scene(
         dt=dt,
+        mu=0.5,
+        dims=3,
+        gravity=(0.0, 0.0, -g),
+        length=0.5,
         model=model,
         mu_roll=mu_r,
         **extra,
