@@ -41,6 +41,16 @@ def tiny_bank(path: Path, *, n_angles: int = 4, n_taps: int = 32, force: bool = 
     return Path(path)
 
 
+def decay_bank(path: Path, fs: float, *, band_hz=(20.0, 3000.0)) -> Path:
+    """A bank.h5 of one response at eight angles (every 45 deg): ``exp(-k / 8)``, 64 taps,
+    Pa/(N s) at ``fs`` Hz; for the tests in which the bank's shape does not matter."""
+    n = 8
+    q = {k: np.ones(n) for k in schema.QUALITY_FIELDS}
+    ir = np.exp(-np.arange(64) / 8.0) * np.ones((n, 1))
+    schema.write_bank(path, ir, np.arange(n) * 45.0, list(band_hz), fs, quality=q)
+    return Path(path)
+
+
 def tiny_hammer(path: Path, *, force: bool = False) -> Path:
     """Two angles, three hits each, of a decaying response to a short pulse."""
     rng = np.random.default_rng(2)

@@ -7,12 +7,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
 import pytest
 from click.testing import CliRunner
+from io_helpers import decay_bank
 
 import millacoustic.inverse.library as library
-from millacoustic import schema
 from millacoustic.cli import main
 from millacoustic.config import load_config
 from millacoustic.errors import ParameterError
@@ -23,11 +22,7 @@ PAPER = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
 @pytest.fixture
 def planned(monkeypatch, tmp_path):
     """Run ``millac library`` with the task runner replaced: return the planned configs."""
-    bank = tmp_path / "bank.h5"
-    n = 8
-    q = {k: np.ones(n) for k in schema.QUALITY_FIELDS}
-    ir = np.exp(-np.arange(64) / 8.0) * np.ones((n, 1))
-    schema.write_bank(bank, ir, np.arange(n) * 45.0, [10.0, 1000.0], 4000.0, quality=q)
+    bank = decay_bank(tmp_path / "bank.h5", 4000.0, band_hz=(10.0, 1000.0))
     seen = []
 
     def fake_run_tasks(tasks, **_kw):

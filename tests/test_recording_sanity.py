@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from io_helpers import tiny_signal
+from io_helpers import decay_bank, tiny_signal
 
 from millacoustic import schema
 from millacoustic.analysis.sanity import check_recording
@@ -76,11 +76,7 @@ def test_compare_refuses_a_constant_recording(tmp_path):
 def test_infer_refuses_a_silent_recording(tmp_path):
     from millacoustic.inverse.infer import infer
 
-    bank = tmp_path / "bank.h5"
-    n = 8
-    q = {k: np.ones(n) for k in schema.QUALITY_FIELDS}
-    ir = np.exp(-np.arange(64) / 8.0) * np.ones((n, 1))
-    schema.write_bank(bank, ir, np.arange(n) * 45.0, [20.0, 3000.0], FS, quality=q)
+    bank = decay_bank(tmp_path / "bank.h5", FS)
     rec = tmp_path / "rec.h5"
     schema.write_signal(rec, np.zeros((1, int(30 * FS))), [0.0], FS, t0_s=0.0,
                         mill_speed_rpm=24.0, lifter_count=12, stage="recording")  # fmt: skip
@@ -159,11 +155,7 @@ def test_infer_names_its_own_options_for_a_wav(tmp_path):
 
     from millacoustic.inverse.infer import infer
 
-    bank = tmp_path / "bank.h5"
-    n = 8
-    q = {k: np.ones(n) for k in schema.QUALITY_FIELDS}
-    ir = np.exp(-np.arange(64) / 8.0) * np.ones((n, 1))
-    schema.write_bank(bank, ir, np.arange(n) * 45.0, [20.0, 3000.0], FS, quality=q)
+    bank = decay_bank(tmp_path / "bank.h5", FS)
     wav = tmp_path / "rec.wav"
     scipy.io.wavfile.write(wav, int(FS), (0.1 * noise(int(FS))).astype(np.float32))
     cfg = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
