@@ -3,7 +3,16 @@
 from dem_probe import M_BALL, R_BALL, scene
 from dem_probe import head_on_collision as collide
 
-__all__ = ["M_BALL", "R_BALL", "collide", "scene", "turning_drum"]
+__all__ = ["M_BALL", "PAPER_CONTACT", "R_BALL", "collide", "scene", "turning_drum"]
+
+#: the config section ``contact`` of the paper's reference case (configs/hosseini2011.yaml)
+PAPER_CONTACT = {
+    "normal_stiffness_n_m": 1e4,
+    "tangential_stiffness_n_m": 2e4,
+    "normal_damping_ratio": 0.3,
+    "tangential_damping_ratio": 0.4,
+    "friction": 0.5,
+}
 
 
 def turning_drum(n: int, *, dims: int = 3, dt: float = 1e-4, length: float = 0.15):

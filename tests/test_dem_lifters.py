@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from dem_helpers import PAPER_CONTACT
 from naive_lifters import gap as naive_gap
 from naive_lifters import lifter_frame, outline_local
 
@@ -180,13 +181,7 @@ def test_a_ball_at_rest_on_each_surface_stays_with_the_static_overlap(case, wher
 BASE = {
     "mill": {"diameter_m": 1.524, "length_m": 0.305, "speed_rpm": 24.0},
     "charge": {"count": 10, "ball_diameter_m": 0.0506, "ball_density_kg_m3": 490.0},
-    "contact": {
-        "normal_stiffness_n_m": 1e4,
-        "tangential_stiffness_n_m": 2e4,
-        "normal_damping_ratio": 0.3,
-        "tangential_damping_ratio": 0.4,
-        "friction": 0.5,
-    },
+    "contact": PAPER_CONTACT,
     "simulation": {"duration_s": 1.0},
 }
 

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import yaml
 from click.testing import CliRunner
+from dem_helpers import PAPER_CONTACT
 
 from millacoustic.cli import main
 from millacoustic.config import load_config
@@ -26,13 +27,7 @@ SMALL = {
         "lifters": {"count": 8, "height_m": 0.04, "thickness_m": 0.012, "angle_deg": 90},
     },
     "charge": {"count": 40, "ball_diameter_m": 0.0506, "ball_density_kg_m3": 490},
-    "contact": {
-        "normal_stiffness_n_m": 1e4,
-        "tangential_stiffness_n_m": 2e4,
-        "normal_damping_ratio": 0.3,
-        "tangential_damping_ratio": 0.4,
-        "friction": 0.5,
-    },
+    "contact": PAPER_CONTACT,
     "simulation": {"dimensions": 3, "duration_s": 0.3, "settle_s": 0.5, "dt_s": 1e-4},
     "output": {"snapshot_rate_hz": 20},
 }
