@@ -40,6 +40,32 @@ def _bank(path):
     schema.write_bank(path, ir, phi, np.array([20.0, 3000.0]), FS, quality=q)
 
 
+def _ctrl_c_once(cmd, started, what: str, *, poll_s: float = 0.1) -> tuple[int, str]:
+    """Run ``cmd`` in a session of its own and, as soon as ``started()`` is true, send
+    SIGINT to its process group (a terminal's Ctrl-C); its exit status and output.
+
+    The wait for ``started()`` has no time limit (the command is finite: it ends when
+    ``started()`` holds or the command exits, which fails the test); after the interrupt,
+    :data:`HANG_GUARD_S` guards against a hang."""
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True
+    )
+    try:
+        while not started() and proc.poll() is None:
+            time.sleep(poll_s)
+        assert proc.poll() is None, proc.communicate()[0].decode()
+        os.killpg(proc.pid, signal.SIGINT)
+        try:
+            out = proc.communicate(timeout=HANG_GUARD_S)[0]
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"{what} still running {HANG_GUARD_S:g} s after SIGINT")
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+    return proc.returncode, out.decode()
+
+
 def _command(lib, bank, workers):
     args = ["library", str(PAPER), "-o", str(lib), "--bank", str(bank)]
     args += ["--filling", "0.25:0.35:2", "--speed-fraction", "0.7:0.7:1", "--seeds", "1"]
@@ -53,28 +79,11 @@ def _interrupt_after_first_run(tmp_path, workers):
     bank = tmp_path / "bank.h5"
     _bank(bank)
     lib = tmp_path / "lib"
-    proc = subprocess.Popen(
-        _command(lib, bank, workers),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        start_new_session=True,
+    # the build is finite: the wait ends when a run is kept or the command exits
+    code, text = _ctrl_c_once(
+        _command(lib, bank, workers), lambda: list(lib.glob("run_*.h5")), "millac library"
     )
-    try:
-        # the build is finite: the loop ends when a run is kept or the command exits
-        while not list(lib.glob("run_*.h5")) and proc.poll() is None:
-            time.sleep(0.1)
-        assert proc.poll() is None, proc.communicate()[0].decode()
-        os.killpg(proc.pid, signal.SIGINT)
-        try:
-            out, _ = proc.communicate(timeout=HANG_GUARD_S)
-        except subprocess.TimeoutExpired:
-            pytest.fail(f"millac library still running {HANG_GUARD_S:g} s after SIGINT")
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.communicate()
-    text = out.decode()
-    assert proc.returncode == 130, text
+    assert code == 130, text
     assert "Traceback" not in text
     kept = sorted(p.name for p in lib.glob("run_*.h5"))
     assert len(kept) == 1
@@ -148,23 +157,8 @@ def test_ctrl_c_stops_a_series_and_a_rerun_runs_only_the_rest(tmp_path):
     out = tmp_path / "out"
     cmd = [sys.executable, "-c", "from millacoustic.cli import main; main()", "series",
            str(series), "-o", str(out), "--workers", "0"]  # fmt: skip
-    proc = subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True
-    )
-    try:
-        while not _finished_rows(out) and proc.poll() is None:
-            time.sleep(0.05)
-        assert proc.poll() is None, proc.communicate()[0].decode()
-        os.killpg(proc.pid, signal.SIGINT)
-        try:
-            text = proc.communicate(timeout=HANG_GUARD_S)[0].decode()
-        except subprocess.TimeoutExpired:
-            pytest.fail(f"millac series still running {HANG_GUARD_S:g} s after SIGINT")
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.communicate()
-    assert proc.returncode == 130 and "Traceback" not in text, text
+    code, text = _ctrl_c_once(cmd, lambda: _finished_rows(out), "millac series", poll_s=0.05)
+    assert code == 130 and "Traceback" not in text, text
     kept = _finished_rows(out)
     assert 1 <= len(kept) < 3 and not (out / "series.json").exists()
     assert "kept in" in text
