@@ -89,16 +89,24 @@ def test_order_combiner_keeps_the_mean_and_scales_the_fluctuation_by_sqrt_s(rng)
     )
 
 
+def _slice_files(path: Path, seed: int, s: float, mutate) -> tuple[Path, Path]:
+    """A sim.h5 at ``path`` (:func:`make_sim` of ``seed``, ``mutate``) marked as a 2D slice
+    standing for ``s`` slices (root attribute ``slice_scale``), and the bank beside it
+    (written once per folder)."""
+    sim, _, _ = make_sim(path, np.random.default_rng(seed), mutate=mutate)
+    with h5py.File(sim, "a") as f:
+        f.attrs["slice_scale"] = s
+    bank = path.parent / "bank.h5"
+    if not bank.exists():
+        make_bank(bank, np.random.default_rng(2))
+    return sim, bank
+
+
 def _power_of_synth(tmp_path, rng, s):
     def mutate(d):
         d["shell/load"] = (s * d["shell/load"]).astype(np.float32)
 
-    sim, _, _ = make_sim(tmp_path / f"sim{s:g}.h5", np.random.default_rng(1), mutate=mutate)
-    with h5py.File(sim, "a") as f:
-        f.attrs["slice_scale"] = s
-    bank = tmp_path / "bank.h5"
-    if not bank.exists():
-        make_bank(bank, np.random.default_rng(2))
+    sim, bank = _slice_files(tmp_path / f"sim{s:g}.h5", 1, s, mutate)
     out = tmp_path / f"sig{s:g}.h5"
     synth(sim, bank, out, force=True)
     with h5py.File(out) as f:
@@ -124,12 +132,7 @@ def test_pulse_impulses_are_scaled_like_independent_impacts(tmp_path):
         def mutate(d, s=s):
             d["events/impulse_n_s"] = s * d["events/impulse_n_s"]
 
-        sim, _, _ = make_sim(tmp_path / f"e{s:g}.h5", np.random.default_rng(3), mutate=mutate)
-        with h5py.File(sim, "a") as f:
-            f.attrs["slice_scale"] = s
-        bank = tmp_path / "bank.h5"
-        if not bank.exists():
-            make_bank(bank, np.random.default_rng(2))
+        sim, bank = _slice_files(tmp_path / f"e{s:g}.h5", 3, s, mutate)
         out = tmp_path / f"es{s:g}.h5"
         synth(sim, bank, out, pulse="impulse", force=True)
         p = schema.read_signal(out).pressure_pa.astype(np.float64)
