@@ -285,10 +285,15 @@ def load_record(
     )
 
 
+def _missing_speed_lifters(o: InputOptions, key: str) -> list[str]:
+    """The options (``--{key}-speed-rpm``, ``--{key}-lifters``) that a recording carrying
+    no mill speed or lifter count needs and was not given."""
+    given = (("speed-rpm", o.speed_rpm), ("lifters", o.lifters))
+    return [f"--{key}-{n}" for n, v in given if v is None]
+
+
 def _load_wav(p: Path, o: InputOptions, key: str, mic: int) -> Record:
-    missing = [
-        f"--{key}-{n}" for n, v in (("speed-rpm", o.speed_rpm), ("lifters", o.lifters)) if v is None
-    ]
+    missing = _missing_speed_lifters(o, key)
     if missing:
         raise ParameterError(
             f"{p}: a WAV file carries no mill speed or lifter count; pass "
@@ -350,9 +355,7 @@ def _load_other(p: Path, o: InputOptions, key: str, mic: int) -> Record:
     ``mic`` of the file's channels, in order; mill speed and lifters as for WAV."""
     from ..formats import load_recording_channels
 
-    missing = [
-        f"--{key}-{n}" for n, v in (("speed-rpm", o.speed_rpm), ("lifters", o.lifters)) if v is None
-    ]
+    missing = _missing_speed_lifters(o, key)
     if missing:
         raise ParameterError(
             f"{p}: a {p.suffix} recording carries no mill speed or lifter count; pass "
