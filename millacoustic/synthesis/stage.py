@@ -7,8 +7,9 @@ and the quasi-static treatment, and writes ``signal.h5`` (and a WAV) block by bl
 :func:`synth` is the sequence of its steps: :func:`_read_inputs` (options, outputs and
 input files checked), :func:`_choose_method` (the bank's kernels and projection),
 :func:`_plan` (quasi-static filter, resampling, the output's time axis),
-:func:`_signal_attrs` (provenance), :func:`_stream` (Eq. 17 block by block into the file),
-:func:`_write_wav` and :func:`_summary`. Method and choices: ``docs/synth.md``.
+:func:`_impulse_shares` and :func:`_signal_attrs` (provenance), :func:`_stream` (Eq. 17
+block by block into the file), :func:`_write_wav` and :func:`_summary`. Method and
+choices: ``docs/synth.md``.
 """
 
 from __future__ import annotations
@@ -156,8 +157,7 @@ def synth(
     layout = _plan(sim, bank, inp, method, quasi_static, n_fft)
     extra = dict(method.summary)  # what the method, the pulse model and the WAV add
     if inp.exact is not None:
-        with schema.open_sim_datasets(sim, channels.share_datasets(inp.exact)) as dsets:
-            extra.update(channels.impulse_shares(dsets, inp.exact))
+        extra.update(_impulse_shares(sim, inp.exact))
     attrs = _signal_attrs(inp, method, layout, extra, pulse=pulse, quasi_static=quasi_static)
     stats = _Stats(len(inp.mics))
     with schema.signal_writer(
@@ -366,6 +366,14 @@ def _plan(
     t0_out = meta.t0_s + 0.5 / meta.sample_rate_hz
     slice_scale = schema.read_slice_scale(sim)  # 2D: fluctuation x 1/sqrt(s) (slices.py)
     return _Layout(plan, qs_attrs, up, down, n_out, t0_out, slice_scale)
+
+
+def _impulse_shares(sim: Path, exact: schema.SimExact) -> dict:
+    """Shares of the total wall impulse that the exact-angle synthesis leaves out (lifter
+    faces, end walls; :func:`.channels.impulse_shares`), for the summary and the
+    attributes."""
+    with schema.open_sim_datasets(sim, channels.share_datasets(exact)) as dsets:
+        return channels.impulse_shares(dsets, exact)
 
 
 def _signal_attrs(
