@@ -340,3 +340,23 @@ def test_synth_says_which_method_and_repeats_the_doubt(tmp_path, rng, caplog):
             assert "nan" not in s["interp_quality"].lower()
         else:
             assert "between-position error 5 % (within 3-10 %" in s["interp_quality"]
+
+
+def test_off_grid_estimate_scales_the_hits_by_the_profile():
+    """The ratio estimator on made-up numbers: a flat profile gives the RMS of the hits
+    between positions (the one next to a grid point left out); a profile twice as high at
+    the hits' angles as elsewhere halves it; no hit between positions gives NaN."""
+    from millacoustic.tf.between import off_grid_estimate
+
+    phi_bank = np.arange(0.0, 360.0, 15.0)
+    e = np.array([0.03, 0.04, 0.10])
+    phi = np.array([22.5, 100.0, 120.5])  # u = 0.5, 0.67, 0.03
+    est, n = off_grid_estimate(e, phi, np.full(24, 0.2), phi_bank, 15.0)
+    assert n == 2
+    assert_allclose(est, np.sqrt((0.03**2 + 0.04**2) / 2))
+    loo = np.full(24, 0.1)
+    loo[[1, 2, 6, 7]] = 0.2  # round 22.5 and 100 deg, within twice the median
+    est2, _ = off_grid_estimate(e, phi, loo, phi_bank, 15.0)
+    assert_allclose(est2, est / 0.2 * np.sqrt((20 * 0.1**2 + 4 * 0.2**2) / 24))
+    est3, n3 = off_grid_estimate(e[2:], phi[2:], loo, phi_bank, 15.0)
+    assert n3 == 0 and np.isnan(est3)
