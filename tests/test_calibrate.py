@@ -623,3 +623,19 @@ def test_a_carried_filling_spans_three_sigma_with_a_gaussian_prior(tmp_path):
     # a range beyond the configuration's bounds (filling <= 0.6) is refused naming them
     with pytest.raises(ConfigError, match="charge.filling"):
         _with_filling(PAPER_CFG, [], space, 0.55, 0.05)
+
+
+def test_a_key_whose_truth_lies_beyond_its_range_is_flagged_at_the_range_edge():
+    """a's truth (0.9) lies above its range (0.2..0.8): its posterior piles against the
+    high end, and the key is flagged so; b, inside, is not."""
+    from millacoustic.inverse.calibrate import _range_edge
+
+    rng = np.random.default_rng(21)
+    y = _g(np.array([[0.9, 0.35]]))[0] + NOISE * rng.standard_normal(4)
+    res = calibrate_core(
+        lambda t, r: _g(t) + NOISE * rng.standard_normal((t.shape[0], 4)),
+        y, SPACE, n_initial=16, rounds=1, batch=4, seed=21,
+    )  # fmt: skip
+    assert _range_edge(res.summary["a"]) == "high", res.summary["a"]
+    assert _range_edge(res.summary["b"]) is None, res.summary["b"]
+    assert _range_edge({"interval": [0.2, 0.79], "range": [0.2, 0.8]}) is None  # both: wide

@@ -63,6 +63,8 @@ RESERVED = (
 EXCLUDED_FEATURES = ("speed_fraction", "dyn_spread_deg", "power_q10_deg", "power_q90_deg")
 PLAN = "plan.json"
 RUNS = "runs"
+#: an interval that ends within this fraction of the span of its range's end piles against it
+EDGE = 0.02
 #: the filling, when its uncertainty is carried: a nuisance of the calibration
 FILLING = "charge.filling"
 #: half-width of the filling's range when it is a nuisance, in its sigmas
@@ -516,6 +518,17 @@ def calibrate(
             )
             log.warning("%s", msg)
             warnings_.append(msg)
+        s["at_range_edge"] = _range_edge(s)
+        if s["identifiable"] and s["at_range_edge"]:
+            lo, hi = s["range"]
+            msg = (
+                f"{k}: the posterior piles against the {s['at_range_edge']} end of the range "
+                f"{lo:g}..{hi:g} (interval {s['interval'][0]:.3g}..{s['interval'][1]:.3g}): the "
+                "value may lie beyond it, or the emulators extrapolate there; a wider range "
+                "(--vary) or more runs would tell"
+            )
+            log.warning("%s", msg)
+            warnings_.append(msg)
         keys[k] = s
     _condition_on_kept(keys, post, space_all, cfg, warnings_)
     # the files: figures, calibrated.yaml, the check runs, the report section, the json
@@ -743,6 +756,18 @@ def _calibrated_yaml(mill, overrides, keys, choice, recording, filling, speed) -
             )
     head += [f"#   --set {o}" for o in overrides]
     return "\n".join(head) + "\n" + yaml.safe_dump(data, sort_keys=False)
+
+
+def _range_edge(summary: dict) -> str | None:
+    """``"low"`` or ``"high"`` when a key's interval reaches within :data:`EDGE` of its
+    range's span of that end (its posterior piles against it), else None."""
+    (a, b), (lo, hi) = summary["interval"], summary["range"]
+    tol = EDGE * (hi - lo)
+    if a - lo <= tol and hi - b > tol:
+        return "low"
+    if hi - b <= tol and a - lo > tol:
+        return "high"
+    return None
 
 
 def _effective(cfg, key: str) -> float | None:
