@@ -639,3 +639,51 @@ def test_a_key_whose_truth_lies_beyond_its_range_is_flagged_at_the_range_edge():
     assert _range_edge(res.summary["a"]) == "high", res.summary["a"]
     assert _range_edge(res.summary["b"]) is None, res.summary["b"]
     assert _range_edge({"interval": [0.2, 0.79], "range": [0.2, 0.8]}) is None  # both: wide
+
+
+def test_the_report_section_shows_what_calibrated_yaml_holds_and_the_features_that_jumped(
+    tmp_path,
+):
+    from millacoustic.inverse.calibrate import report_section
+
+    key = {"value": 0.155, "interval": [0.106, 0.207], "identifiable": True}
+    doc = {
+        "inputs": {"recording": {"path": "rec.h5"}},
+        "state": {"filling": 0.3, "filling_source": "given", "speed_rpm": 40.0},
+        "simulations": {"total": 13, "built": 13, "skipped": 0},
+        "method": {"credible_level": 0.9},
+        "keys": {
+            "contact.normal_damping_ratio": key
+            | {"configuration_value": 0.3, "calibrated_value": 0.3}
+        },
+        "calibrated_from": "configuration",
+        "check_features": [
+            {
+                "feature": "band_200_db",
+                "recording": -4.06,
+                "calibrated": -3.5,
+                "uncalibrated": -3.82,
+                "z_calibrated": 2.2,
+                "z_uncalibrated": 0.9,
+                "jump": False,
+            },
+            {
+                "feature": "power_q50_deg",
+                "recording": -25.4,
+                "calibrated": 84.8,
+                "uncalibrated": -7.7,
+                "z_calibrated": 12.6,
+                "z_uncalibrated": 2.0,
+                "jump": True,
+            },
+        ],  # fmt: skip
+        "warnings": ["the check run at the calibrated values is not closer"],
+        "figures": {"comparison": "comparison.png", "posterior": {}},
+    }
+    doc["state"]["speed_fraction_critical"] = 0.7
+    (tmp_path / "calibration.json").write_text(json.dumps(doc))
+    md = "\n".join(report_section(tmp_path))
+    assert "| `contact.normal_damping_ratio` | 0.3 | 0.155 | 0.106..0.207 | yes | 0.3 |" in md
+    assert "calibrated.yaml's values: configuration" in md
+    first = md.index("power_q50_deg")
+    assert first < md.index("band_200_db") and "+12.6 (jump)" in md

@@ -1050,15 +1050,15 @@ def report_section(calib_dir: str | Path, *, rel=str) -> list[str]:
         + _filling_note(st),
         "",
         f"| key | configuration | calibrated | {doc['method']['credible_level']:.0%} interval "
-        "| identifiable |",
-        "|---|---|---|---|---|",
+        "| identifiable | in calibrated.yaml |",
+        "|---|---|---|---|---|---|",
     ]
     for k, v in doc["keys"].items():
-        cv = v.get("configuration_value")
+        cv, yv = v.get("configuration_value"), v.get("calibrated_value")
         L.append(
             f"| `{k}` | {'n/a' if cv is None else f'{cv:.4g}'} | {v['value']:.4g} | "
             f"{v['interval'][0]:.4g}..{v['interval'][1]:.4g} | "
-            f"{'yes' if v['identifiable'] else '**no**'} |"
+            f"{'yes' if v['identifiable'] else '**no**'} | {'n/a' if yv is None else f'{yv:.4g}'} |"
         )
     c = doc.get("comparison", {})
     if c:
@@ -1081,6 +1081,27 @@ def report_section(calib_dir: str | Path, *, rel=str) -> list[str]:
             fa = "n/a" if a is None else f"{a:{spec}}"
             fb = "n/a" if b is None else f"{b:{spec}}"
             L.append(f"| {label} | {fa} | {fb} |")
+    rows = sorted(
+        (r for r in doc.get("check_features", []) if r.get("z_calibrated") is not None),
+        key=lambda r: -abs(r["z_calibrated"]),
+    )[:5]
+    if rows:
+        L += [
+            "",
+            f"calibrated.yaml's values: {doc.get('calibrated_from', 'posterior')}. The features "
+            "the calibrated check run misses most (z = difference / (√2 × one run's scatter)):",
+            "",
+            "| feature | recording | calibrated | uncalibrated | z calibrated | z uncalibrated |",
+            "|---|---|---|---|---|---|",
+        ]
+        for r in rows:
+            zu = r.get("z_uncalibrated")
+            L.append(
+                f"| `{r['feature']}` | {r['recording']:.4g} | {r['calibrated']:.4g} | "
+                f"{r.get('uncalibrated', float('nan')):.4g} | {r['z_calibrated']:+.1f}"
+                f"{' (jump)' if r.get('jump') else ''} | "
+                f"{'n/a' if zu is None else f'{zu:+.1f}'} |"
+            )
     if doc.get("warnings"):
         L += [""] + [f"> {w}" for w in doc["warnings"]]
     L += ["", f"![comparison]({rel(d / doc['figures']['comparison'])})", ""]
