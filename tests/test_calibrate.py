@@ -147,7 +147,7 @@ def test_replicate_runs_floor_a_scatter_the_design_underestimates():
 
 
 def test_check_improved_compares_the_check_runs_feature_misfits():
-    from millacoustic.inverse.calibrate import _check_improved
+    from millacoustic.inverse.calcheck import improved as _check_improved
 
     num = {"calibrated": {"feature_misfit": 99.8}, "uncalibrated": {"feature_misfit": 46.9}}
     assert _check_improved(num) is False
@@ -351,7 +351,8 @@ def test_a_calibration_that_sounds_worse_hands_on_the_best_simulated_point(
 
     from millacoustic.config import load_config
     from millacoustic.inverse import calcheck
-    from millacoustic.inverse.calibrate import _calibrated_yaml, _choice_warning
+    from millacoustic.inverse.calcheck import choice_warning as _choice_warning
+    from millacoustic.inverse.calreport import calibrated_yaml as _calibrated_yaml
 
     y, res, cal, x_cal = _step_calibration()
     em = res.emulator

@@ -1,8 +1,10 @@
 """The check of a calibration: simulated runs against the recording, and what is handed on.
 
-``millac calibrate`` ends with two check runs at the recording's state, one at the
-calibrated values and one at the configuration's (:mod:`.calibrate`). This module holds
-what is decided from them and from the calibration's own runs, apart from the running:
+``millac calibrate`` (:mod:`.calibrate`) ends with two check runs at the recording's state,
+one at the calibrated values and one at the configuration's (:func:`run_checks`, tasks of
+:func:`check_run`), compared with the recording (:func:`compare_checks`: power against the
+lab angle, order spectrum, band levels, the features). This module holds those and what is
+decided from them and from the calibration's own runs:
 
 - :func:`run_feature_vector`: a run's features as the calibration compares them, the
   quantile angles cut at the recording's quietest angle (one cut for every run:
@@ -23,13 +25,21 @@ what is decided from them and from the calibration's own runs, apart from the ru
 
 from __future__ import annotations
 
+import json
+import logging
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
+from .. import schema
 from ..analysis.charge import wrap_deg
+from ..errors import ParameterError
+from ..tasks import Task, failures_line, run_tasks
+
+log = logging.getLogger("millac")
 
 #: the features ``check_features`` names as having moved: |z| of the calibrated check run
 #: above this and above the uncalibrated run's by at least JUMP_GAP
@@ -220,10 +230,215 @@ def choose_calibrated(
     )
 
 
+def check_run(
+    config, overrides, bank, out, filling, speed_fraction, seed, sims, bank_sha, signal, values
+):
+    """A check run (a task): :func:`.library.library_run` with its simulation kept in
+    ``sims`` and the varied keys at ``values`` (key -> value), then its sound written to
+    ``signal`` for the comparison."""
+    from ..synthesis.stage import synth
+    from .library import library_run
+
+    state = library_run(
+        config, overrides, bank, out, filling, speed_fraction, seed, sims, bank_sha, values
+    )
+    sim = Path(sims) / (Path(out).stem + ".sim.h5")
+    synth(sim, Path(bank), Path(signal), pulse="hertz", quasi_static="remove", force=True)
+    return state
+
+
+def run_checks(
+    out,
+    mill,
+    overrides,
+    cal_values,
+    bank,
+    bank_ids,
+    filling,
+    speed,
+    seed,
+    *,
+    scheduler,
+    workers,
+    progress,
+    force,
+) -> dict[str, dict]:
+    """The calibrated and the uncalibrated simulation at the recording's state (tasks),
+    each with its sound kept for the comparison."""
+    from .library import run_is_complete
+
+    d = out / "check"
+    d.mkdir(exist_ok=True)
+    marker = d / "overrides.json"
+    bank_sha, bank_id = bank_ids
+    want = {"calibrated": cal_values, "uncalibrated": {}}
+    old = json.loads(marker.read_text()) if marker.exists() else {}
+    tasks, paths = [], {}
+    for kind, extra in want.items():
+        run = d / f"{kind}.h5"
+        sig = d / f"{kind}.signal.h5"
+        paths[kind] = {"run": run, "signal": sig}
+        if (
+            not force
+            and old.get(kind) == extra
+            and run_is_complete(run, bank_sha, bank_id)
+            and sig.exists()
+        ):
+            continue
+        tasks.append(
+            Task(
+                f"check_{kind}",
+                check_run,
+                (
+                    str(mill),
+                    overrides,
+                    str(bank),
+                    str(run),
+                    filling,
+                    speed,
+                    int(seed) * 100_000 + 99_999,
+                    str((d / "sims").resolve()),
+                    bank_sha,
+                    str(sig),
+                    extra,
+                ),
+                {"run": kind},
+            )
+        )
+    res = run_tasks(tasks, scheduler=scheduler, workers=workers, progress=progress, desc="check")
+    bad = [r for r in res if not r.ok]
+    if bad:
+        raise ParameterError(f"the check runs failed: {failures_line(res)}")
+    with schema.atomic_path(marker, force=True, suffix=".json") as tmp:
+        tmp.write_text(json.dumps(want) + "\n")
+    return paths
+
+
+def choice_warning(recording, choice, rows: list[dict]) -> str | None:
+    """Log and return the warning of a choice that did not hand on the calibrated values,
+    naming the features that moved most between the check runs (:func:`.jumped`)."""
+    if not choice.warning:
+        return None
+    moved = jumped(rows)
+    if moved:
+        why = "; the features that moved most: " + ", ".join(
+            f"{r['feature']} (z {r['z_calibrated']:+.1f} against {r['z_uncalibrated']:+.1f})"
+            for r in moved[:4]
+        )
+    else:
+        why = f"; no single feature moved by more than {JUMP_Z:g} sigma"
+    msg = f"{recording}: {choice.warning}{why} (check_features in calibration.json)"
+    log.warning("%s", msg)
+    return msg
+
+
+def improved(numbers: dict) -> bool | None:
+    """Whether the calibrated check run's feature misfit is below the uncalibrated one's
+    (None when either is not a number)."""
+    try:
+        qc = float(numbers["calibrated"]["feature_misfit"])
+        qu = float(numbers["uncalibrated"]["feature_misfit"])
+    except (KeyError, TypeError, ValueError):
+        return None
+    if not (math.isfinite(qc) and math.isfinite(qu)):
+        return None
+    return bool(qc <= qu)
+
+
+def compare_checks(
+    out, recording, obs, checks, result, names, y_obs, cfg, bank, *, cut_deg=None
+) -> dict:
+    """Power against the lab angle, order spectrum and band levels of the recording, the
+    calibrated and the uncalibrated simulation; the figure, the numbers and each feature of
+    the check runs against the recording's (:func:`.check_features`)."""
+    from ..analysis.inputs import load_record
+    from ..analysis.stage import analyse_record
+    from ..plotting import calibration_comparison_figure
+
+    em = result.emulator
+    # a check run and the recording each scatter by one run's scatter: their difference
+    # by twice its variance (so the misfit's expectation is the number of features)
+    C = run_covariance(em.noise, em.corr)
+
+    def orders(path, **kw):
+        try:
+            a = analyse_record(load_record(path, **kw))
+            return a.order_axis, a.order_amplitude
+        except (ParameterError, schema.SchemaError, ValueError) as exc:
+            log.info("%s: no order spectrum (%s)", path, exc)
+            return None, None
+
+    inv = obs.inversion
+    bands_lo = np.asarray(inv.bands_hz)[:, 0]
+
+    def band_db(P):  # (n_mics, n_bands, n_lab) -> each band's share of the power, dB
+        m = np.asarray(P, float).mean(axis=(0, 2))
+        return 10.0 * np.log10(np.maximum(m, 1e-300) / max(float(m.sum()), 1e-300))
+
+    o_rec, a_rec = orders(recording)
+    series = [
+        {
+            "label": "recording",
+            "lab_deg": inv.lab_deg,
+            "power": np.asarray(inv.observed_pa2).sum(axis=1).mean(axis=0),
+            "order": o_rec,
+            "order_amplitude": a_rec,
+            "band_hz": bands_lo,
+            "band_db": band_db(inv.observed_pa2),
+        }
+    ]
+    numbers, xs = {}, {}
+    p_rec = series[0]["power"] / max(float(series[0]["power"].mean()), 1e-300)
+    for kind in ("calibrated", "uncalibrated"):
+        run = schema.read_lab(checks[kind]["run"], stage=schema.STAGE_LIBRARY)
+        o, a = orders(checks[kind]["signal"])
+        P = run.observed_pa2
+        power = np.asarray(P).sum(axis=1).mean(axis=0)
+        series.append(
+            {
+                "label": f"{kind} simulation",
+                "lab_deg": run.angle_deg,
+                "power": power,
+                "order": o,
+                "order_amplitude": a,
+                "band_hz": bands_lo,
+                "band_db": band_db(P),
+            }
+        )
+        x = run_feature_vector(run, names, y_obs, cut_deg)
+        xs[kind] = x
+        q, n_ok = feature_misfit(x, y_obs, C)
+        pn = power / max(float(power.mean()), 1e-300)
+        numbers[kind] = {
+            "feature_misfit": q,
+            "features": n_ok,
+            "power_angle_rms_difference": float(np.sqrt(np.mean((pn - p_rec) ** 2))),
+            "band_level_rms_difference_db": float(
+                np.sqrt(np.mean((series[-1]["band_db"] - series[0]["band_db"]) ** 2))
+            ),
+            "power_w": float(run.attrs.get("power_w", math.nan)),
+            "toe_deg": float(run.attrs.get("toe_deg", math.nan)),
+            "shoulder_deg": float(run.attrs.get("shoulder_deg", math.nan)),
+        }
+    fig = calibration_comparison_figure(
+        series, lifter_count=int(cfg.mill.lifters.count), path=out / "comparison.png"
+    )
+    return {
+        "figure": Path(fig).name,
+        "numbers": numbers,
+        "features": check_features(names, y_obs, xs, em.noise),
+    }
+
+
 __all__ = [
     "Candidate",
     "Choice",
     "check_features",
+    "check_run",
+    "choice_warning",
+    "compare_checks",
+    "improved",
+    "run_checks",
     "choose_calibrated",
     "feature_misfit",
     "jumped",

@@ -32,15 +32,15 @@ import time
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from .. import schema
 from .._version import __version__
-from ..config import apply_overrides, load_config, safe_load_unique
+from ..config import load_config, safe_load_unique
 from ..defaults import CALIBRATE_BATCH, CALIBRATE_ROUNDS, CALIBRATE_SEED
 from ..errors import ConfigError, ParameterError
 from ..tasks import Task, failures_line, run_tasks
-from . import calcheck
+from . import calcheck, calreport
+from .calreport import report_section
 from .emulator import LEVEL, REPLICATES, Space, calibrate_core, conditional_summary
 
 log = logging.getLogger("millac")
@@ -180,23 +180,6 @@ def _with_filling(mill: Path, overrides, space: Space, filling: float, sigma: fl
             ) from None
     full = Space((*space.names, FILLING), np.append(space.lo, lo), np.append(space.hi, hi))
     return full, {FILLING: (float(filling), float(sigma))}
-
-
-def check_run(
-    config, overrides, bank, out, filling, speed_fraction, seed, sims, bank_sha, signal, values
-):
-    """A check run (a task): :func:`.library.library_run` with its simulation kept in
-    ``sims`` and the varied keys at ``values`` (key -> value), then its sound written to
-    ``signal`` for the comparison."""
-    from ..synthesis.stage import synth
-    from .library import library_run
-
-    state = library_run(
-        config, overrides, bank, out, filling, speed_fraction, seed, sims, bank_sha, values
-    )
-    sim = Path(sims) / (Path(out).stem + ".sim.h5")
-    synth(sim, Path(bank), Path(signal), pulse="hertz", quasi_static="remove", force=True)
-    return state
 
 
 def _setup_id(
@@ -532,9 +515,9 @@ def calibrate(
         keys[k] = s
     _condition_on_kept(keys, post, space_all, cfg, warnings_)
     # the files: figures, calibrated.yaml, the check runs, the report section, the json
-    figures = _posterior_figures(out, result, space, keys)
+    figures = calreport.posterior_figures(out, result, space, keys)
     cal_values = {k: v["calibrated_value"] for k, v in keys.items() if v["identifiable"]}
-    checks = _check_runs(
+    checks = calcheck.run_checks(
         out,
         mill,
         overrides,
@@ -549,22 +532,22 @@ def calibrate(
         progress=progress,
         force=force,
     )
-    comparison = _comparison(
+    comparison = calcheck.compare_checks(
         out, recording, obs, checks, result, names, y_obs, cfg, bank, cut_deg=cut_deg
     )
     # with no key identifiable both check runs are the configuration's: nothing to compare
-    check_improved = _check_improved(comparison["numbers"]) if cal_values else None
+    check_improved = calcheck.improved(comparison["numbers"]) if cal_values else None
     choice = _choose(
         result, space_all, plan, rounds, names, y_obs, comparison, cal_values, check_improved
     )
-    msg = _choice_warning(recording, choice, comparison["features"])
+    msg = calcheck.choice_warning(recording, choice, comparison["features"])
     if msg:
         warnings_.append(msg)
     for k, v in keys.items():
         if choice.source == calcheck.FROM_POSTERIOR:
             continue
         v["calibrated_value"] = choice.candidate.values.get(k, original[k])
-    yaml_text = _calibrated_yaml(mill, overrides, keys, choice, recording, filling, speed)
+    yaml_text = calreport.calibrated_yaml(mill, overrides, keys, choice, recording, filling, speed)
     wall = time.perf_counter() - t0
     doc = {
         "stage": "calibrate",
@@ -662,6 +645,33 @@ def calibrate(
     return summary
 
 
+def _choose(result, space, plan, rounds, names, y_obs, comparison, cal_values, check_improved):
+    """What calibrated.yaml carries (:func:`.choose_calibrated`): the candidates
+    are the two check runs and the calibration's own runs, each by its measured misfit (a
+    run's varied keys only: a carried filling is the recording's state, not handed on)."""
+    em = result.emulator
+    C = calcheck.run_covariance(em.noise, em.corr)
+    files = [p["file"] for r in range(rounds + 1) for p in plan["rounds"].get(str(r), [])]
+    if len(files) != result.theta.shape[0]:  # not expected: the plan is what was run
+        files = [f"run {i}" for i in range(result.theta.shape[0])]
+    runs = [
+        calcheck.Candidate(
+            f"{RUNS}/{f}",
+            {k: float(v) for k, v in zip(space.names, th, strict=True) if k != FILLING},
+            calcheck.feature_misfit(y, y_obs, C)[0],
+        )
+        for f, th, y in zip(files, result.theta, result.Y, strict=True)
+    ]
+    num = comparison["numbers"]
+    return calcheck.choose_calibrated(
+        calcheck.Candidate("calibrated", dict(cal_values), num["calibrated"]["feature_misfit"]),
+        calcheck.Candidate("configuration", {}, num["uncalibrated"]["feature_misfit"]),
+        runs,
+        len(names),
+        check_improved=check_improved,
+    )
+
+
 def _run(config, overrides, bank, out, filling, speed, seed, bank_sha, values):
     """One run of the calibration (a task): the library's run with the varied keys at
     ``values`` (recorded in the run file as its nuisance values)."""
@@ -682,80 +692,6 @@ def _clean(v):
     if isinstance(v, (float, np.floating)):
         return float(v) if math.isfinite(v) else None
     return v
-
-
-def _posterior_figures(out: Path, result, space: Space, keys: dict) -> dict[str, str]:
-    from ..plotting import calibration_posterior_figure
-
-    figs = {}
-    for i, k in enumerate(space.names):
-        span = space.hi[i] - space.lo[i]
-        x = space.lo[i] + result.posterior.axes[i] * span
-        p = result.posterior.marginal(i)
-        dens = p / max(float(np.trapezoid(p, x)), 1e-300)
-        name = f"posterior_{k.replace('.', '_')}.png"
-        calibration_posterior_figure(
-            k,
-            x,
-            dens,
-            value=keys[k]["value"],
-            interval=keys[k]["interval"],
-            identifiable=keys[k]["identifiable"],
-            prior_range=(space.lo[i], space.hi[i]),
-            original=keys[k]["configuration_value"],
-            path=out / name,
-        )
-        figs[k] = name
-    return figs
-
-
-def _calibrated_yaml(mill, overrides, keys, choice, recording, filling, speed) -> str:
-    """calibrated.yaml's text: the configuration with the ``--set`` overrides and the
-    values of ``choice`` (:func:`.calcheck.choose_calibrated`), headed by comments saying
-    what was calibrated, to what recording and state, and where the values come from."""
-    values = choice.candidate.values
-    data = safe_load_unique(Path(mill).read_text(), str(mill)) or {}
-    data = apply_overrides(data, [*overrides, *(f"{k}={float(v)!r}" for k, v in values.items())])
-    head = [
-        f"# {Path(mill).name} calibrated to the sound of {recording} by millac {__version__}",
-        f"# ({_dt.datetime.now(_dt.timezone.utc).isoformat(timespec='seconds')}), at filling "
-        f"{filling:.4f} and {speed:.4f} of the critical speed; calibrated_from: {choice.source}",
-    ]
-    if choice.source == calcheck.FROM_CONFIGURATION and choice.warning:
-        head.append(
-            "# WARNING: the check run at the calibrated values sounded less like the recording "
-            "than the configuration's; the configuration's values are kept (calibration.json)"
-        )
-    elif choice.source == calcheck.FROM_RUN:
-        head.append(
-            f"# WARNING: the check run at the calibrated values sounded less like the recording "
-            f"than the configuration's; these are the values of the best simulated run, "
-            f"{choice.candidate.label} (calibration.json)"
-        )
-    for k, v in keys.items():
-        a, b = v["interval"]
-        ident = "" if v["identifiable"] else ", not identifiable from the sound"
-        if k in values and choice.source == calcheck.FROM_RUN:
-            head.append(f"#   {k} = {values[k]:.4g} (that run's value{ident})")
-        elif k in values and "conditional" in v:
-            c = v["conditional"]
-            given = ", ".join(f"{g} = {x:.4g}" for g, x in c["given"].items())
-            head.append(
-                f"#   {k} = {values[k]:.4g} ({LEVEL:.0%} interval {c['interval'][0]:.4g}.."
-                f"{c['interval'][1]:.4g} given {given}; marginal median {v['value']:.4g}, "
-                f"interval {a:.4g}..{b:.4g})"
-            )
-        elif k in values:
-            head.append(f"#   {k} = {values[k]:.4g} ({LEVEL:.0%} interval {a:.4g}..{b:.4g})")
-        elif not v["identifiable"]:
-            head.append(f"#   {k}: not identifiable from the sound; the configuration's value kept")
-        else:
-            head.append(
-                f"#   {k}: calibrated to {v['value']:.4g} ({LEVEL:.0%} interval {a:.4g}..{b:.4g})"
-                ", not handed on; the configuration's value kept"
-            )
-    head += [f"#   --set {o}" for o in overrides]
-    return "\n".join(head) + "\n" + yaml.safe_dump(data, sort_keys=False)
 
 
 def _range_edge(summary: dict) -> str | None:
@@ -810,305 +746,4 @@ def _condition_on_kept(keys: dict, post, space: Space, cfg, warnings_: list[str]
             keys[k]["calibrated_value"] = c["value"]
 
 
-def _check_runs(
-    out,
-    mill,
-    overrides,
-    cal_values,
-    bank,
-    bank_ids,
-    filling,
-    speed,
-    seed,
-    *,
-    scheduler,
-    workers,
-    progress,
-    force,
-) -> dict[str, dict]:
-    """The calibrated and the uncalibrated simulation at the recording's state (tasks),
-    each with its sound kept for the comparison."""
-    from .library import run_is_complete
-
-    d = out / "check"
-    d.mkdir(exist_ok=True)
-    marker = d / "overrides.json"
-    bank_sha, bank_id = bank_ids
-    want = {"calibrated": cal_values, "uncalibrated": {}}
-    old = json.loads(marker.read_text()) if marker.exists() else {}
-    tasks, paths = [], {}
-    for kind, extra in want.items():
-        run = d / f"{kind}.h5"
-        sig = d / f"{kind}.signal.h5"
-        paths[kind] = {"run": run, "signal": sig}
-        if (
-            not force
-            and old.get(kind) == extra
-            and run_is_complete(run, bank_sha, bank_id)
-            and sig.exists()
-        ):
-            continue
-        tasks.append(
-            Task(
-                f"check_{kind}",
-                check_run,
-                (
-                    str(mill),
-                    overrides,
-                    str(bank),
-                    str(run),
-                    filling,
-                    speed,
-                    int(seed) * 100_000 + 99_999,
-                    str((d / "sims").resolve()),
-                    bank_sha,
-                    str(sig),
-                    extra,
-                ),
-                {"run": kind},
-            )
-        )
-    res = run_tasks(tasks, scheduler=scheduler, workers=workers, progress=progress, desc="check")
-    bad = [r for r in res if not r.ok]
-    if bad:
-        raise ParameterError(f"the check runs failed: {failures_line(res)}")
-    with schema.atomic_path(marker, force=True, suffix=".json") as tmp:
-        tmp.write_text(json.dumps(want) + "\n")
-    return paths
-
-
-def _choose(result, space, plan, rounds, names, y_obs, comparison, cal_values, check_improved):
-    """What calibrated.yaml carries (:func:`.calcheck.choose_calibrated`): the candidates
-    are the two check runs and the calibration's own runs, each by its measured misfit (a
-    run's varied keys only: a carried filling is the recording's state, not handed on)."""
-    em = result.emulator
-    C = calcheck.run_covariance(em.noise, em.corr)
-    files = [p["file"] for r in range(rounds + 1) for p in plan["rounds"].get(str(r), [])]
-    if len(files) != result.theta.shape[0]:  # not expected: the plan is what was run
-        files = [f"run {i}" for i in range(result.theta.shape[0])]
-    runs = [
-        calcheck.Candidate(
-            f"{RUNS}/{f}",
-            {k: float(v) for k, v in zip(space.names, th, strict=True) if k != FILLING},
-            calcheck.feature_misfit(y, y_obs, C)[0],
-        )
-        for f, th, y in zip(files, result.theta, result.Y, strict=True)
-    ]
-    num = comparison["numbers"]
-    return calcheck.choose_calibrated(
-        calcheck.Candidate("calibrated", dict(cal_values), num["calibrated"]["feature_misfit"]),
-        calcheck.Candidate("configuration", {}, num["uncalibrated"]["feature_misfit"]),
-        runs,
-        len(names),
-        check_improved=check_improved,
-    )
-
-
-def _choice_warning(recording, choice, rows: list[dict]) -> str | None:
-    """Log and return the warning of a choice that did not hand on the calibrated values,
-    naming the features that moved most between the check runs (:func:`.calcheck.jumped`)."""
-    if not choice.warning:
-        return None
-    moved = calcheck.jumped(rows)
-    if moved:
-        why = "; the features that moved most: " + ", ".join(
-            f"{r['feature']} (z {r['z_calibrated']:+.1f} against {r['z_uncalibrated']:+.1f})"
-            for r in moved[:4]
-        )
-    else:
-        why = f"; no single feature moved by more than {calcheck.JUMP_Z:g} sigma"
-    msg = f"{recording}: {choice.warning}{why} (check_features in calibration.json)"
-    log.warning("%s", msg)
-    return msg
-
-
-def _check_improved(numbers: dict) -> bool | None:
-    """Whether the calibrated check run's feature misfit is below the uncalibrated one's
-    (None when either is not a number)."""
-    try:
-        qc = float(numbers["calibrated"]["feature_misfit"])
-        qu = float(numbers["uncalibrated"]["feature_misfit"])
-    except (KeyError, TypeError, ValueError):
-        return None
-    if not (math.isfinite(qc) and math.isfinite(qu)):
-        return None
-    return bool(qc <= qu)
-
-
-def _comparison(
-    out, recording, obs, checks, result, names, y_obs, cfg, bank, *, cut_deg=None
-) -> dict:
-    """Power against the lab angle, order spectrum and band levels of the recording, the
-    calibrated and the uncalibrated simulation; the figure, the numbers and each feature of
-    the check runs against the recording's (:func:`.calcheck.check_features`)."""
-    from ..analysis.inputs import load_record
-    from ..analysis.stage import analyse_record
-    from ..plotting import calibration_comparison_figure
-
-    em = result.emulator
-    # a check run and the recording each scatter by one run's scatter: their difference
-    # by twice its variance (so the misfit's expectation is the number of features)
-    C = calcheck.run_covariance(em.noise, em.corr)
-
-    def orders(path, **kw):
-        try:
-            a = analyse_record(load_record(path, **kw))
-            return a.order_axis, a.order_amplitude
-        except (ParameterError, schema.SchemaError, ValueError) as exc:
-            log.info("%s: no order spectrum (%s)", path, exc)
-            return None, None
-
-    inv = obs.inversion
-    bands_lo = np.asarray(inv.bands_hz)[:, 0]
-
-    def band_db(P):  # (n_mics, n_bands, n_lab) -> each band's share of the power, dB
-        m = np.asarray(P, float).mean(axis=(0, 2))
-        return 10.0 * np.log10(np.maximum(m, 1e-300) / max(float(m.sum()), 1e-300))
-
-    o_rec, a_rec = orders(recording)
-    series = [
-        {
-            "label": "recording",
-            "lab_deg": inv.lab_deg,
-            "power": np.asarray(inv.observed_pa2).sum(axis=1).mean(axis=0),
-            "order": o_rec,
-            "order_amplitude": a_rec,
-            "band_hz": bands_lo,
-            "band_db": band_db(inv.observed_pa2),
-        }
-    ]
-    numbers, xs = {}, {}
-    p_rec = series[0]["power"] / max(float(series[0]["power"].mean()), 1e-300)
-    for kind in ("calibrated", "uncalibrated"):
-        run = schema.read_lab(checks[kind]["run"], stage=schema.STAGE_LIBRARY)
-        o, a = orders(checks[kind]["signal"])
-        P = run.observed_pa2
-        power = np.asarray(P).sum(axis=1).mean(axis=0)
-        series.append(
-            {
-                "label": f"{kind} simulation",
-                "lab_deg": run.angle_deg,
-                "power": power,
-                "order": o,
-                "order_amplitude": a,
-                "band_hz": bands_lo,
-                "band_db": band_db(P),
-            }
-        )
-        x = calcheck.run_feature_vector(run, names, y_obs, cut_deg)
-        xs[kind] = x
-        q, n_ok = calcheck.feature_misfit(x, y_obs, C)
-        pn = power / max(float(power.mean()), 1e-300)
-        numbers[kind] = {
-            "feature_misfit": q,
-            "features": n_ok,
-            "power_angle_rms_difference": float(np.sqrt(np.mean((pn - p_rec) ** 2))),
-            "band_level_rms_difference_db": float(
-                np.sqrt(np.mean((series[-1]["band_db"] - series[0]["band_db"]) ** 2))
-            ),
-            "power_w": float(run.attrs.get("power_w", math.nan)),
-            "toe_deg": float(run.attrs.get("toe_deg", math.nan)),
-            "shoulder_deg": float(run.attrs.get("shoulder_deg", math.nan)),
-        }
-    fig = calibration_comparison_figure(
-        series, lifter_count=int(cfg.mill.lifters.count), path=out / "comparison.png"
-    )
-    return {
-        "figure": Path(fig).name,
-        "numbers": numbers,
-        "features": calcheck.check_features(names, y_obs, xs, em.noise),
-    }
-
-
-def _filling_note(state: dict) -> str:
-    fp = state.get("filling_posterior")
-    if not fp:
-        return ""
-    a, b = fp["interval"]
-    return (
-        f" The filling's uncertainty is carried (a nuisance, marginalised): its posterior "
-        f"{fp['value']:.3f} ({a:.3f}..{b:.3f}) against the stated ± {state['filling_sigma']:.3f}."
-    )
-
-
-def report_section(calib_dir: str | Path, *, rel=str) -> list[str]:
-    """Markdown lines of the report's section on a calibrate output folder.
-
-    ``rel`` turns a figure's path into the link the report writes.
-    """
-    d = Path(calib_dir)
-    doc = json.loads((d / "calibration.json").read_text())
-    st = doc["state"]
-    L = [
-        "## The DEM calibrated by the sound (`millac calibrate`)",
-        "",
-        f"Recording `{doc['inputs']['recording']['path']}` at filling {st['filling']:.3f} "
-        f"({st['filling_source']}) and {st['speed_rpm']:.3f} rpm "
-        f"({st['speed_fraction_critical']:.3f} of critical); "
-        f"{doc['simulations']['total']} simulations "
-        f"({doc['simulations']['built']} run now, {doc['simulations']['skipped']} reused)."
-        + _filling_note(st),
-        "",
-        f"| key | configuration | calibrated | {doc['method']['credible_level']:.0%} interval "
-        "| identifiable | in calibrated.yaml |",
-        "|---|---|---|---|---|---|",
-    ]
-    for k, v in doc["keys"].items():
-        cv, yv = v.get("configuration_value"), v.get("calibrated_value")
-        L.append(
-            f"| `{k}` | {'n/a' if cv is None else f'{cv:.4g}'} | {v['value']:.4g} | "
-            f"{v['interval'][0]:.4g}..{v['interval'][1]:.4g} | "
-            f"{'yes' if v['identifiable'] else '**no**'} | {'n/a' if yv is None else f'{yv:.4g}'} |"
-        )
-    c = doc.get("comparison", {})
-    if c:
-        L += [
-            "",
-            "| | calibrated | uncalibrated |",
-            "|---|---|---|",
-        ]
-        rows = (
-            ("feature misfit (Mahalanobis, expected ≈ features)", "feature_misfit", ".1f"),
-            ("power against angle, RMS difference (relative)", "power_angle_rms_difference", ".3f"),
-            ("band levels, RMS difference [dB]", "band_level_rms_difference_db", ".2f"),
-            ("mean power draw [W]", "power_w", ".1f"),
-            ("toe [°]", "toe_deg", ".1f"),
-            ("shoulder [°]", "shoulder_deg", ".1f"),
-        )
-        for label, key, spec in rows:
-            a = c.get("calibrated", {}).get(key)
-            b = c.get("uncalibrated", {}).get(key)
-            fa = "n/a" if a is None else f"{a:{spec}}"
-            fb = "n/a" if b is None else f"{b:{spec}}"
-            L.append(f"| {label} | {fa} | {fb} |")
-    rows = sorted(
-        (r for r in doc.get("check_features", []) if r.get("z_calibrated") is not None),
-        key=lambda r: -abs(r["z_calibrated"]),
-    )[:5]
-    if rows:
-        L += [
-            "",
-            f"calibrated.yaml's values: {doc.get('calibrated_from', 'posterior')}. The features "
-            "the calibrated check run misses most (z = difference / (√2 × one run's scatter)):",
-            "",
-            "| feature | recording | calibrated | uncalibrated | z calibrated | z uncalibrated |",
-            "|---|---|---|---|---|---|",
-        ]
-        for r in rows:
-            zu = r.get("z_uncalibrated")
-            L.append(
-                f"| `{r['feature']}` | {r['recording']:.4g} | {r['calibrated']:.4g} | "
-                f"{r.get('uncalibrated', float('nan')):.4g} | {r['z_calibrated']:+.1f}"
-                f"{' (jump)' if r.get('jump') else ''} | "
-                f"{'n/a' if zu is None else f'{zu:+.1f}'} |"
-            )
-    if doc.get("warnings"):
-        L += [""] + [f"> {w}" for w in doc["warnings"]]
-    L += ["", f"![comparison]({rel(d / doc['figures']['comparison'])})", ""]
-    for _, f in doc["figures"]["posterior"].items():
-        L.append(f"![posterior]({rel(d / f)})")
-    L.append("")
-    return L
-
-
-__all__ = ["calibrate", "check_run", "parse_vary", "report_section"]
+__all__ = ["calibrate", "parse_filling", "parse_vary", "report_section"]
