@@ -280,6 +280,8 @@ PAPER_CFG = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml
         (["--vary", "contact.frction=0.2:0.8", "--filling", "0.3"], "did you mean 'friction'"),
         (["--vary", "contact.friction=0.2:0.8"], "--filling"),
         (["--vary", "contact.friction=0.8:0.2", "--filling", "0.3"], "must be below"),
+        (["--vary", "contact.friction=0.2:0.8", "--filling", "0.3±-0.1"], "must be >= 0"),
+        (["--vary", "contact.friction=0.2:0.8", "--filling", "1.3±0.1"], "must lie in (0, 1)"),
     ],
 )
 def test_the_command_refuses_bad_keys_and_a_missing_filling_before_any_run(tmp_path, extra, msg):

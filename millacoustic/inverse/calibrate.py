@@ -311,6 +311,10 @@ def calibrate(
         )
     cfg = load_config(mill, overrides)
     original = _check_keys(Path(mill), overrides, space)
+    # the filling's text is read before any file is (a bad one is refused at once)
+    filling, filling_sigma = (None, None) if filling is None else parse_filling(filling)
+    if filling is not None and not 0.0 < filling < 1.0:
+        raise ParameterError(f"--filling {filling:g} must lie in (0, 1)")
     if filling is None and library is None:
         raise ParameterError(
             "give the charge's filling (--filling 0.3) or a library to infer it from "
@@ -329,7 +333,6 @@ def calibrate(
     )
     speed = obs.speed_rpm / cfg.critical_speed_rpm
     warnings_: list[str] = list(obs.notes)
-    filling_sigma = None
     if filling is None:
         from .model import LibraryModel
 
@@ -343,7 +346,6 @@ def calibrate(
             log.warning("%s", msg)
             warnings_.append(msg)
     else:
-        filling, filling_sigma = parse_filling(filling)
         filling_source = "given" + ("" if filling_sigma is None else f" (± {filling_sigma:.3f})")
     if not 0.0 < filling < 1.0:
         raise ParameterError(f"filling={filling:g} must lie in (0, 1)")
