@@ -66,30 +66,33 @@ def _ctrl_c_once(cmd, started, what: str, *, poll_s: float = 0.1) -> tuple[int, 
     return proc.returncode, out.decode()
 
 
-def _command(lib, bank, workers):
+def _command(lib, bank, workers, runs=2):
     args = ["library", str(PAPER), "-o", str(lib), "--bank", str(bank)]
-    args += ["--filling", "0.25:0.35:2", "--speed-fraction", "0.7:0.7:1", "--seeds", "1"]
+    args += ["--filling", f"0.25:0.35:{runs}", "--speed-fraction", "0.7:0.7:1", "--seeds", "1"]
     for s in TINY:
         args += ["--set", s]
     args += ["--profile", "config", "--workers", str(workers), "--no-progress"]
     return [sys.executable, "-c", "from millacoustic.cli import main; main()", *args]
 
 
-def _interrupt_after_first_run(tmp_path, workers):
+def _interrupt_after_first_run(tmp_path, workers, runs=2):
+    """Interrupt a build of ``runs`` runs as soon as its first run is kept. With ``w``
+    parallel workers up to ``w`` runs may finish together, so ``runs`` must exceed the
+    workers: the runs started after the first ones are the unfinished ones."""
     bank = tmp_path / "bank.h5"
     _bank(bank)
     lib = tmp_path / "lib"
     # the build is finite: the wait ends when a run is kept or the command exits
     code, text = _ctrl_c_once(
-        _command(lib, bank, workers), lambda: list(lib.glob("run_*.h5")), "millac library"
+        _command(lib, bank, workers, runs), lambda: list(lib.glob("run_*.h5")), "millac library"
     )
     assert code == 130, text
     assert "Traceback" not in text
     kept = sorted(p.name for p in lib.glob("run_*.h5"))
-    assert len(kept) == 1
+    assert 1 <= len(kept) <= max(workers, 1) < runs
     for name in kept:
         schema.read_lab(lib / name, stage=schema.STAGE_LIBRARY)  # complete, readable
-    assert f"{len(kept)} of 2 runs are complete and kept" in text
+    assert f"{len(kept)} of {runs} runs are complete and kept" in text
     # no scratch folder, staging folder or temporary file is left behind
     assert [p.name for p in lib.iterdir() if p.name.startswith(".")] == []
     assert ".partial.h5" not in text
@@ -108,7 +111,8 @@ def test_ctrl_c_stops_an_in_process_library_build_and_a_rerun_continues(tmp_path
 
 @pytest.mark.slow  # a LocalCluster's start-up takes 30-50 s on a loaded machine
 def test_ctrl_c_stops_a_local_cluster_library_build(tmp_path):
-    _interrupt_after_first_run(tmp_path, workers=2)
+    # two workers run two runs at once: four runs, so that the second pair is unfinished
+    _interrupt_after_first_run(tmp_path, workers=2, runs=4)
 
 
 def test_a_damaged_kept_simulation_is_simulated_again(tmp_path, caplog):
