@@ -690,3 +690,116 @@ def test_the_report_section_shows_what_calibrated_yaml_holds_and_the_features_th
     assert "calibrated.yaml's values: configuration" in md
     first = md.index("power_q50_deg")
     assert first < md.index("band_200_db") and "+12.6 (jump)" in md
+
+
+# --- the check runs as a posterior predictive test of the emulators (calpredict) ---
+
+#: the scatter of the valley model's features
+VALLEY_NOISE = np.array([0.05, 0.05, 0.03])
+
+
+def _g_valley(theta, depth=0.5):
+    """friction sets f0 = 2 friction, except in a valley 0.008 wide at 0.5 (the truth and
+    the configuration's value) whose bottom sounds like friction 0.25: a design of 18 runs
+    misses it, so the emulators see 2 friction and place the friction near 0.25."""
+    a, b = theta[:, 0], theta[:, 1]
+    f0 = 2 * a - depth * np.exp(-(((a - 0.5) / 0.008) ** 2))
+    return np.column_stack([f0, 3 * b + 0.3 * a**2, a * b])
+
+
+def _checked(seed, truth, g):
+    """calibrate's steps on a synthetic model: the core, the keys, the two check runs (at
+    the calibrated values and at the configuration's 0.5 / 0.3), the predictive test and
+    the revised keys (calibrate._predictive, calibrate._revise_keys)."""
+    from millacoustic.config import load_config
+    from millacoustic.inverse.calibrate import _predictive, _range_edge, _revise_keys
+
+    rng = np.random.default_rng(seed)
+    y = g(np.array([truth]))[0] + VALLEY_NOISE * rng.standard_normal(3)
+
+    def sim(theta, _round):
+        return g(theta) + VALLEY_NOISE * rng.standard_normal((theta.shape[0], 3))
+
+    res = calibrate_core(sim, y, STEP_SPACE, n_initial=12, rounds=1, batch=3, seed=seed)
+    keys = {k: dict(res.summary[k]) for k in STEP_SPACE.names}
+    for v in keys.values():
+        v["at_range_edge"] = _range_edge(v)
+    before = {k: dict(v) for k, v in keys.items()}
+    cal = {k: v["value"] for k, v in keys.items()}
+    vectors = {
+        "calibrated": sim(np.array([list(cal.values())]), 9)[0],
+        "uncalibrated": sim(np.array([[0.5, 0.3]]), 9)[0],
+    }
+    cfg = load_config(PAPER_CFG)
+    pc, shown = _predictive(
+        res, STEP_SPACE, STEP_SPACE, keys, cfg, cal, 0.3, {"vectors": vectors}, y,
+        ["f0", "f1", "f2"], None,
+    )  # fmt: skip
+    msgs = _revise_keys(keys, shown, pc, cfg)
+    return res, before, keys, pc, shown, msgs
+
+
+def test_a_check_run_the_emulators_did_not_predict_makes_the_misled_key_not_determined():
+    """The design misses the valley at the truth: the emulators put the friction at
+    0.23..0.32, a narrow interval without the truth 0.5 (the friction 0.65 benchmark's
+    shape). The configuration's check run (at the truth) sounds far better than the
+    emulators predicted: the check fails, the check runs are added, and the friction is
+    reported not identifiable (not determined, with the reason), never as that interval."""
+    res, before, keys, pc, shown, msgs = _checked(2, (0.5, 0.3), _g_valley)
+    fr, before_fr = keys["contact.friction"], before["contact.friction"]
+    a, b = before_fr["interval"]
+    # the case this test is about: without the check, a narrow interval without the truth
+    assert before_fr["identifiable"] and b < 0.45 and b - a < 0.2, before_fr
+    assert not pc.passed and "the emulators predicted" in pc.reason, pc
+    assert pc.expected["uncalibrated"] > pc.misfit["uncalibrated"] + 20.0, pc
+    assert shown is not res and shown.theta.shape[0] == res.theta.shape[0] + 2
+    assert not fr["identifiable"] and fr["determined"] is False, fr
+    assert "0.5" in fr["determined_reason"] and fr["before_check"]["interval"] == [a, b]
+    assert any(m.startswith("contact.friction: not determined") for m in msgs), msgs
+    # the damping, which the valley does not touch, stays determined around its truth
+    dm = keys["contact.normal_damping_ratio"]
+    assert dm["identifiable"] and dm["determined"], dm
+    assert dm["interval"][0] <= 0.3 <= dm["interval"][1], dm
+
+
+def test_a_check_the_emulators_predicted_leaves_the_intervals_as_they_were():
+    """The same model without the valley: the check passes, nothing is refitted, and each
+    key keeps its interval exactly (no widening when the check passes)."""
+    res, before, keys, pc, shown, msgs = _checked(2, (0.5, 0.3), lambda t: _g_valley(t, 0.0))
+    assert pc.passed and pc.reason is None and pc.tau < 2.0, pc
+    assert shown is res and msgs == []
+    for (k, v), t in zip(keys.items(), (0.5, 0.3), strict=True):
+        assert v["interval"] == before[k]["interval"] and v["identifiable"], v
+        assert v["determined"] and "before_check" not in v
+        assert v["interval"][0] <= t <= v["interval"][1], v
+        assert v["interval_fraction_of_range"] < 0.3, v
+
+
+@pytest.mark.slow  # 20 calibrations: about 25 s on a loaded 2-core machine
+def test_the_check_of_a_well_behaved_model_passes_at_its_nominal_rate():
+    """Over 20 truths of the smooth model the one-sided 2-sd test should fail about once
+    (5 %); three or more failures (P < 0.08 at 5 %) would widen good calibrations."""
+    passed = 0
+    for seed in range(20):
+        truth = STEP_SPACE.from_unit(np.random.default_rng(100 + seed).uniform(0.1, 0.9, 2))
+        pc = _checked(100 + seed, tuple(truth), lambda t: _g_valley(t, 0.0))[3]
+        passed += pc.passed
+    assert passed >= 18, passed
+
+
+def test_the_predicted_misfit_is_the_mean_and_sd_of_the_check_runs_misfit():
+    """predicted_misfit's closed form against the misfits of 20 000 drawn check runs."""
+    from millacoustic.inverse import calcheck
+    from millacoustic.inverse.calpredict import predicted_misfit
+
+    res = _checked(2, (0.5, 0.3), lambda t: _g_valley(t, 0.0))[0]
+    em = res.emulator
+    y = np.array([1.3, 0.8, 0.12])  # off the emulators' mean: the r' A r term counts
+    C = calcheck.run_covariance(em.noise, em.corr)
+    u = np.array([0.4, 0.6])
+    mean, sd = predicted_misfit(em, u, y, C)
+    m, v = em.predict(u[None])
+    x = np.random.default_rng(0).multivariate_normal(m[0], em.cov(v)[0], 20_000)
+    q = np.array([calcheck.feature_misfit(xi, y, C)[0] for xi in x])
+    np.testing.assert_allclose([mean, sd], [q.mean(), q.std()], rtol=0.05)
+    assert mean > 3.0  # the residual term is exercised, not only the trace

@@ -427,6 +427,7 @@ def compare_checks(
         "figure": Path(fig).name,
         "numbers": numbers,
         "features": check_features(names, y_obs, xs, em.noise),
+        "vectors": xs,
     }
 
 

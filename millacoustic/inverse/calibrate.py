@@ -39,9 +39,16 @@ from ..config import load_config, safe_load_unique
 from ..defaults import CALIBRATE_BATCH, CALIBRATE_ROUNDS, CALIBRATE_SEED
 from ..errors import ConfigError, ParameterError
 from ..tasks import Task, failures_line, run_tasks
-from . import calcheck, calreport
+from . import calcheck, calpredict, calreport
 from .calreport import report_section
-from .emulator import LEVEL, REPLICATES, Space, calibrate_core, conditional_summary
+from .emulator import (
+    LEVEL,
+    REPLICATES,
+    Space,
+    calibrate_core,
+    conditional_summary,
+    gaussian_log_prior,
+)
 
 log = logging.getLogger("millac")
 
@@ -516,8 +523,7 @@ def calibrate(
             warnings_.append(msg)
         keys[k] = s
     _condition_on_kept(keys, post, space_all, cfg, warnings_)
-    # the files: figures, calibrated.yaml, the check runs, the report section, the json
-    figures = calreport.posterior_figures(out, result, space, keys)
+    # the files: calibrated.yaml, the check runs, the figures, the report section, the json
     cal_values = {k: v["calibrated_value"] for k, v in keys.items() if v["identifiable"]}
     checks = calcheck.run_checks(
         out,
@@ -539,6 +545,15 @@ def calibrate(
     )
     # with no key identifiable both check runs are the configuration's: nothing to compare
     check_improved = calcheck.improved(comparison["numbers"]) if cal_values else None
+    # the check runs as a test of the emulators' prediction (calpredict): a failed one
+    # refits with them, tempers, and reports the keys it overturns as not determined
+    pcheck, shown = _predictive(
+        result, space_all, space, keys, cfg, cal_values, filling, comparison, y_obs, names, prior
+    )
+    for m in _revise_keys(keys, shown, pcheck, cfg):
+        log.warning("%s", m)
+        warnings_.append(m)
+    figures = calreport.posterior_figures(out, shown, space, keys)
     choice = _choose(
         result, space_all, plan, rounds, names, y_obs, comparison, cal_values, check_improved
     )
@@ -602,6 +617,14 @@ def calibrate(
         },
         "comparison": comparison["numbers"],
         "check_improved": check_improved,
+        "predictive_check": None
+        if pcheck is None
+        else pcheck.as_dict()
+        | {
+            "refitted": shown is not result,
+            "tempering": shown.posterior.temper,
+            "design_tempering": post.temper,
+        },
         "check_features": comparison["features"],
         "calibrated_from": choice.source,
         "calibrated_run": choice.candidate.label if choice.source == calcheck.FROM_RUN else None,
@@ -672,6 +695,92 @@ def _choose(result, space, plan, rounds, names, y_obs, comparison, cal_values, c
         len(names),
         check_improved=check_improved,
     )
+
+
+def _predictive(
+    result, space_all, space, keys, cfg, cal_values, filling, comparison, y_obs, names, prior
+):
+    """The posterior predictive test of the check runs (:func:`.calpredict.predictive_check`)
+    and the result to report: ``result`` itself, or, when the test failed, ``result``
+    refitted with the two check runs and tempered (:func:`.calpredict.revise`)."""
+    vec = comparison.get("vectors") or {}
+    if not cal_values or "calibrated" not in vec:  # both check runs are the configuration's
+        return None, result
+
+    def point(values):
+        th = []
+        for k in space_all.names:
+            v = filling if k == FILLING else values.get(k, _effective(cfg, k))
+            th.append(math.nan if v is None else float(v))
+        return np.array(th)
+
+    runs = {"calibrated": (point(cal_values), vec["calibrated"])}
+    if "uncalibrated" in vec:
+        runs["uncalibrated"] = (point({}), vec["uncalibrated"])
+    em = result.emulator
+    C = calcheck.run_covariance(em.noise, em.corr)
+    pc = calpredict.predictive_check(em, space_all, y_obs, C, runs)
+    if pc is None or pc.passed:
+        return pc, result
+    ok = [r for r in runs.values() if np.all(np.isfinite(r[0]))]
+    shown = calpredict.revise(
+        result,
+        space_all,
+        np.array([r[0] for r in ok]),
+        np.array([r[1] for r in ok]),
+        y_obs,
+        pc.tau,
+        feature_names=names,
+        log_prior=gaussian_log_prior(space_all, prior) if prior else None,
+    )
+    return pc, shown
+
+
+def _revise_keys(keys: dict, shown, pc, cfg) -> list[str]:
+    """Each key's reported posterior after the check (:mod:`.calpredict`): ``determined``
+    (false where not identifiable) with its reason; where the check failed, the refitted
+    posterior's value and interval (the design's kept as ``before_check``), and a key the
+    check overturns reported not identifiable. Returns the warnings."""
+    msgs = []
+    for k, v in keys.items():
+        v["determined"] = bool(v["identifiable"])
+        if not v["identifiable"]:
+            v["determined_reason"] = "its interval covers over half of its range"
+        if pc is None or pc.passed:
+            continue
+        was = {f: v[f] for f in ("value", "interval", "identifiable", "at_range_edge")}
+        v["before_check"] = was
+        for f in (
+            "value",
+            "mean",
+            "sd",
+            "interval",
+            "interval_fraction_of_range",
+            "contraction",
+            "joint_best",
+        ):
+            v[f] = shown.summary[k][f]
+        v["identifiable"] = bool(shown.summary[k]["identifiable"])
+        v["at_range_edge"] = _range_edge(v)
+        why = None
+        if not v["identifiable"]:
+            why = "its interval covers over half of its range"
+        else:
+            why = calpredict.undetermined(v, _effective(cfg, k), pc, v["at_range_edge"])
+        v["determined"] = why is None
+        if why is None:
+            v.pop("determined_reason", None)
+            continue
+        v["identifiable"] = False
+        v["determined_reason"] = why
+        if was["identifiable"]:
+            a, b = was["interval"]
+            msgs.append(
+                f"{k}: not determined by the sound: from the design {was['value']:.3g} "
+                f"({a:.3g}..{b:.3g}), but the check runs say the emulators are wrong near the "
+                f"posterior, and refitted with them {why} (calibration.json: predictive_check)"
+            )
+    return msgs
 
 
 def _run(config, overrides, bank, out, filling, speed, seed, bank_sha, values):

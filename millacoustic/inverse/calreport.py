@@ -87,6 +87,12 @@ def calibrated_yaml(mill, overrides, keys, choice, recording, filling, speed) ->
                 f"#   {k}: calibrated to {v['value']:.4g} ({LEVEL:.0%} interval {a:.4g}..{b:.4g})"
                 ", not handed on; the configuration's value kept"
             )
+    for k, v in keys.items():
+        if v.get("determined") is False and v.get("before_check"):
+            head.append(
+                f"#   {k}: not determined by the sound: the check runs showed the emulators "
+                "wrong near the posterior (calibration.json: predictive_check)"
+            )
     head += [f"#   --set {o}" for o in overrides]
     return "\n".join(head) + "\n" + yaml.safe_dump(data, sort_keys=False)
 
@@ -131,6 +137,13 @@ def report_section(calib_dir: str | Path, *, rel=str) -> list[str]:
             f"{v['interval'][0]:.4g}..{v['interval'][1]:.4g} | "
             f"{'yes' if v['identifiable'] else '**no**'} | {'n/a' if yv is None else f'{yv:.4g}'} |"
         )
+    for k, v in doc["keys"].items():
+        if v.get("determined") is False and v.get("before_check"):
+            a, b = v["before_check"]["interval"]
+            L.append(
+                f"\n`{k}` is not determined by the sound: the design's emulators gave "
+                f"{v['before_check']['value']:.4g} ({a:.4g}..{b:.4g}), but {v['determined_reason']}."
+            )
     c = doc.get("comparison", {})
     if c:
         L += [

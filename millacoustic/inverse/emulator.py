@@ -330,12 +330,14 @@ def posterior(
     y_obs: np.ndarray,
     feature_names: Sequence[str] | None = None,
     log_prior: Callable[[np.ndarray], np.ndarray] | None = None,
+    temper_min: float = 1.0,
 ) -> Posterior:
     """The posterior of the parameters given the observed features ``y_obs`` (k,).
 
     A uniform prior on the unit box, or ``log_prior(u)`` (points (m, d) of the unit box ->
     (m,) log densities up to a constant); the Gaussian synthetic likelihood of the module
-    docstring (3), tempered by the Birge ratio when the best misfit exceeds its expectation.
+    docstring (3), tempered by the Birge ratio when the best misfit exceeds its expectation,
+    and by at least ``temper_min`` (a failed check of the emulators, :mod:`.calpredict`).
     """
     y = np.asarray(y_obs, float)
     axes = _grid(em.d)
@@ -344,7 +346,7 @@ def posterior(
     i_best = int(np.argmin(q + logdet))
     q_min = float(q[i_best])
     dof = max(em.k - em.d, 1)
-    temper = max(1.0, q_min / dof)
+    temper = max(1.0, float(temper_min), q_min / dof)
     ll = -0.5 * q / temper - 0.5 * LOGDET * logdet
     if log_prior is not None:
         ll = ll + np.asarray(log_prior(mesh), float)
@@ -500,6 +502,29 @@ def gaussian_log_prior(
     return log_prior
 
 
+def fit_posterior(
+    theta: np.ndarray,
+    Y: np.ndarray,
+    space: Space,
+    y_obs: np.ndarray,
+    feature_names: Sequence[str] | None = None,
+    log_prior: Callable[[np.ndarray], np.ndarray] | None = None,
+    temper_min: float = 1.0,
+) -> tuple[Emulator, Posterior]:
+    """The emulators of the runs ``theta`` (n, d, physical) with features ``Y`` (n, k)
+    (rows with a NaN left out; repeated points floor the scatter) and their posterior."""
+    ok = np.all(np.isfinite(Y), axis=1)
+    if ok.sum() < 3:
+        raise ParameterError(
+            f"{int(ok.sum())} of {Y.shape[0]} simulations gave features; the emulator "
+            "needs at least 3 (see the failed runs above)"
+        )
+    u = space.to_unit(theta[ok])
+    floor, _ = replicate_variance(u, Y[ok])
+    em = Emulator(u, Y[ok], noise_floor=floor)
+    return em, posterior(em, np.asarray(y_obs, float), feature_names, log_prior, temper_min)
+
+
 @dataclass
 class CoreResult:
     """What :func:`calibrate_core` found."""
@@ -569,16 +594,7 @@ def calibrate_core(
     y = np.asarray(y_obs, float)
 
     def fit():
-        ok = np.all(np.isfinite(Y), axis=1)
-        if ok.sum() < 3:
-            raise ParameterError(
-                f"{int(ok.sum())} of {Y.shape[0]} simulations gave features; the emulator "
-                "needs at least 3 (see the failed runs above)"
-            )
-        u = space.to_unit(theta[ok])
-        floor, _ = replicate_variance(u, Y[ok])
-        em = Emulator(u, Y[ok], noise_floor=floor)
-        return em, posterior(em, y, feature_names, log_prior)
+        return fit_posterior(theta, Y, space, y, feature_names, log_prior)
 
     em, post = fit()
     for r in range(1, rounds + 1):
