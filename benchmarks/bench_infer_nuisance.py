@@ -10,7 +10,15 @@ another shell than the library's bank. Each is inferred three ways: the plain li
 the model before 2026-12-20 (no tempering, no floors), the plain library with it, and the
 nuisance-aware library with it. Errors against the DEM's own values and |error| / sigma.
 
-Run: ``python -m benchmarks.bench_infer_nuisance [--work DIR]`` (about 25 short 2D runs).
+With ``--scene 3d``: the paper's mill at full scale (1475 balls, 3D), short runs (1 s
+settling + 3 s recorded at dt 1e-4 s, four microphones so that 3 s, 1.2 turns, pass every
+lab angle), fillings 0.25/0.30/0.35 at 70 % of critical, friction 0.3/0.5/0.7; held out:
+friction 0.4 and 0.6 at fillings 0.28 and 0.32, Hertz-Mindlin contacts, another shell. The
+scale at which toe and shoulder repeat from seed to seed (a 29-disk slice's toe jumps by 20
+degrees); about an hour of this 2-core machine when it is shared.
+
+Run: ``python -m benchmarks.bench_infer_nuisance [--work DIR] [--scene 2d|3d]`` (the
+default, 2d: about 25 short 2D runs; ``make bench`` runs that).
 """
 
 from __future__ import annotations
@@ -20,33 +28,89 @@ import json
 import os
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "configs" / "hosseini2011.yaml"
-BASE = ["mill.diameter_m=0.6", "simulation.duration_s=2.0", "simulation.settle_s=0.3"]
-FILLINGS = [0.25, 0.30, 0.35]
-SPEEDS = [0.65, 0.75]
-FRICTIONS = [0.3, 0.5, 0.7]
-HERTZ = [
+HERTZ = (
     "contact.model=hertz_mindlin",
     "contact.youngs_modulus_pa=1.0e7",
     "contact.poisson_ratio=0.3",
     "contact.restitution=0.4",
-]
-#: (label, filling, speed fraction, overrides, bank: "lib" or "other")
-CASES = (
-    ("friction 0.5 (the library's)", 0.30, 0.70, ["contact.friction=0.5"], "lib"),
-    ("friction 0.4", 0.28, 0.70, ["contact.friction=0.4"], "lib"),
-    ("friction 0.6", 0.32, 0.70, ["contact.friction=0.6"], "lib"),
-    ("friction 0.85 (beyond the range)", 0.30, 0.70, ["contact.friction=0.85"], "lib"),
-    ("Hertz-Mindlin contacts", 0.30, 0.70, HERTZ, "lib"),
-    ("another shell (4 % damping)", 0.30, 0.70, ["contact.friction=0.5"], "other"),
 )
+#: four microphones, 90 degrees apart: a 3 s run of the full mill (1.2 turns) hears every
+#: lab angle with each of them at least once
+MICS4 = "microphones.theta_deg=[7.5,97.5,187.5,277.5]"
+
+
+@dataclass(frozen=True)
+class Scene:
+    """One scene of the benchmark: the library's grid and the held-out recordings.
+
+    ``cases``: (label, filling, speed fraction, overrides, bank: "lib" or "other"); the
+    first is made at the library's own friction 0.5 and the "other" shell's recording hears
+    its simulation.
+    """
+
+    name: str
+    title: str
+    base: tuple[str, ...]
+    fillings: tuple[float, ...]
+    speeds: tuple[float, ...]
+    frictions: tuple[float, ...]
+    cases: tuple
+    seeds: int = 1
+    held_out_seed: int = 7
+
+
+SCENES = {
+    "2d": Scene(
+        "2d",
+        "2D, 0.6 m mill, 2 s runs",
+        ("mill.diameter_m=0.6", "simulation.duration_s=2.0", "simulation.settle_s=0.3"),
+        (0.25, 0.30, 0.35),
+        (0.65, 0.75),
+        (0.3, 0.5, 0.7),
+        (
+            ("friction 0.5 (the library's)", 0.30, 0.70, ["contact.friction=0.5"], "lib"),
+            ("friction 0.4", 0.28, 0.70, ["contact.friction=0.4"], "lib"),
+            ("friction 0.6", 0.32, 0.70, ["contact.friction=0.6"], "lib"),
+            ("friction 0.85 (beyond the range)", 0.30, 0.70, ["contact.friction=0.85"], "lib"),
+            ("Hertz-Mindlin contacts", 0.30, 0.70, list(HERTZ), "lib"),
+            ("another shell (4 % damping)", 0.30, 0.70, ["contact.friction=0.5"], "other"),
+        ),
+    ),
+    "3d": Scene(
+        "3d",
+        "3D paper mill, 1 + 3 s runs",
+        (
+            "simulation.dimensions=3",
+            "simulation.dt_s=1e-4",
+            "simulation.settle_s=1",
+            "simulation.duration_s=3",
+            MICS4,
+        ),
+        (0.25, 0.30, 0.35),
+        (0.70,),
+        (0.3, 0.5, 0.7),
+        (
+            ("friction 0.5 (the library's)", 0.30, 0.70, ["contact.friction=0.5"], "lib"),
+            ("friction 0.4", 0.28, 0.70, ["contact.friction=0.4"], "lib"),
+            ("friction 0.6", 0.32, 0.70, ["contact.friction=0.6"], "lib"),
+            # the automatic step of the Hertz-Mindlin contact (1.6e-5 s here)
+            ("Hertz-Mindlin contacts", 0.30, 0.70, [*HERTZ, "simulation.dt_s=auto"], "lib"),
+            ("another shell (4 % damping)", 0.30, 0.70, ["contact.friction=0.5"], "other"),
+        ),
+    ),
+}
+#: the default scene (``make bench``, ``bench_infer``'s full run)
+SCENE = "2d"
 KEYS = ("filling", "toe_deg", "shoulder_deg", "power_w")
-HELD_OUT_SEED = 7
+#: the targets of issue 27 (the power relative)
+TARGETS = {"filling": 0.03, "toe_deg": 5.0, "shoulder_deg": 5.0, "power_w": 0.07}
 
 
 def _bank(path: Path, damping: float) -> Path:
@@ -60,7 +124,7 @@ def _bank(path: Path, damping: float) -> Path:
     return true_bank_file(path, damping, fs=8000.0)
 
 
-def _held_out(work: Path, bank: Path, other: Path) -> list:
+def _held_out(work: Path, bank: Path, other: Path, scene: Scene) -> list:
     """The held-out recordings as library-run files (their truth and features), made as
     tasks; the other shell's recording reuses the library shell's simulation."""
     from millacoustic import schema
@@ -70,7 +134,7 @@ def _held_out(work: Path, bank: Path, other: Path) -> list:
     d = work / "heldout"
     d.mkdir(parents=True, exist_ok=True)
     tasks, paths = [], []
-    for i, (label, f, s, over, which) in enumerate(CASES):
+    for i, (label, f, s, over, which) in enumerate(scene.cases):
         sub = d / ("other" if which == "other" else "lib")
         sub.mkdir(exist_ok=True)
         p = sub / f"case{i if which == 'lib' else 0}.h5"
@@ -78,23 +142,35 @@ def _held_out(work: Path, bank: Path, other: Path) -> list:
         if run_is_complete(p):
             continue
         b = other if which == "other" else bank
-        args = (str(PAPER), [*BASE, *over], str(b), str(p), f, s, HELD_OUT_SEED, str(d / "sims"))
+        over = [*scene.base, *over]
+        args = (str(PAPER), over, str(b), str(p), f, s, scene.held_out_seed, str(d / "sims"))
         tasks.append(Task(f"case{i}", library_run, args, {"case": label}))
     lib = [t for t in tasks if "/other/" not in t.args[3]]
-    run_tasks(lib, progress=False, desc="held out")
+    run_tasks(lib, progress=scene.name != "2d", desc="held out")
     # then the other shell's, which hears the simulation of case 0 (kept in sims)
     run_tasks([t for t in tasks if t not in lib], workers=0, progress=False, desc="held out")
     return [schema.read_lab(p) for p in paths]
 
 
-def _library(work: Path, bank: Path) -> tuple[Path, float]:
+def _library(work: Path, bank: Path, scene: Scene) -> tuple[Path, float]:
     from millacoustic.inverse.library import build_library
 
     t0 = time.perf_counter()
-    kw = dict(fillings=FILLINGS, speed_fractions=SPEEDS, seeds=1, progress=False, profile="config")
+    kw = dict(
+        fillings=list(scene.fillings),
+        speed_fractions=list(scene.speeds),
+        seeds=scene.seeds,
+        progress=scene.name != "2d",
+        profile="config",
+    )
     vary = work / "library_vary"
     build_library(
-        PAPER, vary, bank=bank, overrides=BASE, vary={"contact.friction": FRICTIONS}, **kw
+        PAPER,
+        vary,
+        bank=bank,
+        overrides=list(scene.base),
+        vary={"contact.friction": list(scene.frictions)},
+        **kw,
     )
     return vary, time.perf_counter() - t0
 
@@ -120,21 +196,23 @@ def _models(vary: Path):
     }
 
 
-def nuisance_rows(work: Path) -> tuple[list[str], dict]:
+def nuisance_rows(work: Path, scene: Scene | None = None) -> tuple[list[str], dict]:
     """The tables of this benchmark (markdown lines) and a summary."""
     from millacoustic.inverse.library import run_features
 
+    scene = scene or SCENES[SCENE]
     work.mkdir(parents=True, exist_ok=True)
     bank = _bank(work / "bank.h5", 0.10)
     other = _bank(work / "bank_other.h5", 0.04)
     t0 = time.perf_counter()
-    vary, lib_wall = _library(work, bank)
-    held = _held_out(work, bank, other)
+    vary, lib_wall = _library(work, bank, scene)
+    held = _held_out(work, bank, other, scene)
     wall = time.perf_counter() - t0
     models = _models(vary)
     rows, z = [], {m: {k: [] for k in KEYS} for m in models}
     err = {m: {k: [] for k in KEYS} for m in models}
-    for (label, *_), rec in zip(CASES, held, strict=True):
+    raw = []
+    for (label, *_), rec in zip(scene.cases, held, strict=True):
         feats = run_features(rec)
         truth = {k: float(rec.attrs[k]) for k in KEYS}
         for name, model in models.items():
@@ -157,36 +235,67 @@ def nuisance_rows(work: Path) -> tuple[list[str], dict]:
                 f"| {label} | {name} | {' | '.join(cells)} | "
                 f"{str(not a.reasons).lower()}{edge} | {a.posterior.tau:.1f} |"
             )
+            raw.append(
+                {
+                    "case": label,
+                    "model": name,
+                    "truth": truth,
+                    "predicted": {
+                        k: [a.predictions[k].value, a.predictions[k].sigma] for k in KEYS
+                    },
+                    "tau": a.posterior.tau,
+                    "reasons": a.reasons,
+                    "nuisance": a.nuisance,
+                }
+            )
     summary = []
     for name in models:
         cells = []
         for k in KEYS:
             e, zz = np.array(err[name][k]), np.array(z[name][k])
-            cells.append(f"{np.sqrt(np.mean(e**2)):.3g} / {np.sqrt(np.mean(zz**2)):.2f}")
+            within = int(np.sum(np.abs(e) <= TARGETS[k]))
+            cells.append(
+                f"{np.sqrt(np.mean(e**2)):.3g} / {np.sqrt(np.mean(zz**2)):.2f} "
+                f"({within} of {e.size})"
+            )
         summary.append(f"| {name} | {' | '.join(cells)} |")
     sens = models["vary friction"].sensitivity()
+    fr = f"{min(scene.frictions):g}-{max(scene.frictions):g}"
+    info = {
+        "wall_s": wall,
+        "library_wall_s": lib_wall,
+        "load": os.getloadavg()[0],
+        "library_runs": len(models["vary friction"].runs),
+        "cv_rms_error": {m: v.rmse for m, v in models.items()},
+        "cases": raw,
+    }
+    (work / "results.json").write_text(json.dumps(info, indent=1, default=str))
     return rows + [""] + [
-        "RMS over the recordings, error / (|error| / σ) (the power's error relative):",
+        "RMS over the recordings, error / (|error| / σ) (the power's error relative; in "
+        "brackets the recordings within the target: filling ±0.03, toe and shoulder 5°, "
+        "power 7 %):",
         "",
         "| library, model | filling | toe [°] | shoulder [°] | power |",
         "|---|---|---|---|---|",
         *summary,
         "",
-        "Sensitivity of the filling's features to the friction (change across 0.3-0.7 over "
+        f"Sensitivity of the filling's features to the friction (change across {fr} over "
         "the change across the fillings): "
         + ", ".join(f"`{k}` {v:.2f}" for k, v in sens.items())
         + ".",
-    ], {"wall_s": wall, "library_wall_s": lib_wall, "load": os.getloadavg()[0]}
+    ], info
 
 
-def main(work: Path | None = None) -> str:
-    work = work or ROOT / "out" / "bench_infer_nuisance"
-    rows, info = nuisance_rows(work)
+def main(work: Path | None = None, scene: str = SCENE) -> str:
+    sc = SCENES[scene]
+    default = "bench_infer_nuisance" + ("" if scene == SCENE else f"_{scene}")
+    work = work or ROOT / "out" / default
+    rows, info = nuisance_rows(work, sc)
     L = [
-        "### A DEM or shell that is not the library's (2D, 0.6 m mill, 2 s runs)",
+        f"### A DEM or shell that is not the library's ({sc.title})",
         "",
-        f"`benchmarks.bench_infer_nuisance` ({len(FILLINGS) * len(SPEEDS) * len(FRICTIONS)} "
-        f"library runs and {len(CASES)} held-out recordings in {info['wall_s']:.0f} s, "
+        f"`benchmarks.bench_infer_nuisance --scene {sc.name}` ({info['library_runs']} "
+        f"library runs and {len(sc.cases)} held-out recordings in {info['wall_s']:.0f} s, "
         f"load average {info['load']:.1f} on 2 cores). Cells: error (|error| / σ); "
         "`in_library`; the likelihood's tempering τ.",
         "",
@@ -203,8 +312,15 @@ def main(work: Path | None = None) -> str:
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--work", type=Path, default=None)
+    ap.add_argument(
+        "--scene",
+        choices=sorted(SCENES),
+        default=SCENE,
+        help="2d: the 0.6 m slice (default, make bench); 3d: the paper's mill at full scale",
+    )
     a = ap.parse_args()
-    out = main(a.work)
+    out = main(a.work, a.scene)
+    name = "bench_infer_nuisance" + ("" if a.scene == SCENE else f"_{a.scene}")
     (ROOT / "out").mkdir(exist_ok=True)
-    (ROOT / "out" / "bench_infer_nuisance.md").write_text(out)
-    print(json.dumps({"written": "out/bench_infer_nuisance.md"}))
+    (ROOT / "out" / f"{name}.md").write_text(out)
+    print(json.dumps({"written": f"out/{name}.md"}))
