@@ -142,7 +142,8 @@ def _held_out(work: Path, bank: Path, other: Path, scene: Scene) -> list:
         if run_is_complete(p):
             continue
         b = other if which == "other" else bank
-        over = [*scene.base, *over]
+        keys = {o.split("=", 1)[0] for o in over}  # a case's own setting wins
+        over = [*(o for o in scene.base if o.split("=", 1)[0] not in keys), *over]
         args = (str(PAPER), over, str(b), str(p), f, s, scene.held_out_seed, str(d / "sims"))
         tasks.append(Task(f"case{i}", library_run, args, {"case": label}))
     lib = [t for t in tasks if "/other/" not in t.args[3]]

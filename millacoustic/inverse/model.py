@@ -477,6 +477,7 @@ class LibraryModel:
         self.chain = self._chain(good)
         self.scale, self.rmse, self.misfit_ref = self._calibration()
         self.chain.filling.misfit_ref = self.misfit_ref
+        self.spread = self._run_spread(good)
 
     def _chain(self, rows) -> _Chain:
         c = _Chain(
@@ -522,6 +523,25 @@ class LibraryModel:
         scale = {t: float(np.clip(np.sqrt(np.mean(np.square(z[t]))), 0.5, 10.0)) for t in TARGETS}
         rmse = {t: float(np.sqrt(np.mean(np.square(e[t])))) for t in TARGETS}
         return scale, rmse, ref
+
+    def _run_spread(self, rows) -> dict[str, float]:
+        """Per target (toe, shoulder, power): the scatter of the library's own runs about a
+        least-squares surface in (filling, speed, nuisances), the terms that the features'
+        surfaces have (:func:`_terms`); 0 with no residual degree of freedom. A recording is
+        one more run of its state: its toe, shoulder and power scatter about the state's
+        mean by at least this much, whatever an emulator says (a Gaussian process through
+        a few runs may put its white noise at its bound and pass through them)."""
+        st = np.column_stack([self.Y["filling"][rows], self.S[rows], self.N[rows]])
+        sd = st.std(axis=0)
+        Z = (st - st.mean(axis=0)) / np.where(sd > 0, sd, 1.0)
+        D = _design(Z, _terms(Z)[1])
+        dof = Z.shape[0] - np.linalg.matrix_rank(D)
+        out = {"filling": 0.0}
+        for t in TARGETS[1:]:
+            y = self.Y[t][rows]
+            r = y - D @ np.linalg.lstsq(D, y, rcond=None)[0]
+            out[t] = float(np.sqrt(r @ r / dof)) if dof >= 1 else 0.0
+        return out
 
     def vector(self, feats: dict) -> np.ndarray:
         missing = [n for n in self.names if n not in feats or not np.isfinite(feats[n])]
@@ -593,6 +613,8 @@ class LibraryModel:
                 for t in TARGETS[1:]:
                     sig[t] = max(sig[t], p2[t][1] * self.scale[t])
                     p[t] = (p2[t][0], p[t][1])
+        if self.robust:  # never below the scatter of the library's own runs
+            sig = {t: max(sig[t], self.spread[t]) for t in TARGETS}
         for t in ANGLES:  # an angle's sigma beyond the circle's says nothing more
             sig[t] = min(sig[t], ANGLE_SIGMA_MAX)
         preds = {t: Prediction(p[t][0], sig[t]) for t in TARGETS}
