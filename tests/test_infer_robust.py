@@ -141,3 +141,59 @@ def test_a_library_that_varies_the_friction_marginalises_it(plain):
     assert 0.5 < np.sqrt(np.mean(zw**2)) < 1.5, zw
     mu_hat = [r[2].nuisance["contact.friction"] for r in w]
     assert all(0.3 <= m <= 0.7 and s > 0 for m, s in mu_hat)
+
+
+def _one_speed_library(rng, seeds=2, noise_deg=0.0):
+    """Fillings 0.25/0.30/0.35 at the one speed 0.7 (as ``--speed-fraction 0.7``), ``seeds``
+    runs each; with ``noise_deg`` the runs' toe and shoulder scatter by it (one more DEM
+    realisation of the same state)."""
+    runs = []
+    for f in (0.25, 0.30, 0.35):
+        for _ in range(seeds):
+            r = _run(f, 0.7, 0.5, rng)
+            r.attrs["toe_deg"] += noise_deg * rng.standard_normal()
+            r.attrs["shoulder_deg"] += noise_deg * rng.standard_normal()
+            r.attrs["power_w"] *= 1.0 + 0.01 * noise_deg * rng.standard_normal()
+            runs.append(r)
+    return runs
+
+
+def test_a_library_at_one_speed_reads_a_recording_one_ulp_off_its_speed_alike():
+    """The library's runs hold the speed asked for (0.7), a recording the one measured
+    (0.7000000000000001 from rpm / critical rpm). Standardised by their standard deviation
+    of 1e-16 the two lay one unit of the emulators' inputs apart, and the toe's sigma came
+    back 6 times too large (the 3D benchmark's library of one speed)."""
+    runs = _one_speed_library(np.random.default_rng(5))
+    assert np.std([r.attrs["speed_fraction_critical"] for r in runs]) > 0  # 1e-16: the trap
+    model = LibraryModel(runs)
+    feats = _run(0.29, 0.7, 0.5, np.random.default_rng(6)).features
+    a = model.assess(feats).predictions
+    b = model.assess({**feats, "speed_fraction": np.nextafter(0.7, 1.0)}).predictions
+    for t in ("filling", "toe_deg", "shoulder_deg", "power_w"):
+        np.testing.assert_allclose(b[t].value, a[t].value, rtol=1e-9, err_msg=t)
+        np.testing.assert_allclose(b[t].sigma, a[t].sigma, rtol=1e-6, err_msg=t)
+
+
+def test_toe_shoulder_and_power_are_never_surer_than_the_scatter_of_the_librarys_runs():
+    """Three runs, one a filling: a Gaussian process may pass through them (its white noise
+    at its bound), and its sigma at a run's state is then nearly 0 although another run of
+    that state would differ by the runs' scatter. The floor: that scatter about the
+    library's least-squares surface (here a line in the filling, one residual degree of
+    freedom), computed here by hand."""
+    rng = np.random.default_rng(11)
+    runs = _one_speed_library(rng, seeds=1, noise_deg=1.0)
+    model = LibraryModel(runs)
+    f = np.array([r.attrs["filling"] for r in runs])
+    for t in ("toe_deg", "shoulder_deg", "power_w"):
+        y = np.array([r.attrs[t] for r in runs])
+        res = y - np.polyval(np.polyfit(f, y, 1), f)
+        np.testing.assert_allclose(model.spread[t], np.sqrt(res @ res / 1.0), rtol=1e-9)
+    bound = 0
+    for k in range(8):
+        feats = _run(0.30, 0.7, 0.5, np.random.default_rng(100 + k)).features
+        raw, _ = model.chain.predict(model.vector(feats))
+        a = model.assess(feats)
+        for t in ("toe_deg", "shoulder_deg", "power_w"):
+            assert a.predictions[t].sigma >= model.spread[t] * (1 - 1e-12), t
+            bound += raw[t][1] * model.scale[t] < model.spread[t]
+    assert bound > 0  # the floor is what decides some of them

@@ -139,6 +139,18 @@ def _terms(Z: np.ndarray) -> tuple[tuple[str, ...], tuple[tuple[int, ...], ...]]
     return terms, tuple(idx)
 
 
+def _standardise(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Column means and scales of the variables ``V`` (n, d) for standardising them. A
+    column that is constant up to rounding (one speed in the library: 0.7 and
+    0.7000000000000001) gets the scale 1, not its standard deviation of 1e-16, which
+    would put a recording at the same speed 1 ulp away, i.e. one unit of the inputs off
+    every run (an emulator's sigma of toe then came back 6 times too large)."""
+    mu = V.mean(axis=0)
+    sd = V.std(axis=0)
+    tol = 1e-9 * np.maximum(np.abs(mu), 1.0)
+    return mu, np.where(sd > tol, sd, 1.0)
+
+
 def _design(Z: np.ndarray, idx) -> np.ndarray:
     """Columns of the response surface at the standardised variables ``Z`` (n, d)."""
     Z = np.atleast_2d(np.asarray(Z, dtype=np.float64))
@@ -185,9 +197,7 @@ class _FillingLikelihood:
         N = np.zeros((f.size, 0)) if nuisance is None else np.asarray(nuisance, np.float64)
         self.names = list(names) if names is not None else [f"x{j}" for j in range(X.shape[1])]
         V = np.column_stack([f, s, N])
-        self.mu = V.mean(axis=0)
-        sd = V.std(axis=0)
-        self.sd = np.where(sd > 0, sd, 1.0)
+        self.mu, self.sd = _standardise(V)
         self.f_mu, self.f_sd = float(self.mu[0]), float(self.sd[0])
         Z = (V - self.mu) / self.sd
         self.terms, self._idx = _terms(Z)
@@ -353,8 +363,7 @@ class _Chain:
             X[:, keep], Y["filling"], X[:, speed_col], N if N.shape[1] else None, fnames
         )
         st = np.column_stack([Y["filling"], S, N])
-        self.s_mu = st.mean(axis=0)
-        self.s_sd = np.where(st.std(axis=0) > 0, st.std(axis=0), 1.0)
+        self.s_mu, self.s_sd = _standardise(st)
         Z = (st - self.s_mu) / self.s_sd
         self.emulators = {t: _fit(Z, Y[t]) for t in TARGETS[1:]}
 
@@ -532,8 +541,8 @@ class LibraryModel:
         mean by at least this much, whatever an emulator says (a Gaussian process through
         a few runs may put its white noise at its bound and pass through them)."""
         st = np.column_stack([self.Y["filling"][rows], self.S[rows], self.N[rows]])
-        sd = st.std(axis=0)
-        Z = (st - st.mean(axis=0)) / np.where(sd > 0, sd, 1.0)
+        mu, sd = _standardise(st)
+        Z = (st - mu) / sd
         D = _design(Z, _terms(Z)[1])
         dof = Z.shape[0] - np.linalg.matrix_rank(D)
         out = {"filling": 0.0}
