@@ -12,6 +12,7 @@ from naive_synth import naive_contact_synth
 from numpy.testing import assert_allclose
 from shell_family import (
     ambiguous_shell,
+    between_angles,
     hammer_test,
     issue_shell,
     midpoints,
@@ -100,7 +101,10 @@ def test_two_equal_assignments_warn_and_off_grid_hits_decide(caplog):
     asked = list(fit.attrs["alias_suggested_angles_deg"])
     assert len(asked) >= 2 and all(np.mod(a, 15.0) not in (0.0,) for a in asked)
     assert fit.attrs["alias_spread"] > 0.05  # the two orders differ between the positions
-    assert fit.attrs["between_error"] >= fit.attrs["alias_spread"]
+    # not measured: no number, a range that reaches the alias spread
+    assert np.isnan(fit.attrs["between_error"])
+    assert fit.attrs["between_error_range"][1] >= fit.attrs["alias_spread"]
+    assert "hits each as on the grid" in text, text
 
     caplog.clear()
     with caplog.at_level(logging.WARNING, logger="millac"):
@@ -128,7 +132,62 @@ def test_two_equal_assignments_warn_and_off_grid_hits_decide(caplog):
     e_q = band_error(
         m.response(q), shell.impulse_response(q, FS, fit2.ir.shape[1]), FS, fit2.band_hz
     )
-    assert 1 / 1.5 < fit2.attrs["between_error"] / np.sqrt(np.mean(e_q**2)) < 1.5
+    assert 1 / 1.5 < fit2.attrs["between_error_off_grid"] / np.sqrt(np.mean(e_q**2)) < 1.5
+    lo, hi = fit2.attrs["between_error_range"]
+    assert lo <= true_between <= hi
+
+
+def _true_between(fit, shell, step=15.0):
+    """The true between-position error: the RMS at 1/4, 1/2 and 3/4 of each step."""
+    q = between_angles(step)
+    truth = shell.impulse_response(q, FS, fit.ir.shape[1])
+    return float(np.sqrt(np.mean(band_error(fit.model.response(q), truth, FS, fit.band_hz) ** 2)))
+
+
+@pytest.mark.parametrize("shell", ["flat", "breathing"])
+def test_off_grid_hits_give_the_error_round_the_circle(shell):
+    """Three hits off a 15 deg grid (44.5, 127.5 and 235.5 deg: one 0.03 step from a grid
+    point, which measures the grid's error, not the error between). The error at those
+    angles is 0.57-0.58 of the true RMS round the circle (the field is far from uniform):
+    reported as it was before, it is off by more than 1.5x. Scaled round the circle by the
+    grid's leave-one-angle-out profile, from the two angles between positions, it is within
+    1.5x, and the true error lies in the reported range."""
+    shell = thin_ring() if shell == "flat" else thin_ring(breathing_hz=1100.0)
+    data = hammer_test(shell, 15.0, off_grid_deg=[44.5, 127.5, 235.5], rng=np.random.default_rng(1))
+    fit = fit_bank(data)
+    true = _true_between(fit, shell)
+    a = fit.attrs
+    assert not 1 / 1.5 < a["between_error_off_grid"] / true < 1.5  # what the old rule said
+    assert 1 / 1.5 < a["between_error"] / true < 1.5, (a["between_error"], true)
+    assert "off-grid angles" in a["between_error_source"]
+    assert a["between_error_source"].startswith("4 off-grid")  # 44.5 and its mirror left out
+    lo, hi = a["between_error_range"]
+    assert lo <= true <= hi and lo < a["between_error"] < hi
+    assert "at the off-grid angles" in a["between_summary"]
+
+
+def test_without_off_grid_hits_no_number_and_a_warning_names_angles(caplog):
+    """A grid alone cannot tell the error between positions (its leave-one-angle-out error
+    is 0.3-7.5 times the truth over the family's grids): no number is reported, the range
+    holds the truth, and the warning names three angles between positions (one half a
+    step from the microphone) and how to hit them."""
+    shell = thin_ring(orders=range(2, 19))
+    with caplog.at_level(logging.WARNING, logger="millac"):
+        fit = fit_bank(hammer_test(shell, 15.0, rng=np.random.default_rng(4)))
+    a = fit.attrs
+    assert np.isnan(a["between_error"])
+    assert a["between_error_source"] == "not measured (no off-grid hits)"
+    assert "not measured" in a["between_summary"]
+    lo, hi = a["between_error_range"]
+    assert lo <= _true_between(fit, shell) <= hi
+    text = caplog.text
+    assert "error between hammer positions is not measured" in text, text
+    asked = [float(x) for x in re.search(r"hit at phi = ([\d., ]+) deg", text).group(1).split(",")]
+    assert len(asked) == 3 and asked[0] == 7.5
+    u = np.mod(np.array(asked) / 15.0, 1.0)
+    assert np.all((u > 0.2) & (u < 0.8)), asked
+    assert "5 hits each as on the grid" in text
+    assert_allclose(a["between_suggested_angles_deg"], asked)
 
 
 def test_split_doublets_and_breathing_mode_keep_one_order_each():
@@ -255,8 +314,12 @@ def test_synth_says_which_method_and_repeats_the_doubt(tmp_path, rng, caplog):
         bank = tmp_path / f"bank_{ambiguous}.h5"
         attrs = {
             "fit_alias_method": "joint",
-            "fit_between_error": 0.3 if ambiguous else 0.05,
-            "fit_between_error_source": "estimate (leave-one-angle-out / 2.5)",
+            # a bank without off-grid hits reports no number, only the grid's range
+            "fit_between_error": np.nan if ambiguous else 0.05,
+            "fit_between_error_range": np.array([0.02, 0.4] if ambiguous else [0.03, 0.1]),
+            "fit_between_error_source": "not measured (no off-grid hits)"
+            if ambiguous
+            else "6 off-grid angles",
             "fit_alias_ambiguous": ambiguous,
             "fit_alias_spread": 0.3 if ambiguous else 0.0,
             "fit_between_summary": "orders in doubt: 452 Hz (order 11 or 13)",
@@ -271,3 +334,29 @@ def test_synth_says_which_method_and_repeats_the_doubt(tmp_path, rng, caplog):
         assert "modal model (joint order assignment)" in s["interp_quality"]
         assert ("in doubt" in s["interp_quality"]) == ambiguous
         assert ("in doubt" in caplog.text) == ambiguous
+        if ambiguous:
+            assert "between-position error not measured" in s["interp_quality"]
+            assert "2-40 % from the grid alone" in s["interp_quality"]
+            assert "nan" not in s["interp_quality"].lower()
+        else:
+            assert "between-position error 5 % (within 3-10 %" in s["interp_quality"]
+
+
+def test_off_grid_estimate_scales_the_hits_by_the_profile():
+    """The ratio estimator on made-up numbers: a flat profile gives the RMS of the hits
+    between positions (the one next to a grid point left out); a profile twice as high at
+    the hits' angles as elsewhere halves it; no hit between positions gives NaN."""
+    from millacoustic.tf.between import off_grid_estimate
+
+    phi_bank = np.arange(0.0, 360.0, 15.0)
+    e = np.array([0.03, 0.04, 0.10])
+    phi = np.array([22.5, 100.0, 120.5])  # u = 0.5, 0.67, 0.03
+    est, n = off_grid_estimate(e, phi, np.full(24, 0.2), phi_bank, 15.0)
+    assert n == 2
+    assert_allclose(est, np.sqrt((0.03**2 + 0.04**2) / 2))
+    loo = np.full(24, 0.1)
+    loo[[1, 2, 6, 7]] = 0.2  # round 22.5 and 100 deg, within twice the median
+    est2, _ = off_grid_estimate(e, phi, loo, phi_bank, 15.0)
+    assert_allclose(est2, est / 0.2 * np.sqrt((20 * 0.1**2 + 4 * 0.2**2) / 24))
+    est3, n3 = off_grid_estimate(e[2:], phi[2:], loo, phi_bank, 15.0)
+    assert n3 == 0 and np.isnan(est3)
