@@ -287,15 +287,18 @@ def nuisance_rows(work: Path, scene: Scene | None = None) -> tuple[list[str], di
     ], info
 
 
-def main(work: Path | None = None, scene: str = SCENE) -> str:
-    sc = SCENES[scene]
+def main(work: Path | None = None, scene: str = SCENE, seeds: int | None = None) -> str:
+    import dataclasses
+
+    sc = SCENES[scene] if seeds is None else dataclasses.replace(SCENES[scene], seeds=seeds)
     default = "bench_infer_nuisance" + ("" if scene == SCENE else f"_{scene}")
     work = work or ROOT / "out" / default
     rows, info = nuisance_rows(work, sc)
     L = [
         f"### A DEM or shell that is not the library's ({sc.title})",
         "",
-        f"`benchmarks.bench_infer_nuisance --scene {sc.name}` ({info['library_runs']} "
+        f"`benchmarks.bench_infer_nuisance --scene {sc.name} --seeds {sc.seeds}` "
+        f"({info['library_runs']} "
         f"library runs and {len(sc.cases)} held-out recordings in {info['wall_s']:.0f} s, "
         f"load average {info['load']:.1f} on 2 cores). Cells: error (|error| / σ); "
         "`in_library`; the likelihood's tempering τ.",
@@ -319,8 +322,14 @@ if __name__ == "__main__":
         default=SCENE,
         help="2d: the 0.6 m slice (default, make bench); 3d: the paper's mill at full scale",
     )
+    ap.add_argument(
+        "--seeds",
+        type=int,
+        default=None,
+        help="DEM runs per library state (default: the scene's, 1); the finished runs are kept",
+    )
     a = ap.parse_args()
-    out = main(a.work, a.scene)
+    out = main(a.work, a.scene, a.seeds)
     name = "bench_infer_nuisance" + ("" if a.scene == SCENE else f"_{a.scene}")
     (ROOT / "out").mkdir(exist_ok=True)
     (ROOT / "out" / f"{name}.md").write_text(out)
