@@ -409,6 +409,8 @@ def test_a_recording_outside_the_library_says_so(tiny_library, tmp_path):
     assert "in_library: false" in r.output and "warning:" in r.output
     for k in ("speed_rpm", "filling", "toe_deg", "shoulder_deg", "power_w"):
         assert k in doc and f"{k}_uncertainty" in doc
+    for k in ("toe_deg", "shoulder_deg", "power_w"):  # never surer than the runs' scatter
+        assert doc[f"{k}_uncertainty"] >= doc["library"]["run_spread"][k] >= 0.0
     lab = schema.read_lab(tmp_path / "inf" / "state.h5", stage=schema.STAGE_INFER)
     assert lab.angle_deg.size == 72 and np.all(np.isfinite(lab.dynamic_n2))
     assert math.isclose(doc["speed_rpm"], cfg.speed_rpm, rel_tol=0.05)

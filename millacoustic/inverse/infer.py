@@ -216,6 +216,7 @@ def infer(
             "surface_terms": list(model.chain.filling.terms),
             "sigma_calibration": model.scale,
             "cv_rms_error": model.rmse,
+            "run_spread": model.spread,
             "misfit": a.posterior.misfit,
             "misfit_threshold": a.misfit_threshold,
             "misfit_dof": a.posterior.dof,

@@ -45,7 +45,9 @@ own held-out runs (a model-discrepancy term in the covariance that grows with th
 a misfit that no state explains puts the recording outside the library with the features
 outside named by their z-scores, every sigma outside is at least the library's own
 cross-validated error (times the tempering's root), and a filling at the library's edge is
-flagged and widened to the prior's spread.
+flagged and widened to the prior's spread. Toe, shoulder and power are never surer than the scatter of the
+library's own runs about their least-squares surface (:meth:`LibraryModel._run_spread`),
+inside the library too.
 
 Nuisance parameters (a library built with ``--vary``): the response surfaces and the
 emulators gain their dimensions, the filling's posterior is integrated over them (a grid of
