@@ -384,19 +384,20 @@ def fit_modal(
     if res is not None and res.doubt:
         # how far the response between positions moves with each pole in doubt at its
         # other order; those that move it by less than MIN_SPREAD are immaterial
-        from .quality import band_error
-
         # 1/4, 1/2 and 3/4 of each step: halfway alone cannot tell orders M - c and M + c
         mid = (np.arange(m)[:, None] + np.array([0.25, 0.5, 0.75])[None, :]).ravel() * 360.0 / m
-        ref = fit.response(mid)
+        ref = ctx.band_response(assign, mid, band_hz, fs)
+        ref_norm = np.maximum(np.sum(np.abs(ref) ** 2, axis=1), 1e-300)
 
         def spread(entries):
+            # the relative in-band L2 error (tf/quality.py's band_error) of the model with
+            # these poles at their other orders against the model, at the angles mid
             alt = dict(assign)
             for j, n_alt, _, _ in entries:
                 alt[(rows[j][0], rows[j][1])] = n_alt
-            other = build_orders(ctx, alt, band_hz, tau, disp, quality)
-            d = band_error(other.response(mid), ref, fs, band_hz)
-            return float(np.sqrt(np.mean(d**2)))
+            other = ctx.band_response(alt, mid, band_hz, fs)
+            d2 = np.sum(np.abs(other - ref) ** 2, axis=1) / ref_norm
+            return float(np.sqrt(np.mean(d2)))
 
         if len(res.doubt) <= MAX_DOUBT_TRIALS:
             res.doubt = [d for d in res.doubt if spread([d]) >= MIN_SPREAD]

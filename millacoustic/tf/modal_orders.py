@@ -10,7 +10,7 @@ at its other order and keeps what predicts the off-grid responses best.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.fft
@@ -18,9 +18,35 @@ import scipy.fft
 from .modal_base import OFF_GRID_GAIN, ModalFit, _aliases
 
 
+@dataclass(frozen=True)
+class ClassOrders:
+    """One class's share of the model for one assignment of its poles.
+
+    Attributes
+    ----------
+    spectra : dict of (int, int) to ndarray, (n_freq,) complex
+        Each (order, kind)'s response on the full rfft grid.
+    ir : dict of (int, int) to ndarray, (n_taps,)
+        The same as impulse responses (the model's ``order_ir`` rows).
+    poles : list of (float, float, int, int)
+        (Hz, damping ratio, order, class) of each pole given an order.
+    """
+
+    spectra: dict
+    ir: dict
+    poles: list
+
+
 @dataclass
 class OrderContext:
-    """What the order responses are built from (one fit, any assignment)."""
+    """What the order responses are built from (one fit, any assignment).
+
+    A class's order responses depend only on the orders of its own poles (orders of
+    different classes never coincide), so :meth:`class_orders` keeps each class's for
+    each assignment of its poles that was asked: the assignments tried after the fit (each
+    pole in doubt at its other order, the off-grid trials) rebuild only the class that
+    changed.
+    """
 
     fits: dict
     groups: dict
@@ -32,21 +58,42 @@ class OrderContext:
     n_max: int
     n_taps: int
     n_fft: int
+    #: each class's pole terms on the full rfft grid, delayed back (filled on first use)
+    _terms: dict = field(default_factory=dict, repr=False)
+    #: (class, its poles' orders) -> ClassOrders
+    _orders: dict = field(default_factory=dict, repr=False)
+    #: (class, its poles' orders, band) -> in-band spectra of the truncated order responses
+    _band: dict = field(default_factory=dict, repr=False)
 
+    def class_terms(self, c: int) -> np.ndarray:
+        """Class ``c``'s pole terms times the delay: (n_resp, n_poles, n_freq) complex.
 
-def build_orders(
-    ctx: OrderContext, assign: dict, band_hz, tau: float, disp, quality: dict
-) -> ModalFit:
-    """The order responses of an assignment ``{(class, pole index): order}``."""
-    s_all = 2j * np.pi * ctx.freq
-    terms: dict[tuple[int, int], np.ndarray] = {}
-    p_hz, p_zeta, p_order, p_class = [], [], [], []
-    for c, idx in ctx.groups.items():
-        fit = ctx.fits[c]
-        T = fit.terms(s_all) * ctx.rot[None, None, :]  # (n_resp, n_poles, n_f)
-        for r, i in enumerate(idx):
-            kind = int(ctx.cls_k[i])
-            cands = _aliases(c, kind, ctx.m, ctx.n_max)
+        The same for every assignment, so computed once per class.
+        """
+        if c not in self._terms:
+            self._terms[c] = self.fits[c].terms(2j * np.pi * self.freq) * self.rot[None, None, :]
+        return self._terms[c]
+
+    def _key(self, c: int, assign: dict) -> tuple:
+        return (c, tuple(assign.get((c, k)) for k in range(self.fits[c].poles.size)))
+
+    def class_orders(self, c: int, assign: dict) -> ClassOrders:
+        """Class ``c``'s order responses under ``assign`` (``{(class, pole index): order}``).
+
+        Each order's response is the sum of its poles' terms plus its share of what they
+        leave over (the class's response less those terms), in proportion to the terms'
+        power at each frequency.
+        """
+        key = self._key(c, assign)
+        if key in self._orders:
+            return self._orders[key]
+        fit = self.fits[c]
+        T = self.class_terms(c)  # (n_resp, n_poles, n_f)
+        terms: dict[tuple[int, int], np.ndarray] = {}
+        poles = []
+        for r, i in enumerate(self.groups[c]):
+            kind = int(self.cls_k[i])
+            cands = _aliases(c, kind, self.m, self.n_max)
             signs = {n: sg for n, sg in cands}
             signs.setdefault(c, 1.0)
             acc: dict[tuple[int, int], np.ndarray] = {}
@@ -56,36 +103,73 @@ def build_orders(
                 n = assign[(c, k)]
                 if n not in signs:  # an order the sin kind cannot hold (0): the class's own
                     n = c
-                key = (n, kind)
-                acc[key] = acc.get(key, 0.0) + signs[n] * T[r, k]
+                okey = (n, kind)
+                acc[okey] = acc.get(okey, 0.0) + signs[n] * T[r, k]
                 if r == 0:
-                    p_hz.append(pole.imag / (2 * np.pi))
-                    p_zeta.append(-pole.real / abs(pole))
-                    p_order.append(n)
-                    p_class.append(c)
+                    poles.append((pole.imag / (2 * np.pi), -pole.real / abs(pole), n, c))
             if not acc:
-                acc[(c, kind)] = np.zeros(ctx.freq.size, complex)
+                acc[(c, kind)] = np.zeros(self.freq.size, complex)
             # the sign of each order's share: shape_n = sign shape_c on the grid
             total = sum(signs[k[0]] * v for k, v in acc.items())
-            resid = ctx.Bf[i] - total
+            resid = self.Bf[i] - total
             power = {k: np.abs(v) ** 2 for k, v in acc.items()}
             p_sum = sum(power.values()) + 1e-300
             if len(acc) == 1 or not np.any(p_sum > 1e-300):
-                power = {k: np.ones(ctx.freq.size) for k in acc}
+                power = {k: np.ones(self.freq.size) for k in acc}
                 p_sum = float(len(acc))
-            for key, v in acc.items():
-                terms[key] = v + signs[key[0]] * resid * power[key] / p_sum
-    keys = sorted(terms)
-    A = np.stack([terms[k] for k in keys])
-    g = scipy.fft.irfft(A, ctx.n_fft, axis=1)[:, : ctx.n_taps]
+            for okey, v in acc.items():
+                terms[okey] = v + signs[okey[0]] * resid * power[okey] / p_sum
+        keys = sorted(terms)
+        g = scipy.fft.irfft(np.stack([terms[k] for k in keys]), self.n_fft, axis=1)
+        ir = {k: g[j, : self.n_taps] for j, k in enumerate(keys)}
+        out = ClassOrders(terms, ir, poles)
+        self._orders[key] = out
+        return out
+
+    def band_response(self, assign: dict, phi_deg, band_hz, fs: float) -> np.ndarray:
+        """The model's frequency response at ``phi_deg`` in the band: (n_phi, n_bins).
+
+        The spectrum, zero-padded to ``n_taps``, of :func:`build_orders`'s ``response``,
+        from each order's in-band spectrum (kept per class and assignment; by linearity
+        the same to rounding), so that comparing assignments between the positions costs
+        no FFT of the responses at the angles.
+        """
+        from .modal_base import shapes
+        from .quality import band_mask
+
+        band = (float(band_hz[0]), float(band_hz[1]))
+        mask = band_mask(np.fft.rfftfreq(self.n_taps, 1 / fs), band)
+        rows, order, kind = [], [], []
+        for c in self.groups:
+            key = (*self._key(c, assign), band)
+            if key not in self._band:
+                part = self.class_orders(c, assign)
+                ks = sorted(part.ir)
+                X = scipy.fft.rfft(np.stack([part.ir[k] for k in ks]), self.n_taps, axis=1)
+                self._band[key] = (ks, X[:, mask])
+            ks, X = self._band[key]
+            rows.append(X)
+            order += [k[0] for k in ks]
+            kind += [k[1] for k in ks]
+        return shapes(np.array(order), np.array(kind), phi_deg) @ np.concatenate(rows)
+
+
+def build_orders(
+    ctx: OrderContext, assign: dict, band_hz, tau: float, disp, quality: dict
+) -> ModalFit:
+    """The order responses of an assignment ``{(class, pole index): order}``."""
+    parts = [ctx.class_orders(c, assign) for c in ctx.groups]
+    ir = {k: v for part in parts for k, v in part.ir.items()}
+    poles = [p for part in parts for p in part.poles]
+    keys = sorted(ir)
     return ModalFit(
         order=np.array([k[0] for k in keys], np.int64),
         kind=np.array([k[1] for k in keys], np.uint8),
-        order_ir=g,
-        pole_hz=np.asarray(p_hz),
-        pole_damping=np.asarray(p_zeta),
-        pole_order=np.asarray(p_order, np.int64),
-        pole_class=np.asarray(p_class, np.int64),
+        order_ir=np.stack([ir[k] for k in keys]),
+        pole_hz=np.asarray([p[0] for p in poles]),
+        pole_damping=np.asarray([p[1] for p in poles]),
+        pole_order=np.asarray([p[2] for p in poles], np.int64),
+        pole_class=np.asarray([p[3] for p in poles], np.int64),
         grid_steps=int(ctx.m),
         delay_s=tau,
         dispersion=tuple(disp),

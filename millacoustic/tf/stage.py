@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import scipy.fft
 
+from .._blas import one_blas_thread
 from ..defaults import REGULARISATION, SYMMETRY
 from ..errors import ParameterError
 from ..schema import HammerData, read_hammer, write_bank
@@ -197,6 +198,13 @@ def fit_bank(
         Mismatched shapes, NaN, angles outside [0, 360), fewer than two distinct angles
         with usable hits, or no usable hit at all.
     """
+    with one_blas_thread():
+        return _fit_bank_body(
+            data, ir_length_s, regularisation, symmetric, gate, modal, alias_method
+        )
+
+
+def _fit_bank_body(data, ir_length_s, regularisation, symmetric, gate, modal, alias_method):
     if regularisation not in deconv.REGULARISATIONS:
         raise ParameterError(
             f"regularisation={regularisation!r} must be one of {list(deconv.REGULARISATIONS)}"

@@ -51,18 +51,24 @@ def _basis(s: np.ndarray, poles: np.ndarray) -> np.ndarray:
 
 
 def _lstsq_real(A: np.ndarray, b: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Real least squares of the complex system ``w A x = w b`` (rows stacked re, im)."""
-    Aw, bw = A * w[:, None], b * w
+    """Real least squares of the complex system ``w A x = w b`` (rows stacked re, im).
+
+    ``b`` may hold several right-hand sides as columns, ``(n_s, n_rhs)``: one factorisation
+    serves them all (``x`` is then ``(n_cols, n_rhs)``).
+    """
+    bw = b * (w[:, None] if b.ndim == 2 else w)
+    Aw = A * w[:, None]
     M = np.concatenate([Aw.real, Aw.imag])
     v = np.concatenate([bw.real, bw.imag])
     scale = np.maximum(np.sqrt(np.einsum("ij,ij->j", M, M)), 1e-300)
     Ms = M / scale
-    # normal equations of the column-scaled system, with a ridge far below its conditioning
-    # (einsum, not BLAS: these systems are small, and threads only cost here)
-    G = np.einsum("ij,ik->jk", Ms, Ms)
+    # normal equations of the column-scaled system, with a ridge far below its conditioning.
+    # BLAS products: 5-10 x faster than einsum on one thread, and fit_bank runs with one
+    # BLAS thread (on these small systems a second thread only waits, spinning)
+    G = Ms.T @ Ms
     G[np.diag_indices_from(G)] += 1e-12
-    x = np.linalg.solve(G, np.einsum("ij,i->j", Ms, v))
-    return x / scale
+    x = np.linalg.solve(G, Ms.T @ v)
+    return x / (scale[:, None] if x.ndim == 2 else scale)
 
 
 def vector_fit(
@@ -148,10 +154,7 @@ def fit_residues(
     w = np.ones(z.size) if weight is None else np.asarray(weight, float)
     m = 2 * p.size
     A = np.concatenate([_basis(z, p), np.ones((z.size, 1))], axis=1)
-    res = np.zeros((F.shape[0], p.size), complex)
-    const = np.zeros(F.shape[0])
-    for r in range(F.shape[0]):
-        x = _lstsq_real(A, F[r], w)
-        res[r] = x[0:m:2] + 1j * x[1:m:2]
-        const[r] = x[m]
+    x = _lstsq_real(A, F.T, w)  # (m + 1, n_resp): all responses in one solve
+    res = (x[0:m:2] + 1j * x[1:m:2]).T
+    const = x[m].copy()
     return RationalFit(p * w_ref, res * w_ref, const)
