@@ -139,7 +139,7 @@ def solve(S_fp: np.ndarray, S_ff: np.ndarray, lam: np.ndarray, fs: float) -> np.
 
 
 def loo_errors(
-    F: np.ndarray, P: np.ndarray, lam: np.ndarray, band: np.ndarray, fs: float
+    F: np.ndarray, P: np.ndarray, lam: np.ndarray, band: np.ndarray | None, fs: float
 ) -> np.ndarray:
     """Held-out error of each hit: predicted from the other hits at the same angle.
 
@@ -150,7 +150,8 @@ def loo_errors(
     ----------
     F, P : ndarray, (K, n_freq) complex
     lam : ndarray, (n_freq,)
-    band : ndarray of bool, (n_freq,)
+    band : ndarray of bool, (n_freq,), or None
+        None: ``F``, ``P`` and ``lam`` hold only the bins of the band already.
 
     Returns
     -------
@@ -159,7 +160,7 @@ def loo_errors(
     K = F.shape[0]
     if K < 2:
         return np.full(K, np.nan)
-    Fb, Pb, lb = F[:, band], P[:, band], lam[band]
+    Fb, Pb, lb = (F, P, lam) if band is None else (F[:, band], P[:, band], lam[band])
     cross = np.conj(Fb) * Pb
     auto = np.abs(Fb) ** 2
     H_loo = fs * (cross.sum(0) - cross) / (auto.sum(0) - auto + lb)
@@ -239,15 +240,17 @@ def causal_fit(
     t = np.zeros((n_rows, m))
     t[:, :head] = h_full[:, :head]
     t[:, m - n_ac :] = h_full[:, n_fft - n_ac :]
-    target = scipy.fft.rfft(t, axis=-1, workers=-1)
+    target = scipy.fft.rfft(t, axis=-1)
     f = np.fft.rfftfreq(m, 1 / fs)
     band = (f >= band_hz[0]) & (f <= band_hz[1])
     W = np.where(f <= band_hz[1], 1.0, mu * (f / max(band_hz[1], f[1])) ** 4)
 
+    # these FFTs are short (a few thousand bins per angle): a second worker costs more
+    # CPU than it saves (35 % more on the shared 2-core machine)
     def normal(x):
-        return scipy.fft.irfft(W * scipy.fft.rfft(x, m, workers=-1), m, workers=-1)[:, :n_taps]
+        return scipy.fft.irfft(W * scipy.fft.rfft(x, m), m)[:, :n_taps]
 
-    b = scipy.fft.irfft(W * target, m, workers=-1)[:, :n_taps]
+    b = scipy.fft.irfft(W * target, m)[:, :n_taps]
     x = t[:, :n_taps].copy()
     r = b - normal(x)
     p = r.copy()
@@ -263,7 +266,7 @@ def causal_fit(
         rn = np.sum(r * r, axis=1)
         p = r + (rn / np.maximum(rr, 1e-300))[:, None] * p
         rr = rn
-    X = scipy.fft.rfft(x, m, axis=-1, workers=-1)
+    X = scipy.fft.rfft(x, m, axis=-1)
     misfit = np.linalg.norm(X[:, band] - target[:, band], axis=1) / np.maximum(
         np.linalg.norm(target[:, band], axis=1), 1e-300
     )

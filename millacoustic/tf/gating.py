@@ -76,6 +76,19 @@ class GatedHits:
     force_noise_n: np.ndarray
 
 
+def _median(x: np.ndarray) -> float:
+    """``np.median`` of a finite 1-D array, the same value by the same arithmetic (the
+    middle element, or the mean of the two middle ones), without its overhead: a hit's
+    gate takes six medians of its records, and numpy's own checks cost more than the
+    partition itself at these lengths."""
+    n = x.size
+    k = n // 2
+    if n % 2:
+        return float(np.partition(x, k)[k])
+    part = np.partition(x, (k - 1, k))
+    return float((part[k - 1] + part[k]) / 2)
+
+
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """(first, last) index of each run of True in a 1-D mask."""
     d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
@@ -95,9 +108,9 @@ def _flat_top(x: np.ndarray, tol: float, count: int) -> int:
 
 def _gate_one(f: np.ndarray, p: np.ndarray, fs: float, g: GateSettings):
     """Gate one hit; returns (force, pressure, reason, start, end, noise)."""
-    med = float(np.median(f))
+    med = _median(f)
     f = f - med
-    noise = MAD_SIGMA * float(np.median(np.abs(f - np.median(f))))
+    noise = MAD_SIGMA * _median(np.abs(f - _median(f)))
     peak = float(np.max(f))
     scale = max(float(np.max(np.abs(f))), 1e-300)
     if peak <= g.pulse_snr * max(noise, 1e-12 * scale) or peak <= 0:
@@ -124,9 +137,9 @@ def _gate_one(f: np.ndarray, p: np.ndarray, fs: float, g: GateSettings):
     outside = np.ones(f.size, bool)
     outside[max(0, main[0] - 5) : main[1] + 6] = False
     if outside.sum() > 16:
-        dc = float(np.median(f[outside]))
+        dc = _median(f[outside])
         f = f - dc
-        noise = MAD_SIGMA * float(np.median(np.abs(f[outside])))
+        noise = MAD_SIGMA * _median(np.abs(f[outside]))
     start, end = main
     # the pulse begins where the force leaves the noise, a little before crossing thr
     lo = start
@@ -138,7 +151,7 @@ def _gate_one(f: np.ndarray, p: np.ndarray, fs: float, g: GateSettings):
     # pressure DC: the pre-trigger
     pre = lo - int(g.window_margin_s * fs)
     if pre >= g.min_pretrigger:
-        p = p - float(np.median(p[:pre]))
+        p = p - _median(p[:pre])
     else:
         p = p - float(np.mean(p))
     if (hi - lo + 1) / fs > g.max_pulse_s:

@@ -261,13 +261,14 @@ def _fit_bank_body(data, ir_length_s, regularisation, symmetric, gate, modal, al
             f"{where}: no valid band: the force spectrum is below the noise at every frequency"
         )
 
-    # held-out outliers, per measured angle
+    # held-out outliers, per measured angle (on the band's bins only)
+    Fb, Pb = F[:, bm], P[:, bm]
     lam_all = deconv.regularisation(regularisation, S_ff, noise_rec, href2, fs)
     for a in range(measured.size):
         idx = np.flatnonzero(used & (inv == a))
         if idx.size < 3:
             continue
-        e = deconv.loo_errors(F[idx], P[idx], lam_all[a], bm, fs)
+        e = deconv.loo_errors(Fb[idx], Pb[idx], lam_all[a][bm], None, fs)
         worst = int(np.argmax(e))
         rest = np.delete(e, worst)
         if e[worst] > OUTLIER_RATIO * np.median(rest) and e[worst] > 0.05:
@@ -364,9 +365,9 @@ def _fit_bank_body(data, ir_length_s, regularisation, symmetric, gate, modal, al
         n_used[b] = idx.size
         n_rej[b] = int(np.sum(hit_mask & ~used))
         snr[b] = snr_db(P[idx], noise_rec)
-        e = deconv.loo_errors(F[idx], P[idx], lam[b], bm, fs)
+        e = deconv.loo_errors(Fb[idx], Pb[idx], lam[b][bm], None, fs)
         val[b] = float(np.mean(e)) if idx.size >= 2 else np.nan
-        coh.append(deconv.coherence(F[idx][:, bm], P[idx][:, bm], COHERENCE_BLOCK))
+        coh.append(deconv.coherence(Fb[idx], Pb[idx], COHERENCE_BLOCK))
         if pairs[b] is not None:
             i, j = remap[pairs[b][0]], remap[pairs[b][1]]
             d = H_meas[i, bm] - H_meas[j, bm]
