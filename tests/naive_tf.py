@@ -64,3 +64,52 @@ def time_domain_ls(force: list, pressure: list, n_taps: int, sample_rate_hz: flo
         rows_a.append(A)
         rows_b.append(p)
     return np.linalg.lstsq(np.vstack(rows_a), np.concatenate(rows_b), rcond=None)[0]
+
+
+def order_responses(ctx, assign: dict):
+    """The modal model's order responses for an assignment ``{(class, pole): order}``,
+    built from scratch in one pass over all classes (as tf/modal_orders.py built them
+    before it kept each class's per assignment): (order, kind, order_ir, pole_hz,
+    pole_order)."""
+    import scipy.fft
+
+    from millacoustic.tf.modal_base import _aliases
+
+    s_all = 2j * np.pi * ctx.freq
+    terms = {}
+    p_hz, p_order = [], []
+    for c, idx in ctx.groups.items():
+        fit = ctx.fits[c]
+        T = fit.terms(s_all) * ctx.rot[None, None, :]
+        for r, i in enumerate(idx):
+            kind = int(ctx.cls_k[i])
+            signs = dict(_aliases(c, kind, ctx.m, ctx.n_max))
+            signs.setdefault(c, 1.0)
+            acc = {}
+            for k, pole in enumerate(fit.poles):
+                if (c, k) not in assign:
+                    continue
+                n = assign[(c, k)] if assign[(c, k)] in signs else c
+                acc[(n, kind)] = acc.get((n, kind), 0.0) + signs[n] * T[r, k]
+                if r == 0:
+                    p_hz.append(pole.imag / (2 * np.pi))
+                    p_order.append(n)
+            if not acc:
+                acc[(c, kind)] = np.zeros(ctx.freq.size, complex)
+            resid = ctx.Bf[i] - sum(signs[k[0]] * v for k, v in acc.items())
+            power = {k: np.abs(v) ** 2 for k, v in acc.items()}
+            p_sum = sum(power.values()) + 1e-300
+            if len(acc) == 1:
+                power = {k: np.ones(ctx.freq.size) for k in acc}
+                p_sum = float(len(acc))
+            for key, v in acc.items():
+                terms[key] = v + signs[key[0]] * resid * power[key] / p_sum
+    keys = sorted(terms)
+    g = scipy.fft.irfft(np.stack([terms[k] for k in keys]), ctx.n_fft, axis=1)[:, : ctx.n_taps]
+    return (
+        np.array([k[0] for k in keys]),
+        np.array([k[1] for k in keys]),
+        g,
+        np.asarray(p_hz),
+        np.asarray(p_order),
+    )

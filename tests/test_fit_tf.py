@@ -267,3 +267,30 @@ def test_one_dead_angle_is_left_out(rng, caplog):
     assert_allclose(fit.phi_deg, [0.0, 180.0])
     assert "missing pulse" in fit.quality["hit_reason"][2]
     assert "no usable hit at phi_deg=[90.0]" in caplog.text
+
+
+def test_gate_median_is_numpys():
+    """The gate's median (tf/gating.py, without numpy's overhead) gives np.median's value
+    bit for bit, on odd and even lengths, ties and a constant record."""
+    from millacoustic.tf.gating import _median
+
+    rng = np.random.default_rng(5)
+    cases = [rng.standard_normal(n) * 10.0 ** rng.uniform(-3, 3) for n in (1, 2, 3, 4, 7, 12800)]
+    cases += [np.array([1.0, 1.0, 2.0, 2.0]), np.full(9, 0.3), np.round(rng.standard_normal(101))]
+    for x in cases:
+        assert _median(x) == float(np.median(x)), x.size
+
+
+def test_one_blas_thread_limits_and_restores():
+    """fit_bank runs with one BLAS thread (millacoustic/_blas.py) and restores the limit."""
+    from threadpoolctl import threadpool_info
+
+    from millacoustic._blas import one_blas_thread
+
+    def blas_threads():
+        return [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+
+    before = blas_threads()
+    with one_blas_thread():
+        assert all(n == 1 for n in blas_threads())
+    assert blas_threads() == before

@@ -244,3 +244,95 @@ def test_dispersion_law_through_stray_anchors():
     stray = [(c, 800.0 + 25.0 * ((7 * c) % 11)) for c in range(19, 37, 2)]
     alpha, beta = _fit_dispersion(good + stray)
     assert abs(beta - 1.0) < 0.02 and abs(alpha - 1.5) < 0.05, (alpha, beta)
+
+
+def _order_context(rng, symmetric: bool):
+    """A small random modal fit (6 grid steps, 3 pole pairs per class) to build orders from."""
+    from millacoustic.tf.modal_base import _classes
+    from millacoustic.tf.modal_orders import OrderContext
+    from millacoustic.tf.vecfit import RationalFit
+
+    m, fs, n_taps, n_fft = 6, 1000.0, 64, 128
+    classes = _classes(m, symmetric)
+    groups: dict[int, list[int]] = {}
+    for i, (c, _) in enumerate(classes):
+        groups.setdefault(c, []).append(i)
+    freq = np.fft.rfftfreq(n_fft, 1 / fs)
+    fits = {}
+    for c, idx in groups.items():
+        f = rng.uniform(20, 450, 3)
+        poles = 2 * np.pi * (-rng.uniform(0.01, 0.1, 3) * f + 1j * f)
+        res = rng.standard_normal((len(idx), 3)) + 1j * rng.standard_normal((len(idx), 3))
+        fits[c] = RationalFit(poles, 100 * res, rng.standard_normal(len(idx)))
+    Bf = rng.standard_normal((len(classes), freq.size)) + 1j * rng.standard_normal(
+        (len(classes), freq.size)
+    )
+    rot = np.exp(-2j * np.pi * freq * 1e-4)
+    cls_k = np.array([k for _, k in classes])
+    return OrderContext(fits, groups, cls_k, Bf, freq, rot, m, 4 * m, n_taps, n_fft), fs
+
+
+@pytest.mark.parametrize("symmetric", [True, False])
+def test_order_responses_kept_per_class_equal_a_build_from_scratch(symmetric):
+    """tf/modal_orders.py keeps each class's order responses per assignment of its poles:
+    after building one assignment, another (one pole at another alias, one pole left to
+    the remainder) must equal the naive one-pass build (tests/naive_tf.py) and a fresh
+    context's; its in-band spectrum between the positions (band_response) must equal the
+    FFT of the model's response there."""
+    from naive_tf import order_responses
+
+    from millacoustic.tf.modal_base import COS, _aliases
+    from millacoustic.tf.modal_orders import build_orders
+
+    rng = np.random.default_rng(3)
+    ctx, fs = _order_context(rng, symmetric)
+    first = {(c, k): _aliases(c, COS, ctx.m, ctx.n_max)[k][0] for c in ctx.groups for k in range(3)}
+    other = dict(first)
+    other[(2, 1)] = _aliases(2, COS, ctx.m, ctx.n_max)[2][0]  # another alias
+    del other[(1, 0)]  # not a mode: left to the remainder
+    build_orders(ctx, first, (1.0, 450.0), 1e-4, (0.0, 1.0), {})
+    for assign in (other, first):
+        got = build_orders(ctx, assign, (1.0, 450.0), 1e-4, (0.0, 1.0), {})
+        fresh = build_orders(_order_context(np.random.default_rng(3), symmetric)[0], assign,
+                             (1.0, 450.0), 1e-4, (0.0, 1.0), {})  # fmt: skip
+        order, kind, g, p_hz, p_order = order_responses(ctx, assign)
+        np.testing.assert_array_equal(got.order, order)
+        np.testing.assert_array_equal(got.kind, kind)
+        assert_allclose(got.order_ir, g, rtol=0, atol=1e-12 * np.abs(g).max())
+        np.testing.assert_array_equal(got.order_ir, fresh.order_ir)
+        assert_allclose(got.pole_hz, p_hz)
+        np.testing.assert_array_equal(got.pole_order, p_order)
+        phi = np.array([7.0, 33.0, 100.0, 275.0])
+        band = (30.0, 400.0)
+        mask = (np.fft.rfftfreq(ctx.n_taps, 1 / fs) >= band[0]) & (
+            np.fft.rfftfreq(ctx.n_taps, 1 / fs) <= band[1]
+        )
+        want = np.fft.rfft(got.response(phi), ctx.n_taps, axis=1)[:, mask]
+        assert_allclose(ctx.band_response(assign, phi, band, fs), want, rtol=1e-10, atol=1e-12)
+
+
+def test_residues_of_many_responses_in_one_solve_equal_one_by_one(rng):
+    """vecfit.fit_residues solves all responses with one factorisation: the same residues
+    and constants as fitting each response alone, and as numpy's lstsq."""
+    from millacoustic.tf.vecfit import fit_residues
+
+    s = 2j * np.pi * np.linspace(5.0, 2500.0, 200)
+    poles = 2 * np.pi * np.array([-30.0 + 300j, -150.0 + 1500j, -40 + 2100j])
+    F = rng.standard_normal((3, s.size)) + 1j * rng.standard_normal((3, s.size))
+    w = rng.uniform(0.5, 2.0, s.size)
+    all_ = fit_residues(s, F, poles, weight=w)
+    for r in range(3):
+        one = fit_residues(s, F[r], poles, weight=w)
+        assert_allclose(all_.residues[r], one.residues[0], rtol=1e-10)
+        assert_allclose(all_.const[r], one.const[0], rtol=1e-10)
+    # the weighted least squares of the real-coefficient basis, by numpy's lstsq
+    z, p = s / np.abs(s).max(), poles / np.abs(s).max()
+    d1, d2 = 1 / (z[:, None] - p), 1 / (z[:, None] - np.conj(p))
+    A = np.concatenate([d1 + d2, 1j * (d1 - d2), np.ones((z.size, 1))], axis=1) * w[:, None]
+    M = np.concatenate([A.real, A.imag])
+    for r in range(3):
+        b = F[r] * w
+        x = np.linalg.lstsq(M, np.concatenate([b.real, b.imag]), rcond=None)[0]
+        res = (x[:3] + 1j * x[3:6]) * np.abs(s).max()
+        assert_allclose(all_.residues[r], res, rtol=1e-8)
+        assert_allclose(all_.const[r], x[6], rtol=1e-8, atol=1e-12)
