@@ -113,3 +113,36 @@ def order_responses(ctx, assign: dict):
         np.asarray(p_hz),
         np.asarray(p_order),
     )
+
+
+def loo_modal_errors(fit, ir, phi, fs, band_hz, key, max_bins: int = 160) -> np.ndarray:
+    """The modal model's leave-one-angle-out error, angle by angle: each left-out angle's
+    prior covariance formed afresh from the other angles' shapes (as tf/modal_loo.py did
+    before it formed the covariance of all angles once)."""
+    import scipy.fft
+
+    from millacoustic.tf.modal_base import _smooth, shapes
+
+    n_fft = scipy.fft.next_fast_len(2 * ir.shape[1], real=True)
+    freq = np.fft.rfftfreq(n_fft, 1 / fs)
+    inb = np.flatnonzero((freq >= band_hz[0]) & (freq <= band_hz[1]))
+    sel = inb[np.unique(np.linspace(0, inb.size - 1, min(max_bins, inb.size)).astype(int))]
+    H = scipy.fft.rfft(ir, n_fft, axis=1)[:, sel].T
+    A = scipy.fft.rfft(fit.order_ir, n_fft, axis=1)[:, sel]
+    P = np.stack([_smooth(a, 9) for a in np.abs(A) ** 2]).T + 1e-30
+    noise = 1e-4 * np.mean(np.abs(H) ** 2, axis=1)
+    S = shapes(fit.order, fit.kind, phi)
+    out = np.full(phi.size, np.nan)
+    for k in np.unique(key):
+        o = key == k
+        if np.sum(~o) < 2:
+            continue
+        SR, SJ = S[~o], S[o]
+        num = np.zeros(int(o.sum()))
+        for f in range(sel.size):
+            K = (SR * P[f]) @ SR.T + noise[f] * np.eye(SR.shape[0])
+            alpha = np.linalg.solve(K, H[f, ~o])
+            pred = (SJ * P[f]) @ SR.T @ alpha
+            num += np.abs(pred - H[f, o]) ** 2
+        out[o] = np.sqrt(num / np.maximum(np.sum(np.abs(H[:, o]) ** 2, axis=0), 1e-300))
+    return out

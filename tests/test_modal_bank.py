@@ -336,3 +336,26 @@ def test_residues_of_many_responses_in_one_solve_equal_one_by_one(rng):
         res = (x[:3] + 1j * x[3:6]) * np.abs(s).max()
         assert_allclose(all_.residues[r], res, rtol=1e-8)
         assert_allclose(all_.const[r], x[6], rtol=1e-8, atol=1e-12)
+
+
+@pytest.mark.parametrize("symmetric", [True, False])
+def test_leave_one_angle_out_equals_angle_by_angle(symmetric):
+    """tf/modal_loo.py forms the prior covariance of all bank angles once and takes its
+    rows for each angle left out: the same errors as forming it per angle and per
+    frequency (tests/naive_tf.loo_modal_errors)."""
+    from naive_tf import loo_modal_errors
+
+    from millacoustic.tf.modal_fit import ModalFit, mirror_fold
+    from millacoustic.tf.modal_loo import loo_angle_errors
+
+    rng = np.random.default_rng(11)
+    order = np.array([0, 2, 3, 5, 7, 9] + ([] if symmetric else [2, 3, 5]))
+    kind = np.array([0] * 6 + ([] if symmetric else [1, 1, 1]), np.uint8)
+    g = rng.standard_normal((order.size, 200)) * np.exp(-np.arange(200) / 40.0)
+    fit = ModalFit(order, kind, g, *([np.zeros(0)] * 4), 12, 0.0, (0.0, 1.0))
+    phi = np.arange(0.0, 360.0, 30.0)
+    ir = fit.response(phi) + 0.05 * rng.standard_normal((phi.size, 200))
+    band = (50.0, 4000.0)
+    got, _ = loo_angle_errors(fit, ir, phi, FS, band, symmetric=symmetric)
+    key = np.round(mirror_fold(phi) if symmetric else phi, 6)
+    assert_allclose(got, loo_modal_errors(fit, ir, phi, FS, band, key), rtol=1e-8)

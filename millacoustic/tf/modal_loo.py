@@ -49,16 +49,21 @@ def loo_angle_errors(
     key = np.round(mirror_fold(phi) if symmetric else phi, 6)
     modal = np.full(phi.size, np.nan)
     linear = np.full(phi.size, np.nan)
+    # the prior covariance of the responses at all the bank angles, per frequency:
+    # K_full[f, a, b] = sum_i S[a, i] P[f, i] S[b, i]. Leaving angles out takes its rows
+    # and columns, and the prediction at the left-out angles its cross terms, so it is
+    # formed once (not once per angle left out)
+    K_full = np.einsum("ai,fi,bi->fab", S, P, S, optimize=True)
     for k in np.unique(key):
         out = key == k
         rest = ~out
         if rest.sum() < 2:
             continue
-        SR, SJ = S[rest], S[out]
-        K = np.einsum("ri,fi,si->frs", SR, P, SR, optimize=True)
-        K[:, np.arange(SR.shape[0]), np.arange(SR.shape[0])] += noise[:, None]
+        r_idx, o_idx = np.flatnonzero(rest), np.flatnonzero(out)
+        K = K_full[:, r_idx[:, None], r_idx[None, :]]
+        K[:, np.arange(r_idx.size), np.arange(r_idx.size)] += noise[:, None]
         alpha = np.linalg.solve(K, H[:, rest][..., None])[..., 0]
-        pred = np.einsum("ji,fi,ri,fr->fj", SJ, P, SR, alpha, optimize=True)
+        pred = np.einsum("fjr,fr->fj", K_full[:, o_idx[:, None], r_idx[None, :]], alpha)
         num = np.sum(np.abs(pred - H[:, out]) ** 2, axis=0)
         den = np.maximum(np.sum(np.abs(H[:, out]) ** 2, axis=0), 1e-300)
         modal[out] = np.sqrt(num / den)
