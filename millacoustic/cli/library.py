@@ -15,19 +15,15 @@ from .common import (
     cluster_opts,
     force_opt,
     main,
+    output_folder_opt,
     progress_opt,
+    set_every_run_opt,
 )
 
 
 @main.command(context_settings=CONTEXT)
 @click.argument("config", type=click.Path(path_type=Path))
-@click.option(
-    "-o",
-    "--output",
-    required=True,
-    type=click.Path(path_type=Path),
-    help="Library folder (one run file per state, library.json); created if missing.",
-)
+@output_folder_opt("one run file per state, library.json", what="Library folder")
 @bank_opt
 @click.option(
     "--filling",
@@ -48,12 +44,7 @@ from .common import (
     show_default=True,
     help="Seeds per state (two: 20-30 % less filling error than one on 20-60 s recordings).",
 )
-@click.option(
-    "--set",
-    "overrides",
-    multiple=True,
-    help="Override a config value for every run (repeatable), e.g. --set simulation.duration_s=8.",
-)
+@set_every_run_opt
 @click.option(
     "--vary",
     multiple=True,
