@@ -12,7 +12,7 @@ DEM run, Hertz pulses from its events) synthesised through banks fitted from ham
 on grids of 30, 15, 10 and 5 degrees (the half circle, mirrored) with each interpolation
 (nearest, linear, modal), on both example shells, against the true response.
 
-Run: ``python -m benchmarks.bench_fit_tf [--quick]``.
+Run: ``python -m benchmarks.bench_fit_tf [--quick]`` (``--timing``: the first section alone).
 """
 
 from __future__ import annotations
@@ -52,32 +52,36 @@ def _case(snr_db: float, seed: int):
 
 
 def _timed(data, **kw):
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     fit = fit_bank(data, **kw)
-    return fit, time.perf_counter() - t
+    return fit, time.perf_counter() - t, time.process_time() - c
 
 
-def main(quick: bool = False) -> str:
-    """Run the benchmark, print and return its markdown tables."""
+def timing_section(quick: bool = False) -> list[str]:
+    """The ``## fit-tf`` section: time of a full hammer test (wall and process CPU: on a
+    shared machine only the CPU time means anything), and error against time for the
+    regularisation choices (``python -m benchmarks.bench_fit_tf --timing`` runs it alone)."""
     repeats = 1 if quick else 3
     data, h = _case(40.0, 0)
     fit_bank(data)  # warm the FFT plans
-    times = [_timed(data)[1] for _ in range(repeats)]
+    runs = [_timed(data)[1:] for _ in range(repeats)]
+    wall, cpu = min(r[0] for r in runs), min(r[1] for r in runs)
     lines = [
         "## fit-tf",
         "",
         "24 angles x 5 hits x 0.5 s at 25.6 kHz (shell model, soft tip, 40 dB), "
         f"regularisation auto; target < {TARGET_S:g} s.",
         "",
-        f"| case | wall time (s, best of {repeats}) | target met |",
-        "|---|---|---|",
-        f"| 24 x 5 x 0.5 s | {min(times):.3f} | {'yes' if min(times) < TARGET_S else 'NO'} |",
+        f"| case | wall time (s, best of {repeats}) | CPU time (s, best of {repeats}) "
+        "| target met |",
+        "|---|---|---|---|",
+        f"| 24 x 5 x 0.5 s | {wall:.3f} | {cpu:.3f} | {'yes' if cpu < TARGET_S else 'NO'} |",
         "",
         "Error inside the valid band against wall time:",
         "",
         "| SNR (dB) | regularisation | band (Hz) | IR length (s) | max error | mean error "
-        "| max abs H above 2 x band / max abs H_true | wall time (s) |",
-        "|---|---|---|---|---|---|---|---|",
+        "| max abs H above 2 x band / max abs H_true | wall time (s) | CPU time (s) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     snrs = (50.0, 20.0) if quick else (50.0, 30.0, 20.0)
     for snr in snrs:
@@ -85,14 +89,20 @@ def main(quick: bool = False) -> str:
         Ht = np.abs(np.fft.rfft(h, 2 * N, axis=1)).max()
         f = np.fft.rfftfreq(2 * N, 1 / FS)
         for reg in ("none", "fixed", "auto"):
-            fit, dt = _timed(data, regularisation=reg)
+            fit, dt, dc = _timed(data, regularisation=reg)
             e = band_error(fit.ir, h, FS, fit.band_hz, n_fft=2 * N)
             Hb = np.abs(np.fft.rfft(fit.ir, 2 * N, axis=1))[:, f > 2 * fit.band_hz[1]].max()
             lines.append(
                 f"| {snr:g} | {reg} | {fit.band_hz[0]:.0f}-{fit.band_hz[1]:.0f} | "
                 f"{fit.ir.shape[1] / FS:.3f} | {100 * e.max():.2f} % | {100 * e.mean():.2f} % | "
-                f"{Hb / Ht:.3g} | {dt:.3f} |"
+                f"{Hb / Ht:.3g} | {dt:.3f} | {dc:.3f} |"
             )
+    return lines
+
+
+def main(quick: bool = False) -> str:
+    """Run the benchmark, print and return its markdown tables."""
+    lines = timing_section(quick)
     md = "\n".join(lines) + "\n"
     with tempfile.TemporaryDirectory() as tmp:
         md += "\n" + between_positions(quick, Path(tmp))
@@ -237,4 +247,7 @@ def between_positions(
 
 
 if __name__ == "__main__":
-    main(quick="--quick" in sys.argv[1:])
+    if "--timing" in sys.argv[1:]:
+        print("\n".join(timing_section(quick="--quick" in sys.argv[1:])))
+    else:
+        main(quick="--quick" in sys.argv[1:])
