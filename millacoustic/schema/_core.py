@@ -106,17 +106,25 @@ def sha256_file(path: str | os.PathLike, chunk: int = 1 << 20) -> str:
     return h.hexdigest()
 
 
+def _dist_version(name: str) -> str:
+    """An installed distribution's version, from its metadata: importing numba only to read
+    its version took 0.5-0.7 s of each ``millac fit-tf`` run, which uses no kernel."""
+    import importlib.metadata
+
+    try:
+        return importlib.metadata.version(name)
+    except importlib.metadata.PackageNotFoundError:  # not installed as a distribution
+        return str(getattr(importlib.import_module(name), "__version__", "unknown"))
+
+
 def software_versions() -> dict[str, str]:
     """Versions of Python and the numerical libraries, for provenance."""
-    import numba
-    import scipy
-
     return {
         "millac": __version__,
         "python": platform.python_version(),
         "numpy": np.__version__,
-        "scipy": scipy.__version__,
-        "numba": numba.__version__,
+        "scipy": _dist_version("scipy"),
+        "numba": _dist_version("numba"),
         "h5py": h5py.__version__,
         "hdf5": h5py.version.hdf5_version,
     }

@@ -41,7 +41,6 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-import scipy.io.wavfile
 import yaml
 
 from ..errors import ConfigError
@@ -87,6 +86,10 @@ def _positive(where: str, key: str, v) -> float:
 
 
 def _read_wav(path: Path, full_scale_v: float) -> tuple[np.ndarray, float]:
+    # imported here: scipy.io (its sparse and MATLAB readers) takes 0.3-0.5 s to import,
+    # and every millac command imports this module (through the formats' help text)
+    import scipy.io.wavfile
+
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", scipy.io.wavfile.WavFileWarning)
