@@ -252,3 +252,31 @@ def test_interpolation_postconditions(phi, q):
     assert_allclose(got[0], got[1], rtol=1e-9, atol=1e-9)
     assert np.all(got >= 1.0 - 1e-12) and np.all(got <= phi.size + 1e-12)
     assert_allclose(got[0], interpolate(ir, phi, q), rtol=1e-9, atol=1e-9)
+
+
+def test_fit_tf_start_imports_neither_numba_nor_scipy_io():
+    """`millac fit-tf` uses no numba kernel and reads no WAV: the command line's import and
+    a bank's provenance stamp import neither numba nor scipy.io (0.5-0.7 s and 0.3-0.5 s of
+    each start), and the stamp still names their versions."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, json\n"
+        "import millacoustic.cli\n"
+        "from millacoustic.schema._core import software_versions\n"
+        "v = software_versions()\n"
+        "print(json.dumps([v['numba'], v['scipy'], 'numba' in sys.modules, "
+        "'scipy.io' in sys.modules]))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    import json
+
+    import numba
+    import scipy
+
+    numba_v, scipy_v, numba_loaded, scipy_io_loaded = json.loads(
+        out.stdout.strip().splitlines()[-1]
+    )
+    assert (numba_v, scipy_v) == (numba.__version__, scipy.__version__)
+    assert not numba_loaded and not scipy_io_loaded
