@@ -32,16 +32,16 @@ import time
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from .. import schema
 from .._version import __version__
-from ..analysis.charge import wrap_deg
-from ..config import apply_overrides, load_config, safe_load_unique
+from ..config import load_config, safe_load_unique
 from ..defaults import CALIBRATE_BATCH, CALIBRATE_ROUNDS, CALIBRATE_SEED
 from ..errors import ConfigError, ParameterError
 from ..tasks import Task, failures_line, run_tasks
-from .emulator import LEVEL, REPLICATES, Space, calibrate_core
+from . import calcheck, calreport
+from .calreport import report_section
+from .emulator import LEVEL, REPLICATES, Space, calibrate_core, conditional_summary
 
 log = logging.getLogger("millac")
 
@@ -63,6 +63,48 @@ RESERVED = (
 EXCLUDED_FEATURES = ("speed_fraction", "dyn_spread_deg", "power_q10_deg", "power_q90_deg")
 PLAN = "plan.json"
 RUNS = "runs"
+#: an interval that ends within this fraction of the span of its range's end piles against it
+EDGE = 0.02
+#: the filling, when its uncertainty is carried: a nuisance of the calibration
+FILLING = "charge.filling"
+#: half-width of the filling's range when it is a nuisance, in its sigmas
+FILLING_SIGMAS = 3.0
+
+
+def parse_filling(text) -> tuple[float, float | None]:
+    """``--filling``: ``0.3``, ``0.3±0.02`` (or ``0.3+-0.02``), or infer's ``state.json``
+    (its ``filling`` and ``filling_uncertainty``) -> (filling, its sigma or None)."""
+    if isinstance(text, (int, float)) and not isinstance(text, bool):
+        return float(text), None
+    t = str(text).strip()
+    if t.endswith(".json"):
+        try:
+            doc = json.loads(Path(t).read_text())
+            value, sigma = doc["filling"], doc.get("filling_uncertainty")
+            value = float(value)
+            sigma = None if sigma is None else float(sigma)
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise ParameterError(
+                f"--filling {t}: not infer's state.json with a filling ({exc})"
+            ) from None
+        return value, sigma
+    for sep in ("±", "+-"):
+        if sep in t:
+            a, _, b = t.partition(sep)
+            break
+    else:
+        a, b = t, None
+    try:
+        value = float(a)
+        sigma = None if b is None else float(b)
+    except ValueError:
+        raise ParameterError(
+            f"--filling {t!r}: expected a number (0.3), VALUE±SIGMA (0.3±0.02 or 0.3+-0.02) "
+            "or infer's state.json"
+        ) from None
+    if sigma is not None and not (math.isfinite(sigma) and sigma >= 0):
+        raise ParameterError(f"--filling {t!r}: SIGMA={sigma:g} must be >= 0")
+    return value, sigma or None
 
 
 def parse_vary(items) -> Space:
@@ -120,25 +162,38 @@ def _check_keys(mill: Path, overrides: list[str], space: Space) -> dict[str, flo
     return out
 
 
-def check_run(
-    config, overrides, bank, out, filling, speed_fraction, seed, sims, bank_sha, signal, values
-):
-    """A check run (a task): :func:`.library.library_run` with its simulation kept in
-    ``sims`` and the varied keys at ``values`` (key -> value), then its sound written to
-    ``signal`` for the comparison."""
-    from ..synthesis.stage import synth
-    from .library import library_run
-
-    state = library_run(
-        config, overrides, bank, out, filling, speed_fraction, seed, sims, bank_sha, values
-    )
-    sim = Path(sims) / (Path(out).stem + ".sim.h5")
-    synth(sim, Path(bank), Path(signal), pulse="hertz", quasi_static="remove", force=True)
-    return state
+def _with_filling(mill: Path, overrides, space: Space, filling: float, sigma: float | None):
+    """The space of the calibration and its prior: ``space`` itself and no prior, or, with
+    the filling's ``sigma``, ``space`` and the filling over ``filling`` ± 3 sigma (within
+    the configuration's bounds) with a Gaussian prior."""
+    if not sigma:
+        return space, None
+    lo = max(filling - FILLING_SIGMAS * sigma, 0.5 * filling)
+    hi = min(filling + FILLING_SIGMAS * sigma, 0.5 * (1.0 + filling))
+    for v in (lo, hi):
+        try:
+            load_config(mill, [*overrides, f"{FILLING}={float(v)!r}"])
+        except ConfigError as exc:
+            raise ConfigError(
+                f"--filling {filling:g}±{sigma:g}: the range {lo:.3g}..{hi:.3g} of the "
+                f"filling (± {FILLING_SIGMAS:g} sigma): {exc}"
+            ) from None
+    full = Space((*space.names, FILLING), np.append(space.lo, lo), np.append(space.hi, hi))
+    return full, {FILLING: (float(filling), float(sigma))}
 
 
 def _setup_id(
-    mill, overrides, bank_id, filling, speed, space, seed, n_initial, batch, replicates
+    mill,
+    overrides,
+    bank_id,
+    filling,
+    speed,
+    space,
+    seed,
+    n_initial,
+    batch,
+    replicates,
+    filling_sigma=None,
 ) -> str:
     from .library import _config_body
 
@@ -156,16 +211,9 @@ def _setup_id(
         "batch": batch,
         "replicates": int(replicates),
     }
+    if filling_sigma:  # absent otherwise, so that earlier calibrations keep their setup
+        doc["filling_sigma"] = round(float(filling_sigma), 6)
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
-
-
-def _feature_vector(feats: dict, names: list[str], ref: np.ndarray) -> np.ndarray:
-    """The features ``names`` of a run; angles wrapped to within 180 degrees of ``ref``."""
-    x = np.array([float(feats.get(n, math.nan)) for n in names])
-    for j, n in enumerate(names):
-        if n.endswith("_deg") and np.isfinite(x[j]):
-            x[j] = ref[j] + wrap_deg(x[j] - ref[j])
-    return x
 
 
 def _observed(recording, bank, cfg, *, interp, mill_speed_rpm, lifter_count, buzzer_hz):
@@ -189,7 +237,7 @@ def calibrate(
     mill: str | Path,
     outdir: str | Path,
     vary: list[str],
-    filling: float | None = None,
+    filling: float | str | None = None,
     library: str | Path | None = None,
     overrides: list[str] | None = None,
     n_initial: int | None = None,
@@ -221,8 +269,12 @@ def calibrate(
         Output folder (created).
     vary : list of str
         ``section.key=LO:HI`` per varied key (numeric keys; the range is the uniform prior).
-    filling : float, optional
-        The charge's filling; without it, ``library`` (``millac library``) infers it.
+    filling : float or str, optional
+        The charge's filling, or :func:`parse_filling`'s text (``0.3±0.02``, infer's
+        state.json); without it, ``library`` (``millac library``) infers it with its sigma.
+        A filling with a sigma is a nuisance of the calibration: its range the filling
+        ± 3 sigma, its prior Gaussian, marginalised in every key's posterior; every run has
+        its own filling, the check runs the filling's value.
     n_initial : int, optional
         Simulations of the space-filling design [10 per varied key].
     rounds, batch : int
@@ -242,7 +294,8 @@ def calibrate(
     dict
         A summary: per key value, interval, identifiable; simulations run and skipped.
     """
-    from .library import bank_identity, load_runs, run_features, run_is_complete
+    from .library import bank_identity, load_runs, run_is_complete
+    from .observe import quiet_angle_deg
 
     t0 = time.perf_counter()
     overrides = list(overrides or [])
@@ -258,6 +311,10 @@ def calibrate(
         )
     cfg = load_config(mill, overrides)
     original = _check_keys(Path(mill), overrides, space)
+    # the filling's text is read before any file is (a bad one is refused at once)
+    filling, filling_sigma = (None, None) if filling is None else parse_filling(filling)
+    if filling is not None and not 0.0 < filling < 1.0:
+        raise ParameterError(f"--filling {filling:g} must lie in (0, 1)")
     if filling is None and library is None:
         raise ParameterError(
             "give the charge's filling (--filling 0.3) or a library to infer it from "
@@ -282,15 +339,17 @@ def calibrate(
         model = LibraryModel(load_runs(library), calibrated_levels=obs.calibrated)
         pf = model.predict(feats)["filling"]
         filling, filling_source = float(pf.value), f"inferred from {library} (± {pf.sigma:.3f})"
+        filling_sigma = float(pf.sigma) if np.isfinite(pf.sigma) and pf.sigma > 0 else None
         why = model.coverage(feats, filling)
         if why:
             msg = f"{recording}: the filling is inferred outside the library: {'; '.join(why)}"
             log.warning("%s", msg)
             warnings_.append(msg)
     else:
-        filling, filling_source = float(filling), "given"
+        filling_source = "given" + ("" if filling_sigma is None else f" (± {filling_sigma:.3f})")
     if not 0.0 < filling < 1.0:
         raise ParameterError(f"filling={filling:g} must lie in (0, 1)")
+    space_all, prior = _with_filling(Path(mill), overrides, space, filling, filling_sigma)
     names = [
         n
         for n in sorted(feats)
@@ -299,10 +358,22 @@ def calibrate(
         and np.isfinite(feats[n])
     ]
     y_obs = np.array([feats[n] for n in names])
+    # every run's quantile angles are cut where the recording's are (calcheck)
+    cut_deg = quiet_angle_deg(obs.inversion.lab_deg, obs.inversion.observed_pa2)
 
     runs_dir = out / RUNS
     setup = _setup_id(
-        mill, overrides, bank_id, filling, speed, space, seed, n_initial, batch, replicates
+        mill,
+        overrides,
+        bank_id,
+        filling,
+        speed,
+        space,
+        seed,
+        n_initial,
+        batch,
+        replicates,
+        filling_sigma if prior else None,
     )
     # the outputs of this same calibration are brought up to date (as library.json is);
     # those of another are replaced only with force
@@ -351,7 +422,8 @@ def calibrate(
             if p["file"] not in done_now and not force and run_is_complete(path, bank_sha, bank_id):
                 counts["skipped"] += 1
                 continue
-            params = dict(zip(space.names, p["values"], strict=True))
+            params = dict(zip(space_all.names, p["values"], strict=True))
+            f_run = params.pop(FILLING, filling)
             tasks.append(
                 Task(
                     path.stem,
@@ -361,7 +433,7 @@ def calibrate(
                         overrides,
                         str(bank),
                         str(path),
-                        filling,
+                        f_run,
                         speed,
                         int(seed) * 100_000 + p["seed"],
                         bank_sha,
@@ -389,13 +461,13 @@ def calibrate(
                 run = schema.read_lab(path, stage=schema.STAGE_LIBRARY)
             except (schema.SchemaError, OSError):
                 continue
-            Y[i] = _feature_vector(run_features(run), names, y_obs)
+            Y[i] = calcheck.run_feature_vector(run, names, y_obs, cut_deg)
         return Y
 
     result = calibrate_core(
         simulate_batch,
         y_obs,
-        space,
+        space_all,
         n_initial=n_initial,
         rounds=rounds,
         batch=batch,
@@ -403,6 +475,7 @@ def calibrate(
         feature_names=names,
         planned=planned,
         replicates=replicates,
+        prior=prior,
     )
     post = result.posterior
     if post.temper > 1.5:
@@ -426,23 +499,27 @@ def calibrate(
                 f"{k}: not identifiable from the sound (its {LEVEL:.0%} interval "
                 f"{s['interval'][0]:.3g}..{s['interval'][1]:.3g} covers "
                 f"{s['interval_fraction_of_range']:.0%} of the range); calibrated.yaml keeps "
-                f"the configuration's value {original[k]}"
+                f"the configuration's value {_effective(cfg, k)}"
+            )
+            log.warning("%s", msg)
+            warnings_.append(msg)
+        s["at_range_edge"] = _range_edge(s)
+        if s["identifiable"] and s["at_range_edge"]:
+            lo, hi = s["range"]
+            msg = (
+                f"{k}: the posterior piles against the {s['at_range_edge']} end of the range "
+                f"{lo:g}..{hi:g} (interval {s['interval'][0]:.3g}..{s['interval'][1]:.3g}): the "
+                "value may lie beyond it, or the emulators extrapolate there; a wider range "
+                "(--vary) or more runs would tell"
             )
             log.warning("%s", msg)
             warnings_.append(msg)
         keys[k] = s
+    _condition_on_kept(keys, post, space_all, cfg, warnings_)
     # the files: figures, calibrated.yaml, the check runs, the report section, the json
-    figures = _posterior_figures(out, result, space, keys)
-    cal_overrides = [f"{k}={v['calibrated_value']!r}" for k, v in keys.items()]
-    cal_overrides = [
-        o for o, v in zip(cal_overrides, keys.values(), strict=True) if v["identifiable"]
-    ]
-    yaml_text = _calibrated_yaml(mill, overrides, cal_overrides, keys, recording, filling, speed)
-    with schema.atomic_path(outputs["calibrated.yaml"], force=rewrite, suffix=".yaml") as tmp:
-        tmp.write_text(yaml_text)
-    load_config(outputs["calibrated.yaml"])  # it must load: never hand on a broken config
+    figures = calreport.posterior_figures(out, result, space, keys)
     cal_values = {k: v["calibrated_value"] for k, v in keys.items() if v["identifiable"]}
-    checks = _check_runs(
+    checks = calcheck.run_checks(
         out,
         mill,
         overrides,
@@ -457,20 +534,22 @@ def calibrate(
         progress=progress,
         force=force,
     )
-    comparison = _comparison(out, recording, obs, checks, result, names, y_obs, cfg, bank)
+    comparison = calcheck.compare_checks(
+        out, recording, obs, checks, result, names, y_obs, cfg, bank, cut_deg=cut_deg
+    )
     # with no key identifiable both check runs are the configuration's: nothing to compare
-    check_improved = _check_improved(comparison["numbers"]) if cal_values else None
-    if check_improved is False:
-        q = {k: comparison["numbers"][k]["feature_misfit"] for k in ("calibrated", "uncalibrated")}
-        msg = (
-            f"{recording}: the check run at the calibrated values is not closer to the recording "
-            f"than the one at the configuration's values (feature misfit {q['calibrated']:.1f} "
-            f"against {q['uncalibrated']:.1f}): one run's scatter exceeds what the calibration "
-            "assumed, or the calibration did not improve the fit; trust calibrated.yaml only "
-            "after more runs (--initial, --rounds)"
-        )
-        log.warning("%s", msg)
+    check_improved = calcheck.improved(comparison["numbers"]) if cal_values else None
+    choice = _choose(
+        result, space_all, plan, rounds, names, y_obs, comparison, cal_values, check_improved
+    )
+    msg = calcheck.choice_warning(recording, choice, comparison["features"])
+    if msg:
         warnings_.append(msg)
+    for k, v in keys.items():
+        if choice.source == calcheck.FROM_POSTERIOR:
+            continue
+        v["calibrated_value"] = choice.candidate.values.get(k, original[k])
+    yaml_text = calreport.calibrated_yaml(mill, overrides, keys, choice, recording, filling, speed)
     wall = time.perf_counter() - t0
     doc = {
         "stage": "calibrate",
@@ -490,6 +569,9 @@ def calibrate(
             "speed_rpm": obs.speed_rpm,
             "speed_fraction_critical": speed,
             "speed_reference": obs.speed_reference,
+            "filling_sigma": filling_sigma,
+            "filling_carried": bool(prior),
+            "filling_posterior": result.summary.get(FILLING) if prior else None,
         },
         "method": {
             "design": "scrambled Latin hypercube (scipy.stats.qmc), then sequential design",
@@ -514,12 +596,17 @@ def calibrate(
             **counts,
             "failures": failures,
             "points": [
-                {**dict(zip(space.names, th.tolist(), strict=True)), "round": int(r)}
+                {**dict(zip(space_all.names, th.tolist(), strict=True)), "round": int(r)}
                 for th, r in zip(result.theta, result.rounds, strict=True)
             ],
         },
         "comparison": comparison["numbers"],
         "check_improved": check_improved,
+        "check_features": comparison["features"],
+        "calibrated_from": choice.source,
+        "calibrated_run": choice.candidate.label if choice.source == calcheck.FROM_RUN else None,
+        "calibrated_candidates": [{"label": a, "misfit": q} for a, q in choice.considered],
+        "quantile_cut_deg": cut_deg,
         "replicate_runs": int(len(result.theta) - len(np.unique(result.theta, axis=0))),
         "feature_scatter_between_seeds": dict(
             zip(names, np.sqrt(result.emulator.noise_floor).tolist(), strict=True)
@@ -533,6 +620,10 @@ def calibrate(
     doc = _clean(doc)
     with schema.atomic_path(outputs["calibration.json"], force=rewrite, suffix=".json") as tmp:
         tmp.write_text(json.dumps(doc, indent=2) + "\n")
+    # after calibration.json, whose setup lets a rerun bring the outputs up to date
+    with schema.atomic_path(outputs["calibrated.yaml"], force=rewrite, suffix=".yaml") as tmp:
+        tmp.write_text(yaml_text)
+        load_config(tmp)  # it must load: never hand on a broken config
     md = report_section(out)
     with schema.atomic_path(outputs["calibration.md"], force=rewrite, suffix=".md") as tmp:
         tmp.write_text("\n".join(md) + "\n")
@@ -554,6 +645,33 @@ def calibrate(
     if failures:
         summary["failures"] = "; ".join(failures)
     return summary
+
+
+def _choose(result, space, plan, rounds, names, y_obs, comparison, cal_values, check_improved):
+    """What calibrated.yaml carries (:func:`.choose_calibrated`): the candidates
+    are the two check runs and the calibration's own runs, each by its measured misfit (a
+    run's varied keys only: a carried filling is the recording's state, not handed on)."""
+    em = result.emulator
+    C = calcheck.run_covariance(em.noise, em.corr)
+    files = [p["file"] for r in range(rounds + 1) for p in plan["rounds"].get(str(r), [])]
+    if len(files) != result.theta.shape[0]:  # not expected: the plan is what was run
+        files = [f"run {i}" for i in range(result.theta.shape[0])]
+    runs = [
+        calcheck.Candidate(
+            f"{RUNS}/{f}",
+            {k: float(v) for k, v in zip(space.names, th, strict=True) if k != FILLING},
+            calcheck.feature_misfit(y, y_obs, C)[0],
+        )
+        for f, th, y in zip(files, result.theta, result.Y, strict=True)
+    ]
+    num = comparison["numbers"]
+    return calcheck.choose_calibrated(
+        calcheck.Candidate("calibrated", dict(cal_values), num["calibrated"]["feature_misfit"]),
+        calcheck.Candidate("configuration", {}, num["uncalibrated"]["feature_misfit"]),
+        runs,
+        len(names),
+        check_improved=check_improved,
+    )
 
 
 def _run(config, overrides, bank, out, filling, speed, seed, bank_sha, values):
@@ -578,266 +696,56 @@ def _clean(v):
     return v
 
 
-def _posterior_figures(out: Path, result, space: Space, keys: dict) -> dict[str, str]:
-    from ..plotting import calibration_posterior_figure
-
-    figs = {}
-    for i, k in enumerate(space.names):
-        span = space.hi[i] - space.lo[i]
-        x = space.lo[i] + result.posterior.axes[i] * span
-        p = result.posterior.marginal(i)
-        dens = p / max(float(np.trapezoid(p, x)), 1e-300)
-        name = f"posterior_{k.replace('.', '_')}.png"
-        calibration_posterior_figure(
-            k,
-            x,
-            dens,
-            value=keys[k]["value"],
-            interval=keys[k]["interval"],
-            identifiable=keys[k]["identifiable"],
-            prior_range=(space.lo[i], space.hi[i]),
-            original=keys[k]["configuration_value"],
-            path=out / name,
-        )
-        figs[k] = name
-    return figs
+def _range_edge(summary: dict) -> str | None:
+    """``"low"`` or ``"high"`` when a key's interval reaches within :data:`EDGE` of its
+    range's span of that end (its posterior piles against it), else None."""
+    (a, b), (lo, hi) = summary["interval"], summary["range"]
+    tol = EDGE * (hi - lo)
+    if a - lo <= tol and hi - b > tol:
+        return "low"
+    if hi - b <= tol and a - lo > tol:
+        return "high"
+    return None
 
 
-def _calibrated_yaml(mill, overrides, cal_overrides, keys, recording, filling, speed) -> str:
-    data = safe_load_unique(Path(mill).read_text(), str(mill)) or {}
-    data = apply_overrides(data, [*overrides, *cal_overrides])
-    head = [
-        f"# {Path(mill).name} calibrated to the sound of {recording} by millac {__version__}",
-        f"# ({_dt.datetime.now(_dt.timezone.utc).isoformat(timespec='seconds')}), at filling "
-        f"{filling:.4f} and {speed:.4f} of the critical speed:",
-    ]
-    for k, v in keys.items():
-        a, b = v["interval"]
-        if v["identifiable"]:
-            head.append(f"#   {k} = {v['value']:.4g} ({LEVEL:.0%} interval {a:.4g}..{b:.4g})")
+def _effective(cfg, key: str) -> float | None:
+    """The configuration's value of ``key`` (its default where the file has none)."""
+    node = cfg
+    for part in key.split("."):
+        node = getattr(node, part, None)
+    return None if node is None or isinstance(node, bool) else float(node)
+
+
+def _condition_on_kept(keys: dict, post, space: Space, cfg, warnings_: list[str]) -> None:
+    """The identifiable keys' ``calibrated_value``: their posterior median given the keys
+    calibrated.yaml keeps (the non-identifiable ones) at the configuration's values
+    (:func:`.emulator.conditional_summary`; a ridge between the keys makes the marginal
+    median a value for other values of the kept keys). Recorded as ``conditional``; where a
+    kept key's value lies outside its range, the marginal median stays, with a warning."""
+    kept = [k for k, v in keys.items() if not v["identifiable"]]
+    if not kept or len(kept) == len(keys):
+        return
+    fixed, outside = {}, []
+    for k in kept:
+        v = _effective(cfg, k)
+        lo, hi = keys[k]["range"]
+        if v is not None and lo <= v <= hi:
+            fixed[k] = v
         else:
-            head.append(f"#   {k}: not identifiable from the sound; the configuration's value kept")
-    head += [f"#   --set {o}" for o in overrides]
-    return "\n".join(head) + "\n" + yaml.safe_dump(data, sort_keys=False)
-
-
-def _check_runs(
-    out,
-    mill,
-    overrides,
-    cal_values,
-    bank,
-    bank_ids,
-    filling,
-    speed,
-    seed,
-    *,
-    scheduler,
-    workers,
-    progress,
-    force,
-) -> dict[str, dict]:
-    """The calibrated and the uncalibrated simulation at the recording's state (tasks),
-    each with its sound kept for the comparison."""
-    from .library import run_is_complete
-
-    d = out / "check"
-    d.mkdir(exist_ok=True)
-    marker = d / "overrides.json"
-    bank_sha, bank_id = bank_ids
-    want = {"calibrated": cal_values, "uncalibrated": {}}
-    old = json.loads(marker.read_text()) if marker.exists() else {}
-    tasks, paths = [], {}
-    for kind, extra in want.items():
-        run = d / f"{kind}.h5"
-        sig = d / f"{kind}.signal.h5"
-        paths[kind] = {"run": run, "signal": sig}
-        if (
-            not force
-            and old.get(kind) == extra
-            and run_is_complete(run, bank_sha, bank_id)
-            and sig.exists()
-        ):
-            continue
-        tasks.append(
-            Task(
-                f"check_{kind}",
-                check_run,
-                (
-                    str(mill),
-                    overrides,
-                    str(bank),
-                    str(run),
-                    filling,
-                    speed,
-                    int(seed) * 100_000 + 99_999,
-                    str((d / "sims").resolve()),
-                    bank_sha,
-                    str(sig),
-                    extra,
-                ),
-                {"run": kind},
-            )
+            outside.append(f"{k} = {v}")
+    if outside:
+        msg = (
+            f"the configuration's {', '.join(outside)} lies outside the varied range: the "
+            "identifiable keys are taken at their marginal median, not given that value"
         )
-    res = run_tasks(tasks, scheduler=scheduler, workers=workers, progress=progress, desc="check")
-    bad = [r for r in res if not r.ok]
-    if bad:
-        raise ParameterError(f"the check runs failed: {failures_line(res)}")
-    with schema.atomic_path(marker, force=True, suffix=".json") as tmp:
-        tmp.write_text(json.dumps(want) + "\n")
-    return paths
+        log.warning("%s", msg)
+        warnings_.append(msg)
+    if not fixed:
+        return
+    for k, c in conditional_summary(post, space, fixed).items():
+        if k in keys and keys[k]["identifiable"] and np.isfinite(c["value"]):
+            keys[k]["conditional"] = c
+            keys[k]["calibrated_value"] = c["value"]
 
 
-def _check_improved(numbers: dict) -> bool | None:
-    """Whether the calibrated check run's feature misfit is below the uncalibrated one's
-    (None when either is not a number)."""
-    try:
-        qc = float(numbers["calibrated"]["feature_misfit"])
-        qu = float(numbers["uncalibrated"]["feature_misfit"])
-    except (KeyError, TypeError, ValueError):
-        return None
-    if not (math.isfinite(qc) and math.isfinite(qu)):
-        return None
-    return bool(qc <= qu)
-
-
-def _comparison(out, recording, obs, checks, result, names, y_obs, cfg, bank) -> dict:
-    """Power against the lab angle, order spectrum and band levels of the recording, the
-    calibrated and the uncalibrated simulation; the figure and the numbers."""
-    from ..analysis.inputs import load_record
-    from ..analysis.stage import analyse_record
-    from ..plotting import calibration_comparison_figure
-    from .library import run_features
-
-    em = result.emulator
-    s = np.sqrt(em.noise)
-    # a check run and the recording each scatter by one run's scatter: their difference
-    # by twice its variance (so the misfit's expectation is the number of features)
-    C = 2.0 * em.corr * s[:, None] * s[None, :]
-
-    def orders(path, **kw):
-        try:
-            a = analyse_record(load_record(path, **kw))
-            return a.order_axis, a.order_amplitude
-        except (ParameterError, schema.SchemaError, ValueError) as exc:
-            log.info("%s: no order spectrum (%s)", path, exc)
-            return None, None
-
-    inv = obs.inversion
-    bands_lo = np.asarray(inv.bands_hz)[:, 0]
-
-    def band_db(P):  # (n_mics, n_bands, n_lab) -> each band's share of the power, dB
-        m = np.asarray(P, float).mean(axis=(0, 2))
-        return 10.0 * np.log10(np.maximum(m, 1e-300) / max(float(m.sum()), 1e-300))
-
-    o_rec, a_rec = orders(recording)
-    series = [
-        {
-            "label": "recording",
-            "lab_deg": inv.lab_deg,
-            "power": np.asarray(inv.observed_pa2).sum(axis=1).mean(axis=0),
-            "order": o_rec,
-            "order_amplitude": a_rec,
-            "band_hz": bands_lo,
-            "band_db": band_db(inv.observed_pa2),
-        }
-    ]
-    numbers = {}
-    p_rec = series[0]["power"] / max(float(series[0]["power"].mean()), 1e-300)
-    for kind in ("calibrated", "uncalibrated"):
-        run = schema.read_lab(checks[kind]["run"], stage=schema.STAGE_LIBRARY)
-        o, a = orders(checks[kind]["signal"])
-        P = run.observed_pa2
-        power = np.asarray(P).sum(axis=1).mean(axis=0)
-        series.append(
-            {
-                "label": f"{kind} simulation",
-                "lab_deg": run.angle_deg,
-                "power": power,
-                "order": o,
-                "order_amplitude": a,
-                "band_hz": bands_lo,
-                "band_db": band_db(P),
-            }
-        )
-        x = _feature_vector(run_features(run), names, y_obs)
-        r = x - y_obs
-        ok = np.isfinite(r)
-        q = float(r[ok] @ np.linalg.solve(C[np.ix_(ok, ok)], r[ok]))
-        pn = power / max(float(power.mean()), 1e-300)
-        numbers[kind] = {
-            "feature_misfit": q,
-            "features": int(ok.sum()),
-            "power_angle_rms_difference": float(np.sqrt(np.mean((pn - p_rec) ** 2))),
-            "band_level_rms_difference_db": float(
-                np.sqrt(np.mean((series[-1]["band_db"] - series[0]["band_db"]) ** 2))
-            ),
-            "power_w": float(run.attrs.get("power_w", math.nan)),
-            "toe_deg": float(run.attrs.get("toe_deg", math.nan)),
-            "shoulder_deg": float(run.attrs.get("shoulder_deg", math.nan)),
-        }
-    fig = calibration_comparison_figure(
-        series, lifter_count=int(cfg.mill.lifters.count), path=out / "comparison.png"
-    )
-    return {"figure": Path(fig).name, "numbers": numbers}
-
-
-def report_section(calib_dir: str | Path, *, rel=str) -> list[str]:
-    """Markdown lines of the report's section on a calibrate output folder.
-
-    ``rel`` turns a figure's path into the link the report writes.
-    """
-    d = Path(calib_dir)
-    doc = json.loads((d / "calibration.json").read_text())
-    st = doc["state"]
-    L = [
-        "## The DEM calibrated by the sound (`millac calibrate`)",
-        "",
-        f"Recording `{doc['inputs']['recording']['path']}` at filling {st['filling']:.3f} "
-        f"({st['filling_source']}) and {st['speed_rpm']:.3f} rpm "
-        f"({st['speed_fraction_critical']:.3f} of critical); "
-        f"{doc['simulations']['total']} simulations "
-        f"({doc['simulations']['built']} run now, {doc['simulations']['skipped']} reused).",
-        "",
-        f"| key | configuration | calibrated | {doc['method']['credible_level']:.0%} interval "
-        "| identifiable |",
-        "|---|---|---|---|---|",
-    ]
-    for k, v in doc["keys"].items():
-        cv = v.get("configuration_value")
-        L.append(
-            f"| `{k}` | {'n/a' if cv is None else f'{cv:.4g}'} | {v['value']:.4g} | "
-            f"{v['interval'][0]:.4g}..{v['interval'][1]:.4g} | "
-            f"{'yes' if v['identifiable'] else '**no**'} |"
-        )
-    c = doc.get("comparison", {})
-    if c:
-        L += [
-            "",
-            "| | calibrated | uncalibrated |",
-            "|---|---|---|",
-        ]
-        rows = (
-            ("feature misfit (Mahalanobis, expected ≈ features)", "feature_misfit", ".1f"),
-            ("power against angle, RMS difference (relative)", "power_angle_rms_difference", ".3f"),
-            ("band levels, RMS difference [dB]", "band_level_rms_difference_db", ".2f"),
-            ("mean power draw [W]", "power_w", ".1f"),
-            ("toe [°]", "toe_deg", ".1f"),
-            ("shoulder [°]", "shoulder_deg", ".1f"),
-        )
-        for label, key, spec in rows:
-            a = c.get("calibrated", {}).get(key)
-            b = c.get("uncalibrated", {}).get(key)
-            fa = "n/a" if a is None else f"{a:{spec}}"
-            fb = "n/a" if b is None else f"{b:{spec}}"
-            L.append(f"| {label} | {fa} | {fb} |")
-    if doc.get("warnings"):
-        L += [""] + [f"> {w}" for w in doc["warnings"]]
-    L += ["", f"![comparison]({rel(d / doc['figures']['comparison'])})", ""]
-    for _, f in doc["figures"]["posterior"].items():
-        L.append(f"![posterior]({rel(d / f)})")
-    L.append("")
-    return L
-
-
-__all__ = ["calibrate", "check_run", "parse_vary", "report_section"]
+__all__ = ["calibrate", "parse_filling", "parse_vary", "report_section"]
