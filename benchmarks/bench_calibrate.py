@@ -125,6 +125,8 @@ def run(work: Path, workers: int = 2, cases=None) -> list[dict]:
                         for k in ("calibrated", "uncalibrated")
                     ],
                     "check_improved": doc.get("check_improved"),
+                    "check_test": (doc.get("predictive_check") or {}).get("passed"),
+                    "determined": v.get("determined"),
                     "calibrated_from": doc.get("calibrated_from"),
                     "calibrated_value": v.get("calibrated_value"),
                     "check_worst": _worst(doc.get("check_features", [])),
@@ -147,8 +149,8 @@ def table(rows: list[dict]) -> str:
     out = [
         "| recording | key | truth | calibrated (90 % interval) | error | covered | "
         "identifiable | simulations | check misfit cal./uncal. | worst check feature, z "
-        "cal./uncal. | calibrated.yaml (from) | wall time [s] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "cal./uncal. | check test | calibrated.yaml (from) | wall time [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         t = "n/a" if r["truth"] is None else f"{r['truth']:.2f}"
@@ -157,11 +159,24 @@ def table(rows: list[dict]) -> str:
         out.append(
             f"| {r['case']} | `{r['key']}` | {t} | {r['value']:.3f} "
             f"({r['interval'][0]:.3f}..{r['interval'][1]:.3f}) | {e} | {c} | "
-            f"{'yes' if r['identifiable'] else 'no'} | {r['simulations']} | "
+            f"{_identifiable(r)} | {r['simulations']} | "
             f"{r['check_misfit'][0]:.1f}/{r['check_misfit'][1]:.1f} | "
-            f"{r.get('check_worst', 'n/a')} | {_handed_on(r)} | {r['wall_s']:.0f} |"
+            f"{r.get('check_worst', 'n/a')} | {_check_test(r)} | {_handed_on(r)} | "
+            f"{r['wall_s']:.0f} |"
         )
     return "\n".join(out)
+
+
+def _identifiable(r: dict) -> str:
+    if r["identifiable"]:
+        return "yes"
+    return "no (after the check)" if r.get("check_test") is False else "no"
+
+
+def _check_test(r: dict) -> str:
+    """The check runs' predictive test (docs/calibrate.md step 9): passed, failed or n/a."""
+    t = r.get("check_test")
+    return "n/a" if t is None else ("passed" if t else "**failed**")
 
 
 def _handed_on(r: dict) -> str:

@@ -749,6 +749,8 @@ def _revise_keys(keys: dict, shown, pc, cfg) -> list[str]:
         if pc is None or pc.passed:
             continue
         was = {f: v[f] for f in ("value", "interval", "identifiable", "at_range_edge")}
+        if "conditional" in v:  # taken on the design's posterior: kept with it
+            was["conditional"] = v.pop("conditional")
         v["before_check"] = was
         for f in (
             "value",
