@@ -424,6 +424,20 @@ def test_a_calibration_whose_check_run_is_better_hands_on_the_calibrated_values(
     assert c.source == "best simulated run" and c.candidate is run and "15.0" in c.warning
     c = calcheck.choose_calibrated(cal, conf, [run], 60, check_improved=False)  # margin 31
     assert c.source == "configuration" and c.candidate is conf
+    # improved, but the emulators failed the check and a key handed on was overturned:
+    # chosen as when not improved, the calibrated check run one of the runs (12 beats 30
+    # by more than 15.0 with 14 features, not by 31 with 60)
+    as_run = calcheck.Candidate("check/calibrated.h5", cal.values, cal.misfit)
+    c = calcheck.choose_calibrated(
+        cal, conf, [as_run], 14, check_improved=True, doubt="the emulators failed the check"
+    )
+    assert c.source == "best simulated run" and c.candidate is as_run
+    assert c.warning.startswith("the emulators failed the check")
+    c = calcheck.choose_calibrated(cal, conf, [as_run], 60, check_improved=True, doubt="failed")
+    assert c.source == "configuration" and c.candidate is conf
+    assert calcheck.choose_calibrated(cal, conf, [as_run], 60, check_improved=True).source == (
+        "posterior"
+    )
 
 
 def test_check_features_gives_each_features_z_and_names_the_jump():

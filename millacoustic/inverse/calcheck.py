@@ -174,6 +174,7 @@ def choose_calibrated(
     n_features: int,
     *,
     check_improved: bool | None,
+    doubt: str | None = None,
 ) -> Choice:
     """What calibrated.yaml carries (module docstring).
 
@@ -189,15 +190,20 @@ def choose_calibrated(
         Whether the calibrated check run's misfit is below the configuration's (None: not
         decided, e.g. no key identifiable, and the calibrated values are handed on as they
         are, which are then the configuration's).
+    doubt : str, optional
+        Why the calibrated values are not handed on although their check run was closer:
+        the check runs' predictive test failed and overturned a key handed on
+        (:mod:`.calpredict`). The choice is then made as when not improved, among the runs
+        (the calibrated check run among them, as the caller gives it).
     """
-    if check_improved is not False:
+    if check_improved is not False and doubt is None:
         # nothing identifiable: the calibrated values are the configuration's own
         return Choice(FROM_POSTERIOR if calibrated.values else FROM_CONFIGURATION, calibrated)
     margin = RUN_MARGIN_SD * 2.0 * math.sqrt(max(int(n_features), 1))
     finite = [c for c in runs if math.isfinite(c.misfit)]
     best_run = min(finite, key=lambda c: c.misfit, default=None)
     considered = [(c.label, c.misfit) for c in (calibrated, configuration, *finite)]
-    head = (
+    head = doubt or (
         f"the check run at the calibrated values is not closer to the recording than the "
         f"one at the configuration's values (feature misfit {calibrated.misfit:.1f} against "
         f"{configuration.misfit:.1f})"

@@ -18,7 +18,10 @@ Outputs in OUTDIR: ``calibration.json`` (per key: value, credible interval, iden
 provenance), ``calibrated.yaml`` (the configuration with the identifiable keys' values),
 ``posterior_<key>.png`` per key, ``comparison.png`` and ``calibration.md`` (the recording
 against the calibrated and the uncalibrated simulation: power against the lab angle, order
-spectrum, band levels), and the two check runs in ``OUTDIR/check``.
+spectrum, band levels), and the two check runs in ``OUTDIR/check``. The check runs are also a
+posterior predictive test of the emulators (:mod:`.calpredict`): when they sound otherwise
+than predicted, the posterior is refitted with them and tempered, and a key it overturns is
+reported not determined (``determined: false`` and the reason), never a narrow interval.
 """
 
 from __future__ import annotations
@@ -554,8 +557,26 @@ def calibrate(
         log.warning("%s", m)
         warnings_.append(m)
     figures = calreport.posterior_figures(out, shown, space, keys)
+    overturned = [
+        k for k in cal_values if keys[k].get("before_check") and not keys[k]["identifiable"]
+    ]
+    doubt = (
+        f"the emulators failed the check ({pcheck.reason}) and {', '.join(overturned)} "
+        "is no longer determined"
+        if overturned and check_improved is not False
+        else None
+    )
     choice = _choose(
-        result, space_all, plan, rounds, names, y_obs, comparison, cal_values, check_improved
+        result,
+        space_all,
+        plan,
+        rounds,
+        names,
+        y_obs,
+        comparison,
+        cal_values,
+        check_improved,
+        doubt,
     )
     msg = calcheck.choice_warning(recording, choice, comparison["features"])
     if msg:
@@ -670,10 +691,14 @@ def calibrate(
     return summary
 
 
-def _choose(result, space, plan, rounds, names, y_obs, comparison, cal_values, check_improved):
+def _choose(
+    result, space, plan, rounds, names, y_obs, comparison, cal_values, check_improved, doubt=None
+):
     """What calibrated.yaml carries (:func:`.choose_calibrated`): the candidates
     are the two check runs and the calibration's own runs, each by its measured misfit (a
-    run's varied keys only: a carried filling is the recording's state, not handed on)."""
+    run's varied keys only: a carried filling is the recording's state, not handed on);
+    with ``doubt`` (a failed predictive test that overturned a key handed on) the
+    calibrated check run counts as one of the runs."""
     em = result.emulator
     C = calcheck.run_covariance(em.noise, em.corr)
     files = [p["file"] for r in range(rounds + 1) for p in plan["rounds"].get(str(r), [])]
@@ -688,12 +713,16 @@ def _choose(result, space, plan, rounds, names, y_obs, comparison, cal_values, c
         for f, th, y in zip(files, result.theta, result.Y, strict=True)
     ]
     num = comparison["numbers"]
+    cal = calcheck.Candidate("calibrated", dict(cal_values), num["calibrated"]["feature_misfit"])
+    if doubt:
+        runs.append(calcheck.Candidate("check/calibrated.h5", cal.values, cal.misfit))
     return calcheck.choose_calibrated(
-        calcheck.Candidate("calibrated", dict(cal_values), num["calibrated"]["feature_misfit"]),
+        cal,
         calcheck.Candidate("configuration", {}, num["uncalibrated"]["feature_misfit"]),
         runs,
         len(names),
         check_improved=check_improved,
+        doubt=doubt,
     )
 
 
@@ -767,6 +796,8 @@ def _revise_keys(keys: dict, shown, pc, cfg) -> list[str]:
         why = None
         if not v["identifiable"]:
             why = "its interval covers over half of its range"
+        elif not was["identifiable"]:  # a failed check does not make a key determined
+            why = "it was not identifiable from the design's runs, and the check failed"
         else:
             why = calpredict.undetermined(v, _effective(cfg, k), pc, v["at_range_edge"])
         v["determined"] = why is None

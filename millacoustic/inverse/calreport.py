@@ -56,13 +56,15 @@ def calibrated_yaml(mill, overrides, keys, choice, recording, filling, speed) ->
     ]
     if choice.source == calcheck.FROM_CONFIGURATION and choice.warning:
         head.append(
-            "# WARNING: the check run at the calibrated values sounded less like the recording "
-            "than the configuration's; the configuration's values are kept (calibration.json)"
+            "# WARNING: the calibrated values are not handed on (their check run sounded less "
+            "like the recording than the configuration's, or the emulators failed the check); "
+            "the configuration's values are kept (calibration.json)"
         )
     elif choice.source == calcheck.FROM_RUN:
         head.append(
-            f"# WARNING: the check run at the calibrated values sounded less like the recording "
-            f"than the configuration's; these are the values of the best simulated run, "
+            f"# WARNING: the calibrated values are not handed on (their check run sounded less "
+            f"like the recording than the configuration's, or the emulators failed the check); "
+            f"these are the values of the best simulated run, "
             f"{choice.candidate.label} (calibration.json)"
         )
     for k, v in keys.items():
