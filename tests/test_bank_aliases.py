@@ -12,6 +12,8 @@ from naive_synth import naive_contact_synth
 from numpy.testing import assert_allclose
 from shell_family import (
     ambiguous_shell,
+    between_angles,
+    family,
     hammer_test,
     issue_shell,
     midpoints,
@@ -80,6 +82,36 @@ def test_issue_case_every_pole_gets_its_true_order(issue_fit):
     assert {13, 14, 15, 24} <= set(bad), bad
     e_old = band_error(old.model.response(mid), truth, FS, old.band_hz)
     assert np.sqrt(np.mean(e_old**2)) > 3 * np.sqrt(np.mean(e**2))
+
+
+def test_falling_damping_and_amplitude_on_a_30_deg_grid_is_right_or_warned(caplog):
+    """Damping and amplitudes falling with the order, 12 positions every 30 deg (Nyquist
+    order 6, in-band orders up to 40: 6-7 aliases per class). The strong, sharp low modes
+    of orders 7, 8 and 10 (152-315 Hz, among the few fit bins below 300 Hz) were once left
+    unfound: their class's remainder went to the class's own orders 5, 4 and 2, and the
+    bank reported 4.7 % between positions, orders sure, where the truth was 85 %. Either
+    every mode in the band has a pole at its true order and the reported error is within
+    3x of the true one, or the bank warns and reports at least a third of the true error."""
+    shell = family()["damping falling, amplitude falling"]
+    with caplog.at_level(logging.WARNING, logger="millac"):
+        fit = fit_bank(hammer_test(shell, 30.0, rng=np.random.default_rng(0)))
+    ang = between_angles(30.0)
+    truth = shell.impulse_response(ang, FS, fit.ir.shape[1])
+    e = band_error(fit.model.response(ang), truth, FS, fit.band_hz)
+    true_between = float(np.sqrt(np.mean(e**2)))
+    reported = float(fit.attrs["between_error"])
+    if fit.attrs["alias_ambiguous"]:
+        assert "in doubt" in caplog.text
+        assert reported >= true_between / 3, (reported, true_between)
+        return
+    matched = _matched(fit, shell)
+    found = {n for _, n, _, _ in matched}
+    in_band = {int(n) for n, z in zip(shell.order, shell.zeta_eff, strict=True) if z < 0.3}
+    assert in_band <= found, sorted(in_band - found)  # orders 7, 8 and 10 among them
+    wrong = [(fit.model.pole_hz[i], fit.model.pole_order[i], n) for i, n, _, _ in matched]
+    assert not [w for w in wrong if w[1] != w[2]], wrong
+    assert true_between <= 3 * reported, (true_between, reported)
+    assert true_between < 0.1, true_between
 
 
 def test_two_equal_assignments_warn_and_off_grid_hits_decide(caplog):

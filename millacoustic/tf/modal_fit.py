@@ -135,6 +135,41 @@ def _common_delay(fits: dict, band_hz) -> float:
     return float(DELAY_SCAN_S[int(np.argmin(cost))])
 
 
+def _refit_plan(fits, rows, res, groups, strength, top, m, n_max, band_hz, f_hi, symmetric, n_p0):
+    """Which classes to fit again, with how many poles, started where (see fit_modal)."""
+    per = 1 if symmetric else 2
+    f_top = min(f_hi * 1.05, band_hz[1])
+    need, seeds = {}, {}
+    for c in groups:
+        pred = [
+            (n, float(law_hz(n, res.law)))
+            for n, _ in _aliases(c, COS, m, n_max)
+            if n >= 2 and band_hz[0] <= law_hz(n, res.law) <= f_top
+        ]
+        n_in = len(pred) * per
+        mine = [j for j, r in enumerate(rows) if r[0] == c]
+        held = {int(res.order[j]) for j in mine if res.order[j] >= 2}
+        lacks = [f for n, f in pred if n not in held]
+        if strength[c] < ANCHOR_CLASS_LEVEL * top:
+            lacks = []
+        n_want = max(n_in + POLE_SPARE, n_p0 if not lacks else 0)
+        if n_want <= n_p0 and not lacks:
+            continue
+        have = fits[c].poles
+        zetas = [rows[j][3] for j in mine if rows[j][4]]
+        z0 = float(np.median(zetas)) if zetas else 0.02
+        add = [(-z0 + 1j * np.sqrt(1 - z0 * z0)) * 2 * np.pi * f for f in lacks for _ in range(per)]
+        n_p = min(max(n_want, have.size + len(add)), MAX_POLES_PER_CLASS)
+        init = np.concatenate([have, np.asarray(add, complex)])
+        if init.size > n_p:  # the law's first, then the poles held, lowest first
+            init = np.concatenate([np.asarray(add, complex), have])[:n_p]
+        elif init.size < n_p:  # the spare spread over the band
+            f_sp = np.linspace(band_hz[0], band_hz[1], n_p - init.size + 2)[1:-1]
+            init = np.concatenate([init, (-0.05 + 1j * np.sqrt(1 - 0.0025)) * 2 * np.pi * f_sp])
+        need[c], seeds[c] = int(n_p), init
+    return need, seeds
+
+
 def fit_modal(
     ir: np.ndarray,
     phi_deg: np.ndarray,
@@ -216,7 +251,7 @@ def fit_modal(
 
     n_p0 = POLES_PER_CLASS if symmetric else POLES_PER_CLASS_ASYMMETRIC
 
-    def fit_all(tau: float, only=None, n_iter: int = 8, n_poles=None):
+    def fit_all(tau: float, only=None, n_iter: int = 8, n_poles=None, seeds=None):
         out, err = {}, 0.0
         rot = np.exp(s * tau)
         for c, idx in groups.items():
@@ -225,7 +260,8 @@ def fit_modal(
             Y = Bf[idx][:, sel] * rot[None, :]
             w = 1.0 / (_smooth(np.sqrt(np.sum(np.abs(Y) ** 2, 0)), 9) + 1e-3 * scale)
             n_p = n_p0 if n_poles is None else n_poles[c]
-            fit = vector_fit(s, Y, n_p, weight=w, n_iter=n_iter)
+            init = None if seeds is None else seeds.get(c)
+            fit = vector_fit(s, Y, n_p, weight=w, n_iter=n_iter, init_poles=init)
             out[c] = fit
             err += float(np.sum(np.abs((fit(s) - Y) * w[None, :]) ** 2))
         return out, err
@@ -271,19 +307,18 @@ def fit_modal(
     if alias_method == "joint":
         res = joint(rows)
         # a class holding more modes in the band than its poles can fit (a coarse grid:
-        # on 30 deg, orders 2-40 put 6-7 in each class) is fitted again with more poles
+        # on 30 deg, orders 2-40 put 6-7 in each class), or one whose law orders in the
+        # band found no pole, is fitted again with more poles, started from the poles it
+        # has and the law's frequencies of the orders it lacks (a sharp low mode among the
+        # few bins below 300 Hz, e.g. orders 7, 8 and 10 on 30 deg, is otherwise left for
+        # the noise at the band's top: the class's remainder, shared among its other
+        # orders, then puts that mode at the wrong order between positions, unwarned)
         f_hi = max((r[2] for r, n in zip(rows, res.order, strict=True) if n >= 2), default=0.0)
-        need = {}
-        for c in groups:
-            n_in = sum(
-                1
-                for n, _ in _aliases(c, COS, m, n_max)
-                if n >= 2 and band_hz[0] <= law_hz(n, res.law) <= min(f_hi * 1.05, band_hz[1])
-            ) * (1 if symmetric else 2)
-            if n_in + POLE_SPARE > n_p0:
-                need[c] = min(n_in + POLE_SPARE, MAX_POLES_PER_CLASS)
+        need, seeds = _refit_plan(
+            fits, rows, res, groups, strength, top, m, n_max, band_hz, f_hi, symmetric, n_p0
+        )
         if need:
-            more, _ = fit_all(tau, only=set(need), n_poles=need)
+            more, _ = fit_all(tau, only=set(need), n_poles=need, seeds=seeds)
             fits.update(more)
             rows = pole_rows(fits)
             res = joint(rows)

@@ -73,6 +73,7 @@ def vector_fit(
     weight: np.ndarray | None = None,
     n_iter: int = 8,
     init_damping: float = 0.05,
+    init_poles: np.ndarray | None = None,
 ) -> RationalFit:
     """Fit ``n_poles`` common pole pairs to the responses ``F`` (vector fitting).
 
@@ -90,6 +91,10 @@ def vector_fit(
         Pole relocations.
     init_damping : float
         Damping ratio of the starting poles, spread evenly over the fitted frequencies.
+    init_poles : ndarray of complex, (n_poles,), optional
+        Starting poles (rad/s, upper half-plane) instead of the even spread: e.g. the
+        frequencies a dispersion law predicts, so that a sharp mode among few bins is not
+        left to the noise elsewhere in the band.
 
     Returns
     -------
@@ -100,8 +105,13 @@ def vector_fit(
     w_ref = float(np.max(np.abs(s)))
     z = np.asarray(s) / w_ref
     w = np.ones(z.size) if weight is None else np.asarray(weight, float)
-    beta = np.linspace(np.abs(z).min(), np.abs(z).max(), n_poles + 2)[1:-1]
-    poles = -init_damping * beta + 1j * beta
+    if init_poles is None:
+        beta = np.linspace(np.abs(z).min(), np.abs(z).max(), n_poles + 2)[1:-1]
+        poles = -init_damping * beta + 1j * beta
+    else:
+        poles = np.sort_complex(np.asarray(init_poles, complex)) / w_ref
+        if poles.size != n_poles:
+            raise ValueError(f"init_poles holds {poles.size} poles, n_poles={n_poles}")
     n_r = F.shape[0]
     m = 2 * n_poles
     for _ in range(n_iter):
