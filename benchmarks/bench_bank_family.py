@@ -17,7 +17,13 @@ about its mean. True between-position error: the model against the true response
 at 1/4, 1/2 and 3/4 of each step between the positions (RMS, in band); reported: the bank's
 ``fit_between_error``.
 
-Run: ``python -m benchmarks.bench_bank_family [--quick]``.
+Every member at every grid, without and with the off-grid hits (``--quick``: at 15 deg
+only). Besides the targets at 15 deg, a row at any grid is a failure when the bank is
+*confidently wrong*: the true between-position error over 3x the reported one, or the
+waveform error over 30 %, with no warning.
+
+Run: ``python -m benchmarks.bench_bank_family [--quick] [--rows FILE]`` (``--rows``: each
+row appended to FILE as it is done).
 """
 
 from __future__ import annotations
@@ -49,6 +55,10 @@ DURATION_S = 2.0
 RATE_HZ = 400.0
 LIFTER_HZ = 4.8
 TARGETS = {"waveform": 0.10, "envelope": 0.05, "reported_ratio": 1.5, "fit_s": 2.0}
+#: at any grid, with no warning: the true between-position error over this x the
+#: reported one, or the waveform error over CONFIDENT_WRONG_WAVEFORM, is a failure
+CONFIDENT_WRONG_RATIO = 3.0
+CONFIDENT_WRONG_WAVEFORM = 0.30
 
 
 def impacts(rng: np.random.Generator, duration_s: float = DURATION_S):
@@ -158,16 +168,39 @@ def run_member(
     }
 
 
-def main(quick: bool = False) -> str:
-    """Run the benchmark, print and return its markdown table."""
+def confidently_wrong(r: dict) -> bool:
+    """A bank that is far off with no warning: the true between-position error over
+    :data:`CONFIDENT_WRONG_RATIO` x the reported one, or the waveform error over
+    :data:`CONFIDENT_WRONG_WAVEFORM`, and no pole in doubt. A warning is the right answer
+    where the data cannot decide; a confident wrong number never is."""
+    far = (
+        r["true_between"] > CONFIDENT_WRONG_RATIO * r["reported"]
+        or r["wave"] > CONFIDENT_WRONG_WAVEFORM
+    )
+    return bool(far and not r["ambiguous"])
+
+
+def main(quick: bool = False, rows_path: str | None = None) -> str:
+    """Run the benchmark, print and return its markdown table.
+
+    The full run: every member at every grid of :data:`GRIDS_DEG`, without and with the
+    off-grid hits; ``quick``: every member at 15 deg. ``rows_path``: each row is appended
+    to this file as it is done (a long run interrupted keeps the rows it finished).
+    """
     logging.getLogger("millac").setLevel(logging.ERROR)
     members = {**family(), "ambiguous (tests)": ambiguous_shell()}
     rows, fails = [], []
     for name, shell in members.items():
-        every = name in ("damping falling, amplitude rising", "ambiguous (tests)")
-        for step in GRIDS_DEG if (every and not quick) else (15.0,):
+        for step in (15.0,) if quick else GRIDS_DEG:
             for off in (False, True):
                 r = run_member(shell, step, off_grid=off)
+                if confidently_wrong(r):
+                    fails.append(
+                        f"{name}, {step:g} deg, off-grid {off}: confidently wrong (true "
+                        f"between {100 * r['true_between']:.1f} %, reported "
+                        f"{100 * r['reported']:.1f} %, waveform {100 * r['wave']:.1f} %, "
+                        "no warning)"
+                    )
                 ratio = r["reported"] / max(r["true_between"], 1e-12)
                 ok_ratio = 1 / TARGETS["reported_ratio"] <= ratio <= TARGETS["reported_ratio"]
                 if step == 15.0:
@@ -190,6 +223,9 @@ def main(quick: bool = False) -> str:
                     f"{r['t_fit']:.2f} ({r['c_fit']:.2f}) | {r['t_syn']:.2f} |"
                 )
                 print(rows[-1], flush=True)
+                if rows_path is not None:
+                    with open(rows_path, "a", encoding="utf-8") as fh:
+                        fh.write(rows[-1] + "\n")
     # the method before issue 24 on the issue's shell, for comparison
     old = run_member(
         members["damping falling, amplitude rising"], 15.0, off_grid=False, alias_method="strongest"
@@ -228,7 +264,10 @@ def main(quick: bool = False) -> str:
             "",
             "Targets at 15 deg (waveform <= 10 %, envelope <= 5 %, or a warning and the "
             "targets with the off-grid hits it asks for; reported within 1.5x of the true; "
-            "fit < 2 s of CPU): " + ("all met." if not fails else "NOT met: " + "; ".join(fails)),
+            "fit < 2 s of CPU; at every grid, never confidently wrong: true between > "
+            f"{CONFIDENT_WRONG_RATIO:g}x the reported, or waveform > "
+            f"{100 * CONFIDENT_WRONG_WAVEFORM:g} %, with no warning): "
+            + ("all met." if not fails else "NOT met: " + "; ".join(fails)),
             "",
         ]
     )
@@ -237,4 +276,8 @@ def main(quick: bool = False) -> str:
 
 
 if __name__ == "__main__":
-    main(quick="--quick" in sys.argv[1:])
+    _args = sys.argv[1:]
+    main(
+        quick="--quick" in _args,
+        rows_path=_args[_args.index("--rows") + 1] if "--rows" in _args else None,
+    )

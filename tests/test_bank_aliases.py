@@ -303,3 +303,16 @@ def test_synth_says_which_method_and_repeats_the_doubt(tmp_path, rng, caplog):
         assert "modal model (joint order assignment)" in s["interp_quality"]
         assert ("in doubt" in s["interp_quality"]) == ambiguous
         assert ("in doubt" in caplog.text) == ambiguous
+
+
+def test_the_family_benchmark_lists_a_confidently_wrong_bank():
+    """The benchmark's check: far off with no warning is a failure; far off with a
+    warning, or near the truth, is not."""
+    from benchmarks.bench_bank_family import confidently_wrong
+
+    row = {"true_between": 0.846, "reported": 0.047, "wave": 0.66, "ambiguous": False}
+    assert confidently_wrong(row)  # the 30 deg case of issue 24 before the fix
+    assert not confidently_wrong({**row, "ambiguous": True})
+    assert confidently_wrong({**row, "true_between": 0.1, "reported": 0.1})  # waveform
+    assert not confidently_wrong({**row, "true_between": 0.027, "reported": 0.045, "wave": 0.03})
+    assert confidently_wrong({**row, "true_between": 0.031, "reported": 0.01, "wave": 0.03})
