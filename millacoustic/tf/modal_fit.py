@@ -29,7 +29,9 @@ How
    :data:`NON_FLEXURAL_RATIO`. Each class also gets a pole at the predicted frequency of
    each of its orders just above the band (up to :data:`ABOVE_BAND` x its top) that the
    fit did not find, and the residues are fitted again: those modes' tails reach into
-   the band.
+   the band. (With ``alias_method="joint"``, :mod:`.aliases`: a class whose law orders in
+   the band found no pole, or more of them than its poles, is fitted again from its poles
+   and the law's frequencies of the orders it lacks: :func:`_refit_plan`.)
 4. **Order responses.** Each order's response is the sum of its poles' terms, plus its
    share of what they leave over (the constants, the overdamped poles, the misfit), in
    proportion to the terms' power at each frequency. The shares add up to the class, so
@@ -135,8 +137,24 @@ def _common_delay(fits: dict, band_hz) -> float:
     return float(DELAY_SCAN_S[int(np.argmin(cost))])
 
 
-def _refit_plan(fits, rows, res, groups, strength, top, m, n_max, band_hz, f_hi, symmetric, n_p0):
-    """Which classes to fit again, with how many poles, started where (see fit_modal)."""
+def _refit_plan(
+    fits, rows, res, groups, *, strength, top, m, n_max, band_hz, f_hi, symmetric, n_p0
+) -> tuple[dict, dict]:
+    """Which classes to fit again, with how many poles, started where (see fit_modal).
+
+    A class is fitted again when its law orders in the band (up to ``f_hi``) outnumber its
+    poles less :data:`POLE_SPARE`, or when one of them has no pole (a class holding a
+    mode: ``strength`` at least :data:`ANCHOR_CLASS_LEVEL` x ``top``). Start: the poles
+    it has and one at the law's frequency of each order it lacks (two without the
+    symmetry), the class's median law-pole damping; any spare spread evenly over the band.
+
+    Returns
+    -------
+    need : dict
+        Class -> pole pairs of the new fit (at most :data:`MAX_POLES_PER_CLASS`).
+    seeds : dict
+        Class -> its starting poles (rad/s), ``need[c]`` of them.
+    """
     per = 1 if symmetric else 2
     f_top = min(f_hi * 1.05, band_hz[1])
     need, seeds = {}, {}
@@ -315,7 +333,18 @@ def fit_modal(
         # orders, then puts that mode at the wrong order between positions, unwarned)
         f_hi = max((r[2] for r, n in zip(rows, res.order, strict=True) if n >= 2), default=0.0)
         need, seeds = _refit_plan(
-            fits, rows, res, groups, strength, top, m, n_max, band_hz, f_hi, symmetric, n_p0
+            fits,
+            rows,
+            res,
+            groups,
+            strength=strength,
+            top=top,
+            m=m,
+            n_max=n_max,
+            band_hz=band_hz,
+            f_hi=f_hi,
+            symmetric=symmetric,
+            n_p0=n_p0,
         )
         if need:
             more, _ = fit_all(tau, only=set(need), n_poles=need, seeds=seeds)
