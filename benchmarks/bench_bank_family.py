@@ -19,8 +19,8 @@ at 1/4, 1/2 and 3/4 of each step between the positions (RMS, in band); reported:
 
 Every member at every grid, without and with the off-grid hits (``--quick``: at 15 deg
 only). Besides the targets at 15 deg, a row at any grid is a failure when the bank is
-*confidently wrong*: the true between-position error over 3x the reported one, or the
-waveform error over 30 %, with no warning.
+*confidently wrong*: the true between-position error over 3x the reported one (without
+one, the top of the reported range), or the waveform error over 30 %, with no warning.
 
 Run: ``python -m benchmarks.bench_bank_family [--quick] [--rows FILE]`` (``--rows``: each
 row appended to FILE as it is done).
@@ -156,6 +156,8 @@ def run_member(
         "true_between": float(np.sqrt(np.mean(e_mid**2))),
         "true_off": float(np.sqrt(np.mean(e_off**2))),
         "reported": float(fit.attrs["between_error"]),
+        "range": np.asarray(fit.attrs.get("between_error_range", [np.nan, np.nan]), float),
+        "at_off_grid": float(fit.attrs.get("between_error_off_grid", np.nan)),
         "source": fit.attrs["between_error_source"],
         "ambiguous": bool(fit.attrs.get("alias_ambiguous", False)),
         "doubt": int(fit.attrs.get("alias_doubt_count", 0)),
@@ -168,16 +170,39 @@ def run_member(
     }
 
 
+def reported_ok(r: dict) -> bool:
+    """The reported between-position error meets its target: within 1.5x of the true one
+    where the bank gives a number, and the true one inside the reported range (a bank
+    without off-grid hits gives no number, only the range)."""
+    true = r["true_between"]
+    lo, hi = r["range"]
+    inside = bool(lo <= true <= hi) if np.isfinite(lo) else True
+    if not np.isfinite(r["reported"]):
+        return inside
+    ratio = r["reported"] / max(true, 1e-12)
+    return inside and 1 / TARGETS["reported_ratio"] <= ratio <= TARGETS["reported_ratio"]
+
+
+def describe_reported(r: dict) -> str:
+    """The reported between-position error, its range and its source, in %."""
+    lo, hi = 100 * r["range"]
+    span = f"{lo:.1f}-{hi:.1f}" if np.isfinite(lo) else "-"
+    if not np.isfinite(r["reported"]):
+        return f"not measured (range {span}; {r['source']})"
+    return f"{100 * r['reported']:.1f} (range {span}; {r['source']})"
+
+
 def confidently_wrong(r: dict) -> bool:
     """A bank that is far off with no warning: the true between-position error over
-    :data:`CONFIDENT_WRONG_RATIO` x the reported one, or the waveform error over
+    :data:`CONFIDENT_WRONG_RATIO` x what the bank claims (the reported error, or without
+    one the top of the reported range), or the waveform error over
     :data:`CONFIDENT_WRONG_WAVEFORM`, and no pole in doubt. A warning is the right answer
     where the data cannot decide; a confident wrong number never is."""
-    far = (
-        r["true_between"] > CONFIDENT_WRONG_RATIO * r["reported"]
-        or r["wave"] > CONFIDENT_WRONG_WAVEFORM
-    )
-    return bool(far and not r["ambiguous"])
+    claim = r["reported"]
+    if not np.isfinite(claim):
+        claim = float(np.asarray(r.get("range", [np.nan, np.nan]), float)[1])
+    far = bool(np.isfinite(claim) and r["true_between"] > CONFIDENT_WRONG_RATIO * claim)
+    return bool((far or r["wave"] > CONFIDENT_WRONG_WAVEFORM) and not r["ambiguous"])
 
 
 def main(quick: bool = False, rows_path: str | None = None) -> str:
@@ -198,11 +223,11 @@ def main(quick: bool = False, rows_path: str | None = None) -> str:
                     fails.append(
                         f"{name}, {step:g} deg, off-grid {off}: confidently wrong (true "
                         f"between {100 * r['true_between']:.1f} %, reported "
-                        f"{100 * r['reported']:.1f} %, waveform {100 * r['wave']:.1f} %, "
+                        f"{describe_reported(r)}, waveform {100 * r['wave']:.1f} %, "
                         "no warning)"
                     )
                 ratio = r["reported"] / max(r["true_between"], 1e-12)
-                ok_ratio = 1 / TARGETS["reported_ratio"] <= ratio <= TARGETS["reported_ratio"]
+                ok_ratio = reported_ok(r)
                 if step == 15.0:
                     ok = r["wave"] <= TARGETS["waveform"] and r["env"] <= TARGETS["envelope"]
                     if not ok and not (r["ambiguous"] and not off):
@@ -217,7 +242,7 @@ def main(quick: bool = False, rows_path: str | None = None) -> str:
                     + f" | {r['band'][0]:.0f}-{r['band'][1]:.0f} | {100 * r['wave']:.1f} | "
                     f"{100 * r['env']:.1f} | {100 * r['wave_modes']:.1f} | "
                     f"{100 * r['env_modes']:.1f} | {100 * r['true_between']:.1f} | "
-                    f"{100 * r['reported']:.1f} ({r['source']}) | {ratio:.2f} | "
+                    f"{describe_reported(r)} | {ratio:.2f} | "
                     + (f"{100 * r['true_off']:.1f} | " if off else "- | ")
                     + f"{'yes' if r['ambiguous'] else 'no'} ({r['doubt']}) | "
                     f"{r['t_fit']:.2f} ({r['c_fit']:.2f}) | {r['t_syn']:.2f} |"
@@ -234,7 +259,7 @@ def main(quick: bool = False, rows_path: str | None = None) -> str:
         f"| damping falling, amplitude rising, **strongest-pole method (before)** | 15 | - | "
         f"{old['band'][0]:.0f}-{old['band'][1]:.0f} | {100 * old['wave']:.1f} | "
         f"{100 * old['env']:.1f} | {100 * old['wave_modes']:.1f} | {100 * old['env_modes']:.1f} "
-        f"| {100 * old['true_between']:.1f} | {100 * old['reported']:.1f} ({old['source']}) | "
+        f"| {100 * old['true_between']:.1f} | {describe_reported(old)} | "
         f"{old['reported'] / max(old['true_between'], 1e-12):.2f} | - | "
         f"{'yes' if old['ambiguous'] else 'no'} ({old['doubt']}) | "
         f"{old['t_fit']:.2f} ({old['c_fit']:.2f}) | "
@@ -251,7 +276,8 @@ def main(quick: bool = False, rows_path: str | None = None) -> str:
             "up to 1.1 x the shell's highest mode (above it the band holds only the "
             "modes' tails, filtered); between: the "
             "model against the truth at 1/4, 1/2 and 3/4 of each step (RMS); reported: the "
-            "bank's `fit_between_error` and its source; ratio reported / true; true at the "
+            "bank's `fit_between_error` (not measured without off-grid hits), its range "
+            "`fit_between_error_range` and its source; ratio reported / true; true at the "
             "off-grid angles: the model's true error where the off-grid hits were (what "
             "they measure); in doubt: the warning, and how many poles it names.",
             "",
@@ -263,9 +289,10 @@ def main(quick: bool = False, rows_path: str | None = None) -> str:
             *rows,
             "",
             "Targets at 15 deg (waveform <= 10 %, envelope <= 5 %, or a warning and the "
-            "targets with the off-grid hits it asks for; reported within 1.5x of the true; "
+            "targets with the off-grid hits it asks for; reported within 1.5x of the true "
+            "where a number is reported, and the true inside the reported range; "
             "fit < 2 s of CPU; at every grid, never confidently wrong: true between > "
-            f"{CONFIDENT_WRONG_RATIO:g}x the reported, or waveform > "
+            f"{CONFIDENT_WRONG_RATIO:g}x the reported (or the range's top), or waveform > "
             f"{100 * CONFIDENT_WRONG_WAVEFORM:g} %, with no warning): "
             + ("all met." if not fails else "NOT met: " + "; ".join(fails)),
             "",
