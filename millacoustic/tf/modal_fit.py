@@ -86,6 +86,11 @@ POLES_PER_CLASS_ASYMMETRIC = 12
 #: fitted again with that many more (at most MAX_POLES_PER_CLASS)
 POLE_SPARE = 3
 MAX_POLES_PER_CLASS = 24
+#: an order of the law lacks its pole when its class's response within this frequency
+#: ratio of the law's frequency reaches LACK_LEVEL x the class's in-band peak (a mode
+#: there, not the noise's poles above the modes)
+LACK_WINDOW = 1.03
+LACK_LEVEL = 0.03
 #: at most this many band bins per class fit (decimated evenly)
 MAX_FIT_BINS = 250
 #: candidate common delays (s) of the scan
@@ -138,13 +143,30 @@ def _common_delay(fits: dict, band_hz) -> float:
 
 
 def _refit_plan(
-    fits, rows, res, groups, *, strength, top, m, n_max, band_hz, f_hi, symmetric, n_p0
+    fits,
+    rows,
+    res,
+    groups,
+    *,
+    strength,
+    top,
+    m,
+    n_max,
+    band_hz,
+    f_hi,
+    symmetric,
+    n_p0,
+    level_c,
+    freq,
 ) -> tuple[dict, dict]:
     """Which classes to fit again, with how many poles, started where (see fit_modal).
 
     A class is fitted again when its law orders in the band (up to ``f_hi``) outnumber its
-    poles less :data:`POLE_SPARE`, or when one of them has no pole (a class holding a
-    mode: ``strength`` at least :data:`ANCHOR_CLASS_LEVEL` x ``top``). Start: the poles
+    poles less :data:`POLE_SPARE`, or when one of them has no pole where the class's
+    response (``level_c[c]``, magnitude per response at ``freq``) within
+    :data:`LACK_WINDOW` of its law frequency reaches :data:`LACK_LEVEL` x the class's
+    in-band peak (a class holding a mode: ``strength`` at least
+    :data:`ANCHOR_CLASS_LEVEL` x ``top``). Start: the poles
     it has and one at the law's frequency of each order it lacks (two without the
     symmetry), the class's median law-pole damping; any spare spread evenly over the band.
 
@@ -167,7 +189,16 @@ def _refit_plan(
         n_in = len(pred) * per
         mine = [j for j, r in enumerate(rows) if r[0] == c]
         held = {int(res.order[j]) for j in mine if res.order[j] >= 2}
-        lacks = [f for n, f in pred if n not in held]
+        # an order lacks its pole where the class's response shows a mode there: above
+        # the modes the noise's poles take orders too, and no mode is lacking
+        lv = np.max(level_c[c], axis=0)
+        lacks = [
+            f
+            for n, f in pred
+            if n not in held
+            and np.max(lv[(freq >= f / LACK_WINDOW) & (freq <= f * LACK_WINDOW)], initial=0.0)
+            >= LACK_LEVEL * strength[c]
+        ]
         if strength[c] < ANCHOR_CLASS_LEVEL * top:
             lacks = []
         n_want = max(n_in + POLE_SPARE, n_p0 if not lacks else 0)
@@ -345,6 +376,8 @@ def fit_modal(
             f_hi=f_hi,
             symmetric=symmetric,
             n_p0=n_p0,
+            level_c={c: np.abs(Bf[idx]) for c, idx in groups.items()},
+            freq=freq,
         )
         if need:
             more, _ = fit_all(tau, only=set(need), n_poles=need, seeds=seeds)
