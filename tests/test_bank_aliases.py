@@ -407,3 +407,31 @@ def test_the_family_benchmark_lists_a_confidently_wrong_bank():
     assert confidently_wrong({**row, "true_between": 0.1, "reported": 0.1})  # waveform
     assert not confidently_wrong({**row, "true_between": 0.027, "reported": 0.045, "wave": 0.03})
     assert confidently_wrong({**row, "true_between": 0.031, "reported": 0.01, "wave": 0.03})
+
+
+def test_vector_fit_started_from_given_poles_finds_them():
+    """``init_poles``: the fit starts there (with no relocation it keeps them), and from
+    near two known modes (one sharp and low) it converges to them; a start of the wrong
+    size is refused."""
+    from millacoustic.tf.vecfit import vector_fit
+
+    f = np.linspace(4.0, 9000.0, 250)
+    s = 2j * np.pi * f
+    lam = [
+        -z * 2 * np.pi * fk + 2j * np.pi * fk * np.sqrt(1 - z * z)
+        for fk, z in ((152.0, 0.04), (3000.0, 0.01))
+    ]
+    F = sum(
+        r / (s - p) + np.conj(r) / (s - np.conj(p)) for r, p in zip((3e3, 1e3), lam, strict=True)
+    )
+    start = np.array(
+        [-0.02 * 2 * np.pi * 140 + 2j * np.pi * 140, -0.02 * 2 * np.pi * 2900 + 2j * np.pi * 2900]
+    )
+    # no relocation: the residues on the start itself (an even start would be 3 and 6 kHz)
+    kept = vector_fit(s, F[None, :], 2, n_iter=0, init_poles=start).poles
+    assert_allclose(kept[np.argsort(kept.imag)], start)
+    fit = vector_fit(s, F[None, :], 2, init_poles=start)
+    assert_allclose(np.sort(fit.poles.imag), np.sort(np.imag(lam)), rtol=1e-3)
+    assert_allclose(fit(s)[0], F, rtol=1e-6, atol=1e-9 * np.abs(F).max())
+    with pytest.raises(ValueError, match="init_poles"):
+        vector_fit(s, F[None, :], 3, init_poles=start)
