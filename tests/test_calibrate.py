@@ -147,7 +147,7 @@ def test_replicate_runs_floor_a_scatter_the_design_underestimates():
 
 
 def test_check_improved_compares_the_check_runs_feature_misfits():
-    from millacoustic.inverse.calibrate import _check_improved
+    from millacoustic.inverse.calcheck import improved as _check_improved
 
     num = {"calibrated": {"feature_misfit": 99.8}, "uncalibrated": {"feature_misfit": 46.9}}
     assert _check_improved(num) is False
@@ -242,11 +242,14 @@ def test_a_tiny_calibration_writes_a_config_that_simulates(tiny_calibration, tmp
     assert set(doc["comparison"]) == {"calibrated", "uncalibrated"}
     md = (out / "calibration.md").read_text()
     assert "calibrated" in md and "uncalibrated" in md and "comparison.png" in md
+    assert [r["feature"] for r in doc["check_features"]] == doc["features"]
+    assert doc["calibrated_from"] in ("posterior", "configuration", "best simulated run")
     cfg = load_config(out / "calibrated.yaml")
     for k, v in doc["keys"].items():
         sec, key = k.split(".")
-        want = v["value"] if v["identifiable"] else v["configuration_value"]
-        assert getattr(getattr(cfg, sec), key) == pytest.approx(want)
+        if doc["calibrated_from"] == "posterior" and not v["identifiable"]:
+            assert v["calibrated_value"] == v["configuration_value"]
+        assert getattr(getattr(cfg, sec), key) == pytest.approx(v["calibrated_value"])
     s = simulate(cfg, tmp_path / "sim.h5", progress=False)
     assert s["mean_power_w"] > 0
 
@@ -277,6 +280,8 @@ PAPER_CFG = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml
         (["--vary", "contact.frction=0.2:0.8", "--filling", "0.3"], "did you mean 'friction'"),
         (["--vary", "contact.friction=0.2:0.8"], "--filling"),
         (["--vary", "contact.friction=0.8:0.2", "--filling", "0.3"], "must be below"),
+        (["--vary", "contact.friction=0.2:0.8", "--filling", "0.3±-0.1"], "must be >= 0"),
+        (["--vary", "contact.friction=0.2:0.8", "--filling", "1.3±0.1"], "must lie in (0, 1)"),
     ],
 )
 def test_the_command_refuses_bad_keys_and_a_missing_filling_before_any_run(tmp_path, extra, msg):
@@ -297,3 +302,391 @@ def test_the_command_refuses_bad_keys_and_a_missing_filling_before_any_run(tmp_p
     assert r.exit_code != 0 and msg in r.output, r.output
     assert "Traceback" not in r.output
     assert not (tmp_path / "out" / "runs").exists()
+
+
+# --- the check: what calibrated.yaml carries when the calibrated check run sounds worse ---
+
+STEP_SPACE = Space(
+    ("contact.friction", "contact.normal_damping_ratio"), np.array([0.2, 0.1]), np.array([0.8, 0.6])
+)
+STEP_NOISE = np.array([0.05, 0.05, 2.0])
+
+
+def _g_step(theta):
+    """Two smooth features and an 'angle' that jumps by 60 where friction + 0.4 damping
+    crosses 0.62 (as a quantile angle jumps when the profile's cut moves to another dip)."""
+    a, b = theta[:, 0], theta[:, 1]
+    angle = np.where(a + 0.4 * b > 0.62, -60.0, 0.0) + 10.0 * b
+    return np.column_stack([2 * a + 0.5 * b, 3 * b, angle])
+
+
+def _step_calibration():
+    """The truth (0.525, 0.25) lies just above the jump; the smooth emulators put the
+    posterior's median just below it, where the angle is 60 off."""
+    rng = np.random.default_rng(4)
+    y = _g_step(np.array([[0.525, 0.25]]))[0] + STEP_NOISE * rng.standard_normal(3)
+
+    def sim(theta, _round):
+        return _g_step(theta) + STEP_NOISE * rng.standard_normal((theta.shape[0], 3))
+
+    res = calibrate_core(
+        sim, y, STEP_SPACE, n_initial=12, rounds=1, batch=3, seed=4,
+        feature_names=["f0", "f1", "angle"],
+    )  # fmt: skip
+    cal = {k: res.summary[k]["value"] for k in STEP_SPACE.names}
+    x_cal = sim(np.array([list(cal.values())]), 9)[0]  # the calibrated check run
+    return y, res, cal, x_cal
+
+
+@pytest.mark.parametrize(
+    "config, source",
+    [((0.62, 0.30), "best simulated run"), ((0.56, 0.27), "configuration")],
+)
+def test_a_calibration_that_sounds_worse_hands_on_the_best_simulated_point(
+    config, source, tmp_path, caplog
+):
+    """The emulators' point misses the jump: its check run is far worse than the
+    configuration's. calibrated.yaml then holds the configuration, or the best of the
+    calibration's runs where that beats the configuration by twice the misfits' scatter;
+    never the calibrated point; a warning names the feature that jumped."""
+    import logging
+
+    from millacoustic.config import load_config
+    from millacoustic.inverse import calcheck
+    from millacoustic.inverse.calcheck import choice_warning as _choice_warning
+    from millacoustic.inverse.calreport import calibrated_yaml as _calibrated_yaml
+
+    y, res, cal, x_cal = _step_calibration()
+    em = res.emulator
+    C = calcheck.run_covariance(em.noise, em.corr)
+    x_unc = _g_step(np.array([config]))[0]  # the configuration's check run (noise-free)
+    q_cal, q_unc = (calcheck.feature_misfit(x, y, C)[0] for x in (x_cal, x_unc))
+    assert q_cal > 50 > q_unc, (q_cal, q_unc)  # the case this test is about
+    runs = [
+        calcheck.Candidate(f"runs/run_{i}.h5", dict(zip(STEP_SPACE.names, th, strict=True)), q)
+        for i, (th, q) in enumerate(
+            (th, calcheck.feature_misfit(x, y, C)[0])
+            for th, x in zip(res.theta, res.Y, strict=True)
+        )
+    ]
+    best = min(runs, key=lambda c: c.misfit)
+    choice = calcheck.choose_calibrated(
+        calcheck.Candidate("calibrated", cal, q_cal),
+        calcheck.Candidate("configuration", {}, q_unc),
+        runs,
+        3,
+        check_improved=bool(q_cal <= q_unc),
+    )
+    assert choice.source == source
+    rows = calcheck.check_features(
+        ["f0", "f1", "angle"], y, {"calibrated": x_cal, "uncalibrated": x_unc}, em.noise
+    )
+    assert [r["feature"] for r in calcheck.jumped(rows)] == ["angle"]
+    with caplog.at_level(logging.WARNING, logger="millac"):
+        msg = _choice_warning("rec.h5", choice, rows)
+    assert msg and "angle (z" in msg and msg in caplog.text
+    # calibrated.yaml: the configuration, or that run's point; it loads
+    mill = tmp_path / "mill.yaml"
+    mill.write_text(PAPER_CFG.read_text())
+    keys = {
+        k: res.summary[k] | {"configuration_value": v}
+        for k, v in zip(STEP_SPACE.names, (0.5, 0.3), strict=True)
+    }
+    text = _calibrated_yaml(mill, [], keys, choice, "rec.h5", 0.3, 0.7)
+    assert f"calibrated_from: {source}" in text and "WARNING" in text
+    (tmp_path / "calibrated.yaml").write_text(text)
+    got = load_config(tmp_path / "calibrated.yaml").contact
+    want = (
+        best.values
+        if source == "best simulated run"
+        else {k: keys[k]["configuration_value"] for k in keys}
+    )
+    assert got.friction == pytest.approx(want["contact.friction"])
+    assert got.normal_damping_ratio == pytest.approx(want["contact.normal_damping_ratio"])
+    assert abs(got.friction - cal["contact.friction"]) > 1e-3  # not the calibrated point
+
+
+def test_a_calibration_whose_check_run_is_better_hands_on_the_calibrated_values():
+    from millacoustic.inverse import calcheck
+
+    cal = calcheck.Candidate("calibrated", {"contact.friction": 0.4}, 12.0)
+    conf = calcheck.Candidate("configuration", {}, 30.0)
+    run = calcheck.Candidate("runs/run_r0_000.h5", {"contact.friction": 0.3}, 2.0)
+    c = calcheck.choose_calibrated(cal, conf, [run], 14, check_improved=True)
+    assert c.source == "posterior" and c.candidate is cal and c.warning is None
+    # nothing identifiable: the calibrated values are the configuration's own
+    none = calcheck.Candidate("calibrated", {}, 30.0)
+    assert calcheck.choose_calibrated(none, conf, [run], 14, check_improved=None).source == (
+        "configuration"
+    )
+    # not improved: a run beats the configuration by 28 > 2 x 2 sqrt(14) = 15.0
+    c = calcheck.choose_calibrated(cal, conf, [run], 14, check_improved=False)
+    assert c.source == "best simulated run" and c.candidate is run and "15.0" in c.warning
+    c = calcheck.choose_calibrated(cal, conf, [run], 60, check_improved=False)  # margin 31
+    assert c.source == "configuration" and c.candidate is conf
+
+
+def test_check_features_gives_each_features_z_and_names_the_jump():
+    from millacoustic.inverse import calcheck
+
+    y = np.array([1.0, 10.0, -20.0])
+    noise = np.array([0.01, 4.0, 25.0])  # sd 0.1, 2, 5
+    runs = {"calibrated": np.array([1.1, 10.0, 80.0]), "uncalibrated": np.array([1.0, 14.0, -19.0])}
+    rows = calcheck.check_features(["a", "b", "angle_deg"], y, runs, noise)
+    z = [(r["z_calibrated"], r["z_uncalibrated"]) for r in rows]
+    s2 = np.sqrt(2.0)
+    np.testing.assert_allclose(z, [(1 / s2, 0), (0, 2 / s2), (20 / s2, 0.2 / s2)], atol=1e-12)
+    assert rows[2]["recording"] == -20.0 and rows[2]["calibrated"] == 80.0
+    assert rows[2]["scatter"] == pytest.approx(5.0)
+    assert [r["feature"] for r in calcheck.jumped(rows)] == ["angle_deg"]
+    # the misfit: twice the run covariance, so z^2 summed when uncorrelated
+    C = calcheck.run_covariance(noise, np.eye(3))
+    q, n = calcheck.feature_misfit(runs["calibrated"], y, C)
+    assert n == 3 and q == pytest.approx(sum(a**2 for a, _ in z))
+
+
+def test_one_cut_keeps_the_quantile_angles_continuous_where_the_quietest_dip_switches():
+    """A profile with two dips of nearly equal depth (at 90 and 270 degrees): a small change
+    that makes the other dip the deeper moves every quantile angle cut at the profile's own
+    quietest angle by 25-30 degrees, and by under 1 cut at one fixed angle."""
+    from millacoustic.inverse.observe import profile_features, quiet_angle_deg
+
+    lab = np.arange(2.5, 360.0, 5.0)
+    bands = np.array([[100.0, 200.0], [200.0, 400.0]])
+
+    def prof(depth_90, depth_270):
+        p = 1.0 + 0.5 * np.cos(np.radians(lab))
+        p = p - depth_90 * np.exp(-0.5 * ((lab - 90) / 15) ** 2)
+        p = p - depth_270 * np.exp(-0.5 * ((lab - 270) / 15) ** 2)
+        return np.stack([p, 0.5 * p])[None] + 0.2  # (1 mic, 2 bands, n), with a floor
+
+    a, b = prof(0.60, 0.59), prof(0.59, 0.60)
+    assert quiet_angle_deg(lab, a) == pytest.approx(92.5, abs=5)
+    assert quiet_angle_deg(lab, b) == pytest.approx(267.5, abs=5)
+    own = [profile_features(lab, p, bands) for p in (a, b)]
+    cut = quiet_angle_deg(lab, a)
+    fixed = [profile_features(lab, p, bands, cut_deg=cut) for p in (a, b)]
+    assert own[0] == fixed[0]  # the default cut is the quietest angle
+    for q in ("power_q25_deg", "power_q50_deg", "power_q75_deg"):
+        jump = abs((own[1][q] - own[0][q] + 180) % 360 - 180)
+        step = abs((fixed[1][q] - fixed[0][q] + 180) % 360 - 180)
+        assert jump > 20 and step < 1, (q, jump, step)
+
+
+def _ridge_posterior():
+    """A posterior on a ridge: damping = 0.3 + 0.2 (friction - 0.2) / 0.6 (sd 0.01), the
+    friction uniform along it (the sound fixes a combination, not the friction)."""
+    from millacoustic.inverse.emulator import Posterior, _grid
+
+    axes = _grid(2)
+    fu, du = np.meshgrid(*axes, indexing="ij")
+    f, d = STEP_SPACE.from_unit(np.stack([fu, du], axis=-1)).transpose(2, 0, 1)
+    w = np.exp(-0.5 * ((d - 0.3 - 0.2 * (f - 0.2) / 0.6) / 0.01) ** 2)
+    post = Posterior(axes, w / w.sum(), 2.0, 2.0, 1.0, best_unit=np.array([0.5, 0.5]))
+    return post
+
+
+def test_the_posterior_given_a_kept_key_follows_the_ridge():
+    """On the ridge the damping's marginal median (0.40) is the damping for the middle
+    friction; given friction 0.29 (between two grid nodes) it is 0.33, given 0.7 0.467, each
+    with the ridge's own sd (0.01), not the marginal's (0.058)."""
+    from millacoustic.inverse.emulator import conditional_summary, summarize
+
+    post = _ridge_posterior()
+    marg = summarize(post, STEP_SPACE)
+    assert not marg["contact.friction"]["identifiable"]
+    assert marg["contact.normal_damping_ratio"]["identifiable"]
+    assert marg["contact.normal_damping_ratio"]["sd"] > 0.05
+    for f in (0.5, 0.29, 0.7):
+        c = conditional_summary(post, STEP_SPACE, {"contact.friction": f})
+        assert set(c) == {"contact.normal_damping_ratio"}
+        c = c["contact.normal_damping_ratio"]
+        want = 0.3 + 0.2 * (f - 0.2) / 0.6
+        assert c["value"] == pytest.approx(want, abs=0.002), f
+        assert c["sd"] == pytest.approx(0.01, rel=0.25)
+        lo, hi = c["interval"]
+        assert lo < want < hi and hi - lo == pytest.approx(2 * 1.645 * 0.01, rel=0.25)
+        assert c["given"] == {"contact.friction": f}
+    with pytest.raises(ParameterError, match="outside its range"):
+        conditional_summary(post, STEP_SPACE, {"contact.friction": 0.9})
+
+
+def test_calibrate_hands_on_the_identifiable_key_given_the_kept_keys_configuration_value():
+    """calibrate's keys: the friction is not identifiable and keeps the configuration's;
+    the damping handed on is the ridge's at the configuration's friction 0.32 (0.34), not
+    the marginal median (0.40), and is recorded as conditional."""
+    from millacoustic.config import load_config
+    from millacoustic.inverse.calibrate import _condition_on_kept
+    from millacoustic.inverse.emulator import summarize
+
+    post = _ridge_posterior()
+    cfg = load_config(PAPER_CFG, ["contact.friction=0.32"])
+    keys = summarize(post, STEP_SPACE)
+    for v in keys.values():
+        v["calibrated_value"] = v["value"] if v["identifiable"] else 0.32
+    warnings_: list[str] = []
+    _condition_on_kept(keys, post, STEP_SPACE, cfg, warnings_)
+    d = keys["contact.normal_damping_ratio"]
+    assert d["calibrated_value"] == pytest.approx(0.34, abs=0.002)
+    assert d["conditional"]["given"] == {"contact.friction": 0.32}
+    assert abs(d["value"] - 0.40) < 0.01  # the marginal median is reported as it was
+    assert not warnings_
+    # a kept value outside the varied range: the marginal median stays, with a warning
+    keys = summarize(post, STEP_SPACE)
+    for v in keys.values():
+        v["calibrated_value"] = v["value"]
+    _condition_on_kept(
+        keys, post, STEP_SPACE, load_config(PAPER_CFG, ["contact.friction=0.9"]), warnings_
+    )
+    assert "conditional" not in keys["contact.normal_damping_ratio"]
+    assert warnings_ and "outside the varied range" in warnings_[0]
+
+
+# --- the filling's uncertainty carried into the calibration ---
+
+
+@pytest.mark.parametrize(
+    "text, want",
+    [
+        ("0.3", (0.3, None)),
+        ("0.30±0.02", (0.3, 0.02)),
+        ("0.30+-0.02", (0.3, 0.02)),
+        (" 0.3 ± 0 ", (0.3, None)),
+        (0.25, (0.25, None)),
+    ],
+)
+def test_the_filling_is_read_with_its_sigma(text, want):
+    from millacoustic.inverse.calibrate import parse_filling
+
+    assert parse_filling(text) == pytest.approx(want) if want[1] else parse_filling(text) == want
+
+
+def test_the_filling_is_read_from_infers_state_json_and_bad_text_is_refused(tmp_path):
+    from millacoustic.inverse.calibrate import parse_filling
+
+    p = tmp_path / "state.json"
+    p.write_text(json.dumps({"filling": 0.31, "filling_uncertainty": 0.017}))
+    assert parse_filling(str(p)) == (0.31, 0.017)
+    p.write_text(json.dumps({"toe_deg": -60.0}))
+    with pytest.raises(ParameterError, match="state.json"):
+        parse_filling(str(p))
+    for bad, msg in (("0.3±-0.1", "must be >= 0"), ("three", "expected a number")):
+        with pytest.raises(ParameterError, match=msg):
+            parse_filling(bad)
+
+
+def test_a_filling_known_to_its_sigma_is_marginalised_and_the_interval_covers_the_truth():
+    """The features confound a with the filling (f0 = 2 a + 3 filling, tight); f2 = a + b/2
+    tells a loosely. The recording's filling is 0.33, the stated one 0.30 ± 0.03. Taken as
+    exact, the filling pulls a up by about 0.045 with an sd under 0.01: its interval misses
+    a. Carried as a nuisance (a Gaussian prior, marginalised), a's interval covers it, and
+    the filling's posterior moves up from 0.30 (toward 0.33) and narrows."""
+    from millacoustic.inverse.emulator import Space
+
+    noise = np.array([0.01, 0.02, 0.05])
+
+    def g(a, b, phi):
+        return np.column_stack([2 * a + 3 * phi, 3 * b, a + 0.5 * b])
+
+    truth = (0.5, 0.35, 0.33)
+    rng = np.random.default_rng(11)
+    y = g(*(np.array([t]) for t in truth))[0] + noise * rng.standard_normal(3)
+
+    def fixed(theta, _round):
+        return g(theta[:, 0], theta[:, 1], 0.30) + noise * rng.standard_normal((len(theta), 3))
+
+    def carried(theta, _round):
+        return g(*theta.T) + noise * rng.standard_normal((len(theta), 3))
+
+    opts = dict(n_initial=24, rounds=1, batch=4, seed=2)
+    bare = calibrate_core(fixed, y, SPACE, **opts)
+    space = Space(
+        ("a", "b", "charge.filling"), np.array([0.2, 0.1, 0.21]), np.array([0.8, 0.6, 0.39])
+    )
+    nuis = calibrate_core(carried, y, space, prior={"charge.filling": (0.30, 0.03)}, **opts)
+    lo, hi = bare.summary["a"]["interval"]
+    assert not lo <= truth[0] <= hi and bare.summary["a"]["value"] > truth[0] + 0.03
+    lo, hi = nuis.summary["a"]["interval"]
+    assert lo <= truth[0] <= hi, (lo, hi)
+    assert nuis.summary["a"]["sd"] > 3 * bare.summary["a"]["sd"]
+    f = nuis.summary["charge.filling"]
+    assert 0.30 < f["value"] < 0.33 + 0.02 and f["sd"] < 0.03
+
+
+def test_a_carried_filling_spans_three_sigma_with_a_gaussian_prior(tmp_path):
+    from millacoustic.errors import ConfigError
+    from millacoustic.inverse.calibrate import _with_filling, parse_vary
+
+    space = parse_vary(["contact.friction=0.2:0.8"])
+    assert _with_filling(PAPER_CFG, [], space, 0.3, None) == (space, None)
+    full, prior = _with_filling(PAPER_CFG, [], space, 0.3, 0.02)
+    assert full.names == ("contact.friction", "charge.filling")
+    np.testing.assert_allclose([full.lo[1], full.hi[1]], [0.24, 0.36])
+    assert prior == {"charge.filling": (0.3, 0.02)}
+    # a range beyond the configuration's bounds (filling <= 0.6) is refused naming them
+    with pytest.raises(ConfigError, match="charge.filling"):
+        _with_filling(PAPER_CFG, [], space, 0.55, 0.05)
+
+
+def test_a_key_whose_truth_lies_beyond_its_range_is_flagged_at_the_range_edge():
+    """a's truth (0.9) lies above its range (0.2..0.8): its posterior piles against the
+    high end, and the key is flagged so; b, inside, is not."""
+    from millacoustic.inverse.calibrate import _range_edge
+
+    rng = np.random.default_rng(21)
+    y = _g(np.array([[0.9, 0.35]]))[0] + NOISE * rng.standard_normal(4)
+    res = calibrate_core(
+        lambda t, r: _g(t) + NOISE * rng.standard_normal((t.shape[0], 4)),
+        y, SPACE, n_initial=16, rounds=1, batch=4, seed=21,
+    )  # fmt: skip
+    assert _range_edge(res.summary["a"]) == "high", res.summary["a"]
+    assert _range_edge(res.summary["b"]) is None, res.summary["b"]
+    assert _range_edge({"interval": [0.2, 0.79], "range": [0.2, 0.8]}) is None  # both: wide
+
+
+def test_the_report_section_shows_what_calibrated_yaml_holds_and_the_features_that_jumped(
+    tmp_path,
+):
+    from millacoustic.inverse.calibrate import report_section
+
+    key = {"value": 0.155, "interval": [0.106, 0.207], "identifiable": True}
+    doc = {
+        "inputs": {"recording": {"path": "rec.h5"}},
+        "state": {"filling": 0.3, "filling_source": "given", "speed_rpm": 40.0},
+        "simulations": {"total": 13, "built": 13, "skipped": 0},
+        "method": {"credible_level": 0.9},
+        "keys": {
+            "contact.normal_damping_ratio": key
+            | {"configuration_value": 0.3, "calibrated_value": 0.3}
+        },
+        "calibrated_from": "configuration",
+        "check_features": [
+            {
+                "feature": "band_200_db",
+                "recording": -4.06,
+                "calibrated": -3.5,
+                "uncalibrated": -3.82,
+                "z_calibrated": 2.2,
+                "z_uncalibrated": 0.9,
+                "jump": False,
+            },
+            {
+                "feature": "power_q50_deg",
+                "recording": -25.4,
+                "calibrated": 84.8,
+                "uncalibrated": -7.7,
+                "z_calibrated": 12.6,
+                "z_uncalibrated": 2.0,
+                "jump": True,
+            },
+        ],  # fmt: skip
+        "warnings": ["the check run at the calibrated values is not closer"],
+        "figures": {"comparison": "comparison.png", "posterior": {}},
+    }
+    doc["state"]["speed_fraction_critical"] = 0.7
+    (tmp_path / "calibration.json").write_text(json.dumps(doc))
+    md = "\n".join(report_section(tmp_path))
+    assert "| `contact.normal_damping_ratio` | 0.3 | 0.155 | 0.106..0.207 | yes | 0.3 |" in md
+    assert "calibrated.yaml's values: configuration" in md
+    first = md.index("power_q50_deg")
+    assert first < md.index("band_200_db") and "+12.6 (jump)" in md

@@ -45,7 +45,9 @@ own held-out runs (a model-discrepancy term in the covariance that grows with th
 a misfit that no state explains puts the recording outside the library with the features
 outside named by their z-scores, every sigma outside is at least the library's own
 cross-validated error (times the tempering's root), and a filling at the library's edge is
-flagged and widened to the prior's spread.
+flagged and widened to the prior's spread. Toe, shoulder and power are never surer than the scatter of the
+library's own runs about their least-squares surface (:meth:`LibraryModel._run_spread`),
+inside the library too.
 
 Nuisance parameters (a library built with ``--vary``): the response surfaces and the
 emulators gain their dimensions, the filling's posterior is integrated over them (a grid of
@@ -139,6 +141,18 @@ def _terms(Z: np.ndarray) -> tuple[tuple[str, ...], tuple[tuple[int, ...], ...]]
     return terms, tuple(idx)
 
 
+def _standardise(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Column means and scales of the variables ``V`` (n, d) for standardising them. A
+    column that is constant up to rounding (one speed in the library: 0.7 and
+    0.7000000000000001) gets the scale 1, not its standard deviation of 1e-16, which
+    would put a recording at the same speed 1 ulp away, i.e. one unit of the inputs off
+    every run (an emulator's sigma of toe then came back 6 times too large)."""
+    mu = V.mean(axis=0)
+    sd = V.std(axis=0)
+    tol = 1e-9 * np.maximum(np.abs(mu), 1.0)
+    return mu, np.where(sd > tol, sd, 1.0)
+
+
 def _design(Z: np.ndarray, idx) -> np.ndarray:
     """Columns of the response surface at the standardised variables ``Z`` (n, d)."""
     Z = np.atleast_2d(np.asarray(Z, dtype=np.float64))
@@ -185,9 +199,7 @@ class _FillingLikelihood:
         N = np.zeros((f.size, 0)) if nuisance is None else np.asarray(nuisance, np.float64)
         self.names = list(names) if names is not None else [f"x{j}" for j in range(X.shape[1])]
         V = np.column_stack([f, s, N])
-        self.mu = V.mean(axis=0)
-        sd = V.std(axis=0)
-        self.sd = np.where(sd > 0, sd, 1.0)
+        self.mu, self.sd = _standardise(V)
         self.f_mu, self.f_sd = float(self.mu[0]), float(self.sd[0])
         Z = (V - self.mu) / self.sd
         self.terms, self._idx = _terms(Z)
@@ -353,8 +365,7 @@ class _Chain:
             X[:, keep], Y["filling"], X[:, speed_col], N if N.shape[1] else None, fnames
         )
         st = np.column_stack([Y["filling"], S, N])
-        self.s_mu = st.mean(axis=0)
-        self.s_sd = np.where(st.std(axis=0) > 0, st.std(axis=0), 1.0)
+        self.s_mu, self.s_sd = _standardise(st)
         Z = (st - self.s_mu) / self.s_sd
         self.emulators = {t: _fit(Z, Y[t]) for t in TARGETS[1:]}
 
@@ -477,6 +488,7 @@ class LibraryModel:
         self.chain = self._chain(good)
         self.scale, self.rmse, self.misfit_ref = self._calibration()
         self.chain.filling.misfit_ref = self.misfit_ref
+        self.spread = self._run_spread(good)
 
     def _chain(self, rows) -> _Chain:
         c = _Chain(
@@ -522,6 +534,25 @@ class LibraryModel:
         scale = {t: float(np.clip(np.sqrt(np.mean(np.square(z[t]))), 0.5, 10.0)) for t in TARGETS}
         rmse = {t: float(np.sqrt(np.mean(np.square(e[t])))) for t in TARGETS}
         return scale, rmse, ref
+
+    def _run_spread(self, rows) -> dict[str, float]:
+        """Per target (toe, shoulder, power): the scatter of the library's own runs about a
+        least-squares surface in (filling, speed, nuisances), the terms that the features'
+        surfaces have (:func:`_terms`); 0 with no residual degree of freedom. A recording is
+        one more run of its state: its toe, shoulder and power scatter about the state's
+        mean by at least this much, whatever an emulator says (a Gaussian process through
+        a few runs may put its white noise at its bound and pass through them)."""
+        st = np.column_stack([self.Y["filling"][rows], self.S[rows], self.N[rows]])
+        mu, sd = _standardise(st)
+        Z = (st - mu) / sd
+        D = _design(Z, _terms(Z)[1])
+        dof = Z.shape[0] - np.linalg.matrix_rank(D)
+        out = {"filling": 0.0}
+        for t in TARGETS[1:]:
+            y = self.Y[t][rows]
+            r = y - D @ np.linalg.lstsq(D, y, rcond=None)[0]
+            out[t] = float(np.sqrt(r @ r / dof)) if dof >= 1 else 0.0
+        return out
 
     def vector(self, feats: dict) -> np.ndarray:
         missing = [n for n in self.names if n not in feats or not np.isfinite(feats[n])]
@@ -593,6 +624,8 @@ class LibraryModel:
                 for t in TARGETS[1:]:
                     sig[t] = max(sig[t], p2[t][1] * self.scale[t])
                     p[t] = (p2[t][0], p[t][1])
+        if self.robust:  # never below the scatter of the library's own runs
+            sig = {t: max(sig[t], self.spread[t]) for t in TARGETS}
         for t in ANGLES:  # an angle's sigma beyond the circle's says nothing more
             sig[t] = min(sig[t], ANGLE_SIGMA_MAX)
         preds = {t: Prediction(p[t][0], sig[t]) for t in TARGETS}
