@@ -13,6 +13,7 @@ from numpy.testing import assert_allclose
 from shell_family import (
     ambiguous_shell,
     between_angles,
+    family,
     hammer_test,
     issue_shell,
     midpoints,
@@ -81,6 +82,39 @@ def test_issue_case_every_pole_gets_its_true_order(issue_fit):
     assert {13, 14, 15, 24} <= set(bad), bad
     e_old = band_error(old.model.response(mid), truth, FS, old.band_hz)
     assert np.sqrt(np.mean(e_old**2)) > 3 * np.sqrt(np.mean(e**2))
+
+
+def test_falling_damping_and_amplitude_on_a_30_deg_grid_is_right_or_warned(caplog):
+    """Damping and amplitudes falling with the order, 12 positions every 30 deg (Nyquist
+    order 6, in-band orders up to 40: 6-7 aliases per class). The strong, sharp low modes
+    of orders 7, 8 and 10 (152-315 Hz, among the few fit bins below 300 Hz) were once left
+    unfound: their class's remainder went to the class's own orders 5, 4 and 2, and the
+    bank reported 4.7 % between positions, orders sure, where the truth was 85 %. Either
+    every mode in the band has a pole at its true order and the bank's claim (the reported
+    error, or without off-grid hits the top of its range) is at least a third of the true
+    error, or the bank warns and claims at least that."""
+    shell = family()["damping falling, amplitude falling"]
+    with caplog.at_level(logging.WARNING, logger="millac"):
+        fit = fit_bank(hammer_test(shell, 30.0, rng=np.random.default_rng(0)))
+    ang = between_angles(30.0)
+    truth = shell.impulse_response(ang, FS, fit.ir.shape[1])
+    e = band_error(fit.model.response(ang), truth, FS, fit.band_hz)
+    true_between = float(np.sqrt(np.mean(e**2)))
+    reported = float(fit.attrs["between_error"])
+    if not np.isfinite(reported):  # not measured without off-grid hits: the range's top
+        reported = float(fit.attrs["between_error_range"][1])
+    if fit.attrs["alias_ambiguous"]:
+        assert "in doubt" in caplog.text
+        assert reported >= true_between / 3, (reported, true_between)
+        return
+    matched = _matched(fit, shell)
+    found = {n for _, n, _, _ in matched}
+    in_band = {int(n) for n, z in zip(shell.order, shell.zeta_eff, strict=True) if z < 0.3}
+    assert in_band <= found, sorted(in_band - found)  # orders 7, 8 and 10 among them
+    wrong = [(fit.model.pole_hz[i], fit.model.pole_order[i], n) for i, n, _, _ in matched]
+    assert not [w for w in wrong if w[1] != w[2]], wrong
+    assert true_between <= 3 * reported, (true_between, reported)
+    assert true_between < 0.1, true_between
 
 
 def test_two_equal_assignments_warn_and_off_grid_hits_decide(caplog):
@@ -360,3 +394,44 @@ def test_off_grid_estimate_scales_the_hits_by_the_profile():
     assert_allclose(est2, est / 0.2 * np.sqrt((20 * 0.1**2 + 4 * 0.2**2) / 24))
     est3, n3 = off_grid_estimate(e[2:], phi[2:], loo, phi_bank, 15.0)
     assert n3 == 0 and np.isnan(est3)
+
+
+def test_the_family_benchmark_lists_a_confidently_wrong_bank():
+    """The benchmark's check: far off with no warning is a failure; far off with a
+    warning, or near the truth, is not."""
+    from benchmarks.bench_bank_family import confidently_wrong
+
+    row = {"true_between": 0.846, "reported": 0.047, "wave": 0.66, "ambiguous": False}
+    assert confidently_wrong(row)  # the 30 deg case of issue 24 before the fix
+    assert not confidently_wrong({**row, "ambiguous": True})
+    assert confidently_wrong({**row, "true_between": 0.1, "reported": 0.1})  # waveform
+    assert not confidently_wrong({**row, "true_between": 0.027, "reported": 0.045, "wave": 0.03})
+    assert confidently_wrong({**row, "true_between": 0.031, "reported": 0.01, "wave": 0.03})
+
+
+def test_vector_fit_started_from_given_poles_finds_them():
+    """``init_poles``: the fit starts there (with no relocation it keeps them), and from
+    near two known modes (one sharp and low) it converges to them; a start of the wrong
+    size is refused."""
+    from millacoustic.tf.vecfit import vector_fit
+
+    f = np.linspace(4.0, 9000.0, 250)
+    s = 2j * np.pi * f
+    lam = [
+        -z * 2 * np.pi * fk + 2j * np.pi * fk * np.sqrt(1 - z * z)
+        for fk, z in ((152.0, 0.04), (3000.0, 0.01))
+    ]
+    F = sum(
+        r / (s - p) + np.conj(r) / (s - np.conj(p)) for r, p in zip((3e3, 1e3), lam, strict=True)
+    )
+    start = np.array(
+        [-0.02 * 2 * np.pi * 140 + 2j * np.pi * 140, -0.02 * 2 * np.pi * 2900 + 2j * np.pi * 2900]
+    )
+    # no relocation: the residues on the start itself (an even start would be 3 and 6 kHz)
+    kept = vector_fit(s, F[None, :], 2, n_iter=0, init_poles=start).poles
+    assert_allclose(kept[np.argsort(kept.imag)], start)
+    fit = vector_fit(s, F[None, :], 2, init_poles=start)
+    assert_allclose(np.sort(fit.poles.imag), np.sort(np.imag(lam)), rtol=1e-3)
+    assert_allclose(fit(s)[0], F, rtol=1e-6, atol=1e-9 * np.abs(F).max())
+    with pytest.raises(ValueError, match="init_poles"):
+        vector_fit(s, F[None, :], 3, init_poles=start)
