@@ -7,7 +7,11 @@ rule before (the off-grid error at the hits' angles; the leave-one-angle-out err
 without hits) and now (``fit_between_error`` and its range ``fit_between_error_range``),
 each over the true error.
 
-Run: ``python -m benchmarks.between_ratio``.
+With ``--spread``: three hits against the nine the bank asks for (one in each 20 deg of
+the half circle, :func:`millacoustic.tf.between.default_angles`), every member at 30, 15
+and 10 deg (``--seed`` picks the hammer test's noise).
+
+Run: ``python -m benchmarks.between_ratio [--spread [--seed N]]``.
 """
 
 from __future__ import annotations
@@ -20,10 +24,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from shell_family import ambiguous_shell, family  # noqa: E402
+from shell_family import ambiguous_shell, between_angles, family, hammer_test  # noqa: E402
 
-from benchmarks.bench_bank_family import run_member  # noqa: E402
-from millacoustic.tf.between import LOO_RATIO  # noqa: E402
+from benchmarks.bench_bank_family import FS, run_member  # noqa: E402
+from millacoustic.tf.between import LOO_RATIO, default_angles  # noqa: E402
+from millacoustic.tf.quality import band_error  # noqa: E402
+from millacoustic.tf.stage import fit_bank  # noqa: E402
 
 OTHER_GRIDS = (
     "damping falling, amplitude rising",
@@ -55,6 +61,33 @@ def row(name: str, step: float, off: bool) -> str:
 MEMBERS = {**family(), "ambiguous (tests)": ambiguous_shell()}
 
 
+def _true_between(fit, shell, step: float) -> float:
+    """The model's true error round the circle (RMS at 1/4, 1/2, 3/4 of each step)."""
+    q = between_angles(step)
+    truth = shell.impulse_response(q, FS, fit.ir.shape[1])
+    return float(np.sqrt(np.mean(band_error(fit.model.response(q), truth, FS, fit.band_hz) ** 2)))
+
+
+def spread_rows(step: float, seed: int = 0) -> list[str]:
+    """Per member: the estimate over the true error with 3 hits spread so and with the 9 the
+    bank asks for."""
+    out = []
+    for name, shell in MEMBERS.items():
+        cells = []
+        for off in (default_angles(step, 3), default_angles(step)):
+            data = hammer_test(shell, step, off_grid_deg=off, rng=np.random.default_rng(seed))
+            fit = fit_bank(data)
+            if fit.model is None:
+                cells.append("no model")
+                continue
+            true = _true_between(fit, shell, step)
+            cells.append(f"{fit.attrs['between_error'] / true:.2f} ({100 * true:.1f} %)")
+        line = f"| {name} | {step:g} | {seed} | {cells[0]} | {cells[1]} |"
+        print(line, flush=True)
+        out.append(line)
+    return out
+
+
 def main() -> str:
     logging.getLogger("millac").setLevel(logging.ERROR)
     rows = [row(n, 15.0, off) for n in MEMBERS for off in (False, True)]
@@ -72,4 +105,14 @@ def main() -> str:
 
 
 if __name__ == "__main__":
-    main()
+    if "--spread" in sys.argv:
+        logging.getLogger("millac").setLevel(logging.ERROR)
+        seed = int(sys.argv[sys.argv.index("--seed") + 1]) if "--seed" in sys.argv else 0
+        print(
+            "| shell | grid [deg] | seed | 3 hits: estimate / true (true) | 9 hits: estimate / true (true) |"
+        )
+        print("|---|---|---|---|---|")
+        for step in (30.0, 15.0, 10.0):
+            spread_rows(step, seed)
+    else:
+        main()

@@ -200,11 +200,32 @@ def test_off_grid_hits_give_the_error_round_the_circle(shell):
     assert "at the off-grid angles" in a["between_summary"]
 
 
+@pytest.mark.parametrize("name", ["damping falling, amplitude flat", "breathing 1.1 kHz"])
+def test_the_nine_hits_the_bank_asks_for_measure_the_error_round_the_circle(name):
+    """Fitted again with hits at the nine angles the first fit asks for (one in each 20 deg
+    of the half circle), the reported error is within 1.5x of the true RMS round the circle
+    (with the three default hits of before: 1.85x and 1.66x on these members) and the true
+    error lies in the narrower range."""
+    from shell_family import family
+
+    shell = family()[name]
+    first = fit_bank(hammer_test(shell, 15.0, rng=np.random.default_rng(0)))
+    asked = [float(a) for a in first.attrs["between_suggested_angles_deg"]]
+    assert len(asked) == 9
+    fit = fit_bank(hammer_test(shell, 15.0, off_grid_deg=asked, rng=np.random.default_rng(0)))
+    a = fit.attrs
+    true = _true_between(fit, shell)
+    assert 1 / 1.5 < a["between_error"] / true < 1.5, (a["between_error"], true)
+    assert "spread round the circle" in a["between_error_source"]
+    lo, hi = a["between_error_range"]
+    assert lo <= true <= hi and hi / lo < 2.0
+
+
 def test_without_off_grid_hits_no_number_and_a_warning_names_angles(caplog):
     """A grid alone cannot tell the error between positions (its leave-one-angle-out error
     is 0.3-7.5 times the truth over the family's grids): no number is reported, the range
-    holds the truth, and the warning names three angles between positions (one half a
-    step from the microphone) and how to hit them."""
+    holds the truth, and the warning names nine angles between positions (one in each
+    20 deg of the half circle) and how to hit them."""
     shell = thin_ring(orders=range(2, 19))
     with caplog.at_level(logging.WARNING, logger="millac"):
         fit = fit_bank(hammer_test(shell, 15.0, rng=np.random.default_rng(4)))
@@ -217,9 +238,10 @@ def test_without_off_grid_hits_no_number_and_a_warning_names_angles(caplog):
     text = caplog.text
     assert "error between hammer positions is not measured" in text, text
     asked = [float(x) for x in re.search(r"hit at phi = ([\d., ]+) deg", text).group(1).split(",")]
-    assert len(asked) == 3 and asked[0] == 7.5
+    assert len(asked) == 9 and asked[0] == 3.75  # one per 20 deg, from next to the mic
     u = np.mod(np.array(asked) / 15.0, 1.0)
     assert np.all((u > 0.2) & (u < 0.8)), asked
+    assert np.unique((np.array(asked) // 20.0).astype(int)).size == 9
     assert "5 hits each as on the grid" in text
     assert_allclose(a["between_suggested_angles_deg"], asked)
 
@@ -435,3 +457,37 @@ def test_vector_fit_started_from_given_poles_finds_them():
     assert_allclose(fit(s)[0], F, rtol=1e-6, atol=1e-9 * np.abs(F).max())
     with pytest.raises(ValueError, match="init_poles"):
         vector_fit(s, F[None, :], 3, init_poles=start)
+
+
+def test_split_grid_keeps_a_coarse_grid_with_many_hits_between_its_positions():
+    """Nine validation hits between the 12 positions of a 30 deg grid (43 % of the angles,
+    three of them on the 15 deg grid) are off the grid, not holes of a 15 deg grid."""
+    grid = np.arange(0.0, 360.0, 30.0)
+    hits = np.array([7.5, 15.0, 52.5, 67.5, 75.0, 112.5, 127.5, 135.0, 172.5])
+    on = split_grid(np.r_[grid, hits])
+    assert on[: grid.size].all() and not on[grid.size :].any()
+    half = np.arange(0.0, 181.0, 15.0)  # a half-circle grid and two hits
+    on = split_grid(np.r_[half, 40.0, 97.5])
+    assert on.sum() == half.size and (~on).sum() == 2
+
+
+def test_a_large_measured_error_between_positions_warns(caplog):
+    """Off-grid hits that the model misses by more than BETWEEN_WARN: a warning names the
+    worst angle and what to try."""
+    from millacoustic.tf import between as bq
+
+    model = type("M", (), {})()
+    model.quality, model.grid_steps = {}, 24
+    phi = np.arange(0.0, 360.0, 15.0)
+    ir = np.zeros((phi.size, 64))
+    ir[:, 0] = 1.0
+    off_phi = np.array([22.5, 82.5])
+    off_ir = np.zeros((2, 64))
+    off_ir[:, 0] = 1.0
+    model.response = lambda p: np.where(np.asarray(p)[:, None] > 50, 0.4, 1.0) * off_ir[:1]
+    with caplog.at_level(logging.WARNING, logger="millac"):
+        attrs, _ = bq.between_quality(
+            model, ir, phi, 1000.0, (1.0, 400.0), off_phi, off_ir, np.full(24, 0.1), None, "x"
+        )
+    assert attrs["between_error"] > bq.BETWEEN_WARN
+    assert "misses the off-grid hits" in caplog.text and "phi = 82.5 deg" in caplog.text

@@ -50,6 +50,17 @@ LOO_RATIO = (0.3, 7.5)
 #: lowest and highest on the family (42 fits at 30, 15 and 10 deg: 0.39-2.12; 16 fits with
 #: other seeds and angles, held out: 0.55-1.59), a little widened: the range with hits
 OFF_GRID_RATIO = (0.37, 2.2)
+#: off-grid hits spread round the half circle that measure the error round the circle
+#: (:func:`default_angles`): with hits in at least 2/3 of these sectors the range is
+#: :data:`OFF_GRID_RATIO_SPREAD`
+SPREAD_HITS = 9
+#: the off-grid estimate over the true error with hits spread so (9 angles), lowest and
+#: highest on the family (26 fits at 15 and 10 deg: 0.96-1.46; held out, another seed at
+#: 15 deg and the 30 deg grid: docs/benchmarks/fit_tf.md, "Nine hits spread round the
+#: circle"), a little widened
+OFF_GRID_RATIO_SPREAD = (0.85, 1.6)
+#: a measured between-position error above this warns (the model misses the hits)
+BETWEEN_WARN = 0.3
 #: the shape of the error round the circle: the leave-one-angle-out profile, clipped at
 #: this many times its median (it exaggerates the peak next to the microphone: 5-10 times
 #: the median there, where the true error is 2-3 times its RMS)
@@ -64,17 +75,32 @@ def _rms(x) -> float:
     return float(np.sqrt(np.mean(x**2))) if x.size else float("nan")
 
 
-def default_angles(step_deg: float) -> list[float]:
-    """Three angles to hit when no pole is in doubt (deg, in (0, 180), off the grid).
+def default_angles(step_deg: float, n: int | None = None) -> list[float]:
+    """Angles to hit to measure the error between positions (deg, in (0, 180), off the grid).
 
-    Half a step from the microphone (where the response changes fastest with the angle),
-    0.37 of a step past the grid point nearest 90 deg and 0.63 of a step past the one
-    nearest 150 deg (different places in the step): 7.5, 95.55 and 159.45 deg on a 15 deg
-    grid.
+    One angle in each of ``n`` (:data:`SPREAD_HITS`) equal sectors of the half circle, at
+    1/4, 1/2 and 3/4 of a grid step in turn (where the error round the circle is defined):
+    3.75, 22.5, 41.25, 63.75, 82.5, 101.25, 123.75, 142.5 and 161.25 deg on a 15 deg grid.
+    Spread so, their error is the error round the circle to within the range
+    :data:`OFF_GRID_RATIO_SPREAD` on the shell family; three angles are not
+    (:data:`OFF_GRID_RATIO`).
     """
     s = float(step_deg)
-    out = [0.5 * s, (round(90.0 / s) + 0.37) * s, (round(150.0 / s) + 0.63) * s]
-    return [round(a, 2) for a in out]
+    n = SPREAD_HITS if n is None else int(n)
+    frac = (0.25, 0.5, 0.75)
+    out = {
+        float(round(s * (np.floor(k * 180.0 / n / s + 1e-9) + frac[k % 3]), 2)) for k in range(n)
+    }
+    return sorted(a for a in out if 0.0 < a < 180.0)
+
+
+def _spread_enough(phi_deg, step_deg: float) -> bool:
+    """Off-grid angles between positions in at least 2/3 of the :data:`SPREAD_HITS`
+    sectors of the half circle (folded)."""
+    p = mirror_fold(np.asarray(phi_deg, np.float64))
+    p = p[_between(p, step_deg)]
+    sectors = np.unique(np.minimum((p / (180.0 / SPREAD_HITS)).astype(int), SPREAD_HITS - 1))
+    return sectors.size * 3 >= 2 * SPREAD_HITS
 
 
 def _between(phi_deg, step_deg: float) -> np.ndarray:
@@ -249,10 +275,14 @@ def between_quality(
         measured = _rms(e_clean)
         attrs["between_error_off_grid"] = measured
         between, n_used = off_grid_estimate(e_clean, off_phi, loo, phi_deg, step)
+    spread_out = n_used and _spread_enough(off_phi, step)
     if n_used:
-        lo, hi = between / OFF_GRID_RATIO[1], between / OFF_GRID_RATIO[0]
+        ratio = OFF_GRID_RATIO_SPREAD if spread_out else OFF_GRID_RATIO
+        lo, hi = between / ratio[1], between / ratio[0]
         source = (
-            f"{n_used} off-grid angles, round the circle by the grid's leave-one-angle-out profile"
+            f"{n_used} off-grid angles"
+            + (" spread round the circle" if spread_out else "")
+            + ", round the circle by the grid's leave-one-angle-out profile"
         )
     else:
         lo, hi = _rms(loo) / LOO_RATIO[1], _rms(loo) / LOO_RATIO[0]
@@ -309,14 +339,38 @@ def between_quality(
                 )
                 + ")"
             )
+        if n_used and between > BETWEEN_WARN:
+            worst = int(np.nanargmax(q["off_grid_error"]))
+            log.warning(
+                "%s: the model misses the off-grid hits: the error between positions is "
+                "%.0f %% (%.0f %% at phi = %g deg); compare `synth --interp linear`, or "
+                "measure a finer grid (%g deg)",
+                where,
+                100 * between,
+                100 * q["off_grid_error"][worst],
+                q["off_grid_phi_deg"][worst],
+                step / 2,
+            )
+        if n_used and not spread_out:
+            log.info(
+                "%s: the off-grid hits put the error between positions at %.2g-%.2g %%; "
+                "%d angles spread round the half circle narrow it to within a factor "
+                "%.2g: phi = %s deg",
+                where,
+                100 * lo,
+                100 * hi,
+                SPREAD_HITS,
+                OFF_GRID_RATIO_SPREAD[1] / OFF_GRID_RATIO_SPREAD[0],
+                ", ".join(f"{a:g}" for a in default_angles(step)),
+            )
         if not n_used:
             angles = default_angles(step)
             attrs["between_suggested_angles_deg"] = np.asarray(angles)
             log.warning(
                 "%s: the error between hammer positions is %s: from the grid alone it lies "
                 "anywhere in %.2g-%.2g %% (the leave-one-angle-out error %.2g %% over "
-                "%g-%g). To measure it, hit at phi = %s deg (half a step from the "
-                "microphone, and two other places between positions), %s",
+                "%g-%g). To measure it, hit at phi = %s deg (one angle in each %g deg of "
+                "the half circle, at 1/4, 1/2 and 3/4 of a step in turn), %s",
                 where,
                 source,
                 100 * lo,
@@ -325,6 +379,7 @@ def between_quality(
                 LOO_RATIO[0],
                 LOO_RATIO[1],
                 ", ".join(f"{a:g}" for a in angles),
+                180.0 / SPREAD_HITS,
                 how,
             )
     attrs["between_summary_alias"] = f"{alias}; between-position error " + describe_between(

@@ -109,6 +109,9 @@ def split_grid(phi_deg: np.ndarray, tol_deg: float = 1e-6) -> np.ndarray | None:
     phi = np.asarray(phi_deg, np.float64)
     if phi.size < 3:
         return None
+    complete = _complete_grid(phi, tol_deg)
+    if complete is not None:
+        return complete
     for m in range(3, MAX_GRID + 1):
         x = phi * m / 360.0
         on = np.abs(x - np.round(x)) * 360.0 / m < tol_deg
@@ -116,6 +119,35 @@ def split_grid(phi_deg: np.ndarray, tol_deg: float = 1e-6) -> np.ndarray | None:
         if k >= MIN_ON_GRID * phi.size and k >= m / 2 and k >= MIN_GRID_ANGLES:
             return on
     return np.ones(phi.size, bool) if grid_steps(phi, tol_deg) is not None else None
+
+
+def _complete_grid(phi: np.ndarray, tol_deg: float) -> np.ndarray | None:
+    """The finest regular grid whose every point over the measured span is measured.
+
+    The span is the half circle 0-180 deg when no angle lies beyond 180 deg, else the
+    whole circle. A hammer grid is complete; off-grid (validation) hits complete no finer
+    grid unless they fill all of its points, so they cannot be taken for the grid however
+    many there are (on a 30 deg grid, 9 hits between its 12 positions are 43 % of the
+    angles, which the fraction rule below would read as a 15 deg grid with holes). The
+    grid must hold at least :data:`MIN_GRID_ANGLES` angles and at least half of them.
+
+    Returns
+    -------
+    ndarray of bool, (n,), or None
+    """
+    p = np.mod(phi, 360.0)
+    half = bool(np.all(p <= 180.0 + tol_deg))
+    n_distinct = np.unique(np.round(p, 6)).size
+    for m in range(MAX_GRID, 2, -1):
+        x = p * m / 360.0
+        on = np.abs(x - np.round(x)) * 360.0 / m < tol_deg
+        need = m // 2 + 1 if half else m
+        if on.sum() < MIN_GRID_ANGLES or need < MIN_GRID_ANGLES:
+            continue
+        held = np.unique(np.mod(np.round(x[on]).astype(np.int64), m)).size
+        if held == need and held * 2 >= n_distinct:
+            return on
+    return None
 
 
 def mirror_fold(phi_deg) -> np.ndarray:
