@@ -40,6 +40,12 @@ def _bank(path):
     schema.write_bank(path, ir, phi, np.array([20.0, 3000.0]), FS, quality=q)
 
 
+def _default_sigint():
+    """In the child before exec: SIGINT at its default, as in a terminal (a suite started
+    as a shell's background job has it ignored, and the child would inherit that)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _ctrl_c_once(cmd, started, what: str, *, poll_s: float = 0.1) -> tuple[int, str]:
     """Run ``cmd`` in a session of its own and, as soon as ``started()`` is true, send
     SIGINT to its process group (a terminal's Ctrl-C); its exit status and output.
@@ -48,7 +54,11 @@ def _ctrl_c_once(cmd, started, what: str, *, poll_s: float = 0.1) -> tuple[int, 
     ``started()`` holds or the command exits, which fails the test); after the interrupt,
     :data:`HANG_GUARD_S` guards against a hang."""
     proc = subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+        preexec_fn=_default_sigint,
     )
     try:
         while not started() and proc.poll() is None:

@@ -17,6 +17,15 @@ HOST = socket.gethostname()
 DEAD_PID = 2**22 + 12345  # above the usual pid_max: never a live process
 
 
+@pytest.fixture(autouse=True)
+def _sigint_raises():
+    """SIGINT raises KeyboardInterrupt here even where the suite was started with it
+    ignored (a shell's background job inherits SIGINT ignored)."""
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, old)
+
+
 class _Sender:
     """A thread started before the commit (as dask's or a progress bar's are: a thread
     made inside the commit would inherit its blocked signal mask) that sends ``sig`` to
