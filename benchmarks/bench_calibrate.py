@@ -10,7 +10,17 @@ and contact.normal_damping_ratio 0.1:0.6 from 8 + 1 x 2 runs (and the two check 
 Reported: each key's value, 90 % interval, whether the truth is inside, identifiable; the
 simulations and the wall time.
 
-Run: ``python -m benchmarks.bench_calibrate [--work DIR] [--workers 2]``.
+With ``--scene 3d``: the paper's mill at full scale (1475 balls, 3D, dt 1e-4 s), as a user
+would calibrate it: a virtual recording (``millac example-data``'s experiment: the demo's
+true shell, 20 dB noise, the buzzer) at friction 0.4 and damping 0.35, filling 0.30, 24 rpm,
+seed 5, 1 s settling + 10 s recorded, heard by calibrate through the demo's fitted bank
+(``fit-tf`` of the example hammer test); calibrate at its defaults (20 + 3 replicate +
+2 x 4 runs and 2 check runs), every run 1 s settling + 3 s recorded (docs/benchmarks/infer.md:
+within 1.4 degrees and 2 % of 8 s runs). About an hour of this shared 2-core machine;
+``--filling-sigma 0.02`` carries the filling as a nuisance (10 more runs).
+
+Run: ``python -m benchmarks.bench_calibrate [--work DIR] [--workers 2] [--scene 2d|3d]`` (the
+default, 2d, is what ``make bench`` runs).
 """
 
 from __future__ import annotations
@@ -24,6 +34,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "configs" / "hosseini2011.yaml"
+WORK = ROOT / "out" / "bench_calibrate"
 BASE = ["mill.diameter_m=0.6", "simulation.duration_s=2.0", "simulation.settle_s=0.3"]
 STATE = ["charge.filling=0.3", "mill.speed_fraction_critical=0.7"]
 HERTZ = [
@@ -51,6 +62,20 @@ CASES = (
         {"contact.friction": 0.5, "contact.normal_damping_ratio": None},
     ),
 )
+#: the full-scale scene (``--scene 3d``): every calibration run's length (``--set``)
+BASE_3D = [
+    "simulation.dimensions=3",
+    "simulation.dt_s=1e-4",
+    "simulation.settle_s=1",
+    "simulation.duration_s=3",
+]
+#: its recording: (label, overrides, truth, seed, settling and recorded seconds)
+CASE_3D = (
+    "3D paper mill, linear, friction 0.4, damping 0.35",
+    ["contact.friction=0.4", "contact.normal_damping_ratio=0.35", "charge.filling=0.30"],
+    {"contact.friction": 0.4, "contact.normal_damping_ratio": 0.35},
+)
+SEED_3D, SETTLE_3D_S, RECORD_3D_S = 5, 1.0, 10.0
 
 
 def _bank(path: Path) -> Path:
@@ -67,6 +92,58 @@ def _bank(path: Path) -> Path:
     q |= {"snr_db": np.full(n, 40.0), "validation_error": np.zeros(n)}
     schema.write_bank(path, ir, phi, np.array([20.0, 3000.0]), fs, quality=q)
     return path
+
+
+def _demo_bank(work: Path) -> Path:
+    """The demo's bank: ``fit-tf`` of ``millac example-data``'s hammer test (kept when it
+    exists)."""
+    from millacoustic.lab.experiment import make_example_data
+    from millacoustic.tf.stage import fit_tf
+
+    bank = work / "bank.h5"
+    if not bank.exists():
+        make_example_data(work, only="hammer", force=True)
+        fit_tf(work / "hammer.h5", bank, force=True)
+    return bank
+
+
+def run_3d(work: Path, workers: int = 2, filling_sigma: float | None = None) -> list[dict]:
+    """The full-scale scene: one virtual recording of the 3D paper mill, calibrated at
+    calibrate's defaults (the filling exact, or carried with ``filling_sigma``)."""
+    from millacoustic.inverse.calibrate import calibrate
+    from millacoustic.lab.experiment import VirtualExperiment, make_measured_recording
+
+    work.mkdir(parents=True, exist_ok=True)
+    bank = _demo_bank(work)
+    label, over, truth = CASE_3D
+    rec = work / "rec.h5"
+    if not rec.exists():
+        vx = VirtualExperiment(
+            nominal_speed_rpm=24.0,
+            true_speed_rpm=24.0,
+            seed=SEED_3D,
+            duration_s=RECORD_3D_S,
+            settle_s=SETTLE_3D_S,
+        )
+        make_measured_recording(rec, vx=vx, overrides=over, keep_sim=work / "recsim.h5")
+    filling = "0.30" if filling_sigma is None else f"0.30+-{filling_sigma}"
+    out = work / ("cal" if filling_sigma is None else "cal_sigma")
+    t0 = time.perf_counter()
+    calibrate(
+        rec,
+        bank=bank,
+        mill=PAPER,
+        outdir=out,
+        vary=VARY,
+        filling=filling,
+        overrides=BASE_3D,
+        workers=workers,
+        progress=False,
+    )
+    wall = time.perf_counter() - t0
+    if filling_sigma is not None:
+        label += f", filling 0.30 ± {filling_sigma}"
+    return _rows(json.loads((out / "calibration.json").read_text()), label, truth, wall)
 
 
 def run(work: Path, workers: int = 2, cases=None) -> list[dict]:
@@ -105,34 +182,40 @@ def run(work: Path, workers: int = 2, cases=None) -> list[dict]:
         )
         wall = time.perf_counter() - t0
         doc = json.loads((d / "cal" / "calibration.json").read_text())
-        for k, v in doc["keys"].items():
-            t = truth.get(k)
-            a, b = v["interval"]
-            rows.append(
-                {
-                    "case": label,
-                    "key": k,
-                    "truth": t,
-                    "value": v["value"],
-                    "interval": [a, b],
-                    "error": None if t is None else v["value"] - t,
-                    "covered": None if t is None else bool(a <= t <= b),
-                    "identifiable": v["identifiable"],
-                    "simulations": doc["simulations"]["total"] + 2,
-                    "tempering": doc["tempering"],
-                    "check_misfit": [
-                        doc["comparison"][k]["feature_misfit"]
-                        for k in ("calibrated", "uncalibrated")
-                    ],
-                    "check_improved": doc.get("check_improved"),
-                    "check_test": (doc.get("predictive_check") or {}).get("passed"),
-                    "determined": v.get("determined"),
-                    "calibrated_from": doc.get("calibrated_from"),
-                    "calibrated_value": v.get("calibrated_value"),
-                    "check_worst": _worst(doc.get("check_features", [])),
-                    "wall_s": wall,
-                }
-            )
+        rows += _rows(doc, label, truth, wall)
+    return rows
+
+
+def _rows(doc: dict, label: str, truth: dict, wall: float) -> list[dict]:
+    """One table row per varied key of a calibration.json ``doc``, against ``truth``."""
+    rows = []
+    for k, v in doc["keys"].items():
+        t = truth.get(k)
+        a, b = v["interval"]
+        rows.append(
+            {
+                "case": label,
+                "key": k,
+                "truth": t,
+                "value": v["value"],
+                "interval": [a, b],
+                "error": None if t is None else v["value"] - t,
+                "covered": None if t is None else bool(a <= t <= b),
+                "identifiable": v["identifiable"],
+                "simulations": doc["simulations"]["total"] + 2,
+                "tempering": doc["tempering"],
+                "check_misfit": [
+                    doc["comparison"][k]["feature_misfit"] for k in ("calibrated", "uncalibrated")
+                ],
+                "check_improved": doc.get("check_improved"),
+                "check_test": (doc.get("predictive_check") or {}).get("passed"),
+                "determined": v.get("determined"),
+                "calibrated_from": doc.get("calibrated_from"),
+                "calibrated_value": v.get("calibrated_value"),
+                "check_worst": _worst(doc.get("check_features", [])),
+                "wall_s": wall,
+            }
+        )
     return rows
 
 
@@ -204,12 +287,32 @@ def section(work: Path, workers: int = 2) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--work", type=Path, default=ROOT / "out" / "bench_calibrate")
+    ap.add_argument("--work", type=Path, default=WORK)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument(
         "--case", type=int, action="append", help="run only this case (0-2; repeatable)"
     )
+    ap.add_argument(
+        "--scene",
+        choices=("2d", "3d"),
+        default="2d",
+        help="2d: the 0.6 m slice's three cases (default, make bench); 3d: the paper's mill "
+        "at full scale, one recording (about an hour of a shared 2-core machine)",
+    )
+    ap.add_argument(
+        "--filling-sigma",
+        type=float,
+        default=None,
+        help="3d only: carry the filling as 0.30 +- this (a nuisance) [default: exact]",
+    )
     args = ap.parse_args(argv)
+    if args.scene == "3d":
+        work = args.work if args.work != WORK else WORK.with_name("bench_calibrate_3d")
+        rows = run_3d(work, args.workers, args.filling_sigma)
+        print(table(rows))
+        name = "bench_calibrate_3d" + ("" if args.filling_sigma is None else "_sigma")
+        (work / f"{name}.json").write_text(json.dumps(rows, indent=2) + "\n")
+        return 0
     rows = run(args.work, args.workers, args.case)
     print(table(rows))
     (args.work / "bench_calibrate.json").write_text(json.dumps(rows, indent=2) + "\n")
