@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import shlex
 
 import numpy as np
@@ -76,3 +77,13 @@ def test_compare_examples_run(tmp_path, monkeypatch):
     for args in examples("compare"):
         r = CliRunner().invoke(main, ["-q", "compare", *args, "--no-figures"])
         assert r.exit_code == 0, (args, r.output)
+
+
+@pytest.mark.parametrize("name", sorted(main.commands))
+def test_help_examples_keep_their_lines(name):
+    """An example continued with a single backslash in the docstring (a Python line
+    continuation, not a shown one) runs into the next line with a gap of spaces."""
+    text = CliRunner().invoke(main, [name, "--help"], terminal_width=200).output
+    body = text.split("Examples:", 1)[1].split("\n\n", 1)[0]
+    for line in body.splitlines():
+        assert not re.search(r"\S {4,}\S", line), line

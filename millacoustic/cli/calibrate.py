@@ -130,7 +130,7 @@ def calibrate(
           --filling 0.3 --vary contact.friction=0.2:0.8 --vary contact.normal_damping_ratio=0.1:0.6
       millac calibrate rec.h5 --bank bank.h5 --mill mill.yaml -o cal --library lib \\
           --vary contact.friction=0.2:0.8 --set simulation.duration_s=8 --scheduler tcp://head:8786
-      millac calibrate rec.h5 --bank bank.h5 --mill mill.yaml -o cal --filling out/infer/state.json \
+      millac calibrate rec.h5 --bank bank.h5 --mill mill.yaml -o cal --filling out/infer/state.json \\
           --vary contact.friction=0.2:0.8
     """
     from ..inverse.calibrate import calibrate as run_calibrate
