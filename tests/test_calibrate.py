@@ -706,6 +706,44 @@ def test_the_report_section_shows_what_calibrated_yaml_holds_and_the_features_th
     assert first < md.index("band_200_db") and "+12.6 (jump)" in md
 
 
+def test_calibration_md_links_its_figures_from_its_own_folder(tmp_path, monkeypatch):
+    """calibrate writes calibration.md into its output folder: its figure links must
+    resolve from there, whatever the folder was called on the command line (``-o cal``
+    once gave ``cal/comparison.png``, a broken link inside ``cal/``)."""
+    import re
+
+    from millacoustic.inverse.calibrate import report_section
+
+    doc = {
+        "inputs": {"recording": {"path": "rec.h5"}},
+        "state": {
+            "filling": 0.3,
+            "filling_source": "given",
+            "speed_rpm": 24.0,
+            "speed_fraction_critical": 0.69,
+        },
+        "simulations": {"total": 31, "built": 31, "skipped": 0},
+        "method": {"credible_level": 0.9},
+        "keys": {},
+        "figures": {
+            "comparison": "comparison.png",
+            "posterior": {"contact.friction": "posterior_contact_friction.png"},
+        },
+    }
+    out = tmp_path / "cal"
+    out.mkdir()
+    (out / "calibration.json").write_text(json.dumps(doc))
+    for f in ("comparison.png", "posterior_contact_friction.png"):
+        (out / f).write_bytes(b"png")
+    monkeypatch.chdir(tmp_path)
+    md = "\n".join(report_section(Path("cal")))  # as `-o cal` passes it
+    links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
+    assert len(links) == 2 and all((out / x).is_file() for x in links), links
+    # the report's own links (another folder) still come from its ``rel``
+    md = "\n".join(report_section(Path("cal"), rel=lambda p: f"../{p}"))
+    assert "](../cal/comparison.png)" in md
+
+
 # --- the check runs as a posterior predictive test of the emulators (calpredict) ---
 
 #: the scatter of the valley model's features

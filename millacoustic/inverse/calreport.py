@@ -110,12 +110,19 @@ def _filling_note(state: dict) -> str:
     )
 
 
-def report_section(calib_dir: str | Path, *, rel=str) -> list[str]:
+def report_section(calib_dir: str | Path, *, rel=None) -> list[str]:
     """Markdown lines of the report's section on a calibrate output folder.
 
-    ``rel`` turns a figure's path into the link the report writes.
+    ``rel`` turns a figure's path into the link the report writes [default: the path from
+    ``calib_dir`` itself, as calibrate's own calibration.md there needs: a link with the
+    folder in it, ``cal/comparison.png``, resolved from inside the folder, is broken].
     """
     d = Path(calib_dir)
+    if rel is None:
+
+        def rel(p: Path) -> str:
+            return Path(p).relative_to(d).as_posix()
+
     doc = json.loads((d / "calibration.json").read_text())
     st = doc["state"]
     L = [
