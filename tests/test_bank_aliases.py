@@ -491,3 +491,20 @@ def test_a_large_measured_error_between_positions_warns(caplog):
         )
     assert attrs["between_error"] > bq.BETWEEN_WARN
     assert "misses the off-grid hits" in caplog.text and "phi = 82.5 deg" in caplog.text
+
+
+def test_a_low_mode_narrower_than_a_bin_is_refitted_when_lacking():
+    """Order 2 at 8.6 Hz on a shell with damping rising and amplitudes falling (the family
+    member, seed 5, the nine hits the bank asks for): the first class fit leaves it without
+    a pole, and the window that looks for a lacking mode (+-3 % of 8.6 Hz) fell between
+    bins 1.2 Hz apart, so it was never refitted: 115 % between positions. Now order 2 is in
+    the model and the error is that of the other seeds."""
+    from shell_family import family
+
+    from millacoustic.tf.between import default_angles
+
+    shell = family()["damping rising, amplitude falling"]
+    data = hammer_test(shell, 15.0, off_grid_deg=default_angles(15.0), rng=np.random.default_rng(5))
+    fit = fit_bank(data)
+    assert 2 in set(int(n) for n in fit.model.order)
+    assert _true_between(fit, shell) < 0.05

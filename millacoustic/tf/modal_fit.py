@@ -192,11 +192,16 @@ def _refit_plan(
         # an order lacks its pole where the class's response shows a mode there: above
         # the modes the noise's poles take orders too, and no mode is lacking
         lv = np.max(level_c[c], axis=0)
+        df = float(freq[1] - freq[0]) if freq.size > 1 else 0.0
+        # the window reaches the nearest bins: at a low mode it is narrower than a bin
+        # (order 2 at 8.6 Hz: 8.4-8.9 Hz between bins 1.2 Hz apart, so never "lacking")
         lacks = [
             f
             for n, f in pred
             if n not in held
-            and np.max(lv[(freq >= f / LACK_WINDOW) & (freq <= f * LACK_WINDOW)], initial=0.0)
+            and np.max(
+                lv[(freq >= f / LACK_WINDOW - df) & (freq <= f * LACK_WINDOW + df)], initial=0.0
+            )
             >= LACK_LEVEL * strength[c]
         ]
         if strength[c] < ANCHOR_CLASS_LEVEL * top:
