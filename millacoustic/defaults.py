@@ -23,6 +23,11 @@ SEEDS = 2
 #: config's own run settings (a 2D slice biases the shoulder by 6 deg and the power by
 #: 16 %, docs/infer.md); ``config``: the config's settings as they are
 LIBRARY_PROFILE = "inverse"
+#: how the library hears its runs (synth's pulse model): each collision event a Hertz pulse;
+#: ``load`` hears the load field alone, as a DEM without collision events (LAMMPS) is heard
+LIBRARY_PULSE = "hertz"
+#: the pulse models a library can hear its runs with
+LIBRARY_PULSES = ("hertz", "load")
 #: fillings of a library, ``A:B:N`` (N values from A to B), bulk volume fraction
 FILLINGS = "0.2:0.4:5"
 #: speeds of a library, ``A:B:N``, fractions of the critical speed

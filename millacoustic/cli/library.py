@@ -68,6 +68,15 @@ from .common import (
     help="Keep the simulations in this folder and reuse those of the same configuration "
     "(the same library heard through another bank costs only the synthesis).",
 )
+@click.option(
+    "--pulse",
+    type=click.Choice(list(defaults.LIBRARY_PULSES)),
+    default=defaults.LIBRARY_PULSE,
+    show_default=True,
+    help="How the runs are heard (synth --pulse): hertz = each collision a Hertz pulse; "
+    "load = the load field alone, as a simulation without collision events (--engine "
+    "lammps) is heard. With --sims the other hearing costs only the synthesis.",
+)
 @cluster_opts
 @progress_opt
 @force_opt
@@ -84,6 +93,7 @@ def library(
     profile: str,
     vary: tuple[str, ...],
     sims: Path | None,
+    pulse: str,
     scheduler: str | None,
     workers: int | None,
     progress: bool | None,
@@ -108,6 +118,8 @@ def library(
           --set simulation.duration_s=8
       millac library configs/hosseini2011.yaml -o lib3 --bank bank.h5 \\
           --vary contact.friction=0.3:0.7:3 --vary contact.normal_damping_ratio=0.2,0.4
+      millac library configs/hosseini2011.yaml -o lib_load --bank bank.h5 --sims lib/sims \
+          --pulse load
     """
     from ..inverse.library import build_library, parse_range, parse_vary
 
@@ -126,6 +138,7 @@ def library(
         sims=sims,
         profile=profile,
         vary=dict(parse_vary(v) for v in vary),
+        pulse=pulse,
     )
     _echo_summary(summary, ctx)
     if summary.get("failed"):

@@ -42,6 +42,38 @@ STATE_KEYS = ("speed_rpm", "filling", "toe_deg", "shoulder_deg", "power_w")
 MIN_REVOLUTIONS = 8.0
 
 
+def pulse_mismatch(recording, library, runs) -> str | None:
+    """The warning for a synthesised recording heard with another pulse model than the
+    library's runs (:func:`millacoustic.inverse.library.run_pulse`), or None.
+
+    A signal.h5 of ``millac synth`` records its ``pulse``; a measured recording has none and
+    is not checked. A LAMMPS simulation has no collision events, so it is heard through the
+    load field (``pulse=load``), while a library is heard with Hertz pulses by default: the
+    same charge then sounds otherwise, and the inferred state follows the hearing.
+    """
+    import h5py
+
+    from .library import run_pulse
+
+    try:
+        with h5py.File(recording, "r") as f:
+            rec = f.attrs.get("pulse")
+    except (OSError, TypeError, ValueError):
+        return None
+    if rec is None:
+        return None
+    rec = rec.decode() if isinstance(rec, bytes) else str(rec)
+    lib = sorted({run_pulse(r) for r in runs})
+    if lib == [rec]:
+        return None
+    return (
+        f"{recording} was synthesised with pulse={rec}, the library {library}'s runs were "
+        f"heard with pulse={'/'.join(lib)}: the same charge sounds otherwise, so the estimate "
+        f"follows the hearing (hear the library the same way from its kept simulations: "
+        f"millac library ... --sims LIB/sims --pulse {rec})"
+    )
+
+
 def short_recording_note(recording, n_revolutions: float) -> str | None:
     """The warning for a recording of fewer than :data:`MIN_REVOLUTIONS` turns, or None."""
     if n_revolutions >= MIN_REVOLUTIONS:
@@ -169,6 +201,10 @@ def infer(
             )
             log.warning("%s", msg)
             warnings_.append(msg)
+        pulse_msg = pulse_mismatch(recording, library, runs)
+        if pulse_msg:
+            log.warning("%s", pulse_msg)
+            warnings_.append(pulse_msg)
         stale = sum(r.envelope is None for r in runs)
         if stale:
             msg = (

@@ -4,8 +4,8 @@ through the user's bank, as the training set of :mod:`.model`.
 Each run is one task (:func:`millacoustic.tasks.run_tasks`: a dask LocalCluster over this
 machine's cores, or a running scheduler) and one stage file, ``run_filling{F}_speed{S}_seed{K}.h5``
 (stage ``library``; docs/schema.md): the DEM in a temporary folder
-(:func:`millacoustic.dem.stage.simulate`), the sound through the bank with Hertz pulses and the
-quasi-static load removed (:func:`millacoustic.synthesis.stage.synth`, as the demo's virtual
+(:func:`millacoustic.dem.stage.simulate`), the sound through the bank with Hertz pulses (or the load field
+alone, ``pulse``) and the quasi-static load removed (:func:`millacoustic.synthesis.stage.synth`, as the demo's virtual
 experiment), the inversion and features of that sound (:func:`.observe.observe`), and the
 simulation's own truth: the revolution-averaged lab load profile, its toe and shoulder
 (:mod:`millacoustic.analysis.charge`) and the mean power draw. A run file is written under a
@@ -26,7 +26,14 @@ import numpy as np
 
 from .. import bankmodels, schema
 from ..config import load_config
-from ..defaults import FILLINGS, LIBRARY_PROFILE, SEEDS, SPEED_FRACTIONS
+from ..defaults import (
+    FILLINGS,
+    LIBRARY_PROFILE,
+    LIBRARY_PULSE,
+    LIBRARY_PULSES,
+    SEEDS,
+    SPEED_FRACTIONS,
+)
 from ..errors import ParameterError, SchemaError
 from ..outfolder import clean_stale_scratch, scratch_dir
 from ..tasks import Task, failures_line, run_tasks
@@ -143,11 +150,18 @@ def bank_identity(bank: schema.BankData) -> str:
     return h.hexdigest()
 
 
-def run_is_complete(path: Path, bank_sha256: str | None = None, bank_id: str | None = None) -> bool:
+def run_is_complete(
+    path: Path,
+    bank_sha256: str | None = None,
+    bank_id: str | None = None,
+    pulse: str | None = None,
+) -> bool:
     """A readable, complete run file (heard through the bank of ``bank_id``, its content's
-    identity, :func:`bank_identity`; or for a run without one, of the file ``bank_sha256``).
+    identity, :func:`bank_identity`; or for a run without one, of the file ``bank_sha256``;
+    and, with ``pulse``, with that pulse model: :func:`run_pulse`).
 
-    A run heard through another bank is not finished: its features belong to another shell.
+    A run heard through another bank or another pulse model is not finished: its features
+    belong to another shell or another hearing.
     """
     try:
         run = schema.read_lab(path, stage=schema.STAGE_LIBRARY)
@@ -160,10 +174,19 @@ def run_is_complete(path: Path, bank_sha256: str | None = None, bank_id: str | N
     if not same:
         log.info("%s was heard through another bank; it is rebuilt", path)
         return False
+    if pulse is not None and run_pulse(run) != pulse:
+        log.info("%s was heard with pulse=%s, not %s; it is rebuilt", path, run_pulse(run), pulse)
+        return False
     if run.envelope is None:
         log.info("%s lacks the compressed envelope (an earlier millac's run); it is rebuilt", path)
         return False
     return True
+
+
+def run_pulse(run: schema.LabData) -> str:
+    """The pulse model a library run was heard with (a run of a millac before its ``pulse``
+    attribute: ``hertz``, the only one then)."""
+    return str(run.attrs.get("pulse", "hertz"))
 
 
 def _config_body(text: str) -> str:
@@ -215,8 +238,13 @@ def library_run(
     sims: str | None = None,
     bank_sha256: str | None = None,
     nuisance: dict | None = None,
+    pulse: str = LIBRARY_PULSE,
 ) -> dict:
     """One run of the library (a task): simulate, synthesise, invert, write ``out``.
+
+    ``pulse``: synth's pulse model (:data:`~millacoustic.defaults.LIBRARY_PULSES`): ``hertz``
+    hears each collision event as a Hertz pulse; ``load`` hears the load field alone, the
+    only hearing of a simulation without collision events (the LAMMPS engine's).
 
     ``nuisance``: config key -> value of the library's varied nuisance parameters (set on
     this run, recorded in its ``nuisance`` attribute).
@@ -273,7 +301,7 @@ def library_run(
                 sim,
                 Path(bank),
                 Path(tmp) / "signal.h5",
-                pulse="hertz",
+                pulse=pulse,
                 quasi_static="remove",
                 force=True,  # a second hearing, of a simulation made again, replaces it
             )
@@ -322,6 +350,7 @@ def library_run(
             "bank_sha256": bank_sha256 or schema.sha256_file(bank),
             "bank_id": bank_identity(bk),
             "interp": bankmodels.best(bk),
+            "pulse": pulse,
             **({"nuisance": json.dumps(nuisance)} if nuisance else {}),
         },
         inputs={"bank": bank},
@@ -348,6 +377,7 @@ def build_library(
     sims: str | Path | None = None,
     profile: str = LIBRARY_PROFILE,
     vary: dict[str, list[float]] | None = None,
+    pulse: str = LIBRARY_PULSE,
 ) -> dict:
     """Build (or complete) the library in ``outdir``.
 
@@ -364,6 +394,9 @@ def build_library(
     are lists or ``"A:B:N"`` ranges (:func:`parse_range`); ``seeds`` DEM runs per state.
     ``sims``: a folder where the simulations are kept and from which they are reused
     (:func:`library_run`); a run heard through another bank than ``bank`` is rebuilt.
+    ``pulse``: how the runs are heard (:func:`library_run`; ``load`` for recordings of a DEM
+    without collision events); a run heard with another pulse model is rebuilt, so the same
+    library heard the other way costs only the synthesis with ``sims``.
 
     Every configuration and the bank are checked before the first task. Finished runs are
     kept (``force`` rebuilds them all).
@@ -394,6 +427,8 @@ def build_library(
         speed_fractions = parse_range(speed_fractions, "speed_fractions")
     if seeds < 1:
         raise ParameterError(f"seeds={seeds} must be >= 1")
+    if pulse not in LIBRARY_PULSES:
+        raise ParameterError(f"pulse={pulse!r} is not one of {list(LIBRARY_PULSES)} (--pulse)")
     import itertools
 
     vary = {str(k): [float(x) for x in v] for k, v in (vary or {}).items()}
@@ -429,7 +464,7 @@ def build_library(
                     params = {"filling": round(f, 6), "speed_fraction": round(s, 6), "seed": k}
                     params |= {a: round(b, 9) for a, b in nu.items()}
                     plan.append({"file": p.name, **params})
-                    if not force and run_is_complete(p, bank_sha, bank_id):
+                    if not force and run_is_complete(p, bank_sha, bank_id, pulse):
                         skipped += 1
                         continue
                     tasks.append(
@@ -447,6 +482,7 @@ def build_library(
                                 None if sims is None else str(Path(sims).resolve()),
                                 bank_sha,
                                 nu or None,
+                                pulse,
                             ),
                             params,
                         )
@@ -461,7 +497,7 @@ def build_library(
         clean_stale_scratch(out, ".run-")  # the scratch of the runs the interrupt stopped
         for p in plan:  # and the temporary file of a run killed while it was written
             schema.clean_stale_temporaries(out / p["file"])
-        done = sum(run_is_complete(out / p["file"], bank_sha, bank_id) for p in plan)
+        done = sum(run_is_complete(out / p["file"], bank_sha, bank_id, pulse) for p in plan)
         log.warning(
             "%s: %d of %d runs are complete and kept; rerun the same command to build the other %d",
             out,
@@ -482,6 +518,7 @@ def build_library(
         "bank_id": bank_id,
         "vary": vary,
         "sims": None if sims is None else str(Path(sims).resolve()),
+        "pulse": pulse,
         "fillings": fillings,
         "speed_fractions": speed_fractions,
         "seeds": seeds,
