@@ -17,8 +17,17 @@ friction 0.4 and 0.6 at fillings 0.28 and 0.32, Hertz-Mindlin contacts, another 
 scale at which toe and shoulder repeat from seed to seed (a 29-disk slice's toe jumps by 20
 degrees); about an hour of this 2-core machine when it is shared.
 
-Run: ``python -m benchmarks.bench_infer_nuisance [--work DIR] [--scene 2d|3d]`` (the
-default, 2d: about 25 short 2D runs; ``make bench`` runs that).
+With ``--scene 3d --lammps``, also a charge of the LAMMPS engine (same contact parameters
+and 12 lifters, filling 0.32, 70 % of critical, 1 + 3 s). Its sim.h5 has no collision
+events, so it can be heard only through the load field (``synth --pulse load``), while the
+library hears each collision as a Hertz pulse: the library's friction-0.5 states are heard
+again through the load field from the same simulations (``library --pulse load --sims``,
+kept in ``WORK/lammps/sims``; synthesis only once kept), and the LAMMPS charge is inferred
+through both libraries, with the millac recording at friction 0.5 heard through the load
+field as the control of the hearing alone. The LAMMPS run alone is about 15 min of CPU.
+
+Run: ``python -m benchmarks.bench_infer_nuisance [--work DIR] [--scene 2d|3d] [--lammps]``
+(the default, 2d: about 25 short 2D runs; ``make bench`` runs that).
 """
 
 from __future__ import annotations
@@ -106,6 +115,11 @@ SCENES = {
         ),
     ),
 }
+#: the LAMMPS charge of ``--lammps`` (3D scene): label, filling, speed fraction, overrides
+LAMMPS_CASE = ("LAMMPS engine", 0.32, 0.70, ("contact.friction=0.5",))
+#: seeds of the library heard through the load field (its DEM runs are the hertz library's
+#: friction-0.5 runs of these seeds, simulated again and kept: about 3 min of CPU each)
+LAMMPS_LIBRARY_SEEDS = 1
 #: the default scene (``make bench``, ``bench_infer``'s full run)
 SCENE = "2d"
 KEYS = ("filling", "toe_deg", "shoulder_deg", "power_w")
@@ -287,7 +301,197 @@ def nuisance_rows(work: Path, scene: Scene | None = None) -> tuple[list[str], di
     ], info
 
 
-def main(work: Path | None = None, scene: str = SCENE, seeds: int | None = None) -> str:
+def _recording_config(scene: Scene, filling: float, speed: float, over, seed: int):
+    """The config of a held-out recording (as :func:`_held_out` makes it)."""
+    from millacoustic.config import load_config
+
+    keys = {o.split("=", 1)[0] for o in over}
+    base = [o for o in scene.base if o.split("=", 1)[0] not in keys]
+    return load_config(
+        PAPER,
+        [
+            *base,
+            *over,
+            f"charge.filling={filling}",
+            f"mill.speed_fraction_critical={speed}",
+            f"simulation.seed={int(seed)}",
+            "output.snapshot_rate_hz=0",
+        ],
+    )
+
+
+def _lammps_sim(work: Path, scene: Scene) -> tuple[Path, float | None]:
+    """The LAMMPS charge's sim.h5 (kept; simulated when missing): path, wall time (s) of
+    its run here or None when it was kept."""
+    from millacoustic.engines.lammps.reader import simulate_lammps
+    from millacoustic.inverse.library import reusable_sim
+
+    _, f, s, over = LAMMPS_CASE
+    cfg = _recording_config(scene, f, s, over, scene.held_out_seed)
+    sim = work / "lammps" / "lammps.sim.h5"
+    if reusable_sim(sim, cfg.text) is not None:
+        return sim, None
+    sim.parent.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    simulate_lammps(cfg, sim, force=True)
+    return sim, time.perf_counter() - t0
+
+
+def hear_sim(sim: Path, bank: Path, speed_rpm: float, critical_rpm: float, pulse: str) -> dict:
+    """A kept simulation heard through ``bank`` as the library hears its runs (quasi-static
+    load removed; ``pulse``), observed as infer observes a recording: its features and its
+    own truth (toe and shoulder of its lab load profile, its mean power)."""
+    import tempfile
+
+    import h5py
+
+    from millacoustic import schema
+    from millacoustic.analysis.charge import lab_load_profile, toe_and_shoulder
+    from millacoustic.inverse.observe import features, observe
+    from millacoustic.synthesis.stage import synth
+
+    with tempfile.TemporaryDirectory() as tmp:
+        sig = Path(tmp) / "signal.h5"
+        synth(sim, bank, sig, pulse=pulse, quasi_static="remove", force=True)
+        obs = observe(sig, schema.read_bank(bank), known_speed_rpm=speed_rpm)
+    toe, shoulder = toe_and_shoulder(*lab_load_profile(sim))
+    with h5py.File(sim, "r") as fh:
+        power = float(fh.attrs["mean_power_w"])
+        engine = str(fh.attrs.get("engine", "millac"))
+    truth = {"toe_deg": float(toe), "shoulder_deg": float(shoulder), "power_w": power}
+    return {"features": features(obs, critical_rpm), "truth": truth, "engine": engine}
+
+
+def lammps_rows(work: Path, scene: Scene) -> tuple[list[str], dict]:
+    """The LAMMPS charge inferred through the library heard with Hertz pulses and through the
+    same runs heard through the load field (markdown lines and a summary)."""
+    import dataclasses
+
+    from millacoustic.inverse.library import build_library, load_runs, run_name
+    from millacoustic.inverse.model import LibraryModel, run_nuisance
+
+    bank = _bank(work / "bank.h5", 0.10)
+    lam = work / "lammps"
+    t0 = time.perf_counter()
+    nu = {"contact.friction": 0.5}
+    build_library(
+        PAPER,
+        lam / "library_load",
+        bank=bank,
+        fillings=list(scene.fillings),
+        speed_fractions=list(scene.speeds),
+        seeds=LAMMPS_LIBRARY_SEEDS,
+        overrides=list(scene.base),
+        vary={k: [v] for k, v in nu.items()},  # the names and settings of the hertz runs
+        progress=True,
+        profile="config",
+        sims=lam / "sims",
+        pulse="load",
+    )
+    lib_wall = time.perf_counter() - t0
+    sim, lammps_wall = _lammps_sim(work, scene)
+
+    def plain(runs):
+        keep = [
+            r
+            for r in runs
+            if abs(run_nuisance(r).get("contact.friction", 0.5) - 0.5) < 1e-9
+            and int(r.attrs["seed"]) < LAMMPS_LIBRARY_SEEDS
+        ]
+        return [
+            dataclasses.replace(r, attrs={k: v for k, v in r.attrs.items() if k != "nuisance"})
+            for r in keep
+        ]
+
+    hertz_runs, load_runs_ = (
+        plain(load_runs(work / "library_vary")),
+        plain(load_runs(lam / "library_load")),
+    )
+    # the same DEM runs: each load-heard run's power is the hertz run's of the same name
+    by_name = {run_name(r.attrs["filling"], r.attrs["speed_fraction_critical"],
+                        r.attrs["seed"], nu): r for r in hertz_runs}  # fmt: skip
+    same = [
+        abs(float(r.attrs["power_w"]) - float(by_name[k].attrs["power_w"]))
+        for r in load_runs_
+        if (
+            k := run_name(
+                r.attrs["filling"], r.attrs["speed_fraction_critical"], r.attrs["seed"], nu
+            )
+        )
+        in by_name  # fmt: skip
+    ]
+    models = {"heard with Hertz pulses": LibraryModel(hertz_runs),
+              "heard through the load field": LibraryModel(load_runs_)}  # fmt: skip
+    label, f, s, over = LAMMPS_CASE
+    cfg = _recording_config(scene, f, s, over, scene.held_out_seed)
+    control = scene.cases[0]
+    recs = [
+        (f"{label}, filling {f:g}, load field", f, hear_sim(sim, bank, cfg.speed_rpm,
+                                                           cfg.critical_speed_rpm, "load")),
+        (f"millac, {control[0]}, filling {control[1]:g}, load field", control[1],
+         hear_sim(work / "heldout" / "sims" / "case0.sim.h5", bank, cfg.speed_rpm,
+                  cfg.critical_speed_rpm, "load")),
+    ]  # fmt: skip
+    rows, raw = [], []
+    for name_rec, filling, rec in recs:
+        truth = {"filling": filling, **rec["truth"]}
+        for name, model in models.items():
+            a = model.assess(rec["features"])
+            cells = []
+            for k in KEYS:
+                p = a.predictions[k]
+                e = p.value - truth[k]
+                e_rel = e / truth[k] if k == "power_w" else e
+                fmt = ".3f" if k == "filling" else ".1f"
+                cells.append(
+                    f"{e_rel:+{fmt}}"
+                    + (" rel" if k == "power_w" else "")
+                    + f" ({abs(e) / p.sigma:.1f})"
+                )
+            edge = f", edge {a.at_edge}" if a.at_edge else ""
+            rows.append(
+                f"| {name_rec} | {name} | {' | '.join(cells)} | "
+                f"{str(not a.reasons).lower()}{edge} | {a.posterior.tau:.1f} |"
+            )
+            raw.append(
+                {
+                    "case": name_rec,
+                    "model": name,
+                    "truth": truth,
+                    "predicted": {
+                        k: [a.predictions[k].value, a.predictions[k].sigma] for k in KEYS
+                    },
+                    "tau": a.posterior.tau,
+                    "reasons": a.reasons,
+                }
+            )
+    info = {
+        "library_load_wall_s": lib_wall,
+        "lammps_wall_s": lammps_wall,
+        "load": os.getloadavg()[0],
+        "same_runs_max_power_diff_w": max(same) if same else None,
+        "library_runs": len(load_runs_),
+        "lammps_truth": recs[0][2]["truth"],
+        "cases": raw,
+    }
+    (lam / "results.json").write_text(json.dumps(info, indent=1, default=str))
+    return [
+        f"The LAMMPS charge ({recs[0][2]['engine']}; truth: toe "
+        f"{info['lammps_truth']['toe_deg']:.1f}°, shoulder "
+        f"{info['lammps_truth']['shoulder_deg']:.1f}°, power "
+        f"{info['lammps_truth']['power_w']:.1f} W), the library's {len(load_runs_)} "
+        "friction-0.5 runs heard both ways (the same DEM runs: their powers agree within "
+        f"{info['same_runs_max_power_diff_w']} W):",
+        "",
+        "| recording | library | filling | toe [°] | shoulder [°] | power | in_library | τ |",
+        "|---|---|---|---|---|---|---|---|",
+        *rows,
+    ], info
+
+
+def main(
+    work: Path | None = None, scene: str = SCENE, seeds: int | None = None, lammps: bool = False
+) -> str:
     import dataclasses
 
     sc = SCENES[scene] if seeds is None else dataclasses.replace(SCENES[scene], seeds=seeds)
@@ -308,6 +512,9 @@ def main(work: Path | None = None, scene: str = SCENE, seeds: int | None = None)
         "|---|---|---|---|---|---|---|---|",
         *rows,
     ]
+    if lammps:
+        lrows, _ = lammps_rows(work, sc)
+        L += ["", *lrows]
     md = "\n".join(L) + "\n"
     print(md)
     return md
@@ -328,8 +535,16 @@ if __name__ == "__main__":
         default=None,
         help="DEM runs per library state (default: the scene's, 1); the finished runs are kept",
     )
+    ap.add_argument(
+        "--lammps",
+        action="store_true",
+        help="3d only: also a charge of the LAMMPS engine, heard through the load field and "
+        "inferred through the library heard both ways (the LAMMPS run: about 15 min of CPU)",
+    )
     a = ap.parse_args()
-    out = main(a.work, a.scene, a.seeds)
+    if a.lammps and a.scene != "3d":
+        ap.error("--lammps needs --scene 3d (the LAMMPS engine writes only the 3D mill)")
+    out = main(a.work, a.scene, a.seeds, a.lammps)
     name = "bench_infer_nuisance" + ("" if a.scene == SCENE else f"_{a.scene}")
     (ROOT / "out").mkdir(exist_ok=True)
     (ROOT / "out" / f"{name}.md").write_text(out)
