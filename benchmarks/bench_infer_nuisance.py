@@ -118,8 +118,8 @@ SCENES = {
 #: the LAMMPS charge of ``--lammps`` (3D scene): label, filling, speed fraction, overrides
 LAMMPS_CASE = ("LAMMPS engine", 0.32, 0.70, ("contact.friction=0.5",))
 #: seeds of the library heard through the load field (its DEM runs are the hertz library's
-#: friction-0.5 runs of these seeds, simulated again and kept: about 3 min of CPU each)
-LAMMPS_LIBRARY_SEEDS = 1
+#: friction-0.5 runs of these seeds, simulated again and kept: 1-3 min of CPU each)
+LAMMPS_LIBRARY_SEEDS = 2
 #: the default scene (``make bench``, ``bench_infer``'s full run)
 SCENE = "2d"
 KEYS = ("filling", "toe_deg", "shoulder_deg", "power_w")

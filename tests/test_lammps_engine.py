@@ -55,6 +55,23 @@ def test_lammps_writes_a_sim_file_that_synth_reads(tmp_path):
     # the balls press on the lower shell, outwards; the two power estimates agree
     assert load.sum(axis=1).mean() > 0.5 * 40 * 0.0332 * 9.81
     assert abs(p - pa) < 0.25 * abs(pa)
+    # it has no collision events: the pulse models are refused (they wrote a silent signal
+    # and exited 0), the load field is heard
+    from io_helpers import decay_bank
+
+    bank = decay_bank(tmp_path / "bank.h5", 8000.0, band_hz=(10.0, 3000.0))
+    for pulse in ("hertz", "impulse"):
+        sig = tmp_path / f"sig_{pulse}.h5"
+        res = CliRunner().invoke(
+            main, ["synth", str(out), str(bank), "-o", str(sig), "--pulse", pulse]
+        )
+        assert res.exit_code != 0 and not sig.exists()
+        assert "engine = lammps" in res.output and "use --pulse load" in res.output
+    sig = tmp_path / "sig_load.h5"
+    res = CliRunner().invoke(main, ["synth", str(out), str(bank), "-o", str(sig)])
+    assert res.exit_code == 0, res.output
+    with h5py.File(sig) as f:
+        assert np.abs(f["signal/pressure_pa"][...]).max() > 0
 
 
 def test_mpi_without_lammps_engine_is_refused(tmp_path):

@@ -262,7 +262,36 @@ allow_incomplete
             f"{sim}: --pulse {pulse} with exact angles needs /events/collision_*; "
             "use --angles binned"
         )
+    if pulse != "load":
+        _refuse_pulses_without_events(sim, pulse)
     return _Inputs(meta, bk, config_text, mics, exact)
+
+
+def _refuse_pulses_without_events(sim: Path, pulse: str) -> None:
+    """Refuse a pulse model on a simulation that recorded no collision events.
+
+    The pulse models hear ``/events``; on a file without any (the LAMMPS engine records none,
+    docs/dem.md) they wrote a silent signal and exited as if all were well.
+    """
+    import h5py
+
+    with h5py.File(sim, "r") as f:
+        ds = f.get("events/t_s")
+        # a malformed /events is the reader's to name (schema.read_sim_events), later
+        n = ds.shape[0] if isinstance(ds, h5py.Dataset) and ds.ndim == 1 else None
+        engine = f.attrs.get("engine", "millac")
+    engine = engine.decode(errors="replace") if isinstance(engine, bytes) else str(engine)
+    if n == 0:
+        why = (
+            "the LAMMPS engine records no collisions"
+            if engine == "lammps"
+            else "no ball struck a wall in the recorded time"
+        )
+        raise SchemaError(
+            f"{sim}: --pulse {pulse} hears the collision events of /events, and this file "
+            f"has none (engine = {engine}: {why}), so its sound would be silent; use --pulse "
+            "load (the shell load field)"
+        )
 
 
 @dataclasses.dataclass(frozen=True)
