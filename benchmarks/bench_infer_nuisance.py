@@ -441,13 +441,10 @@ def lammps_rows(work: Path, scene: Scene) -> tuple[list[str], dict]:
             for k in KEYS:
                 p = a.predictions[k]
                 e = p.value - truth[k]
-                e_rel = e / truth[k] if k == "power_w" else e
                 fmt = ".3f" if k == "filling" else ".1f"
-                cells.append(
-                    f"{e_rel:+{fmt}}"
-                    + (" rel" if k == "power_w" else "")
-                    + f" ({abs(e) / p.sigma:.1f})"
-                )
+                # value ± sigma, then error (|error| / sigma); the power's error in %
+                err = f"{100 * e / truth[k]:+.1f} %" if k == "power_w" else f"{e:+{fmt}}"
+                cells.append(f"{p.value:{fmt}} ± {p.sigma:{fmt}}: {err} ({abs(e) / p.sigma:.1f})")
             edge = f", edge {a.at_edge}" if a.at_edge else ""
             rows.append(
                 f"| {name_rec} | {name} | {' | '.join(cells)} | "
@@ -480,10 +477,14 @@ def lammps_rows(work: Path, scene: Scene) -> tuple[list[str], dict]:
         f"{info['lammps_truth']['toe_deg']:.1f}°, shoulder "
         f"{info['lammps_truth']['shoulder_deg']:.1f}°, power "
         f"{info['lammps_truth']['power_w']:.1f} W), the library's {len(load_runs_)} "
-        "friction-0.5 runs heard both ways (the same DEM runs: their powers agree within "
-        f"{info['same_runs_max_power_diff_w']} W):",
+        "friction-0.5 runs heard both ways (the same DEM runs: their powers differ by at "
+        f"most {info['same_runs_max_power_diff_w']:.3g} W)"
+        + (f"; the LAMMPS run took {lammps_wall:.0f} s here" if lammps_wall else "")
+        + ".",
         "",
-        "| recording | library | filling | toe [°] | shoulder [°] | power | in_library | τ |",
+        "Cells: inferred ± σ: error (|error| / σ).",
+        "",
+        "| recording | library | filling | toe [°] | shoulder [°] | power [W] | in_library | τ |",
         "|---|---|---|---|---|---|---|---|",
         *rows,
     ], info
