@@ -47,6 +47,7 @@ from shell_family import (  # noqa: E402
     hammer_test,
 )
 
+from millacoustic.tf.between import BETWEEN_WARN  # noqa: E402
 from millacoustic.tf.quality import band_error  # noqa: E402
 from millacoustic.tf.stage import fit_bank  # noqa: E402
 
@@ -202,7 +203,10 @@ def confidently_wrong(r: dict) -> bool:
     if not np.isfinite(claim):
         claim = float(np.asarray(r.get("range", [np.nan, np.nan]), float)[1])
     far = bool(np.isfinite(claim) and r["true_between"] > CONFIDENT_WRONG_RATIO * claim)
-    return bool((far or r["wave"] > CONFIDENT_WRONG_WAVEFORM) and not r["ambiguous"])
+    # fit-tf warns on poles in doubt, and on a measured between-position error above
+    # BETWEEN_WARN (the model misses the off-grid hits)
+    warned = r["ambiguous"] or bool(np.isfinite(r["reported"]) and r["reported"] > BETWEEN_WARN)
+    return bool((far or r["wave"] > CONFIDENT_WRONG_WAVEFORM) and not warned)
 
 
 def main(quick: bool = False, rows_path: str | None = None) -> str:

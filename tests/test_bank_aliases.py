@@ -429,6 +429,8 @@ def test_the_family_benchmark_lists_a_confidently_wrong_bank():
     assert confidently_wrong({**row, "true_between": 0.1, "reported": 0.1})  # waveform
     assert not confidently_wrong({**row, "true_between": 0.027, "reported": 0.045, "wave": 0.03})
     assert confidently_wrong({**row, "true_between": 0.031, "reported": 0.01, "wave": 0.03})
+    # a measured error above BETWEEN_WARN warns: far off in waveform, but said
+    assert not confidently_wrong({**row, "true_between": 0.37, "reported": 0.48, "wave": 0.36})
 
 
 def test_vector_fit_started_from_given_poles_finds_them():
