@@ -276,7 +276,10 @@ def _refuse_pulses_without_events(sim: Path, pulse: str) -> None:
     import h5py
 
     with h5py.File(sim, "r") as f:
-        ds = f.get("events/t_s")
+        try:
+            ds = f.get("events/t_s")
+        except (KeyError, TypeError, ValueError):  # /events not a group
+            ds = None
         # a malformed /events is the reader's to name (schema.read_sim_events), later
         n = ds.shape[0] if isinstance(ds, h5py.Dataset) and ds.ndim == 1 else None
         engine = f.attrs.get("engine", "millac")
