@@ -118,7 +118,7 @@ def library(
           --set simulation.duration_s=8
       millac library configs/hosseini2011.yaml -o lib3 --bank bank.h5 \\
           --vary contact.friction=0.3:0.7:3 --vary contact.normal_damping_ratio=0.2,0.4
-      millac library configs/hosseini2011.yaml -o lib_load --bank bank.h5 --sims lib/sims \
+      millac library configs/hosseini2011.yaml -o lib_load --bank bank.h5 --sims lib/sims \\
           --pulse load
     """
     from ..inverse.library import build_library, parse_range, parse_vary
