@@ -197,3 +197,19 @@ def test_toe_shoulder_and_power_are_never_surer_than_the_scatter_of_the_librarys
             assert a.predictions[t].sigma >= model.spread[t] * (1 - 1e-12), t
             bound += raw[t][1] * model.scale[t] < model.spread[t]
     assert bound > 0  # the floor is what decides some of them
+
+
+def test_periodicity_notes_are_dropped_where_a_buzzer_gave_the_period():
+    """A buzzer's period makes the analysis's "no periodicity found" moot: it is not
+    repeated (it was, in calibrate's and infer's warnings); other notes are kept, and
+    without a buzzer every note is."""
+    from millacoustic.inverse.observe import analysis_notes
+
+    notes = [
+        "no periodicity found within +-10 % of 24 rpm: confidence 0.9985 is below the 0.999",
+        "autocorrelation inconclusive (weak or no peak); the comb alone decides",
+        "clipped: 3 samples at full scale",
+    ]
+    assert analysis_notes(notes, "buzzer") == ["clipped: 3 samples at full scale"]
+    assert analysis_notes(notes, "nominal") == notes
+    assert analysis_notes(notes, "periodicity") == notes

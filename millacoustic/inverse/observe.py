@@ -150,6 +150,19 @@ def choose_rotation(
     )
 
 
+#: the analysis's notes about the power's periodicity (moot where a buzzer gave the period)
+PERIODICITY_NOTES = ("no periodicity found", "autocorrelation")
+
+
+def analysis_notes(notes, reference: str) -> list[str]:
+    """The recording analysis's notes worth repeating, given where the period came from:
+    with a buzzer's period, not those about the power's periodicity (a "no periodicity
+    found" beside a measured speed misleads)."""
+    if reference != "buzzer":
+        return list(notes)
+    return [n for n in notes if not str(n).startswith(PERIODICITY_NOTES)]
+
+
 #: compare's per-input option names, as infer's options name them (in messages)
 INFER_OPTION_NAMES = {
     "--a-speed-rpm": "--mill-speed-rpm",
@@ -303,7 +316,7 @@ def observe(
         inversion=inv,
         overall_level_db=level_db,
         calibrated=bool(calibrated),
-        notes=notes + (list(a0.notes) if a0 is not None else []),
+        notes=notes + (analysis_notes(a0.notes, ref) if a0 is not None else []),
         envelope=np.stack(envelopes),
     )
 
