@@ -211,6 +211,26 @@ def _models(vary: Path):
     }
 
 
+def _row_and_record(case: str, name: str, a, truth: dict, cells: list[str], **extra):
+    """One recording inferred by one model: its table row (the cells, in-library with the
+    edge flag, the tempering) and its record for results.json."""
+    edge = f", edge {a.at_edge}" if a.at_edge else ""
+    row = (
+        f"| {case} | {name} | {' | '.join(cells)} | "
+        f"{str(not a.reasons).lower()}{edge} | {a.posterior.tau:.1f} |"
+    )
+    record = {
+        "case": case,
+        "model": name,
+        "truth": truth,
+        "predicted": {k: [a.predictions[k].value, a.predictions[k].sigma] for k in KEYS},
+        "tau": a.posterior.tau,
+        "reasons": a.reasons,
+        **extra,
+    }
+    return row, record
+
+
 def nuisance_rows(work: Path, scene: Scene | None = None) -> tuple[list[str], dict]:
     """The tables of this benchmark (markdown lines) and a summary."""
     from millacoustic.inverse.library import run_features
@@ -245,24 +265,9 @@ def nuisance_rows(work: Path, scene: Scene | None = None) -> tuple[list[str], di
                     + (" rel" if k == "power_w" else "")
                     + f" ({abs(e) / p.sigma:.1f})"
                 )
-            edge = f", edge {a.at_edge}" if a.at_edge else ""
-            rows.append(
-                f"| {label} | {name} | {' | '.join(cells)} | "
-                f"{str(not a.reasons).lower()}{edge} | {a.posterior.tau:.1f} |"
-            )
-            raw.append(
-                {
-                    "case": label,
-                    "model": name,
-                    "truth": truth,
-                    "predicted": {
-                        k: [a.predictions[k].value, a.predictions[k].sigma] for k in KEYS
-                    },
-                    "tau": a.posterior.tau,
-                    "reasons": a.reasons,
-                    "nuisance": a.nuisance,
-                }
-            )
+            row, record = _row_and_record(label, name, a, truth, cells, nuisance=a.nuisance)
+            rows.append(row)
+            raw.append(record)
     summary = []
     for name in models:
         cells = []
@@ -445,23 +450,9 @@ def lammps_rows(work: Path, scene: Scene) -> tuple[list[str], dict]:
                 # value ± sigma, then error (|error| / sigma); the power's error in %
                 err = f"{100 * e / truth[k]:+.1f} %" if k == "power_w" else f"{e:+{fmt}}"
                 cells.append(f"{p.value:{fmt}} ± {p.sigma:{fmt}}: {err} ({abs(e) / p.sigma:.1f})")
-            edge = f", edge {a.at_edge}" if a.at_edge else ""
-            rows.append(
-                f"| {name_rec} | {name} | {' | '.join(cells)} | "
-                f"{str(not a.reasons).lower()}{edge} | {a.posterior.tau:.1f} |"
-            )
-            raw.append(
-                {
-                    "case": name_rec,
-                    "model": name,
-                    "truth": truth,
-                    "predicted": {
-                        k: [a.predictions[k].value, a.predictions[k].sigma] for k in KEYS
-                    },
-                    "tau": a.posterior.tau,
-                    "reasons": a.reasons,
-                }
-            )
+            row, record = _row_and_record(name_rec, name, a, truth, cells)
+            rows.append(row)
+            raw.append(record)
     info = {
         "library_load_wall_s": lib_wall,
         "lammps_wall_s": lammps_wall,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import h5py
@@ -119,4 +120,31 @@ def true_bank_file(path, damping: float = 0.10, *, fs: float = 8000.0, gain: flo
     q = {"n_hits_used": np.ones(n, int), "n_hits_rejected": np.zeros(n, int)}
     q |= {"snr_db": np.full(n, 40.0), "validation_error": np.zeros(n)}
     schema.write_bank(path, gain * ir, phi, np.array([20.0, 3000.0]), fs, quality=q)
+    return path
+
+
+def library_run_file(path, **extra):
+    """A complete library run file (run_*.h5) of the paper's mill at 0.3 / 0.7, heard
+    through the bank of content "content-a" (file hash "file-a"); ``extra`` attributes."""
+    lab = (np.arange(72) + 0.5) * 5.0
+    data = {
+        schema.LAB_ANGLE.path: lab,
+        schema.LAB_LOAD.path: np.ones(72),
+        schema.LAB_DYNAMIC.path: np.ones(72),
+        schema.OBS_ENVELOPE.path: np.ones((1, 1, 72)),
+    }
+    attrs = {
+        "filling": 0.3,
+        "speed_fraction_critical": 0.7,
+        "speed_rpm": 24.0,
+        "seed": 0,
+        "power_w": 300.0,
+        "toe_deg": -60.0,
+        "shoulder_deg": 100.0,
+        "features": json.dumps({"speed_fraction": 0.7}),
+        "bank_sha256": "file-a",
+        "bank_id": "content-a",
+        **extra,
+    }
+    schema.write_lab(path, schema.STAGE_LIBRARY, data, attrs=attrs)
     return path

@@ -3,13 +3,13 @@ through, and the nuisance parameters of ``millac library --vary``."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from io_helpers import library_run_file
 
 from millacoustic import bankmodels, schema
 from millacoustic.cli import main
@@ -44,27 +44,7 @@ def test_a_bank_written_again_keeps_its_identity_and_another_does_not(tmp_path):
 
 
 def test_a_run_of_the_same_banks_content_is_finished_whatever_its_files_hash(tmp_path):
-    p = tmp_path / run_name(0.3, 0.7, 0)
-    lab = (np.arange(72) + 0.5) * 5.0
-    data = {
-        schema.LAB_ANGLE.path: lab,
-        schema.LAB_LOAD.path: np.ones(72),
-        schema.LAB_DYNAMIC.path: np.ones(72),
-        schema.OBS_ENVELOPE.path: np.ones((1, 1, 72)),
-    }
-    attrs = {
-        "filling": 0.3,
-        "speed_fraction_critical": 0.7,
-        "speed_rpm": 24.0,
-        "seed": 0,
-        "power_w": 300.0,
-        "toe_deg": -60.0,
-        "shoulder_deg": 100.0,
-        "features": json.dumps({"speed_fraction": 0.7}),
-        "bank_sha256": "file-a",
-        "bank_id": "content-a",
-    }
-    schema.write_lab(p, schema.STAGE_LIBRARY, data, attrs=attrs)
+    p = library_run_file(tmp_path / run_name(0.3, 0.7, 0))
     assert run_is_complete(p, "file-b", "content-a")  # the same bank, written again
     assert not run_is_complete(p, "file-a", "content-b")  # another bank's content
     assert run_is_complete(p, "file-a") and not run_is_complete(p, "file-b")

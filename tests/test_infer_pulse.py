@@ -9,10 +9,9 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import h5py
-import numpy as np
 import pytest
 from click.testing import CliRunner
-from io_helpers import decay_bank
+from io_helpers import decay_bank, library_run_file
 
 import millacoustic.inverse.library as library
 from millacoustic import schema
@@ -24,39 +23,14 @@ from millacoustic.inverse.library import run_is_complete, run_name, run_pulse
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "hosseini2011.yaml"
 
 
-def _run_file(path, **extra):
-    lab = (np.arange(72) + 0.5) * 5.0
-    data = {
-        schema.LAB_ANGLE.path: lab,
-        schema.LAB_LOAD.path: np.ones(72),
-        schema.LAB_DYNAMIC.path: np.ones(72),
-        schema.OBS_ENVELOPE.path: np.ones((1, 1, 72)),
-    }
-    attrs = {
-        "filling": 0.3,
-        "speed_fraction_critical": 0.7,
-        "speed_rpm": 24.0,
-        "seed": 0,
-        "power_w": 300.0,
-        "toe_deg": -60.0,
-        "shoulder_deg": 100.0,
-        "features": json.dumps({"speed_fraction": 0.7}),
-        "bank_sha256": "file-a",
-        "bank_id": "content-a",
-        **extra,
-    }
-    schema.write_lab(path, schema.STAGE_LIBRARY, data, attrs=attrs)
-    return path
-
-
 def test_a_run_heard_with_another_pulse_is_not_finished(tmp_path):
-    load = _run_file(tmp_path / run_name(0.3, 0.7, 0), pulse="load")
+    load = library_run_file(tmp_path / run_name(0.3, 0.7, 0), pulse="load")
     assert run_pulse(schema.read_lab(load)) == "load"
     assert run_is_complete(load, "file-a", "content-a", "load")
     assert not run_is_complete(load, "file-a", "content-a", "hertz")
     assert run_is_complete(load, "file-a", "content-a")  # no pulse asked: not checked
     # a run of a millac before the attribute was heard with Hertz pulses, the only way then
-    old = _run_file(tmp_path / run_name(0.3, 0.7, 1))
+    old = library_run_file(tmp_path / run_name(0.3, 0.7, 1))
     assert run_pulse(schema.read_lab(old)) == "hertz"
     assert run_is_complete(old, "file-a", "content-a", "hertz")
     assert not run_is_complete(old, "file-a", "content-a", "load")
