@@ -109,6 +109,10 @@ def main(quick: bool = False) -> str:
     from .bench_bank_family import main as family_main  # issue 24: a family of shells
 
     md += "\n" + family_main(quick)
+    if not quick:  # about 8 min: the full run only
+        from .between_ratio import spread_section
+
+        md += "\n" + spread_section()
     print(md)
     return md
 

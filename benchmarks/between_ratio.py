@@ -82,9 +82,7 @@ def spread_rows(step: float, seed: int = 0) -> list[str]:
                 continue
             true = _true_between(fit, shell, step)
             cells.append(f"{fit.attrs['between_error'] / true:.2f} ({100 * true:.1f} %)")
-        line = f"| {name} | {step:g} | {seed} | {cells[0]} | {cells[1]} |"
-        print(line, flush=True)
-        out.append(line)
+        out.append(f"| {name} | {step:g} | {seed} | {cells[0]} | {cells[1]} |")
     return out
 
 
@@ -104,15 +102,31 @@ def main() -> str:
     return md
 
 
+def spread_section(seed: int = 0) -> str:
+    """The markdown section of the three-against-nine-hits study (what ``make bench``
+    writes): every member at 30, 15 and 10 deg."""
+    logging.getLogger("millac").setLevel(logging.ERROR)
+    rows = [r for step in (30.0, 15.0, 10.0) for r in spread_rows(step, seed)]
+    return "\n".join(
+        [
+            "### Nine hits spread round the circle: the reported error against the true one",
+            "",
+            "`python -m benchmarks.between_ratio --spread`: the reported between-position "
+            "error over the true RMS round the circle (the true error in brackets), with 3 "
+            "and with the 9 off-grid hits fit-tf asks for.",
+            "",
+            "| shell | grid [deg] | seed | 3 hits: estimate / true (true) | "
+            "9 hits: estimate / true (true) |",
+            "|---|---|---|---|---|",
+            *rows,
+            "",
+        ]
+    )
+
+
 if __name__ == "__main__":
     if "--spread" in sys.argv:
-        logging.getLogger("millac").setLevel(logging.ERROR)
         seed = int(sys.argv[sys.argv.index("--seed") + 1]) if "--seed" in sys.argv else 0
-        print(
-            "| shell | grid [deg] | seed | 3 hits: estimate / true (true) | 9 hits: estimate / true (true) |"
-        )
-        print("|---|---|---|---|---|")
-        for step in (30.0, 15.0, 10.0):
-            spread_rows(step, seed)
+        print(spread_section(seed))
     else:
         main()
