@@ -7,13 +7,15 @@ Recordings made with linear contacts at friction/damping values unknown to calib
 with Hertz-Mindlin contacts (another contact law than the calibration's linear one: its
 damping ratio has no true value there). Each is calibrated over contact.friction 0.2:0.8
 and contact.normal_damping_ratio 0.1:0.6 from 8 + 1 x 2 runs (and the two check runs).
-Reported: each key's value, 90 % interval, whether the truth is inside, identifiable; the
-simulations and the wall time.
+A second Hertz-Mindlin recording (friction 0.3, restitution 0.6, E 20 MPa) makes two of the
+four of another contact law. Reported: each key's value, 90 % interval, whether the truth is
+inside, identifiable; the simulations and the wall time.
 
 With ``--scene 3d``: the paper's mill at full scale (1475 balls, 3D, dt 1e-4 s), as a user
-would calibrate it: a virtual recording (``millac example-data``'s experiment: the demo's
-true shell, 20 dB noise, the buzzer) at friction 0.4 and damping 0.35, filling 0.30, 24 rpm,
-seed 5, 1 s settling + 10 s recorded, heard by calibrate through the demo's fitted bank
+would calibrate it: virtual recordings (``millac example-data``'s experiment: the demo's
+true shell, 20 dB noise, the buzzer) at friction 0.4 and damping 0.35 (linear contacts), and
+of Hertz-Mindlin contacts at friction 0.35 and restitution 0.5 (``--case 1``), filling 0.30,
+24 rpm, seed 5, 1 s settling + 10 s recorded, heard by calibrate through the demo's fitted bank
 (``fit-tf`` of the example hammer test); calibrate at its defaults (20 + 3 replicate +
 2 x 4 runs and 2 check runs), every run 1 s settling + 3 s recorded (docs/benchmarks/infer.md:
 within 1.4 degrees and 2 % of 8 s runs). About an hour of this shared 2-core machine;
@@ -61,6 +63,17 @@ CASES = (
         [*HERTZ, "contact.friction=0.5"],
         {"contact.friction": 0.5, "contact.normal_damping_ratio": None},
     ),
+    (
+        "Hertz-Mindlin, friction 0.3, restitution 0.6, E 20 MPa",
+        [
+            "contact.model=hertz_mindlin",
+            "contact.youngs_modulus_pa=2.0e7",
+            "contact.poisson_ratio=0.3",
+            "contact.restitution=0.6",
+            "contact.friction=0.3",
+        ],
+        {"contact.friction": 0.3, "contact.normal_damping_ratio": None},
+    ),
 )
 #: the full-scale scene (``--scene 3d``): every calibration run's length (``--set``)
 BASE_3D = [
@@ -69,11 +82,32 @@ BASE_3D = [
     "simulation.settle_s=1",
     "simulation.duration_s=3",
 ]
-#: its recording: (label, overrides, truth, seed, settling and recorded seconds)
-CASE_3D = (
-    "3D paper mill, linear, friction 0.4, damping 0.35",
-    ["contact.friction=0.4", "contact.normal_damping_ratio=0.35", "charge.filling=0.30"],
-    {"contact.friction": 0.4, "contact.normal_damping_ratio": 0.35},
+#: its recordings: (label, overrides, truth per key, sub-folder of WORK). The first (linear
+#: contacts) keeps the folder's top level; the second is made with Hertz-Mindlin contacts at
+#: their automatic step (another contact law than the calibration's linear one: the damping
+#: ratio has no true value there; its restitution 0.5 is that of a linear contact of damping
+#: ratio 0.215, given as a reference, not a truth)
+CASES_3D = (
+    (
+        "3D paper mill, linear, friction 0.4, damping 0.35",
+        ["contact.friction=0.4", "contact.normal_damping_ratio=0.35", "charge.filling=0.30"],
+        {"contact.friction": 0.4, "contact.normal_damping_ratio": 0.35},
+        "",
+    ),
+    (
+        "3D paper mill, Hertz-Mindlin, friction 0.35, restitution 0.5",
+        [
+            "contact.model=hertz_mindlin",
+            "contact.youngs_modulus_pa=1.0e7",
+            "contact.poisson_ratio=0.3",
+            "contact.restitution=0.5",
+            "contact.friction=0.35",
+            "simulation.dt_s=auto",
+            "charge.filling=0.30",
+        ],
+        {"contact.friction": 0.35, "contact.normal_damping_ratio": None},
+        "hertz",
+    ),
 )
 SEED_3D, SETTLE_3D_S, RECORD_3D_S = 5, 1.0, 10.0
 
@@ -107,43 +141,54 @@ def _demo_bank(work: Path) -> Path:
     return bank
 
 
-def run_3d(work: Path, workers: int = 2, filling_sigma: float | None = None) -> list[dict]:
-    """The full-scale scene: one virtual recording of the 3D paper mill, calibrated at
-    calibrate's defaults (the filling exact, or carried with ``filling_sigma``)."""
+def run_3d(
+    work: Path, workers: int = 2, filling_sigma: float | None = None, cases=None
+) -> list[dict]:
+    """The full-scale scene: virtual recordings of the 3D paper mill (:data:`CASES_3D`, or
+    those of index in ``cases``), each calibrated at calibrate's defaults (the filling
+    exact, or carried with ``filling_sigma``)."""
     from millacoustic.inverse.calibrate import calibrate
     from millacoustic.lab.experiment import VirtualExperiment, make_measured_recording
 
     work.mkdir(parents=True, exist_ok=True)
     bank = _demo_bank(work)
-    label, over, truth = CASE_3D
-    rec = work / "rec.h5"
-    if not rec.exists():
-        vx = VirtualExperiment(
-            nominal_speed_rpm=24.0,
-            true_speed_rpm=24.0,
-            seed=SEED_3D,
-            duration_s=RECORD_3D_S,
-            settle_s=SETTLE_3D_S,
+    rows = []
+    for i, (label, over, truth, sub) in enumerate(CASES_3D):
+        if cases is not None and i not in cases:
+            continue
+        d = work / sub
+        d.mkdir(exist_ok=True)
+        rec = d / "rec.h5"
+        if not rec.exists():
+            vx = VirtualExperiment(
+                nominal_speed_rpm=24.0,
+                true_speed_rpm=24.0,
+                seed=SEED_3D,
+                duration_s=RECORD_3D_S,
+                settle_s=SETTLE_3D_S,
+            )
+            t0 = time.perf_counter()
+            make_measured_recording(rec, vx=vx, overrides=over, keep_sim=d / "recsim.h5")
+            print(f"{label}: recording made in {time.perf_counter() - t0:.0f} s", flush=True)
+        filling = "0.30" if filling_sigma is None else f"0.30+-{filling_sigma}"
+        out = d / ("cal" if filling_sigma is None else "cal_sigma")
+        t0 = time.perf_counter()
+        calibrate(
+            rec,
+            bank=bank,
+            mill=PAPER,
+            outdir=out,
+            vary=VARY,
+            filling=filling,
+            overrides=BASE_3D,
+            workers=workers,
+            progress=False,
         )
-        make_measured_recording(rec, vx=vx, overrides=over, keep_sim=work / "recsim.h5")
-    filling = "0.30" if filling_sigma is None else f"0.30+-{filling_sigma}"
-    out = work / ("cal" if filling_sigma is None else "cal_sigma")
-    t0 = time.perf_counter()
-    calibrate(
-        rec,
-        bank=bank,
-        mill=PAPER,
-        outdir=out,
-        vary=VARY,
-        filling=filling,
-        overrides=BASE_3D,
-        workers=workers,
-        progress=False,
-    )
-    wall = time.perf_counter() - t0
-    if filling_sigma is not None:
-        label += f", filling 0.30 ± {filling_sigma}"
-    return _rows(json.loads((out / "calibration.json").read_text()), label, truth, wall)
+        wall = time.perf_counter() - t0
+        if filling_sigma is not None:
+            label += f", filling 0.30 ± {filling_sigma}"
+        rows += _rows(json.loads((out / "calibration.json").read_text()), label, truth, wall)
+    return rows
 
 
 def run(work: Path, workers: int = 2, cases=None) -> list[dict]:
@@ -290,14 +335,17 @@ def main(argv=None) -> int:
     ap.add_argument("--work", type=Path, default=WORK)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument(
-        "--case", type=int, action="append", help="run only this case (0-2; repeatable)"
+        "--case",
+        type=int,
+        action="append",
+        help="run only this case (2d: 0-3, 3d: 0-1; repeatable)",
     )
     ap.add_argument(
         "--scene",
         choices=("2d", "3d"),
         default="2d",
-        help="2d: the 0.6 m slice's three cases (default, make bench); 3d: the paper's mill "
-        "at full scale, one recording (about an hour of a shared 2-core machine)",
+        help="2d: the 0.6 m slice's four cases (default, make bench); 3d: the paper's mill "
+        "at full scale, two recordings (about an hour each on a shared 2-core machine)",
     )
     ap.add_argument(
         "--filling-sigma",
@@ -308,9 +356,10 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.scene == "3d":
         work = args.work if args.work != WORK else WORK.with_name("bench_calibrate_3d")
-        rows = run_3d(work, args.workers, args.filling_sigma)
+        rows = run_3d(work, args.workers, args.filling_sigma, args.case)
         print(table(rows))
         name = "bench_calibrate_3d" + ("" if args.filling_sigma is None else "_sigma")
+        name += "".join(f"_case{i}" for i in sorted(args.case or []))
         (work / f"{name}.json").write_text(json.dumps(rows, indent=2) + "\n")
         return 0
     rows = run(args.work, args.workers, args.case)

@@ -50,6 +50,16 @@ HERTZ = (
     "contact.poisson_ratio=0.3",
     "contact.restitution=0.4",
 )
+#: a second Hertz-Mindlin charge: stiffer, more elastic, less friction (3D scene), at its
+#: automatic step
+HERTZ_STIFF = (
+    "contact.model=hertz_mindlin",
+    "contact.youngs_modulus_pa=2.0e7",
+    "contact.poisson_ratio=0.3",
+    "contact.restitution=0.6",
+    "contact.friction=0.4",
+    "simulation.dt_s=auto",
+)
 #: four microphones, 90 degrees apart: a 3 s run of the full mill (1.2 turns) hears every
 #: lab angle with each of them at least once
 MICS4 = "microphones.theta_deg=[7.5,97.5,187.5,277.5]"
@@ -112,11 +122,21 @@ SCENES = {
             # the automatic step of the Hertz-Mindlin contact (1.6e-5 s here)
             ("Hertz-Mindlin contacts", 0.30, 0.70, [*HERTZ, "simulation.dt_s=auto"], "lib"),
             ("another shell (4 % damping)", 0.30, 0.70, ["contact.friction=0.5"], "other"),
+            # near the friction range's edges, where the uniform prior over the friction
+            # does not already centre the marginalised toe, shoulder and power on the truth
+            ("friction 0.32", 0.27, 0.70, ["contact.friction=0.32"], "lib"),
+            ("friction 0.68", 0.33, 0.70, ["contact.friction=0.68"], "lib"),
+            ("Hertz-Mindlin, e 0.6, E 20 MPa", 0.28, 0.70, list(HERTZ_STIFF), "lib"),
         ),
     ),
 }
-#: the LAMMPS charge of ``--lammps`` (3D scene): label, filling, speed fraction, overrides
-LAMMPS_CASE = ("LAMMPS engine", 0.32, 0.70, ("contact.friction=0.5",))
+#: the LAMMPS charges of ``--lammps`` (3D scene): label, filling, speed fraction, overrides;
+#: the first at the library's friction, the second at another (kept in lammps.sim.h5 and
+#: lammps1.sim.h5)
+LAMMPS_CASES = (
+    ("LAMMPS engine", 0.32, 0.70, ("contact.friction=0.5",)),
+    ("LAMMPS engine, friction 0.4", 0.27, 0.70, ("contact.friction=0.4",)),
+)
 #: seeds of the library heard through the load field (its DEM runs are the hertz library's
 #: friction-0.5 runs of these seeds, simulated again and kept: 1-3 min of CPU each)
 LAMMPS_LIBRARY_SEEDS = 2
@@ -279,6 +299,10 @@ def nuisance_rows(work: Path, scene: Scene | None = None) -> tuple[list[str], di
                 f"({within} of {e.size})"
             )
         summary.append(f"| {name} | {' | '.join(cells)} |")
+    from scipy.stats import chi2
+
+    n = len(scene.cases)
+    lo, hi = np.sqrt(chi2.ppf([0.05, 0.95], n) / n)
     sens = models["vary friction"].sensitivity()
     fr = f"{min(scene.frictions):g}-{max(scene.frictions):g}"
     info = {
@@ -298,6 +322,10 @@ def nuisance_rows(work: Path, scene: Scene | None = None) -> tuple[list[str], di
         "| library, model | filling | toe [°] | shoulder [°] | power |",
         "|---|---|---|---|---|",
         *summary,
+        "",
+        f"With honest σ (|error|/σ standard normal), the RMS |error|/σ of {n} recordings "
+        f"falls within {lo:.2f}..{hi:.2f} nine times in ten (χ² of {n} degrees of freedom): "
+        "the band against which to read the 0.7-1.4 target on so few recordings.",
         "",
         f"Sensitivity of the filling's features to the friction (change across {fr} over "
         "the change across the fillings): "
@@ -325,15 +353,15 @@ def _recording_config(scene: Scene, filling: float, speed: float, over, seed: in
     )
 
 
-def _lammps_sim(work: Path, scene: Scene) -> tuple[Path, float | None]:
-    """The LAMMPS charge's sim.h5 (kept; simulated when missing): path, wall time (s) of
-    its run here or None when it was kept."""
+def _lammps_sim(work: Path, scene: Scene, i: int = 0) -> tuple[Path, float | None]:
+    """The sim.h5 of LAMMPS charge ``i`` of :data:`LAMMPS_CASES` (kept; simulated when
+    missing): path, wall time (s) of its run here or None when it was kept."""
     from millacoustic.engines.lammps.reader import simulate_lammps
     from millacoustic.inverse.library import reusable_sim
 
-    _, f, s, over = LAMMPS_CASE
+    _, f, s, over = LAMMPS_CASES[i]
     cfg = _recording_config(scene, f, s, over, scene.held_out_seed)
-    sim = work / "lammps" / "lammps.sim.h5"
+    sim = work / "lammps" / f"lammps{i or ''}.sim.h5"
     if reusable_sim(sim, cfg.text) is not None:
         return sim, None
     sim.parent.mkdir(parents=True, exist_ok=True)
@@ -394,7 +422,8 @@ def lammps_rows(work: Path, scene: Scene) -> tuple[list[str], dict]:
         pulse="load",
     )
     lib_wall = time.perf_counter() - t0
-    sim, lammps_wall = _lammps_sim(work, scene)
+    sims = [_lammps_sim(work, scene, i) for i in range(len(LAMMPS_CASES))]
+    lammps_wall = sum(w for _, w in sims if w is not None) or None
 
     def plain(runs):
         keep = [
@@ -427,16 +456,20 @@ def lammps_rows(work: Path, scene: Scene) -> tuple[list[str], dict]:
     ]
     models = {"heard with Hertz pulses": LibraryModel(hertz_runs),
               "heard through the load field": LibraryModel(load_runs_)}  # fmt: skip
-    label, f, s, over = LAMMPS_CASE
-    cfg = _recording_config(scene, f, s, over, scene.held_out_seed)
+    recs = []
+    for (label, f, s, over), (sim, _) in zip(LAMMPS_CASES, sims, strict=True):
+        cfg = _recording_config(scene, f, s, over, scene.held_out_seed)
+        heard = hear_sim(sim, bank, cfg.speed_rpm, cfg.critical_speed_rpm, "load")
+        recs.append((f"{label}, filling {f:g}, load field", f, heard))
     control = scene.cases[0]
-    recs = [
-        (f"{label}, filling {f:g}, load field", f, hear_sim(sim, bank, cfg.speed_rpm,
-                                                           cfg.critical_speed_rpm, "load")),
-        (f"millac, {control[0]}, filling {control[1]:g}, load field", control[1],
-         hear_sim(work / "heldout" / "sims" / "case0.sim.h5", bank, cfg.speed_rpm,
-                  cfg.critical_speed_rpm, "load")),
-    ]  # fmt: skip
+    recs.append(
+        (
+            f"millac, {control[0]}, filling {control[1]:g}, load field",
+            control[1],
+            hear_sim(work / "heldout" / "sims" / "case0.sim.h5", bank, cfg.speed_rpm,
+                     cfg.critical_speed_rpm, "load"),
+        )
+    )  # fmt: skip
     rows, raw = [], []
     for name_rec, filling, rec in recs:
         truth = {"filling": filling, **rec["truth"]}
@@ -459,18 +492,20 @@ def lammps_rows(work: Path, scene: Scene) -> tuple[list[str], dict]:
         "load": os.getloadavg()[0],
         "same_runs_max_power_diff_w": max(same) if same else None,
         "library_runs": len(load_runs_),
-        "lammps_truth": recs[0][2]["truth"],
+        "lammps_truth": [r[2]["truth"] for r in recs[: len(LAMMPS_CASES)]],
         "cases": raw,
     }
     (lam / "results.json").write_text(json.dumps(info, indent=1, default=str))
+    truths = "; ".join(
+        f"{lab} at {f:g} ({r[2]['engine']}): toe {r[2]['truth']['toe_deg']:.1f}°, shoulder "
+        f"{r[2]['truth']['shoulder_deg']:.1f}°, power {r[2]['truth']['power_w']:.1f} W"
+        for (lab, f, *_), r in zip(LAMMPS_CASES, recs, strict=False)
+    )
     return [
-        f"The LAMMPS charge ({recs[0][2]['engine']}; truth: toe "
-        f"{info['lammps_truth']['toe_deg']:.1f}°, shoulder "
-        f"{info['lammps_truth']['shoulder_deg']:.1f}°, power "
-        f"{info['lammps_truth']['power_w']:.1f} W), the library's {len(load_runs_)} "
-        "friction-0.5 runs heard both ways (the same DEM runs: their powers differ by at "
-        f"most {info['same_runs_max_power_diff_w']:.3g} W)"
-        + (f"; the LAMMPS run took {lammps_wall:.0f} s here" if lammps_wall else "")
+        f"The LAMMPS charges ({truths}), the library's {len(load_runs_)} friction-0.5 runs "
+        "heard both ways (the same DEM runs: their powers differ by at most "
+        f"{info['same_runs_max_power_diff_w']:.3g} W)"
+        + (f"; the LAMMPS runs took {lammps_wall:.0f} s here" if lammps_wall else "")
         + ".",
         "",
         "Cells: inferred ± σ: error (|error| / σ).",

@@ -48,3 +48,18 @@ def test_a_failed_measured_run_keeps_an_earlier_hammer_file(tmp_path, failing_me
         make_example_data(tmp_path)  # hammer.h5 exists and is kept (no --force)
     assert (tmp_path / "hammer.h5").read_bytes() == b"earlier"
     assert not (tmp_path / "measured.h5").exists()
+
+
+def test_an_override_of_a_key_the_experiment_sets_replaces_it():
+    """A Hertz-Mindlin charge's ``simulation.dt_s=auto`` replaces the experiment's 1e-4 s
+    instead of clashing with it (load_config refuses one key set twice)."""
+    from millacoustic.config import load_config
+
+    vx = experiment.VirtualExperiment(duration_s=2.0, settle_s=0.5)
+    over = experiment.experiment_overrides(vx, ["simulation.dt_s=auto", "charge.filling=0.25"])
+    assert [o for o in over if o.startswith("simulation.dt_s")] == ["simulation.dt_s=auto"]
+    cfg = load_config(PAPER_CONFIG, over)
+    assert cfg.simulation.dt_s == "auto"
+    assert cfg.simulation.duration_s == 2.0 and cfg.charge.filling == 0.25
+    plain = load_config(PAPER_CONFIG, experiment.experiment_overrides(vx))
+    assert plain.simulation.dt_s == pytest.approx(vx.dt_s)

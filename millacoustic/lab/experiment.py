@@ -145,6 +145,23 @@ def true_bank(path: Path, vx: VirtualExperiment, *, force: bool = False, shell=N
     return path
 
 
+def experiment_overrides(vx: VirtualExperiment, overrides=()) -> list[str]:
+    """The config overrides of the virtual experiment ``vx`` (``KEY=VALUE``), then
+    ``overrides``; one of ``overrides`` for a key the experiment sets (``simulation.dt_s=auto``
+    for a Hertz-Mindlin charge) replaces the experiment's."""
+    own = [
+        f"simulation.dimensions={vx.dimensions}",
+        f"simulation.seed={vx.seed}",
+        f"mill.speed_rpm={vx.true_speed_rpm}",
+        f"simulation.duration_s={vx.duration_s}",
+        f"simulation.settle_s={vx.settle_s}",
+        f"simulation.dt_s={vx.dt_s}",
+        "output.snapshot_rate_hz=0",
+    ]
+    given = {o.split("=", 1)[0].strip() for o in overrides}
+    return [*(o for o in own if o.split("=", 1)[0] not in given), *overrides]
+
+
 def make_measured_recording(
     path: str | Path,
     *,
@@ -171,8 +188,8 @@ def make_measured_recording(
     progress : bool
         Progress bar of the simulation.
     overrides : list of str
-        More config overrides (``KEY=VALUE``, e.g. ``charge.filling=0.25``), after the
-        experiment's own.
+        More config overrides (``KEY=VALUE``, e.g. ``charge.filling=0.25``); one of a key
+        the experiment sets (``simulation.dt_s=auto``) replaces the experiment's.
     shell : ShellModel, optional
         The true shell [default: the demo's].
     keep_sim : path-like, optional
@@ -191,19 +208,7 @@ def make_measured_recording(
 
     vx = vx or VirtualExperiment()
     out = schema.check_output(path, force)
-    cfg = load_config(
-        config,
-        [
-            f"simulation.dimensions={vx.dimensions}",
-            f"simulation.seed={vx.seed}",
-            f"mill.speed_rpm={vx.true_speed_rpm}",
-            f"simulation.duration_s={vx.duration_s}",
-            f"simulation.settle_s={vx.settle_s}",
-            f"simulation.dt_s={vx.dt_s}",
-            "output.snapshot_rate_hz=0",
-            *overrides,
-        ],
-    )
+    cfg = load_config(config, experiment_overrides(vx, overrides))
     mic = float(cfg.microphones.theta_deg[0])
     with tempfile.TemporaryDirectory(dir=out.parent, prefix=".virtual-") as tmp:
         tmp_p = Path(tmp)
