@@ -60,6 +60,16 @@ HERTZ_STIFF = (
     "contact.friction=0.4",
     "simulation.dt_s=auto",
 )
+#: the Hertz-Mindlin runs of the library over the contact model (``--contact-model``): between
+#: the held-out Hertz-Mindlin charges (10 and 20 MPa, restitution 0.4 and 0.6), so that
+#: neither is one of the library's; at their automatic step
+HERTZ_LIBRARY = (
+    "contact.model=hertz_mindlin",
+    "contact.youngs_modulus_pa=1.5e7",
+    "contact.poisson_ratio=0.3",
+    "contact.restitution=0.5",
+    "simulation.dt_s=auto",
+)
 #: four microphones, 90 degrees apart: a 3 s run of the full mill (1.2 turns) hears every
 #: lab angle with each of them at least once
 MICS4 = "microphones.theta_deg=[7.5,97.5,187.5,277.5]"
@@ -210,9 +220,51 @@ def _library(work: Path, bank: Path, scene: Scene) -> tuple[Path, float]:
     return vary, time.perf_counter() - t0
 
 
-def _models(vary: Path):
+def _hertz_library(work: Path, bank: Path, scene: Scene) -> Path:
+    """The library's states and frictions again with Hertz-Mindlin contacts
+    (:data:`HERTZ_LIBRARY`), in ``work/library_hertz``."""
+    from millacoustic.inverse.library import build_library
+
+    keys = {o.split("=", 1)[0] for o in HERTZ_LIBRARY}
+    base = [o for o in scene.base if o.split("=", 1)[0] not in keys]
+    out = work / "library_hertz"
+    build_library(
+        PAPER,
+        out,
+        bank=bank,
+        fillings=list(scene.fillings),
+        speed_fractions=list(scene.speeds),
+        seeds=scene.seeds,
+        progress=scene.name != "2d",
+        profile="config",
+        overrides=[*base, *HERTZ_LIBRARY],
+        vary={"contact.friction": list(scene.frictions)},
+    )
+    return out
+
+
+def _with_contact_model(runs, model: str) -> list:
+    """The runs with ``contact.model`` among their nuisances (as ``millac library --vary
+    contact.model=linear,hertz_mindlin`` records it), for a library over both models built
+    as two, each model at its own step."""
+    import dataclasses
+
+    from millacoustic.inverse.model import run_nuisance
+
+    return [
+        dataclasses.replace(
+            r,
+            attrs={**r.attrs, "nuisance": json.dumps({**run_nuisance(r), "contact.model": model})},
+        )
+        for r in runs
+    ]
+
+
+def _models(vary: Path, hertz: Path | None = None):
     """The plain library (the friction-0.5 runs of the varied one, without their nuisance)
-    under the old and the new model, and the nuisance-aware one."""
+    under the old and the new model, and the nuisance-aware one; with ``hertz`` (the
+    Hertz-Mindlin library of :func:`_hertz_library`) also the library over the contact
+    model."""
     import dataclasses
 
     from millacoustic.inverse.library import load_runs
@@ -224,11 +276,16 @@ def _models(vary: Path):
         if abs(run_nuisance(r)["contact.friction"] - 0.5) < 1e-9:
             attrs = {k: v for k, v in r.attrs.items() if k != "nuisance"}
             plain.append(dataclasses.replace(r, attrs=attrs))
-    return {
+    models = {
         "plain, model before": LibraryModel(plain, robust=False),
         "plain": LibraryModel(plain),
         "vary friction": LibraryModel(runs),
     }
+    if hertz is not None:
+        both = _with_contact_model(runs, "linear")
+        both += _with_contact_model(load_runs(hertz), "hertz_mindlin")
+        models["vary friction and contact model"] = LibraryModel(both)
+    return models
 
 
 def _row_and_record(case: str, name: str, a, truth: dict, cells: list[str], **extra):
@@ -251,8 +308,11 @@ def _row_and_record(case: str, name: str, a, truth: dict, cells: list[str], **ex
     return row, record
 
 
-def nuisance_rows(work: Path, scene: Scene | None = None) -> tuple[list[str], dict]:
-    """The tables of this benchmark (markdown lines) and a summary."""
+def nuisance_rows(
+    work: Path, scene: Scene | None = None, contact_model: bool = False
+) -> tuple[list[str], dict]:
+    """The tables of this benchmark (markdown lines) and a summary; with ``contact_model``
+    also the library over the contact model (:func:`_hertz_library`)."""
     from millacoustic.inverse.library import run_features
 
     scene = scene or SCENES[SCENE]
@@ -261,9 +321,10 @@ def nuisance_rows(work: Path, scene: Scene | None = None) -> tuple[list[str], di
     other = _bank(work / "bank_other.h5", 0.04)
     t0 = time.perf_counter()
     vary, lib_wall = _library(work, bank, scene)
+    hertz = _hertz_library(work, bank, scene) if contact_model else None
     held = _held_out(work, bank, other, scene)
     wall = time.perf_counter() - t0
-    models = _models(vary)
+    models = _models(vary, hertz)
     rows, z = [], {m: {k: [] for k in KEYS} for m in models}
     err = {m: {k: [] for k in KEYS} for m in models}
     raw = []
@@ -303,6 +364,11 @@ def nuisance_rows(work: Path, scene: Scene | None = None) -> tuple[list[str], di
 
     n = len(scene.cases)
     lo, hi = np.sqrt(chi2.ppf([0.05, 0.95], n) / n)
+    p_hm = [  # the contact model's posterior, on the library over both
+        (x["case"], x["nuisance"]["contact.model"]["hertz_mindlin"])
+        for x in raw
+        if x["model"] == "vary friction and contact model"
+    ]
     sens = models["vary friction"].sensitivity()
     fr = f"{min(scene.frictions):g}-{max(scene.frictions):g}"
     info = {
@@ -331,6 +397,15 @@ def nuisance_rows(work: Path, scene: Scene | None = None) -> tuple[list[str], di
         "the change across the fillings): "
         + ", ".join(f"`{k}` {v:.2f}" for k, v in sens.items())
         + ".",
+        *(
+            [
+                "",
+                "The contact model's posterior probability of Hertz-Mindlin (the library over "
+                "both, prior 0.5): " + ", ".join(f"{lab} {pr:.2f}" for lab, pr in p_hm) + ".",
+            ]
+            if p_hm
+            else []
+        ),
     ], info
 
 
@@ -517,18 +592,24 @@ def lammps_rows(work: Path, scene: Scene) -> tuple[list[str], dict]:
 
 
 def main(
-    work: Path | None = None, scene: str = SCENE, seeds: int | None = None, lammps: bool = False
+    work: Path | None = None,
+    scene: str = SCENE,
+    seeds: int | None = None,
+    lammps: bool = False,
+    contact_model: bool = False,
 ) -> str:
     import dataclasses
 
     sc = SCENES[scene] if seeds is None else dataclasses.replace(SCENES[scene], seeds=seeds)
     default = "bench_infer_nuisance" + ("" if scene == SCENE else f"_{scene}")
     work = work or ROOT / "out" / default
-    rows, info = nuisance_rows(work, sc)
+    rows, info = nuisance_rows(work, sc, contact_model)
     L = [
         f"### A DEM or shell that is not the library's ({sc.title})",
         "",
-        f"`benchmarks.bench_infer_nuisance --scene {sc.name} --seeds {sc.seeds}` "
+        f"`benchmarks.bench_infer_nuisance --scene {sc.name} --seeds {sc.seeds}"
+        + (" --contact-model" if contact_model else "")
+        + "` "
         f"({info['library_runs']} "
         f"library runs and {len(sc.cases)} held-out recordings in {info['wall_s']:.0f} s, "
         f"load average {info['load']:.1f} on 2 cores). Cells: error (|error| / σ); "
@@ -568,10 +649,17 @@ if __name__ == "__main__":
         help="3d only: also a charge of the LAMMPS engine, heard through the load field and "
         "inferred through the library heard both ways (the LAMMPS run: about 15 min of CPU)",
     )
+    ap.add_argument(
+        "--contact-model",
+        action="store_true",
+        help="also a library over the contact model: the states and frictions again with "
+        "Hertz-Mindlin contacts (E 15 MPa, e 0.5, at their automatic step), marginalised "
+        "with the friction (3d: 9 runs a seed, about 100 s of CPU each)",
+    )
     a = ap.parse_args()
     if a.lammps and a.scene != "3d":
         ap.error("--lammps needs --scene 3d (the LAMMPS engine writes only the 3D mill)")
-    out = main(a.work, a.scene, a.seeds, a.lammps)
+    out = main(a.work, a.scene, a.seeds, a.lammps, a.contact_model)
     name = "bench_infer_nuisance" + ("" if a.scene == SCENE else f"_{a.scene}")
     (ROOT / "out").mkdir(exist_ok=True)
     (ROOT / "out" / f"{name}.md").write_text(out)

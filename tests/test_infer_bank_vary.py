@@ -80,12 +80,20 @@ def test_vary_parses_ranges_and_lists_and_names_the_runs():
         pytest.approx([0.3, 0.5, 0.7]),
     )
     assert parse_vary("contact.model_x=1,2.5") == ("contact.model_x", [1.0, 2.5])
-    for bad in ("contact.friction", "contact.friction=0.3", "k=a,b", "=0.3:0.5:2"):
+    assert parse_vary("contact.model=linear, hertz_mindlin") == (
+        "contact.model",
+        ["linear", "hertz_mindlin"],
+    )
+    for bad in ("contact.friction", "contact.friction=0.3", "k=0.3,b", "=0.3:0.5:2", "k=a,a"):
         with pytest.raises(ParameterError, match="--vary"):
             parse_vary(bad)
     name = run_name(0.3, 0.7, 1, {"contact.friction": 0.5})
     assert name == "run_filling0.3000_speed0.7000_contact.friction0.5_seed1.h5"
     assert run_name(0.3, 0.7, 1) == "run_filling0.3000_speed0.7000_seed1.h5"
+    name = run_name(0.3, 0.7, 0, {"contact.model": "hertz_mindlin", "contact.friction": 0.5})
+    assert name == (
+        "run_filling0.3000_speed0.7000_contact.friction0.5_contact.modelhertz_mindlin_seed0.h5"
+    )
 
 
 def test_library_refuses_a_vary_of_an_unknown_key(tmp_path):

@@ -143,6 +143,51 @@ def test_a_library_that_varies_the_friction_marginalises_it(plain):
     assert all(0.3 <= m <= 0.7 and s > 0 for m, s in mu_hat)
 
 
+def _model_run(f, s, model, rng):
+    """A run of contact model ``model``: the "hertz_mindlin" charge sounds, in every
+    feature, like a "linear" charge fuller by MIMIC (a difference of the DEM that no
+    feature tells apart from the filling), and draws 4 % more power."""
+    r = _run(f + (MIMIC if model == "hertz_mindlin" else 0.0), s, 0.5, rng)
+    r.attrs["filling"] = f
+    r.attrs["power_w"] = 1000.0 * f * (1.04 if model == "hertz_mindlin" else 1.0)
+    r.attrs["nuisance"] = json.dumps({"contact.model": model})
+    return r
+
+
+MIMIC = 0.04
+
+
+def test_a_library_over_two_contact_models_marginalises_the_model():
+    """A categorical nuisance (``--vary contact.model=linear,hertz_mindlin``): its two
+    categories are the posterior's only nodes, each recording gets their probabilities,
+    and a charge of the other model, which the linear library alone reads 0.04 too full
+    with a sigma of a third of that and inside the library, gets a sigma that covers its
+    error."""
+    rng = np.random.default_rng(21)
+    cats = ("hertz_mindlin", "linear")
+    runs = [_model_run(f, s, m, rng) for f in FILLINGS for s in SPEEDS for m in cats]
+    assert run_nuisance(runs[0]) == {"contact.model": "hertz_mindlin"}
+    both = LibraryModel(runs)
+    assert both.nuisance_names == ["contact.model"]
+    assert both.nuisance_categories == {"contact.model": list(cats)}
+    np.testing.assert_array_equal(both.chain.filling.nu_nodes[:, 0], [0.0, 1.0])
+    linear = LibraryModel([r for r in runs if run_nuisance(r)["contact.model"] == "linear"])
+    truths = [(rng.uniform(0.24, 0.34), rng.uniform(0.62, 0.78)) for _ in range(16)]
+    z_both, z_lin, err_lin, inside = [], [], [], 0
+    for f, s in truths:
+        feats = _model_run(f, s, "hertz_mindlin", rng).features
+        a, b = both.assess(feats), linear.assess(feats)
+        prob = a.nuisance["contact.model"]
+        assert set(prob) == set(cats) and sum(prob.values()) == pytest.approx(1.0)
+        z_both.append((a.predictions["filling"].value - f) / a.predictions["filling"].sigma)
+        err_lin.append(b.predictions["filling"].value - f)
+        z_lin.append(err_lin[-1] / b.predictions["filling"].sigma)
+        inside += not b.reasons
+    assert np.mean(err_lin) == pytest.approx(MIMIC, abs=0.01)  # the mimicry, unseen:
+    assert inside >= 12 and np.sqrt(np.mean(np.square(z_lin))) > 2.0  # confidently wrong
+    assert 0.4 < np.sqrt(np.mean(np.square(z_both))) < 1.4, z_both  # and now honest
+
+
 def _one_speed_library(rng, seeds=2, noise_deg=0.0):
     """Fillings 0.25/0.30/0.35 at the one speed 0.7 (as ``--speed-fraction 0.7``), ``seeds``
     runs each; with ``noise_deg`` the runs' toe and shoulder scatter by it (one more DEM

@@ -49,8 +49,11 @@ from .common import (
     "--vary",
     multiple=True,
     metavar="KEY=A:B:N|KEY=V1,V2,...",
-    help="A nuisance parameter (any numeric config key; repeatable): every state is simulated "
-    "at each value and infer marginalises it, e.g. --vary contact.friction=0.3:0.7:3.",
+    help="A nuisance parameter (any numeric config key, or the categories of a text key; "
+    "repeatable): every state is simulated at each value and infer marginalises it, e.g. "
+    "--vary contact.friction=0.3:0.7:3, --vary contact.model=linear,hertz_mindlin (with the "
+    "other model's keys and a step both take: --set contact.youngs_modulus_pa=1e7 --set "
+    "contact.restitution=0.4 --set simulation.dt_s=5e-5).",
 )
 @click.option(
     "--profile",

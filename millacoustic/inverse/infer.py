@@ -258,7 +258,10 @@ def infer(
             "misfit_dof": a.posterior.dof,
             "tempering": a.posterior.tau,
             "feature_z": a.posterior.z,
-            "nuisance": {k: {"mean": m, "sigma": u} for k, (m, u) in a.nuisance.items()},
+            "nuisance": {
+                k: {"probabilities": v} if isinstance(v, dict) else {"mean": v[0], "sigma": v[1]}
+                for k, v in a.nuisance.items()
+            },
             "nuisance_sensitivity": model.sensitivity(),
         }
         toe_p, sh_p = toe_and_shoulder(inv.lab_deg, load)

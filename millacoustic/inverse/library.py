@@ -77,9 +77,12 @@ def parse_range(text: str, name: str) -> list[float]:
     )
 
 
-def parse_vary(text: str) -> tuple[str, list[float]]:
+def parse_vary(text: str) -> tuple[str, list[float] | list[str]]:
     """``"key=A:B:N"`` (N values from A to B inclusive) or ``"key=v1,v2,..."`` -> the key and
-    its values (a nuisance parameter of the library: ``millac library --vary``)."""
+    its values (a nuisance parameter of the library: ``millac library --vary``). A list of
+    words is a categorical nuisance (``contact.model=linear,hertz_mindlin``,
+    ``mill.lifters.profile=rectangular,trapezoid``): its values stay text, and the config
+    checks them."""
     key, sep, rest = str(text).partition("=")
     key = key.strip()
     if not sep or not key or not rest.strip():
@@ -88,12 +91,17 @@ def parse_vary(text: str) -> tuple[str, list[float]]:
             "(e.g. --vary contact.friction=0.3:0.7:3)"
         )
     if "," in rest:
+        words = [v.strip() for v in rest.split(",") if v.strip()]
         try:
-            values = [float(v) for v in rest.split(",") if v.strip()]
+            values = [float(v) for v in words]
         except ValueError:
-            raise ParameterError(
-                f"--vary {text!r}: the values {rest!r} must be numbers (e.g. 0.3,0.5,0.7)"
-            ) from None
+            if any(_is_number(v) for v in words):
+                raise ParameterError(
+                    f"--vary {text!r}: the values {rest!r} mix numbers and words; give "
+                    "numbers (0.3,0.5,0.7) or the categories of a text key "
+                    "(contact.model=linear,hertz_mindlin)"
+                ) from None
+            values = words
     else:
         values = parse_range(rest, f"--vary {key}")
     if len(set(values)) < 2:
@@ -103,9 +111,18 @@ def parse_vary(text: str) -> tuple[str, list[float]]:
     return key, values
 
 
-def _value(v: float) -> str:
-    """A config value as the override's text (12.0 -> 12, so integer keys take it)."""
-    return format(float(v), ".12g")
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _value(v: float | str) -> str:
+    """A config value as the override's text (12.0 -> 12, so integer keys take it; a
+    category as it is)."""
+    return v if isinstance(v, str) else format(float(v), ".12g")
 
 
 def run_name(filling: float, speed_fraction: float, seed: int, nuisance: dict | None = None) -> str:
@@ -376,7 +393,7 @@ def build_library(
     progress: bool = True,
     sims: str | Path | None = None,
     profile: str = LIBRARY_PROFILE,
-    vary: dict[str, list[float]] | None = None,
+    vary: dict[str, list[float] | list[str]] | None = None,
     pulse: str = LIBRARY_PULSE,
 ) -> dict:
     """Build (or complete) the library in ``outdir``.
@@ -431,7 +448,9 @@ def build_library(
         raise ParameterError(f"pulse={pulse!r} is not one of {list(LIBRARY_PULSES)} (--pulse)")
     import itertools
 
-    vary = {str(k): [float(x) for x in v] for k, v in (vary or {}).items()}
+    vary = {
+        str(k): [x if isinstance(x, str) else float(x) for x in v] for k, v in (vary or {}).items()
+    }
     clash = [k for k in vary if k in ("charge.filling", "mill.speed_fraction_critical")]
     clash += [k for k in vary if k == "simulation.seed"]
     if clash:
@@ -462,7 +481,7 @@ def build_library(
                         )
                     p = out / run_name(f, s, k, nu)
                     params = {"filling": round(f, 6), "speed_fraction": round(s, 6), "seed": k}
-                    params |= {a: round(b, 9) for a, b in nu.items()}
+                    params |= {a: b if isinstance(b, str) else round(b, 9) for a, b in nu.items()}
                     plan.append({"file": p.name, **params})
                     if not force and run_is_complete(p, bank_sha, bank_id, pulse):
                         skipped += 1

@@ -51,8 +51,10 @@ inside the library too.
 
 Nuisance parameters (a library built with ``--vary``): the response surfaces and the
 emulators gain their dimensions, the filling's posterior is integrated over them (a grid of
-:data:`NUISANCE_GRID` nodes each), and a feature that follows a nuisance more than the
-filling (:meth:`LibraryModel.sensitivity` above 1) is down-weighted.
+:data:`NUISANCE_GRID` nodes each; a categorical one, such as ``contact.model``, takes its
+categories, coded 0, 1, ..., in their sorted order, as its only nodes, each with the same
+prior weight), and a feature that follows a nuisance more than the filling
+(:meth:`LibraryModel.sensitivity` above 1) is down-weighted.
 """
 
 from __future__ import annotations
@@ -191,9 +193,12 @@ class _FillingLikelihood:
         their dimensions and the posterior is integrated over them.
     names : list of str, optional
         The features' names (for the diagnostics).
+    categorical : sequence of bool, optional
+        Per nuisance: its values are category codes (its posterior's nodes are those values
+        alone, not a grid between them).
     """
 
-    def __init__(self, X, filling, speed, nuisance=None, names=None):
+    def __init__(self, X, filling, speed, nuisance=None, names=None, categorical=None):
         X = np.asarray(X, dtype=np.float64)
         f, s = np.asarray(filling, dtype=np.float64), np.asarray(speed, dtype=np.float64)
         N = np.zeros((f.size, 0)) if nuisance is None else np.asarray(nuisance, np.float64)
@@ -234,7 +239,13 @@ class _FillingLikelihood:
         self.f_range = (float(f.min()), float(f.max()))
         lo = max(float(f.min()) - MARGIN * span, 1e-3)
         self.grid = np.linspace(lo, float(f.max()) + MARGIN * span, GRID if not self.k else 201)
-        axes = [np.linspace(N[:, i].min(), N[:, i].max(), NUISANCE_GRID) for i in range(self.k)]
+        cat = list(categorical or [False] * self.k)
+        axes = [
+            np.unique(N[:, i])
+            if cat[i]
+            else np.linspace(N[:, i].min(), N[:, i].max(), NUISANCE_GRID)
+            for i in range(self.k)
+        ]
         self.nu_nodes = (
             np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, self.k)
             if self.k
@@ -356,13 +367,18 @@ class _Chain:
     filling's likelihood, not one of its features); ``N`` (n_runs, k) the nuisances.
     """
 
-    def __init__(self, X, S, Y, speed_col: int, N=None, names=None):
+    def __init__(self, X, S, Y, speed_col: int, N=None, names=None, categorical=None):
         self.speed_col = speed_col
         N = np.zeros((S.size, 0)) if N is None else np.asarray(N, dtype=np.float64)
         keep = [j for j in range(X.shape[1]) if j != speed_col]
         fnames = None if names is None else [names[j] for j in keep]
         self.filling = _FillingLikelihood(
-            X[:, keep], Y["filling"], X[:, speed_col], N if N.shape[1] else None, fnames
+            X[:, keep],
+            Y["filling"],
+            X[:, speed_col],
+            N if N.shape[1] else None,
+            fnames,
+            categorical,
         )
         st = np.column_stack([Y["filling"], S, N])
         self.s_mu, self.s_sd = _standardise(st)
@@ -422,13 +438,28 @@ def _folds(filling, speed, k: int, nuisance=None) -> list[np.ndarray]:
     return [np.flatnonzero(np.isin(which, order[i::k])) for i in range(k)]
 
 
-def run_nuisance(run: LabData) -> dict[str, float]:
-    """A library run's nuisance parameters (its ``--vary`` keys and values; {} if none)."""
+def run_nuisance(run: LabData) -> dict[str, float | str]:
+    """A library run's nuisance parameters (its ``--vary`` keys and values; {} if none): a
+    number, or the text of a categorical one (``contact.model``: ``"hertz_mindlin"``)."""
     v = run.attrs.get("nuisance")
     if v is None:
         return {}
     d = json.loads(v) if isinstance(v, (str, bytes)) else dict(v)
-    return {str(k): float(x) for k, x in d.items()}
+    return {str(k): x if isinstance(x, str) else float(x) for k, x in d.items()}
+
+
+def _nuisance_columns(nus: list[dict], keys: list[str]) -> tuple[np.ndarray, dict]:
+    """(n_runs, k) values of the nuisances ``keys``, a categorical one coded by its
+    categories' sorted order, and ``{key: categories}`` of the categorical ones."""
+    cols, cats = [], {}
+    for k in keys:
+        vals = [d[k] for d in nus]
+        if any(isinstance(v, str) for v in vals):
+            cats[k] = sorted({str(v) for v in vals})
+            cols.append([float(cats[k].index(str(v))) for v in vals])
+        else:
+            cols.append([float(v) for v in vals])
+    return np.array(cols, dtype=np.float64).T.reshape(len(nus), len(keys)), cats
 
 
 @dataclass
@@ -441,7 +472,9 @@ class Assessment:
     misfit_threshold: float  #: the misfit above which no state explains the features
     at_edge: str | None  #: "low" / "high": the filling pinned at the library's edge
     filling_interval: tuple  #: 90 % interval of the filling (to the prior's edge if pinned)
-    nuisance: dict  #: key -> (mean, sd) of the nuisances' posterior (uncalibrated)
+    #: key -> (mean, sd) of the nuisances' posterior (uncalibrated); a categorical key ->
+    #: {category: posterior probability}
+    nuisance: dict
     outside_features: dict  #: feature -> z-score, for those beyond :data:`Z_WARN`
 
 
@@ -478,9 +511,11 @@ class LibraryModel:
                     f"the library's runs vary {keys}, but {getattr(r, 'path', 'a run')} has "
                     f"{sorted(d)}; rebuild it with one --vary set (millac library ... --force)"
                 )
-        N = np.array([[d[k] for k in keys] for d in nus], dtype=np.float64).reshape(len(runs), -1)
+        N, cats = _nuisance_columns(nus, keys)
         varied = [j for j in range(N.shape[1]) if np.ptp(N[:, j]) > 0]
         self.nuisance_names = [keys[j] for j in varied]
+        #: the categorical nuisances' categories (their codes 0, 1, ... index them)
+        self.nuisance_categories = {k: v for k, v in cats.items() if k in self.nuisance_names}
         self.N = N[:, varied]
         good = np.all([np.isfinite(self.Y[t]) for t in TARGETS], axis=0)
         self._good = good
@@ -498,6 +533,7 @@ class LibraryModel:
             self._speed_col,
             self.N[rows] if self.N.shape[1] else None,
             self.names,
+            [n in self.nuisance_categories for n in self.nuisance_names],
         )
         c.filling.temper = self.robust
         return c
@@ -630,6 +666,12 @@ class LibraryModel:
             sig[t] = min(sig[t], ANGLE_SIGMA_MAX)
         preds = {t: Prediction(p[t][0], sig[t]) for t in TARGETS}
         nuis = {self.nuisance_names[i]: ms for i, ms in post.nuisance.items()}
+        for k, cats in self.nuisance_categories.items():  # each category's probability
+            i = self.nuisance_names.index(k)
+            prob = dict.fromkeys(cats, 0.0)
+            for w, *_, nu in post.nodes:
+                prob[cats[int(round(nu[i]))]] += float(w)
+            nuis[k] = prob
         return Assessment(preds, post, reasons, thr, at_edge, interval, nuis, bad)
 
     def coverage(self, feats: dict, filling: float, *, z: dict | None = None) -> list[str]:
