@@ -74,3 +74,30 @@ def test_profile_config_keeps_the_configs_settings(planned):
 def test_an_unknown_profile_is_refused(tmp_path):
     with pytest.raises(ParameterError, match="profile='fast' is not one of"):
         library.build_library(PAPER, tmp_path / "l", bank=tmp_path / "b.h5", profile="fast")
+
+
+def test_a_library_over_the_contact_model_plans_each_category(monkeypatch, tmp_path):
+    """``--vary contact.model=linear,hertz_mindlin``: one run a category (the text kept in
+    the run's nuisance and name), each config valid; a category the config does not know
+    is refused before any run, naming the key and the value."""
+    bank = decay_bank(tmp_path / "bank.h5", 4000.0, band_hz=(10.0, 1000.0))
+    seen = []
+    monkeypatch.setattr(library, "run_tasks", lambda tasks, **_kw: seen.extend(tasks) or [])
+    hm = ["--set", "contact.youngs_modulus_pa=1.5e7", "--set", "contact.poisson_ratio=0.3",
+          "--set", "contact.restitution=0.5", "--set", "simulation.dt_s=5e-5"]  # fmt: skip
+    base = ["library", str(PAPER), "-o", str(tmp_path / "lib"), "--bank", str(bank),
+            "--filling", "0.3:0.3:1", "--speed-fraction", "0.7:0.7:1", "--seeds", "1", *hm]  # fmt: skip
+    r = CliRunner().invoke(main, [*base, "--vary", "contact.model=linear,hertz_mindlin"])
+    assert r.exit_code == 0, r.output
+    nus = [t.args[9] for t in seen]
+    assert nus == [{"contact.model": "linear"}, {"contact.model": "hertz_mindlin"}]
+    models = {load_config(t.args[0], [*t.args[1], f"contact.model={n['contact.model']}"])
+              .contact.model for t, n in zip(seen, nus, strict=True)}  # fmt: skip
+    assert models == {"linear", "hertz_mindlin"}
+    index = json.loads((tmp_path / "lib" / "library.json").read_text())
+    assert [p["contact.model"] for p in index["runs"]] == ["linear", "hertz_mindlin"]
+    assert "contact.modelhertz_mindlin" in index["runs"][1]["file"]
+    seen.clear()
+    r = CliRunner().invoke(main, [*base, "--vary", "contact.model=linear,hertz"])
+    assert r.exit_code != 0 and not seen
+    assert "contact.model" in r.output and "hertz" in r.output and "Traceback" not in r.output
