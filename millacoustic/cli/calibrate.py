@@ -33,8 +33,9 @@ from .common import (
     "--vary",
     multiple=True,
     required=True,
-    help="A numeric config key and its range LO:HI (a uniform prior), repeatable, e.g. "
-    "--vary contact.friction=0.2:0.8.",
+    help="A numeric config key and its range LO:HI (a uniform prior), or a text key's "
+    "categories A,B,... (each calibrated on its own, then compared), repeatable, e.g. "
+    "--vary contact.friction=0.2:0.8, --vary mill.lifters.profile=rectangular,trapezoid.",
 )
 @click.option(
     "--filling",
@@ -122,7 +123,10 @@ def calibrate(
     90 % credible interval, and whether the sound determines it at all (a key it cannot
     tell is reported as not identifiable and keeps the configuration's value). Writes
     calibration.json, calibrated.yaml (ready for simulate), a posterior figure per key,
-    comparison.png and calibration.md (docs/infer.md).
+    comparison.png and calibration.md (docs/calibrate.md). A text key's categories
+    (the lifter profile, the contact model) are calibrated one at a time in OUTDIR/KEY-VALUE
+    and compared by the measured misfit of the run each hands on: one is chosen only when
+    it beats the others by more than twice the misfits' scatter.
 
     \b
     Examples:
@@ -132,8 +136,10 @@ def calibrate(
           --vary contact.friction=0.2:0.8 --set simulation.duration_s=8 --scheduler tcp://head:8786
       millac calibrate rec.h5 --bank bank.h5 --mill mill.yaml -o cal --filling out/infer/state.json \\
           --vary contact.friction=0.2:0.8
+      millac calibrate rec.h5 --bank bank.h5 --mill mill.yaml -o cal --filling 0.3 \\
+          --vary contact.friction=0.2:0.8 --vary mill.lifters.profile=rectangular,trapezoid
     """
-    from ..inverse.calibrate import calibrate as run_calibrate
+    from ..inverse.calchoice import calibrate_categories as run_calibrate
 
     summary = run_calibrate(
         recording,

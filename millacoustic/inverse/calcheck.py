@@ -167,6 +167,13 @@ class Choice:
     considered: list[tuple[str, float]] = field(default_factory=list)
 
 
+def misfit_margin(n_features: int) -> float:
+    """How much lower one run's feature misfit must be than another's to count as closer to
+    the recording: :data:`RUN_MARGIN_SD` times twice the misfits' scatter (``2 sqrt(k)``
+    for ``k`` features)."""
+    return RUN_MARGIN_SD * 2.0 * math.sqrt(max(int(n_features), 1))
+
+
 def choose_calibrated(
     calibrated: Candidate,
     configuration: Candidate,
@@ -199,7 +206,7 @@ def choose_calibrated(
     if check_improved is not False and doubt is None:
         # nothing identifiable: the calibrated values are the configuration's own
         return Choice(FROM_POSTERIOR if calibrated.values else FROM_CONFIGURATION, calibrated)
-    margin = RUN_MARGIN_SD * 2.0 * math.sqrt(max(int(n_features), 1))
+    margin = misfit_margin(n_features)
     finite = [c for c in runs if math.isfinite(c.misfit)]
     best_run = min(finite, key=lambda c: c.misfit, default=None)
     considered = [(c.label, c.misfit) for c in (calibrated, configuration, *finite)]

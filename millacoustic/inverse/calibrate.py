@@ -130,6 +130,13 @@ def parse_vary(items) -> Space:
         except ValueError:
             raise ParameterError(
                 f"--vary {item!r}: expected section.key=LO:HI, e.g. contact.friction=0.2:0.8"
+                + (
+                    " (a list of categories is calibrated one category at a time: "
+                    "millacoustic.inverse.calchoice.calibrate_categories, which millac "
+                    "calibrate uses)"
+                    if "," in rng
+                    else ""
+                )
             ) from None
         key = key.strip()
         if key in RESERVED:

@@ -1,0 +1,297 @@
+"""``millac calibrate`` over a choice among categories: the lifter profile, the contact model.
+
+A ``--vary KEY=A,B,...`` of a text key (``mill.lifters.profile=rectangular,trapezoid``) is
+a structural choice, not a number: no emulator interpolates between a rectangular and a
+trapezoidal lifter. Each category (each combination, with several such keys) is calibrated
+on its own over the numeric keys (:func:`.calibrate.calibrate` in ``OUTDIR/<key>-<category>``,
+its runs kept and skipped on a rerun), and the categories are then compared by what each
+hands on: the measured feature misfit to the recording of the run its calibrated.yaml holds
+(a run at the recording's state, not an emulator's prediction).
+
+A category is chosen (``determined: true``) only when its misfit beats every other
+category's by more than twice the misfits' scatter (the margin calibrate uses to prefer a
+run to the configuration, :func:`.calcheck.misfit_margin`). Otherwise the sound does not
+tell the categories apart: calibration.json says so, names the misfits, and calibrated.yaml
+keeps the configuration's own category (its sub-calibration's values), or, when the
+configuration's category is not among those varied, the closest one with the warning.
+
+Outputs in OUTDIR: ``calibration.json`` (per combination its misfit, its sub-calibration's
+keys and folder; the choice; provenance), ``calibrated.yaml`` (the handed-on combination's
+calibrated.yaml, its choice in a comment) and ``calibration.md`` (the table, links to each
+sub-calibration's report).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import itertools
+import json
+import math
+from pathlib import Path
+
+from .. import schema
+from .._version import __version__
+from ..config import load_config
+from ..errors import ParameterError
+from .calcheck import FROM_CONFIGURATION, FROM_POSTERIOR, FROM_RUN, misfit_margin
+
+OUTPUTS = ("calibration.json", "calibrated.yaml", "calibration.md")
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def split_vary(items) -> tuple[list[str], dict[str, list[str]]]:
+    """``--vary`` items -> the numeric ones (``KEY=LO:HI``, as given) and the categorical
+    ones, ``{KEY: [categories]}`` (``KEY=A,B,...``: at least two distinct words)."""
+    numeric, cats = [], {}
+    for item in items:
+        key, sep, rest = str(item).partition("=")
+        key = key.strip()
+        if sep and "," in rest and ":" not in rest:
+            words = [w.strip() for w in rest.split(",") if w.strip()]
+            if any(_is_number(w) for w in words):
+                raise ParameterError(
+                    f"--vary {item!r}: a list is the categories of a text key (e.g. "
+                    "mill.lifters.profile=rectangular,trapezoid); a numeric key takes a "
+                    "range LO:HI (e.g. contact.friction=0.2:0.8)"
+                )
+            if len(set(words)) < 2:
+                raise ParameterError(
+                    f"--vary {item!r}: at least two distinct categories (one: use --set)"
+                )
+            if key in cats:
+                raise ParameterError(f"--vary {item!r}: {key} is varied twice")
+            cats[key] = words
+        else:
+            numeric.append(item)
+    return numeric, cats
+
+
+def _folder(combo: dict[str, str]) -> str:
+    return "_".join(f"{k}-{v}" for k, v in combo.items())
+
+
+def _label(combo: dict[str, str]) -> str:
+    """A combination as the messages name it: its value with one key, else key = value."""
+    if len(combo) == 1:
+        return next(iter(combo.values()))
+    return ", ".join(f"{k} = {v}" for k, v in combo.items())
+
+
+def handed_on_misfit(doc: dict) -> float:
+    """The measured feature misfit to the recording of the run a calibration's
+    calibrated.yaml holds (its calibration.json ``doc``)."""
+    comp = doc.get("comparison") or {}
+    src = doc.get("calibrated_from")
+    if src == FROM_RUN:
+        for c in doc.get("calibrated_candidates", []):
+            if c.get("label") == doc.get("calibrated_run"):
+                return float(c["misfit"])
+    key = {FROM_POSTERIOR: "calibrated", FROM_CONFIGURATION: "uncalibrated"}.get(src)
+    try:
+        return float(comp[key]["feature_misfit"])
+    except (KeyError, TypeError, ValueError):
+        return math.nan
+
+
+def choose_category(
+    misfits: dict[str, float], n_features: int, own: str | None
+) -> tuple[str, bool, str | None]:
+    """The combination handed on, whether the sound determines it, and a warning.
+
+    ``misfits``: combination label -> :func:`handed_on_misfit`; ``own``: the label of the
+    configuration's own combination, when it is among them.
+    """
+    finite = {k: v for k, v in misfits.items() if math.isfinite(v)}
+    if not finite:
+        raise ParameterError("no category's calibration gave a check run: nothing to compare")
+    best = min(finite, key=finite.get)
+    margin = misfit_margin(n_features)
+    rivals = {k: v for k, v in finite.items() if k != best}
+    listed = ", ".join(f"{k} {v:.1f}" for k, v in sorted(finite.items(), key=lambda kv: kv[1]))
+    if all(v > finite[best] + margin for v in rivals.values()):
+        return best, True, None
+    close = sorted(k for k, v in rivals.items() if v <= finite[best] + margin)
+    head = (
+        f"the sound does not tell {best} from {', '.join(close)}: their check runs' feature "
+        f"misfits ({listed}) differ by less than {margin:.1f}, twice the misfits' scatter"
+    )
+    if own is not None and own in finite:
+        return own, False, f"{head}; calibrated.yaml keeps the configuration's {own}"
+    return best, False, f"{head}; calibrated.yaml holds the closest, {best}, not determined"
+
+
+def calibrate_categories(recording, *, outdir, vary, mill, overrides=None, force=False, **kw):
+    """Calibrate each combination of the categorical ``--vary`` keys over the numeric ones,
+    and choose among them (module docstring). ``kw``: as :func:`.calibrate.calibrate`."""
+    from .calibrate import calibrate
+
+    numeric, cats = split_vary(vary)
+    if not cats:
+        return calibrate(
+            recording, outdir=outdir, vary=vary, mill=mill, overrides=overrides, force=force, **kw
+        )
+    if not numeric:
+        raise ParameterError(
+            f"--vary {', '.join(cats)}: give at least one numeric key to calibrate in each "
+            "category too (e.g. --vary contact.friction=0.2:0.8)"
+        )
+    overrides = list(overrides or [])
+    given = {o.split("=", 1)[0].strip() for o in overrides}
+    clash = sorted(given & set(cats))
+    if clash:
+        raise ParameterError(f"--vary {clash[0]} and --set {clash[0]}: give one of them")
+    base = load_config(mill, overrides)
+    own = {k: str(_get(base, k)) for k in cats}
+    combos = [dict(zip(cats, c, strict=True)) for c in itertools.product(*cats.values())]
+    for c in combos:  # every category must load before the first run
+        load_config(mill, [*overrides, *(f"{k}={v}" for k, v in c.items())])
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {n: out / n for n in OUTPUTS}
+    setup = hashlib.sha256(
+        json.dumps(
+            {"vary": sorted(map(str, vary)), "overrides": overrides,
+             "config": schema.sha256_file(mill), "recording": schema.sha256_file(recording),
+             "filling": str(kw.get("filling"))}, sort_keys=True,
+        ).encode()
+    ).hexdigest()  # fmt: skip
+    try:
+        prev = json.loads(paths["calibration.json"].read_text()).get("setup")
+    except (OSError, ValueError):
+        prev = None
+    rewrite = force or prev == setup
+    for p in paths.values():
+        schema.check_output(p, rewrite)
+    rows = []
+    for c in combos:
+        sub = out / _folder(c)
+        calibrate(
+            recording,
+            outdir=sub,
+            vary=numeric,
+            mill=mill,
+            overrides=[*overrides, *(f"{k}={v}" for k, v in c.items())],
+            force=force,
+            **kw,
+        )
+        doc = json.loads((sub / "calibration.json").read_text())
+        rows.append((c, sub, doc, handed_on_misfit(doc)))
+    label = {_label(c): c for c, *_ in rows}
+    k = max(len(doc.get("features", [])) for *_, doc, _ in rows)
+    own_label = _label(own) if own in combos else None
+    chosen, determined, warning = choose_category(
+        {_label(c): m for c, _, _, m in rows}, k, own_label
+    )
+    c_doc = next(doc for c, _, doc, _ in rows if _label(c) == chosen)
+    folder = _folder(label[chosen])
+    keys = {
+        name: {
+            "categories": values,
+            "value": label[chosen][name],
+            "configuration": own[name],
+            "identifiable": determined,
+            "determined": determined,
+        }
+        for name, values in cats.items()
+    }
+    keys |= {n: v for n, v in c_doc["keys"].items()}
+    warnings_ = [warning] if warning else []
+    doc = {
+        "stage": "calibrate",
+        "setup": setup,
+        "millac_version": __version__,
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "versions": schema.software_versions(),
+        "inputs": c_doc.get("inputs"),
+        "overrides": overrides,
+        "state": c_doc.get("state"),
+        "method": {
+            "categories": "each combination calibrated on its own over the numeric keys; "
+            "chosen by the measured misfit of the run each hands on, by more than twice the "
+            "misfits' scatter",
+            "margin": misfit_margin(k),
+        },
+        "categorical": cats,
+        "combinations": [
+            {
+                "values": c,
+                "folder": sub.name,
+                "handed_on_misfit": m,
+                "calibrated_from": d.get("calibrated_from"),
+                "keys": {
+                    n: v.get("calibrated_value", v.get("value")) for n, v in d["keys"].items()
+                },
+                "simulations": (d.get("simulations") or {}).get("total"),
+            }
+            for c, sub, d, m in rows
+        ],
+        "chosen": label[chosen],
+        "determined": determined,
+        "keys": keys,
+        "calibrated_config": paths["calibrated.yaml"].name,
+        "warnings": warnings_
+        + [f"{_folder(c)}: {w}" for c, _, d, _ in rows for w in d.get("warnings", [])],
+    }
+    yaml_text = (out / folder / "calibrated.yaml").read_text()
+    note = (
+        f"# millac calibrate: {', '.join(f'{n} = {v}' for n, v in label[chosen].items())} "
+        + ("(determined by the sound" if determined else "(not determined by the sound")
+        + f"; the calibration of this category: {folder}/calibration.json)\n"
+    )
+    with schema.atomic_path(paths["calibration.json"], force=rewrite, suffix=".json") as tmp:
+        tmp.write_text(json.dumps(doc, indent=2, default=str) + "\n")
+    with schema.atomic_path(paths["calibrated.yaml"], force=rewrite, suffix=".yaml") as tmp:
+        tmp.write_text(note + yaml_text)
+        load_config(tmp)  # it must load: never hand on a broken config
+    with schema.atomic_path(paths["calibration.md"], force=rewrite, suffix=".md") as tmp:
+        tmp.write_text("\n".join(report(doc)) + "\n")
+    return {
+        **{n: v["value"] for n, v in keys.items() if n in cats},
+        "determined": determined,
+        "misfits": {_folder(c): round(m, 2) for c, _, _, m in rows},
+        "simulations": sum(r["simulations"] or 0 for r in doc["combinations"]),
+        "output": str(out),
+    }
+
+
+def _get(cfg, dotted: str):
+    obj = cfg
+    for part in dotted.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def report(doc: dict) -> list[str]:
+    """calibration.md of a calibration over categories."""
+    L = [
+        "# Calibration over categories",
+        "",
+        "| " + " | ".join(doc["categorical"]) + " | misfit of the run handed on | "
+        "calibrated from | numeric keys handed on | report |",
+        "|" + "---|" * (len(doc["categorical"]) + 4),
+    ]
+    for c in doc["combinations"]:
+        vals = ", ".join(f"{k} = {v:.4g}" for k, v in c["keys"].items() if v is not None)
+        L.append(
+            "| " + " | ".join(c["values"].values())
+            + f" | {c['handed_on_misfit']:.1f} | {c['calibrated_from']} | {vals} | "
+            f"[{c['folder']}]({c['folder']}/calibration.md) |"
+        )  # fmt: skip
+    chosen = ", ".join(f"{k} = {v}" for k, v in doc["chosen"].items())
+    L += [
+        "",
+        f"Handed on: {chosen}, "
+        + ("determined by the sound." if doc["determined"] else "**not determined** by the sound.")
+        + f" (margin {doc['method']['margin']:.1f}: twice the misfits' scatter)",
+    ]
+    if doc["warnings"]:
+        L += ["", "Warnings:", "", *(f"- {w}" for w in doc["warnings"])]
+    return L
