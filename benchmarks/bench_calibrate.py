@@ -8,7 +8,9 @@ with Hertz-Mindlin contacts (another contact law than the calibration's linear o
 damping ratio has no true value there). Each is calibrated over contact.friction 0.2:0.8
 and contact.normal_damping_ratio 0.1:0.6 from 8 + 1 x 2 runs (and the two check runs).
 A second Hertz-Mindlin recording (friction 0.3, restitution 0.6, E 20 MPa) makes two of the
-four of another contact law. Reported: each key's value, 90 % interval, whether the truth is
+five of another contact law; the fifth is made with round lifters and calibrates the lifter
+profile too (``--vary mill.lifters.profile=rectangular,round``: each profile calibrated on
+its own, then compared). Reported: each key's value, 90 % interval, whether the truth is
 inside, identifiable; the simulations and the wall time.
 
 With ``--scene 3d``: the paper's mill at full scale (1475 balls, 3D, dt 1e-4 s), as a user
@@ -73,6 +75,13 @@ CASES = (
             "contact.friction=0.3",
         ],
         {"contact.friction": 0.3, "contact.normal_damping_ratio": None},
+    ),
+    (
+        "linear, round lifters, friction 0.4, damping 0.3",
+        ["mill.lifters.profile=round", "contact.friction=0.4"],
+        {"contact.friction": 0.4, "contact.normal_damping_ratio": 0.3},
+        # the lifter profile calibrated too, as a choice between its categories
+        ["mill.lifters.profile=rectangular,round"],
     ),
 )
 #: the full-scale scene (``--scene 3d``): every calibration run's length (``--set``)
@@ -199,10 +208,13 @@ def run(work: Path, workers: int = 2, cases=None) -> list[dict]:
 
     work.mkdir(parents=True, exist_ok=True)
     bank = _bank(work / "bank.h5")
+    from millacoustic.inverse.calchoice import calibrate_categories
+
     rows = []
-    for i, (label, over, truth) in enumerate(CASES):
+    for i, (label, over, truth, *extra) in enumerate(CASES):
         if cases is not None and i not in cases:
             continue
+        extra = extra[0] if extra else []
         d = work / f"case{i}"
         d.mkdir(exist_ok=True)
         rec = d / "rec.h5"
@@ -211,12 +223,12 @@ def run(work: Path, workers: int = 2, cases=None) -> list[dict]:
             simulate(cfg, d / "sim.h5", progress=False)
             synth(d / "sim.h5", bank, rec, pulse="hertz", quasi_static="remove", force=True)
         t0 = time.perf_counter()
-        calibrate(
+        (calibrate_categories if extra else calibrate)(
             rec,
             bank=bank,
             mill=PAPER,
             outdir=d / "cal",
-            vary=VARY,
+            vary=[*VARY, *extra],
             filling=0.3,
             overrides=BASE,
             n_initial=8,
@@ -227,8 +239,26 @@ def run(work: Path, workers: int = 2, cases=None) -> list[dict]:
         )
         wall = time.perf_counter() - t0
         doc = json.loads((d / "cal" / "calibration.json").read_text())
+        if extra:  # the category handed on, and the numeric keys of its calibration
+            label += " → " + _choice_note(doc, over)
+            chosen = next(c for c in doc["combinations"] if c["values"] == doc["chosen"])
+            doc = json.loads((d / "cal" / chosen["folder"] / "calibration.json").read_text())
         rows += _rows(doc, label, truth, wall)
     return rows
+
+
+def _choice_note(doc: dict, over: list[str]) -> str:
+    """The category a calibration over categories handed on, against the recording's."""
+    true = dict(o.split("=", 1) for o in over)
+    parts = []
+    for k, v in doc["chosen"].items():
+        ok = "right" if true.get(k, doc["keys"][k]["configuration"]) == v else "wrong"
+        parts.append(f"{k.rsplit('.', 1)[-1]} {v} ({ok})")
+    misfits = ", ".join(
+        f"{'/'.join(c['values'].values())} {c['handed_on_misfit']:.1f}" for c in doc["combinations"]
+    )
+    how = "determined" if doc["determined"] else "not determined"
+    return f"{', '.join(parts)}, {how}; misfits {misfits}"
 
 
 def _rows(doc: dict, label: str, truth: dict, wall: float) -> list[dict]:
@@ -338,13 +368,13 @@ def main(argv=None) -> int:
         "--case",
         type=int,
         action="append",
-        help="run only this case (2d: 0-3, 3d: 0-1; repeatable)",
+        help="run only this case (2d: 0-4, 3d: 0-1; repeatable)",
     )
     ap.add_argument(
         "--scene",
         choices=("2d", "3d"),
         default="2d",
-        help="2d: the 0.6 m slice's four cases (default, make bench); 3d: the paper's mill "
+        help="2d: the 0.6 m slice's five cases (default, make bench); 3d: the paper's mill "
         "at full scale, two recordings (about an hour each on a shared 2-core machine)",
     )
     ap.add_argument(
