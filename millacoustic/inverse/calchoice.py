@@ -269,10 +269,11 @@ def _get(cfg, dotted: str):
     return obj
 
 
-def report(doc: dict) -> list[str]:
-    """calibration.md of a calibration over categories."""
+def report(doc: dict, link=lambda folder: f"{folder}/calibration.md") -> list[str]:
+    """The report's lines on a calibration over categories (its ``doc``): the table of the
+    combinations, ``link(folder)`` to each one's report, and the choice."""
     L = [
-        "# Calibration over categories",
+        "## The DEM calibrated by the sound: a choice among categories (`millac calibrate`)",
         "",
         "| " + " | ".join(doc["categorical"]) + " | misfit of the run handed on | "
         "calibrated from | numeric keys handed on | report |",
@@ -283,12 +284,13 @@ def report(doc: dict) -> list[str]:
         L.append(
             "| " + " | ".join(c["values"].values())
             + f" | {c['handed_on_misfit']:.1f} | {c['calibrated_from']} | {vals} | "
-            f"[{c['folder']}]({c['folder']}/calibration.md) |"
+            f"[{c['folder']}]({link(c['folder'])}) |"
         )  # fmt: skip
     chosen = ", ".join(f"{k} = {v}" for k, v in doc["chosen"].items())
+    folder = next(c["folder"] for c in doc["combinations"] if c["values"] == doc["chosen"])
     L += [
         "",
-        f"Handed on: {chosen}, "
+        f"Handed on: {chosen} ([its calibration]({link(folder)})), "
         + ("determined by the sound." if doc["determined"] else "**not determined** by the sound.")
         + f" (margin {doc['method']['margin']:.1f}: twice the misfits' scatter)",
     ]

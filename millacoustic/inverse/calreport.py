@@ -124,6 +124,12 @@ def report_section(calib_dir: str | Path, *, rel=None) -> list[str]:
             return Path(p).relative_to(d).as_posix()
 
     doc = json.loads((d / "calibration.json").read_text())
+    if "categorical" in doc:  # over categories: the choice, then the chosen one's section
+        from .calchoice import report as choice_report
+
+        chosen = next(c for c in doc["combinations"] if c["values"] == doc["chosen"])
+        lines = choice_report(doc, link=lambda f: rel(d / f / "calibration.md"))
+        return [*lines, "", *report_section(d / chosen["folder"], rel=rel)]
     st = doc["state"]
     L = [
         "## The DEM calibrated by the sound (`millac calibrate`)",
