@@ -167,6 +167,21 @@ class Choice:
     considered: list[tuple[str, float]] = field(default_factory=list)
 
 
+def outputs_rewritable(outputs: dict, setup: str, force: bool) -> bool:
+    """Whether calibrate may replace its ``outputs`` (name -> path): with ``force``, or
+    when calibration.json there holds the same ``setup`` (the outputs of this calibration
+    are brought up to date, as library.json is). Each output that exists is refused
+    otherwise (:func:`millacoustic.schema.check_output`)."""
+    try:
+        prev = json.loads(Path(outputs["calibration.json"]).read_text()).get("setup")
+    except (OSError, ValueError):
+        prev = None
+    rewrite = force or prev == setup
+    for p in outputs.values():
+        schema.check_output(p, rewrite)
+    return rewrite
+
+
 def misfit_margin(n_features: int) -> float:
     """How much lower one run's feature misfit must be than another's to count as closer to
     the recording: :data:`RUN_MARGIN_SD` times twice the misfits' scatter (``2 sqrt(k)``

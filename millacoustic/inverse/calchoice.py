@@ -34,17 +34,16 @@ from .. import schema
 from .._version import __version__
 from ..config import load_config
 from ..errors import ParameterError
-from .calcheck import FROM_CONFIGURATION, FROM_POSTERIOR, FROM_RUN, misfit_margin
+from .calcheck import (
+    FROM_CONFIGURATION,
+    FROM_POSTERIOR,
+    FROM_RUN,
+    misfit_margin,
+    outputs_rewritable,
+)
+from .library import is_number
 
 OUTPUTS = ("calibration.json", "calibrated.yaml", "calibration.md")
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
 
 
 def split_vary(items) -> tuple[list[str], dict[str, list[str]]]:
@@ -56,7 +55,7 @@ def split_vary(items) -> tuple[list[str], dict[str, list[str]]]:
         key = key.strip()
         if sep and "," in rest and ":" not in rest:
             words = [w.strip() for w in rest.split(",") if w.strip()]
-            if any(_is_number(w) for w in words):
+            if any(is_number(w) for w in words):
                 raise ParameterError(
                     f"--vary {item!r}: a list is the categories of a text key (e.g. "
                     "mill.lifters.profile=rectangular,trapezoid); a numeric key takes a "
@@ -163,13 +162,7 @@ def calibrate_categories(recording, *, outdir, vary, mill, overrides=None, force
              "filling": str(kw.get("filling"))}, sort_keys=True,
         ).encode()
     ).hexdigest()  # fmt: skip
-    try:
-        prev = json.loads(paths["calibration.json"].read_text()).get("setup")
-    except (OSError, ValueError):
-        prev = None
-    rewrite = force or prev == setup
-    for p in paths.values():
-        schema.check_output(p, rewrite)
+    rewrite = outputs_rewritable(paths, setup, force)
     rows = []
     for c in combos:
         sub = out / _folder(c)

@@ -394,13 +394,7 @@ def calibrate(
     )
     # the outputs of this same calibration are brought up to date (as library.json is);
     # those of another are replaced only with force
-    try:
-        prev = json.loads(outputs["calibration.json"].read_text()).get("setup")
-    except (OSError, ValueError):
-        prev = None
-    rewrite = force or prev == setup
-    for p in outputs.values():
-        schema.check_output(p, rewrite)
+    rewrite = calcheck.outputs_rewritable(outputs, setup, force)
     runs_dir.mkdir(exist_ok=True)
     plan_p = runs_dir / PLAN
     plan = {"setup": setup, "rounds": {}}

@@ -95,7 +95,7 @@ def parse_vary(text: str) -> tuple[str, list[float] | list[str]]:
         try:
             values = [float(v) for v in words]
         except ValueError:
-            if any(_is_number(v) for v in words):
+            if any(is_number(v) for v in words):
                 raise ParameterError(
                     f"--vary {text!r}: the values {rest!r} mix numbers and words; give "
                     "numbers (0.3,0.5,0.7) or the categories of a text key "
@@ -111,7 +111,8 @@ def parse_vary(text: str) -> tuple[str, list[float] | list[str]]:
     return key, values
 
 
-def _is_number(text: str) -> bool:
+def is_number(text: str) -> bool:
+    """Whether ``text`` reads as a number (a --vary value, not a category)."""
     try:
         float(text)
     except ValueError:
