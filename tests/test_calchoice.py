@@ -82,11 +82,22 @@ def fake_calibrate(monkeypatch):
         out = Path(outdir)
         out.mkdir(parents=True, exist_ok=True)
         doc = {
+            "inputs": {"recording": {"path": str(recording)}},
+            "state": {
+                "filling": 0.3,
+                "filling_source": "given",
+                "speed_rpm": 24.0,
+                "speed_fraction_critical": 0.7,
+            },
+            "method": {"credible_level": 0.9},
+            "figures": {"comparison": "comparison.png", "posterior": {}},
             "features": [f"f{i}" for i in range(12)],
             "calibrated_from": "posterior",
             "comparison": {"calibrated": {"feature_misfit": misfits[prof]}},
-            "keys": {"contact.friction": {"value": 0.4, "interval": [0.3, 0.5]}},
-            "simulations": {"total": 5},
+            "keys": {
+                "contact.friction": {"value": 0.4, "interval": [0.3, 0.5], "identifiable": True}
+            },
+            "simulations": {"total": 5, "built": 5, "skipped": 0},
             "warnings": [],
         }
         (out / "calibration.json").write_text(json.dumps(doc))
@@ -192,3 +203,18 @@ def test_another_setup_in_the_same_folder_is_refused_unless_forced(tmp_path, fak
     r = _cli(tmp_path, "--set", "contact.normal_damping_ratio=0.25")
     assert r.exit_code != 0 and "calibration.json" in r.output and "Traceback" not in r.output
     assert _cli(tmp_path, "--set", "contact.normal_damping_ratio=0.25", "--force").exit_code == 0
+
+
+def test_the_reports_section_gives_the_choice_then_the_chosen_calibration(tmp_path, fake_calibrate):
+    """``millac report --calibrate OUTDIR`` of a calibration over categories: the table of
+    the categories, then the handed-on category's own section, its links into its folder."""
+    from millacoustic.inverse.calibrate import report_section
+
+    _, misfits = fake_calibrate
+    misfits |= {"rectangular": 40.0, "trapezoid": 12.0}
+    assert _cli(tmp_path).exit_code == 0
+    cal = tmp_path / "cal"
+    md = "\n".join(report_section(cal))
+    assert md.index("a choice among categories") < md.index("## The DEM calibrated by the sound (")
+    assert f"]({PROFILE}-trapezoid/comparison.png)" in md
+    assert "| rectangular | 40.0 | posterior |" in md and "| trapezoid | 12.0 | posterior |" in md
