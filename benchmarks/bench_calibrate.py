@@ -17,10 +17,13 @@ With ``--scene 3d``: the paper's mill at full scale (1475 balls, 3D, dt 1e-4 s),
 would calibrate it: virtual recordings (``millac example-data``'s experiment: the demo's
 true shell, 20 dB noise, the buzzer) at friction 0.4 and damping 0.35 (linear contacts), and
 of Hertz-Mindlin contacts at friction 0.35 and restitution 0.5 (``--case 1``), filling 0.30,
-24 rpm, seed 5, 1 s settling + 10 s recorded, heard by calibrate through the demo's fitted bank
+24 rpm, seed 5, 3 s settling + 10 s recorded, heard by calibrate through the demo's fitted bank
 (``fit-tf`` of the example hammer test); calibrate at its defaults (20 + 3 replicate +
-2 x 4 runs and 2 check runs), every run 1 s settling + 3 s recorded (docs/benchmarks/infer.md:
-within 1.4 degrees and 2 % of 8 s runs). About an hour of this shared 2-core machine;
+2 x 4 runs and 2 check runs), every run 3 s settling + 3 s recorded (docs/benchmarks/infer.md:
+within 1.4 degrees and 2 % of 8 s runs; after only 1 s of settling the first seconds' sound
+is not yet steady, and both calibrations came out at the friction range's low edge: see
+:func:`millacoustic.inverse.library.settle_warning`). About an hour of this shared 2-core
+machine;
 ``--filling-sigma 0.02`` carries the filling as a nuisance (10 more runs).
 
 Run: ``python -m benchmarks.bench_calibrate [--work DIR] [--workers 2] [--scene 2d|3d]`` (the
@@ -88,7 +91,7 @@ CASES = (
 BASE_3D = [
     "simulation.dimensions=3",
     "simulation.dt_s=1e-4",
-    "simulation.settle_s=1",
+    "simulation.settle_s=3",
     "simulation.duration_s=3",
 ]
 #: its recordings: (label, overrides, truth per key, sub-folder of WORK). The first (linear
@@ -118,7 +121,7 @@ CASES_3D = (
         "hertz",
     ),
 )
-SEED_3D, SETTLE_3D_S, RECORD_3D_S = 5, 1.0, 10.0
+SEED_3D, SETTLE_3D_S, RECORD_3D_S = 5, 3.0, 10.0
 
 
 def _bank(path: Path) -> Path:

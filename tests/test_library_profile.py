@@ -101,3 +101,15 @@ def test_a_library_over_the_contact_model_plans_each_category(monkeypatch, tmp_p
     r = CliRunner().invoke(main, [*base, "--vary", "contact.model=linear,hertz"])
     assert r.exit_code != 0 and not seen
     assert "contact.model" in r.output and "hertz" in r.output and "Traceback" not in r.output
+
+
+def test_runs_that_record_before_the_sound_is_steady_are_warned_of():
+    """1 s of settling at 24 rpm is 0.4 turn: the sound's angle features still drift; the
+    fix names a settling of at least SETTLE_TURNS_MIN turns. The inverse profile's 3 s at
+    the paper's 70 % of critical is steady, and so is a faster mill's shorter settling."""
+    msg = library.settle_warning(1.0, 24.0)
+    assert "0.40 turns at 24 rpm" in msg and "simulation.settle_s=3 or more" in msg
+    cfg = load_config(PAPER, list(library.LIBRARY_PROFILES["inverse"]))
+    assert library.settle_warning(cfg.simulation.settle_s, cfg.speed_rpm) is None
+    assert library.settle_warning(1.0, 80.0) is None  # 1.33 turns
+    assert library.settle_warning(0.3, 38.0) is not None  # the 2D benchmarks' 0.6 m mill

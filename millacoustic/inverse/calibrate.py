@@ -311,7 +311,7 @@ def calibrate(
     dict
         A summary: per key value, interval, identifiable; simulations run and skipped.
     """
-    from .library import bank_identity, load_runs, run_is_complete
+    from .library import bank_identity, load_runs, run_is_complete, settle_warning
     from .observe import quiet_angle_deg
 
     t0 = time.perf_counter()
@@ -350,6 +350,10 @@ def calibrate(
     )
     speed = obs.speed_rpm / cfg.critical_speed_rpm
     warnings_: list[str] = list(obs.notes)
+    msg = settle_warning(cfg.simulation.settle_s, obs.speed_rpm)
+    if msg:
+        log.warning("%s", msg)
+        warnings_.append(msg)
     if filling is None:
         from .model import LibraryModel
 

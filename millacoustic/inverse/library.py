@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
+import math
 import re
 import time
 from pathlib import Path
@@ -55,7 +56,31 @@ LIBRARY_PROFILES: dict[str, tuple[str, ...]] = {
     "config": (),
 }
 
+#: turns of the mill a run must settle before it records for its sound to be steady: after
+#: 1 s of settling (0.4 turn at 24 rpm) the paper's 3D charge's first 3 s read the power's
+#: first circular order (modulation_sin) 0.12 and its median angle 6 deg off the steady
+#: sound of the same simulation's later seconds (docs/benchmarks/infer.md, "calibrate at
+#: full scale"), from 1 turn on closer, from 1.6 turns on alike; the library's inverse
+#: profile settles 3 s, 1.2 turns at 24 rpm
+SETTLE_TURNS_MIN = 1.1
+
 INDEX = "library.json"
+
+
+def settle_warning(settle_s: float, speed_rpm: float) -> str | None:
+    """A warning when runs settling ``settle_s`` at ``speed_rpm`` record before the sound is
+    steady (:data:`SETTLE_TURNS_MIN`), with the fix; None otherwise."""
+    turns = float(settle_s) * float(speed_rpm) / 60.0
+    if turns >= SETTLE_TURNS_MIN:
+        return None
+    need = SETTLE_TURNS_MIN * 60.0 / float(speed_rpm)
+    return (
+        f"the runs settle {settle_s:g} s ({turns:.2f} turns at {speed_rpm:.3g} rpm) before they "
+        f"record: the sound's angle features drift for about the first {SETTLE_TURNS_MIN:g} "
+        "turns after the charge is dropped (docs/benchmarks/infer.md), while a running "
+        "mill's recording is steady; set --set simulation.settle_s="
+        f"{math.ceil(need):d} or more"
+    )
 
 
 def parse_range(text: str, name: str) -> list[float]:
@@ -466,12 +491,13 @@ def build_library(
     out.mkdir(parents=True, exist_ok=True)
     tasks, skipped, plan = [], 0, []
     combos = [dict(zip(vary, c, strict=True)) for c in itertools.product(*vary.values())]
+    unsettled = None
     for f in fillings:
         for s in speed_fractions:
             for nu in combos:
                 for k in range(seeds):
                     if k == 0:
-                        load_config(
+                        checked = load_config(
                             config,
                             [
                                 *overrides,
@@ -479,6 +505,9 @@ def build_library(
                                 f"charge.filling={f}",
                                 f"mill.speed_fraction_critical={s}",
                             ],
+                        )
+                        unsettled = unsettled or settle_warning(
+                            checked.simulation.settle_s, checked.speed_rpm
                         )
                     p = out / run_name(f, s, k, nu)
                     params = {"filling": round(f, 6), "speed_fraction": round(s, 6), "seed": k}
@@ -507,6 +536,8 @@ def build_library(
                             params,
                         )
                     )
+    if unsettled:
+        log.warning("%s: %s", out, unsettled)
     clean_stale_scratch(out, ".run-")
     t0 = time.perf_counter()
     try:
