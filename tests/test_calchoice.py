@@ -69,6 +69,12 @@ def test_the_handed_on_misfit_is_that_of_the_run_calibrated_yaml_holds():
     assert math.isnan(calchoice.handed_on_misfit({}))
 
 
+#: the damping each profile's fake calibration finds (the paper's configuration: 0.3)
+DAMPING = {
+    "*": {"value": 0.33, "interval": [0.25, 0.4], "identifiable": True, "configuration_value": 0.3}
+}
+
+
 @pytest.fixture
 def fake_calibrate(monkeypatch):
     """calibrate replaced by one that writes a sub-calibration whose handed-on misfit is
@@ -95,13 +101,16 @@ def fake_calibrate(monkeypatch):
             "calibrated_from": "posterior",
             "comparison": {"calibrated": {"feature_misfit": misfits[prof]}},
             "keys": {
-                "contact.friction": {"value": 0.4, "interval": [0.3, 0.5], "identifiable": True}
+                "contact.friction": {"value": 0.4, "interval": [0.3, 0.5], "identifiable": True},
+                "contact.normal_damping_ratio": DAMPING.get(prof, DAMPING["*"]),
             },
             "simulations": {"total": 5, "built": 5, "skipped": 0},
             "warnings": [],
         }
         (out / "calibration.json").write_text(json.dumps(doc))
-        cfg = load_config(mill, overrides)
+        damping = doc["keys"]["contact.normal_damping_ratio"]["value"]  # what it hands on
+        rest = [o for o in overrides if not o.startswith("contact.normal_damping_ratio=")]
+        cfg = load_config(mill, [*rest, f"contact.normal_damping_ratio={damping}"])
         (out / "calibrated.yaml").write_text(cfg.text)
         return {}
 
@@ -218,3 +227,28 @@ def test_the_reports_section_gives_the_choice_then_the_chosen_calibration(tmp_pa
     assert md.index("a choice among categories") < md.index("## The DEM calibrated by the sound (")
     assert f"]({PROFILE}-trapezoid/comparison.png)" in md
     assert "| rectangular | 40.0 | posterior |" in md and "| trapezoid | 12.0 | posterior |" in md
+
+
+def test_a_key_whose_value_follows_an_undetermined_profile_is_not_handed_on(
+    tmp_path, fake_calibrate, monkeypatch
+):
+    """The sound does not tell the profiles apart, and the damping each calibrates lies
+    outside the other's interval: the damping is not determined either, and calibrated.yaml
+    keeps the configuration's 0.3, not the kept profile's 0.55."""
+    _, misfits = fake_calibrate
+    misfits |= {"rectangular": 14.0, "trapezoid": 12.0}
+    monkeypatch.setitem(
+        DAMPING, "rectangular", DAMPING["*"] | {"value": 0.55, "interval": [0.5, 0.6]}
+    )
+    assert _cli(tmp_path).exit_code == 0
+    doc = json.loads((tmp_path / "cal" / "calibration.json").read_text())
+    d = doc["keys"]["contact.normal_damping_ratio"]
+    assert d["determined"] is False and "trapezoid 0.33 (0.25..0.4)" in d["category_dependent"]
+    assert doc["keys"]["contact.friction"].get("determined") is None  # the same in both
+    cfg = load_config(tmp_path / "cal" / "calibrated.yaml")
+    assert cfg.contact.normal_damping_ratio == 0.3 and cfg.mill.lifters.profile == "rectangular"
+    # alike in both profiles: handed on as calibrated
+    monkeypatch.setitem(DAMPING, "rectangular", DAMPING["*"])
+    assert _cli(tmp_path).exit_code == 0
+    doc = json.loads((tmp_path / "cal" / "calibration.json").read_text())
+    assert "category_dependent" not in doc["keys"]["contact.normal_damping_ratio"]

@@ -100,6 +100,51 @@ def handed_on_misfit(doc: dict) -> float:
         return math.nan
 
 
+def category_dependent(chosen: dict, others: dict[str, dict]) -> dict[str, str]:
+    """The numeric keys whose calibrated value depends on a category the sound does not
+    determine: ``chosen`` is the handed-on category's calibration.json ``keys``, ``others``
+    those of the categories the sound does not tell from it (label -> ``keys``). A key
+    identifiable in two of them whose values lie outside each other's interval: key ->
+    the reason, naming each category's value and interval."""
+    out = {}
+    for k, c in chosen.items():
+        if not c.get("identifiable"):
+            continue
+        apart = []
+        for lab, keys in others.items():
+            o = keys.get(k)
+            if not o or not o.get("identifiable"):
+                continue
+            (a, b), (oa, ob) = c["interval"], o["interval"]
+            if not (oa <= c["value"] <= ob and a <= o["value"] <= b):
+                apart.append(f"{lab} {o['value']:.4g} ({oa:.4g}..{ob:.4g})")
+        if apart:
+            out[k] = (
+                f"{k} = {c['value']:.4g} ({c['interval'][0]:.4g}..{c['interval'][1]:.4g}) here, "
+                f"but {', '.join(apart)}: its value depends on the category, which the sound "
+                "does not determine; calibrated.yaml keeps the configuration's value"
+            )
+    return out
+
+
+def _keep_configuration(yaml_text: str, values: dict[str, float]) -> str:
+    """calibrated.yaml's text with the keys ``values`` (dotted -> value) set back; its
+    comment lines kept at the top."""
+    import yaml
+
+    head = [ln for ln in yaml_text.splitlines() if ln.startswith("#")]
+    data = yaml.safe_load(yaml_text)
+    for dotted, v in values.items():
+        node = data
+        *path, last = dotted.split(".")
+        for part in path:
+            node = node[part]
+        node[last] = v
+    head += [f"#   {k}: kept at the configuration's {v:g} (its value depends on the category)"
+             for k, v in values.items()]  # fmt: skip
+    return "\n".join(head) + "\n" + yaml.safe_dump(data, sort_keys=False)
+
+
 def choose_category(
     misfits: dict[str, float], n_features: int, own: str | None
 ) -> tuple[str, bool, str | None]:
@@ -195,8 +240,21 @@ def calibrate_categories(recording, *, outdir, vary, mill, overrides=None, force
         }
         for name, values in cats.items()
     }
-    keys |= {n: v for n, v in c_doc["keys"].items()}
+    keys |= {n: dict(v) for n, v in c_doc["keys"].items()}
     warnings_ = [warning] if warning else []
+    dependent = {}
+    if not determined:  # a numeric key that follows the undetermined category
+        best = min(m for *_, m in rows if math.isfinite(m))
+        close = {
+            _label(c): d["keys"]
+            for c, _, d, m in rows
+            if _label(c) != chosen and m <= best + misfit_margin(k)
+        }
+        dependent = category_dependent(c_doc["keys"], close)
+        for n, why in dependent.items():
+            keys[n] |= {"determined": False, "category_dependent": why}
+            keys[n]["calibrated_value"] = keys[n].get("configuration_value")
+            warnings_.append(why)
     doc = {
         "stage": "calibrate",
         "setup": setup,
@@ -234,6 +292,10 @@ def calibrate_categories(recording, *, outdir, vary, mill, overrides=None, force
         + [f"{_folder(c)}: {w}" for c, _, d, _ in rows for w in d.get("warnings", [])],
     }
     yaml_text = (out / folder / "calibrated.yaml").read_text()
+    kept = {n: keys[n]["configuration_value"] for n in dependent
+            if keys[n].get("configuration_value") is not None}  # fmt: skip
+    if kept:
+        yaml_text = _keep_configuration(yaml_text, kept)
     note = (
         f"# millac calibrate: {', '.join(f'{n} = {v}' for n, v in label[chosen].items())} "
         + ("(determined by the sound" if determined else "(not determined by the sound")
