@@ -255,13 +255,13 @@ def _choice_note(doc: dict, over: list[str]) -> str:
     true = dict(o.split("=", 1) for o in over)
     parts = []
     for k, v in doc["chosen"].items():
-        ok = "right" if true.get(k, doc["keys"][k]["configuration"]) == v else "wrong"
-        parts.append(f"{k.rsplit('.', 1)[-1]} {v} ({ok})")
+        truth = true.get(k, doc["keys"][k]["configuration"])
+        how = "the configuration's, kept" if not doc["determined"] else "chosen"
+        parts.append(f"{k.rsplit('.', 1)[-1]} {v} ({how}; truth {truth})")
     misfits = ", ".join(
         f"{'/'.join(c['values'].values())} {c['handed_on_misfit']:.1f}" for c in doc["combinations"]
     )
-    how = "determined" if doc["determined"] else "not determined"
-    return f"{', '.join(parts)}, {how}; misfits {misfits}"
+    return f"{', '.join(parts)}; misfits {misfits}"
 
 
 def _rows(doc: dict, label: str, truth: dict, wall: float) -> list[dict]:
