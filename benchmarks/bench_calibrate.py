@@ -124,6 +124,14 @@ CASES_3D = (
 SEED_3D, SETTLE_3D_S, RECORD_3D_S = 5, 3.0, 10.0
 
 
+def _base_3d(run_s: float | None) -> list[str]:
+    """BASE_3D, every run ``run_s`` seconds recorded (None: its own)."""
+    if run_s is None:
+        return list(BASE_3D)
+    keep = [o for o in BASE_3D if not o.startswith("simulation.duration_s=")]
+    return [*keep, f"simulation.duration_s={run_s:g}"]
+
+
 def _bank(path: Path) -> Path:
     from millacoustic import schema
     from millacoustic.lab.shellmodel import ShellModel
@@ -154,11 +162,17 @@ def _demo_bank(work: Path) -> Path:
 
 
 def run_3d(
-    work: Path, workers: int = 2, filling_sigma: float | None = None, cases=None
+    work: Path,
+    workers: int = 2,
+    filling_sigma: float | None = None,
+    cases=None,
+    record_s: float = RECORD_3D_S,
+    run_s: float | None = None,
 ) -> list[dict]:
     """The full-scale scene: virtual recordings of the 3D paper mill (:data:`CASES_3D`, or
     those of index in ``cases``), each calibrated at calibrate's defaults (the filling
-    exact, or carried with ``filling_sigma``)."""
+    exact, or carried with ``filling_sigma``); ``record_s`` seconds recorded, every run
+    ``run_s`` recorded [default: BASE_3D's 3 s]."""
     from millacoustic.inverse.calibrate import calibrate
     from millacoustic.lab.experiment import VirtualExperiment, make_measured_recording
 
@@ -176,7 +190,7 @@ def run_3d(
                 nominal_speed_rpm=24.0,
                 true_speed_rpm=24.0,
                 seed=SEED_3D,
-                duration_s=RECORD_3D_S,
+                duration_s=record_s,
                 settle_s=SETTLE_3D_S,
             )
             t0 = time.perf_counter()
@@ -192,7 +206,7 @@ def run_3d(
             outdir=out,
             vary=VARY,
             filling=filling,
-            overrides=BASE_3D,
+            overrides=_base_3d(run_s),
             workers=workers,
             progress=False,
         )
@@ -386,10 +400,22 @@ def main(argv=None) -> int:
         default=None,
         help="3d only: carry the filling as 0.30 +- this (a nuisance) [default: exact]",
     )
+    ap.add_argument(
+        "--record-s",
+        type=float,
+        default=RECORD_3D_S,
+        help="3d only: seconds of the recordings [default: %(default)s]",
+    )
+    ap.add_argument(
+        "--run-s",
+        type=float,
+        default=None,
+        help="3d only: seconds every calibration run records [default: 3]",
+    )
     args = ap.parse_args(argv)
     if args.scene == "3d":
         work = args.work if args.work != WORK else WORK.with_name("bench_calibrate_3d")
-        rows = run_3d(work, args.workers, args.filling_sigma, args.case)
+        rows = run_3d(work, args.workers, args.filling_sigma, args.case, args.record_s, args.run_s)
         print(table(rows))
         name = "bench_calibrate_3d" + ("" if args.filling_sigma is None else "_sigma")
         name += "".join(f"_case{i}" for i in sorted(args.case or []))
