@@ -18,7 +18,7 @@ configuration's category is not among those varied, the closest one with the war
 Outputs in OUTDIR: ``calibration.json`` (per combination its misfit, its sub-calibration's
 keys and folder; the choice; provenance), ``calibrated.yaml`` (the handed-on combination's
 calibrated.yaml, its choice in a comment) and ``calibration.md`` (the table, links to each
-sub-calibration's report).
+sub-calibration's report: :func:`.calreport.choice_report`).
 """
 
 from __future__ import annotations
@@ -41,6 +41,7 @@ from .calcheck import (
     misfit_margin,
     outputs_rewritable,
 )
+from .calreport import choice_report
 from .library import is_number
 
 OUTPUTS = ("calibration.json", "calibrated.yaml", "calibration.md")
@@ -307,7 +308,7 @@ def calibrate_categories(recording, *, outdir, vary, mill, overrides=None, force
         tmp.write_text(note + yaml_text)
         load_config(tmp)  # it must load: never hand on a broken config
     with schema.atomic_path(paths["calibration.md"], force=rewrite, suffix=".md") as tmp:
-        tmp.write_text("\n".join(report(doc)) + "\n")
+        tmp.write_text("\n".join(choice_report(doc)) + "\n")
     return {
         **{n: v["value"] for n, v in keys.items() if n in cats},
         "determined": determined,
@@ -322,33 +323,3 @@ def _get(cfg, dotted: str):
     for part in dotted.split("."):
         obj = getattr(obj, part)
     return obj
-
-
-def report(doc: dict, link=lambda folder: f"{folder}/calibration.md") -> list[str]:
-    """The report's lines on a calibration over categories (its ``doc``): the table of the
-    combinations, ``link(folder)`` to each one's report, and the choice."""
-    L = [
-        "## The DEM calibrated by the sound: a choice among categories (`millac calibrate`)",
-        "",
-        "| " + " | ".join(doc["categorical"]) + " | misfit of the run handed on | "
-        "calibrated from | numeric keys handed on | report |",
-        "|" + "---|" * (len(doc["categorical"]) + 4),
-    ]
-    for c in doc["combinations"]:
-        vals = ", ".join(f"{k} = {v:.4g}" for k, v in c["keys"].items() if v is not None)
-        L.append(
-            "| " + " | ".join(c["values"].values())
-            + f" | {c['handed_on_misfit']:.1f} | {c['calibrated_from']} | {vals} | "
-            f"[{c['folder']}]({link(c['folder'])}) |"
-        )  # fmt: skip
-    chosen = ", ".join(f"{k} = {v}" for k, v in doc["chosen"].items())
-    folder = next(c["folder"] for c in doc["combinations"] if c["values"] == doc["chosen"])
-    L += [
-        "",
-        f"Handed on: {chosen} ([its calibration]({link(folder)})), "
-        + ("determined by the sound." if doc["determined"] else "**not determined** by the sound.")
-        + f" (margin {doc['method']['margin']:.1f}: twice the misfits' scatter)",
-    ]
-    if doc["warnings"]:
-        L += ["", "Warnings:", "", *(f"- {w}" for w in doc["warnings"])]
-    return L

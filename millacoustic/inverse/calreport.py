@@ -125,8 +125,6 @@ def report_section(calib_dir: str | Path, *, rel=None) -> list[str]:
 
     doc = json.loads((d / "calibration.json").read_text())
     if "categorical" in doc:  # over categories: the choice, then the chosen one's section
-        from .calchoice import report as choice_report
-
         chosen = next(c for c in doc["combinations"] if c["values"] == doc["chosen"])
         lines = choice_report(doc, link=lambda f: rel(d / f / "calibration.md"))
         return [*lines, "", *report_section(d / chosen["folder"], rel=rel)]
@@ -210,4 +208,34 @@ def report_section(calib_dir: str | Path, *, rel=None) -> list[str]:
     return L
 
 
-__all__ = ["calibrated_yaml", "posterior_figures", "report_section"]
+def choice_report(doc: dict, link=lambda folder: f"{folder}/calibration.md") -> list[str]:
+    """The report's lines on a calibration over categories (its ``doc``): the table of the
+    combinations, ``link(folder)`` to each one's report, and the choice."""
+    L = [
+        "## The DEM calibrated by the sound: a choice among categories (`millac calibrate`)",
+        "",
+        "| " + " | ".join(doc["categorical"]) + " | misfit of the run handed on | "
+        "calibrated from | numeric keys handed on | report |",
+        "|" + "---|" * (len(doc["categorical"]) + 4),
+    ]
+    for c in doc["combinations"]:
+        vals = ", ".join(f"{k} = {v:.4g}" for k, v in c["keys"].items() if v is not None)
+        L.append(
+            "| " + " | ".join(c["values"].values())
+            + f" | {c['handed_on_misfit']:.1f} | {c['calibrated_from']} | {vals} | "
+            f"[{c['folder']}]({link(c['folder'])}) |"
+        )  # fmt: skip
+    chosen = ", ".join(f"{k} = {v}" for k, v in doc["chosen"].items())
+    folder = next(c["folder"] for c in doc["combinations"] if c["values"] == doc["chosen"])
+    L += [
+        "",
+        f"Handed on: {chosen} ([its calibration]({link(folder)})), "
+        + ("determined by the sound." if doc["determined"] else "**not determined** by the sound.")
+        + f" (margin {doc['method']['margin']:.1f}: twice the misfits' scatter)",
+    ]
+    if doc["warnings"]:
+        L += ["", "Warnings:", "", *(f"- {w}" for w in doc["warnings"])]
+    return L
+
+
+__all__ = ["calibrated_yaml", "choice_report", "posterior_figures", "report_section"]
