@@ -13,12 +13,17 @@ nuisance-aware library with it. Errors against the DEM's own values and |error| 
 With ``--scene 3d``: the paper's mill at full scale (1475 balls, 3D), short runs (1 s
 settling + 3 s recorded at dt 1e-4 s, four microphones so that 3 s, 1.2 turns, pass every
 lab angle), fillings 0.25/0.30/0.35 at 70 % of critical, friction 0.3/0.5/0.7; held out:
-friction 0.4 and 0.6 at fillings 0.28 and 0.32, Hertz-Mindlin contacts, another shell. The
+friction 0.4 and 0.6 at fillings 0.28 and 0.32, Hertz-Mindlin contacts, another shell,
+friction 0.32 and 0.68 near the range's edges, a second Hertz-Mindlin charge (E 20 MPa, e
+0.6). With ``--contact-model`` also a library over the contact model: the same states and
+frictions with Hertz-Mindlin contacts (E 15 MPa, e 0.5, neither held-out charge's), the
+model a categorical nuisance (``--vary contact.model=linear,hertz_mindlin``). The
 scale at which toe and shoulder repeat from seed to seed (a 29-disk slice's toe jumps by 20
 degrees); about an hour of this 2-core machine when it is shared.
 
-With ``--scene 3d --lammps``, also a charge of the LAMMPS engine (same contact parameters
-and 12 lifters, filling 0.32, 70 % of critical, 1 + 3 s). Its sim.h5 has no collision
+With ``--scene 3d --lammps``, also two charges of the LAMMPS engine (same contact
+parameters and 12 lifters, filling 0.32, and friction 0.4 at filling 0.27; 70 % of critical,
+1 + 3 s). Its sim.h5 has no collision
 events, so it can be heard only through the load field (``synth --pulse load``), while the
 library hears each collision as a Hertz pulse: the library's friction-0.5 states are heard
 again through the load field from the same simulations (``library --pulse load --sims``,
@@ -26,7 +31,8 @@ kept in ``WORK/lammps/sims``; synthesis only once kept), and the LAMMPS charge i
 through both libraries, with the millac recording at friction 0.5 heard through the load
 field as the control of the hearing alone. The LAMMPS run alone is about 15 min of CPU.
 
-Run: ``python -m benchmarks.bench_infer_nuisance [--work DIR] [--scene 2d|3d] [--lammps]``
+Run: ``python -m benchmarks.bench_infer_nuisance [--work DIR] [--scene 2d|3d] [--lammps]
+[--contact-model]``
 (the default, 2d: about 25 short 2D runs; ``make bench`` runs that).
 """
 
