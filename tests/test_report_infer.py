@@ -39,3 +39,14 @@ def test_a_state_outside_the_library_carries_its_warnings(tmp_path):
     d = _state(tmp_path, in_library=False, warnings=["filling 0.45 above the library's 0.4"])
     text = "\n".join(infer_section(d))
     assert "**Outside the library**" in text and "above the library's 0.4" in text
+
+
+def test_the_nuisances_marginalised_are_reported_a_categorys_as_probabilities(tmp_path):
+    nus = {
+        "contact.friction": {"mean": 0.49, "sigma": 0.1},
+        "contact.model": {"probabilities": {"hertz_mindlin": 0.72, "linear": 0.28}},
+    }
+    text = "\n".join(infer_section(_state(tmp_path, library={"nuisance": nus})))
+    assert "`contact.friction` 0.49 ± 0.1" in text
+    assert "`contact.model`: hertz_mindlin 0.72, linear 0.28" in text
+    assert "Marginalised" not in "\n".join(infer_section(_state(tmp_path)))

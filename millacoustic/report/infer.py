@@ -34,6 +34,20 @@ def infer_section(infer_dir: str | Path, *, truth: dict | None = None, rel=str) 
     ):
         t = (truth or {}).get(k)
         L.append(f"| {label} | {fmt(k)} | {'n/a' if t is None else f'{t:.3g}'} |")
+    nus = (doc.get("library") or {}).get("nuisance") or {}
+    if nus:  # what the library marginalised, and what the sound says of it
+        parts = []
+        for k, v in nus.items():
+            if "probabilities" in v:
+                pr = ", ".join(f"{c} {q:.2f}" for c, q in v["probabilities"].items())
+                parts.append(f"`{k}`: {pr}")
+            else:
+                parts.append(f"`{k}` {v['mean']:.3g} ± {v['sigma']:.2g}")
+        L += [
+            "",
+            "Marginalised over the library's nuisances (their posterior, uncalibrated: what "
+            "the sound says of them, not a calibration): " + "; ".join(parts) + ".",
+        ]
     iv = doc.get("inversion", {})
     L += [
         "",
