@@ -203,37 +203,16 @@ def _held_out(work: Path, bank: Path, other: Path, scene: Scene) -> list:
     return [schema.read_lab(p) for p in paths]
 
 
-def _library(work: Path, bank: Path, scene: Scene) -> tuple[Path, float]:
+def _library(
+    work: Path, bank: Path, scene: Scene, name: str = "library_vary", over=()
+) -> tuple[Path, float]:
+    """The scene's library over the frictions in ``work/name`` (its runs' settings the
+    scene's, then ``over``, which replace those of the same keys): folder, wall time (s)."""
     from millacoustic.inverse.library import build_library
 
     t0 = time.perf_counter()
-    kw = dict(
-        fillings=list(scene.fillings),
-        speed_fractions=list(scene.speeds),
-        seeds=scene.seeds,
-        progress=scene.name != "2d",
-        profile="config",
-    )
-    vary = work / "library_vary"
-    build_library(
-        PAPER,
-        vary,
-        bank=bank,
-        overrides=list(scene.base),
-        vary={"contact.friction": list(scene.frictions)},
-        **kw,
-    )
-    return vary, time.perf_counter() - t0
-
-
-def _hertz_library(work: Path, bank: Path, scene: Scene) -> Path:
-    """The library's states and frictions again with Hertz-Mindlin contacts
-    (:data:`HERTZ_LIBRARY`), in ``work/library_hertz``."""
-    from millacoustic.inverse.library import build_library
-
-    keys = {o.split("=", 1)[0] for o in HERTZ_LIBRARY}
-    base = [o for o in scene.base if o.split("=", 1)[0] not in keys]
-    out = work / "library_hertz"
+    keys = {o.split("=", 1)[0] for o in over}
+    out = work / name
     build_library(
         PAPER,
         out,
@@ -243,10 +222,16 @@ def _hertz_library(work: Path, bank: Path, scene: Scene) -> Path:
         seeds=scene.seeds,
         progress=scene.name != "2d",
         profile="config",
-        overrides=[*base, *HERTZ_LIBRARY],
+        overrides=[*(o for o in scene.base if o.split("=", 1)[0] not in keys), *over],
         vary={"contact.friction": list(scene.frictions)},
     )
-    return out
+    return out, time.perf_counter() - t0
+
+
+def _hertz_library(work: Path, bank: Path, scene: Scene) -> Path:
+    """The library's states and frictions again with Hertz-Mindlin contacts
+    (:data:`HERTZ_LIBRARY`), in ``work/library_hertz``."""
+    return _library(work, bank, scene, "library_hertz", HERTZ_LIBRARY)[0]
 
 
 def _with_contact_model(runs, model: str) -> list:

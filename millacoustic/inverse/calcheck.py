@@ -167,6 +167,22 @@ class Choice:
     considered: list[tuple[str, float]] = field(default_factory=list)
 
 
+def provenance(setup: str) -> dict:
+    """The head of a calibration.json: its stage, setup, millac and the software's
+    versions, when it was written."""
+    import datetime as _dt
+
+    from .._version import __version__
+
+    return {
+        "stage": "calibrate",
+        "setup": setup,
+        "millac_version": __version__,
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "versions": schema.software_versions(),
+    }
+
+
 def outputs_rewritable(outputs: dict, setup: str, force: bool) -> bool:
     """Whether calibrate may replace its ``outputs`` (name -> path): with ``force``, or
     when calibration.json there holds the same ``setup`` (the outputs of this calibration

@@ -23,7 +23,6 @@ sub-calibration's report: :func:`.calreport.choice_report`).
 
 from __future__ import annotations
 
-import datetime as _dt
 import hashlib
 import itertools
 import json
@@ -31,7 +30,6 @@ import math
 from pathlib import Path
 
 from .. import schema
-from .._version import __version__
 from ..config import load_config
 from ..errors import ParameterError
 from .calcheck import (
@@ -40,6 +38,7 @@ from .calcheck import (
     FROM_RUN,
     misfit_margin,
     outputs_rewritable,
+    provenance,
 )
 from .calreport import choice_report
 from .library import is_number
@@ -257,11 +256,7 @@ def calibrate_categories(recording, *, outdir, vary, mill, overrides=None, force
             keys[n]["calibrated_value"] = keys[n].get("configuration_value")
             warnings_.append(why)
     doc = {
-        "stage": "calibrate",
-        "setup": setup,
-        "millac_version": __version__,
-        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-        "versions": schema.software_versions(),
+        **provenance(setup),
         "inputs": c_doc.get("inputs"),
         "overrides": overrides,
         "state": c_doc.get("state"),

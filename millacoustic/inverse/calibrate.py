@@ -26,7 +26,6 @@ reported not determined (``determined: false`` and the reason), never a narrow i
 
 from __future__ import annotations
 
-import datetime as _dt
 import hashlib
 import json
 import logging
@@ -37,7 +36,6 @@ from pathlib import Path
 import numpy as np
 
 from .. import schema
-from .._version import __version__
 from ..config import load_config, safe_load_unique
 from ..defaults import CALIBRATE_BATCH, CALIBRATE_ROUNDS, CALIBRATE_SEED
 from ..errors import ConfigError, ParameterError
@@ -593,11 +591,7 @@ def calibrate(
     yaml_text = calreport.calibrated_yaml(mill, overrides, keys, choice, recording, filling, speed)
     wall = time.perf_counter() - t0
     doc = {
-        "stage": "calibrate",
-        "setup": setup,
-        "millac_version": __version__,
-        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-        "versions": schema.software_versions(),
+        **calcheck.provenance(setup),
         "inputs": {
             "recording": {"path": str(recording), "sha256": schema.sha256_file(recording)},
             "bank": {"path": str(bank), "sha256": bank_sha},
