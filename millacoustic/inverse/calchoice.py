@@ -41,7 +41,7 @@ from .calcheck import (
     provenance,
 )
 from .calreport import choice_report
-from .library import is_number
+from .library import parse_vary
 
 OUTPUTS = ("calibration.json", "calibrated.yaml", "calibration.md")
 
@@ -54,16 +54,16 @@ def split_vary(items) -> tuple[list[str], dict[str, list[str]]]:
         key, sep, rest = str(item).partition("=")
         key = key.strip()
         if sep and "," in rest and ":" not in rest:
-            words = [w.strip() for w in rest.split(",") if w.strip()]
-            if any(is_number(w) for w in words):
+            if len({w.strip() for w in rest.split(",") if w.strip()}) < 2:
+                raise ParameterError(
+                    f"--vary {item!r}: at least two distinct categories (one: use --set)"
+                )
+            _, words = parse_vary(item)  # the library's reading: words, or numbers
+            if not isinstance(words[0], str):
                 raise ParameterError(
                     f"--vary {item!r}: a list is the categories of a text key (e.g. "
                     "mill.lifters.profile=rectangular,trapezoid); a numeric key takes a "
                     "range LO:HI (e.g. contact.friction=0.2:0.8)"
-                )
-            if len(set(words)) < 2:
-                raise ParameterError(
-                    f"--vary {item!r}: at least two distinct categories (one: use --set)"
                 )
             if key in cats:
                 raise ParameterError(f"--vary {item!r}: {key} is varied twice")
@@ -132,14 +132,12 @@ def _keep_configuration(yaml_text: str, values: dict[str, float]) -> str:
     comment lines kept at the top."""
     import yaml
 
+    from ..config import apply_overrides
+
     head = [ln for ln in yaml_text.splitlines() if ln.startswith("#")]
-    data = yaml.safe_load(yaml_text)
-    for dotted, v in values.items():
-        node = data
-        *path, last = dotted.split(".")
-        for part in path:
-            node = node[part]
-        node[last] = v
+    data = apply_overrides(
+        yaml.safe_load(yaml_text), [f"{k}={float(v)!r}" for k, v in values.items()]
+    )
     head += [f"#   {k}: kept at the configuration's {v:g} (its value depends on the category)"
              for k, v in values.items()]  # fmt: skip
     return "\n".join(head) + "\n" + yaml.safe_dump(data, sort_keys=False)
